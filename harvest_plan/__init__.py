@@ -1,0 +1,92 @@
+"""harvest_plan: collision-free harvest motion planning for a dual-arm fruit-harvesting robot.
+
+A UR5 (upper canopy) and a UR3 (lower canopy) on one body pick pears and apples on a joint
+V-shaped trellis. The package holds the robot model (Pinocchio + Coal, from URDF), the
+closed-form UR inverse kinematics, planning scenes, OMPL planning (T-RRT and baselines,
+compiled core), the harvest executive and the ``harvest-plan`` CLI.
+
+Public names are imported lazily, so ``import harvest_plan`` stays cheap and a name's
+module is loaded on first use. Units: metres, radians, seconds.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+__version__ = "0.1.0"
+
+#: Public name -> defining module.
+_EXPORTS: dict[str, str] = {
+    "ArmInfo": "harvest_plan.dual_arm",
+    "DualArmRobot": "harvest_plan.dual_arm",
+    "GraspPlan": "harvest_plan.grasp",
+    "HarvestPlanError": "harvest_plan.exceptions",
+    "IKResult": "harvest_plan.ik",
+    "InvalidGoalError": "harvest_plan.exceptions",
+    "InvalidInputError": "harvest_plan.exceptions",
+    "InvalidStartError": "harvest_plan.exceptions",
+    "JointGroup": "harvest_plan.robot",
+    "PerceptionInputError": "harvest_plan.exceptions",
+    "PlannerError": "harvest_plan.exceptions",
+    "Robot": "harvest_plan.robot",
+    "RobotModelError": "harvest_plan.exceptions",
+    "SceneError": "harvest_plan.exceptions",
+    "UnreachablePoseError": "harvest_plan.exceptions",
+    "solve_grasp": "harvest_plan.grasp",
+    "ur_fk": "harvest_plan.ik",
+    "ur_ik": "harvest_plan.ik",
+}
+
+__all__ = [
+    "ArmInfo",
+    "DualArmRobot",
+    "GraspPlan",
+    "HarvestPlanError",
+    "IKResult",
+    "InvalidGoalError",
+    "InvalidInputError",
+    "InvalidStartError",
+    "JointGroup",
+    "PerceptionInputError",
+    "PlannerError",
+    "Robot",
+    "RobotModelError",
+    "SceneError",
+    "UnreachablePoseError",
+    "__version__",
+    "solve_grasp",
+    "ur_fk",
+    "ur_ik",
+]
+
+if TYPE_CHECKING:
+    from harvest_plan.dual_arm import ArmInfo, DualArmRobot
+    from harvest_plan.exceptions import (
+        HarvestPlanError,
+        InvalidGoalError,
+        InvalidInputError,
+        InvalidStartError,
+        PerceptionInputError,
+        PlannerError,
+        RobotModelError,
+        SceneError,
+        UnreachablePoseError,
+    )
+    from harvest_plan.grasp import GraspPlan, solve_grasp
+    from harvest_plan.ik import IKResult, ur_fk, ur_ik
+    from harvest_plan.robot import JointGroup, Robot
+
+
+def __getattr__(name: str) -> Any:
+    """Import a public name's module on first access."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'harvest_plan' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -1,0 +1,52 @@
+"""Exception hierarchy of harvest_plan.
+
+Every error the package raises on purpose derives from :class:`HarvestPlanError`, so a
+caller can catch one type. Messages say what was wrong and what to change. "No path
+within the time limit" is *not* an error: planners report it as a result status.
+"""
+
+from __future__ import annotations
+
+
+class HarvestPlanError(Exception):
+    """Root of every error raised on purpose by harvest_plan."""
+
+
+class InvalidInputError(HarvestPlanError, ValueError):
+    """An argument has the wrong shape, dtype, or holds NaN/inf or out-of-range values."""
+
+
+class UnreachablePoseError(HarvestPlanError):
+    """No inverse-kinematics solution exists for a requested pose.
+
+    Attributes:
+        reason: Human-readable cause (e.g. "wrist centre out of reach").
+    """
+
+    def __init__(self, message: str, reason: str = "") -> None:
+        super().__init__(message)
+        self.reason = reason or message
+
+
+class RobotModelError(HarvestPlanError):
+    """A URDF/SRDF is malformed, missing, or lacks a requested joint, link or frame."""
+
+
+class SceneError(HarvestPlanError):
+    """A planning scene (Python or MoveIt YAML) is malformed."""
+
+
+class InvalidStartError(HarvestPlanError):
+    """The start configuration is out of limits or in collision."""
+
+
+class InvalidGoalError(HarvestPlanError):
+    """The goal configuration or pose is out of limits, unreachable or in collision."""
+
+
+class PlannerError(HarvestPlanError):
+    """Unknown planner or parameter name, or a planner set-up failure."""
+
+
+class PerceptionInputError(HarvestPlanError):
+    """An image, depth map or camera description given to perception is unusable."""

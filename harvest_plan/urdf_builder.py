@@ -1,0 +1,258 @@
+"""Build the dual-arm harvesting robot's URDF from example-robot-data's UR3 and UR5.
+
+The layout (body size, arm mounting poses, end-effector size, camera poses) is a
+:class:`DualArmLayout`; ``urdf/generate_dual_arm.py`` writes the default one to
+``urdf/dual_arm.urdf``. Frames: ``world`` is the body frame on the ground (z up, x along
+the alley, y towards the trellis); every pose here is given in ``world``, metres/radians.
+"""
+
+from __future__ import annotations
+
+import copy
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from harvest_plan.exceptions import RobotModelError
+from harvest_plan.paths import example_robot_data_share
+
+__all__ = [
+    "ArmMount",
+    "CameraMount",
+    "DualArmLayout",
+    "Fixture",
+    "build_dual_arm_urdf",
+    "ur_urdf_path",
+]
+
+Vec3 = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class ArmMount:
+    """Where one UR arm sits on the body.
+
+    Attributes:
+        prefix: Name prefix of the arm's links and joints (``"upper"``/``"lower"``).
+        model: ``"ur5"`` or ``"ur3"``.
+        xyz_m: Position of the arm's ``base_link`` in ``world``, m.
+        rpy_rad: Orientation of ``base_link`` in ``world`` (roll, pitch, yaw), rad.
+    """
+
+    prefix: str
+    model: str
+    xyz_m: Vec3
+    rpy_rad: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class CameraMount:
+    """An RGB-D camera's optical frame on the body (z forward, x right, y down).
+
+    Attributes:
+        name: Frame name, e.g. ``"cam_below_1_optical"``.
+        xyz_m: Optical-frame origin in ``world``, m.
+        rpy_rad: Optical-frame orientation in ``world`` (URDF roll, pitch, yaw), rad.
+    """
+
+    name: str
+    xyz_m: Vec3
+    rpy_rad: Vec3
+
+
+def _default_arms() -> tuple[ArmMount, ...]:
+    # Both arms upright on the trellis (+y) side: the UR5 on top of the body, the UR3 on a
+    # platform in front of it (defaults chosen by a reachability sweep of the canopy band).
+    return (
+        ArmMount("upper", "ur5", (0.0, 0.05, 1.1), (0.0, 0.0, 0.0)),
+        ArmMount("lower", "ur3", (0.0, 0.55, 0.5), (0.0, 0.0, 0.0)),
+    )
+
+
+def _default_cameras() -> tuple[CameraMount, ...]:
+    pi = 3.141592653589793
+    return (
+        # Looking straight up (optical z = world +z) from below the canopy.
+        CameraMount("cam_below_1_optical", (0.35, 0.5, 0.4), (0.0, 0.0, 0.0)),
+        CameraMount("cam_below_2_optical", (-0.35, 0.5, 0.4), (0.0, 0.0, 0.0)),
+        # Diagonally up towards the trellis: optical z = (0, sin45, cos45).
+        CameraMount("cam_diagonal_optical", (0.3, 0.25, 0.9), (-pi / 4, 0.0, 0.0)),
+        # Sideways towards the trellis: optical z = world +y.
+        CameraMount("cam_side_optical", (-0.3, 0.25, 1.2), (-pi / 2, 0.0, 0.0)),
+    )
+
+
+@dataclass(frozen=True)
+class Fixture:
+    """A rigid box attached to the body (e.g. an arm platform).
+
+    Attributes:
+        name: Link name.
+        size_m: Box size (x, y, z), m.
+        xyz_m: Box centre in ``world``, m.
+    """
+
+    name: str
+    size_m: Vec3
+    xyz_m: Vec3
+
+
+def _default_fixtures() -> tuple[Fixture, ...]:
+    # The lower arm's platform: from the body's front face (y = 0.2) to under the UR3 base.
+    return (Fixture("lower_platform", (0.3, 0.5, 0.06), (0.0, 0.45, 0.47)),)
+
+
+@dataclass(frozen=True)
+class DualArmLayout:
+    """Geometry parameters of the dual-arm robot.
+
+    Attributes:
+        body_size_m: Body box size (x, y, z), m; the box stands on the ground with its
+            +y face at ``y = body_front_y_m``.
+        body_front_y_m: y of the body's front face in ``world``, m.
+        fixtures: Extra rigid boxes on the body (arm platforms), collision-checked.
+        arms: The two arm mounts.
+        ee_length_m: Harvesting end-effector (cylinder on ``tool0``) length along tool z, m.
+        ee_radius_m: End-effector cylinder radius, m.
+        cameras: Camera optical frames.
+    """
+
+    body_size_m: Vec3 = (0.8, 0.5, 1.1)
+    body_front_y_m: float = 0.2
+    fixtures: tuple[Fixture, ...] = field(default_factory=_default_fixtures)
+    arms: tuple[ArmMount, ...] = field(default_factory=_default_arms)
+    ee_length_m: float = 0.10
+    ee_radius_m: float = 0.06
+    cameras: tuple[CameraMount, ...] = field(default_factory=_default_cameras)
+
+
+def ur_urdf_path(model: str) -> Path:
+    """Path of example-robot-data's ``<model>_robot.urdf`` (``model`` in ``ur3``/``ur5``)."""
+    path = example_robot_data_share() / "example-robot-data/robots/ur_description/urdf"
+    path = path / f"{model}_robot.urdf"
+    if not path.is_file():
+        raise RobotModelError(f"no URDF for {model!r} at {path}; is example-robot-data installed?")
+    return path
+
+
+def _fmt(values: tuple[float, ...]) -> str:
+    return " ".join(f"{v:.12g}" for v in values)
+
+
+def _origin(parent: ET.Element, xyz: Vec3, rpy: Vec3) -> None:
+    ET.SubElement(parent, "origin", xyz=_fmt(xyz), rpy=_fmt(rpy))
+
+
+def _fixed_joint(
+    root: ET.Element, name: str, parent: str, child: str, xyz: Vec3, rpy: Vec3
+) -> None:
+    joint = ET.SubElement(root, "joint", name=name, type="fixed")
+    _origin(joint, xyz, rpy)
+    ET.SubElement(joint, "parent", link=parent)
+    ET.SubElement(joint, "child", link=child)
+
+
+def _shape_link(
+    root: ET.Element, name: str, shape: str, attrs: dict[str, str], xyz: Vec3, rgba: str
+) -> None:
+    link = ET.SubElement(root, "link", name=name)
+    for tag in ("visual", "collision"):
+        elem = ET.SubElement(link, tag)
+        _origin(elem, xyz, (0.0, 0.0, 0.0))
+        geom = ET.SubElement(elem, "geometry")
+        ET.SubElement(geom, shape, **attrs)
+        if tag == "visual":
+            mat = ET.SubElement(elem, "material", name=f"{name}_material")
+            ET.SubElement(mat, "color", rgba=rgba)
+
+
+def _arm_elements(mount: ArmMount) -> list[ET.Element]:
+    """The arm's links and joints from example-robot-data, prefixed, without ee_link/world."""
+    src = ET.parse(ur_urdf_path(mount.model)).getroot()
+    drop_links = {"world", "ee_link"}
+    drop_joints = {"world_joint", "ee_fixed_joint"}
+    out: list[ET.Element] = []
+    p = mount.prefix + "_"
+    for elem in src:
+        if elem.tag == "link" and elem.get("name") not in drop_links:
+            e = copy.deepcopy(elem)
+            e.set("name", p + e.get("name", ""))
+            for mat in e.iter("material"):
+                if mat.get("name"):
+                    mat.set("name", p + mat.get("name", ""))
+            out.append(e)
+        elif elem.tag == "joint" and elem.get("name") not in drop_joints:
+            e = copy.deepcopy(elem)
+            e.set("name", p + e.get("name", ""))
+            for tag in ("parent", "child"):
+                ref = e.find(tag)
+                if ref is None:
+                    raise RobotModelError(f"joint {elem.get('name')} has no <{tag}>")
+                ref.set("link", p + ref.get("link", ""))
+            out.append(e)
+    return out
+
+
+def build_dual_arm_urdf(layout: DualArmLayout | None = None) -> str:
+    """Compose the dual-arm URDF.
+
+    Args:
+        layout: Geometry parameters; the defaults when None.
+
+    Returns:
+        The URDF XML text. Meshes are referenced with ``package://example-robot-data/...``.
+    """
+    lay = layout or DualArmLayout()
+    root = ET.Element("robot", name="harvest_dual_arm")
+    ET.SubElement(root, "link", name="world")
+    sx, sy, sz = lay.body_size_m
+    _shape_link(
+        root, "body", "box", {"size": _fmt(lay.body_size_m)}, (0.0, 0.0, 0.0), "0.55 0.55 0.6 1"
+    )
+    _fixed_joint(
+        root,
+        "world_body_joint",
+        "world",
+        "body",
+        (0.0, lay.body_front_y_m - sy / 2, sz / 2),
+        (0.0, 0.0, 0.0),
+    )
+    for fix in lay.fixtures:
+        _shape_link(
+            root, fix.name, "box", {"size": _fmt(fix.size_m)}, (0.0, 0.0, 0.0), "0.45 0.45 0.5 1"
+        )
+        _fixed_joint(root, f"{fix.name}_joint", "world", fix.name, fix.xyz_m, (0.0, 0.0, 0.0))
+    for mount in lay.arms:
+        p = mount.prefix + "_"
+        root.extend(_arm_elements(mount))
+        _fixed_joint(root, f"{p}mount_joint", "world", f"{p}base_link", mount.xyz_m, mount.rpy_rad)
+        _shape_link(
+            root,
+            f"{p}ee",
+            "cylinder",
+            {"radius": f"{lay.ee_radius_m:.12g}", "length": f"{lay.ee_length_m:.12g}"},
+            (0.0, 0.0, lay.ee_length_m / 2),
+            "0.9 0.5 0.1 1",
+        )
+        _fixed_joint(
+            root, f"{p}tool0_ee_joint", f"{p}tool0", f"{p}ee", (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+        )
+        ET.SubElement(root, "link", name=f"{p}ee_tip")
+        _fixed_joint(
+            root,
+            f"{p}ee_tip_joint",
+            f"{p}ee",
+            f"{p}ee_tip",
+            (0.0, 0.0, lay.ee_length_m),
+            (0.0, 0.0, 0.0),
+        )
+    for cam in lay.cameras:
+        ET.SubElement(root, "link", name=cam.name)
+        _fixed_joint(root, f"{cam.name}_joint", "world", cam.name, cam.xyz_m, cam.rpy_rad)
+    ET.indent(root, space="  ")
+    header = (
+        '<?xml version="1.0"?>\n'
+        "<!-- Generated by urdf/generate_dual_arm.py from example-robot-data's UR3/UR5; "
+        "do not edit by hand. -->\n"
+    )
+    return header + ET.tostring(root, encoding="unicode") + "\n"

@@ -1,0 +1,72 @@
+"""The dual-arm robot of urdf/: layout, frames, IK consistency with the URDF, SRDF."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harvest_plan.collision_matrix import adjacent_link_pairs
+from harvest_plan.dual_arm import DualArmRobot
+from harvest_plan.ik import ur_fk, ur_ik
+from harvest_plan.paths import urdf_dir
+from harvest_plan.urdf_builder import build_dual_arm_urdf
+
+
+def test_committed_urdf_is_what_the_generator_writes() -> None:
+    assert (urdf_dir() / "dual_arm.urdf").read_text() == build_dual_arm_urdf()
+
+
+def test_groups_and_frames(dual_arm: DualArmRobot) -> None:
+    assert dual_arm.model.nq == 12
+    both = dual_arm.groups["both"]
+    assert sorted(both.q_indices.tolist()) == list(range(12))
+    for name in (
+        "cam_below_1_optical",
+        "cam_below_2_optical",
+        "cam_diagonal_optical",
+        "cam_side_optical",
+    ):
+        assert dual_arm.model.existFrame(name)
+    up, low = dual_arm.arm("upper"), dual_arm.arm("lower")
+    assert (up.ur_model, low.ur_model) == ("ur5", "ur3")
+    assert up.T_world_base[2, 3] > low.T_world_base[2, 3]  # UR5 above the UR3
+    # Both arms on the trellis (+y) side of the body's front face.
+    assert up.T_world_base[1, 3] > -0.2 and low.T_world_base[1, 3] > 0.2
+    assert up.ee_length_m == pytest.approx(0.10)
+
+
+def test_cameras_look_where_the_layout_says(dual_arm: DualArmRobot) -> None:
+    q = dual_arm.neutral()
+    for name in ("cam_below_1_optical", "cam_below_2_optical"):
+        np.testing.assert_allclose(dual_arm.frame_pose(name, q)[:3, 2], [0, 0, 1], atol=1e-9)
+    side = dual_arm.frame_pose("cam_side_optical", q)[:3, 2]
+    np.testing.assert_allclose(side, [0, 1, 0], atol=1e-9)
+    diag = dual_arm.frame_pose("cam_diagonal_optical", q)[:3, 2]
+    assert diag[1] > 0.5 and diag[2] > 0.5
+
+
+@pytest.mark.parametrize("arm", ["upper", "lower"])
+def test_ik_matches_the_urdf_arm(dual_arm: DualArmRobot, arm: str) -> None:
+    info = dual_arm.arm(arm)
+    rng = np.random.default_rng(7)
+    for q6 in rng.uniform(-np.pi, np.pi, (20, 6)):
+        q = dual_arm.full_configuration(info.group, q6)
+        T_base = dual_arm.frame_pose(info.base_frame, q)
+        T = np.linalg.inv(T_base) @ dual_arm.frame_pose(info.tool_frame, q)
+        np.testing.assert_allclose(ur_fk(info.ur_model, q6), T, atol=1e-9)
+        sols = ur_ik(info.ur_model, T)
+        d = np.abs(np.angle(np.exp(1j * (sols - q6)))).max(axis=1)
+        assert np.nanmin(d) < 1e-6
+
+
+def test_srdf_never_pairs_stay_free_in_fresh_samples(dual_arm: DualArmRobot) -> None:
+    # Re-check the sampled "Never" classification on configurations the generator did not see.
+    from harvest_plan.robot import Robot
+
+    unfiltered = Robot.from_urdf(urdf_dir() / "dual_arm.urdf")
+    never = dual_arm.disabled_link_pairs - adjacent_link_pairs(unfiltered)
+    rng = np.random.default_rng(12345)
+    lo, hi = unfiltered.model.lowerPositionLimit, unfiltered.model.upperPositionLimit
+    for _ in range(300):
+        for pair in unfiltered.colliding_link_pairs(rng.uniform(lo, hi)):
+            assert pair not in never, f"{pair} collides but the SRDF says Never"

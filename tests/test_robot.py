@@ -1,0 +1,75 @@
+"""Robot loading from URDF/SRDF, groups, collision pairs, clear errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harvest_plan.dual_arm import DualArmRobot
+from harvest_plan.exceptions import InvalidInputError, RobotModelError
+from harvest_plan.robot import Robot, read_srdf_disabled_pairs
+from harvest_plan.urdf_builder import ur_urdf_path
+
+
+def test_generic_urdf_loads_with_all_group() -> None:
+    robot = Robot.from_urdf(ur_urdf_path("ur5"))
+    g = robot.groups["all"]
+    assert g.dof == 6 and robot.model.nq == 6
+    assert np.all(g.upper > g.lower) and np.all(g.velocity > 0)
+    assert len(robot.collision_pairs()) > 0
+
+
+def test_srdf_disables_exactly_its_pairs(tmp_path: Path) -> None:
+    urdf = ur_urdf_path("ur5")
+    full = Robot.from_urdf(urdf)
+    pair = full.active_link_pairs()[0]
+    srdf = tmp_path / "r.srdf"
+    srdf.write_text(
+        f'<robot name="ur5"><disable_collisions link1="{pair[0]}" link2="{pair[1]}" '
+        'reason="Never"/></robot>'
+    )
+    reduced = Robot.from_urdf(urdf, srdf_path=srdf)
+    assert pair not in reduced.active_link_pairs()
+    assert set(reduced.active_link_pairs()) == set(full.active_link_pairs()) - {pair}
+
+
+def test_malformed_inputs_raise_robot_model_error(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    with pytest.raises(RobotModelError, match="not valid XML"):
+        Robot.from_urdf(bad)
+    with pytest.raises(RobotModelError, match="cannot read URDF"):
+        Robot.from_urdf(tmp_path / "missing.urdf")
+    bad_srdf = tmp_path / "bad.srdf"
+    bad_srdf.write_text("<robot><disable_collisions link1='a'/></robot>")
+    with pytest.raises(RobotModelError, match="link1 and link2"):
+        read_srdf_disabled_pairs(bad_srdf)
+    with pytest.raises(RobotModelError, match="no joint"):
+        Robot.from_urdf(ur_urdf_path("ur3"), groups={"arm": ["nope_joint"]})
+
+
+def test_group_check_names_the_problem(dual_arm: DualArmRobot) -> None:
+    g = dual_arm.groups["upper"]
+    with pytest.raises(InvalidInputError, match="6 values"):
+        g.check(np.zeros(5))
+    with pytest.raises(InvalidInputError, match="NaN"):
+        g.check([0, 0, np.nan, 0, 0, 0])
+    with pytest.raises(InvalidInputError, match="upper_elbow_joint"):
+        g.check([0, 0, 4.0, 0, 0, 0])
+    with pytest.raises(RobotModelError, match="groups are"):
+        dual_arm.group("middle")
+
+
+def test_collision_check_detects_arm_arm_contact(dual_arm: DualArmRobot) -> None:
+    # Upper arm folded straight down onto the lower arm's platform area.
+    q = dual_arm.neutral()
+    up = dual_arm.groups["upper"].q_indices
+    q[up] = [np.pi / 2, 1.2, 0.5, 0.0, 0.0, 0.0]
+    pairs = dual_arm.colliding_link_pairs(q)
+    assert dual_arm.in_collision(q) == bool(pairs)
+    assert any(
+        a.startswith("lower_") or b.startswith("lower_") or "platform" in a + b or "body" in a + b
+        for a, b in pairs
+    )
