@@ -263,15 +263,15 @@ def _solve(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) -> I
     th4 = np.arctan2(x4z, c1 * x4x + s1 * x4y) - th2 - th3
 
     shape = (n, 2, 2, 2)
-    q = np.empty((*shape, 6))
-    q[..., 0] = _wrap(th1)
-    q[..., 1] = _wrap(th2)
-    q[..., 2] = th3
-    q[..., 3] = _wrap(th4)
-    q[..., 4] = th5
-    q[..., 5] = th6
+    q_branches = np.empty((*shape, 6))
+    q_branches[..., 0] = _wrap(th1)
+    q_branches[..., 1] = _wrap(th2)
+    q_branches[..., 2] = th3
+    q_branches[..., 3] = _wrap(th4)
+    q_branches[..., 4] = th5
+    q_branches[..., 5] = th6
     valid = np.broadcast_to(ok1 & ok3, shape).reshape(n, 8)
-    q = q.reshape(n, 8, 6)
+    q = q_branches.reshape(n, 8, 6)
     q[~valid] = np.nan
     ok1n = ok1.reshape(n)
     reason = np.where(valid.any(axis=1), "ok", np.where(~ok1n, "shoulder", "elbow"))

@@ -160,7 +160,7 @@ def _shape_link(
         elem = ET.SubElement(link, tag)
         _origin(elem, xyz, (0.0, 0.0, 0.0))
         geom = ET.SubElement(elem, "geometry")
-        ET.SubElement(geom, shape, **attrs)
+        ET.SubElement(geom, shape, attrs)
         if tag == "visual":
             mat = ET.SubElement(elem, "material", name=f"{name}_material")
             ET.SubElement(mat, "color", rgba=rgba)
