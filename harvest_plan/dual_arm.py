@@ -17,7 +17,7 @@ from harvest_plan.exceptions import RobotModelError
 from harvest_plan.paths import urdf_dir
 from harvest_plan.robot import JointGroup, Robot
 
-__all__ = ["ARM_JOINTS", "ArmInfo", "DualArmRobot"]
+__all__ = ["ARM_JOINTS", "HOME_RAD", "ArmInfo", "DualArmRobot"]
 
 #: UR joint names, in configuration order, without the arm prefix.
 ARM_JOINTS = (
@@ -30,6 +30,14 @@ ARM_JOINTS = (
 )
 
 _ARMS = {"upper": "ur5", "lower": "ur3"}
+
+#: Home configuration of each arm of the default layout, rad: the end-effector points up
+#: under the canopy (upper tip ≈ (0, 0.50, 1.16) m, lower tip ≈ (0, 0.85, 0.81) m in
+#: ``world``), both arms collision-free together (checked by tests/test_dual_arm.py).
+HOME_RAD = {
+    "upper": (1.326, -0.433, 2.116, -3.254, 1.571, 0.245),
+    "lower": (1.105, -1.547, 2.449, -2.473, 1.571, -0.058),
+}
 
 
 @dataclass(frozen=True)
@@ -96,6 +104,13 @@ class DualArmRobot(Robot):
                 T_world_base=self.frame_pose(f"{arm}_base", q0),
                 group=self.groups[arm],
             )
+
+    def home(self) -> np.ndarray:
+        """Full (12,) home configuration: both arms at :data:`HOME_RAD`, rad."""
+        q = self.neutral()
+        for arm, q_arm in HOME_RAD.items():
+            q[self.groups[arm].q_indices] = q_arm
+        return q
 
     def arm(self, name: str) -> ArmInfo:
         """Metadata of one arm (``"upper"`` or ``"lower"``)."""

@@ -62,10 +62,10 @@ class CameraMount:
 
 def _default_arms() -> tuple[ArmMount, ...]:
     # Both arms upright on the trellis (+y) side: the UR5 on top of the body, the UR3 on a
-    # platform in front of it (defaults chosen by a reachability sweep of the canopy band).
+    # pedestal in front of it (defaults chosen by a reachability sweep of the canopy band).
     return (
         ArmMount("upper", "ur5", (0.0, 0.05, 1.1), (0.0, 0.0, 0.0)),
-        ArmMount("lower", "ur3", (0.0, 0.55, 0.5), (0.0, 0.0, 0.0)),
+        ArmMount("lower", "ur3", (0.0, 0.6, 0.45), (0.0, 0.0, 0.0)),
     )
 
 
@@ -73,8 +73,8 @@ def _default_cameras() -> tuple[CameraMount, ...]:
     pi = 3.141592653589793
     return (
         # Looking straight up (optical z = world +z) from below the canopy.
-        CameraMount("cam_below_1_optical", (0.35, 0.5, 0.4), (0.0, 0.0, 0.0)),
-        CameraMount("cam_below_2_optical", (-0.35, 0.5, 0.4), (0.0, 0.0, 0.0)),
+        CameraMount("cam_below_1_optical", (0.35, 0.5, 0.35), (0.0, 0.0, 0.0)),
+        CameraMount("cam_below_2_optical", (-0.35, 0.5, 0.35), (0.0, 0.0, 0.0)),
         # Diagonally up towards the trellis: optical z = (0, sin45, cos45).
         CameraMount("cam_diagonal_optical", (0.3, 0.25, 0.9), (-pi / 4, 0.0, 0.0)),
         # Sideways towards the trellis: optical z = world +y.
@@ -84,7 +84,7 @@ def _default_cameras() -> tuple[CameraMount, ...]:
 
 @dataclass(frozen=True)
 class Fixture:
-    """A rigid box attached to the body (e.g. an arm platform).
+    """A rigid box attached to the body (e.g. an arm pedestal).
 
     Attributes:
         name: Link name.
@@ -98,8 +98,9 @@ class Fixture:
 
 
 def _default_fixtures() -> tuple[Fixture, ...]:
-    # The lower arm's platform: from the body's front face (y = 0.2) to under the UR3 base.
-    return (Fixture("lower_platform", (0.3, 0.5, 0.06), (0.0, 0.45, 0.47)),)
+    # The lower arm's pedestal: a slim column from the chassis up to the UR3 base (a wide
+    # platform would sit right under the canopy fruit the UR3 reaches down to).
+    return (Fixture("lower_pedestal", (0.14, 0.14, 0.45), (0.0, 0.6, 0.225)),)
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,7 @@ class DualArmLayout:
         body_size_m: Body box size (x, y, z), m; the box stands on the ground with its
             +y face at ``y = body_front_y_m``.
         body_front_y_m: y of the body's front face in ``world``, m.
-        fixtures: Extra rigid boxes on the body (arm platforms), collision-checked.
+        fixtures: Extra rigid boxes on the body (the UR3 pedestal), collision-checked.
         arms: The two arm mounts.
         ee_length_m: Harvesting end-effector (cylinder on ``tool0``) length along tool z, m.
         ee_radius_m: End-effector cylinder radius, m.

@@ -70,3 +70,14 @@ def test_srdf_never_pairs_stay_free_in_fresh_samples(dual_arm: DualArmRobot) -> 
     for _ in range(300):
         for pair in unfiltered.colliding_link_pairs(rng.uniform(lo, hi)):
             assert pair not in never, f"{pair} collides but the SRDF says Never"
+
+
+def test_home_is_collision_free_with_tools_up(dual_arm: DualArmRobot) -> None:
+    q = dual_arm.home()
+    assert not dual_arm.in_collision(q), dual_arm.colliding_link_pairs(q)
+    for arm in ("upper", "lower"):
+        info = dual_arm.arm(arm)
+        info.group.check(q[info.group.q_indices])
+        np.testing.assert_allclose(
+            dual_arm.frame_pose(info.tip_frame, q)[:3, 2], [0, 0, 1], atol=1e-3
+        )

@@ -9,6 +9,7 @@ import pytest
 
 from harvest_plan.dual_arm import DualArmRobot
 from harvest_plan.exceptions import InvalidInputError, RobotModelError
+from harvest_plan.ik import ur_ik
 from harvest_plan.robot import Robot, read_srdf_disabled_pairs
 from harvest_plan.urdf_builder import ur_urdf_path
 
@@ -63,13 +64,20 @@ def test_group_check_names_the_problem(dual_arm: DualArmRobot) -> None:
 
 
 def test_collision_check_detects_arm_arm_contact(dual_arm: DualArmRobot) -> None:
-    # Upper arm folded straight down onto the lower arm's platform area.
-    q = dual_arm.neutral()
-    up = dual_arm.groups["upper"].q_indices
-    q[up] = [np.pi / 2, 1.2, 0.5, 0.0, 0.0, 0.0]
+    # Put the upper arm's flange exactly where the lower arm's wrist is (lower arm at home).
+    q = dual_arm.home()
+    assert not dual_arm.in_collision(q)
+    up = dual_arm.arm("upper")
+    flip = np.diag([1.0, -1.0, -1.0, 1.0])  # tool pointing down onto the target
+    sols = np.empty((0, 6))
+    for frame in ("lower_ee_tip", "lower_wrist_3_link", "lower_wrist_1_link", "lower_forearm_link"):
+        T_target = dual_arm.frame_pose(frame, q) @ flip
+        cand = ur_ik("ur5", np.linalg.inv(up.T_world_base) @ T_target)
+        sols = cand[~np.isnan(cand).any(axis=1)]
+        if len(sols):
+            break
+    assert len(sols) > 0
+    q[up.group.q_indices] = sols[0]
     pairs = dual_arm.colliding_link_pairs(q)
-    assert dual_arm.in_collision(q) == bool(pairs)
-    assert any(
-        a.startswith("lower_") or b.startswith("lower_") or "platform" in a + b or "body" in a + b
-        for a, b in pairs
-    )
+    assert dual_arm.in_collision(q)
+    assert any({a.split("_")[0], b.split("_")[0]} == {"upper", "lower"} for a, b in pairs), pairs

@@ -24,27 +24,27 @@
     <parent link="world" />
     <child link="body" />
   </joint>
-  <link name="lower_platform">
+  <link name="lower_pedestal">
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0" />
       <geometry>
-        <box size="0.3 0.5 0.06" />
+        <box size="0.14 0.14 0.45" />
       </geometry>
-      <material name="lower_platform_material">
+      <material name="lower_pedestal_material">
         <color rgba="0.45 0.45 0.5 1" />
       </material>
     </visual>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0" />
       <geometry>
-        <box size="0.3 0.5 0.06" />
+        <box size="0.14 0.14 0.45" />
       </geometry>
     </collision>
   </link>
-  <joint name="lower_platform_joint" type="fixed">
-    <origin xyz="0 0.45 0.47" rpy="0 0 0" />
+  <joint name="lower_pedestal_joint" type="fixed">
+    <origin xyz="0 0.6 0.225" rpy="0 0 0" />
     <parent link="world" />
-    <child link="lower_platform" />
+    <child link="lower_pedestal" />
   </joint>
   <link name="upper_base_link">
     <visual>
@@ -462,7 +462,7 @@
     <child link="lower_tool0" />
   </joint>
   <joint name="lower_mount_joint" type="fixed">
-    <origin xyz="0 0.55 0.5" rpy="0 0 0" />
+    <origin xyz="0 0.6 0.45" rpy="0 0 0" />
     <parent link="world" />
     <child link="lower_base_link" />
   </joint>
@@ -496,13 +496,13 @@
   </joint>
   <link name="cam_below_1_optical" />
   <joint name="cam_below_1_optical_joint" type="fixed">
-    <origin xyz="0.35 0.5 0.4" rpy="0 0 0" />
+    <origin xyz="0.35 0.5 0.35" rpy="0 0 0" />
     <parent link="world" />
     <child link="cam_below_1_optical" />
   </joint>
   <link name="cam_below_2_optical" />
   <joint name="cam_below_2_optical_joint" type="fixed">
-    <origin xyz="-0.35 0.5 0.4" rpy="0 0 0" />
+    <origin xyz="-0.35 0.5 0.35" rpy="0 0 0" />
     <parent link="world" />
     <child link="cam_below_2_optical" />
   </joint>

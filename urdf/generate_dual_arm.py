@@ -5,7 +5,7 @@ Usage::
     python urdf/generate_dual_arm.py [--samples 10000] [--seed 0]
 
 The URDF composes example-robot-data's ``ur5_robot.urdf`` (upper arm) and ``ur3_robot.urdf``
-(lower arm) with the body, platform, end-effectors and camera frames of
+(lower arm) with the body, pedestal, end-effectors and camera frames of
 :class:`harvest_plan.urdf_builder.DualArmLayout`; the SRDF lists link pairs that are adjacent,
 always or never in collision (see :mod:`harvest_plan.collision_matrix`).
 """

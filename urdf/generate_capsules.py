@@ -1,0 +1,35 @@
+"""Write the committed capsule-model caches of the shipped dual-arm robot to ``urdf/capsules/``.
+
+Run after every change of ``urdf/dual_arm.urdf``/``.srdf`` (the cache key hashes the URDF text,
+the mesh vertices and the active collision pairs, so stale files are simply ignored):
+``.venv/bin/python urdf/generate_capsules.py``.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from harvest_plan.capsules import fit_capsules
+from harvest_plan.dual_arm import DualArmRobot
+from harvest_plan.paths import urdf_dir
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    folder = urdf_dir() / "capsules"
+    folder.mkdir(exist_ok=True)
+    for old in folder.glob("capsules_*.json"):
+        old.unlink()
+    robot = DualArmRobot.default()
+    for per_link in (1, 3):
+        model = fit_capsules(robot, per_link=per_link, cache_dir=folder, use_cache=False)
+        logging.info(
+            "per_link=%d: %d capsules, mesh-confirmed pairs: %s",
+            per_link,
+            len(model.capsules),
+            ", ".join(f"{a}-{b}" for a, b in model.exact_link_pairs),
+        )
+
+
+if __name__ == "__main__":
+    main()
