@@ -19,48 +19,80 @@ __version__ = "0.1.0"
 #: Public name -> defining module.
 _EXPORTS: dict[str, str] = {
     "ArmInfo": "harvest_plan.dual_arm",
+    "Box": "harvest_plan.scene",
+    "Capsule": "harvest_plan.scene",
+    "CapsuleModel": "harvest_plan.capsules",
+    "CollisionChecker": "harvest_plan.collision_checker",
+    "Cylinder": "harvest_plan.scene",
     "DualArmRobot": "harvest_plan.dual_arm",
     "GraspPlan": "harvest_plan.grasp",
     "HarvestPlanError": "harvest_plan.exceptions",
+    "HarvestProblem": "harvest_plan.problems",
     "IKResult": "harvest_plan.ik",
     "InvalidGoalError": "harvest_plan.exceptions",
     "InvalidInputError": "harvest_plan.exceptions",
     "InvalidStartError": "harvest_plan.exceptions",
     "JointGroup": "harvest_plan.robot",
+    "Orchard": "harvest_plan.orchard",
+    "OrchardParams": "harvest_plan.orchard",
     "PerceptionInputError": "harvest_plan.exceptions",
     "PlannerError": "harvest_plan.exceptions",
     "Robot": "harvest_plan.robot",
     "RobotModelError": "harvest_plan.exceptions",
+    "Scene": "harvest_plan.scene",
     "SceneError": "harvest_plan.exceptions",
+    "Sphere": "harvest_plan.scene",
     "UnreachablePoseError": "harvest_plan.exceptions",
+    "fit_capsules": "harvest_plan.capsules",
+    "generate_orchard": "harvest_plan.orchard",
+    "load_problems": "harvest_plan.problems",
+    "save_problems": "harvest_plan.problems",
     "solve_grasp": "harvest_plan.grasp",
+    "standard_problems": "harvest_plan.problems",
     "ur_fk": "harvest_plan.ik",
     "ur_ik": "harvest_plan.ik",
 }
 
 __all__ = [
     "ArmInfo",
+    "Box",
+    "Capsule",
+    "CapsuleModel",
+    "CollisionChecker",
+    "Cylinder",
     "DualArmRobot",
     "GraspPlan",
     "HarvestPlanError",
+    "HarvestProblem",
     "IKResult",
     "InvalidGoalError",
     "InvalidInputError",
     "InvalidStartError",
     "JointGroup",
+    "Orchard",
+    "OrchardParams",
     "PerceptionInputError",
     "PlannerError",
     "Robot",
     "RobotModelError",
+    "Scene",
     "SceneError",
+    "Sphere",
     "UnreachablePoseError",
     "__version__",
+    "fit_capsules",
+    "generate_orchard",
+    "load_problems",
+    "save_problems",
     "solve_grasp",
+    "standard_problems",
     "ur_fk",
     "ur_ik",
 ]
 
 if TYPE_CHECKING:
+    from harvest_plan.capsules import CapsuleModel, fit_capsules
+    from harvest_plan.collision_checker import CollisionChecker
     from harvest_plan.dual_arm import ArmInfo, DualArmRobot
     from harvest_plan.exceptions import (
         HarvestPlanError,
@@ -75,7 +107,15 @@ if TYPE_CHECKING:
     )
     from harvest_plan.grasp import GraspPlan, solve_grasp
     from harvest_plan.ik import IKResult, ur_fk, ur_ik
+    from harvest_plan.orchard import Orchard, OrchardParams, generate_orchard
+    from harvest_plan.problems import (
+        HarvestProblem,
+        load_problems,
+        save_problems,
+        standard_problems,
+    )
     from harvest_plan.robot import JointGroup, Robot
+    from harvest_plan.scene import Box, Capsule, Cylinder, Scene, Sphere
 
 
 def __getattr__(name: str) -> Any:

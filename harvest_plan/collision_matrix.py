@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from harvest_plan.robot import Robot
+from harvest_plan.robot import Robot, disable_cached_gjk_guess
 
 __all__ = ["DisabledPair", "adjacent_link_pairs", "compute_disabled_pairs", "write_srdf"]
 
@@ -97,6 +97,7 @@ def compute_disabled_pairs(
             gm.addCollisionPair(pin.CollisionPair(i, j))
             pair_links.append(lp)
     data, gdata = model.createData(), pin.GeometryData(gm)
+    disable_cached_gjk_guess(gdata)
     rng = np.random.default_rng(seed)
     lo, hi = model.lowerPositionLimit, model.upperPositionLimit
     hits = np.zeros(len(pair_links), dtype=np.int64)

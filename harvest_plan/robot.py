@@ -10,11 +10,13 @@ Frames: configurations and poses are in the URDF root frame (``world`` for our r
 from __future__ import annotations
 
 import logging
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import coal
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
@@ -22,7 +24,7 @@ import pinocchio as pin
 from harvest_plan.exceptions import InvalidInputError, RobotModelError
 from harvest_plan.paths import default_package_dirs
 
-__all__ = ["JointGroup", "Robot", "read_srdf_disabled_pairs"]
+__all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "read_srdf_disabled_pairs"]
 
 log = logging.getLogger(__name__)
 
@@ -86,6 +88,21 @@ class JointGroup:
                 f"[{self.lower[i]:.4f}, {self.upper[i]:.4f}]"
             )
         return arr
+
+
+def disable_cached_gjk_guess(gdata: pin.GeometryData) -> None:
+    """Make every collision request of ``gdata`` start GJK from the default guess.
+
+    Coal 3.0.3 with its cached GJK guess (warm start from the previous query, on by default in
+    Pinocchio's requests) once reported a forearm capsule and the end-effector cylinder apart
+    although they overlapped by 9 mm (1 of 20,000 random states, depending on the previous
+    state checked); without the cache the verdict is repeatable.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for req in gdata.collisionRequests:
+            req.enable_cached_gjk_guess = False
+            req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
 
 
 def read_srdf_disabled_pairs(srdf_path: str | Path) -> frozenset[tuple[str, str]]:
@@ -167,6 +184,7 @@ class Robot:
         self._data = self.model.createData()
         self._set_collision_pairs()
         self._geom_data = pin.GeometryData(self.collision_model)
+        disable_cached_gjk_guess(self._geom_data)
         self.groups: dict[str, JointGroup] = {}
         all_joints = [self.model.names[j] for j in range(1, self.model.njoints)]
         self.groups["all"] = self._make_group("all", all_joints)

@@ -13,13 +13,18 @@ always or never in collision (see :mod:`harvest_plan.collision_matrix`).
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from collections import Counter
+from pathlib import Path
 
 from harvest_plan.collision_matrix import compute_disabled_pairs, write_srdf
 from harvest_plan.paths import urdf_dir
 from harvest_plan.robot import Robot
 from harvest_plan.urdf_builder import build_dual_arm_urdf
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import generate_capsules  # noqa: E402  (the sibling script in urdf/)
 
 
 def main() -> None:
@@ -44,8 +49,9 @@ def main() -> None:
     counts = Counter(p.reason for p in pairs)
     print(
         f"wrote {urdf_path} and dual_arm.srdf: {dict(counts)} disabled pairs "
-        f"({args.samples} samples, {elapsed:.1f} s)"
+        f"({args.samples} samples, {elapsed:.1f} s); refitting the capsule caches"
     )
+    generate_capsules.main()
 
 
 if __name__ == "__main__":
