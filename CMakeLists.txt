@@ -1,0 +1,80 @@
+# Compiled planning core of harvest_plan: harvest_plan._core._ext (nanobind).
+#
+# Two worlds meet here and must not share a translation unit:
+#  - Pinocchio + Coal from the pip wheels (cmeel prefix, Boost 1.90), used by src/cpp/world.cpp;
+#  - OMPL from Debian's libompl-dev (Boost 1.74 headers under /usr/include), src/cpp/planner.cpp.
+# They talk through plain C++ types (world.hpp, planner.hpp); bindings.cpp includes neither.
+cmake_minimum_required(VERSION 3.18)
+project(harvest_plan_core LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Module)
+
+# --- cmeel prefix (pip Pinocchio/Coal/Boost) ----------------------------------------------------
+execute_process(
+  COMMAND "${Python_EXECUTABLE}" -c
+          "import pathlib, sysconfig; print(pathlib.Path(sysconfig.get_paths()['purelib'], 'cmeel.prefix'))"
+  OUTPUT_VARIABLE HP_CMEEL_PREFIX OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
+if(NOT EXISTS "${HP_CMEEL_PREFIX}/lib/cmake/pinocchio")
+  message(FATAL_ERROR "pinocchio's CMake files not found under ${HP_CMEEL_PREFIX}: "
+                      "pip install pin==4.1.0 coal==3.0.3 cmeel-urdfdom-headers into this Python")
+endif()
+list(PREPEND CMAKE_PREFIX_PATH "${HP_CMEEL_PREFIX}")
+find_package(pinocchio REQUIRED)
+find_package(coal REQUIRED)
+
+# --- Debian OMPL + Eigen --------------------------------------------------------------------------
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HP_OMPL REQUIRED ompl)
+pkg_check_modules(HP_EIGEN REQUIRED eigen3)
+# Link libompl.so alone: its exported CMake/pkg-config Boost libraries are not all installed.
+find_library(HP_OMPL_LIBRARY NAMES ompl HINTS ${HP_OMPL_LIBRARY_DIRS} REQUIRED NO_CMAKE_PATH
+             NO_CMAKE_ENVIRONMENT_PATH)
+
+# --- nanobind -------------------------------------------------------------------------------------
+execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
+                OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE
+                COMMAND_ERROR_IS_FATAL ANY)
+find_package(nanobind CONFIG REQUIRED)
+
+# Collision world (Pinocchio + Coal only).
+add_library(hp_world OBJECT src/cpp/world.cpp)
+target_compile_features(hp_world PRIVATE cxx_std_17)
+target_link_libraries(hp_world PUBLIC pinocchio::pinocchio coal::coal)
+
+# OMPL planners (Debian headers only; no cmeel include directory may reach this target).
+add_library(hp_ompl OBJECT src/cpp/planner.cpp)
+target_compile_features(hp_ompl PRIVATE cxx_std_20)
+target_include_directories(hp_ompl SYSTEM PRIVATE ${HP_OMPL_INCLUDE_DIRS} ${HP_EIGEN_INCLUDE_DIRS})
+
+nanobind_add_module(_ext NB_STATIC src/cpp/bindings.cpp)
+target_compile_features(_ext PRIVATE cxx_std_17)
+target_link_libraries(_ext PRIVATE hp_world hp_ompl ${HP_OMPL_LIBRARY})
+
+# Find the pip shared libraries at run time both from this build and from an installed wheel
+# (site-packages/harvest_plan/_core/ -> site-packages/cmeel.prefix/lib).
+set_target_properties(_ext PROPERTIES
+  BUILD_RPATH "${HP_CMEEL_PREFIX}/lib"
+  INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib;${HP_CMEEL_PREFIX}/lib")
+
+# scikit-build-core's editable "inplace" mode configures with the source tree as build tree: put
+# the module next to harvest_plan/_core/__init__.py so `import harvest_plan._core` finds it.
+if(CMAKE_BINARY_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(HP_CORE_OUT "${CMAKE_SOURCE_DIR}/harvest_plan/_core")
+  set_target_properties(_ext PROPERTIES
+    LIBRARY_OUTPUT_DIRECTORY "${HP_CORE_OUT}"
+    BUILD_WITH_INSTALL_RPATH ON)
+else()
+  set(HP_CORE_OUT "${CMAKE_CURRENT_BINARY_DIR}")
+endif()
+
+# Type stubs generated from the built module (never hand-kept; git-ignored).
+nanobind_add_stub(_ext_stub MODULE _ext OUTPUT "${HP_CORE_OUT}/_ext.pyi"
+                  PYTHON_PATH "${HP_CORE_OUT}" DEPENDS _ext)
+
+install(TARGETS _ext LIBRARY DESTINATION harvest_plan/_core)
+install(FILES "${HP_CORE_OUT}/_ext.pyi" DESTINATION harvest_plan/_core)

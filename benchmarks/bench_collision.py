@@ -1,0 +1,133 @@
+"""Collision-check cost and fast-model conservativeness, measured inside the compiled core.
+
+For each arm of the dual-arm robot (the other arm at its home configuration) it draws ``--n``
+random arm configurations uniformly within the joint limits and checks every one, in one C++
+loop per method, with:
+
+* ``exact brute``: every active pair of the exact meshes (no culling);
+* ``exact broad``: the exact meshes with Coal dynamic AABB trees (robot vs robot, robot vs scene);
+* ``fast``: the conservative capsule model (plus exact primitives and mesh-checked loose pairs),
+  each pair behind an AABB test;
+* ``hybrid``: fast first, exact broad phase where fast reports a collision.
+
+Scene: one orchard stop (``--fruits`` fruit spheres; ``--trellis`` adds posts, wires, branches).
+Prints one JSON record per arm (seed, machine, µs per check, free rates, false-free count) and a
+table. Run::
+
+    .venv/bin/python -m benchmarks.bench_collision --n 20000 --seed 0
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import numpy as np
+
+from harvest_plan.capsules import fit_capsules
+from harvest_plan.dual_arm import DualArmRobot
+from harvest_plan.orchard import generate_orchard
+from harvest_plan.planning import Planner
+from harvest_plan.problems import arm_configuration_tool_up
+
+METHODS = (("exact", "brute"), ("exact", "broad"), ("fast", "culled"), ("hybrid", ""))
+
+
+def home_configuration(robot: DualArmRobot) -> np.ndarray:
+    """Both arms at their home configuration (tool up), as in the standard problems."""
+    from harvest_plan.problems import HOME_TIP_WORLD
+
+    q = robot.neutral()
+    for arm in ("upper", "lower"):
+        grp = robot.groups[arm]
+        q[grp.q_indices] = arm_configuration_tool_up(robot, arm, HOME_TIP_WORLD[arm])
+    return q
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=20000, help="random configurations per arm")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--fruits", type=int, default=30)
+    ap.add_argument("--trellis", action="store_true", help="add posts, wires and branches")
+    ap.add_argument("--per-link", type=int, default=3, help="capsules per mesh link")
+    ap.add_argument("--mesh-pair-excess", type=float, default=0.05)
+    ap.add_argument("--out", default="", help="append JSON lines here")
+    args = ap.parse_args(argv)
+
+    robot = DualArmRobot.default()
+    caps = fit_capsules(robot, per_link=args.per_link)
+    t0 = time.perf_counter()
+    planner = Planner(robot, capsules=caps, mesh_pair_excess=args.mesh_pair_excess)
+    build_s = time.perf_counter() - t0
+    include = ("posts", "wires", "branches", "fruits") if args.trellis else ("fruits",)
+    orchard = generate_orchard(n_fruits=args.fruits, seed=args.seed)
+    scene = orchard.to_scene(include=include)
+    handle = planner._make_handle(scene)
+    q_home = home_configuration(robot)
+    rng = np.random.default_rng(args.seed)
+    records = []
+    for arm in ("upper", "lower"):
+        grp = robot.groups[arm]
+        Q = np.tile(q_home, (args.n, 1))
+        Q[:, grp.q_indices] = rng.uniform(grp.lower, grp.upper, size=(args.n, grp.dof))
+        Q = np.ascontiguousarray(Q)
+        verdicts, us = {}, {}
+        for model, method in METHODS:
+            free, secs = planner.world.time_checks(Q, model, method, handle)
+            key = f"{model} {method}".strip()
+            verdicts[key] = np.asarray(free, dtype=bool)
+            us[key] = 1e6 * secs / args.n
+        exact = verdicts["exact broad"]
+        rec = {
+            "bench": "collision",
+            "arm": arm,
+            "seed": args.seed,
+            "n": args.n,
+            "fruits": args.fruits,
+            "trellis": args.trellis,
+            "scene_objects": len(scene.objects),
+            "per_link": args.per_link,
+            "fast_mesh_link_pairs": [list(p) for p in planner.fast_mesh_link_pairs],
+            "us_per_check": us,
+            "free_rate": {k: float(v.mean()) for k, v in verdicts.items()},
+            "fast_false_free": int(np.sum(verdicts["fast culled"] & ~exact)),
+            "hybrid_mismatch": int(np.sum(verdicts["hybrid"] != exact)),
+            "brute_vs_broad_mismatch": int(np.sum(verdicts["exact brute"] != exact)),
+            "speedup_fast_vs_brute": us["exact brute"] / us["fast culled"],
+            "speedup_fast_vs_broad": us["exact broad"] / us["fast culled"],
+            "free_rate_gap_points": 100 * float(exact.mean() - verdicts["fast culled"].mean()),
+            "world_build_s": build_s,
+            "machine": {
+                "node": platform.node(),
+                "cpu_count": os.cpu_count(),
+                "python": platform.python_version(),
+            },
+        }
+        records.append(rec)
+        print(json.dumps(rec))
+    print()
+    print(f"{'arm':6s} {'method':12s} {'us/check':>9s} {'free %':>7s}")
+    for rec in records:
+        for k in rec["us_per_check"]:
+            print(
+                f"{rec['arm']:6s} {k:12s} {rec['us_per_check'][k]:9.2f} "
+                f"{100 * rec['free_rate'][k]:7.2f}"
+            )
+        print(
+            f"{rec['arm']:6s} fast: {rec['speedup_fast_vs_brute']:.1f}x vs brute, "
+            f"{rec['speedup_fast_vs_broad']:.1f}x vs broad, false-free "
+            f"{rec['fast_false_free']}, gap {rec['free_rate_gap_points']:.2f} points"
+        )
+    if args.out:
+        with open(args.out, "a") as f:
+            for rec in records:
+                f.write(json.dumps(rec) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,23 @@
+"""Compiled planning core (private): Pinocchio/Coal collision world and OMPL planners.
+
+Built from ``src/cpp`` by ``pip install`` (scikit-build-core + nanobind). Use
+``harvest_plan.planning`` instead of this module directly.
+"""
+
+from harvest_plan._core._ext import (
+    SceneHandle,
+    World,
+    ompl_version,
+    planner_names,
+    planner_params,
+    set_ompl_log_level,
+)
+
+__all__ = [
+    "SceneHandle",
+    "World",
+    "ompl_version",
+    "planner_names",
+    "planner_params",
+    "set_ompl_log_level",
+]

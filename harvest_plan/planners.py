@@ -1,0 +1,173 @@
+"""Planner registry and planning options of the compiled core.
+
+The planners are OMPL's own (Debian ``libompl`` 1.5, C++), chosen by name. Their parameters
+are OMPL's ``ParamSet`` entries, set by name as strings (``range``, ``goal_bias``,
+``init_temperature``, …); :func:`planner_parameters` lists them with their defaults.
+
+:class:`PlanOptions` holds what is ours rather than OMPL's: the optimisation objective (the
+T-RRT clearance cost), motion-checking resolution, simplification and validation settings.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+from harvest_plan._core import planner_names as _planner_names
+from harvest_plan._core import planner_params as _planner_params
+from harvest_plan.exceptions import InvalidInputError, PlannerError
+
+__all__ = [
+    "OBJECTIVES",
+    "REQUIRED_PLANNERS",
+    "PlanOptions",
+    "PlannerParameter",
+    "available_planners",
+    "check_planner",
+    "planner_parameters",
+]
+
+#: The planners every release must provide (the issue's list); more are available.
+REQUIRED_PLANNERS = (
+    "TRRT",
+    "BiTRRT",
+    "RRT",
+    "RRTConnect",
+    "RRTstar",
+    "PRM",
+    "PRMstar",
+    "LazyPRM",
+    "BITstar",
+    "KPIECE1",
+)
+
+#: Optimisation objectives (see :class:`PlanOptions`).
+OBJECTIVES = ("default", "path_length", "clearance", "max_min_clearance")
+
+
+@dataclass(frozen=True)
+class PlannerParameter:
+    """One OMPL planner parameter.
+
+    Attributes:
+        name: ParamSet name.
+        default: Default value as OMPL prints it; ``"0"`` for values derived in ``setup()``
+            (e.g. ``range`` becomes a fraction of the space extent).
+        range: OMPL's range suggestion ``"low:step:high"`` (may be empty).
+    """
+
+    name: str
+    default: str
+    range: str
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Settings of one planning query that are not OMPL planner parameters.
+
+    Attributes:
+        objective: ``"default"`` (``"clearance"`` for TRRT/BiTRRT, ``"path_length"`` for the
+            rest), ``"path_length"`` (joint-space length, rad), ``"clearance"`` (T-RRT's
+            mechanical work over the clearance cost below) or ``"max_min_clearance"`` (OMPL's
+            objective maximising the smallest clearance along the path).
+        clearance_safe_m: Clearance cost ``c(q) = clearance_weight * max(0, 1 - d(q) /
+            clearance_safe_m)``, d = distance (m) from the robot to the nearest scene object that
+            it may not touch. Zero beyond this distance, rising linearly to ``clearance_weight``
+            at contact. T-RRT's transition test rejects uphill motions in c with a probability
+            that adapts through its temperature, so paths keep away from fruit and wires.
+        clearance_weight: Cost at contact (dimensionless).
+        path_length_weight: Weight of joint-space length (per rad) in the mechanical-work
+            motion cost ``max(0, c(q2) - c(q1)) + w * |q2 - q1|`` (OMPL's default 1e-5).
+        motion_step_rad: Largest change of any joint between two states checked along a motion
+            during planning, rad (infinity norm). OMPL's default (1 % of the space extent,
+            0.3 rad for a 6-joint arm with ±2π limits) moves a UR5 wrist by ~0.25 m between
+            checks, enough to skip a 4 mm wire or a fruit. 0.02 rad moves any point of our arms
+            by at most ~2 cm, less than the radius of the smallest fruit (3.5 cm) and of the
+            arm links, so nothing thinner than a link can pass between two checks unseen; the
+            final word is the exact re-validation at ``validation_step_rad``.
+        validation_step_rad: Joint step of the dense exact-mesh re-validation of the returned
+            path, rad (≤ 0.01 as required).
+        simplify_time_limit_s: Safety budget of path simplification, s. The simplifier runs a
+            fixed sequence of OMPL PathSimplifier steps (reduce vertices, collapse close
+            vertices, shortcut, reduce vertices, B-spline smoothing; every change is
+            motion-checked) so that a seed gives one path; the budget is checked between steps,
+            and a query that hits it is no longer repeatable.
+        repair: When a path planned with ``fast`` fails the exact validation, replan once with
+            the exact model (at ``validation_step_rad``) instead of giving up.
+        joint_window_rad: None plans within the joint limits. A value w bounds each joint to
+            ``[min(start, goal) - w, max(start, goal) + w]`` (within its limits), rad: a
+            smaller space for the samplers (UR joints span ±2π, 4 turns), at the price of
+            completeness for motions that need a joint to swing further.
+    """
+
+    objective: str = "default"
+    clearance_safe_m: float = 0.05
+    clearance_weight: float = 1.0
+    path_length_weight: float = 1e-5
+    motion_step_rad: float = 0.02
+    validation_step_rad: float = 0.01
+    simplify_time_limit_s: float = 1.0
+    repair: bool = True
+    joint_window_rad: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise InvalidInputError(
+                f"unknown objective {self.objective!r}; valid: {', '.join(OBJECTIVES)}"
+            )
+        positive = {
+            "clearance_safe_m": self.clearance_safe_m,
+            "motion_step_rad": self.motion_step_rad,
+            "validation_step_rad": self.validation_step_rad,
+        }
+        non_negative = {
+            "clearance_weight": self.clearance_weight,
+            "path_length_weight": self.path_length_weight,
+            "simplify_time_limit_s": self.simplify_time_limit_s,
+        }
+        for name, v in positive.items():
+            if not (v > 0 and v < float("inf")):
+                raise InvalidInputError(f"{name} must be a positive finite number, got {v}")
+        for name, v in non_negative.items():
+            if not (v >= 0 and v < float("inf")):
+                raise InvalidInputError(f"{name} must be a finite number >= 0, got {v}")
+        if self.joint_window_rad is not None and not self.joint_window_rad > 0:
+            raise InvalidInputError(f"joint_window_rad must be > 0, got {self.joint_window_rad}")
+        if self.validation_step_rad > 0.01:
+            raise InvalidInputError(
+                f"validation_step_rad must be <= 0.01 rad, got {self.validation_step_rad}"
+            )
+
+
+@cache
+def available_planners() -> tuple[str, ...]:
+    """Names of every OMPL planner the core exposes, sorted."""
+    return tuple(sorted(_planner_names()))
+
+
+def check_planner(name: str) -> str:
+    """Return ``name`` if it is an available planner.
+
+    Raises:
+        PlannerError: unknown planner; the message lists the valid names.
+    """
+    if name not in available_planners():
+        raise PlannerError(
+            f"unknown planner {name!r}; valid planners: {', '.join(available_planners())}"
+        )
+    return name
+
+
+@cache
+def planner_parameters(name: str, dof: int = 6) -> tuple[PlannerParameter, ...]:
+    """The OMPL parameters of a planner with their defaults.
+
+    Args:
+        name: Planner name (see :func:`available_planners`).
+        dof: Joint count of the space the defaults are printed for.
+
+    Raises:
+        PlannerError: unknown planner.
+    """
+    check_planner(name)
+    return tuple(PlannerParameter(n, v, r) for n, v, r in _planner_params(name, dof))

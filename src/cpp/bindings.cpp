@@ -1,0 +1,402 @@
+// nanobind module harvest_plan._core._ext: plain-data boundary over the collision world (world.cpp,
+// Pinocchio + Coal) and the OMPL planners (planner.cpp). This file includes neither library.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/map.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "planner.hpp"
+#include "world.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace {
+
+using Vec = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Mat = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Mat3 = nb::ndarray<const double, nb::ndim<3>, nb::c_contig, nb::device::cpu>;
+using IdxVec = nb::ndarray<const std::int64_t, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+hp::GeomModel parse_model(const std::string& m) {
+  if (m == "exact") return hp::GeomModel::Exact;
+  if (m == "fast") return hp::GeomModel::Fast;
+  if (m == "hybrid") return hp::GeomModel::Hybrid;
+  throw std::invalid_argument("collision model must be 'exact', 'fast' or 'hybrid', got '" + m + "'");
+}
+
+hp::PairMethod parse_method(const std::string& m) {
+  if (m == "brute") return hp::PairMethod::Brute;
+  if (m == "broad") return hp::PairMethod::Broad;
+  if (m == "culled") return hp::PairMethod::Culled;
+  throw std::invalid_argument("pair method must be 'brute', 'broad' or 'culled', got '" + m + "'");
+}
+
+hp::PairMethod default_method(hp::GeomModel m) {
+  return m == hp::GeomModel::Exact ? hp::PairMethod::Broad : hp::PairMethod::Culled;
+}
+
+hp::PairMethod method_or_default(const std::string& method, hp::GeomModel m) {
+  return method.empty() ? default_method(m) : parse_method(method);
+}
+
+void need_cols(const Mat& a, size_t n, const char* what) {
+  if (a.shape(1) != n)
+    throw std::invalid_argument(std::string(what) + " must have " + std::to_string(n) +
+                                " columns, got " + std::to_string(a.shape(1)));
+}
+
+hp::Mat4 mat4(const double* p) {
+  hp::Mat4 m;
+  std::copy(p, p + 16, m.begin());
+  return m;
+}
+
+/// Joint-group view of a full-configuration checker.
+struct GroupAdapter : hp::GroupChecker {
+  hp::Checker& c;
+  hp::Checker& cl;  // clearance (the fast model when there is one: cheap and a lower bound)
+  std::vector<double> q;
+  std::vector<std::int64_t> idx;
+  double cap;
+  GroupAdapter(hp::Checker& ch, hp::Checker& clr, std::vector<double> q_full,
+               std::vector<std::int64_t> ix, double cap_m)
+      : c(ch), cl(clr), q(std::move(q_full)), idx(std::move(ix)), cap(cap_m) {}
+  void load(const double* g) {
+    for (size_t i = 0; i < idx.size(); ++i) q[idx[i]] = g[i];
+  }
+  bool valid(const double* g) override {
+    load(g);
+    return c.valid(q.data());
+  }
+  double clearance(const double* g) override {
+    load(g);
+    return cl.clearance(q.data(), cap);
+  }
+};
+
+struct Validation {
+  bool ok;
+  long first_bad_segment;   // -1 when ok
+  std::vector<double> bad_q;  // full configuration of the first colliding state
+  std::uint64_t n_checks;
+  std::string message;
+};
+
+Validation validate(const hp::World& w, const std::vector<double>& path, size_t n, size_t dof,
+                    const std::vector<std::int64_t>& idx, std::vector<double> q, double step,
+                    hp::GeomModel model, std::shared_ptr<const hp::SceneData> scene) {
+  hp::Checker c(w, model, default_method(model), std::move(scene));
+  std::vector<double> g(dof);
+  auto check = [&](const double* gq) {
+    for (size_t i = 0; i < dof; ++i) q[idx[i]] = gq[i];
+    return c.valid(q.data());
+  };
+  if (n == 0) return {false, -1, {}, 0, "empty path"};
+  if (!check(&path[0])) return {false, 0, q, c.n_checks(), "first state in collision: " + c.explain(q.data())};
+  for (size_t s = 0; s + 1 < n; ++s) {
+    const double* a = &path[s * dof];
+    const double* b = &path[(s + 1) * dof];
+    double m = 0;
+    for (size_t i = 0; i < dof; ++i) m = std::max(m, std::fabs(b[i] - a[i]));
+    const long k = std::max(1L, static_cast<long>(std::ceil(m / step)));
+    for (long j = 1; j <= k; ++j) {
+      const double t = static_cast<double>(j) / k;
+      for (size_t i = 0; i < dof; ++i) g[i] = a[i] + t * (b[i] - a[i]);
+      if (!check(g.data()))
+        return {false, static_cast<long>(s), q, c.n_checks(),
+                "segment " + std::to_string(s) + " in collision at t=" + std::to_string(t) + ": " +
+                    c.explain(q.data())};
+    }
+  }
+  return {true, -1, {}, c.n_checks(), ""};
+}
+
+/// An immutable scene snapshot built by World.make_scene (thread-safe to share).
+struct PyScene {
+  std::shared_ptr<const hp::SceneData> sd;
+  int size() const { return sd ? hp::World::scene_size(*sd) : 0; }
+};
+
+std::shared_ptr<const hp::SceneData> sd_of(const PyScene* s) { return s ? s->sd : nullptr; }
+
+class PyWorld {
+ public:
+  PyWorld(const std::string& urdf_xml, const std::vector<std::string>& package_dirs,
+          const std::vector<hp::NamePair>& exact_pairs, const std::vector<hp::NamePair>& fast_pairs,
+          const std::vector<std::string>& capsule_links, Mat3 capsule_T, Vec capsule_radius,
+          Vec capsule_length) {
+    hp::WorldSpec spec;
+    spec.urdf_xml = urdf_xml;
+    spec.package_dirs = package_dirs;
+    spec.exact_link_pairs = exact_pairs;
+    spec.fast_link_pairs = fast_pairs;
+    const size_t n = capsule_links.size();
+    if (capsule_T.shape(0) != n || capsule_T.shape(1) != 4 || capsule_T.shape(2) != 4 ||
+        capsule_radius.shape(0) != n || capsule_length.shape(0) != n)
+      throw std::invalid_argument("capsule arrays must be (n,4,4), (n,), (n,) for n capsule links");
+    for (size_t i = 0; i < n; ++i)
+      spec.capsules.push_back({capsule_links[i], mat4(capsule_T.data() + 16 * i), capsule_radius(i),
+                               capsule_length(i)});
+    w_ = std::make_unique<hp::World>(spec);
+  }
+
+  hp::World& w() { return *w_; }
+
+  PyScene make_scene(nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> kind,
+                     Mat size, Mat3 pose, const std::vector<std::string>& names,
+                     const std::vector<hp::NamePair>& allowed) {
+    const size_t n = kind.shape(0);
+    if (size.shape(0) != n || size.shape(1) != 3 || pose.shape(0) != n || pose.shape(1) != 4 ||
+        pose.shape(2) != 4 || names.size() != n)
+      throw std::invalid_argument("scene arrays must be kind (n,), size (n,3), pose (n,4,4), names n");
+    std::vector<hp::ScenePrim> prims;
+    for (size_t i = 0; i < n; ++i)
+      prims.push_back({static_cast<int>(kind(i)), {size(i, 0), size(i, 1), size(i, 2)},
+                       mat4(pose.data() + 16 * i), names[i]});
+    return PyScene{w_->make_scene(prims, allowed)};
+  }
+
+  void set_scene(const PyScene& sc) { w_->set_scene(sc.sd); }
+
+  void need_q(const Mat& q) { need_cols(q, static_cast<size_t>(w_->nq()), "q"); }
+
+  std::vector<bool> check(Mat q, const std::string& model, const std::string& method,
+                          const PyScene* scene) {
+    need_q(q);
+    const auto m = parse_model(model);
+    std::vector<bool> out(q.shape(0));
+    {
+      nb::gil_scoped_release rel;
+      hp::Checker c(*w_, m, method_or_default(method, m), sd_of(scene));
+      for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
+    }
+    return out;
+  }
+
+  std::pair<std::vector<bool>, double> time_checks(Mat q, const std::string& model,
+                                                   const std::string& method, const PyScene* scene) {
+    need_q(q);
+    const auto m = parse_model(model);
+    std::vector<bool> out(q.shape(0));
+    double secs;
+    {
+      nb::gil_scoped_release rel;
+      hp::Checker c(*w_, m, method_or_default(method, m), sd_of(scene));
+      const auto t0 = std::chrono::steady_clock::now();
+      for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
+      secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
+    return {out, secs};
+  }
+
+  std::vector<double> clearance(Mat q, const std::string& model, double cap_m,
+                                const PyScene* scene) {
+    need_q(q);
+    const auto m = parse_model(model);
+    std::vector<double> out(q.shape(0));
+    hp::Checker c(*w_, m, default_method(m), sd_of(scene));
+    for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.clearance(q.data() + i * q.shape(1), cap_m);
+    return out;
+  }
+
+  std::string explain(Vec q, const std::string& model, const PyScene* scene) {
+    if (q.shape(0) != static_cast<size_t>(w_->nq()))
+      throw std::invalid_argument("q must have nq = " + std::to_string(w_->nq()) + " values");
+    const auto m = parse_model(model);
+    hp::Checker c(*w_, m, default_method(m), sd_of(scene));
+    return c.explain(q.data());
+  }
+
+  std::map<hp::NamePair, int> pair_counts(Mat q, const std::string& model,
+                                          const std::vector<hp::NamePair>& only) {
+    need_q(q);
+    std::map<hp::NamePair, int> out;
+    nb::gil_scoped_release rel;
+    hp::Checker c(*w_, parse_model(model), hp::PairMethod::Brute);
+    for (size_t i = 0; i < q.shape(0); ++i)
+      for (const auto& p : c.colliding_link_pairs(q.data() + i * q.shape(1), only)) ++out[p];
+    return out;
+  }
+
+  nb::dict validate_path(Mat path, IdxVec q_indices, Vec q_fixed, double step_rad,
+                         const std::string& model, const PyScene* scene) {
+    const size_t dof = q_indices.shape(0);
+    need_cols(path, dof, "path");
+    if (q_fixed.shape(0) != static_cast<size_t>(w_->nq()))
+      throw std::invalid_argument("q_fixed must have nq values");
+    if (!(step_rad > 0)) throw std::invalid_argument("step_rad must be > 0");
+    std::vector<double> p(path.data(), path.data() + path.shape(0) * dof);
+    std::vector<std::int64_t> idx(q_indices.data(), q_indices.data() + dof);
+    std::vector<double> q(q_fixed.data(), q_fixed.data() + q_fixed.shape(0));
+    const auto m = parse_model(model);
+    Validation v;
+    {
+      nb::gil_scoped_release rel;
+      v = validate(*w_, p, path.shape(0), dof, idx, q, step_rad, m, sd_of(scene));
+    }
+    nb::dict d;
+    d["ok"] = v.ok;
+    d["first_bad_segment"] = v.first_bad_segment;
+    d["bad_q"] = v.bad_q;
+    d["n_checks"] = v.n_checks;
+    d["message"] = v.message;
+    return d;
+  }
+
+  nb::dict plan(IdxVec q_indices, Vec q_fixed, Vec lower, Vec upper, Vec start, Vec goal,
+                const std::string& planner, const std::map<std::string, std::string>& params,
+                double time_limit_s, std::optional<std::uint32_t> seed, bool simplify,
+                double simplify_time_limit_s, double motion_step_rad, const std::string& objective,
+                double clearance_safe_m, double clearance_weight, double path_length_weight,
+                const std::string& model, const std::string& method, const PyScene* scene) {
+    const size_t dof = q_indices.shape(0);
+    if (lower.shape(0) != dof || upper.shape(0) != dof || start.shape(0) != dof ||
+        goal.shape(0) != dof)
+      throw std::invalid_argument("lower, upper, start and goal must have one value per group joint");
+    if (q_fixed.shape(0) != static_cast<size_t>(w_->nq()))
+      throw std::invalid_argument("q_fixed must have nq values");
+    for (size_t i = 0; i < dof; ++i)
+      if (q_indices(i) < 0 || q_indices(i) >= w_->nq())
+        throw std::invalid_argument("q index out of range");
+    hp::PlanSpec spec;
+    spec.lower.assign(lower.data(), lower.data() + dof);
+    spec.upper.assign(upper.data(), upper.data() + dof);
+    spec.start.assign(start.data(), start.data() + dof);
+    spec.goal.assign(goal.data(), goal.data() + dof);
+    spec.planner = planner;
+    for (const auto& kv : params) spec.params.emplace_back(kv.first, kv.second);
+    spec.time_limit_s = time_limit_s;
+    spec.seeded = seed.has_value();
+    spec.seed = seed.value_or(0);
+    spec.simplify = simplify;
+    spec.simplify_time_limit_s = simplify_time_limit_s;
+    spec.motion_step_rad = motion_step_rad;
+    spec.objective = objective;
+    spec.clearance_safe_m = clearance_safe_m;
+    spec.clearance_weight = clearance_weight;
+    spec.path_length_weight = path_length_weight;
+    const auto m = parse_model(model);
+    const auto pm = method_or_default(method, m);
+    std::vector<std::int64_t> idx(q_indices.data(), q_indices.data() + dof);
+    std::vector<double> q(q_fixed.data(), q_fixed.data() + q_fixed.shape(0));
+    hp::PlanOutcome out;
+    std::uint64_t n_checks;
+    {
+      nb::gil_scoped_release rel;
+      hp::Checker c(*w_, m, pm, sd_of(scene));
+      const auto cm = w_->has_fast() ? hp::GeomModel::Fast : hp::GeomModel::Exact;
+      hp::Checker cl(*w_, cm, default_method(cm), sd_of(scene));
+      // The caller checked the start (hence the fixed joints) with the exact model.
+      std::vector<int> moved(idx.begin(), idx.end());
+      c.restrict_to_joints(moved);
+      cl.restrict_to_joints(moved);
+      GroupAdapter ga(c, cl, q, idx, clearance_safe_m);
+      out = hp::plan_group(spec, ga);
+      n_checks = c.n_checks();
+    }
+    nb::dict d;
+    d["status"] = out.status;
+    d["status_name"] = out.status_name;
+    d["path"] = out.path;
+    d["n_states"] = out.n_states;
+    d["dof"] = dof;
+    d["planning_time_s"] = out.planning_time_s;
+    d["simplify_time_s"] = out.simplify_time_s;
+    d["cost"] = out.cost;
+    d["objective"] = out.objective;
+    d["n_checks"] = n_checks;
+    d["message"] = out.message;
+    return d;
+  }
+
+ private:
+  std::unique_ptr<hp::World> w_;
+};
+
+}  // namespace
+
+NB_MODULE(_ext, m) {
+  m.doc() = "Compiled planning core: Pinocchio/Coal collision world and OMPL planners.";
+  hp::set_ompl_log_level(3);
+
+  nb::class_<PyScene>(m, "SceneHandle", "Immutable scene snapshot of one World.")
+      .def_prop_ro("n_objects", &PyScene::size);
+
+  nb::class_<PyWorld>(m, "World", "Robot collision geometry (exact meshes, fast capsules) + scene.")
+      .def(nb::init<const std::string&, const std::vector<std::string>&,
+                    const std::vector<hp::NamePair>&, const std::vector<hp::NamePair>&,
+                    const std::vector<std::string>&, Mat3, Vec, Vec>(),
+           "urdf_xml"_a, "package_dirs"_a, "exact_link_pairs"_a, "fast_link_pairs"_a,
+           "capsule_links"_a, "capsule_T"_a, "capsule_radius"_a, "capsule_length"_a)
+      .def_prop_ro("nq", [](PyWorld& s) { return s.w().nq(); })
+      .def_prop_ro("joints",
+                   [](PyWorld& s) {
+                     std::vector<std::tuple<std::string, int, double, double, double>> out;
+                     for (const auto& j : s.w().joints())
+                       out.emplace_back(j.name, j.idx_q, j.lower, j.upper, j.velocity);
+                     return out;
+                   },
+                   "(name, idx_q, lower rad, upper rad, velocity rad/s) of every 1-DoF joint")
+      .def_prop_ro("link_names", [](PyWorld& s) { return s.w().link_names(); })
+      .def_prop_ro("fast_link_names", [](PyWorld& s) { return s.w().fast_link_names(); })
+      .def_prop_ro("n_exact_objects", [](PyWorld& s) { return s.w().n_exact_objects(); })
+      .def_prop_ro("n_fast_objects", [](PyWorld& s) { return s.w().n_fast_objects(); })
+      .def_prop_ro("has_fast", [](PyWorld& s) { return s.w().has_fast(); })
+      .def_prop_ro("n_scene_objects", [](PyWorld& s) { return s.w().n_scene_objects(); })
+      .def("n_self_pairs",
+           [](PyWorld& s, const std::string& model) { return s.w().n_self_pairs(parse_model(model)); },
+           "model"_a)
+      .def("make_scene", &PyWorld::make_scene, "kind"_a, "size"_a, "pose"_a, "names"_a, "allowed"_a,
+           "Scene snapshot from Scene.to_arrays() data; allowed = (object, link) pairs.")
+      .def("set_scene", &PyWorld::set_scene, "scene"_a, "Default scene of checks without scene=.")
+      .def("set_link_pairs",
+           [](PyWorld& s, const std::string& model, const std::vector<hp::NamePair>& pairs,
+              const std::vector<hp::NamePair>& mesh_pairs) {
+             s.w().set_link_pairs(parse_model(model), pairs, mesh_pairs);
+           },
+           "model"_a, "link_pairs"_a, "mesh_pairs"_a = std::vector<hp::NamePair>{},
+           "Replace the active robot link pairs of one model; fast only: mesh_pairs are checked "
+           "with the exact geometry of both links instead of their capsules.")
+      .def("check", &PyWorld::check, "q"_a, "model"_a = "exact", "method"_a = "",
+           "scene"_a = nb::none(), "Collision-free verdict per row of q (m, nq).")
+      .def("time_checks", &PyWorld::time_checks, "q"_a, "model"_a, "method"_a,
+           "scene"_a = nb::none(),
+           "Verdicts and total wall time (s) of checking every row of q in one C++ loop.")
+      .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
+           "scene"_a = nb::none())
+      .def("explain", &PyWorld::explain, "q"_a, "model"_a = "exact", "scene"_a = nb::none())
+      .def("pair_counts", &PyWorld::pair_counts, "q"_a, "model"_a, "only"_a = std::vector<hp::NamePair>{},
+           "How often each active robot link pair (sorted names) collides over the rows of q.")
+      .def("validate_path", &PyWorld::validate_path, "path"_a, "q_indices"_a, "q_fixed"_a,
+           "step_rad"_a = 0.01, "model"_a = "exact", "scene"_a = nb::none())
+      .def("plan", &PyWorld::plan, "q_indices"_a, "q_fixed"_a, "lower"_a, "upper"_a, "start"_a,
+           "goal"_a, "planner"_a, "params"_a, "time_limit_s"_a, "seed"_a.none(), "simplify"_a,
+           "simplify_time_limit_s"_a, "motion_step_rad"_a, "objective"_a, "clearance_safe_m"_a,
+           "clearance_weight"_a, "path_length_weight"_a, "model"_a, "method"_a = "",
+           "scene"_a = nb::none());
+
+  m.def("planner_names", &hp::planner_names);
+  m.def("planner_params",
+        [](const std::string& name, int dof) {
+          std::vector<std::tuple<std::string, std::string, std::string>> out;
+          for (const auto& p : hp::planner_params(name, dof)) out.emplace_back(p.name, p.value, p.range);
+          return out;
+        },
+        "planner"_a, "dof"_a = 6);
+  m.def("set_ompl_log_level", &hp::set_ompl_log_level, "level"_a);
+  m.def("ompl_version", &hp::ompl_version);
+}

@@ -1,0 +1,458 @@
+// OMPL planning (Debian libompl 1.5, Boost 1.74 headers). Never include Pinocchio or Coal here.
+#include "planner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <map>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <unordered_map>
+
+#include <ompl/base/MotionValidator.h>
+#include <ompl/base/OptimizationObjective.h>
+#include <ompl/base/PlannerTerminationCondition.h>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/SpaceInformation.h>
+#include <ompl/base/StateValidityChecker.h>
+#include <ompl/base/objectives/MaximizeMinClearanceObjective.h>
+#include <ompl/base/objectives/MechanicalWorkOptimizationObjective.h>
+#include <ompl/base/objectives/PathLengthOptimizationObjective.h>
+#include <ompl/base/spaces/RealVectorStateProjections.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/config.h>
+#include <ompl/geometric/PathGeometric.h>
+#include <ompl/geometric/PathSimplifier.h>
+#include <ompl/geometric/planners/est/BiEST.h>
+#include <ompl/geometric/planners/est/EST.h>
+#include <ompl/geometric/planners/fmt/BFMT.h>
+#include <ompl/geometric/planners/fmt/FMT.h>
+#include <ompl/geometric/planners/informedtrees/ABITstar.h>
+#include <ompl/geometric/planners/informedtrees/AITstar.h>
+#include <ompl/geometric/planners/informedtrees/BITstar.h>
+#include <ompl/geometric/planners/kpiece/BKPIECE1.h>
+#include <ompl/geometric/planners/kpiece/KPIECE1.h>
+#include <ompl/geometric/planners/kpiece/LBKPIECE1.h>
+#include <ompl/geometric/planners/prm/LazyPRM.h>
+#include <ompl/geometric/planners/prm/LazyPRMstar.h>
+#include <ompl/geometric/planners/prm/PRM.h>
+#include <ompl/geometric/planners/prm/PRMstar.h>
+#include <ompl/geometric/planners/rrt/BiTRRT.h>
+#include <ompl/geometric/planners/rrt/InformedRRTstar.h>
+#include <ompl/geometric/planners/rrt/LBTRRT.h>
+#include <ompl/geometric/planners/rrt/LazyRRT.h>
+#include <ompl/geometric/planners/rrt/RRT.h>
+#include <ompl/geometric/planners/rrt/RRTConnect.h>
+#include <ompl/geometric/planners/rrt/RRTstar.h>
+#include <ompl/geometric/planners/rrt/TRRT.h>
+#include <ompl/geometric/planners/sbl/SBL.h>
+#include <ompl/geometric/planners/stride/STRIDE.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+namespace ob = ompl::base;
+namespace og = ompl::geometric;
+
+namespace hp {
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Seeding. ompl::RNG::setSeed() is process-global and only effective before the first RNG is
+// created (later calls just log an error), so it cannot give one repeatable run per seed, nor
+// independent seeds in two planning threads. Instead every RNG that decides the outcome of a
+// query gets a local seed derived from the query's seed: the state samplers (through the space's
+// sampler allocator), the planner's own `rng_` (goal bias, T-RRT transition test; reached by
+// deriving from the planner class) and the path simplifier's `rng_`.
+
+std::uint32_t mix(std::uint32_t seed, std::uint32_t k) {
+  // splitmix32-style mixing; never returns 0 (OMPL treats seed 0 as "unset" in places).
+  std::uint64_t z = (static_cast<std::uint64_t>(seed) << 32) + k + 0x9E3779B97F4A7C15ULL;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  z ^= z >> 31;
+  const auto r = static_cast<std::uint32_t>(z);
+  return r == 0 ? 1u : r;
+}
+
+struct SeedSource {
+  bool seeded = false;
+  std::uint32_t seed = 0;
+  std::uint32_t counter = 0;
+  std::uint32_t next() { return mix(seed, ++counter); }
+};
+
+class SeededSampler : public ob::RealVectorStateSampler {
+ public:
+  SeededSampler(const ob::StateSpace* space, std::uint32_t s) : ob::RealVectorStateSampler(space) {
+    rng_.setLocalSeed(s);
+  }
+};
+
+template <class P>
+class Seeded : public P {
+ public:
+  using P::P;
+  void seed_rng(std::uint32_t s) {
+    if constexpr (requires(Seeded& x) { x.rng_.setLocalSeed(1u); }) this->rng_.setLocalSeed(s);
+  }
+};
+
+class SeededSimplifier : public og::PathSimplifier {
+ public:
+  using og::PathSimplifier::PathSimplifier;
+  void seed_rng(std::uint32_t s) { rng_.setLocalSeed(s); }
+};
+
+// ---------------------------------------------------------------------------------------------
+// Validity and motion checking.
+
+class ValidityChecker : public ob::StateValidityChecker {
+ public:
+  ValidityChecker(const ob::SpaceInformationPtr& si, GroupChecker& c, unsigned dof)
+      : ob::StateValidityChecker(si), c_(c), dof_(dof) {
+    specs_.clearanceComputationType = ob::StateValidityCheckerSpecs::APPROXIMATE;
+  }
+  bool isValid(const ob::State* s) const override {
+    const auto* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
+    if (!si_->satisfiesBounds(s)) return false;
+    return c_.valid(v);
+  }
+  double clearance(const ob::State* s) const override {
+    return c_.clearance(s->as<ob::RealVectorStateSpace::StateType>()->values);
+  }
+
+ private:
+  GroupChecker& c_;
+  unsigned dof_;
+};
+
+/// Checks a straight joint-space motion at states spaced at most `step` rad apart on every
+/// joint (infinity norm), in bisection order so that collisions are found early.
+class StepMotionValidator : public ob::MotionValidator {
+ public:
+  StepMotionValidator(const ob::SpaceInformationPtr& si, double step)
+      : ob::MotionValidator(si), step_(step), dof_(si->getStateDimension()) {}
+
+  unsigned segments(const ob::State* a, const ob::State* b) const {
+    const auto* va = a->as<ob::RealVectorStateSpace::StateType>()->values;
+    const auto* vb = b->as<ob::RealVectorStateSpace::StateType>()->values;
+    double m = 0;
+    for (unsigned i = 0; i < dof_; ++i) m = std::max(m, std::fabs(vb[i] - va[i]));
+    return std::max(1u, static_cast<unsigned>(std::ceil(m / step_)));
+  }
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2) const override {
+    if (!si_->isValid(s2)) {
+      ++invalid_;
+      return false;
+    }
+    const unsigned n = segments(s1, s2);
+    if (n > 1) {
+      ob::State* t = si_->allocState();
+      // Bisection order over the interior points 1..n-1.
+      std::vector<std::pair<unsigned, unsigned>> q{{1, n - 1}};
+      bool ok = true;
+      for (size_t h = 0; h < q.size() && ok; ++h) {
+        const auto [lo, hi] = q[h];
+        if (lo > hi) continue;
+        const unsigned mid = (lo + hi) / 2;
+        si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(mid) / n, t);
+        if (!si_->isValid(t)) ok = false;
+        if (mid > lo) q.emplace_back(lo, mid - 1);
+        if (mid < hi) q.emplace_back(mid + 1, hi);
+      }
+      si_->freeState(t);
+      if (!ok) {
+        ++invalid_;
+        return false;
+      }
+    }
+    ++valid_;
+    return true;
+  }
+
+  bool checkMotion(const ob::State* s1, const ob::State* s2,
+                   std::pair<ob::State*, double>& last_valid) const override {
+    const unsigned n = segments(s1, s2);
+    ob::State* t = si_->allocState();
+    for (unsigned j = 1; j <= n; ++j) {
+      si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(j) / n, t);
+      if (!si_->isValid(t)) {
+        const double f = static_cast<double>(j - 1) / n;
+        if (last_valid.first != nullptr) si_->getStateSpace()->interpolate(s1, s2, f, last_valid.first);
+        last_valid.second = f;
+        si_->freeState(t);
+        ++invalid_;
+        return false;
+      }
+    }
+    si_->freeState(t);
+    ++valid_;
+    return true;
+  }
+
+ private:
+  double step_;
+  unsigned dof_;
+};
+
+/// T-RRT style objective: mechanical work over a state cost that rises as clearance falls.
+/// c(q) = weight * max(0, 1 - d(q) / d_safe), d = distance to the nearest scene obstacle (m).
+/// Motion cost = max(0, c(q2) - c(q1)) + path_length_weight * |q2 - q1|.
+class ClearanceWorkObjective : public ob::MechanicalWorkOptimizationObjective {
+ public:
+  ClearanceWorkObjective(const ob::SpaceInformationPtr& si, double d_safe, double weight, double lw)
+      : ob::MechanicalWorkOptimizationObjective(si, lw), d_safe_(d_safe), weight_(weight) {
+    description_ = "clearance mechanical work";
+  }
+  ob::Cost stateCost(const ob::State* s) const override {
+    // T-RRT asks for the cost of the same states several times (child cost, then the motion
+    // cost from its parent); clearance queries dominate its run time, so memoise by value.
+    const auto* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
+    std::string key(reinterpret_cast<const char*>(v), sizeof(double) * dof_);
+    auto it = cache_.find(key);
+    if (it != cache_.end()) return ob::Cost(it->second);
+    const double d = si_->getStateValidityChecker()->clearance(s);
+    const double c = weight_ * std::max(0.0, 1.0 - d / d_safe_);
+    if (cache_.size() > 200000) cache_.clear();
+    cache_.emplace(std::move(key), c);
+    return ob::Cost(c);
+  }
+
+ private:
+  double d_safe_, weight_;
+  unsigned dof_ = si_->getStateDimension();
+  mutable std::unordered_map<std::string, double> cache_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Planner registry.
+
+using Factory = std::function<ob::PlannerPtr(const ob::SpaceInformationPtr&, SeedSource&)>;
+
+template <class P>
+Factory make() {
+  return [](const ob::SpaceInformationPtr& si, SeedSource& seeds) -> ob::PlannerPtr {
+    auto p = std::make_shared<Seeded<P>>(si);
+    if (seeds.seeded) p->seed_rng(seeds.next());
+    return p;
+  };
+}
+
+const std::map<std::string, Factory>& registry() {
+  static const std::map<std::string, Factory> r = {
+      {"ABITstar", make<og::ABITstar>()},   {"AITstar", make<og::AITstar>()},
+      {"BFMT", make<og::BFMT>()},           {"BiEST", make<og::BiEST>()},
+      {"BiTRRT", make<og::BiTRRT>()},       {"BITstar", make<og::BITstar>()},
+      {"BKPIECE1", make<og::BKPIECE1>()},   {"EST", make<og::EST>()},
+      {"FMT", make<og::FMT>()},             {"InformedRRTstar", make<og::InformedRRTstar>()},
+      {"KPIECE1", make<og::KPIECE1>()},     {"LazyPRM", make<og::LazyPRM>()},
+      {"LazyPRMstar", make<og::LazyPRMstar>()}, {"LazyRRT", make<og::LazyRRT>()},
+      {"LBKPIECE1", make<og::LBKPIECE1>()}, {"LBTRRT", make<og::LBTRRT>()},
+      {"PRM", make<og::PRM>()},             {"PRMstar", make<og::PRMstar>()},
+      {"RRT", make<og::RRT>()},             {"RRTConnect", make<og::RRTConnect>()},
+      {"RRTstar", make<og::RRTstar>()},     {"SBL", make<og::SBL>()},
+      {"STRIDE", make<og::STRIDE>()},       {"TRRT", make<og::TRRT>()},
+  };
+  return r;
+}
+
+const Factory& factory(const std::string& name) {
+  const auto& r = registry();
+  auto it = r.find(name);
+  if (it == r.end()) {
+    std::string valid;
+    for (const auto& kv : r) valid += (valid.empty() ? "" : ", ") + kv.first;
+    throw std::invalid_argument("unknown planner '" + name + "'; valid planners: " + valid);
+  }
+  return it->second;
+}
+
+struct Setup {
+  std::shared_ptr<ob::RealVectorStateSpace> space;
+  ob::SpaceInformationPtr si;
+};
+
+Setup make_space(const std::vector<double>& lo, const std::vector<double>& hi, SeedSource* seeds) {
+  const unsigned dof = static_cast<unsigned>(lo.size());
+  Setup s;
+  s.space = std::make_shared<ob::RealVectorStateSpace>(dof);
+  ob::RealVectorBounds b(dof);
+  for (unsigned i = 0; i < dof; ++i) {
+    b.setLow(i, lo[i]);
+    b.setHigh(i, hi[i]);
+  }
+  s.space->setBounds(b);
+  // Deterministic projection for KPIECE/SBL/STRIDE-type planners: the first (up to) 3 joints.
+  std::vector<unsigned> comps;
+  for (unsigned i = 0; i < std::min(3u, dof); ++i) comps.push_back(i);
+  s.space->registerDefaultProjection(
+      std::make_shared<ob::RealVectorOrthogonalProjectionEvaluator>(s.space.get(), comps));
+  if (seeds != nullptr && seeds->seeded)
+    s.space->setStateSamplerAllocator([seeds](const ob::StateSpace* sp) -> ob::StateSamplerPtr {
+      return std::make_shared<SeededSampler>(sp, seeds->next());
+    });
+  s.si = std::make_shared<ob::SpaceInformation>(s.space);
+  return s;
+}
+
+const char* status_name(ob::PlannerStatus::StatusType t) {
+  switch (t) {
+    case ob::PlannerStatus::UNKNOWN: return "UNKNOWN";
+    case ob::PlannerStatus::INVALID_START: return "INVALID_START";
+    case ob::PlannerStatus::INVALID_GOAL: return "INVALID_GOAL";
+    case ob::PlannerStatus::UNRECOGNIZED_GOAL_TYPE: return "UNRECOGNIZED_GOAL_TYPE";
+    case ob::PlannerStatus::TIMEOUT: return "TIMEOUT";
+    case ob::PlannerStatus::APPROXIMATE_SOLUTION: return "APPROXIMATE_SOLUTION";
+    case ob::PlannerStatus::EXACT_SOLUTION: return "EXACT_SOLUTION";
+    case ob::PlannerStatus::CRASH: return "CRASH";
+    case ob::PlannerStatus::ABORT: return "ABORT";
+    default: return "UNKNOWN";
+  }
+}
+
+void set_params(ob::Planner& p, const std::vector<std::pair<std::string, std::string>>& params) {
+  for (const auto& kv : params) {
+    if (!p.params().hasParam(kv.first)) {
+      std::vector<std::string> names;
+      p.params().getParamNames(names);
+      std::string valid;
+      for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
+      throw std::invalid_argument("unknown parameter '" + kv.first + "' for planner " + p.getName() +
+                                  "; valid parameters: " + valid);
+    }
+    if (!p.params().setParam(kv.first, kv.second))
+      throw std::invalid_argument("planner " + p.getName() + " rejected value '" + kv.second +
+                                  "' for parameter '" + kv.first + "'");
+  }
+}
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
+  const unsigned dof = static_cast<unsigned>(spec.lower.size());
+  if (spec.upper.size() != dof || spec.start.size() != dof || spec.goal.size() != dof || dof == 0)
+    throw std::invalid_argument("bounds, start and goal must have the same (non-zero) length");
+  if (!(spec.motion_step_rad > 0)) throw std::invalid_argument("motion_step_rad must be > 0");
+  if (!(spec.time_limit_s > 0)) throw std::invalid_argument("time_limit_s must be > 0");
+  if (!(spec.clearance_safe_m > 0)) throw std::invalid_argument("clearance_safe_m must be > 0");
+  const Factory& fac = factory(spec.planner);
+
+  SeedSource seeds{spec.seeded, spec.seed, 0};
+  Setup s = make_space(spec.lower, spec.upper, &seeds);
+  s.si->setStateValidityChecker(std::make_shared<ValidityChecker>(s.si, checker, dof));
+  s.si->setMotionValidator(std::make_shared<StepMotionValidator>(s.si, spec.motion_step_rad));
+  s.si->setup();
+
+  auto pdef = std::make_shared<ob::ProblemDefinition>(s.si);
+  ob::ScopedState<> start(s.space), goal(s.space);
+  for (unsigned i = 0; i < dof; ++i) {
+    start[i] = spec.start[i];
+    goal[i] = spec.goal[i];
+  }
+  pdef->setStartAndGoalStates(start, goal);
+
+  std::string objective = spec.objective;
+  if (objective == "default")
+    objective = (spec.planner == "TRRT" || spec.planner == "BiTRRT") ? "clearance" : "path_length";
+  ob::OptimizationObjectivePtr obj;
+  if (objective == "clearance")
+    obj = std::make_shared<ClearanceWorkObjective>(s.si, spec.clearance_safe_m, spec.clearance_weight,
+                                                   spec.path_length_weight);
+  else if (objective == "path_length")
+    obj = std::make_shared<ob::PathLengthOptimizationObjective>(s.si);
+  else if (objective == "max_min_clearance")
+    obj = std::make_shared<ob::MaximizeMinClearanceObjective>(s.si);
+  else
+    throw std::invalid_argument("unknown objective '" + spec.objective +
+                                "'; valid: default, path_length, clearance, max_min_clearance");
+  pdef->setOptimizationObjective(obj);
+
+  ob::PlannerPtr planner = fac(s.si, seeds);
+  set_params(*planner, spec.params);
+  planner->setProblemDefinition(pdef);
+  planner->setup();
+
+  PlanOutcome out;
+  out.objective = objective;
+  const auto t0 = Clock::now();
+  ob::PlannerStatus st = planner->solve(ob::timedPlannerTerminationCondition(spec.time_limit_s));
+  out.planning_time_s = seconds_since(t0);
+  out.status = static_cast<int>(st.operator ob::PlannerStatus::StatusType());
+  out.status_name = status_name(st);
+
+  if (pdef->hasSolution()) {
+    auto path = std::static_pointer_cast<og::PathGeometric>(pdef->getSolutionPath());
+    og::PathGeometric p(*path);
+    if (spec.simplify && st == ob::PlannerStatus::EXACT_SOLUTION && p.getStateCount() > 2) {
+      const auto t1 = Clock::now();
+      SeededSimplifier simp(s.si, pdef->getGoal(), obj);
+      simp.seed_rng(seeds.seeded ? seeds.next() : mix(0x5eed, static_cast<std::uint32_t>(Clock::now().time_since_epoch().count())));
+      og::PathGeometric backup(p);
+      // A fixed sequence of OMPL's simplification steps (not simplify(ptc), whose result
+      // depends on the wall clock): repeatable for a seed. The budget is checked between steps.
+      const auto over = [&] { return seconds_since(t1) > spec.simplify_time_limit_s; };
+      simp.reduceVertices(p);
+      if (!over()) simp.collapseCloseVertices(p);
+      if (!over()) simp.shortcutPath(p);
+      if (!over()) simp.reduceVertices(p);
+      if (!over()) simp.smoothBSpline(p, 3);
+      // The simplifier only applies checked motions, but keep the planner's path if anything
+      // made the result invalid (or it stopped reaching the goal).
+      const bool at_goal = s.si->distance(p.getState(p.getStateCount() - 1), goal.get()) < 1e-9;
+      if (!p.check() || !at_goal) {
+        p = backup;
+        out.message += "simplification discarded (result failed its own check); ";
+      }
+      out.simplify_time_s = seconds_since(t1);
+    }
+    out.n_states = static_cast<int>(p.getStateCount());
+    out.path.resize(static_cast<size_t>(out.n_states) * dof);
+    for (int k = 0; k < out.n_states; ++k) {
+      const auto* v = p.getState(k)->as<ob::RealVectorStateSpace::StateType>()->values;
+      std::copy(v, v + dof, out.path.begin() + static_cast<std::ptrdiff_t>(k) * dof);
+    }
+    out.cost = p.cost(obj).value();
+  } else {
+    out.cost = std::numeric_limits<double>::infinity();
+  }
+  return out;
+}
+
+std::vector<std::string> planner_names() {
+  std::vector<std::string> out;
+  for (const auto& kv : registry()) out.push_back(kv.first);
+  return out;
+}
+
+std::vector<ParamInfo> planner_params(const std::string& name, int dof) {
+  if (dof <= 0) throw std::invalid_argument("dof must be > 0");
+  std::vector<double> lo(dof, -M_PI), hi(dof, M_PI);
+  Setup s = make_space(lo, hi, nullptr);
+  SeedSource none;
+  ob::PlannerPtr p = factory(name)(s.si, none);
+  std::vector<ParamInfo> out;
+  for (const auto& kv : p->params().getParams())
+    out.push_back({kv.first, kv.second->getValue(), kv.second->getRangeSuggestion()});
+  return out;
+}
+
+void set_ompl_log_level(int level) {
+  ompl::msg::setLogLevel(static_cast<ompl::msg::LogLevel>(std::clamp(level, 0, 4)));
+}
+
+std::string ompl_version() {
+  return std::to_string(OMPL_MAJOR_VERSION) + "." + std::to_string(OMPL_MINOR_VERSION) + "." +
+         std::to_string(OMPL_PATCH_VERSION);
+}
+
+}  // namespace hp

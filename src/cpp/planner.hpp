@@ -1,0 +1,59 @@
+// OMPL planning over a joint group, exposed through plain C++ types only (no OMPL, Boost or
+// Pinocchio headers), so that bindings and the collision world never see Debian's Boost.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace hp {
+
+/// Validity and clearance of a joint-group configuration (dof values, rad).
+struct GroupChecker {
+  virtual ~GroupChecker() = default;
+  virtual bool valid(const double* q_group) = 0;
+  /// Distance (m) to the nearest scene obstacle, capped at the objective's safety distance.
+  virtual double clearance(const double* q_group) = 0;
+};
+
+struct PlanSpec {
+  std::vector<double> lower, upper;  // joint bounds, rad
+  std::vector<double> start, goal;   // rad
+  std::string planner = "TRRT";
+  std::vector<std::pair<std::string, std::string>> params;  // OMPL ParamSet name -> value
+  double time_limit_s = 1.0;
+  bool seeded = false;
+  std::uint32_t seed = 0;
+  bool simplify = true;
+  double simplify_time_limit_s = 0.1;
+  double motion_step_rad = 0.02;     // max joint change between checked states of a motion
+  std::string objective = "default"; // default | path_length | clearance | max_min_clearance
+  double clearance_safe_m = 0.05;    // clearance objective: cost is 0 beyond this distance
+  double clearance_weight = 1.0;     // clearance objective: cost at contact
+  double path_length_weight = 1e-3;  // clearance objective: weight of joint-space length (per rad)
+};
+
+struct PlanOutcome {
+  int status = 0;                // ompl::base::PlannerStatus::StatusType value
+  std::string status_name;
+  std::vector<double> path;      // n * dof, row-major
+  int n_states = 0;
+  double planning_time_s = 0, simplify_time_s = 0, cost = 0;
+  std::string objective;
+  std::string message;
+};
+
+struct ParamInfo {
+  std::string name, value, range;
+};
+
+PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker);
+std::vector<std::string> planner_names();
+/// Parameters a planner declares through OMPL's ParamSet, with their default values for a
+/// space of `dof` joints bounded by [-pi, pi] (values that setup() derives read as 0).
+std::vector<ParamInfo> planner_params(const std::string& planner, int dof);
+void set_ompl_log_level(int level);  // 0 debug, 1 info, 2 warn, 3 error, 4 none
+std::string ompl_version();
+
+}  // namespace hp

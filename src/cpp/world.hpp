@@ -1,0 +1,143 @@
+// Collision world over Pinocchio + Coal, exposed through plain C++ types only.
+//
+// This header must stay free of Pinocchio, Coal, Eigen and Boost includes: it is included by the
+// OMPL translation unit, which is compiled against Debian's Boost 1.74, while world.cpp is compiled
+// against the cmeel Boost 1.90 that the pip Pinocchio/Coal wheels ship.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace hp {
+
+/// Which robot geometry a check uses.
+/// Hybrid: the fast model first; where it reports a collision the exact model decides, so the
+/// verdict is the exact one (the fast model is conservative) at the fast model's cost in free
+/// space.
+enum class GeomModel : int { Exact = 0, Fast = 1, Hybrid = 2 };
+/// How pairs are enumerated. Brute: every active pair, no culling. Broad: Coal dynamic AABB trees
+/// (robot tree against itself and against the scene tree). Culled: every active pair after an
+/// axis-aligned bounding-box overlap test (cheap for the few primitives of the fast model).
+enum class PairMethod : int { Brute = 0, Broad = 1, Culled = 2 };
+
+using Mat4 = std::array<double, 16>;  // row-major homogeneous transform
+using NamePair = std::pair<std::string, std::string>;
+
+/// One capsule of the fast model, in the frame of a link (axis = local z, centred).
+struct CapsuleSpec {
+  std::string link;   // link (Pinocchio BODY frame) name
+  Mat4 T_link_capsule;
+  double radius_m;
+  double length_m;    // length of the cylindrical part
+};
+
+/// One scene primitive in the world (URDF root) frame.
+struct ScenePrim {
+  int kind;            // 0 sphere, 1 box, 2 cylinder, 3 capsule
+  std::array<double, 3> size;  // sphere (r,0,0); box (x,y,z); cylinder/capsule (r,length,0)
+  Mat4 pose;           // T_world_object
+  std::string name;
+};
+
+struct WorldSpec {
+  std::string urdf_xml;
+  std::vector<std::string> package_dirs;
+  std::vector<NamePair> exact_link_pairs;  // active link pairs for the mesh model
+  std::vector<NamePair> fast_link_pairs;   // active link pairs for the capsule model
+  std::vector<CapsuleSpec> capsules;       // may be empty (then the fast model is unavailable)
+};
+
+struct JointInfo {
+  std::string name;
+  int idx_q;
+  double lower, upper, velocity;
+};
+
+struct WorldImpl;
+struct SceneData;
+
+/// Immutable robot geometry plus a replaceable scene. Thread-safe: checkers snapshot the scene.
+class World {
+ public:
+  explicit World(const WorldSpec& spec);
+  ~World();
+  World(const World&) = delete;
+  World& operator=(const World&) = delete;
+
+  int nq() const;
+  /// All one-degree-of-freedom revolute/prismatic joints in model order.
+  const std::vector<JointInfo>& joints() const;
+  std::vector<std::string> link_names() const;       // links that carry exact geometry
+  std::vector<std::string> fast_link_names() const;  // links that carry capsules
+  int n_exact_objects() const;
+  int n_fast_objects() const;
+  bool has_fast() const;
+  /// Number of active robot-robot object pairs of one model.
+  int n_self_pairs(GeomModel m) const;
+
+  /// Build a scene snapshot. `allowed` holds (object name, link name) pairs that may touch.
+  std::shared_ptr<const SceneData> make_scene(const std::vector<ScenePrim>& prims,
+                                              const std::vector<NamePair>& allowed) const;
+  /// Replace the default scene (used by checkers built without an explicit scene).
+  void set_scene(std::shared_ptr<const SceneData> scene);
+  void set_scene(const std::vector<ScenePrim>& prims, const std::vector<NamePair>& allowed) {
+    set_scene(make_scene(prims, allowed));
+  }
+  int n_scene_objects() const;
+  static int scene_size(const SceneData& s);
+  /// Replace the active robot link pairs of one model (checkers built before keep the old ones).
+  /// Fast model only: `mesh_pairs` are link pairs checked with the exact geometry of both links
+  /// instead of their capsules (pairs whose capsules always overlap but whose meshes can touch).
+  void set_link_pairs(GeomModel m, const std::vector<NamePair>& link_pairs,
+                      const std::vector<NamePair>& mesh_pairs = {});
+
+  std::shared_ptr<const WorldImpl> impl() const { return impl_; }
+  std::shared_ptr<const SceneData> scene() const;
+
+ private:
+  std::shared_ptr<WorldImpl> impl_;
+  std::shared_ptr<const SceneData> scene_;
+  mutable std::shared_ptr<void> mutex_;
+};
+
+struct CheckerState;
+
+/// Per-thread collision checker (owns kinematics buffers and broad-phase trees).
+class Checker {
+ public:
+  Checker(const World& world, GeomModel model, PairMethod method,
+          std::shared_ptr<const SceneData> scene = nullptr);
+  ~Checker();
+  Checker(const Checker&) = delete;
+  Checker& operator=(const Checker&) = delete;
+
+  /// True when the full configuration `q` (nq values, rad) is collision-free.
+  bool valid(const double* q);
+  /// Distance (m) from the robot to the nearest non-allowed scene object, capped at `cap_m`;
+  /// 0 in contact. Objects whose bounding boxes are farther than `cap_m` are skipped.
+  double clearance(const double* q, double cap_m);
+  /// Names of the first colliding pair ("" when free), for messages.
+  std::string explain(const double* q);
+  /// Active robot link pairs (sorted names) in collision at q; restricted to `only` if not empty.
+  std::vector<NamePair> colliding_link_pairs(const double* q, const std::vector<NamePair>& only);
+
+  /// Check only pairs that involve an object moved by these configuration indices (and those
+  /// objects against the scene). Valid when the other joints stay fixed at a configuration
+  /// already known to be collision-free (planning a joint group from a checked start).
+  void restrict_to_joints(const std::vector<int>& q_indices);
+
+  std::uint64_t n_checks() const { return n_checks_; }
+  GeomModel model() const;
+
+ private:
+  std::unique_ptr<CheckerState> st_;
+  std::unique_ptr<CheckerState> exact_;  // hybrid only
+  std::uint64_t n_checks_ = 0;
+  GeomModel model_;
+};
+
+}  // namespace hp
