@@ -18,7 +18,9 @@ from harvest_plan._core import planner_params as _planner_params
 from harvest_plan.exceptions import InvalidInputError, PlannerError
 
 __all__ = [
+    "GROW_FROM",
     "OBJECTIVES",
+    "PLANNER_DEFAULTS",
     "REQUIRED_PLANNERS",
     "PlanOptions",
     "PlannerParameter",
@@ -41,8 +43,23 @@ REQUIRED_PLANNERS = (
     "KPIECE1",
 )
 
+#: Where harvest_plan's defaults differ from OMPL's, per planner (user parameters override).
+#: OMPL derives ``range`` as 20 % of the space extent (≈ 6 rad for a 6-joint arm with ±2π
+#: limits) and uses a goal bias of 0.05; for single-tree planners among fruit and branches that
+#: means few, long, mostly invalid extensions and a goal that is rarely reached: on the
+#: standard problem set TRRT solved 44 % within 1 s with OMPL's defaults and 98 % with these
+#: (and ``PlanOptions`` defaults ``grow_from="goal"``, ``joint_window_rad=1.0``), measured by
+#: ``benchmarks/bench_planning.py``. RRT gets the same values so the comparison stays fair.
+PLANNER_DEFAULTS: dict[str, dict[str, str]] = {
+    "TRRT": {"range": "0.5", "goal_bias": "0.3"},
+    "RRT": {"range": "0.5", "goal_bias": "0.3"},
+}
+
 #: Optimisation objectives (see :class:`PlanOptions`).
 OBJECTIVES = ("default", "path_length", "clearance", "max_min_clearance")
+
+#: Which end of a query a planner's (first) tree is rooted at (see :class:`PlanOptions`).
+GROW_FROM = ("start", "goal")
 
 
 @dataclass(frozen=True)
@@ -97,7 +114,13 @@ class PlanOptions:
         joint_window_rad: None plans within the joint limits. A value w bounds each joint to
             ``[min(start, goal) - w, max(start, goal) + w]`` (within its limits), rad: a
             smaller space for the samplers (UR joints span ±2π, 4 turns), at the price of
-            completeness for motions that need a joint to swing further.
+            completeness for motions that need a joint to swing further. Default 1 rad.
+        grow_from: ``"goal"`` solves the reversed query (goal → start) and returns the path
+            reversed, so a single-tree planner (TRRT, RRT, …) roots its tree at the goal. A
+            harvest goal (a pre-grasp under a fruit, among branches and other fruit) is the
+            constrained end: a tree grown out of that pocket reaches the open start easily,
+            while a tree grown from the start must hit the pocket exactly. Bidirectional
+            planners are indifferent. ``"start"`` plans as given.
     """
 
     objective: str = "default"
@@ -108,9 +131,14 @@ class PlanOptions:
     validation_step_rad: float = 0.01
     simplify_time_limit_s: float = 1.0
     repair: bool = True
-    joint_window_rad: float | None = None
+    joint_window_rad: float | None = 1.0
+    grow_from: str = "goal"
 
     def __post_init__(self) -> None:
+        if self.grow_from not in GROW_FROM:
+            raise InvalidInputError(
+                f"unknown grow_from {self.grow_from!r}; valid: {', '.join(GROW_FROM)}"
+            )
         if self.objective not in OBJECTIVES:
             raise InvalidInputError(
                 f"unknown objective {self.objective!r}; valid: {', '.join(OBJECTIVES)}"
@@ -160,7 +188,7 @@ def check_planner(name: str) -> str:
 
 @cache
 def planner_parameters(name: str, dof: int = 6) -> tuple[PlannerParameter, ...]:
-    """The OMPL parameters of a planner with their defaults.
+    """The OMPL parameters of a planner with their defaults (ours from :data:`PLANNER_DEFAULTS`).
 
     Args:
         name: Planner name (see :func:`available_planners`).
@@ -170,4 +198,5 @@ def planner_parameters(name: str, dof: int = 6) -> tuple[PlannerParameter, ...]:
         PlannerError: unknown planner.
     """
     check_planner(name)
-    return tuple(PlannerParameter(n, v, r) for n, v, r in _planner_params(name, dof))
+    ours = PLANNER_DEFAULTS.get(name, {})
+    return tuple(PlannerParameter(n, ours.get(n, v), r) for n, v, r in _planner_params(name, dof))

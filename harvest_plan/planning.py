@@ -9,7 +9,10 @@ How a query runs:
    raised with the offending joint or colliding pair;
 2. an OMPL planner plans in the joint group's space (the other joints fixed at ``q_fixed``),
    with validity and motion checks in C++ against the ``fast`` capsule model or the ``exact``
-   meshes (broad phase), motions checked every ``motion_step_rad``;
+   meshes (broad phase), motions checked every ``motion_step_rad``; by default the query is
+   solved goal → start and reversed (``PlanOptions.grow_from``) inside a window of ±1 rad
+   around the start-goal span (``PlanOptions.joint_window_rad``), with
+   :data:`~harvest_plan.planners.PLANNER_DEFAULTS` for TRRT/RRT;
 3. OMPL's PathSimplifier shortens and smooths the path (each change motion-checked);
 4. the path is re-validated densely against the exact meshes (every joint step ≤ 0.01 rad);
    if that fails the query is replanned once with the exact model; a path that still fails
@@ -41,7 +44,7 @@ from harvest_plan.exceptions import (
     PlannerError,
     SceneError,
 )
-from harvest_plan.planners import PlanOptions, check_planner
+from harvest_plan.planners import PLANNER_DEFAULTS, PlanOptions, check_planner
 from harvest_plan.robot import JointGroup, Robot
 from harvest_plan.scene import Scene
 
@@ -490,7 +493,10 @@ class Planner:
             seed = int.from_bytes(os.urandom(4), "little")
         if not 0 <= int(seed) < 2**32:
             raise InvalidInputError(f"seed must be in [0, 2**32), got {seed}")
-        params = {str(k): _param_str(v) for k, v in planner_params.items()}
+        params = dict(PLANNER_DEFAULTS.get(planner, {}))
+        params.update({str(k): _param_str(v) for k, v in planner_params.items()})
+        # grow_from="goal": the planner solves goal → start; the path is reversed below.
+        q_from, q_to = (q_goal, q_start) if opts.grow_from == "goal" else (q_start, q_goal)
         lower = np.asarray(grp.lower, dtype=np.float64)
         upper = np.asarray(grp.upper, dtype=np.float64)
         if opts.joint_window_rad is not None:
@@ -500,14 +506,14 @@ class Planner:
 
         def run(model_: str, step: float, seed_: int) -> dict[str, Any]:
             try:
-                return dict(
+                res = dict(
                     self.world.plan(
                         np.ascontiguousarray(grp.q_indices, dtype=np.int64),
                         np.ascontiguousarray(qf),
                         np.ascontiguousarray(lower),
                         np.ascontiguousarray(upper),
-                        q_start,
-                        q_goal,
+                        q_from,
+                        q_to,
                         planner,
                         params,
                         float(time_limit_s),
@@ -526,6 +532,9 @@ class Planner:
                 )
             except ValueError as e:
                 raise PlannerError(str(e)) from e
+            if opts.grow_from == "goal":
+                res["path"] = np.asarray(res["path"], dtype=np.float64).reshape(-1, grp.dof)[::-1]
+            return res
 
         out = run(model, opts.motion_step_rad, int(seed))
         totals = {

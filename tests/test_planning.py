@@ -91,9 +91,9 @@ def test_an_impossible_problem_returns_no_solution(ur5_planner, wall):
     )
     assert not res.success
     assert res.status in (PlanStatus.TIMEOUT, PlanStatus.APPROXIMATE_SOLUTION)
-    if len(res.path):  # an approximate path still never enters the wall
+    if len(res.path):  # an approximate path still never enters the wall (pan 0)
         assert res.validated
-        assert res.path[:, 0].max() < 0.0
+        assert res.path[:, 0].max() < 0.0 or res.path[:, 0].min() > 0.0
 
 
 def test_same_seed_same_path(ur5_planner, wall):
