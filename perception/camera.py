@@ -1,0 +1,210 @@
+"""Pinhole camera model: intrinsics, back-projection (paper Eq. 3) and extrinsics (Eq. 4).
+
+Frames: the camera optical frame has z forward, x right, y down (metres). ``T_arm_cam``
+(4×4, float64) maps optical-frame points to the arm frame: ``p_arm = T_arm_cam @ p_cam``.
+Pixel coordinates ``(u, v)`` are column, row with ``(0, 0)`` at the centre of the top-left
+pixel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from perception.errors import PerceptionInputError
+
+#: RealSense D435 colour stream at 640×480 (typical factory calibration, metres/pixels).
+D435_WIDTH = 640
+D435_HEIGHT = 480
+D435_FX = 615.0
+D435_FY = 615.0
+D435_CX = 319.5
+D435_CY = 239.5
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics in pixels (defaults: Intel RealSense D435 colour at 640×480).
+
+    Attributes:
+        width: Image width, px.
+        height: Image height, px.
+        fx: Focal length along u, px.
+        fy: Focal length along v, px.
+        cx: Principal point column, px.
+        cy: Principal point row, px.
+        model: Distortion model name as pyrealsense2 spells it (informational; the
+            synthetic images and the localisation assume an undistorted, aligned image).
+        coeffs: Distortion coefficients (5 values, pyrealsense2 order).
+    """
+
+    width: int = D435_WIDTH
+    height: int = D435_HEIGHT
+    fx: float = D435_FX
+    fy: float = D435_FY
+    cx: float = D435_CX
+    cy: float = D435_CY
+    model: str = "none"
+    coeffs: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if int(self.width) <= 0 or int(self.height) <= 0:
+            raise PerceptionInputError(
+                f"image size must be positive, got width={self.width}, height={self.height}"
+            )
+        vals = (self.fx, self.fy, self.cx, self.cy)
+        if not all(np.isfinite(v) for v in vals) or self.fx <= 0 or self.fy <= 0:
+            raise PerceptionInputError(
+                f"focal lengths must be finite and > 0 px and the principal point finite, "
+                f"got fx={self.fx}, fy={self.fy}, cx={self.cx}, cy={self.cy}"
+            )
+        object.__setattr__(self, "width", int(self.width))
+        object.__setattr__(self, "height", int(self.height))
+        object.__setattr__(self, "coeffs", tuple(float(c) for c in self.coeffs))
+
+    @property
+    def K(self) -> np.ndarray:  # noqa: N802 - standard name of the intrinsic matrix
+        """(3, 3) intrinsic matrix, px."""
+        return np.array(
+            [[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]], dtype=np.float64
+        )
+
+    def scaled(self, width: int, height: int) -> CameraIntrinsics:
+        """Return the intrinsics of the same camera resampled to ``width`` × ``height`` px."""
+        sx, sy = width / self.width, height / self.height
+        return CameraIntrinsics(
+            width=width,
+            height=height,
+            fx=self.fx * sx,
+            fy=self.fy * sy,
+            cx=(self.cx + 0.5) * sx - 0.5,
+            cy=(self.cy + 0.5) * sy - 0.5,
+            model=self.model,
+            coeffs=self.coeffs,
+        )
+
+    def back_project(
+        self, u: npt.ArrayLike, v: npt.ArrayLike, depth_m: npt.ArrayLike
+    ) -> np.ndarray:
+        """Invert Eq. 3, ``d·[u v 1]ᵀ = K·X``: pixels with depth to optical-frame points.
+
+        Args:
+            u: (n,) pixel columns, px.
+            v: (n,) pixel rows, px.
+            depth_m: (n,) depth along the optical axis (z), m.
+
+        Returns:
+            (n, 3) points in the camera optical frame, m.
+        """
+        u_a = np.asarray(u, dtype=np.float64)
+        v_a = np.asarray(v, dtype=np.float64)
+        z = np.asarray(depth_m, dtype=np.float64)
+        x = (u_a - self.cx) * z / self.fx
+        y = (v_a - self.cy) * z / self.fy
+        return np.stack([x, y, z], axis=-1)
+
+    def project(self, points_cam: npt.ArrayLike) -> np.ndarray:
+        """Project optical-frame points (m) to pixels; points at z ≤ 0 give NaN.
+
+        Args:
+            points_cam: (n, 3) points in the camera optical frame, m.
+
+        Returns:
+            (n, 2) pixel coordinates ``(u, v)``, px.
+        """
+        p = np.atleast_2d(np.asarray(points_cam, dtype=np.float64))
+        z = p[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zs = np.where(z > 0, z, np.nan)
+            uv = np.stack([self.fx * p[:, 0] / zs + self.cx, self.fy * p[:, 1] / zs + self.cy], 1)
+        return uv
+
+
+def _identity() -> np.ndarray:
+    return np.eye(4)
+
+
+def check_transform(T: npt.ArrayLike, name: str = "T_arm_cam") -> np.ndarray:
+    """Validate a 4×4 rigid transform and return it as a read-only float64 array.
+
+    Raises:
+        PerceptionInputError: Wrong shape, non-finite values, last row not ``[0 0 0 1]`` or
+            a rotation block that is not orthonormal with determinant +1 (tolerance 1e-6).
+    """
+    M = np.array(T, dtype=np.float64)
+    if M.shape != (4, 4) or not np.all(np.isfinite(M)):
+        raise PerceptionInputError(f"{name} must be a finite 4x4 matrix, got shape {M.shape}")
+    R = M[:3, :3]
+    if not np.allclose(M[3], [0, 0, 0, 1], atol=1e-9) or not np.allclose(
+        R.T @ R, np.eye(3), atol=1e-6
+    ):
+        raise PerceptionInputError(
+            f"{name} must be a rigid transform (orthonormal rotation, last row [0 0 0 1])"
+        )
+    if np.linalg.det(R) < 0:
+        raise PerceptionInputError(f"{name} rotation has determinant -1 (a reflection)")
+    M.setflags(write=False)
+    return M
+
+
+@dataclass(frozen=True, eq=False)
+class Camera:
+    """A calibrated camera: intrinsics plus its pose ``T_arm_cam`` in the arm frame.
+
+    Attributes:
+        intrinsics: Pinhole intrinsics.
+        T_arm_cam: (4, 4) transform from the camera optical frame to the arm frame.
+        name: Camera identifier (e.g. ``"cam_below_1_optical"``), copied into observations.
+    """
+
+    intrinsics: CameraIntrinsics = field(default_factory=CameraIntrinsics)
+    T_arm_cam: np.ndarray = field(default_factory=_identity)  # noqa: N815 - frame notation
+    name: str = "camera"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "T_arm_cam", check_transform(self.T_arm_cam))
+
+    def cam_to_arm(self, points_cam: npt.ArrayLike) -> np.ndarray:
+        """Eq. 4: map (n, 3) optical-frame points (m) to the arm frame (m)."""
+        p = np.atleast_2d(np.asarray(points_cam, dtype=np.float64))
+        return p @ self.T_arm_cam[:3, :3].T + self.T_arm_cam[:3, 3]
+
+    def arm_to_cam(self, points_arm: npt.ArrayLike) -> np.ndarray:
+        """Map (n, 3) arm-frame points (m) to the optical frame (m)."""
+        p = np.atleast_2d(np.asarray(points_arm, dtype=np.float64))
+        R, t = self.T_arm_cam[:3, :3], self.T_arm_cam[:3, 3]
+        return (p - t) @ R
+
+
+def look_at(
+    eye: npt.ArrayLike, target: npt.ArrayLike, up: npt.ArrayLike = (0.0, 0.0, 1.0)
+) -> np.ndarray:
+    """Build ``T_frame_cam`` for an optical frame at ``eye`` looking at ``target``.
+
+    Args:
+        eye: (3,) camera position in the parent frame, m.
+        target: (3,) point the optical axis (z) passes through, m.
+        up: (3,) direction that appears upwards in the image (−y of the optical frame);
+            if nearly parallel to the view direction, another axis is chosen.
+
+    Returns:
+        (4, 4) transform from the optical frame to the parent frame.
+    """
+    e = np.asarray(eye, dtype=np.float64)
+    z = np.asarray(target, dtype=np.float64) - e
+    n = np.linalg.norm(z)
+    if n < 1e-12:
+        raise PerceptionInputError("look_at: eye and target coincide; move the target")
+    z /= n
+    u = np.asarray(up, dtype=np.float64)
+    for cand in (u, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
+        x = np.cross(z, cand)
+        if np.linalg.norm(x) > 1e-6:
+            break
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, y, z, e
+    return T

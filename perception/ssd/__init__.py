@@ -1,0 +1,1 @@
+"""Small SSD-style single-shot fruit detector in torch (backbone, anchors, loss)."""

@@ -1,0 +1,92 @@
+import cv2
+import numpy as np
+import pytest
+
+from perception import (
+    DEFAULT_WEIGHTS,
+    Camera,
+    ColorDetector,
+    Detection,
+    Detector,
+    PerceptionInputError,
+    SSDDetector,
+    WeightsNotFoundError,
+)
+from perception.dataset import frame_targets
+from perception.metrics import match_detections
+from perception.synthetic import default_camera_poses, render_rgbd, sample_canopy
+
+
+def _synthetic_rgb():
+    img = np.zeros((480, 640, 3), np.uint8)
+    img[:] = (40, 110, 30)  # leaf green
+    cv2.circle(img, (200, 240), 40, (200, 30, 30), -1)  # red apple
+    cv2.circle(img, (450, 150), 30, (205, 160, 75), -1)  # pear
+    return img
+
+
+def test_color_detector_finds_fruit_discs():
+    dets = ColorDetector().detect(_synthetic_rgb())
+    assert len(dets) == 2
+    boxes = np.array(sorted(d.box_xyxy for d in dets))
+    np.testing.assert_allclose(boxes[0], (160, 200, 241, 281), atol=3)
+    np.testing.assert_allclose(boxes[1], (420, 120, 481, 181), atol=3)
+    assert all(0 <= d.score <= 1 for d in dets)
+
+
+def test_color_detector_empty_scene():
+    assert ColorDetector().detect(np.full((48, 64, 3), (40, 110, 30), np.uint8)) == []
+
+
+@pytest.mark.parametrize(
+    "img, match",
+    [
+        (np.zeros((0, 10, 3), np.uint8), "empty"),
+        (np.zeros((10, 10), np.uint8), "shape"),
+        (np.zeros((10, 10, 3), np.float64), "uint8"),
+        ([[1, 2, 3]], "numpy"),
+    ],
+)
+@pytest.mark.parametrize("make", [ColorDetector, SSDDetector])
+def test_detectors_reject_bad_images(make, img, match):
+    with pytest.raises(PerceptionInputError, match=match):
+        make().detect(img)
+
+
+def test_both_implement_protocol():
+    assert isinstance(ColorDetector(), Detector)
+    assert isinstance(SSDDetector(), Detector)
+
+
+def test_missing_weights_raise(tmp_path):
+    with pytest.raises(WeightsNotFoundError, match="perception.train"):
+        SSDDetector(tmp_path / "none.pt")
+
+
+def test_default_weights_small_and_detect_rendered_fruit():
+    assert DEFAULT_WEIGHTS.is_file() and DEFAULT_WEIGHTS.stat().st_size < 20e6
+    det = SSDDetector()
+    cam = Camera(T_arm_cam=default_camera_poses()["cam_diagonal_optical"])
+    tp = fn = fp = 0
+    for seed in (7, 8):
+        f = render_rgbd(sample_canopy(900_000 + seed), cam, lighting="front", seed=seed)
+        boxes, ignore = frame_targets(f)
+        dets = det.detect(f.rgb)
+        assert all(isinstance(d, Detection) and 0 <= d.score <= 1 for d in dets)
+        m = match_detections(
+            np.array([d.box_xyxy for d in dets]).reshape(-1, 4),
+            np.array([d.score for d in dets]),
+            boxes,
+            ignore,
+        )
+        tp, fn, fp = tp + m.tp, fn + m.fn, fp + m.fp
+    assert tp / (tp + fn) > 0.7 and tp / max(tp + fp, 1) > 0.7
+
+
+def test_ssd_any_image_size_and_blank():
+    det = SSDDetector()
+    assert det.detect(np.full((100, 130, 3), 128, np.uint8)) == []
+    out = det.detect(_synthetic_rgb()[:, :500])
+    for d in out:
+        x0, y0, x1, y1 = d.box_xyxy
+        assert 0 <= x0 < x1 <= 500 and 0 <= y0 < y1 <= 480

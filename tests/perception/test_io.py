@@ -1,0 +1,98 @@
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from perception import (
+    PerceptionInputError,
+    load_camera,
+    load_depth,
+    load_extrinsics,
+    load_intrinsics_json,
+    load_rgb,
+    look_at,
+    save_depth_png,
+)
+
+
+def test_rgb_png_and_jpeg_are_rgb_order(tmp_path):
+    img = np.zeros((10, 12, 3), np.uint8)
+    img[..., 0] = 200  # red
+    for name in ("a.png", "a.jpg"):
+        cv2.imwrite(str(tmp_path / name), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        out = load_rgb(tmp_path / name)
+        assert out.shape == (10, 12, 3) and out.dtype == np.uint8
+        assert out[..., 0].mean() > 150 and out[..., 2].mean() < 50
+
+
+def test_depth_png_millimetres_roundtrip(tmp_path):
+    d = np.array([[0.0, 0.5], [1.234, np.nan]], np.float32)
+    save_depth_png(tmp_path / "d.png", d)
+    raw = cv2.imread(str(tmp_path / "d.png"), cv2.IMREAD_UNCHANGED)
+    assert raw.dtype == np.uint16 and raw[1, 0] == 1234
+    out = load_depth(tmp_path / "d.png")
+    np.testing.assert_allclose(out, [[0.0, 0.5], [1.234, 0.0]], atol=1e-6)
+
+
+def test_depth_npy_npz_metres(tmp_path):
+    d = np.array([[0.7, np.nan], [-1.0, 2.0]])
+    np.save(tmp_path / "d.npy", d)
+    np.savez(tmp_path / "d.npz", depth=d, other=d)
+    for name in ("d.npy", "d.npz"):
+        np.testing.assert_allclose(load_depth(tmp_path / name), [[0.7, 0.0], [0.0, 2.0]], atol=1e-6)
+
+
+def test_depth_8bit_png_raises(tmp_path):
+    cv2.imwrite(str(tmp_path / "d8.png"), np.zeros((4, 4), np.uint8))
+    with pytest.raises(PerceptionInputError, match="16-bit"):
+        load_depth(tmp_path / "d8.png")
+
+
+def test_missing_files_raise(tmp_path):
+    for fn in (load_rgb, load_depth, load_intrinsics_json, load_extrinsics):
+        with pytest.raises(PerceptionInputError, match="not found"):
+            fn(tmp_path / "nope.png")
+
+
+def test_pyrealsense_intrinsics_json(tmp_path):
+    d = {
+        "width": 640,
+        "height": 480,
+        "ppx": 321.5,
+        "ppy": 238.2,
+        "fx": 610.1,
+        "fy": 609.8,
+        "model": "inverse_brown_conrady",
+        "coeffs": [0.0, 0.0, 0.0, 0.0, 0.0],
+    }
+    (tmp_path / "i.json").write_text(json.dumps({"color": d}))
+    k = load_intrinsics_json(tmp_path / "i.json")
+    assert (k.cx, k.cy, k.fx, k.fy, k.model) == (
+        321.5,
+        238.2,
+        610.1,
+        609.8,
+        "inverse_brown_conrady",
+    )
+    (tmp_path / "bad.json").write_text(json.dumps({"width": 640}))
+    with pytest.raises(PerceptionInputError, match="ppx"):
+        load_intrinsics_json(tmp_path / "bad.json")
+
+
+def test_extrinsics_formats(tmp_path):
+    T = look_at((0.1, 0.2, 1.0), (0.1, 0.9, 1.6))
+    (tmp_path / "t.json").write_text(json.dumps({"T_arm_cam": T.tolist()}))
+    np.save(tmp_path / "t.npy", T)
+    np.savetxt(tmp_path / "t.txt", T)
+    (tmp_path / "t.yaml").write_text("T_arm_cam: " + json.dumps(T.tolist()))
+    for name in ("t.json", "t.npy", "t.txt", "t.yaml"):
+        np.testing.assert_allclose(load_extrinsics(tmp_path / name), T, atol=1e-12)
+    (tmp_path / "i.json").write_text(
+        json.dumps({"width": 64, "height": 48, "ppx": 32, "ppy": 24, "fx": 60, "fy": 60})
+    )
+    cam = load_camera(tmp_path / "i.json", tmp_path / "t.json", name="cam_side_optical")
+    assert cam.name == "cam_side_optical" and cam.intrinsics.width == 64
+    (tmp_path / "bad.json").write_text(json.dumps({"T_arm_cam": (2 * np.eye(4)).tolist()}))
+    with pytest.raises(PerceptionInputError):
+        load_extrinsics(tmp_path / "bad.json")
