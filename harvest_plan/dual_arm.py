@@ -31,12 +31,13 @@ ARM_JOINTS = (
 
 _ARMS = {"upper": "ur5", "lower": "ur3"}
 
-#: Home configuration of each arm of the default layout, rad: the end-effector points up
-#: under the canopy (upper tip ≈ (0, 0.50, 1.16) m, lower tip ≈ (0, 0.85, 0.81) m in
-#: ``world``), both arms collision-free together (checked by tests/test_dual_arm.py).
+#: Home configuration of each arm of the default layout, rad: the end-effectors point up, the
+#: UR5's tip under the canopy at ≈ (0, 0.50, 1.16) m and the UR3 folded low beside its pedestal
+#: (tip ≈ (0.2, 0.60, 0.61) m in ``world``), clear of the robot and of the default orchard
+#: stops' canopy (checked by tests/test_dual_arm.py).
 HOME_RAD = {
     "upper": (1.326, -0.433, 2.116, -3.254, 1.571, 0.245),
-    "lower": (1.105, -1.547, 2.449, -2.473, 1.571, -0.058),
+    "lower": (-0.596, 1.155, -1.93, -3.938, 4.712, 0.073),
 }
 
 

@@ -55,6 +55,7 @@ from harvest_plan.harvest_motion import (
     with_twist_start,
 )
 from harvest_plan.report import ArmSummary, Contact, FruitRecord, HarvestReport
+from harvest_plan.robot import DEFAULT_ACCELERATION_RAD_S2
 from harvest_plan.scene import Box, Capsule, Scene, Sphere
 from harvest_plan.timeline import ArmTimeline, Segment
 from harvest_plan.timing import JointLimits, Trajectory, hold, time_parameterize
@@ -71,9 +72,15 @@ __all__ = [
     "PlanningBackend",
     "Segment",
     "Target",
+    "UR_MOVEIT_ACCELERATION_RAD_S2",
 ]
 
 ARMS = ("upper", "lower")
+
+UR_MOVEIT_ACCELERATION_RAD_S2 = DEFAULT_ACCELERATION_RAD_S2
+"""Joint acceleration limit of every UR joint, rad/s², from Universal Robots' MoveIt config
+(``UniversalRobots/Universal_Robots_ROS2_Driver``, ``ur_moveit_config/config/joint_limits.yaml``,
+``max_acceleration: 5.0`` for all six joints); the URDF has no acceleration field."""
 
 
 @dataclass(frozen=True)
@@ -116,10 +123,20 @@ class ExecutiveParams:
         dual_arm: Use both arms at once; False runs one arm at a time (the upper arm's
             cycles, then the lower arm's, never overlapping).
         motion: Insertion/twist/retreat parameters.
-        acceleration_rad_s2: Joint acceleration limit for timing; ``None`` = the robot
-            model's default.
+        acceleration_rad_s2: Joint acceleration limit for timing (every joint, the twist
+            included), rad/s²; ``None`` = the robot model's default. The default 5.0 is the
+            ``max_acceleration`` of every UR joint in Universal Robots' own MoveIt
+            configuration (``UniversalRobots/Universal_Robots_ROS2_Driver``,
+            ``ur_moveit_config/config/joint_limits.yaml``: "the robot does not inherently have
+            any limits on joint accelerations (only on torques) ... chosen conservatively");
+            URDFs carry no acceleration limit.
         drop_tip_world: Per arm, the end-effector tip position of the drop pose (tool up),
-            ``world``, m.
+            ``world``, m. The defaults sit just below and in front of each arm's band, where a
+            catching conveyor/net under the canopy takes the fruit (as harvesters of this kind
+            drop it), so the drop and the next approach are short: upper (0, 0.45, 1.20) just
+            below the upper band (fruit y ≈ 0.53–0.65 m, z ≥ 1.2 m), lower (0, 0.45, 0.90) in
+            front of the lower band's middle (fruit y ≈ 0.75–0.9 m, z 0.6–1.1 m). Closer
+            lower tips (y 0.55, z 0.75) fold the UR3 over its pedestal on some seeds.
         validation_step_rad: Largest joint step between exact checks, rad.
         twist_audit_step_rad: Largest wrist_3 step between audit samples of a twist, rad (the
             twist only spins the end-effector about its own axis).
@@ -145,9 +162,9 @@ class ExecutiveParams:
     give_up_s: float = 10.0
     dual_arm: bool = True
     motion: HarvestMotionParams = field(default_factory=HarvestMotionParams)
-    acceleration_rad_s2: float | None = None
+    acceleration_rad_s2: float | None = UR_MOVEIT_ACCELERATION_RAD_S2
     drop_tip_world: Mapping[str, tuple[float, float, float]] = field(
-        default_factory=lambda: {"upper": (0.0, 0.40, 1.25), "lower": (0.0, 0.35, 0.90)}
+        default_factory=lambda: {"upper": (0.0, 0.45, 1.20), "lower": (0.0, 0.45, 0.90)}
     )
     validation_step_rad: float = 0.01
     twist_audit_step_rad: float = 0.1

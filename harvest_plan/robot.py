@@ -28,8 +28,11 @@ __all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "read_srdf_disable
 
 log = logging.getLogger(__name__)
 
-#: Default joint acceleration limit when the URDF gives none (URDF has no such field), rad/s².
-DEFAULT_ACCELERATION_RAD_S2 = 3.0
+#: Default joint acceleration limit (URDF has no such field), rad/s². The value of
+#: Universal Robots' own MoveIt configuration (``ur_moveit_config/config/joint_limits.yaml``
+#: of the Universal_Robots_ROS2_Driver: ``max_acceleration: 5.0`` for every joint, "chosen
+#: conservatively"; the controller itself limits torques, not accelerations).
+DEFAULT_ACCELERATION_RAD_S2 = 5.0
 
 
 @dataclass(frozen=True)

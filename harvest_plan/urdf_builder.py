@@ -63,9 +63,12 @@ class CameraMount:
 def _default_arms() -> tuple[ArmMount, ...]:
     # Both arms upright on the trellis (+y) side: the UR5 on top of the body, the UR3 on a
     # pedestal in front of it (defaults chosen by a reachability sweep of the canopy band).
+    # The UR3 base sits at 0.35 m (was 0.45): the lowest canopy row (fruit at z ≈ 0.6 m,
+    # y ≈ 0.88 m) needs tool0 at ≈ 0.5 m, which a shoulder at 0.6 m reached only folded; the
+    # lower mount doubled the UR3's reachable fruit in the default stops (4 → 8 over seeds 0–2).
     return (
         ArmMount("upper", "ur5", (0.0, 0.05, 1.1), (0.0, 0.0, 0.0)),
-        ArmMount("lower", "ur3", (0.0, 0.6, 0.45), (0.0, 0.0, 0.0)),
+        ArmMount("lower", "ur3", (0.0, 0.6, 0.35), (0.0, 0.0, 0.0)),
     )
 
 
@@ -100,7 +103,7 @@ class Fixture:
 def _default_fixtures() -> tuple[Fixture, ...]:
     # The lower arm's pedestal: a slim column from the chassis up to the UR3 base (a wide
     # platform would sit right under the canopy fruit the UR3 reaches down to).
-    return (Fixture("lower_pedestal", (0.14, 0.14, 0.45), (0.0, 0.6, 0.225)),)
+    return (Fixture("lower_pedestal", (0.14, 0.14, 0.35), (0.0, 0.6, 0.175)),)
 
 
 @dataclass(frozen=True)

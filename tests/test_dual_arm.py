@@ -81,3 +81,15 @@ def test_home_is_collision_free_with_tools_up(dual_arm: DualArmRobot) -> None:
         np.testing.assert_allclose(
             dual_arm.frame_pose(info.tip_frame, q)[:3, 2], [0, 0, 1], atol=1e-3
         )
+
+
+def test_home_is_clear_of_the_default_orchard_canopy(dual_arm: DualArmRobot) -> None:
+    from harvest_plan.orchard import generate_orchard
+    from harvest_plan.planning import Planner
+
+    scenes = [generate_orchard(seed=s).to_scene() for s in range(3)]
+    planner = Planner(dual_arm, scenes[0])
+    for scene in scenes:
+        assert planner.is_free(dual_arm.home(), scene=scene), planner.explain(
+            dual_arm.home(), scene=scene
+        )

@@ -28,7 +28,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0" />
       <geometry>
-        <box size="0.14 0.14 0.45" />
+        <box size="0.14 0.14 0.35" />
       </geometry>
       <material name="lower_pedestal_material">
         <color rgba="0.45 0.45 0.5 1" />
@@ -37,12 +37,12 @@
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0" />
       <geometry>
-        <box size="0.14 0.14 0.45" />
+        <box size="0.14 0.14 0.35" />
       </geometry>
     </collision>
   </link>
   <joint name="lower_pedestal_joint" type="fixed">
-    <origin xyz="0 0.6 0.225" rpy="0 0 0" />
+    <origin xyz="0 0.6 0.175" rpy="0 0 0" />
     <parent link="world" />
     <child link="lower_pedestal" />
   </joint>
@@ -462,7 +462,7 @@
     <child link="lower_tool0" />
   </joint>
   <joint name="lower_mount_joint" type="fixed">
-    <origin xyz="0 0.6 0.45" rpy="0 0 0" />
+    <origin xyz="0 0.6 0.35" rpy="0 0 0" />
     <parent link="world" />
     <child link="lower_base_link" />
   </joint>
