@@ -17,9 +17,11 @@ Branch ``b`` of the ``8`` solutions is ``4 * shoulder + 2 * wrist + elbow``.
 Singularities:
     * **Shoulder**: the wrist centre lies within ``d4`` of the base z axis — no solution
       (reason ``"shoulder"``). On the boundary both θ1 branches coincide.
-    * **Wrist** (``|sin θ5| < wrist_tol``): joints 4 and 6 are aligned, θ6 is free. We set
-      θ6 to ``q6_ref`` (default 0) and solve θ2-θ4 exactly for it, so every returned
-      solution still reproduces the pose; the other members of the 1-D family are omitted.
+    * **Wrist** (``|sin θ5| < wrist_tol``, default 1e-6): joints 4 and 6 are (nearly)
+      aligned and θ6 is free (its value from the pose is pure rounding noise there). We set
+      θ6 to ``q6_ref`` (default 0) and solve θ2-θ4 exactly for it; the pose is reproduced
+      exactly at the singularity and within ~``wrist_tol`` · 0.1 m (≤ 1e-7 m) next to it. The
+      other members of the 1-D family are omitted.
     * **Elbow** (``cos θ3 = ±1``): both elbow branches coincide; beyond reach — no solution
       (reason ``"elbow"``).
 
@@ -107,9 +109,11 @@ T_BASELINK_BASE = np.array(
 REASONS = ("ok", "shoulder", "elbow")
 
 _ORTHO_TOL = 1e-6
-#: Relative slack at the reach boundaries (stretched elbow, shoulder, wrist): poses that
-#: miss a boundary by less than this (rounding) are solved on the boundary.
-_BOUNDARY_TOL = 1e-9
+#: Relative slack at the reach boundaries (stretched elbow, shoulder): a pose that misses a
+#: boundary by less than this is solved on the boundary. With a stretched UR arm, rounding in
+#: FK (1e-11 m) moves cos θ3 past 1 by up to a few 1e-9 (hypothesis found such a case); 1e-7
+#: admits poses at most ~10 nm beyond reach, solved to that distance.
+_BOUNDARY_TOL = 1e-7
 _TWO_PI = 2.0 * math.pi
 
 
@@ -339,7 +343,7 @@ def _solve_one(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) 
 
 
 def ur_ik_with_reasons(
-    model: str, T: npt.ArrayLike, *, wrist_tol: float = 1e-9, q6_ref: float = 0.0
+    model: str, T: npt.ArrayLike, *, wrist_tol: float = 1e-6, q6_ref: float = 0.0
 ) -> IKResult:
     """Solve IK for a batch of tool0 poses and say why poses have no solution.
 
@@ -361,7 +365,7 @@ def ur_ik_with_reasons(
 
 
 def ur_ik(
-    model: str, T: npt.ArrayLike, *, wrist_tol: float = 1e-9, q6_ref: float = 0.0
+    model: str, T: npt.ArrayLike, *, wrist_tol: float = 1e-6, q6_ref: float = 0.0
 ) -> np.ndarray:
     """All closed-form IK solutions of a UR arm.
 

@@ -33,6 +33,6 @@ fi
 .venv/bin/python -m pip install -q "scikit-build-core>=0.10" "nanobind>=2.4" "pin==4.1.0" \
   "coal==3.0.3" cmeel-urdfdom-headers
 .venv/bin/python -m pip install -q "torch==2.13.0"
-.venv/bin/python -m pip install -q --no-build-isolation -e ".[perception,bench,test,dev]"
+.venv/bin/python -m pip install -q --no-build-isolation -e ".[perception,bench,test,dev,ray]"
 echo "$stamp_now" > "$stamp_file"
 echo "setup: done"
