@@ -17,15 +17,19 @@ Branch ``b`` of the ``8`` solutions is ``4 * shoulder + 2 * wrist + elbow``.
 Singularities:
     * **Shoulder**: the wrist centre lies within ``d4`` of the base z axis — no solution
       (reason ``"shoulder"``). On the boundary both θ1 branches coincide.
-    * **Wrist** (``|sin θ5| < wrist_tol``, default 1e-6): joints 4 and 6 are (nearly)
-      aligned and θ6 is free (its value from the pose is pure rounding noise there). We set
-      θ6 to ``q6_ref`` (default 0) and solve θ2-θ4 exactly for it; the pose is reproduced
-      exactly at the singularity and within ~``wrist_tol`` · 0.1 m (≤ 1e-7 m) next to it. The
-      other members of the 1-D family are omitted.
+    * **Wrist** (``|sin θ5| < wrist_tol``, default 1e-9): joints 4 and 6 are aligned, θ6 is
+      free. We set θ6 to ``q6_ref`` (default 0) and solve θ2-θ4 exactly for it, so every
+      returned solution still reproduces the pose; the other members of the 1-D family are
+      omitted.
+    * **Stretched elbow** (θ3 = 0 exactly, on the reach boundary): rounding in the pose
+      (1e-11 m) can put it out of reach by more than the boundary slack (1e-9 relative); the
+      branch then reports no solution rather than a solution ~1e-7 m off. Worst with the wrist
+      also near-aligned, where θ6 from the pose is noise. Measure-zero: none in 20,000 random
+      samples of the benchmark.
     * **Elbow** (``cos θ3 = ±1``): both elbow branches coincide; beyond reach — no solution
       (reason ``"elbow"``).
 
-Angles are returned wrapped to ``(-π, π]``. UR joints usually allow ±2π, so each angle has
+Angles are returned wrapped to ``[-π, π]``. UR joints usually allow ±2π, so each angle has
 a 2π-equivalent; :func:`nearest_equivalent` picks the one closest to a reference within
 limits.
 """
@@ -110,10 +114,10 @@ REASONS = ("ok", "shoulder", "elbow")
 
 _ORTHO_TOL = 1e-6
 #: Relative slack at the reach boundaries (stretched elbow, shoulder): a pose that misses a
-#: boundary by less than this is solved on the boundary. With a stretched UR arm, rounding in
-#: FK (1e-11 m) moves cos θ3 past 1 by up to a few 1e-9 (hypothesis found such a case); 1e-7
-#: admits poses at most ~10 nm beyond reach, solved to that distance.
-_BOUNDARY_TOL = 1e-7
+#: boundary by less than this is solved on the boundary. It stays tight on purpose: next to
+#: the stretched elbow θ3 ≈ sqrt(2 (1 - cos θ3)) amplifies rounding, and a slack of 1e-7
+#: already returned solutions 1.8e-7 m off; see "Stretched elbow" in the module docstring.
+_BOUNDARY_TOL = 1e-9
 _TWO_PI = 2.0 * math.pi
 
 
@@ -343,7 +347,7 @@ def _solve_one(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) 
 
 
 def ur_ik_with_reasons(
-    model: str, T: npt.ArrayLike, *, wrist_tol: float = 1e-6, q6_ref: float = 0.0
+    model: str, T: npt.ArrayLike, *, wrist_tol: float = 1e-9, q6_ref: float = 0.0
 ) -> IKResult:
     """Solve IK for a batch of tool0 poses and say why poses have no solution.
 
@@ -365,7 +369,7 @@ def ur_ik_with_reasons(
 
 
 def ur_ik(
-    model: str, T: npt.ArrayLike, *, wrist_tol: float = 1e-6, q6_ref: float = 0.0
+    model: str, T: npt.ArrayLike, *, wrist_tol: float = 1e-9, q6_ref: float = 0.0
 ) -> np.ndarray:
     """All closed-form IK solutions of a UR arm.
 

@@ -66,7 +66,10 @@ def test_fk_ik_roundtrip_against_pinocchio(arm: tuple[str, PinFK], data: st.Data
     sols = ur_ik(model, T, q6_ref=q6_ref)
     assert sols.shape == (8, 6)
     valid = ~np.isnan(sols).any(axis=1)
-    assert valid.any()
+    # An exactly stretched elbow may look unreachable after FK rounding (documented in
+    # harvest_plan.ik); everywhere else a reachable pose has a solution.
+    stretched = abs(np.sin(q[2])) < 1e-6
+    assert valid.any() or stretched
     # At a singularity the pose is ill-conditioned: FK rounding (1e-11) moves the
     # solution by ~sqrt(1e-11), so the bar there is looser.
     tol = 1e-5 if _is_singular(q) else 1e-9
