@@ -16,6 +16,10 @@ class InvalidInputError(HarvestPlanError, ValueError):
     """An argument has the wrong shape, dtype, or holds NaN/inf or out-of-range values."""
 
 
+class JointLimitError(InvalidInputError):
+    """A joint value lies outside its position limits (the message names joint and limits)."""
+
+
 class UnreachablePoseError(HarvestPlanError):
     """No inverse-kinematics solution exists for a requested pose.
 

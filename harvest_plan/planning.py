@@ -41,6 +41,7 @@ from harvest_plan.exceptions import (
     InvalidGoalError,
     InvalidInputError,
     InvalidStartError,
+    JointLimitError,
     PlannerError,
     SceneError,
 )
@@ -649,17 +650,10 @@ class Planner:
 
 
 def _check_config(grp: JointGroup, q: npt.ArrayLike, what: str, err: type[Exception]) -> np.ndarray:
-    arr = np.asarray(q, dtype=np.float64)
-    if arr.shape != (grp.dof,):
-        raise InvalidInputError(
-            f"{what} must have {grp.dof} values for group {grp.name!r} "
-            f"({', '.join(grp.joint_names)}), got shape {arr.shape}"
-        )
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInputError(f"{what} contains NaN or inf: {arr}")
+    """``grp.check`` with out-of-limits re-raised as ``err`` (start/goal error type)."""
     try:
-        return grp.check(arr, what)
-    except InvalidInputError as e:
+        return grp.check(q, what)
+    except JointLimitError as e:
         raise err(str(e)) from e
 
 

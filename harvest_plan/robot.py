@@ -21,7 +21,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from harvest_plan.exceptions import InvalidInputError, RobotModelError
+from harvest_plan.exceptions import InvalidInputError, JointLimitError, RobotModelError
 from harvest_plan.paths import default_package_dirs
 
 __all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "read_srdf_disabled_pairs"]
@@ -73,7 +73,8 @@ class JointGroup:
             q as a float64 array.
 
         Raises:
-            InvalidInputError: wrong length, NaN/inf, or outside the joint limits.
+            InvalidInputError: wrong length or NaN/inf.
+            JointLimitError: outside the joint limits (a subclass of InvalidInputError).
         """
         arr = np.asarray(q, dtype=np.float64)
         if arr.shape != (self.dof,):
@@ -86,7 +87,7 @@ class JointGroup:
         out = (arr < self.lower - 1e-9) | (arr > self.upper + 1e-9)
         if out.any():
             i = int(np.flatnonzero(out)[0])
-            raise InvalidInputError(
+            raise JointLimitError(
                 f"{what} joint {self.joint_names[i]} = {arr[i]:.4f} is outside its limits "
                 f"[{self.lower[i]:.4f}, {self.upper[i]:.4f}]"
             )

@@ -7,20 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from harvest_plan.collision_matrix import adjacent_link_pairs
+from harvest_plan.dual_arm import ARM_JOINTS
 from harvest_plan.paths import example_robot_data_share
 from harvest_plan.robot import Robot
 
 UR5_URDF = (
     example_robot_data_share() / "example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
 )
-UR5_JOINTS = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
+UR5_JOINTS = ARM_JOINTS
 
 
 def ur5_robot() -> Robot:
