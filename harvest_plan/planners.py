@@ -46,13 +46,14 @@ REQUIRED_PLANNERS = (
 #: Where harvest_plan's defaults differ from OMPL's, per planner (user parameters override).
 #: OMPL derives ``range`` as 20 % of the space extent (≈ 6 rad for a 6-joint arm with ±2π
 #: limits) and uses a goal bias of 0.05; for single-tree planners among fruit and branches that
-#: means few, long, mostly invalid extensions and a goal that is rarely reached: on the
-#: standard problem set TRRT solved 44 % within 1 s with OMPL's defaults and 98 % with these
-#: (and ``PlanOptions`` defaults ``grow_from="goal"``, ``joint_window_rad=1.0``), measured by
+#: means few, long, mostly invalid extensions and a goal that is rarely reached. On the
+#: standard problem set TRRT solved 44 % within 1 s with OMPL's defaults, and 100 % (median
+#: 2.7 ms, p95 58 ms) with these plus ``PlanOptions``' ``grow_from="goal"`` and
+#: ``joint_window_rad=1.0`` (range 0.5 gave p95 114 ms, 0.7 gave 140 ms), measured by
 #: ``benchmarks/bench_planning.py``. RRT gets the same values so the comparison stays fair.
 PLANNER_DEFAULTS: dict[str, dict[str, str]] = {
-    "TRRT": {"range": "0.5", "goal_bias": "0.3"},
-    "RRT": {"range": "0.5", "goal_bias": "0.3"},
+    "TRRT": {"range": "1.0", "goal_bias": "0.3"},
+    "RRT": {"range": "1.0", "goal_bias": "0.3"},
 }
 
 #: Optimisation objectives (see :class:`PlanOptions`).
