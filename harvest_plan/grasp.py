@@ -64,6 +64,12 @@ def grasp_poses_from_below(
     return T
 
 
+def _main_failure(reasons: np.ndarray) -> str:
+    """The most frequent IK failure stage among candidate poses ("joint limits" if none)."""
+    failed = [str(r) for r in reasons if r != "ok"]
+    return max(set(failed), key=failed.count) if failed else "joint limits"
+
+
 def select_ik_solution(
     ur_model: str,
     T_base_tool: npt.ArrayLike,
@@ -107,8 +113,7 @@ def select_ik_solution(
         if is_valid is None or is_valid(cand):
             return cand.copy(), int(idx // 8), flat
     if n_reach == 0:
-        reasons = [r for r in res.reason if r != "ok"]
-        why = max(set(reasons), key=reasons.count) if reasons else "joint limits"
+        why = _main_failure(res.reason)
         raise UnreachablePoseError(
             f"{ur_model}: no IK solution for any of {len(res.reason)} candidate poses ({why})",
             reason=why,
@@ -211,8 +216,7 @@ def solve_grasp(
             motion_cost_rad=float(cost[idx]),
         )
     if order.size == 0:
-        reasons = [r for r in pre_res.reason if r != "ok"]
-        why = max(set(reasons), key=reasons.count) if reasons else "joint limits"
+        why = _main_failure(pre_res.reason)
         raise UnreachablePoseError(
             f"{ur_model}: no IK branch reaches both the pre-grasp and the grasp of the fruit at "
             f"{np.round(np.asarray(centre_m), 3).tolist()} ({why})",
