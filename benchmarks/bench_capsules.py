@@ -14,12 +14,12 @@ Run: ``OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_capsules.py --n 20000
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
 
 import numpy as np
 
+from benchmarks.output import write_json
 from harvest_plan.capsules import fit_capsules
 from harvest_plan.collision_checker import CollisionChecker
 from harvest_plan.dual_arm import DualArmRobot
@@ -95,9 +95,7 @@ def main() -> None:
                 f"{rec['gap_pct_points']:5.2f} pts  false-free {rec['false_free']}  "
                 f"{rec['us_per_check']:6.1f} us/check  ({rec['speedup_vs_exact']:.1f}x exact)"
             )
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(records, f, indent=1)
+    write_json(args.json, records, indent=1)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ import time
 
 import numpy as np
 
+from benchmarks.output import append_jsonl
 from harvest_plan.capsules import fit_capsules
 from harvest_plan.dual_arm import DualArmRobot
 from harvest_plan.orchard import generate_orchard
@@ -122,10 +123,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{rec['speedup_fast_vs_broad']:.1f}x vs broad, false-free "
             f"{rec['fast_false_free']}, gap {rec['free_rate_gap_points']:.2f} points"
         )
-    if args.out:
-        with open(args.out, "a") as f:
-            for rec in records:
-                f.write(json.dumps(rec) + "\n")
+    append_jsonl(args.out, records)
     return 0
 
 

@@ -18,13 +18,13 @@ the single-pose public API, and Pinocchio's iterative CLIK (damped least squares
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
 
 import numpy as np
 import pinocchio as pin
 
+from benchmarks.output import write_json
 from harvest_plan.ik import UR_DH, ur_ik
 from harvest_plan.robot import Robot
 from harvest_plan.urdf_builder import ur_urdf_path
@@ -148,9 +148,7 @@ def main() -> None:
             f"{r['speedup_single_vs_clik']:.0f}×  CLIK/batch-per-pose "
             f"{r['speedup_batch_per_pose_vs_clik']:.0f}×"
         )
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(records, f, indent=2)
+    write_json(args.json, records, indent=2)
 
 
 if __name__ == "__main__":

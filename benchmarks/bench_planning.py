@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from benchmarks.output import append_jsonl
 from harvest_plan.dual_arm import DualArmRobot
 from harvest_plan.planners import REQUIRED_PLANNERS, PlanOptions
 from harvest_plan.planning import Planner, PlanStatus
@@ -189,10 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         f"(world build {build_s:.2f} s, collision={args.collision}, "
         f"time limit {args.time_limit} s, seed {args.seed})"
     )
-    if args.out:
-        with open(args.out, "a") as f:
-            for rec in records:
-                f.write(json.dumps(rec) + "\n")
+    append_jsonl(args.out, records)
     return 0
 
 

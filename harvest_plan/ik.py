@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -245,19 +245,9 @@ def _solve(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) -> I
     c6 = np.where(singular, math.cos(q6_ref), x6z1 * inv_norm * np.sign(s5))
     s6 = np.where(singular, math.sin(q6_ref), -y6z1 * inv_norm * np.sign(s5))
 
-    # Frame-4 axes in the base frame: x4 = R06 (c5 c6, -c5 s6, -s5), y4 = R06 (s5 c6, -s5 s6, c5).
-    u0, u1, u2 = c5b * c6, -c5b * s6, -s5
-    v0, v1, v2 = s5 * c6, -s5 * s6, c5b
-    x4x = r00 * u0 + r01 * u1 + r02 * u2
-    x4y = r10 * u0 + r11 * u1 + r12 * u2
-    x4z = r20 * u0 + r21 * u1 + r22 * u2
-    y4x = r00 * v0 + r01 * v1 + r02 * v2
-    y4y = r10 * v0 + r11 * v1 + r12 * v2
-    y4z = r20 * v0 + r21 * v1 + r22 * v2
-    # z4 = x4 × y4; frame-4 origin p04 = p05 - d5 z4.
-    p4x = p5x - d5 * (x4y * y4z - x4z * y4y)
-    p4y = p5y - d5 * (x4z * y4x - x4x * y4z)
-    p4z = p5z - d5 * (x4x * y4y - x4y * y4x)
+    x4x, x4y, x4z, p4x, p4y, p4z = _frame4(
+        (r00, r01, r02, r10, r11, r12, r20, r21, r22), (p5x, p5y, p5z), c5b, s5, c6, s6, d5
+    )
     # In frame 1 (x1 = (c1, s1, 0), y1 = z0): the planar 2R problem of joints 2-4.
     u = c1 * p4x + s1 * p4y
     v = p4z - d1
@@ -287,6 +277,33 @@ def _solve(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) -> I
     return IKResult(q=q, valid=valid, reason=reason, wrist_singular=wrist_sing)
 
 
+def _frame4(
+    rot: tuple[Any, ...], p5: tuple[Any, Any, Any], c5: Any, s5: Any, c6: Any, s6: Any, d5: float
+) -> tuple[Any, Any, Any, Any, Any, Any]:
+    """Frame-4 x axis and origin in the base frame, for floats or broadcastable arrays alike.
+
+    ``x4 = R06 (c5 c6, -c5 s6, -s5)``, ``y4 = R06 (s5 c6, -s5 s6, c5)``, ``z4 = x4 × y4`` and
+    the origin ``p04 = p05 - d5 z4``; ``rot`` is R06 row by row, ``p5`` the wrist-5 origin, m.
+    Plain arithmetic, so the scalar and the batched solver share it.
+
+    Returns:
+        ``(x4x, x4y, x4z, p4x, p4y, p4z)``.
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rot
+    u0, u1, u2 = c5 * c6, -c5 * s6, -s5
+    v0, v1, v2 = s5 * c6, -s5 * s6, c5
+    x4x = r00 * u0 + r01 * u1 + r02 * u2
+    x4y = r10 * u0 + r11 * u1 + r12 * u2
+    x4z = r20 * u0 + r21 * u1 + r22 * u2
+    y4x = r00 * v0 + r01 * v1 + r02 * v2
+    y4y = r10 * v0 + r11 * v1 + r12 * v2
+    y4z = r20 * v0 + r21 * v1 + r22 * v2
+    p4x = p5[0] - d5 * (x4y * y4z - x4z * y4y)
+    p4y = p5[1] - d5 * (x4z * y4x - x4x * y4z)
+    p4z = p5[2] - d5 * (x4x * y4y - x4y * y4x)
+    return x4x, x4y, x4z, p4x, p4y, p4z
+
+
 def _solve_one(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) -> np.ndarray:
     """Scalar twin of :func:`_solve` for one validated (4,4) pose, with ``math`` (≈10× faster).
 
@@ -295,6 +312,7 @@ def _solve_one(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) 
     (r00, r01, r02, px6), (r10, r11, r12, py6), (r20, r21, r22, pz6) = T[:3].tolist()
     d1, a2, a3, d4, d5, d6 = p.d1, p.a2, p.a3, p.d4, p.d5, p.d6
     p5x, p5y, p5z = px6 - d6 * r02, py6 - d6 * r12, pz6 - d6 * r22
+    rot, p5 = (r00, r01, r02, r10, r11, r12, r20, r21, r22), (p5x, p5y, p5z)
     out = [[math.nan] * 6 for _ in range(8)]
     rho = math.hypot(p5x, p5y)
     if rho < d4 * (1.0 - _BOUNDARY_TOL):
@@ -317,17 +335,7 @@ def _solve_one(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) 
             else:
                 th6 = atan2(-y6z1 / s5, x6z1 / s5)
                 c6, s6 = cos(th6), sin(th6)
-            u0, u1, u2 = c5 * c6, -c5 * s6, -s5
-            v0, v1, v2 = s5 * c6, -s5 * s6, c5
-            x4x = r00 * u0 + r01 * u1 + r02 * u2
-            x4y = r10 * u0 + r11 * u1 + r12 * u2
-            x4z = r20 * u0 + r21 * u1 + r22 * u2
-            y4x = r00 * v0 + r01 * v1 + r02 * v2
-            y4y = r10 * v0 + r11 * v1 + r12 * v2
-            y4z = r20 * v0 + r21 * v1 + r22 * v2
-            p4x = p5x - d5 * (x4y * y4z - x4z * y4y)
-            p4y = p5y - d5 * (x4z * y4x - x4x * y4z)
-            p4z = p5z - d5 * (x4x * y4y - x4y * y4x)
+            x4x, x4y, x4z, p4x, p4y, p4z = _frame4(rot, p5, c5, s5, c6, s6, d5)
             u = c1 * p4x + s1 * p4y
             v = p4z - d1
             c3 = (u * u + v * v - a2 * a2 - a3 * a3) / (2.0 * a2 * a3)

@@ -107,7 +107,8 @@ class PlanOptions:
             path, rad (≤ 0.01 as required).
         simplify_time_limit_s: Safety budget of path simplification, s. The simplifier runs a
             fixed sequence of OMPL PathSimplifier steps (reduce vertices, collapse close
-            vertices, shortcut, reduce vertices, B-spline smoothing; every change is
+            vertices, shortcut, reduce vertices — no B-spline smoothing, whose extra vertices
+            each cost a stop in rest-to-rest timing; every change is
             motion-checked) so that a seed gives one path; the budget is checked between steps,
             and a query that hits it is no longer repeatable.
         repair: When a path planned with ``fast`` fails the exact validation, replan once with

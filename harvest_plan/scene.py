@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeAlias
+from typing import Any, ClassVar, Self, TypeAlias
 
 import numpy as np
 import numpy.typing as npt
@@ -179,7 +179,37 @@ class Box(_PrimitiveMixin):
 
 
 @dataclass(frozen=True, eq=False)
-class Cylinder(_PrimitiveMixin):
+class _AxialPrimitive(_PrimitiveMixin):
+    """Shared fields and checks of the shapes defined by a radius and a length along local z."""
+
+    name: str
+    radius_m: float
+    length_m: float
+    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    _zero_length_ok: ClassVar[bool] = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", _check_name(self.name))
+        object.__setattr__(self, "radius_m", _check_length(self.name, "radius_m", self.radius_m))
+        length = _check_length(
+            self.name, "length_m", self.length_m, allow_zero=self._zero_length_ok
+        )
+        object.__setattr__(self, "length_m", length)
+        object.__setattr__(self, "pose", _check_pose(self.name, self.pose))
+
+    @classmethod
+    def between(cls, name: str, p0: npt.ArrayLike, p1: npt.ArrayLike, radius_m: float) -> Self:
+        """The shape whose axis runs from ``p0`` to ``p1`` ((3,) in ``world``, m)."""
+        T, length = _pose_from_axis(p0, p1)
+        return cls(name, radius_m, length, T)
+
+    def _dims(self) -> tuple[float, ...]:
+        return (self.radius_m, self.length_m)
+
+
+@dataclass(frozen=True, eq=False)
+class Cylinder(_AxialPrimitive):
     """Cylinder along its local z axis, centred on its pose.
 
     Attributes:
@@ -189,29 +219,9 @@ class Cylinder(_PrimitiveMixin):
         pose: (4, 4) ``T_world_object``.
     """
 
-    name: str
-    radius_m: float
-    length_m: float
-    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "name", _check_name(self.name))
-        object.__setattr__(self, "radius_m", _check_length(self.name, "radius_m", self.radius_m))
-        object.__setattr__(self, "length_m", _check_length(self.name, "length_m", self.length_m))
-        object.__setattr__(self, "pose", _check_pose(self.name, self.pose))
-
-    @classmethod
-    def between(cls, name: str, p0: npt.ArrayLike, p1: npt.ArrayLike, radius_m: float) -> Cylinder:
-        """Cylinder whose axis runs from ``p0`` to ``p1`` ((3,) in ``world``, m)."""
-        T, length = _pose_from_axis(p0, p1)
-        return cls(name, radius_m, length, T)
-
-    def _dims(self) -> tuple[float, ...]:
-        return (self.radius_m, self.length_m)
-
 
 @dataclass(frozen=True, eq=False)
-class Capsule(_PrimitiveMixin):
+class Capsule(_AxialPrimitive):
     """Capsule: segment along local z of ``length_m``, centred, swept by a ball of ``radius_m``.
 
     Attributes:
@@ -221,26 +231,7 @@ class Capsule(_PrimitiveMixin):
         pose: (4, 4) ``T_world_object``.
     """
 
-    name: str
-    radius_m: float
-    length_m: float
-    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "name", _check_name(self.name))
-        object.__setattr__(self, "radius_m", _check_length(self.name, "radius_m", self.radius_m))
-        length = _check_length(self.name, "length_m", self.length_m, allow_zero=True)
-        object.__setattr__(self, "length_m", length)
-        object.__setattr__(self, "pose", _check_pose(self.name, self.pose))
-
-    @classmethod
-    def between(cls, name: str, p0: npt.ArrayLike, p1: npt.ArrayLike, radius_m: float) -> Capsule:
-        """Capsule whose segment runs from ``p0`` to ``p1`` ((3,) in ``world``, m)."""
-        T, length = _pose_from_axis(p0, p1)
-        return cls(name, radius_m, length, T)
-
-    def _dims(self) -> tuple[float, ...]:
-        return (self.radius_m, self.length_m)
+    _zero_length_ok: ClassVar[bool] = True
 
 
 Primitive: TypeAlias = Sphere | Box | Cylinder | Capsule

@@ -146,6 +146,7 @@ def test_trrt_clearance_objective_is_configurable(ur5_planner, wall):
         planner="BiTRRT",
         seed=5,
         scene=wall,
+        time_limit_s=10.0,  # about the objective, not speed: room for a loaded machine
         options=PlanOptions(clearance_safe_m=0.1, clearance_weight=2.0),
         init_temperature=50.0,
         range=0.5,
@@ -158,6 +159,7 @@ def test_trrt_clearance_objective_is_configurable(ur5_planner, wall):
         planner="BiTRRT",
         seed=5,
         scene=wall,
+        time_limit_s=10.0,
         options=PlanOptions(objective="path_length"),
     )
     assert length.success and length.objective == "path_length"

@@ -405,7 +405,9 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
       if (!over()) simp.collapseCloseVertices(p);
       if (!over()) simp.shortcutPath(p);
       if (!over()) simp.reduceVertices(p);
-      if (!over()) simp.smoothBSpline(p, 3);
+      // No smoothBSpline: every B-spline pass doubles the vertex count, and a rest-to-rest
+      // timing of the validated polyline stops at each vertex, so smoothing made execution
+      // several times slower than the shortcut polyline (measured: benchmarks.runner).
       // The simplifier only applies checked motions, but keep the planner's path if anything
       // made the result invalid (or it stopped reaching the goal).
       const bool at_goal = s.si->distance(p.getState(p.getStateCount() - 1), goal.get()) < 1e-9;

@@ -1,0 +1,27 @@
+"""Writing benchmark records to disk (shared by the ``bench_*`` scripts)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+__all__ = ["append_jsonl", "write_json"]
+
+
+def append_jsonl(path: str | Path | None, records: Iterable[Mapping[str, Any]]) -> None:
+    """Append one JSON line per record to ``path`` (nothing when ``path`` is falsy)."""
+    if not path:
+        return
+    with open(path, "a") as f:
+        for rec in records:
+            f.write(json.dumps(rec) + "\n")
+
+
+def write_json(path: str | Path | None, records: Any, indent: int = 1) -> None:
+    """Write ``records`` to ``path`` as one JSON document (nothing when ``path`` is falsy)."""
+    if not path:
+        return
+    with open(path, "w") as f:
+        json.dump(records, f, indent=indent)
