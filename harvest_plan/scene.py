@@ -237,6 +237,19 @@ class Capsule(_AxialPrimitive):
 Primitive: TypeAlias = Sphere | Box | Cylinder | Capsule
 
 
+def coal_shape(obj: Primitive) -> Any:
+    """The Coal collision shape of a primitive, in the primitive's own frame (m)."""
+    import coal
+
+    if isinstance(obj, Sphere):
+        return coal.Sphere(obj.radius_m)
+    if isinstance(obj, Box):
+        return coal.Box(*obj.size_m)
+    if isinstance(obj, Cylinder):
+        return coal.Cylinder(obj.radius_m, obj.length_m)
+    return coal.Capsule(obj.radius_m, obj.length_m)
+
+
 def _check_allowed(pairs: Iterable[tuple[str, str]], names: set[str]) -> frozenset[tuple[str, str]]:
     out = set()
     for pair in pairs:
@@ -368,22 +381,22 @@ class Scene:
 
         For Python-side checks: add them to a ``pin.GeometryModel`` together with the robot's.
         """
-        import coal
         import pinocchio as pin
 
         out = []
         for obj in self.objects:
-            if isinstance(obj, Sphere):
-                geom: Any = coal.Sphere(obj.radius_m)
-            elif isinstance(obj, Box):
-                geom = coal.Box(*obj.size_m)
-            elif isinstance(obj, Cylinder):
-                geom = coal.Cylinder(obj.radius_m, obj.length_m)
-            else:
-                geom = coal.Capsule(obj.radius_m, obj.length_m)
             placement = pin.SE3(obj.pose[:3, :3].copy(), obj.pose[:3, 3].copy())
-            out.append(pin.GeometryObject(obj.name, 0, 0, placement, geom))
+            out.append(pin.GeometryObject(obj.name, 0, 0, placement, coal_shape(obj)))
         return out
+
+    def to_coal(self) -> list[tuple[str, Any, Any]]:
+        """``(name, coal shape, coal.Transform3s pose in world)`` per object, in order."""
+        import coal
+
+        return [
+            (o.name, coal_shape(o), coal.Transform3s(o.pose[:3, :3].copy(), o.pose[:3, 3].copy()))
+            for o in self.objects
+        ]
 
     # MoveIt planning-scene I/O lives in harvest_plan.moveit_scene; these delegate to it.
 
