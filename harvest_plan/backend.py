@@ -68,8 +68,13 @@ class PlanningBackend(Protocol):
         planner: str,
         time_limit_s: float,
         seed: int,
+        max_checks: int | None = None,
     ) -> BackendPlan:
-        """Plan a group motion with the other joints at ``q_fixed``."""
+        """Plan a group motion with the other joints at ``q_fixed``.
+
+        ``max_checks`` bounds the planner by collision checks as well as by time (see
+        :class:`harvest_plan.planners.PlanOptions`).
+        """
 
 
 class PlannerBackend:
@@ -126,8 +131,11 @@ class PlannerBackend:
         planner: str,
         time_limit_s: float,
         seed: int,
+        max_checks: int | None = None,
     ) -> BackendPlan:
         """Plan with the compiled core; start/goal errors become an unsolved plan."""
+        from harvest_plan.planners import PlanOptions
+
         try:
             res = self.planner.plan(  # type: ignore[attr-defined]
                 list(group.joint_names),
@@ -138,6 +146,7 @@ class PlannerBackend:
                 seed=int(seed) % (2**32),
                 collision=self.collision,
                 q_fixed=q_fixed,
+                options=PlanOptions(max_checks=max_checks),
             )
         except HarvestPlanError as e:
             return BackendPlan(

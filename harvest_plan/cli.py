@@ -76,7 +76,7 @@ def _parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="simulated seconds per planning job (default: measured wall time); makes the "
-        "timeline reproducible",
+        "whole run reproducible (planner calls bounded by collision checks, not the clock)",
     )
     d.add_argument("--max-targets", type=int, default=None, help="harvest only the first N")
     d.add_argument("--no-preview", action="store_true", help="skip the HTML preview")

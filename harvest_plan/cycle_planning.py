@@ -8,6 +8,7 @@ with the exact model, with the other arm parked. Joint values in rad, times in s
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping
 
@@ -135,8 +136,9 @@ class CyclePlanner:
                     goal[idx],
                     qf,
                     planner,
-                    min(self.params.plan_time_limit_s, left),
+                    min(self.params.call_time_limit_s, left),
                     seed + attempt,
+                    max_checks=self.params.call_max_checks,
                 )
                 status = f"{planner}: {res.status}"
                 if not (res.solved and res.validated):
@@ -163,7 +165,9 @@ class CyclePlanner:
             seed: Seed of the planner calls.
         """
         t_start = time.perf_counter()
-        deadline = t_start + self.params.give_up_s
+        # Reproducible runs bound each call by checks, so no wall-clock give-up either.
+        reproducible = self.params.planning_time_s is not None
+        deadline = math.inf if reproducible else t_start + self.params.give_up_s
         info = self.robot.arm(arm)
         group = self.robot.groups[arm]
         q_drop = self.q_drop[arm]

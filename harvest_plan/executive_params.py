@@ -87,8 +87,15 @@ class ExecutiveParams:
             before timing; 0 keeps the planner's path.
         audit: Replay the run against the ground-truth scene at the end.
         planning_time_s: Simulated duration of each planning job, s; ``None`` uses the
-            measured wall time (realistic, but the timeline then varies slightly from run to
-            run); a number makes the whole run reproducible.
+            measured wall time and the wall-clock limits above (realistic, but a planner call
+            that ends near its time limit can end either way, so runs vary slightly). A
+            number makes the whole run reproducible: the timeline uses it, each planner call
+            is bounded by ``reproducible_max_checks`` collision checks instead of the clock,
+            and ``give_up_s`` is not applied (``plan_attempts`` per planner bound the work).
+        reproducible_max_checks: Checks budget of one planner call in a reproducible run
+            (:class:`harvest_plan.planners.PlanOptions` ``max_checks``); 100,000 checks take
+            about 0.5 s with the capsule model on this project's 2-core reference machine.
+            Such a call keeps a wall-clock safety limit of ``max(10 s, plan_time_limit_s)``.
         seed: Base seed of every planner call.
     """
 
@@ -112,4 +119,17 @@ class ExecutiveParams:
     shortcut_iterations: int = 30
     audit: bool = True
     planning_time_s: float | None = None
+    reproducible_max_checks: int = 100_000
     seed: int = 0
+
+    @property
+    def call_time_limit_s(self) -> float:
+        """Wall-clock limit of one planner call, s (a safety net in reproducible runs)."""
+        if self.planning_time_s is None:
+            return self.plan_time_limit_s
+        return max(10.0, self.plan_time_limit_s)
+
+    @property
+    def call_max_checks(self) -> int | None:
+        """Checks budget of one planner call (``None``: the clock only)."""
+        return None if self.planning_time_s is None else self.reproducible_max_checks

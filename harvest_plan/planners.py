@@ -108,9 +108,15 @@ class PlanOptions:
         simplify_time_limit_s: Safety budget of path simplification, s. The simplifier runs a
             fixed sequence of OMPL PathSimplifier steps (reduce vertices, collapse close
             vertices, shortcut, reduce vertices — no B-spline smoothing, whose extra vertices
-            each cost a stop in rest-to-rest timing; every change is
-            motion-checked) so that a seed gives one path; the budget is checked between steps,
-            and a query that hits it is no longer repeatable.
+            each cost a stop in rest-to-rest timing; every change is motion-checked) so that a
+            seed gives one path; the budget is checked between steps, and a query that hits it
+            is no longer repeatable.
+        max_checks: Deterministic planning budget: the planner stops after this many
+            state-validity checks, or at the time limit, whichever comes first. A seeded query
+            that ends by this budget (solved or not) gives the same result on any machine at
+            any load; one that ends by the clock does not. ``None``: the time limit only.
+            Exact for single-threaded planners (T-RRT, RRT, RRT-Connect, RRT*, ...); PRM's
+            roadmap grows in a second thread, so its stopping point still varies.
         repair: When a path planned with ``fast`` fails the exact validation, replan once with
             the exact model (at ``validation_step_rad``) instead of giving up.
         joint_window_rad: None plans within the joint limits. A value w bounds each joint to
@@ -135,8 +141,15 @@ class PlanOptions:
     repair: bool = True
     joint_window_rad: float | None = 1.0
     grow_from: str = "goal"
+    max_checks: int | None = None
 
     def __post_init__(self) -> None:
+        if self.max_checks is not None and not (
+            isinstance(self.max_checks, int) and self.max_checks > 0
+        ):
+            raise InvalidInputError(
+                f"max_checks must be a positive integer or None, got {self.max_checks!r}"
+            )
         if self.grow_from not in GROW_FROM:
             raise InvalidInputError(
                 f"unknown grow_from {self.grow_from!r}; valid: {', '.join(GROW_FROM)}"

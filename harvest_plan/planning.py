@@ -518,6 +518,7 @@ class Planner:
                         planner,
                         params,
                         float(time_limit_s),
+                        int(opts.max_checks or 0),
                         int(seed_),
                         bool(simplify),
                         opts.simplify_time_limit_s,

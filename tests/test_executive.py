@@ -146,3 +146,21 @@ def test_reachability_definitions(dual_arm, backend) -> None:
     assert "upper" not in ex.ee_reachable_by(centre, 0.045, "fruit_0", crowded)
     assert "upper" not in ex.reachable_by(centre, 0.045, "fruit_0", crowded)
     assert ex.ee_reachable_by(np.array(FRUIT["fruit_far"][0]), 0.04, None, alone) == ()
+
+
+def test_a_reproducible_run_repeats_exactly(dual_arm, backend) -> None:
+    # Simulated planning time + a checks budget per planner call: nothing reads the clock.
+    params = ExecutiveParams(seed=3, planning_time_s=0.4, reproducible_max_checks=20_000)
+    assert params.call_max_checks == 20_000 and params.call_time_limit_s >= 10.0
+    runs = [HarvestExecutive(dual_arm, _scene(), backend, params).run(_targets()) for _ in "ab"]
+    a, b = (r.report.to_dict() for r in runs)
+    for key in ("makespan_s", "n_harvested", "breakdown_mean_s", "n_contacts"):
+        if key == "breakdown_mean_s":  # its planning entry is the measured wall time
+            a[key].pop("planning"), b[key].pop("planning")
+        assert a[key] == b[key], key
+    assert any(f["plan_attempts"] > 0 for f in a["fruits"])  # a planner call was made
+    keep = ("outcome", "arm", "reason", "planner", "q_grasp", "t_start_s", "t_end_s")
+    assert [{k: f[k] for k in keep} for f in a["fruits"]] == [
+        {k: f[k] for k in keep} for f in b["fruits"]
+    ]
+    assert ExecutiveParams().call_max_checks is None  # wall-clock runs keep the clock

@@ -111,6 +111,40 @@ def test_same_seed_same_path(ur5_planner, wall):
         assert a.seed == b.seed == 2
 
 
+def test_a_checks_budget_ends_a_seeded_run_at_the_same_point(ur5_planner, wall):
+    # Impossible (pan only, the wall in the way): only the budget can end it before 30 s.
+    runs = [
+        ur5_planner.plan(
+            ["shoulder_pan_joint"],
+            [-1.0],
+            [1.0],
+            planner="TRRT",
+            time_limit_s=30.0,
+            seed=3,
+            q_fixed=at_pan(-1.0),
+            scene=wall,
+            options=PlanOptions(max_checks=3000),
+        )
+        for _ in range(2)
+    ]
+    for res in runs:
+        assert not res.success and res.planning_time_s < 10.0
+        assert 3000 <= res.n_checks <= 3000 + 200  # + the last motion check's states
+    np.testing.assert_array_equal(runs[0].path, runs[1].path)
+    assert runs[0].n_checks == runs[1].n_checks
+
+
+def test_a_budget_it_never_reaches_changes_nothing(ur5_planner, wall):
+    start, goal = at_pan(-1.0), at_pan(1.0)
+    kw = {"planner": "RRTConnect", "seed": 4, "scene": wall, "time_limit_s": 10.0}
+    free = ur5_planner.plan("arm", start, goal, **kw)
+    capped = ur5_planner.plan("arm", start, goal, options=PlanOptions(max_checks=10**9), **kw)
+    assert free.success and capped.success
+    np.testing.assert_array_equal(free.path, capped.path)
+    with pytest.raises(InvalidInputError, match="max_checks"):
+        PlanOptions(max_checks=0)
+
+
 def test_planning_releases_the_gil_and_threads_are_independent(ur5_planner, wall):
     start, goal = at_pan(-1.0), at_pan(1.0)
     serial = [

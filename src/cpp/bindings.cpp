@@ -259,7 +259,8 @@ class PyWorld {
 
   nb::dict plan(IdxVec q_indices, Vec q_fixed, Vec lower, Vec upper, Vec start, Vec goal,
                 const std::string& planner, const std::map<std::string, std::string>& params,
-                double time_limit_s, std::optional<std::uint32_t> seed, bool simplify,
+                double time_limit_s, std::uint64_t max_checks, std::optional<std::uint32_t> seed,
+                bool simplify,
                 double simplify_time_limit_s, double motion_step_rad, const std::string& objective,
                 double clearance_safe_m, double clearance_weight, double path_length_weight,
                 const std::string& model, const std::string& method, const PyScene* scene) {
@@ -280,6 +281,7 @@ class PyWorld {
     spec.planner = planner;
     for (const auto& kv : params) spec.params.emplace_back(kv.first, kv.second);
     spec.time_limit_s = time_limit_s;
+    spec.max_checks = max_checks;
     spec.seeded = seed.has_value();
     spec.seed = seed.value_or(0);
     spec.simplify = simplify;
@@ -384,7 +386,7 @@ NB_MODULE(_ext, m) {
       .def("validate_path", &PyWorld::validate_path, "path"_a, "q_indices"_a, "q_fixed"_a,
            "step_rad"_a = 0.01, "model"_a = "exact", "scene"_a = nb::none())
       .def("plan", &PyWorld::plan, "q_indices"_a, "q_fixed"_a, "lower"_a, "upper"_a, "start"_a,
-           "goal"_a, "planner"_a, "params"_a, "time_limit_s"_a, "seed"_a.none(), "simplify"_a,
+           "goal"_a, "planner"_a, "params"_a, "time_limit_s"_a, "max_checks"_a, "seed"_a.none(), "simplify"_a,
            "simplify_time_limit_s"_a, "motion_step_rad"_a, "objective"_a, "clearance_safe_m"_a,
            "clearance_weight"_a, "path_length_weight"_a, "model"_a, "method"_a = "",
            "scene"_a = nb::none());

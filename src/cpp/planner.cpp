@@ -1,4 +1,5 @@
 // OMPL planning (Debian libompl 1.5, Boost 1.74 headers). Never include Pinocchio or Coal here.
+#include <atomic>
 #include "planner.hpp"
 
 #include <algorithm>
@@ -117,10 +118,13 @@ class ValidityChecker : public ob::StateValidityChecker {
     specs_.clearanceComputationType = ob::StateValidityCheckerSpecs::APPROXIMATE;
   }
   bool isValid(const ob::State* s) const override {
+    calls_.fetch_add(1, std::memory_order_relaxed);
     const auto* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
     if (!si_->satisfiesBounds(s)) return false;
     return c_.valid(v);
   }
+  /// isValid() calls so far (atomic: PRM checks from two threads).
+  std::uint64_t calls() const { return calls_.load(std::memory_order_relaxed); }
   double clearance(const ob::State* s) const override {
     return c_.clearance(s->as<ob::RealVectorStateSpace::StateType>()->values);
   }
@@ -128,6 +132,7 @@ class ValidityChecker : public ob::StateValidityChecker {
  private:
   GroupChecker& c_;
   unsigned dof_;
+  mutable std::atomic<std::uint64_t> calls_{0};
 };
 
 /// Checks a straight joint-space motion at states spaced at most `step` rad apart on every
@@ -349,7 +354,8 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
 
   SeedSource seeds{spec.seeded, spec.seed, 0};
   Setup s = make_space(spec.lower, spec.upper, &seeds);
-  s.si->setStateValidityChecker(std::make_shared<ValidityChecker>(s.si, checker, dof));
+  auto validity = std::make_shared<ValidityChecker>(s.si, checker, dof);
+  s.si->setStateValidityChecker(validity);
   s.si->setMotionValidator(std::make_shared<StepMotionValidator>(s.si, spec.motion_step_rad));
   s.si->setup();
 
@@ -385,7 +391,15 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
   PlanOutcome out;
   out.objective = objective;
   const auto t0 = Clock::now();
-  ob::PlannerStatus st = planner->solve(ob::timedPlannerTerminationCondition(spec.time_limit_s));
+  ob::PlannerTerminationCondition ptc = ob::timedPlannerTerminationCondition(spec.time_limit_s);
+  if (spec.max_checks > 0) {
+    // A budget of checks ends a seeded run at the same point on any machine, at any load
+    // (single-threaded planners; the time limit stays as a safety net).
+    const std::uint64_t budget = validity->calls() + spec.max_checks;
+    ptc = ob::plannerOrTerminationCondition(
+        ptc, ob::PlannerTerminationCondition([validity, budget] { return validity->calls() >= budget; }));
+  }
+  ob::PlannerStatus st = planner->solve(ptc);
   out.planning_time_s = seconds_since(t0);
   out.status = static_cast<int>(st.operator ob::PlannerStatus::StatusType());
   out.status_name = status_name(st);

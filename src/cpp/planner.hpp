@@ -23,6 +23,8 @@ struct PlanSpec {
   std::string planner = "TRRT";
   std::vector<std::pair<std::string, std::string>> params;  // OMPL ParamSet name -> value
   double time_limit_s = 1.0;
+  // Deterministic budget: stop solve() after this many state-validity checks (0: none).
+  std::uint64_t max_checks = 0;
   bool seeded = false;
   std::uint32_t seed = 0;
   bool simplify = true;
