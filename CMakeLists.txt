@@ -78,3 +78,10 @@ nanobind_add_stub(_ext_stub MODULE _ext OUTPUT "${HP_CORE_OUT}/_ext.pyi"
 
 install(TARGETS _ext LIBRARY DESTINATION harvest_plan/_core)
 install(FILES "${HP_CORE_OUT}/_ext.pyi" DESTINATION harvest_plan/_core)
+
+# The robot description ships inside the wheel (an installed package has no repository
+# root); harvest_plan.paths.urdf_dir() looks there when the checkout's urdf/ is absent.
+install(FILES "${CMAKE_SOURCE_DIR}/urdf/dual_arm.urdf" "${CMAKE_SOURCE_DIR}/urdf/dual_arm.srdf"
+        DESTINATION harvest_plan/_data/urdf)
+install(DIRECTORY "${CMAKE_SOURCE_DIR}/urdf/capsules" DESTINATION harvest_plan/_data/urdf
+        FILES_MATCHING PATTERN "*.json")

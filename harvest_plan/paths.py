@@ -12,8 +12,22 @@ __all__ = ["default_package_dirs", "example_robot_data_share", "urdf_dir"]
 
 
 def urdf_dir() -> Path:
-    """The ``urdf/`` folder shipped next to the package (dual-arm URDF, SRDF, capsule cache)."""
-    return Path(__file__).resolve().parent.parent / "urdf"
+    """The folder with the dual-arm URDF, its SRDF and the capsule caches.
+
+    The checkout's ``urdf/`` (next to the package: editable installs and the generator
+    scripts), else the copy a wheel installs as ``harvest_plan/_data/urdf``.
+
+    Raises:
+        RobotModelError: Neither holds ``dual_arm.urdf``.
+    """
+    here = Path(__file__).resolve().parent
+    for cand in (here.parent / "urdf", here / "_data" / "urdf"):
+        if (cand / "dual_arm.urdf").is_file():
+            return cand
+    raise RobotModelError(
+        f"no dual_arm.urdf in {here.parent / 'urdf'} or {here / '_data' / 'urdf'}; "
+        "reinstall harvest_plan or run urdf/generate_dual_arm.py in a checkout"
+    )
 
 
 def example_robot_data_share() -> Path:

@@ -8,15 +8,15 @@ the mesh vertices and the active collision pairs, so stale files are simply igno
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 
 from harvest_plan.capsules import fit_capsules
 from harvest_plan.dual_arm import DualArmRobot
-from harvest_plan.paths import urdf_dir
 
 
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
-    folder = urdf_dir() / "capsules"
+    folder = Path(__file__).resolve().parent / "capsules"  # this checkout's urdf/
     folder.mkdir(exist_ok=True)
     for old in folder.glob("capsules_*.json"):
         old.unlink()

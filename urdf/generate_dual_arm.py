@@ -19,7 +19,6 @@ from collections import Counter
 from pathlib import Path
 
 from harvest_plan.collision_matrix import compute_disabled_pairs, write_srdf
-from harvest_plan.paths import urdf_dir
 from harvest_plan.robot import Robot
 from harvest_plan.urdf_builder import build_dual_arm_urdf
 
@@ -32,7 +31,7 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=10000, help="random configurations")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    out = urdf_dir()
+    out = Path(__file__).resolve().parent  # this checkout's urdf/
     urdf_path = out / "dual_arm.urdf"
     urdf_path.write_text(build_dual_arm_urdf())
     robot = Robot.from_urdf(urdf_path)
