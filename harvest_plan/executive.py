@@ -8,7 +8,8 @@ For each target, in harvest order, the arm it is assigned to runs one **cycle**:
 motions start or end at the arm's drop pose). Every path is timed with toppra
 (:mod:`harvest_plan.timing`) and validated with the exact collision model; a picked fruit
 leaves the scene; a target with no valid motion within ``give_up_s`` of wall time is skipped
-with its reason (the paper's give-up).
+with its reason (the paper's give-up). A reproducible run (``planning_time_s`` set) bounds
+planner calls by collision checks instead and gives up when its attempts are spent.
 
 **Simulated time.** Each arm has a timeline of timed segments. Planning is placed on it
 explicitly: the planner of an arm starts on its next target when the current twist starts
