@@ -76,19 +76,24 @@ def test_a_wall_between_start_and_goal_is_planned_around(ur5_planner, wall, name
     assert len(res.path) > 2
 
 
-def test_an_impossible_problem_returns_no_solution(ur5_planner, wall):
-    # Only the pan joint moves: it cannot pass the wall, and joint limits forbid going round.
-    q_fixed = at_pan(-1.0)
-    res = ur5_planner.plan(
+def plan_pan_past_the_wall(planner: Planner, wall: Scene, time_limit_s: float, **kw):
+    """An impossible query: only the pan joint moves (-1 → 1 rad), the wall is in the way and
+    the joint limits forbid going round."""
+    return planner.plan(
         ["shoulder_pan_joint"],
         [-1.0],
         [1.0],
         planner="TRRT",
-        time_limit_s=0.2,
+        time_limit_s=time_limit_s,
         seed=3,
-        q_fixed=q_fixed,
+        q_fixed=at_pan(-1.0),
         scene=wall,
+        **kw,
     )
+
+
+def test_an_impossible_problem_returns_no_solution(ur5_planner, wall):
+    res = plan_pan_past_the_wall(ur5_planner, wall, 0.2)
     assert not res.success
     assert res.status in (PlanStatus.TIMEOUT, PlanStatus.APPROXIMATE_SOLUTION)
     if len(res.path):  # an approximate path still never enters the wall (pan 0)
@@ -112,19 +117,9 @@ def test_same_seed_same_path(ur5_planner, wall):
 
 
 def test_a_checks_budget_ends_a_seeded_run_at_the_same_point(ur5_planner, wall):
-    # Impossible (pan only, the wall in the way): only the budget can end it before 30 s.
+    # Impossible: only the budget can end it before 30 s.
     runs = [
-        ur5_planner.plan(
-            ["shoulder_pan_joint"],
-            [-1.0],
-            [1.0],
-            planner="TRRT",
-            time_limit_s=30.0,
-            seed=3,
-            q_fixed=at_pan(-1.0),
-            scene=wall,
-            options=PlanOptions(max_checks=3000),
-        )
+        plan_pan_past_the_wall(ur5_planner, wall, 30.0, options=PlanOptions(max_checks=3000))
         for _ in range(2)
     ]
     for res in runs:
