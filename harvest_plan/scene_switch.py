@@ -36,7 +36,8 @@ class SceneSwitch:
             return
         names = set(base.names)
         scene = base.without(sorted(removed & names))
-        allowed_ok = [p for p in allowed if p[0] in set(scene.names)]
+        left = set(scene.names)
+        allowed_ok = [p for p in allowed if p[0] in left]
         if allowed_ok:
             scene = scene.with_allowed(allowed_ok)
         self.backend.set_scene(scene)
