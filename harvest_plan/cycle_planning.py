@@ -179,23 +179,38 @@ class CyclePlanner:
             self.switch.use(self.scene, removed, allowed if target_allowed else ())
             return self.backend.validate(group, path, q_fixed, self.params.validation_step_rad)
 
-        motion, why = plan_harvest_motion(
-            info,
-            target.centre_world,
-            target.radius_m,
-            q_drop,
-            validate,
-            self.params.motion,
-            self.limits[arm],
-        )
-        if motion is None:
-            return None, f"no valid grasp/insertion: {why}", time.perf_counter() - t_start, 0
-        self.switch.use(self.scene, removed, ())
-        approach, n1, st1, pl1 = self.plan_motion(
-            arm, q_drop, motion.q_pregrasp, q_fixed, seed, deadline
-        )
-        if approach is None:
-            return None, f"no approach path ({st1})", time.perf_counter() - t_start, n1
+        # IK branches in least-motion order: the next one when the approach can't be planned.
+        tried: list[int] = []
+        n1 = 0
+        failures: list[str] = []
+        while True:
+            motion, why = plan_harvest_motion(
+                info,
+                target.centre_world,
+                target.radius_m,
+                q_drop,
+                validate,
+                self.params.motion,
+                self.limits[arm],
+                exclude_branches=tried,
+            )
+            if motion is None:
+                wall = time.perf_counter() - t_start
+                if failures:
+                    return None, f"no approach path ({'; '.join(failures)})", wall, n1
+                return None, f"no valid grasp/insertion: {why}", wall, 0
+            self.switch.use(self.scene, removed, ())
+            approach, n, st1, pl1 = self.plan_motion(
+                arm, q_drop, motion.q_pregrasp, q_fixed, seed + 2000 * len(tried), deadline
+            )
+            n1 += n
+            if approach is not None:
+                break
+            tried.append(motion.ik_branch)
+            failures.append(f"IK branch {motion.ik_branch}: {st1}")
+            if len(tried) >= self.params.grasp_branches:
+                wall = time.perf_counter() - t_start
+                return None, f"no approach path ({'; '.join(failures)})", wall, n1
         self.switch.use(self.scene, removed | {target.name}, ())
         drop: Trajectory | None = None
         n2, st2, pl2 = 0, "", ""

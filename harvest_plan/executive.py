@@ -17,15 +17,18 @@ explicitly: the planner of an arm starts on its next target when the current twi
 longer than those), and its measured wall time is the simulated time it takes. Only the first
 target of each arm waits for its planner.
 
-**Two arms.** Targets are split by reach (fruits only one arm can grasp go to it) and the
-rest balanced between the arms by height. Each arm plans against the scene with the other
-arm parked at its drop pose (where an arm waits whenever it waits). The upper arm has
-priority: its timeline is built first, untouched by the lower arm; each lower-arm cycle is
-then fitted into the upper arm's timeline: if the swept
-volumes of the two arms over the cycle's time window (boxes around the link frames,
-inflated by ``swept_margin_m``) overlap, the two arms are checked against each other in time
-(exact meshes, at every time sample of either arm), and on contact the lower arm waits until the
-upper arm's segment ends (it planned with the upper arm parked, so waiting is enough).
+**Two arms.** Targets are split by reach (fruits only one arm can grasp go to it); the
+fruits both reach are split by height (the upper arm takes the highest) so that the arms'
+estimated work, fruits × (twist + other cycle time), is balanced. Each arm plans against
+the scene with the other arm parked at its drop pose (where an arm waits whenever it
+waits). The upper arm has priority: its timeline is built first, untouched by the lower
+arm; each lower-arm cycle is then fitted into the upper arm's timeline
+(:mod:`~harvest_plan.lower_arm_fit`): if the swept volumes of the two arms over the cycle's
+time window (boxes around the link frames, inflated by ``swept_margin_m``) overlap, the two
+arms are checked against each other in time (exact meshes, at every time sample of either
+arm), and on contact the lower arm waits until the upper arm's segment ends, or after
+``max_lower_delays`` such waits until the upper arm has finished (it planned with the upper
+arm parked, so waiting is enough).
 
 **Audit.** At the end the whole run is replayed in time against the ground-truth scene (12-D
 configurations, exact meshes, every fruit not yet picked, the target fruit allowed to touch
@@ -44,7 +47,6 @@ reachability (:mod:`~harvest_plan.reachability`), one cycle
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -59,6 +61,7 @@ from harvest_plan.drop_poses import drop_configurations
 from harvest_plan.dual_arm import DualArmRobot
 from harvest_plan.executive_params import UR_MOVEIT_ACCELERATION_RAD_S2, ExecutiveParams, Target
 from harvest_plan.harvest_cycle import Cycle
+from harvest_plan.harvest_motion import twist_duration_s
 from harvest_plan.lower_arm_fit import LowerArmFitter
 from harvest_plan.reachability import Reachability
 from harvest_plan.report import Contact, FruitRecord, HarvestReport
@@ -198,10 +201,24 @@ class HarvestExecutive:
         """
         return self._reach.reachable_by(centre, radius, name, scene)
 
+    def cycle_estimate_s(self, arm: str) -> float:
+        """Estimated duration of one of ``arm``'s cycles, s.
+
+        Its exact twist time plus ``params.cycle_overhead_estimate_s``.
+        """
+        p = self.params
+        twist = twist_duration_s(self.robot.arm(arm), self.limits[arm], p.motion)
+        return twist + p.cycle_overhead_estimate_s
+
     def assign(
         self, targets: Sequence[Target]
     ) -> tuple[dict[str, list[Target]], dict[str, tuple[str, ...]]]:
-        """Split targets between the arms by reach, then balance by height.
+        """Split targets between the arms by reach, then balance their estimated work.
+
+        Fruits only one arm reaches go to it. Of the fruits both reach, the upper arm takes
+        the highest ``k`` and the lower arm the rest, with ``k`` minimising the larger of the
+        two arms' estimated work (fruits × :meth:`cycle_estimate_s`), so a faster arm takes
+        more of them.
 
         Returns:
             ``(per-arm targets in harvest order, target name → arms that reach it)``.
@@ -214,9 +231,14 @@ class HarvestExecutive:
         shared = sorted(
             (t for t in targets if len(reach[t.name]) == 2), key=lambda t: -t.centre_world[2]
         )
-        # The upper arm takes the highest shared fruits until the counts balance.
-        n_total = len(only["upper"]) + len(only["lower"]) + len(shared)
-        k = int(np.clip(math.ceil(n_total / 2) - len(only["upper"]), 0, len(shared)))
+        cost = {arm: self.cycle_estimate_s(arm) for arm in ARMS}
+        n_up, n_low, n_sh = len(only["upper"]), len(only["lower"]), len(shared)
+
+        def work(k: int) -> tuple[float, float]:
+            up, low = (n_up + k) * cost["upper"], (n_low + n_sh - k) * cost["lower"]
+            return max(up, low), abs(up - low)
+
+        k = min(range(n_sh + 1), key=work)
         chosen = {
             "upper": {t.name for t in only["upper"]} | {t.name for t in shared[:k]},
             "lower": {t.name for t in only["lower"]} | {t.name for t in shared[k:]},

@@ -52,6 +52,8 @@ class ExecutiveParams:
 
     Attributes:
         planner: Planner name for the approach and drop motions.
+        grasp_branches: IK branches (valid grasps, in least-motion order) tried per fruit:
+            when no planner reaches one branch's pre-grasp, the next valid branch is tried.
         fallback_planners: Planners tried, in order, when ``planner`` finds no valid path in
             its attempts (the planner that produced each path is in the report).
         plan_time_limit_s: Time limit of one planner call, s.
@@ -78,7 +80,12 @@ class ExecutiveParams:
         twist_audit_step_rad: Largest wrist_3 step between audit samples of a twist, rad (the
             twist only spins the end-effector about its own axis).
         swept_margin_m: Inflation of the link boxes of the swept-volume test, m.
-        max_lower_delays: Times a lower-arm cycle may be delayed before it is skipped.
+        max_lower_delays: Short delays (to the end of the upper arm's segment at the contact)
+            a lower-arm cycle gets before it waits for the upper arm to finish.
+        cycle_overhead_estimate_s: Estimated time of a cycle besides its twist (approach,
+            insertion, retreat, drop), s; only used to split the fruits both arms reach so
+            that the arms' estimated work (fruits × (twist + this)) is balanced. The mean over
+            the default stops (seeds 0–9) is ≈ 4.1 s for either arm.
         spline_timing: Time planned paths as one spline (validated, linear fallback) rather
             than stopping at each waypoint.
         try_direct: Try the straight joint-space motion before calling the planner (reported
@@ -100,6 +107,7 @@ class ExecutiveParams:
     """
 
     planner: str = "TRRT"
+    grasp_branches: int = 3
     fallback_planners: tuple[str, ...] = ("RRTConnect",)
     plan_time_limit_s: float = 1.0
     plan_attempts: int = 2
@@ -114,6 +122,7 @@ class ExecutiveParams:
     twist_audit_step_rad: float = 0.1
     swept_margin_m: float = 0.1
     max_lower_delays: int = 8
+    cycle_overhead_estimate_s: float = 4.0
     spline_timing: bool = True
     try_direct: bool = True
     shortcut_iterations: int = 30

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,6 +50,8 @@ __all__ = [
     "line_ik",
     "plan_harvest_motion",
     "tool0_from_tip",
+    "twist_duration_s",
+    "twist_limits",
     "twist_waypoints",
     "with_twist_start",
 ]
@@ -313,6 +315,32 @@ def twist_waypoints(
     return np.array(points), total
 
 
+def twist_limits(limits: JointLimits, params: HarvestMotionParams) -> JointLimits:
+    """The joint limits of a twist: ``limits`` with the twist's wrist_3 velocity/acceleration."""
+    p = params
+    if p.twist_velocity_rad_s is None and p.twist_acceleration_rad_s2 is None:
+        return limits
+    vel = limits.velocity_rad_s.copy()
+    acc = limits.acceleration_rad_s2.copy()
+    if p.twist_velocity_rad_s is not None:
+        vel[_WRIST_3] = min(p.twist_velocity_rad_s, float(vel[_WRIST_3]))
+    if p.twist_acceleration_rad_s2 is not None:
+        acc[_WRIST_3] = p.twist_acceleration_rad_s2
+    return JointLimits(vel, acc)
+
+
+def twist_duration_s(
+    arm: ArmInfo, limits: JointLimits, params: HarvestMotionParams | None = None
+) -> float:
+    """Duration, s, of the arm's twist (the same for every grasp: it starts at a wrist_3 limit)."""
+    p = params or HarvestMotionParams()
+    q = with_twist_start(np.zeros(6), arm, p.twist_joint_margin_rad)
+    path, _ = twist_waypoints(q, arm, p.twist_turns, p.twist_joint_margin_rad)
+    if len(path) < 2:
+        return 0.0
+    return time_parameterize(path, twist_limits(limits, p), "linear").duration_s
+
+
 def plan_harvest_motion(
     arm: ArmInfo,
     centre_world: npt.ArrayLike,
@@ -321,6 +349,7 @@ def plan_harvest_motion(
     validate: PathValidator,
     params: HarvestMotionParams | None = None,
     limits: JointLimits | None = None,
+    exclude_branches: Collection[int] = (),
 ) -> tuple[HarvestMotion | None, str]:
     """Pick motion of one fruit: choose the IK solution, solve and check the straight lines.
 
@@ -338,6 +367,8 @@ def plan_harvest_motion(
         validate: Exact path validator (see :data:`PathValidator`).
         params: Sequence parameters.
         limits: Joint limits for timing (default: the arm group's).
+        exclude_branches: IK branches (0-7) not to use (e.g. ones whose pre-grasp the
+            planner could not reach).
 
     Returns:
         ``(motion, "")`` on success, ``(None, reason)`` when no candidate works.
@@ -356,19 +387,16 @@ def plan_harvest_motion(
     # Yaw is free: wrist_3 is set to the twist start below, which fixes the yaw anyway.
     T_grasp = grasp_poses_from_below(centre, radius_m, arm.ee_length_m, [0.0], p.grasp_tip_offset_m)
     T_base_grasp = np.linalg.solve(arm.T_world_base, T_grasp[0])[None]
-    twist_lim = lim
-    if p.twist_velocity_rad_s is not None or p.twist_acceleration_rad_s2 is not None:
-        vel = lim.velocity_rad_s.copy()
-        acc = lim.acceleration_rad_s2.copy()
-        if p.twist_velocity_rad_s is not None:
-            vel[_WRIST_3] = min(p.twist_velocity_rad_s, float(vel[_WRIST_3]))
-        if p.twist_acceleration_rad_s2 is not None:
-            acc[_WRIST_3] = p.twist_acceleration_rad_s2
-        twist_lim = JointLimits(vel, acc)
+    twist_lim = twist_limits(lim, p)
     reasons: list[str] = []
     found: list[HarvestMotion] = []
 
+    excluded = set(exclude_branches)
+
     def accept(q_candidate: np.ndarray) -> bool:
+        if _branch_of(arm, q_candidate) in excluded:
+            reasons.append(f"branch {_branch_of(arm, q_candidate)} excluded")
+            return False
         motion, why = _try_candidate(arm, q_candidate, radius_m, p, lim, twist_lim, validate)
         if motion is None:
             reasons.append(why)

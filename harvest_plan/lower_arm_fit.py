@@ -78,12 +78,15 @@ class LowerArmFitter:
         The cycle was planned with the upper arm parked, so only the arm–arm contacts in
         time can invalidate it: the lower arm (waiting at its drop pose, where the upper arm
         planned around it) starts when the upper arm's segment at the first contact ends
-        (at least 0.25 s later), at most ``max_lower_delays`` times.
+        (at least 0.25 s later), at most ``max_lower_delays`` times; after that it waits
+        until the upper arm's timeline ends (the upper arm is then parked at its drop pose,
+        the situation the cycle was planned in), and is checked once more there.
         """
         p = self.params
         overlapped = False
         t0 = t0_s
-        for n_delay in range(p.max_lower_delays + 1):
+        n_delay = 0
+        while True:
             cand = self.cycle_timeline("lower", cycle, t0)
             t1 = cand.end_s
             t_hit = None
@@ -92,10 +95,16 @@ class LowerArmFitter:
                 t_hit = self.first_arm_contact(cand, upper, t0, t1)
             if t_hit is None:
                 return LowerArmFit(cycle, t0, n_delay, overlapped, "")
-            seg_end = [s.t1_s for s in upper.segments if s.t0_s <= t_hit <= s.t1_s]
-            t0 = max(max(seg_end) if seg_end else t_hit, t0 + 0.25)
-        reason = f"blocked by the upper arm after {p.max_lower_delays} delays"
-        return LowerArmFit(None, t0, p.max_lower_delays, overlapped, reason)
+            if t0 >= upper.end_s:
+                break
+            if n_delay < p.max_lower_delays:
+                seg_end = [s.t1_s for s in upper.segments if s.t0_s <= t_hit <= s.t1_s]
+                t0 = max(max(seg_end) if seg_end else t_hit, t0 + 0.25)
+            else:
+                t0 = max(t0, upper.end_s)
+            n_delay += 1
+        reason = "meets the upper arm even after the upper arm has finished and parked"
+        return LowerArmFit(None, t0, n_delay, overlapped, reason)
 
     def cycle_timeline(self, arm: str, cycle: Cycle, t0_s: float) -> ArmTimeline:
         """A timeline of ``arm`` at its drop pose until ``t0_s``, s, then ``cycle``."""

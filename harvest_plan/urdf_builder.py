@@ -17,6 +17,7 @@ from harvest_plan.exceptions import RobotModelError
 from harvest_plan.paths import example_robot_data_share
 
 __all__ = [
+    "UR_CB3_JOINT_LIMITS",
     "ArmMount",
     "CameraMount",
     "DualArmLayout",
@@ -26,6 +27,34 @@ __all__ = [
 ]
 
 Vec3 = tuple[float, float, float]
+
+_DEG = 3.141592653589793 / 180.0
+UR_CB3_JOINT_LIMITS: dict[str, dict[str, tuple[float, float]]] = {
+    "ur3": {
+        "shoulder_pan_joint": (180.0 * _DEG, 56.0),
+        "shoulder_lift_joint": (180.0 * _DEG, 56.0),
+        "elbow_joint": (180.0 * _DEG, 28.0),
+        "wrist_1_joint": (360.0 * _DEG, 12.0),
+        "wrist_2_joint": (360.0 * _DEG, 12.0),
+        "wrist_3_joint": (360.0 * _DEG, 12.0),
+    },
+    "ur5": {
+        "shoulder_pan_joint": (180.0 * _DEG, 150.0),
+        "shoulder_lift_joint": (180.0 * _DEG, 150.0),
+        "elbow_joint": (180.0 * _DEG, 150.0),
+        "wrist_1_joint": (180.0 * _DEG, 28.0),
+        "wrist_2_joint": (180.0 * _DEG, 28.0),
+        "wrist_3_joint": (180.0 * _DEG, 28.0),
+    },
+}
+"""Per UR model and joint, ``(velocity limit rad/s, effort limit N·m)`` from Universal Robots'
+CB3 user manuals (UR3 and UR5, version 3.13) and their "max. joint torques" article, as
+ROS-Industrial's ``ur_description/config/<model>/joint_limits.yaml`` tabulates them.
+
+example-robot-data's ``ur3_robot.urdf`` carries the UR10's limits (2.16 rad/s and 330 N·m on
+the base and shoulder, 3.2 rad/s on the wrists, where the UR3 moves its wrists at 360°/s), and
+its ``ur5_robot.urdf`` rounds 180°/s to 3.15/3.2 rad/s, so the builder writes these instead
+(position limits are kept from example-robot-data)."""
 
 
 @dataclass(frozen=True)
@@ -119,6 +148,8 @@ class DualArmLayout:
         ee_length_m: Harvesting end-effector (cylinder on ``tool0``) length along tool z, m.
         ee_radius_m: End-effector cylinder radius, m.
         cameras: Camera optical frames.
+        datasheet_joint_limits: Replace example-robot-data's joint velocity and effort limits
+            by the manufacturer's (:data:`UR_CB3_JOINT_LIMITS`); ``False`` keeps them.
     """
 
     body_size_m: Vec3 = (0.8, 0.5, 1.1)
@@ -128,6 +159,7 @@ class DualArmLayout:
     ee_length_m: float = 0.10
     ee_radius_m: float = 0.06
     cameras: tuple[CameraMount, ...] = field(default_factory=_default_cameras)
+    datasheet_joint_limits: bool = True
 
 
 def ur_urdf_path(model: str) -> Path:
@@ -170,8 +202,25 @@ def _shape_link(
             ET.SubElement(mat, "color", rgba=rgba)
 
 
-def _arm_elements(mount: ArmMount) -> list[ET.Element]:
-    """The arm's links and joints from example-robot-data, prefixed, without ee_link/world."""
+def _set_datasheet_limits(joint: ET.Element, model: str) -> None:
+    """Overwrite a revolute joint's velocity/effort limit by :data:`UR_CB3_JOINT_LIMITS`."""
+    name = joint.get("name", "")
+    table = UR_CB3_JOINT_LIMITS.get(model)
+    if table is None or joint.get("type") == "fixed":
+        return
+    limit = joint.find("limit")
+    if name not in table or limit is None:
+        raise RobotModelError(f"{model} joint {name!r} has no datasheet limits or no <limit>")
+    velocity, effort = table[name]
+    limit.set("velocity", f"{velocity:.12g}")
+    limit.set("effort", f"{effort:.12g}")
+
+
+def _arm_elements(mount: ArmMount, datasheet_limits: bool = True) -> list[ET.Element]:
+    """The arm's links and joints from example-robot-data, prefixed, without ee_link/world.
+
+    With ``datasheet_limits`` the joints' velocity/effort limits are the manufacturer's.
+    """
     src = ET.parse(ur_urdf_path(mount.model)).getroot()
     drop_links = {"world", "ee_link"}
     drop_joints = {"world_joint", "ee_fixed_joint"}
@@ -187,6 +236,8 @@ def _arm_elements(mount: ArmMount) -> list[ET.Element]:
             out.append(e)
         elif elem.tag == "joint" and elem.get("name") not in drop_joints:
             e = copy.deepcopy(elem)
+            if datasheet_limits:
+                _set_datasheet_limits(e, mount.model)
             e.set("name", p + e.get("name", ""))
             for tag in ("parent", "child"):
                 ref = e.find(tag)
@@ -228,7 +279,7 @@ def build_dual_arm_urdf(layout: DualArmLayout | None = None) -> str:
         _fixed_joint(root, f"{fix.name}_joint", "world", fix.name, fix.xyz_m, (0.0, 0.0, 0.0))
     for mount in lay.arms:
         p = mount.prefix + "_"
-        root.extend(_arm_elements(mount))
+        root.extend(_arm_elements(mount, lay.datasheet_joint_limits))
         _fixed_joint(root, f"{p}mount_joint", "world", f"{p}base_link", mount.xyz_m, mount.rpy_rad)
         _shape_link(
             root,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
+
 import numpy as np
 import pytest
 
@@ -9,11 +11,32 @@ from harvest_plan.collision_matrix import adjacent_link_pairs
 from harvest_plan.dual_arm import DualArmRobot
 from harvest_plan.ik import ur_fk, ur_ik
 from harvest_plan.paths import urdf_dir
-from harvest_plan.urdf_builder import build_dual_arm_urdf
+from harvest_plan.robot import Robot
+from harvest_plan.urdf_builder import DualArmLayout, build_dual_arm_urdf
 
 
 def test_committed_urdf_is_what_the_generator_writes() -> None:
     assert (urdf_dir() / "dual_arm.urdf").read_text() == build_dual_arm_urdf()
+
+
+def test_joint_velocity_limits_are_the_ur_datasheets(dual_arm: DualArmRobot) -> None:
+    # UR5 (CB3): 180 deg/s on every joint; UR3 (CB3): 180 deg/s base/shoulder/elbow and
+    # 360 deg/s on the wrists (example-robot-data's UR3 file carries the UR10's 2.16 rad/s).
+    np.testing.assert_allclose(dual_arm.groups["upper"].velocity, np.full(6, np.pi))
+    np.testing.assert_allclose(
+        dual_arm.groups["lower"].velocity, np.array([1, 1, 1, 2, 2, 2]) * np.pi
+    )
+
+
+def test_example_robot_data_limits_are_kept_on_request() -> None:
+    def velocity(urdf: str, joint: str) -> float:
+        node = ET.fromstring(urdf).find(f"joint[@name='{joint}']/limit")
+        assert node is not None
+        return float(node.get("velocity", "nan"))
+
+    raw = build_dual_arm_urdf(DualArmLayout(datasheet_joint_limits=False))
+    assert velocity(raw, "lower_shoulder_pan_joint") == pytest.approx(2.16)  # the UR10's
+    assert velocity(build_dual_arm_urdf(), "lower_shoulder_pan_joint") == pytest.approx(np.pi)
 
 
 def test_groups_and_frames(dual_arm: DualArmRobot) -> None:
@@ -61,8 +84,6 @@ def test_ik_matches_the_urdf_arm(dual_arm: DualArmRobot, arm: str) -> None:
 
 def test_srdf_never_pairs_stay_free_in_fresh_samples(dual_arm: DualArmRobot) -> None:
     # Re-check the sampled "Never" classification on configurations the generator did not see.
-    from harvest_plan.robot import Robot
-
     unfiltered = Robot.from_urdf(urdf_dir() / "dual_arm.urdf")
     never = dual_arm.disabled_link_pairs - adjacent_link_pairs(unfiltered)
     rng = np.random.default_rng(12345)

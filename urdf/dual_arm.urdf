@@ -68,7 +68,7 @@
     <child link="upper_shoulder_link" />
     <origin rpy="0.0 0.0 0.0" xyz="0.0 0.0 0.089159" />
     <axis xyz="0 0 1" />
-    <limit effort="150.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.15" />
+    <limit effort="150" lower="-6.28318530718" upper="6.28318530718" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="upper_shoulder_link">
@@ -93,7 +93,7 @@
     <child link="upper_upper_arm_link" />
     <origin rpy="0.0 1.57079632679 0.0" xyz="0.0 0.13585 0.0" />
     <axis xyz="0 1 0" />
-    <limit effort="150.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.15" />
+    <limit effort="150" lower="-6.28318530718" upper="6.28318530718" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="upper_upper_arm_link">
@@ -118,7 +118,7 @@
     <child link="upper_forearm_link" />
     <origin rpy="0.0 0.0 0.0" xyz="0.0 -0.1197 0.425" />
     <axis xyz="0 1 0" />
-    <limit effort="150.0" lower="-3.14159265359" upper="3.14159265359" velocity="3.15" />
+    <limit effort="150" lower="-3.14159265359" upper="3.14159265359" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="upper_forearm_link">
@@ -143,7 +143,7 @@
     <child link="upper_wrist_1_link" />
     <origin rpy="0.0 1.57079632679 0.0" xyz="0.0 0.0 0.39225" />
     <axis xyz="0 1 0" />
-    <limit effort="28.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.2" />
+    <limit effort="28" lower="-6.28318530718" upper="6.28318530718" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="upper_wrist_1_link">
@@ -168,7 +168,7 @@
     <child link="upper_wrist_2_link" />
     <origin rpy="0.0 0.0 0.0" xyz="0.0 0.093 0.0" />
     <axis xyz="0 0 1" />
-    <limit effort="28.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.2" />
+    <limit effort="28" lower="-6.28318530718" upper="6.28318530718" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="upper_wrist_2_link">
@@ -193,7 +193,7 @@
     <child link="upper_wrist_3_link" />
     <origin rpy="0.0 0.0 0.0" xyz="0.0 0.0 0.09465" />
     <axis xyz="0 1 0" />
-    <limit effort="28.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.2" />
+    <limit effort="28" lower="-6.28318530718" upper="6.28318530718" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="upper_wrist_3_link">
@@ -292,7 +292,7 @@
     <child link="lower_shoulder_link" />
     <origin rpy="0.0 0.0 0.0" xyz="0.0 0.0 0.1519" />
     <axis xyz="0 0 1" />
-    <limit effort="330.0" lower="-6.28318530718" upper="6.28318530718" velocity="2.16" />
+    <limit effort="56" lower="-6.28318530718" upper="6.28318530718" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="lower_shoulder_link">
@@ -317,7 +317,7 @@
     <child link="lower_upper_arm_link" />
     <origin rpy="0.0 1.57079632679 0.0" xyz="0.0 0.1198 0.0" />
     <axis xyz="0 1 0" />
-    <limit effort="330.0" lower="-6.28318530718" upper="6.28318530718" velocity="2.16" />
+    <limit effort="56" lower="-6.28318530718" upper="6.28318530718" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="lower_upper_arm_link">
@@ -342,7 +342,7 @@
     <child link="lower_forearm_link" />
     <origin rpy="0.0 0.0 0.0" xyz="0.0 -0.0925 0.24365" />
     <axis xyz="0 1 0" />
-    <limit effort="150.0" lower="-3.14159265359" upper="3.14159265359" velocity="3.15" />
+    <limit effort="28" lower="-3.14159265359" upper="3.14159265359" velocity="3.14159265359" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="lower_forearm_link">
@@ -367,7 +367,7 @@
     <child link="lower_wrist_1_link" />
     <origin rpy="0.0 1.57079632679 0.0" xyz="0.0 0.0 0.21325" />
     <axis xyz="0 1 0" />
-    <limit effort="54.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.2" />
+    <limit effort="12" lower="-6.28318530718" upper="6.28318530718" velocity="6.28318530718" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="lower_wrist_1_link">
@@ -392,7 +392,7 @@
     <child link="lower_wrist_2_link" />
     <origin rpy="0.0 0.0 0.0" xyz="0.0 0.08505 0.0" />
     <axis xyz="0 0 1" />
-    <limit effort="54.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.2" />
+    <limit effort="12" lower="-6.28318530718" upper="6.28318530718" velocity="6.28318530718" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="lower_wrist_2_link">
@@ -417,7 +417,7 @@
     <child link="lower_wrist_3_link" />
     <origin rpy="0.0 0.0 0.0" xyz="0.0 0.0 0.08535" />
     <axis xyz="0 1 0" />
-    <limit effort="54.0" lower="-6.28318530718" upper="6.28318530718" velocity="3.2" />
+    <limit effort="12" lower="-6.28318530718" upper="6.28318530718" velocity="6.28318530718" />
     <dynamics damping="0.0" friction="0.0" />
   </joint>
   <link name="lower_wrist_3_link">

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python urdf/generate_dual_arm.py [--samples 10000] [--seed 0]
+    python urdf/generate_dual_arm.py [--samples 5000] [--seed 0]
 
 The URDF composes example-robot-data's ``ur5_robot.urdf`` (upper arm) and ``ur3_robot.urdf``
 (lower arm) with the body, pedestal, end-effectors and camera frames of
@@ -28,7 +28,7 @@ import generate_capsules  # noqa: E402  (the sibling script in urdf/)
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--samples", type=int, default=10000, help="random configurations")
+    parser.add_argument("--samples", type=int, default=5000, help="random configurations")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     out = Path(__file__).resolve().parent  # this checkout's urdf/
