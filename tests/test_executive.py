@@ -55,7 +55,9 @@ def test_outcomes_and_reasons(dual_run) -> None:
     for n in harvested:
         f = rec[n]
         assert f.validated and f.ik_branch is not None and f.planning_time_s > 0
-        assert f.twist_s >= 8 * np.pi / 3.2  # four turns at the wrist_3 velocity limit
+        # Four turns, no faster than the wrist_3 velocity limit (UR5 π, UR3 2π rad/s).
+        wrist_3_limit = dual_run.robot.groups[f.arm].velocity[-1]
+        assert f.twist_s >= 8 * np.pi / wrist_3_limit
         assert f.t_start_s < f.t_picked_s < f.t_end_s
 
 
@@ -164,3 +166,23 @@ def test_a_reproducible_run_repeats_exactly(dual_arm, backend) -> None:
         {k: f[k] for k in keep} for f in b["fruits"]
     ]
     assert ExecutiveParams().call_max_checks is None  # wall-clock runs keep the clock
+
+
+def test_shared_fruit_are_split_by_estimated_work(dual_arm, backend, dual_run) -> None:
+    ex = HarvestExecutive(dual_arm, _scene(), backend, ExecutiveParams(seed=1))
+    overhead = ex.params.cycle_overhead_estimate_s
+    for f in dual_run.report.fruits:  # the estimate's twist is the executed one
+        if f.outcome == "harvested":
+            assert ex.cycle_estimate_s(f.arm) - overhead == pytest.approx(f.twist_s, rel=1e-6)
+    cost = {arm: ex.cycle_estimate_s(arm) for arm in ("upper", "lower")}
+    assert cost["lower"] < cost["upper"]  # the UR3's wrist turns twice as fast
+    targets = [Target(f"fruit_{k}", np.array([0.0, 0.7, 1.0 + 0.01 * k]), 0.04) for k in range(9)]
+    ex.reachable_by = lambda *args: ("upper", "lower")  # type: ignore[method-assign]
+    per_arm, _ = ex.assign(targets)
+    k = len(per_arm["upper"])
+    assert k + len(per_arm["lower"]) == len(targets)
+    best = min(max(j * cost["upper"], (9 - j) * cost["lower"]) for j in range(10))
+    assert max(k * cost["upper"], (9 - k) * cost["lower"]) == pytest.approx(best)
+    assert k < len(per_arm["lower"])  # the faster arm takes more
+    highest = sorted(targets, key=lambda t: -t.centre_world[2])[:k]
+    assert {t.name for t in per_arm["upper"]} == {t.name for t in highest}

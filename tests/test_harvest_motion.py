@@ -11,10 +11,12 @@ from harvest_plan.harvest_motion import (
     line_ik,
     plan_harvest_motion,
     tool0_from_tip,
+    twist_duration_s,
     twist_waypoints,
     with_twist_start,
 )
 from harvest_plan.ik import ur_fk
+from harvest_plan.timing import JointLimits
 
 # Fruit centres (world, m) the upper (UR5) arm reaches from below without obstacles.
 UPPER_FRUIT = [(0.0, 0.7, 1.5), (0.2, 0.72, 1.45), (-0.2, 0.68, 1.55)]
@@ -83,6 +85,25 @@ def test_twist_is_four_turns_within_limits_at_velocity_limit(dual_arm) -> None:
         HarvestMotionParams(twist_velocity_rad_s=1.0),
     )
     assert slow is not None and slow.twist.duration_s > 8 * math.pi / 1.0
+    # The duration needs no grasp: every twist starts at a wrist_3 limit.
+    assert twist_duration_s(arm, JointLimits.from_group(arm.group)) == pytest.approx(
+        tw.duration_s, rel=1e-9
+    )
+
+
+def test_excluded_branches_are_not_used(dual_arm) -> None:
+    arm = dual_arm.arm("upper")
+    first, why = plan_harvest_motion(arm, UPPER_FRUIT[0], 0.045, np.zeros(6), _accept)
+    assert first is not None, why
+    second, why = plan_harvest_motion(
+        arm, UPPER_FRUIT[0], 0.045, np.zeros(6), _accept, exclude_branches=[first.ik_branch]
+    )
+    assert second is not None, why
+    assert second.ik_branch != first.ik_branch
+    none, why = plan_harvest_motion(
+        arm, UPPER_FRUIT[0], 0.045, np.zeros(6), _accept, exclude_branches=range(8)
+    )
+    assert none is None and "excluded" in why
 
 
 def test_twist_waypoints_sweep_between_limits(dual_arm) -> None:
