@@ -2,8 +2,8 @@
 
 Run ``python -m perception.train --help``. The defaults reproduce the committed weights
 (``perception/weights/ssd_fruit.pt``) from the committed base checkpoint
-(``perception/weights/ssd_fruit_base.pt``, the previous detector): 6000 synthetic 320×240
-frames (seed 1) plus 200 validation frames, 1500 AdamW steps of 32 images (peak lr 1e-3,
+(``perception/weights/ssd_fruit_r3.pt``, the previous detector): 6000 synthetic 320×240
+frames (seed 1) plus 200 validation frames, 2000 AdamW steps of 32 images (peak lr 5e-4,
 200 warm-up steps, cosine to zero) with random zoom, flip, colour, blur and noise
 augmentation, one CPU thread. The schedule counts steps, not seconds, so a seeded run is
 deterministic; ``--time-budget-min`` is only a safety stop. See
@@ -368,7 +368,7 @@ def _load_cache(
 
 #: Checkpoint the default recipe fine-tunes (the previous committed detector, see
 #: ``perception/weights/README.md``).
-BASE_WEIGHTS = DEFAULT_WEIGHTS.parent / "ssd_fruit_base.pt"
+BASE_WEIGHTS = DEFAULT_WEIGHTS.parent / "ssd_fruit_r3.pt"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -388,9 +388,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="checkpoint to fine-tune ('none': random initialisation); default: %(default)s",
     )
     ap.add_argument("--epochs", type=int, default=16, help="used when --steps is 0")
-    ap.add_argument("--steps", type=int, default=1500, help="optimiser steps (0: use --epochs)")
+    ap.add_argument("--steps", type=int, default=2000, help="optimiser steps (0: use --epochs)")
     ap.add_argument("--batch-size", type=int, default=32)
-    ap.add_argument("--lr", type=float, default=1e-3)
+    ap.add_argument("--lr", type=float, default=5e-4)
     ap.add_argument("--warmup-steps", type=int, default=200)
     ap.add_argument("--zoom-prob", type=float, default=0.5, help="random-zoom probability")
     ap.add_argument("--width-mult", type=float, default=1.0)

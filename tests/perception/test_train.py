@@ -179,6 +179,6 @@ def test_committed_weights_come_from_a_complete_run_of_the_default_recipe():
     ckpt = torch.load(DEFAULT_WEIGHTS, weights_only=True)
     meta = ckpt["meta"]
     # the step schedule ran to its end (not cut by a wall-clock stop), so it is reproducible
-    assert meta["truncated"] is False and meta["steps_done"] == meta["steps"] == 1500
+    assert meta["truncated"] is False and meta["steps_done"] == meta["steps"] == 2000
     assert meta["init"] == BASE_WEIGHTS.name and meta["seed"] == 1
     assert meta["synthetic"] == 6000
