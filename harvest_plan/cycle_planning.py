@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 
 import numpy as np
 
@@ -18,13 +18,17 @@ from harvest_plan.arm_configuration import full_configuration
 from harvest_plan.dual_arm import DualArmRobot
 from harvest_plan.executive_params import ExecutiveParams, Target
 from harvest_plan.harvest_cycle import Cycle
-from harvest_plan.harvest_motion import plan_harvest_motion
+from harvest_plan.harvest_motion import HarvestMotion, plan_harvest_motion
 from harvest_plan.path_shortcut import shortcut_path
 from harvest_plan.scene import Scene
 from harvest_plan.scene_switch import SceneSwitch
 from harvest_plan.timing import JointLimits, Trajectory, hold, time_parameterize
 
 __all__ = ["CyclePlanner"]
+
+
+def _fmt(q: np.ndarray) -> str:
+    return "[" + " ".join(f"{v:.2f}" for v in q) + "]"
 
 
 class CyclePlanner:
@@ -152,6 +156,36 @@ class CyclePlanner:
                 status = f"{planner}: timed path failed validation"
         return None, attempts, status, ""
 
+    def _windings(
+        self,
+        motion: HarvestMotion,
+        q_drop: np.ndarray,
+        motion_for: Callable[[np.ndarray, list[int]], tuple[HarvestMotion | None, str]],
+    ) -> Iterator[HarvestMotion]:
+        """``motion``, then the same IK branch with one joint's value 2π away.
+
+        A joint with a range over 2π reaches the same angle two ways; the selector takes
+        the one nearer ``q_drop``, whose route may be blocked (e.g. an upper arm swinging
+        down past its pedestal) while the other side is open. Alternatives come in order of
+        the extra travel, each re-solved (insertion, twist, retreat) from a reference with
+        that joint moved; wrist_3 is never shifted (the twist sets it).
+        """
+        yield motion
+        group = self.robot.groups[motion.arm]
+        others = [b for b in range(8) if b != motion.ik_branch]
+        options: list[tuple[float, int, float]] = []
+        for j in range(group.dof - 1):
+            for shift in (-2.0 * math.pi, 2.0 * math.pi):
+                alt = motion.q_pregrasp[j] + shift
+                if group.lower[j] <= alt <= group.upper[j]:
+                    options.append((abs(alt - q_drop[j]), j, alt))
+        for _, j, alt in sorted(options):
+            q_ref = q_drop.copy()
+            q_ref[j] = alt
+            cand, _ = motion_for(q_ref, others)
+            if cand is not None and not np.allclose(cand.q_pregrasp, motion.q_pregrasp):
+                yield cand
+
     def solve(
         self, arm: str, target: Target, q_other: np.ndarray, removed: frozenset[str], seed: int
     ) -> tuple[Cycle | None, str, float, int]:
@@ -179,38 +213,47 @@ class CyclePlanner:
             self.switch.use(self.scene, removed, allowed if target_allowed else ())
             return self.backend.validate(group, path, q_fixed, self.params.validation_step_rad)
 
-        # IK branches in least-motion order: the next one when the approach can't be planned.
-        tried: list[int] = []
-        n1 = 0
-        failures: list[str] = []
-        while True:
-            motion, why = plan_harvest_motion(
+        def motion_for(q_ref: np.ndarray, exclude: list[int]) -> tuple[HarvestMotion | None, str]:
+            return plan_harvest_motion(
                 info,
                 target.centre_world,
                 target.radius_m,
-                q_drop,
+                q_ref,
                 validate,
                 self.params.motion,
                 self.limits[arm],
-                exclude_branches=tried,
+                exclude_branches=exclude,
             )
-            if motion is None:
-                wall = time.perf_counter() - t_start
-                if failures:
-                    return None, f"no approach path ({'; '.join(failures)})", wall, n1
-                return None, f"no valid grasp/insertion: {why}", wall, 0
-            self.switch.use(self.scene, removed, ())
-            approach, n, st1, pl1 = self.plan_motion(
-                arm, q_drop, motion.q_pregrasp, q_fixed, seed + 2000 * len(tried), deadline
-            )
-            n1 += n
-            if approach is not None:
+
+        # Pre-grasp goals: IK branches in least-motion order and, for each, its 2π-shifted
+        # windings (the same pose, reached along another route), until one is reachable.
+        failures: list[str] = []
+        tried_branches: list[int] = []
+        n1 = 0
+        approach: Trajectory | None = None
+        motion, why = motion_for(q_drop, [])
+        if motion is None:
+            return None, f"no valid grasp/insertion: {why}", time.perf_counter() - t_start, 0
+        while motion is not None and approach is None:
+            for cand in self._windings(motion, q_drop, motion_for):
+                self.switch.use(self.scene, removed, ())
+                approach, n, st1, pl1 = self.plan_motion(
+                    arm, q_drop, cand.q_pregrasp, q_fixed, seed + 2000 * len(failures), deadline
+                )
+                n1 += n
+                if approach is not None:
+                    motion = cand
+                    break
+                failures.append(f"IK branch {cand.ik_branch} {_fmt(cand.q_pregrasp)}: {st1}")
+                if len(failures) >= self.params.approach_goals:
+                    break
+            if approach is not None or len(failures) >= self.params.approach_goals:
                 break
-            tried.append(motion.ik_branch)
-            failures.append(f"IK branch {motion.ik_branch}: {st1}")
-            if len(tried) >= self.params.grasp_branches:
-                wall = time.perf_counter() - t_start
-                return None, f"no approach path ({'; '.join(failures)})", wall, n1
+            tried_branches.append(motion.ik_branch)
+            motion, _ = motion_for(q_drop, tried_branches)
+        if approach is None or motion is None:
+            wall = time.perf_counter() - t_start
+            return None, f"no approach path ({'; '.join(failures)})", wall, n1
         self.switch.use(self.scene, removed | {target.name}, ())
         drop: Trajectory | None = None
         n2, st2, pl2 = 0, "", ""

@@ -52,8 +52,9 @@ class ExecutiveParams:
 
     Attributes:
         planner: Planner name for the approach and drop motions.
-        grasp_branches: IK branches (valid grasps, in least-motion order) tried per fruit:
-            when no planner reaches one branch's pre-grasp, the next valid branch is tried.
+        approach_goals: Pre-grasp configurations tried per fruit when no planner reaches
+            one: valid IK branches in least-motion order, each first as chosen and then with
+            one joint 2π away (the same pose, reached along another route).
         fallback_planners: Planners tried, in order, when ``planner`` finds no valid path in
             its attempts (the planner that produced each path is in the report).
         plan_time_limit_s: Time limit of one planner call, s.
@@ -107,7 +108,7 @@ class ExecutiveParams:
     """
 
     planner: str = "TRRT"
-    grasp_branches: int = 3
+    approach_goals: int = 4
     fallback_planners: tuple[str, ...] = ("RRTConnect",)
     plan_time_limit_s: float = 1.0
     plan_attempts: int = 2

@@ -131,8 +131,11 @@ class Fixture:
 
 def _default_fixtures() -> tuple[Fixture, ...]:
     # The lower arm's pedestal: a slim column from the chassis up to the UR3 base (a wide
-    # platform would sit right under the canopy fruit the UR3 reaches down to).
-    return (Fixture("lower_pedestal", (0.14, 0.14, 0.35), (0.0, 0.6, 0.175)),)
+    # platform would sit right under the canopy fruit the UR3 reaches down to). 0.10 m
+    # square (a steel tube under the UR3's Ø128 mm base): the lowest fruit row is picked
+    # with the UR3's wrist below its base, next to the column; a 0.14 m column blocked 2 more
+    # of the 132 reachable fruit of seeds 0-9 than this one.
+    return (Fixture("lower_pedestal", (0.10, 0.10, 0.35), (0.0, 0.6, 0.175)),)
 
 
 @dataclass(frozen=True)

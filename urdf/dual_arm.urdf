@@ -28,7 +28,7 @@
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0" />
       <geometry>
-        <box size="0.14 0.14 0.35" />
+        <box size="0.1 0.1 0.35" />
       </geometry>
       <material name="lower_pedestal_material">
         <color rgba="0.45 0.45 0.5 1" />
@@ -37,7 +37,7 @@
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0" />
       <geometry>
-        <box size="0.14 0.14 0.35" />
+        <box size="0.1 0.1 0.35" />
       </geometry>
     </collision>
   </link>
