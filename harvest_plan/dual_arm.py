@@ -16,18 +16,10 @@ import numpy as np
 from harvest_plan.exceptions import RobotModelError
 from harvest_plan.paths import urdf_dir
 from harvest_plan.robot import JointGroup, Robot
+from harvest_plan.urdf_builder import ARM_JOINTS
 
 __all__ = ["ARM_JOINTS", "HOME_RAD", "ArmInfo", "DualArmRobot"]
 
-#: UR joint names, in configuration order, without the arm prefix.
-ARM_JOINTS = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
 
 _ARMS = {"upper": "ur5", "lower": "ur3"}
 

@@ -17,6 +17,7 @@ from harvest_plan.exceptions import RobotModelError
 from harvest_plan.paths import example_robot_data_share
 
 __all__ = [
+    "ARM_JOINTS",
     "UR_CB3_JOINT_LIMITS",
     "ArmMount",
     "CameraMount",
@@ -28,24 +29,27 @@ __all__ = [
 
 Vec3 = tuple[float, float, float]
 
-_DEG = 3.141592653589793 / 180.0
+#: UR joint names, in configuration order, without the arm prefix.
+ARM_JOINTS = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+
+
+def _joint_table(
+    velocity_deg_s: tuple[float, ...], effort_nm: tuple[float, ...]
+) -> dict[str, tuple[float, float]]:
+    rad = 3.141592653589793 / 180.0
+    return {j: (v * rad, e) for j, v, e in zip(ARM_JOINTS, velocity_deg_s, effort_nm, strict=True)}
+
+
 UR_CB3_JOINT_LIMITS: dict[str, dict[str, tuple[float, float]]] = {
-    "ur3": {
-        "shoulder_pan_joint": (180.0 * _DEG, 56.0),
-        "shoulder_lift_joint": (180.0 * _DEG, 56.0),
-        "elbow_joint": (180.0 * _DEG, 28.0),
-        "wrist_1_joint": (360.0 * _DEG, 12.0),
-        "wrist_2_joint": (360.0 * _DEG, 12.0),
-        "wrist_3_joint": (360.0 * _DEG, 12.0),
-    },
-    "ur5": {
-        "shoulder_pan_joint": (180.0 * _DEG, 150.0),
-        "shoulder_lift_joint": (180.0 * _DEG, 150.0),
-        "elbow_joint": (180.0 * _DEG, 150.0),
-        "wrist_1_joint": (180.0 * _DEG, 28.0),
-        "wrist_2_joint": (180.0 * _DEG, 28.0),
-        "wrist_3_joint": (180.0 * _DEG, 28.0),
-    },
+    "ur3": _joint_table((180, 180, 180, 360, 360, 360), (56, 56, 28, 12, 12, 12)),
+    "ur5": _joint_table((180,) * 6, (150, 150, 150, 28, 28, 28)),
 }
 """Per UR model and joint, ``(velocity limit rad/s, effort limit N·m)`` from Universal Robots'
 CB3 user manuals (UR3 and UR5, version 3.13) and their "max. joint torques" article, as
