@@ -8,6 +8,7 @@ with the exact model, with the other arm parked. Joint values in rad, times in s
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -156,6 +157,24 @@ class CyclePlanner:
                 status = f"{planner}: timed path failed validation"
         return None, attempts, status, ""
 
+    def _approach_goals(
+        self,
+        first: HarvestMotion,
+        q_drop: np.ndarray,
+        motion_for: Callable[[np.ndarray, list[int]], tuple[HarvestMotion | None, str]],
+    ) -> Iterator[HarvestMotion]:
+        """Pre-grasp goals in the order they are tried when an approach is not found.
+
+        The valid IK branches in least-motion order (``first`` is the best), each followed
+        by its windings (:meth:`_windings`).
+        """
+        tried: list[int] = []
+        motion: HarvestMotion | None = first
+        while motion is not None:
+            yield from self._windings(motion, q_drop, motion_for)
+            tried.append(motion.ik_branch)
+            motion, _ = motion_for(q_drop, tried)
+
     def _windings(
         self,
         motion: HarvestMotion,
@@ -225,33 +244,24 @@ class CyclePlanner:
                 exclude_branches=exclude,
             )
 
-        # Pre-grasp goals: IK branches in least-motion order and, for each, its 2π-shifted
-        # windings (the same pose, reached along another route), until one is reachable.
-        failures: list[str] = []
-        tried_branches: list[int] = []
-        n1 = 0
-        approach: Trajectory | None = None
         motion, why = motion_for(q_drop, [])
         if motion is None:
             return None, f"no valid grasp/insertion: {why}", time.perf_counter() - t_start, 0
-        while motion is not None and approach is None:
-            for cand in self._windings(motion, q_drop, motion_for):
-                self.switch.use(self.scene, removed, ())
-                approach, n, st1, pl1 = self.plan_motion(
-                    arm, q_drop, cand.q_pregrasp, q_fixed, seed + 2000 * len(failures), deadline
-                )
-                n1 += n
-                if approach is not None:
-                    motion = cand
-                    break
-                failures.append(f"IK branch {cand.ik_branch} {_fmt(cand.q_pregrasp)}: {st1}")
-                if len(failures) >= self.params.approach_goals:
-                    break
-            if approach is not None or len(failures) >= self.params.approach_goals:
+        failures: list[str] = []
+        n1 = 0
+        approach: Trajectory | None = None
+        goals = self._approach_goals(motion, q_drop, motion_for)
+        for cand in itertools.islice(goals, self.params.approach_goals):
+            self.switch.use(self.scene, removed, ())
+            approach, n, st1, pl1 = self.plan_motion(
+                arm, q_drop, cand.q_pregrasp, q_fixed, seed + 2000 * len(failures), deadline
+            )
+            n1 += n
+            if approach is not None:
+                motion = cand
                 break
-            tried_branches.append(motion.ik_branch)
-            motion, _ = motion_for(q_drop, tried_branches)
-        if approach is None or motion is None:
+            failures.append(f"IK branch {cand.ik_branch} {_fmt(cand.q_pregrasp)}: {st1}")
+        if approach is None:
             wall = time.perf_counter() - t_start
             return None, f"no approach path ({'; '.join(failures)})", wall, n1
         self.switch.use(self.scene, removed | {target.name}, ())

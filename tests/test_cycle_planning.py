@@ -52,3 +52,8 @@ def test_windings_are_the_same_pose_one_joint_two_pi_away(dual_arm) -> None:
         j = moved[0]
         travel.append(abs(alt.q_pregrasp[j] - q_drop["upper"][j]))
     assert travel == sorted(travel)  # the least extra travel first
+    # All goals: this branch and its windings, then the next valid branches.
+    goals = list(planner._approach_goals(first, q_drop["upper"], motion_for))
+    assert [g.ik_branch for g in goals[: len(alts)]] == [first.ik_branch] * len(alts)
+    later = {g.ik_branch for g in goals[len(alts) :]}
+    assert later and first.ik_branch not in later
