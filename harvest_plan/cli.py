@@ -75,8 +75,9 @@ def _parser() -> argparse.ArgumentParser:
         "--planning-time",
         type=float,
         default=None,
-        help="simulated seconds per planning job (default: measured wall time); makes the "
-        "whole run reproducible (planner calls bounded by collision checks, not the clock)",
+        help="simulated seconds per planner call, at least one per planning job (default: "
+        "measured wall time); makes the whole run reproducible (planner calls bounded by "
+        "collision checks, not the clock)",
     )
     d.add_argument("--max-targets", type=int, default=None, help="harvest only the first N")
     d.add_argument("--no-preview", action="store_true", help="skip the HTML preview")

@@ -341,7 +341,8 @@ class HarvestExecutive:
             solved, reason, wall, calls = self._cycles.solve(
                 arm, target, self.q_drop[other_arm(arm)], removed, seed
             )
-            plan_clock += wall if p.planning_time_s is None else p.planning_time_s
+            # Reproducible runs: each planner call (at least one per job) costs planning_time_s.
+            plan_clock += wall if p.planning_time_s is None else p.planning_time_s * max(1, calls)
             cycle: Cycle | None = None
             if solved is not None:
                 cycle, reason, t0, wait_plan, wait_other = self._schedule(

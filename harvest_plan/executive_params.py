@@ -94,10 +94,11 @@ class ExecutiveParams:
         shortcut_iterations: Random shortcuts (exact-validated) applied to each planned path
             before timing; 0 keeps the planner's path.
         audit: Replay the run against the ground-truth scene at the end.
-        planning_time_s: Simulated duration of each planning job, s; ``None`` uses the
-            measured wall time and the wall-clock limits above (realistic, but a planner call
-            that ends near its time limit can end either way, so runs vary slightly). A
-            number makes the whole run reproducible: the timeline uses it, each planner call
+        planning_time_s: Simulated duration of each planner call, s (a planning job with no
+            planner call, e.g. a direct motion, counts as one); ``None`` uses the measured
+            wall time and the wall-clock limits above (realistic, but a planner call that ends
+            near its time limit can end either way, so runs vary slightly). A number makes
+            the whole run reproducible: the timeline uses it, each planner call
             is bounded by ``reproducible_max_checks`` collision checks instead of the clock,
             and ``give_up_s`` is not applied (``plan_attempts`` per planner bound the work).
         reproducible_max_checks: Checks budget of one planner call in a reproducible run
