@@ -204,11 +204,11 @@ class HarvestExecutive:
     def cycle_estimate_s(self, arm: str) -> float:
         """Estimated duration of one of ``arm``'s cycles, s.
 
-        Its exact twist time plus ``params.cycle_overhead_estimate_s``.
+        Its exact twist time plus ``params.cycle_overhead_estimate_s[arm]``.
         """
         p = self.params
         twist = twist_duration_s(self.robot.arm(arm), self.limits[arm], p.motion)
-        return twist + p.cycle_overhead_estimate_s
+        return twist + p.cycle_overhead_estimate_s[arm]
 
     def assign(
         self, targets: Sequence[Target]

@@ -83,10 +83,11 @@ class ExecutiveParams:
         swept_margin_m: Inflation of the link boxes of the swept-volume test, m.
         max_lower_delays: Short delays (to the end of the upper arm's segment at the contact)
             a lower-arm cycle gets before it waits for the upper arm to finish.
-        cycle_overhead_estimate_s: Estimated time of a cycle besides its twist (approach,
-            insertion, retreat, drop), s; only used to split the fruits both arms reach so
-            that the arms' estimated work (fruits × (twist + this)) is balanced. The mean over
-            the default stops (seeds 0–9) is ≈ 4.1 s for either arm.
+        cycle_overhead_estimate_s: Per arm, the estimated time of a cycle besides its twist
+            (approach, insertion, retreat, drop), s; only used to split the fruits both arms
+            reach so that the arms' estimated work (fruits × (twist + this)) is balanced. The
+            defaults are the means over the default stops (seeds 0–9, ground-truth targets):
+            3.6 s for the UR5, 6.0 s for the UR3 (its drop pose is farther from its fruit).
         spline_timing: Time planned paths as one spline (validated, linear fallback) rather
             than stopping at each waypoint.
         try_direct: Try the straight joint-space motion before calling the planner (reported
@@ -124,7 +125,9 @@ class ExecutiveParams:
     twist_audit_step_rad: float = 0.1
     swept_margin_m: float = 0.1
     max_lower_delays: int = 8
-    cycle_overhead_estimate_s: float = 4.0
+    cycle_overhead_estimate_s: Mapping[str, float] = field(
+        default_factory=lambda: {"upper": 3.6, "lower": 6.0}
+    )
     spline_timing: bool = True
     try_direct: bool = True
     shortcut_iterations: int = 30

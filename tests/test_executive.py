@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -173,9 +175,12 @@ def test_shared_fruit_are_split_by_estimated_work(dual_arm, backend, dual_run) -
     overhead = ex.params.cycle_overhead_estimate_s
     for f in dual_run.report.fruits:  # the estimate's twist is the executed one
         if f.outcome == "harvested":
-            assert ex.cycle_estimate_s(f.arm) - overhead == pytest.approx(f.twist_s, rel=1e-6)
+            twist = ex.cycle_estimate_s(f.arm) - overhead[f.arm]
+            assert twist == pytest.approx(f.twist_s, rel=1e-6)
+    # A lower arm with less to do besides its (twice as fast) twist takes more of them.
+    ex.params = replace(ex.params, cycle_overhead_estimate_s={"upper": 4.0, "lower": 4.0})
     cost = {arm: ex.cycle_estimate_s(arm) for arm in ("upper", "lower")}
-    assert cost["lower"] < cost["upper"]  # the UR3's wrist turns twice as fast
+    assert cost["lower"] < cost["upper"]
     targets = [Target(f"fruit_{k}", np.array([0.0, 0.7, 1.0 + 0.01 * k]), 0.04) for k in range(9)]
     ex.reachable_by = lambda *args: ("upper", "lower")  # type: ignore[method-assign]
     per_arm, _ = ex.assign(targets)
