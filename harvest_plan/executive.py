@@ -342,7 +342,8 @@ class HarvestExecutive:
                 arm, target, self.q_drop[other_arm(arm)], removed, seed
             )
             # Reproducible runs: each planner call (at least one per job) costs planning_time_s.
-            plan_clock += wall if p.planning_time_s is None else p.planning_time_s * max(1, calls)
+            booked = wall if p.planning_time_s is None else p.planning_time_s * max(1, calls)
+            plan_clock += booked
             cycle: Cycle | None = None
             if solved is not None:
                 cycle, reason, t0, wait_plan, wait_other = self._schedule(
@@ -350,7 +351,13 @@ class HarvestExecutive:
                 )
             if cycle is None:
                 skipped = state.recorder.record(
-                    target, arm, "skipped", reason, planning_time_s=wall, plan_attempts=calls
+                    target,
+                    arm,
+                    "skipped",
+                    reason,
+                    planning_time_s=wall,
+                    planning_booked_s=booked,
+                    plan_attempts=calls,
                 )
                 state.finish(skipped)
                 continue
@@ -372,6 +379,7 @@ class HarvestExecutive:
                 t0=t0,
                 t_picked=t_picked,
                 wait_s=wait_plan + wait_other,
+                planning_booked_s=booked,
             )
             state.finish(harvested)
 

@@ -2,8 +2,9 @@
 
 Every time is simulated execution time in seconds (what the robot would take), except
 ``planning_time_s`` and ``wall_time_s``, which are measured wall-clock seconds of this
-machine's computation (planning time is also placed on the simulated timeline: an arm that
-waits for its planner waits in simulated time too).
+machine's computation. Planning is also placed on the simulated timeline (an arm that waits
+for its planner waits in simulated time too) as ``planning_booked_s``: the wall time, or in a
+reproducible run a fixed time per planner call; the breakdown's ``planning`` averages that.
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ class FruitRecord:
         q_grasp: Arm configuration at the grasp, rad.
         planner: Planner name used for the approach and drop motions.
         planning_time_s: Wall time spent solving and planning this fruit, s.
+        planning_booked_s: Planning time placed on the simulated timeline, s: the wall time,
+            or in a reproducible run ``ExecutiveParams.planning_time_s`` per planner call.
         approach_s: Drop/park pose → pre-grasp motion, s.
         insertion_s: Straight insertion, s.
         twist_s: Twist, s.
@@ -66,6 +69,7 @@ class FruitRecord:
     q_grasp: tuple[float, ...] | None = None
     planner: str = ""
     planning_time_s: float = 0.0
+    planning_booked_s: float = 0.0
     approach_s: float = 0.0
     insertion_s: float = 0.0
     twist_s: float = 0.0

@@ -21,7 +21,7 @@ from harvest_plan.timeline import ArmTimeline
 __all__ = ["FruitRecorder", "RunStats", "build_report"]
 
 _BREAKDOWN_FIELDS = {
-    "planning": "planning_time_s",
+    "planning": "planning_booked_s",
     "motion": "approach_s",
     "insertion": "insertion_s",
     "twist": "twist_s",
@@ -77,6 +77,7 @@ class FruitRecorder:
         t_picked: float | None = None,
         wait_s: float = 0.0,
         planning_time_s: float = 0.0,
+        planning_booked_s: float = 0.0,
         plan_attempts: int = 0,
     ) -> FruitRecord:
         """The record of one target.
@@ -91,6 +92,7 @@ class FruitRecorder:
             t_picked: Pick time (twist end), s.
             wait_s: Time the cycle waited for its planner and the other arm, s.
             planning_time_s: Wall time spent on a target without a cycle, s.
+            planning_booked_s: Planning time placed on the simulated timeline, s.
             plan_attempts: Planner calls on a target without a cycle.
         """
         name = self.gt.get(target.name)
@@ -112,6 +114,7 @@ class FruitRecorder:
             outcome=outcome,
             reason=reason,
             planning_time_s=planning_time_s,
+            planning_booked_s=planning_booked_s,
             plan_attempts=plan_attempts,
             planner=self.planner,
         )
@@ -196,15 +199,7 @@ def build_report(
     harvested_truth = {f.ground_truth for f in harvested if f.ground_truth}
     makespan = max(tl.end_s for tl in timelines.values())
     first_plan = {
-        a: next(
-            (
-                f.planning_time_s if params.planning_time_s is None else params.planning_time_s
-                for f in harvested
-                if f.arm == a
-            ),
-            0.0,
-        )
-        for a in ARMS
+        a: next((f.planning_booked_s for f in harvested if f.arm == a), 0.0) for a in ARMS
     }
     single = sum(f.cycle_s for f in harvested) + max(first_plan.values(), default=0.0)
     arms = tuple(

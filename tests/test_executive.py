@@ -159,11 +159,13 @@ def test_a_reproducible_run_repeats_exactly(dual_arm, backend) -> None:
     runs = [HarvestExecutive(dual_arm, _scene(), backend, params).run(_targets()) for _ in "ab"]
     a, b = (r.report.to_dict() for r in runs)
     for key in ("makespan_s", "n_harvested", "breakdown_mean_s", "n_contacts"):
-        if key == "breakdown_mean_s":  # its planning entry is the measured wall time
-            a[key].pop("planning"), b[key].pop("planning")
-        assert a[key] == b[key], key
+        assert a[key] == b[key], key  # the breakdown's planning is the booked time
     assert any(f["plan_attempts"] > 0 for f in a["fruits"])  # a planner call was made
+    for f in a["fruits"]:  # 0.4 s booked per planner call, at least one per planning job
+        if f["outcome"] != "unreachable":
+            assert f["planning_booked_s"] == pytest.approx(0.4 * max(1, f["plan_attempts"]))
     keep = ("outcome", "arm", "reason", "planner", "q_grasp", "t_start_s", "t_end_s")
+    keep += ("planning_booked_s",)
     assert [{k: f[k] for k in keep} for f in a["fruits"]] == [
         {k: f[k] for k in keep} for f in b["fruits"]
     ]
