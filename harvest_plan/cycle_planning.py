@@ -181,24 +181,26 @@ class CyclePlanner:
         q_drop: np.ndarray,
         motion_for: Callable[[np.ndarray, list[int]], tuple[HarvestMotion | None, str]],
     ) -> Iterator[HarvestMotion]:
-        """``motion``, then the same IK branch with one joint's value 2π away.
+        """``motion``, then the same IK branch with one joint turning the other way round.
 
         A joint with a range over 2π reaches the same angle two ways; the selector takes
         the one nearer ``q_drop``, whose route may be blocked (e.g. an upper arm swinging
-        down past its pedestal) while the other side is open. Alternatives come in order of
-        the extra travel, each re-solved (insertion, twist, retreat) from a reference with
-        that joint moved; wrist_3 is never shifted (the twist sets it).
+        down past its pedestal) while the other way is open. An alternative is that joint's
+        value 2π away on the other side of ``q_drop`` (a value 2π further on the same side
+        only adds a full turn). They come proximal joint first (the joints that move the big
+        links), each re-solved (insertion, twist, retreat) from a reference with that joint
+        moved; wrist_3 is never shifted (the twist sets it).
         """
         yield motion
         group = self.robot.groups[motion.arm]
         others = [b for b in range(8) if b != motion.ik_branch]
-        options: list[tuple[float, int, float]] = []
+        options: list[tuple[int, float]] = []
         for j in range(group.dof - 1):
-            for shift in (-2.0 * math.pi, 2.0 * math.pi):
-                alt = motion.q_pregrasp[j] + shift
-                if group.lower[j] <= alt <= group.upper[j]:
-                    options.append((abs(alt - q_drop[j]), j, alt))
-        for _, j, alt in sorted(options):
+            way = motion.q_pregrasp[j] - q_drop[j]
+            alt = motion.q_pregrasp[j] - math.copysign(2.0 * math.pi, way)
+            if group.lower[j] <= alt <= group.upper[j] and way != 0.0:
+                options.append((j, alt))
+        for j, alt in options:
             q_ref = q_drop.copy()
             q_ref[j] = alt
             cand, _ = motion_for(q_ref, others)

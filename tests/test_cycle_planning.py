@@ -40,7 +40,7 @@ def test_windings_are_the_same_pose_one_joint_two_pi_away(dual_arm) -> None:
     alts = list(planner._windings(first, q_drop["upper"], motion_for))
     assert alts[0] is first and len(alts) > 1
     pose = ur_fk(arm.ur_model, first.q_pregrasp)
-    travel = []
+    joints = []
     for alt in alts[1:]:
         assert alt.ik_branch == first.ik_branch
         diff = alt.q_pregrasp - first.q_pregrasp
@@ -50,8 +50,11 @@ def test_windings_are_the_same_pose_one_joint_two_pi_away(dual_arm) -> None:
         assert np.all(alt.q_pregrasp >= group.lower) and np.all(alt.q_pregrasp <= group.upper)
         np.testing.assert_allclose(ur_fk(arm.ur_model, alt.q_pregrasp), pose, atol=1e-9)
         j = moved[0]
-        travel.append(abs(alt.q_pregrasp[j] - q_drop["upper"][j]))
-    assert travel == sorted(travel)  # the least extra travel first
+        joints.append(j)
+        # the other way round from the start: the joint's motion changes sign
+        way, alt_way = (x[j] - q_drop["upper"][j] for x in (first.q_pregrasp, alt.q_pregrasp))
+        assert way * alt_way < 0
+    assert joints == sorted(set(joints))  # proximal joints first, one winding each
     # All goals: this branch and its windings, then the next valid branches.
     goals = list(planner._approach_goals(first, q_drop["upper"], motion_for))
     assert [g.ik_branch for g in goals[: len(alts)]] == [first.ik_branch] * len(alts)
