@@ -28,8 +28,8 @@ from harvest_plan.timing import JointLimits, Trajectory, hold, time_parameterize
 __all__ = ["CyclePlanner"]
 
 
-def _fmt(q: np.ndarray) -> str:
-    return "[" + " ".join(f"{v:.2f}" for v in q) + "]"
+MotionSolver = Callable[[np.ndarray, list[int]], tuple[HarvestMotion | None, str]]
+"""``(q_reference (6,) rad, IK branches to exclude) → (motion or None, reason)`` for one fruit."""
 
 
 class CyclePlanner:
@@ -161,7 +161,7 @@ class CyclePlanner:
         self,
         first: HarvestMotion,
         q_drop: np.ndarray,
-        motion_for: Callable[[np.ndarray, list[int]], tuple[HarvestMotion | None, str]],
+        motion_for: MotionSolver,
     ) -> Iterator[HarvestMotion]:
         """Pre-grasp goals in the order they are tried when an approach is not found.
 
@@ -179,7 +179,7 @@ class CyclePlanner:
         self,
         motion: HarvestMotion,
         q_drop: np.ndarray,
-        motion_for: Callable[[np.ndarray, list[int]], tuple[HarvestMotion | None, str]],
+        motion_for: MotionSolver,
     ) -> Iterator[HarvestMotion]:
         """``motion``, then the same IK branch with one joint turning the other way round.
 
@@ -194,13 +194,11 @@ class CyclePlanner:
         yield motion
         group = self.robot.groups[motion.arm]
         others = [b for b in range(8) if b != motion.ik_branch]
-        options: list[tuple[int, float]] = []
         for j in range(group.dof - 1):
             way = motion.q_pregrasp[j] - q_drop[j]
             alt = motion.q_pregrasp[j] - math.copysign(2.0 * math.pi, way)
-            if group.lower[j] <= alt <= group.upper[j] and way != 0.0:
-                options.append((j, alt))
-        for j, alt in options:
+            if way == 0.0 or not group.lower[j] <= alt <= group.upper[j]:
+                continue
             q_ref = q_drop.copy()
             q_ref[j] = alt
             cand, _ = motion_for(q_ref, others)
@@ -262,7 +260,8 @@ class CyclePlanner:
             if approach is not None:
                 motion = cand
                 break
-            failures.append(f"IK branch {cand.ik_branch} {_fmt(cand.q_pregrasp)}: {st1}")
+            q_txt = np.array2string(cand.q_pregrasp, precision=2, floatmode="fixed")
+            failures.append(f"IK branch {cand.ik_branch} {q_txt}: {st1}")
         if approach is None:
             wall = time.perf_counter() - t_start
             return None, f"no approach path ({'; '.join(failures)})", wall, n1

@@ -9,6 +9,7 @@ the alley, y towards the trellis); every pose here is given in ``world``, metres
 from __future__ import annotations
 
 import copy
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,8 +44,10 @@ ARM_JOINTS = (
 def _joint_table(
     velocity_deg_s: tuple[float, ...], effort_nm: tuple[float, ...]
 ) -> dict[str, tuple[float, float]]:
-    rad = 3.141592653589793 / 180.0
-    return {j: (v * rad, e) for j, v, e in zip(ARM_JOINTS, velocity_deg_s, effort_nm, strict=True)}
+    return {
+        j: (math.radians(v), e)
+        for j, v, e in zip(ARM_JOINTS, velocity_deg_s, effort_nm, strict=True)
+    }
 
 
 UR_CB3_JOINT_LIMITS: dict[str, dict[str, tuple[float, float]]] = {
