@@ -68,7 +68,10 @@ class DemoConfig:
         executive: Executive parameters.
         max_targets: Harvest only the first targets (``None``: all).
         fruit_padding_m: In perception mode, perceived fruit are planning obstacles with
-            their radius grown by this much, m (absorbs localisation error).
+            their radius grown by this much, m: the localisation error's p95 (4.4 mm in
+            ``benchmarks/bench_perception.py``). 10 mm made the free-cup test fail on
+            graspable fruit beside a perceived neighbour (seeds 0-4: 42 of 63 graspable fruit
+            picked, against 46 with 5 mm and the same contacts).
         preview_fps: Samples per simulated second of the HTML animation.
         preview_speed: Simulated seconds per second of playback.
     """
@@ -80,7 +83,7 @@ class DemoConfig:
     targets: str = "perception"
     executive: ExecutiveParams = field(default_factory=ExecutiveParams)
     max_targets: int | None = None
-    fruit_padding_m: float = 0.01
+    fruit_padding_m: float = 0.005
     preview_fps: float = 5.0
     preview_speed: float = 4.0
 

@@ -109,15 +109,23 @@ def _default_arms() -> tuple[ArmMount, ...]:
 
 
 def _default_cameras() -> tuple[CameraMount, ...]:
-    pi = 3.141592653589793
+    # Chosen by rendering every candidate of a grid of body-mounted poses over orchard seeds
+    # 10-15 and keeping the four that see the most fruit an arm can grasp (ties: the most seen
+    # twice). The lowest canopy row (z ≈ 0.6 m, y ≈ 0.75-0.88 m) lies 45-56° off the vertical
+    # of the upward cameras, outside the D435's 42° vertical field of view; the two cameras
+    # near the chassis see it. On seeds 0-9, 129 of the 132 graspable fruit are ≥ 30 %
+    # visible in some camera (the previous diagonal/side pair at z 0.9/1.2 m: 101).
     return (
         # Looking straight up (optical z = world +z) from below the canopy.
         CameraMount("cam_below_1_optical", (0.35, 0.5, 0.35), (0.0, 0.0, 0.0)),
         CameraMount("cam_below_2_optical", (-0.35, 0.5, 0.35), (0.0, 0.0, 0.0)),
-        # Diagonally up towards the trellis: optical z = (0, sin45, cos45).
-        CameraMount("cam_diagonal_optical", (0.3, 0.25, 0.9), (-pi / 4, 0.0, 0.0)),
-        # Sideways towards the trellis: optical z = world +y.
-        CameraMount("cam_side_optical", (-0.3, 0.25, 1.2), (-pi / 2, 0.0, 0.0)),
+        # Low on the body, diagonally up at the trellis: optical z = (0, sin 50°, cos 50°), the
+        # image's long (x) axis across the canopy depth.
+        CameraMount(
+            "cam_diagonal_optical", (0.35, 0.25, 0.35), (0.0, math.radians(50.0), math.pi / 2)
+        ),
+        # Sideways at the trellis, 20° down: optical z = (0, sin 110°, cos 110°).
+        CameraMount("cam_side_optical", (-0.3, 0.25, 0.9), (-math.radians(110.0), 0.0, 0.0)),
     )
 
 
@@ -215,9 +223,14 @@ def _shape_link(
 def _set_datasheet_limits(joint: ET.Element, model: str) -> None:
     """Overwrite a revolute joint's velocity/effort limit by :data:`UR_CB3_JOINT_LIMITS`."""
     name = joint.get("name", "")
-    table = UR_CB3_JOINT_LIMITS.get(model)
-    if table is None or joint.get("type") == "fixed":
+    if joint.get("type") == "fixed":
         return
+    table = UR_CB3_JOINT_LIMITS.get(model)
+    if table is None:
+        raise RobotModelError(
+            f"no datasheet joint limits for {model!r} (known: {sorted(UR_CB3_JOINT_LIMITS)}); "
+            "add its row to UR_CB3_JOINT_LIMITS or build with datasheet_joint_limits=False"
+        )
     limit = joint.find("limit")
     if name not in table or limit is None:
         raise RobotModelError(f"{model} joint {name!r} has no datasheet limits or no <limit>")

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from harvest_plan.collision_matrix import adjacent_link_pairs
 from harvest_plan.dual_arm import DualArmRobot
+from harvest_plan.exceptions import RobotModelError
 from harvest_plan.ik import ur_fk, ur_ik
 from harvest_plan.paths import urdf_dir
 from harvest_plan.robot import Robot
-from harvest_plan.urdf_builder import DualArmLayout, build_dual_arm_urdf
+from harvest_plan.urdf_builder import ArmMount, DualArmLayout, build_dual_arm_urdf
 
 
 def test_committed_urdf_is_what_the_generator_writes() -> None:
@@ -39,6 +41,17 @@ def test_example_robot_data_limits_are_kept_on_request() -> None:
     assert velocity(build_dual_arm_urdf(), "lower_shoulder_pan_joint") == pytest.approx(np.pi)
 
 
+def test_a_model_without_datasheet_limits_is_refused() -> None:
+    # A UR10 mount with datasheet limits asked for: no silent fallback to the file's values.
+    layout = DualArmLayout(
+        arms=(ArmMount("upper", "ur10", (0.0, 0.05, 1.1)), ArmMount("lower", "ur3", (0, 0.6, 0.35)))
+    )
+    with pytest.raises(RobotModelError, match="no datasheet joint limits for 'ur10'"):
+        build_dual_arm_urdf(layout)
+    raw = build_dual_arm_urdf(replace(layout, datasheet_joint_limits=False))
+    assert ET.fromstring(raw).find("joint[@name='upper_shoulder_pan_joint']") is not None
+
+
 def test_groups_and_frames(dual_arm: DualArmRobot) -> None:
     assert dual_arm.model.nq == 12
     both = dual_arm.groups["both"]
@@ -63,9 +76,11 @@ def test_cameras_look_where_the_layout_says(dual_arm: DualArmRobot) -> None:
     for name in ("cam_below_1_optical", "cam_below_2_optical"):
         np.testing.assert_allclose(dual_arm.frame_pose(name, q)[:3, 2], [0, 0, 1], atol=1e-9)
     side = dual_arm.frame_pose("cam_side_optical", q)[:3, 2]
-    np.testing.assert_allclose(side, [0, 1, 0], atol=1e-9)
-    diag = dual_arm.frame_pose("cam_diagonal_optical", q)[:3, 2]
-    assert diag[1] > 0.5 and diag[2] > 0.5
+    down_20, up_50 = np.radians(110.0), np.radians(50.0)  # from world +z, towards +y
+    np.testing.assert_allclose(side, [0, np.sin(down_20), np.cos(down_20)], atol=1e-9)
+    diag = dual_arm.frame_pose("cam_diagonal_optical", q)
+    np.testing.assert_allclose(diag[:3, 2], [0, np.sin(up_50), np.cos(up_50)], atol=1e-9)
+    assert diag[1, 0] > 0.6  # the image's long axis runs across the canopy depth (+y)
 
 
 @pytest.mark.parametrize("arm", ["upper", "lower"])

@@ -508,13 +508,13 @@
   </joint>
   <link name="cam_diagonal_optical" />
   <joint name="cam_diagonal_optical_joint" type="fixed">
-    <origin xyz="0.3 0.25 0.9" rpy="-0.785398163397 0 0" />
+    <origin xyz="0.35 0.25 0.35" rpy="0 0.872664625997 1.57079632679" />
     <parent link="world" />
     <child link="cam_diagonal_optical" />
   </joint>
   <link name="cam_side_optical" />
   <joint name="cam_side_optical_joint" type="fixed">
-    <origin xyz="-0.3 0.25 1.2" rpy="-1.57079632679 0 0" />
+    <origin xyz="-0.3 0.25 0.9" rpy="-1.91986217719 0 0" />
     <parent link="world" />
     <child link="cam_side_optical" />
   </joint>
