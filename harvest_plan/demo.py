@@ -68,10 +68,12 @@ class DemoConfig:
         executive: Executive parameters.
         max_targets: Harvest only the first targets (``None``: all).
         fruit_padding_m: In perception mode, perceived fruit are planning obstacles with
-            their radius grown by this much, m: the localisation error's p95 (4.4 mm in
-            ``benchmarks/bench_perception.py``). 10 mm made the free-cup test fail on
-            graspable fruit beside a perceived neighbour (seeds 0-4: 42 of 63 graspable fruit
-            picked, against 46 with 5 mm and the same contacts).
+            their radius grown by this much, m. 5 mm is about twice the median localisation
+            error on the demo's own views (2.4 mm, p95 11-12 mm: ``python -m
+            benchmarks.bench_perception --scene orchard``). 10 mm made the free-cup test
+            fail on graspable fruit next to a perceived neighbour (seeds 0-4: 42 of 63
+            graspable fruit picked against 46 with 5 mm; one contact with a perceived fruit
+            in both).
         preview_fps: Samples per simulated second of the HTML animation.
         preview_speed: Simulated seconds per second of playback.
     """
