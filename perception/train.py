@@ -1,13 +1,16 @@
 """Train the SSD fruit detector on synthetic canopy images and/or COCO-labelled images.
 
-Run ``python -m perception.train --help``. The defaults reproduce the committed weights
-(``perception/weights/ssd_fruit.pt``) from the committed base checkpoint
-(``perception/weights/ssd_fruit_r3.pt``, the previous detector): 6000 synthetic 320×240
-frames (seed 1) plus 200 validation frames, 2000 AdamW steps of 32 images (peak lr 5e-4,
-200 warm-up steps, cosine to zero) with random zoom, flip, colour, blur and noise
-augmentation, one CPU thread. The schedule counts steps, not seconds, so a seeded run is
-deterministic; ``--time-budget-min`` is only a safety stop. See
-``perception/weights/README.md`` for the full history and timings. To retrain on your own
+Run ``python -m perception.train --help``. The defaults, with ``--coco`` naming the 2000
+orchard views of ``python -m benchmarks.orchard_coco --out DIR --frames 2000`` (the robot's
+own camera views of whole trellis stops; ``perception`` cannot render those itself, it never
+imports the planner), reproduce the committed weights (``perception/weights/ssd_fruit.pt``,
+run 6) from the committed base checkpoint (``perception/weights/ssd_fruit_r5.pt``, the
+previous detector): those 2000 images plus 6000 synthetic 320×240 canopy frames (seed 2) and
+200 synthetic validation frames, 2000 AdamW steps of 32 images (peak lr 5e-4, 200 warm-up
+steps, cosine to zero) with random zoom, flip, colour, blur and noise augmentation, one CPU
+thread. The schedule counts steps, not seconds, so a seeded run is deterministic;
+``--time-budget-min`` is only a safety stop. See ``perception/weights/README.md`` for the
+full history and timings. To retrain on your own
 labelled photos::
 
     python -m perception.train --coco labels.json --images photos/ --synthetic 0 \
@@ -368,7 +371,7 @@ def _load_cache(
 
 #: Checkpoint the default recipe fine-tunes (the previous committed detector, see
 #: ``perception/weights/README.md``).
-BASE_WEIGHTS = DEFAULT_WEIGHTS.parent / "ssd_fruit_r3.pt"
+BASE_WEIGHTS = DEFAULT_WEIGHTS.parent / "ssd_fruit_r5.pt"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -407,7 +410,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="optional wall-clock safety stop, min (0: none); a truncated run is not reproducible",
     )
     ap.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--seed", type=int, default=2)
     ap.add_argument(
         "--cache", type=Path, default=None, help="npz file to save/reuse the rendered frames"
     )

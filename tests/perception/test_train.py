@@ -180,5 +180,6 @@ def test_committed_weights_come_from_a_complete_run_of_the_default_recipe():
     meta = ckpt["meta"]
     # the step schedule ran to its end (not cut by a wall-clock stop), so it is reproducible
     assert meta["truncated"] is False and meta["steps_done"] == meta["steps"] == 2000
-    assert meta["init"] == BASE_WEIGHTS.name and meta["seed"] == 1
-    assert meta["synthetic"] == 6000
+    assert meta["init"] == BASE_WEIGHTS.name == "ssd_fruit_r5.pt" and meta["seed"] == 2
+    assert meta["synthetic"] == 6000 and meta["lr"] == 5e-4
+    assert meta["coco"].endswith("labels.json")  # the orchard views of benchmarks.orchard_coco
