@@ -30,10 +30,8 @@ from typing import Any, Literal
 import cv2
 import numpy as np
 
-from perception import Camera
-from perception.camera import CameraIntrinsics
-from perception.dataset import frame_target_indices
-from perception.synthetic import LIGHTINGS, Canopy, jitter_pose, render_rgbd
+from perception.dataset import frame_target_indices, render_training_frames
+from perception.synthetic import Canopy
 
 #: First orchard seed of the training stops (the benchmark's start at 7,000,000 and span 2^30).
 TRAIN_SEED_BASE = 3_000_000_000
@@ -84,24 +82,18 @@ def write_orchard_coco(
         raise ValueError(f"frames must be >= 1, got {frames}")
     out = Path(out_dir)
     (out / "images").mkdir(parents=True, exist_ok=True)
-    rng = np.random.default_rng(seed)
-    intr = CameraIntrinsics().scaled(width, height)
     poses = _home_camera_poses()
     images: list[dict[str, Any]] = []
     annotations: list[dict[str, Any]] = []
-    canopy = _stop(TRAIN_SEED_BASE + int(rng.integers(0, 2**30)))
-    for i in range(frames):
-        if i and i % len(poses) == 0:
-            canopy = _stop(TRAIN_SEED_BASE + int(rng.integers(0, 2**30)))
-        T = jitter_pose(poses[i % len(poses)], rng)
-        light = LIGHTINGS[int(rng.integers(0, len(LIGHTINGS)))]
-        frame = render_rgbd(
-            canopy,
-            Camera(intr, T),
-            lighting=light,
-            seed=int(rng.integers(0, 2**31 - 1)),
-            depth_noise=False,
-        )
+    frames_iter = render_training_frames(
+        frames,
+        np.random.default_rng(seed),
+        lambda rng: _stop(TRAIN_SEED_BASE + int(rng.integers(0, 2**30))),
+        poses,
+        width,
+        height,
+    )
+    for i, frame in enumerate(frames_iter):
         name = f"images/{i:06d}.png"
         cv2.imwrite(str(out / name), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR))
         images.append({"id": i, "file_name": name, "width": width, "height": height})

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,7 +17,7 @@ import numpy as np
 from perception.camera import Camera, CameraIntrinsics
 from perception.errors import PerceptionInputError
 from perception.io import load_rgb
-from perception.synthetic.canopy import sample_canopy
+from perception.synthetic.canopy import Canopy, sample_canopy
 from perception.synthetic.poses import default_camera_poses, jitter_pose
 from perception.synthetic.render import LIGHTINGS, RenderedFrame, render_rgbd
 
@@ -66,30 +66,61 @@ def frame_targets(
     return frame.gt.boxes_xyxy[t].reshape(-1, 4), frame.gt.boxes_xyxy[i].reshape(-1, 4)
 
 
-def synthetic_images(
-    n: int, seed: int, width: int = 320, height: int = 240
-) -> Iterable[LabelledImage]:
-    """Render ``n`` labelled frames of random canopies from jittered robot camera poses.
+def render_training_frames(
+    n: int,
+    rng: np.random.Generator,
+    next_canopy: Callable[[np.random.Generator], Canopy],
+    poses: Sequence[np.ndarray],
+    width: int = 320,
+    height: int = 240,
+) -> Iterator[RenderedFrame]:
+    """Render ``n`` frames for training: each canopy seen from every pose, each jittered.
 
-    Each canopy (seed-derived) is seen from the four default poses, each jittered, in a
-    random lighting condition. Rendering is at ``width`` × ``height`` directly.
+    Args:
+        n: Number of frames.
+        rng: Random generator of every choice (canopies, jitter, lighting, appearance).
+        next_canopy: Draws the next canopy (its seed from ``rng``); called once per
+            ``len(poses)`` frames.
+        poses: ``T_arm_cam`` (4, 4) camera poses in the canopy's frame, m.
+        width: Image width, px (rendered at this size directly).
+        height: Image height, px.
+
+    Yields:
+        Frames without depth noise, in a random lighting each.
     """
-    rng = np.random.default_rng(seed)
     intr = CameraIntrinsics().scaled(width, height)
-    poses = list(default_camera_poses().values())
-    canopy = sample_canopy(int(rng.integers(0, 2**31 - 1)))
+    canopy = next_canopy(rng)
     for i in range(n):
         if i and i % len(poses) == 0:
-            canopy = sample_canopy(int(rng.integers(0, 2**31 - 1)))
+            canopy = next_canopy(rng)
         T = jitter_pose(poses[i % len(poses)], rng)
-        light = LIGHTINGS[int(rng.integers(0, 2))]
-        frame = render_rgbd(
+        light = LIGHTINGS[int(rng.integers(0, len(LIGHTINGS)))]
+        yield render_rgbd(
             canopy,
             Camera(intr, T),
             lighting=light,
             seed=int(rng.integers(0, 2**31 - 1)),
             depth_noise=False,
         )
+
+
+def synthetic_images(
+    n: int, seed: int, width: int = 320, height: int = 240
+) -> Iterable[LabelledImage]:
+    """Render ``n`` labelled frames of random canopies from jittered robot camera poses.
+
+    Each canopy (seed-derived) is seen from the four default poses, each jittered, in a
+    random lighting condition (:func:`render_training_frames`).
+    """
+    frames = render_training_frames(
+        n,
+        np.random.default_rng(seed),
+        lambda rng: sample_canopy(int(rng.integers(0, 2**31 - 1))),
+        list(default_camera_poses().values()),
+        width,
+        height,
+    )
+    for frame in frames:
         boxes, ignore = frame_targets(frame)
         yield LabelledImage(frame.rgb, boxes, ignore)
 
