@@ -10,8 +10,7 @@ previous detector): those 2000 images plus 6000 synthetic 320×240 canopy frames
 steps, cosine to zero) with random zoom, flip, colour, blur and noise augmentation, one CPU
 thread. The schedule counts steps, not seconds, so a seeded run is deterministic;
 ``--time-budget-min`` is only a safety stop. See ``perception/weights/README.md`` for the
-full history and timings. To retrain on your own
-labelled photos::
+full history and timings. To retrain on your own labelled photos::
 
     python -m perception.train --coco labels.json --images photos/ --synthetic 0 \
         --init perception/weights/ssd_fruit.pt --out my_weights.pt
