@@ -89,11 +89,15 @@ class CameraMount:
         name: Frame name, e.g. ``"cam_below_1_optical"``.
         xyz_m: Optical-frame origin in ``world``, m.
         rpy_rad: Optical-frame orientation in ``world`` (URDF roll, pitch, yaw), rad.
+        housing_m: Size (x, y, z) of the camera body, a collision box in the optical frame
+            right behind the origin (an Intel RealSense D435 is 90 × 25 × 25 mm); ``None``
+            makes the camera a frame only.
     """
 
     name: str
     xyz_m: Vec3
     rpy_rad: Vec3
+    housing_m: Vec3 | None = (0.09, 0.025, 0.025)
 
 
 def _default_arms() -> tuple[ArmMount, ...]:
@@ -325,7 +329,13 @@ def build_dual_arm_urdf(layout: DualArmLayout | None = None) -> str:
             (0.0, 0.0, 0.0),
         )
     for cam in lay.cameras:
-        ET.SubElement(root, "link", name=cam.name)
+        if cam.housing_m is None:
+            ET.SubElement(root, "link", name=cam.name)
+        else:
+            back = (0.0, 0.0, -cam.housing_m[2] / 2)  # the lens sits at the optical origin
+            _shape_link(
+                root, cam.name, "box", {"size": _fmt(cam.housing_m)}, back, "0.15 0.15 0.15 1"
+            )
         _fixed_joint(root, f"{cam.name}_joint", "world", cam.name, cam.xyz_m, cam.rpy_rad)
     ET.indent(root, space="  ")
     header = (

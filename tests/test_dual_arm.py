@@ -83,6 +83,19 @@ def test_cameras_look_where_the_layout_says(dual_arm: DualArmRobot) -> None:
     assert diag[1, 0] > 0.6  # the image's long axis runs across the canopy depth (+y)
 
 
+def test_cameras_have_collision_housings(dual_arm: DualArmRobot) -> None:
+    # Each camera is a D435-sized box right behind its optical origin, so arms avoid it.
+    gm = dual_arm.collision_model
+    for name in ("cam_below_1_optical", "cam_below_2_optical", "cam_diagonal_optical"):
+        (gid,) = [g for g in range(len(gm.geometryObjects)) if dual_arm.link_of_geometry(g) == name]
+        box = gm.geometryObjects[gid].geometry
+        np.testing.assert_allclose(2 * np.asarray(box.halfSide), [0.09, 0.025, 0.025])
+    no_housing = replace(DualArmLayout().cameras[0], housing_m=None)
+    layout = replace(DualArmLayout(), cameras=(no_housing,))
+    link = ET.fromstring(build_dual_arm_urdf(layout)).find(f"link[@name='{no_housing.name}']")
+    assert link is not None and link.find("collision") is None
+
+
 @pytest.mark.parametrize("arm", ["upper", "lower"])
 def test_ik_matches_the_urdf_arm(dual_arm: DualArmRobot, arm: str) -> None:
     info = dual_arm.arm(arm)

@@ -494,25 +494,89 @@
     <parent link="lower_ee" />
     <child link="lower_ee_tip" />
   </joint>
-  <link name="cam_below_1_optical" />
+  <link name="cam_below_1_optical">
+    <visual>
+      <origin xyz="0 0 -0.0125" rpy="0 0 0" />
+      <geometry>
+        <box size="0.09 0.025 0.025" />
+      </geometry>
+      <material name="cam_below_1_optical_material">
+        <color rgba="0.15 0.15 0.15 1" />
+      </material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 -0.0125" rpy="0 0 0" />
+      <geometry>
+        <box size="0.09 0.025 0.025" />
+      </geometry>
+    </collision>
+  </link>
   <joint name="cam_below_1_optical_joint" type="fixed">
     <origin xyz="0.35 0.5 0.35" rpy="0 0 0" />
     <parent link="world" />
     <child link="cam_below_1_optical" />
   </joint>
-  <link name="cam_below_2_optical" />
+  <link name="cam_below_2_optical">
+    <visual>
+      <origin xyz="0 0 -0.0125" rpy="0 0 0" />
+      <geometry>
+        <box size="0.09 0.025 0.025" />
+      </geometry>
+      <material name="cam_below_2_optical_material">
+        <color rgba="0.15 0.15 0.15 1" />
+      </material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 -0.0125" rpy="0 0 0" />
+      <geometry>
+        <box size="0.09 0.025 0.025" />
+      </geometry>
+    </collision>
+  </link>
   <joint name="cam_below_2_optical_joint" type="fixed">
     <origin xyz="-0.35 0.5 0.35" rpy="0 0 0" />
     <parent link="world" />
     <child link="cam_below_2_optical" />
   </joint>
-  <link name="cam_diagonal_optical" />
+  <link name="cam_diagonal_optical">
+    <visual>
+      <origin xyz="0 0 -0.0125" rpy="0 0 0" />
+      <geometry>
+        <box size="0.09 0.025 0.025" />
+      </geometry>
+      <material name="cam_diagonal_optical_material">
+        <color rgba="0.15 0.15 0.15 1" />
+      </material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 -0.0125" rpy="0 0 0" />
+      <geometry>
+        <box size="0.09 0.025 0.025" />
+      </geometry>
+    </collision>
+  </link>
   <joint name="cam_diagonal_optical_joint" type="fixed">
     <origin xyz="0.35 0.25 0.35" rpy="0 0.872664625997 1.57079632679" />
     <parent link="world" />
     <child link="cam_diagonal_optical" />
   </joint>
-  <link name="cam_side_optical" />
+  <link name="cam_side_optical">
+    <visual>
+      <origin xyz="0 0 -0.0125" rpy="0 0 0" />
+      <geometry>
+        <box size="0.09 0.025 0.025" />
+      </geometry>
+      <material name="cam_side_optical_material">
+        <color rgba="0.15 0.15 0.15 1" />
+      </material>
+    </visual>
+    <collision>
+      <origin xyz="0 0 -0.0125" rpy="0 0 0" />
+      <geometry>
+        <box size="0.09 0.025 0.025" />
+      </geometry>
+    </collision>
+  </link>
   <joint name="cam_side_optical_joint" type="fixed">
     <origin xyz="-0.3 0.25 0.9" rpy="-1.91986217719 0 0" />
     <parent link="world" />
