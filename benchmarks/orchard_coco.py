@@ -25,39 +25,16 @@ import argparse
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import cv2
 import numpy as np
 
+from benchmarks.bench_perception import orchard_scene
 from perception.dataset import frame_target_indices, render_training_frames
-from perception.synthetic import Canopy
 
 #: First orchard seed of the training stops (the benchmark's start at 7,000,000 and span 2^30).
 TRAIN_SEED_BASE = 3_000_000_000
-#: Camera frames of the dual-arm URDF the views are taken from.
-CAMERA_FRAMES = (
-    "cam_below_1_optical",
-    "cam_below_2_optical",
-    "cam_diagonal_optical",
-    "cam_side_optical",
-)
-_KINDS: tuple[Literal["pear", "apple", "mixed"], ...] = ("pear", "apple", "mixed")
-
-
-def _home_camera_poses() -> list[np.ndarray]:
-    from harvest_plan.dual_arm import DualArmRobot
-
-    robot = DualArmRobot.default()
-    q = robot.home()
-    return [np.asarray(robot.frame_pose(name, q), dtype=np.float64) for name in CAMERA_FRAMES]
-
-
-def _stop(seed: int) -> Canopy:
-    from harvest_plan.orchard import OrchardParams, generate_orchard
-
-    params = OrchardParams(seed=seed, kind=_KINDS[seed % len(_KINDS)])
-    return Canopy.from_dict(generate_orchard(params).to_dict())
 
 
 def write_orchard_coco(
@@ -82,14 +59,14 @@ def write_orchard_coco(
         raise ValueError(f"frames must be >= 1, got {frames}")
     out = Path(out_dir)
     (out / "images").mkdir(parents=True, exist_ok=True)
-    poses = _home_camera_poses()
+    scene = orchard_scene()  # the benchmark's URDF camera poses and seed -> stop
     images: list[dict[str, Any]] = []
     annotations: list[dict[str, Any]] = []
     frames_iter = render_training_frames(
         frames,
         np.random.default_rng(seed),
-        lambda rng: _stop(TRAIN_SEED_BASE + int(rng.integers(0, 2**30))),
-        poses,
+        lambda rng: scene.canopy(TRAIN_SEED_BASE + int(rng.integers(0, 2**30))),
+        list(scene.poses.values()),
         width,
         height,
     )
