@@ -5,6 +5,13 @@ Per detection (paper, "Fruit localization"): a Hough circle inside the box
 robust sphere fit (RANSAC over linear least-squares fits, geometric refinement) with radius
 limits, the centre mapped to the arm frame with Eq. 4, and the centre score of Eq. 5,
 ``s = 1/((w/2 − c_x)² + (h/2 − c_y)²)``.
+
+When a leaf or branch in front of the fruit fills that circle (its depth is then the median,
+or it is the circle Hough found), the fit fails, lands outside the box or keeps under 60 % of
+its points as inliers; for a confident detection the depth pixels of the whole box are then
+split into depth layers and the best-supported sphere among them is kept. On the perception
+benchmark's held-out stops this raised the 4-camera merge recall from 0.980 to 0.985
+(front-lit) and 0.986 (back-lit); see ``perception/weights/README.md``.
 """
 
 from __future__ import annotations
@@ -20,7 +27,7 @@ from perception.camera import Camera
 from perception.detection import Detection, check_rgb
 from perception.errors import PerceptionInputError
 from perception.observation import FruitObservation
-from perception.sphere_fit import fit_sphere_ransac
+from perception.sphere_fit import SphereFit, fit_sphere_ransac
 
 logger = logging.getLogger(__name__)
 
@@ -41,6 +48,12 @@ class LocaliserConfig:
         circle_shrink: Fraction of the Hough radius whose disc supplies depth pixels.
         min_points: Fewest valid depth points for a fit.
         max_points: Depth points subsampled for the fit (speed).
+        layered_min_score: Lowest detection score for which a sphere found only by the
+            depth-layer fallback (see the module docstring) is kept. A sphere fits the front
+            strip of a branch as well as a fruit's crescent; on the robot's orchard views the
+            detector's false boxes on branches that the fallback turned into fruit scored
+            0.44–0.97 (median 0.72), most of the hidden-centre fruit it recovers on synthetic
+            stops 0.95–1.0.
     """
 
     radius_limits_m: tuple[float, float] = (0.025, 0.075)
@@ -49,6 +62,7 @@ class LocaliserConfig:
     circle_shrink: float = 0.85
     min_points: int = 20
     max_points: int = 300
+    layered_min_score: float = 0.9
 
 
 def check_depth(depth: object, shape_hw: tuple[int, int] | None = None) -> np.ndarray:
@@ -189,54 +203,35 @@ def _localise_one(
     if not (np.isfinite([x0, y0, x1, y1]).all() and x1 > x0 + 1 and y1 > y0 + 1):
         logger.debug("skipping degenerate box %s", det.box_xyxy)
         return None
-    circle = hough_circle(grey, (x0, y0, x1, y1))
+    box = (x0, y0, x1, y1)
+    circle = hough_circle(grey, box)
     if circle is None:
         # Fallback: the circle inscribed in the box (partly hidden fruit give boxes smaller
         # than the fruit; the sphere fit below recovers the true radius from depth).
         circle = ((x0 + x1) / 2, (y0 + y1) / 2, min(x1 - x0, y1 - y0) / 2)
     u, v, r = circle
     rr = max(1.5, cfg.circle_shrink * r)
-    ua0, va0 = int(max(0, np.floor(u - rr))), int(max(0, np.floor(v - rr)))
-    ua1, va1 = int(min(W, np.ceil(u + rr) + 1)), int(min(H, np.ceil(v + rr) + 1))
-    # Restrict to the detection box too: pixels outside it belong to something else.
-    ua0, va0 = max(ua0, int(np.floor(x0))), max(va0, int(np.floor(y0)))
-    ua1, va1 = min(ua1, int(np.ceil(x1))), min(va1, int(np.ceil(y1)))
-    if ua1 <= ua0 or va1 <= va0:
-        return None
-    vv, uu = np.mgrid[va0:va1, ua0:ua1]
-    zz = depth[va0:va1, ua0:ua1]
-    m = ((uu - u) ** 2 + (vv - v) ** 2 <= rr * rr) & (zz > 0)
-    if int(m.sum()) < cfg.min_points:
-        logger.debug("box %s: only %d depth pixels", det.box_xyxy, int(m.sum()))
-        return None
-    us, vs, zs = uu[m].astype(np.float64), vv[m].astype(np.float64), zz[m].astype(np.float64)
-    # Keep the depth layer of the fruit: drop leaves in front / background behind.
-    k = camera.intrinsics
-    z_med = float(np.median(zs))
-    r_expect = r * z_med / k.fx
-    band = max(1.5 * r_expect, 0.02)
-    keep = np.abs(zs - z_med) < band
-    us, vs, zs = us[keep], vs[keep], zs[keep]
-    if us.size < cfg.min_points:
-        return None
-    if us.size > cfg.max_points:
-        sel = rng.choice(us.size, cfg.max_points, replace=False)
-        us, vs, zs = us[sel], vs[sel], zs[sel]
-    pts = k.back_project(us, vs, zs)
-    tol = max(0.002, cfg.inlier_tolerance_m * z_med * z_med)
-    fit = fit_sphere_ransac(
-        pts,
-        tolerance_m=tol,
-        radius_limits_m=cfg.radius_limits_m,
-        iterations=cfg.ransac_iterations,
-        rng=rng,
-    )
+    # Pixels of the Hough disc, restricted to the detection box (outside it is something else).
+    pix = _depth_pixels(depth, box, (u, v, rr, rr))
+    fit = None
+    if pix is not None and pix[2].size >= cfg.min_points:
+        fit = _fit_layer(pix, float(np.median(pix[2])), r, camera, cfg, rng)
+    if fit is not None and not _centre_in_box(fit.centre, camera, box):
+        fit = None
+    if det.score >= cfg.layered_min_score and (
+        fit is None or fit.inliers.mean() < _MIN_INLIER_FRACTION
+    ):
+        # A leaf or branch in front of the fruit can fill the Hough disc (then its depth is
+        # the median) or be the circle Hough found: try every depth layer of the box's
+        # inscribed ellipse and keep the sphere with the most inliers. Its own generator,
+        # so the other detections' subsampling does not change.
+        layered = _fit_best_layer(depth, box, camera, cfg, np.random.default_rng(0))
+        if layered is not None and (fit is None or layered.inliers.sum() > fit.inliers.sum()):
+            fit = layered
     if fit is None:
         logger.debug("box %s: no sphere within radius limits", det.box_xyxy)
         return None
-    if fit.centre[2] <= z_med - 0.5 * fit.radius_m:
-        # The centre must lie behind the visible surface.
-        return None
+    n_in = int(fit.inliers.sum())
     centre_arm = camera.cam_to_arm(fit.centre)[0]
     return FruitObservation(
         centre_m=centre_arm,
@@ -246,5 +241,156 @@ def _localise_one(
         box_xyxy=(x0, y0, x1, y1),
         circle_px=(u, v, r),
         detection_score=float(det.score),
-        n_points=int(fit.inliers.sum()),
+        n_points=n_in,
     )
+
+
+#: Below this inlier fraction a fit in the Hough disc is checked against the depth layers
+#: of the whole box (on held-out synthetic frames, fits under 0.6 were off by > 20 mm in
+#: half the cases, fits above it in 1 %).
+_MIN_INLIER_FRACTION = 0.6
+
+#: A depth-layer fit is dropped when more of its silhouette than this shows depth behind it
+#: (see :func:`_seen_through_fraction`).
+_MAX_SEEN_THROUGH = 0.15
+
+#: Depth layers tried by the fallback fit: these quantiles of the box's depth values, so a
+#: fruit covering a tenth of the box or more has a layer centred on it.
+_LAYER_QUANTILES = (0.1, 0.3, 0.5, 0.7, 0.9)
+
+
+def _depth_pixels(
+    depth: np.ndarray,
+    box: tuple[float, float, float, float],
+    ellipse: tuple[float, float, float, float],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Pixels ``(u, v, z)`` with depth inside ``ellipse`` (centre u, v; semi-axes, px) ∩ box."""
+    H, W = depth.shape
+    x0, y0, x1, y1 = box
+    u, v, au, av = ellipse
+    ua0, va0 = (
+        int(max(0, np.floor(u - au), np.floor(x0))),
+        int(max(0, np.floor(v - av), np.floor(y0))),
+    )
+    ua1 = int(min(W, np.ceil(u + au) + 1, np.ceil(x1)))
+    va1 = int(min(H, np.ceil(v + av) + 1, np.ceil(y1)))
+    if ua1 <= ua0 or va1 <= va0:
+        return None
+    vv, uu = np.mgrid[va0:va1, ua0:ua1]
+    zz = depth[va0:va1, ua0:ua1]
+    m = (((uu - u) / au) ** 2 + ((vv - v) / av) ** 2 <= 1.0) & (zz > 0)
+    return uu[m].astype(np.float64), vv[m].astype(np.float64), zz[m].astype(np.float64)
+
+
+def _fit_layer(
+    pix: tuple[np.ndarray, np.ndarray, np.ndarray],
+    z_layer: float,
+    r_px: float,
+    camera: Camera,
+    cfg: LocaliserConfig,
+    rng: np.random.Generator,
+    front: bool = False,
+) -> SphereFit | None:
+    """Sphere fit to the pixels within a fruit's depth extent of ``z_layer`` (m).
+
+    ``r_px`` is the fruit's expected image radius, px. The depth window is ±1.5 expected
+    radii around ``z_layer``, or with ``front`` the extent of a fruit whose nearest point is
+    at ``z_layer`` (a quarter radius before it to one and a quarter behind), fitted with
+    five times the RANSAC hypotheses because a leaf may share the window. Returns None
+    without enough points, a radius within the limits, or a centre behind the visible
+    surface.
+    """
+    us, vs, zs = pix
+    k = camera.intrinsics
+    r_expect = r_px * z_layer / k.fx
+    iterations = cfg.ransac_iterations
+    if front:
+        lo, hi = z_layer - max(0.25 * r_expect, 0.005), z_layer + 1.25 * r_expect
+        iterations *= 5
+    else:
+        band = max(1.5 * r_expect, 0.02)
+        lo, hi = z_layer - band, z_layer + band
+    keep = (zs > lo) & (zs < hi)
+    if int(keep.sum()) < cfg.min_points:
+        return None
+    us, vs, zs = us[keep], vs[keep], zs[keep]
+    if us.size > cfg.max_points:
+        sel = rng.choice(us.size, cfg.max_points, replace=False)
+        us, vs, zs = us[sel], vs[sel], zs[sel]
+    tol = max(0.002, cfg.inlier_tolerance_m * z_layer * z_layer)
+    fit = fit_sphere_ransac(
+        k.back_project(us, vs, zs),
+        tolerance_m=tol,
+        radius_limits_m=cfg.radius_limits_m,
+        iterations=iterations,
+        rng=rng,
+    )
+    if fit is None or fit.centre[2] <= z_layer - 0.5 * fit.radius_m:
+        # No sphere, or its centre in front of the visible surface.
+        return None
+    return fit
+
+
+def _centre_in_box(
+    centre_cam: np.ndarray, camera: Camera, box: tuple[float, float, float, float]
+) -> bool:
+    """Whether a sphere centre (camera frame, m) projects into ``box`` grown by a quarter."""
+    x0, y0, x1, y1 = box
+    g = 0.25 * max(x1 - x0, y1 - y0)
+    u, v = camera.intrinsics.project(centre_cam)[0]
+    return bool(x0 - g <= u <= x1 + g and y0 - g <= v <= y1 + g)
+
+
+def _seen_through_fraction(fit: SphereFit, depth: np.ndarray, camera: Camera) -> float:
+    """Fraction of the sphere's silhouette pixels whose depth lies behind its front surface.
+
+    A real fruit hides what is behind it, so its silhouette holds only its own surface and
+    whatever is in front of it (leaves); a sphere fitted to a branch or to a few leaves has
+    background visible through it. Pixels without depth are not counted; noise margin 1 cm.
+    """
+    k = camera.intrinsics
+    c, r = np.asarray(fit.centre, dtype=np.float64), float(fit.radius_m)
+    H, W = depth.shape
+    u0, v0 = k.project(c)[0]
+    rp = k.fx * r / max(float(c[2]), 1e-6)
+    ua0, ua1 = int(max(0, np.floor(u0 - rp))), int(min(W, np.ceil(u0 + rp) + 1))
+    va0, va1 = int(max(0, np.floor(v0 - rp))), int(min(H, np.ceil(v0 + rp) + 1))
+    if ua1 <= ua0 or va1 <= va0:
+        return 0.0
+    vv, uu = np.mgrid[va0:va1, ua0:ua1]
+    dx, dy = (uu - k.cx) / k.fx, (vv - k.cy) / k.fy
+    a = dx * dx + dy * dy + 1.0
+    b = dx * c[0] + dy * c[1] + c[2]
+    disc = b * b - a * (c @ c - r * r)
+    zz = depth[va0:va1, ua0:ua1]
+    m = (disc > 0) & (zz > 0)
+    if not m.any():
+        return 0.0
+    z_front = (b[m] - np.sqrt(disc[m])) / a[m]  # the optical z of the ray's first hit
+    return float(np.mean(zz[m] > z_front + 0.01))
+
+
+def _fit_best_layer(
+    depth: np.ndarray,
+    box: tuple[float, float, float, float],
+    camera: Camera,
+    cfg: LocaliserConfig,
+    rng: np.random.Generator,
+) -> SphereFit | None:
+    """The most-supported sphere over the depth layers of the box's inscribed ellipse."""
+    x0, y0, x1, y1 = box
+    ellipse = ((x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
+    pix = _depth_pixels(depth, box, ellipse)
+    if pix is None or pix[2].size < cfg.min_points:
+        return None
+    r_px = 0.5 * max(x1 - x0, y1 - y0)
+    best: SphereFit | None = None
+    for z_layer in np.unique(np.quantile(pix[2], _LAYER_QUANTILES)):
+        fit = _fit_layer(pix, float(z_layer), r_px, camera, cfg, rng, front=True)
+        if fit is None or not _centre_in_box(fit.centre, camera, box):
+            continue
+        if _seen_through_fraction(fit, depth, camera) > _MAX_SEEN_THROUGH:
+            continue
+        if best is None or int(fit.inliers.sum()) > int(best.inliers.sum()):
+            best = fit
+    return best

@@ -148,7 +148,9 @@ class SSDDetector:
         keep = np.nonzero(scores >= self.score_threshold)[0]
         if keep.size == 0:
             return []
-        keep = keep[np.argsort(-scores[keep])][: 4 * self.max_detections]
+        # Every box above the threshold enters NMS: a capped candidate list fills up with the
+        # many overlapping anchors of a few large, confident fruit and drops the other fruit.
+        keep = keep[np.argsort(-scores[keep], kind="stable")]
         b = boxes[keep]
         wh = b[:, 2:] - b[:, :2]
         ok = np.all(wh >= 2.0, axis=1)
@@ -164,9 +166,9 @@ class SSDDetector:
             scores[keep].tolist(),
             self.score_threshold,
             self.nms_iou,
-            top_k=self.max_detections,
         )
-        idx = np.asarray(nms, dtype=np.int64).reshape(-1)
+        # (NMSBoxes' own top_k caps its *input* boxes, so the cap is applied to its output.)
+        idx = np.asarray(nms, dtype=np.int64).reshape(-1)[: self.max_detections]
         out = b[idx].copy()
         if self.vote_iou is not None and idx.size:
             w = (iou_matrix(out, b) >= self.vote_iou) * scores[keep][None, :]

@@ -325,6 +325,29 @@ def pick_threshold(
     return best[0]
 
 
+def rethreshold(
+    path: str | Path,
+    val: Sequence[LabelledImage],
+    min_precision: float | None = 0.95,
+    out: str | Path | None = None,
+) -> tuple[float, float]:
+    """Re-pick a checkpoint's stored score threshold by :func:`pick_threshold`'s rule.
+
+    For a checkpoint whose weights are fine but whose decoding changed (for example NMS), or
+    a new validation set. Writes the checkpoint (to ``out``, default in place) with the new
+    threshold and the old one in ``meta["threshold_history"]``; returns (old, new).
+    """
+    net, ckpt = load_net(path)
+    old = float(ckpt.get("score_threshold", 0.5))
+    new = pick_threshold(net, val, min_precision)
+    meta = dict(ckpt.get("meta", {}))
+    meta["threshold_history"] = [*meta.get("threshold_history", []), old]
+    meta["threshold_rule"] = _rule_text(min_precision)
+    save_weights(out if out is not None else path, net, score_threshold=new, meta=meta)
+    logger.info("%s: threshold %.2f -> %.2f", path, old, new)
+    return old, new
+
+
 def _save_cache(
     path: Path, items: Sequence[LabelledImage], val: Sequence[LabelledImage], key: str = ""
 ) -> None:
@@ -413,11 +436,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--cache", type=Path, default=None, help="npz file to save/reuse the rendered frames"
     )
+    ap.add_argument(
+        "--rethreshold",
+        type=Path,
+        default=None,
+        metavar="CHECKPOINT",
+        help="do not train: re-pick CHECKPOINT's score threshold on the validation frames of "
+        "--seed/--val (or --cache) and write it in place",
+    )
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(message)s")
     torch.set_num_threads(args.threads)
     cv2.setNumThreads(1)
     t0 = time.perf_counter()
+    min_precision = args.min_precision if args.min_precision > 0 else None
+    if args.rethreshold is not None:
+        cached = None
+        if args.cache is not None and args.cache.is_file():
+            cached = _load_cache(args.cache, _cache_key(args.synthetic, args.val, args.seed))
+        val_only = (
+            cached[1]
+            if cached is not None
+            else list(synthetic_images(args.val, seed=args.seed + 1_000_003))
+        )
+        rethreshold(args.rethreshold, val_only, min_precision)
+        return 0
     items: list[LabelledImage] = []
     val: list[LabelledImage] = []
     if args.synthetic > 0:
@@ -459,7 +502,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         warmup_steps=args.warmup_steps,
         zoom_prob=args.zoom_prob,
         time_budget_s=args.time_budget_min * 60.0 if args.time_budget_min > 0 else None,
-        min_precision=args.min_precision if args.min_precision > 0 else None,
+        min_precision=min_precision,
         seed=args.seed,
         init=init,
         width_mult=args.width_mult,

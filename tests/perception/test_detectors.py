@@ -90,3 +90,23 @@ def test_ssd_any_image_size_and_blank():
     for d in out:
         x0, y0, x1, y1 = d.box_xyxy
         assert 0 <= x0 < x1 <= 500 and 0 <= y0 < y1 <= 480
+
+
+def test_nms_keeps_a_fruit_behind_many_confident_duplicates(monkeypatch):
+    # 30 well-separated fruit, each with 8 jittered anchor boxes; the last fruit's boxes
+    # score lower than every box of the others. All 240 boxes must enter NMS (a candidate cap
+    # of 100 or 200 would drop the weaker fruit), and exactly one box per fruit survive it.
+    rng = np.random.default_rng(0)
+    boxes, scores = [], []
+    for k in range(30):
+        x, y = 60 + 90 * (k % 6), 40 + 90 * (k // 6)
+        for _ in range(8):
+            boxes.append([x, y, x + 50, y + 50] + rng.uniform(-2, 2, 4))
+            scores.append(0.6 if k == 29 else rng.uniform(0.9, 1.0))
+    det = SSDDetector(score_threshold=0.5)
+    monkeypatch.setattr(det, "raw", lambda rgb: (np.array(scores), np.array(boxes)))
+    out = det.detect(np.zeros((480, 640, 3), np.uint8))
+    assert len(out) == 30
+    assert min(d.score for d in out) == pytest.approx(0.6)
+    det.max_detections = 10
+    assert len(det.detect(np.zeros((480, 640, 3), np.uint8))) == 10

@@ -44,6 +44,22 @@ def test_partially_hidden_fruit_radius(make_canopy, up_camera):
     assert np.linalg.norm(obs[0].centre_m - (0, 0, 0.9)) < 0.008
 
 
+def test_leaf_over_the_fruit_centre_does_not_hide_the_fruit(make_canopy, up_camera):
+    # A leaf disc in front of the middle of the fruit: only a crescent of fruit is seen, so
+    # most depth pixels of the detection box (and of any circle inside it) are the leaf's.
+    can = make_canopy((0.0, 0.0, 0.8), 0.04, leaf=((0.012, 0.0, 0.74), 0.036))
+    f = render_rgbd(can, up_camera, seed=3)
+    assert 0.2 < f.gt.visible_fraction[0] < 0.5
+    box = tuple(float(v) for v in f.gt.full_boxes_xyxy[0])
+    x0, y0, x1, y1 = (int(v) for v in box)
+    leaf_px = np.abs(f.depth_m[y0:y1, x0:x1] - 0.74) < 0.01
+    assert leaf_px.mean() > 0.5
+    obs = localise(f.rgb, f.depth_m, [Detection(box, 0.9)], up_camera)
+    assert len(obs) == 1
+    assert np.linalg.norm(obs[0].centre_m - (0.0, 0.0, 0.8)) < 0.006
+    assert abs(obs[0].radius_m - 0.04) < 0.004
+
+
 def test_centre_score_eq5():
     assert centre_score(320, 240, 640, 480) == pytest.approx(4.0)  # guarded at the centre
     assert centre_score(323, 244, 640, 480) == pytest.approx(1 / 25)

@@ -77,6 +77,22 @@ def test_pick_threshold_rules(monkeypatch):
     assert pick_threshold(net, [], 0.95) == 0.5
 
 
+def test_rethreshold_rewrites_only_the_threshold(monkeypatch, tmp_path):
+    import perception.train as tr
+
+    items = list(synthetic_images(2, seed=4))
+    path = tmp_path / "w.pt"
+    train(items, [], path, steps=1, batch_size=2, width_mult=0.5)  # no val: threshold 0.5
+    before = torch.load(path, weights_only=True)
+    res = [(0.2, 0.90, 0.97), (0.25, 0.95, 0.95), (0.3, 0.97, 0.90)]
+    monkeypatch.setattr(tr, "evaluate", lambda det, val, ths: res)
+    assert tr.rethreshold(path, items, 0.95) == (0.5, 0.25)
+    after = torch.load(path, weights_only=True)
+    assert after["score_threshold"] == 0.25 and SSDDetector(path).score_threshold == 0.25
+    assert after["meta"]["threshold_history"] == [0.5]
+    assert all(torch.equal(before["state_dict"][k], v) for k, v in after["state_dict"].items())
+
+
 def test_seeded_training_is_deterministic(tmp_path):
     items = list(synthetic_images(2, seed=6))
     kw = dict(steps=2, batch_size=2, width_mult=0.5, seed=3, warmup_steps=1)
