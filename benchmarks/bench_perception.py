@@ -71,12 +71,6 @@ BARS = {
 #: Canopy seeds of the benchmark start here (training draws its canopies from another stream).
 HELD_OUT_BASE = 7_000_000
 #: Camera frames of the dual-arm URDF, in the order of ``default_camera_poses``.
-CAMERA_FRAMES = (
-    "cam_below_1_optical",
-    "cam_below_2_optical",
-    "cam_diagonal_optical",
-    "cam_side_optical",
-)
 
 
 @dataclass(frozen=True)
@@ -101,6 +95,7 @@ def synthetic_scene() -> Scene:
 
 def orchard_scene() -> Scene:
     """Trellis stops of ``harvest_plan.orchard`` seen from the URDF cameras at home (world)."""
+    from harvest_plan.demo import CAMERA_FRAMES
     from harvest_plan.dual_arm import DualArmRobot
     from harvest_plan.orchard import OrchardParams, generate_orchard
 

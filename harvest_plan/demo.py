@@ -28,6 +28,7 @@ from harvest_plan.executive import (
 )
 from harvest_plan.orchard import Orchard, generate_orchard
 from harvest_plan.scene import Scene, Sphere
+from harvest_plan.urdf_builder import DEFAULT_CAMERA_FRAMES
 
 logger = logging.getLogger(__name__)
 
@@ -45,12 +46,8 @@ __all__ = [
 DEFAULT_STOP_X_RANGE_M = (-0.8, 0.8)
 """Extent along the alley of the default stop, m (60 fruits fit; the arms reach about ±0.5 m)."""
 
-CAMERA_FRAMES = (
-    "cam_below_1_optical",
-    "cam_below_2_optical",
-    "cam_diagonal_optical",
-    "cam_side_optical",
-)
+CAMERA_FRAMES = DEFAULT_CAMERA_FRAMES
+"""The default URDF's four camera optical frames, the demo's synthetic RGB-D views."""
 
 
 @dataclass(frozen=True)

@@ -137,6 +137,9 @@ class HarvestReport:
             parked, and vice versa).
         n_fruits: Fruits in the orchard stop.
         n_targets: Targets given to the executive.
+        n_false_targets: Targets mapped to no ground-truth fruit (the demo's perception mode
+            maps a target to the nearest unclaimed fruit within 5 cm, so these are perceived
+            fruit that are not there; 0 with ground-truth targets).
         n_reachable: Ground-truth fruits that are *reachable*: some arm has an IK solution of
             the grasp whose end-effector touches nothing but the fruit (the issue's
             definition; the rest of the arm may collide).
@@ -191,6 +194,7 @@ class HarvestReport:
     wall_time_s: float
     arms: tuple[ArmSummary, ...]
     fruits: tuple[FruitRecord, ...]
+    n_false_targets: int = 0
     params: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
@@ -219,7 +223,8 @@ class HarvestReport:
             f"harvested; {100 * self.harvest_rate_reachable:.1f}% of the {self.n_reachable} "
             f"reachable (IK + free end-effector), {100 * self.harvest_rate_reachable_arm:.1f}% "
             f"of the {self.n_reachable_arm} with a collision-free arm; {self.n_fruits} fruits "
-            f"in the stop, {self.n_targets} targets\n"
+            f"in the stop, {self.n_targets} targets ({self.n_false_targets} with no fruit "
+            "within 5 cm)\n"
             f"makespan {self.makespan_s:.1f} s = {per} s per fruit "
             f"(one arm at a time: {self.single_arm_makespan_s:.1f} s = {per1} s per fruit)\n"
             "per fruit: "

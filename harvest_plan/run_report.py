@@ -224,6 +224,7 @@ def build_report(
         mode="dual-arm" if params.dual_arm else "single-arm",
         n_fruits=len(truth_fruits),
         n_targets=len(targets),
+        n_false_targets=sum(1 for f in fruits if f.ground_truth is None),
         n_reachable=len(reachable),
         n_reachable_arm=len(reachable_arm),
         n_harvested=n_h,

@@ -21,6 +21,7 @@ __all__ = [
     "ARM_JOINTS",
     "UR_CB3_JOINT_LIMITS",
     "ArmMount",
+    "DEFAULT_CAMERA_FRAMES",
     "CameraMount",
     "DualArmLayout",
     "Fixture",
@@ -131,6 +132,10 @@ def _default_cameras() -> tuple[CameraMount, ...]:
         # Sideways at the trellis, 20° down: optical z = (0, sin 110°, cos 110°).
         CameraMount("cam_side_optical", (-0.3, 0.25, 0.9), (-math.radians(110.0), 0.0, 0.0)),
     )
+
+
+#: Optical frame names of the default layout's cameras, in mounting order.
+DEFAULT_CAMERA_FRAMES: tuple[str, ...] = tuple(c.name for c in _default_cameras())
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,20 @@ def test_demo_writes_report_and_preview(tmp_path: Path, capsys) -> None:
     assert "makespan" in printed and str(out / "report.json") in printed
 
 
+def test_perception_demo_reports_its_false_targets(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    argv = ["demo", "--n-fruits", "30", "--x-range", "-0.45", "0.45", "--seed", "1"]
+    argv += ["--max-targets", "2", "--out", str(out), "--no-progress", "--no-preview"]
+    assert cli.main(argv) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["targets_source"] == "perception"
+    unmatched = [f for f in report["fruits"] if f["ground_truth"] is None]
+    assert report["n_false_targets"] == len(unmatched)
+    for f in report["fruits"]:
+        if f["ground_truth"] is not None:
+            assert f["localisation_error_m"] < 0.05
+
+
 def test_plan_solves_a_problem_file(tmp_path: Path) -> None:
     q0 = np.zeros(6)
     q1 = np.array([0.5, -0.3, 0.4, 0.0, 0.0, 0.0])
