@@ -79,6 +79,14 @@ def _parser() -> argparse.ArgumentParser:
         "measured wall time); makes the whole run reproducible (planner calls bounded by "
         "collision checks, not the clock)",
     )
+    d.add_argument(
+        "--uncertain-threshold",
+        type=float,
+        default=None,
+        help="perception mode: fruit found only by detections scoring at least this (below "
+        "the detector's threshold) are avoided, not picked (default: DemoConfig's, 0.1; 1 "
+        "turns it off)",
+    )
     d.add_argument("--max-targets", type=int, default=None, help="harvest only the first N")
     d.add_argument("--no-preview", action="store_true", help="skip the HTML preview")
     d.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -118,6 +126,8 @@ def _demo(args: argparse.Namespace) -> int:
         executive=params,
         max_targets=args.max_targets,
     )
+    if args.uncertain_threshold is not None:
+        cfg = replace(cfg, uncertain_score_threshold=args.uncertain_threshold)
     if args.x_range is not None:
         cfg = replace(cfg, x_range_m=(float(args.x_range[0]), float(args.x_range[1])))
     bar: Any = None

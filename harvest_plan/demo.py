@@ -39,6 +39,7 @@ __all__ = [
     "perception_available",
     "run_demo",
     "targets_from_ground_truth",
+    "perceive_stop",
     "targets_from_perception",
     "write_run_preview",
 ]
@@ -71,6 +72,12 @@ class DemoConfig:
             fail on graspable fruit next to a perceived neighbour (seeds 0-4: 42 of 63
             graspable fruit picked against 46 with 5 mm; one contact with a perceived fruit
             in both).
+        uncertain_score_threshold: In perception mode, fruit found only by detections
+            scoring at least this (below the detector's own threshold) are planning obstacles
+            (padded like the targets) but not targets: a fruit the detector is unsure of is
+            avoided, not picked (``None``: ignored like any other undetected fruit). Seeds
+            0-9 with ``--planning-time 0.5``: without it 102 of 132 graspable fruit picked
+            and 22 contacts; with 0.2, 0.1 and 0.05: 100 / 17, 101 / 14 and 99 / 14.
         preview_fps: Samples per simulated second of the HTML animation.
         preview_speed: Simulated seconds per second of playback.
     """
@@ -83,6 +90,7 @@ class DemoConfig:
     executive: ExecutiveParams = field(default_factory=ExecutiveParams)
     max_targets: int | None = None
     fruit_padding_m: float = 0.005
+    uncertain_score_threshold: float | None = 0.1
     preview_fps: float = 5.0
     preview_speed: float = 4.0
 
@@ -137,7 +145,28 @@ def targets_from_perception(orchard: Orchard, robot: DualArmRobot, seed: int = 0
         Targets ``target_<k>`` in harvest order (``world`` frame: the perception "arm frame"
         here is the robot's ``world``).
     """
+    return perceive_stop(orchard, robot, seed)[0]
+
+
+def perceive_stop(
+    orchard: Orchard,
+    robot: DualArmRobot,
+    seed: int = 0,
+    uncertain_score_threshold: float | None = None,
+) -> tuple[list[Target], list[Target]]:
+    """The stop's perceived fruit: targets, and fruit only low-scoring detections found.
+
+    Like :func:`targets_from_perception`; with ``uncertain_score_threshold`` below the SSD
+    detector's own threshold, the frames are also merged at that threshold, and each fruit
+    of that list farther than the merge distance from every target is returned as an
+    ``uncertain_<k>`` fruit (world frame): something to avoid, not to pick. The colour
+    detector has no such scores (second list empty).
+
+    Returns:
+        (targets in harvest order, uncertain fruit).
+    """
     from perception import (
+        SAME_FRUIT_DISTANCE_M,
         Camera,
         ColorDetector,
         SSDDetector,
@@ -168,13 +197,29 @@ def targets_from_perception(orchard: Orchard, robot: DualArmRobot, seed: int = 0
         cam = Camera(T_arm_cam=robot.frame_pose(name, q0), name=name)
         frame = render_rgbd(canopy, cam, seed=seed * 10 + k)
         frames.append((frame.rgb, frame.depth_m, cam))
+    detector: SSDDetector | ColorDetector
     try:
-        detector: object = SSDDetector(num_threads=1)
+        detector = SSDDetector(num_threads=1)
     except (WeightsNotFoundError, OSError) as e:
         logger.warning("SSD weights not loadable (%s); using the colour detector", e)
         detector = ColorDetector()
-    fruits = order_for_harvest(perceive(frames, detector))  # type: ignore[arg-type]
-    return [Target(f"target_{k}", f.centre_m, float(f.radius_m)) for k, f in enumerate(fruits)]
+    fruits = order_for_harvest(perceive(frames, detector))
+    targets = [Target(f"target_{k}", f.centre_m, float(f.radius_m)) for k, f in enumerate(fruits)]
+    uncertain: list[Target] = []
+    if (
+        uncertain_score_threshold is not None
+        and isinstance(detector, SSDDetector)
+        and uncertain_score_threshold < detector.score_threshold
+    ):
+        detector.score_threshold = float(uncertain_score_threshold)
+        centres = np.array([f.centre_m for f in fruits]).reshape(-1, 3)
+        for f in perceive(frames, detector):
+            if centres.size and np.linalg.norm(centres - f.centre_m, axis=1).min() <= (
+                SAME_FRUIT_DISTANCE_M
+            ):
+                continue
+            uncertain.append(Target(f"uncertain_{len(uncertain)}", f.centre_m, float(f.radius_m)))
+    return targets, uncertain
 
 
 def _match(targets: list[Target], orchard: Orchard, max_m: float = 0.05) -> dict[str, str]:
@@ -233,11 +278,11 @@ def run_demo(
         source = "ground-truth (perception package not importable)"
         logger.warning("perception is not importable; using ground-truth targets")
     if source == "perception":
-        targets = targets_from_perception(orchard, robot, cfg.seed)
+        targets, uncertain = perceive_stop(orchard, robot, cfg.seed, cfg.uncertain_score_threshold)
         trellis = orchard.to_scene(include=("posts", "wires", "branches"))
         pad = cfg.fruit_padding_m
         scene = trellis.with_objects(
-            Sphere.at(t.name, t.centre_world, t.radius_m + pad) for t in targets
+            Sphere.at(t.name, t.centre_world, t.radius_m + pad) for t in targets + uncertain
         )
         gt = _match(targets, orchard)
     else:
