@@ -66,18 +66,20 @@ class DemoConfig:
         executive: Executive parameters.
         max_targets: Harvest only the first targets (``None``: all).
         fruit_padding_m: In perception mode, perceived fruit are planning obstacles with
-            their radius grown by this much, m. 5 mm is about twice the median localisation
-            error on the demo's own views (2.4 mm, p95 11-12 mm: ``python -m
-            benchmarks.bench_perception --scene orchard``). 10 mm made the free-cup test
-            fail on graspable fruit next to a perceived neighbour (seeds 0-4: 42 of 63
-            graspable fruit picked against 46 with 5 mm; one contact with a perceived fruit
-            in both).
+            their radius grown by this much, m. The default is none: the localiser's error on
+            the demo's own views is small (centre median 0.46 mm, p95 2.4 mm: ``python -m
+            benchmarks.bench_perception --scene orchard``), and every millimetre of padding
+            makes the free-cup test fail on more graspable fruit next to a perceived
+            neighbour. Seeds 0-9 with ``--planning-time 0.5``, padding 0 / 1 / 2 / 3 mm: 117
+            / 112 / 108 / 103 of 132 graspable fruit picked, 11 / 11 / 10 / 11 contacts, of
+            which 0 / 0 / 1 / 1 with a perceived fruit (the rest are fruit the cameras
+            missed, and one arm-branch graze with 0 and 1 mm).
         uncertain_score_threshold: In perception mode, fruit found only by detections
             scoring at least this (below the detector's own threshold) are planning obstacles
             (padded like the targets) but not targets: a fruit the detector is unsure of is
             avoided, not picked (``None``: ignored like any other undetected fruit). Seeds
-            0-9 with ``--planning-time 0.5``: without it 102 of 132 graspable fruit picked
-            and 22 contacts; with 0.2, 0.1 and 0.05: 100 / 17, 101 / 14 and 99 / 14.
+            0-9 with ``--planning-time 0.5`` and no padding: 117 of 132 graspable fruit
+            picked either way; contacts 24 without it, 11 with 0.1.
         preview_fps: Samples per simulated second of the HTML animation.
         preview_speed: Simulated seconds per second of playback.
     """
@@ -89,10 +91,16 @@ class DemoConfig:
     targets: str = "perception"
     executive: ExecutiveParams = field(default_factory=ExecutiveParams)
     max_targets: int | None = None
-    fruit_padding_m: float = 0.005
+    fruit_padding_m: float = 0.0
     uncertain_score_threshold: float | None = 0.1
     preview_fps: float = 5.0
     preview_speed: float = 4.0
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.fruit_padding_m < float("inf")):
+            raise InvalidInputError(
+                f"fruit_padding_m must be a finite distance >= 0 m, got {self.fruit_padding_m}"
+            )
 
 
 @dataclass

@@ -4,7 +4,11 @@ Per detection (paper, "Fruit localization"): a Hough circle inside the box
 (``cv2.HoughCircles``), the depth pixels inside that circle back-projected with Eq. 3, a
 robust sphere fit (RANSAC over linear least-squares fits, geometric refinement) with radius
 limits, the centre mapped to the arm frame with Eq. 4, and the centre score of Eq. 5,
-``s = 1/((w/2 − c_x)² + (h/2 − c_y)²)``.
+``s = 1/((w/2 − c_x)² + (h/2 − c_y)²)``. The last step refits the RANSAC inliers' depths
+along their pixel rays (:func:`perception.sphere_fit.refine_sphere_along_rays`): stereo depth
+noise lies along the rays, and orthogonal distances put far fruit too close to the camera
+(on the robot's orchard views the centre error went from median 2.6 / p95 12.4 mm to
+0.5 / 2.4 mm).
 
 When a leaf or branch in front of the fruit fills that circle (its depth is then the median,
 or it is the circle Hough found), the fit fails, lands outside the box or keeps under 60 % of
@@ -27,7 +31,7 @@ from perception.camera import Camera
 from perception.detection import Detection, check_rgb
 from perception.errors import PerceptionInputError
 from perception.observation import FruitObservation
-from perception.sphere_fit import SphereFit, fit_sphere_ransac
+from perception.sphere_fit import SphereFit, fit_sphere_ransac, refine_sphere_along_rays
 
 logger = logging.getLogger(__name__)
 
@@ -47,7 +51,8 @@ class LocaliserConfig:
         ransac_iterations: RANSAC hypotheses per fruit.
         circle_shrink: Fraction of the Hough radius whose disc supplies depth pixels.
         min_points: Fewest valid depth points for a fit.
-        max_points: Depth points subsampled for the fit (speed).
+        max_points: Depth points subsampled for RANSAC (speed).
+        max_refine_points: Most inlier points of the final fit along the rays.
         layered_min_score: Lowest detection score for which a sphere found only by the
             depth-layer fallback (see the module docstring) is kept. A sphere fits the front
             strip of a branch as well as a fruit's crescent; on the robot's orchard views the
@@ -62,6 +67,7 @@ class LocaliserConfig:
     circle_shrink: float = 0.85
     min_points: int = 20
     max_points: int = 300
+    max_refine_points: int = 1000
     layered_min_score: float = 0.9
 
 
@@ -314,7 +320,9 @@ def _fit_layer(
     if int(keep.sum()) < cfg.min_points:
         return None
     us, vs, zs = us[keep], vs[keep], zs[keep]
+    every = None
     if us.size > cfg.max_points:
+        every = k.back_project(us, vs, zs)
         sel = rng.choice(us.size, cfg.max_points, replace=False)
         us, vs, zs = us[sel], vs[sel], zs[sel]
     tol = max(0.002, cfg.inlier_tolerance_m * z_layer * z_layer)
@@ -325,6 +333,26 @@ def _fit_layer(
         iterations=iterations,
         rng=rng,
     )
+    if fit is not None:
+        # RANSAC ran on a sample (speed). The final fit uses up to `max_refine_points` of the
+        # pixels it explains, and fits their depths along the rays (the direction of depth
+        # noise) rather than orthogonal distances, which bias far fruit towards the camera.
+        pts = every if every is not None else k.back_project(us, vs, zs)
+        inl = np.abs(np.linalg.norm(pts - fit.centre, axis=1) - fit.radius_m) < tol
+        sub = np.flatnonzero(inl)
+        if sub.size > cfg.max_refine_points:
+            sub = sub[np.linspace(0, sub.size - 1, cfg.max_refine_points).astype(np.int64)]
+        ray = refine_sphere_along_rays(pts[sub], fit.centre, fit.radius_m)
+        lo, hi = cfg.radius_limits_m
+        if (
+            ray is not None
+            and lo <= ray[1] <= hi
+            and np.linalg.norm(ray[0] - fit.centre) < fit.radius_m
+        ):
+            c, r = ray[0], ray[1]
+            inl = np.abs(np.linalg.norm(pts - c, axis=1) - r) < tol
+            if inl.sum() >= 4:
+                fit = SphereFit(c, r, inl, ray[2])
     if fit is None or fit.centre[2] <= z_layer - 0.5 * fit.radius_m:
         # No sphere, or its centre in front of the visible surface.
         return None

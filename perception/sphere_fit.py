@@ -117,9 +117,30 @@ def fit_sphere_ransac(
     j = int(counts.argmax())
     if counts[j] < 4:
         return None
-    best = (cs[j], float(rs[j]))
-    c, r = best
+    return refine_sphere(p, cs[j], float(rs[j]), tolerance_m, radius_limits_m)
+
+
+def refine_sphere(
+    points: npt.ArrayLike,
+    centre: npt.ArrayLike,
+    radius_m: float,
+    tolerance_m: float,
+    radius_limits_m: tuple[float, float] = (0.02, 0.08),
+) -> SphereFit | None:
+    """Least-squares sphere on the points within ``tolerance_m`` of a first guess, refined.
+
+    Linear LSQ on the inliers of ``(centre, radius_m)``, then two rounds of geometric
+    (Gauss-Newton) refinement with the inliers re-selected. All in metres, any frame.
+
+    Returns:
+        The fit, or None with fewer than 4 inliers or a radius outside the limits.
+    """
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    c, r = np.asarray(centre, dtype=np.float64), float(radius_m)
+    lo, hi = radius_limits_m
     inl = np.abs(np.linalg.norm(p - c, axis=1) - r) < tolerance_m
+    if inl.sum() < 4:
+        return None
     c, r = fit_sphere_lsq(p[inl])
     if not np.isfinite(r):
         return None
@@ -132,3 +153,62 @@ def fit_sphere_ransac(
         return None
     res = np.linalg.norm(p[inl] - c, axis=1) - r
     return SphereFit(c, float(r), inl, float(np.sqrt(np.mean(res * res))))
+
+
+def refine_sphere_along_rays(
+    points_cam: npt.ArrayLike,
+    centre_cam: npt.ArrayLike,
+    radius_m: float,
+    iterations: int = 10,
+) -> tuple[np.ndarray, float, float] | None:
+    """Sphere that best explains depth measured along each pixel's ray (Gauss-Newton).
+
+    A depth camera's error lies along the viewing ray, not along the surface normal. Fitting
+    orthogonal distances to a cap seen from afar then pulls the sphere towards the camera
+    and shrinks it (with σ = 5 mm at 1.4 m, a 4 cm fruit's centre came 7 mm too close). This
+    minimises ``Σ (t_i(c, r) − z_i)²``, where ``t_i`` is the optical z of ray i's first hit
+    on the sphere, the maximum-likelihood fit under depth noise.
+
+    Args:
+        points_cam: (n, 3) back-projected surface points in the camera optical frame, m
+            (z > 0); each defines its pixel's ray ``(x/z, y/z, 1)`` and measured depth z.
+        centre_cam: (3,) starting centre (camera optical frame), m, e.g. a geometric fit.
+        radius_m: Starting radius, m.
+        iterations: Most Gauss-Newton steps.
+
+    Returns:
+        (centre (3,), radius, RMS depth residual) in m, or None when fewer than half of the
+        rays hit the sphere, fewer than 4 do, or the solution is not finite.
+    """
+    p = np.asarray(points_cam, dtype=np.float64).reshape(-1, 3)
+    if p.shape[0] < 4 or not np.all(p[:, 2] > 0):
+        return None
+    d = p / p[:, 2:3]
+    z = p[:, 2]
+    a = (d * d).sum(1)
+    x = np.append(np.asarray(centre_cam, dtype=np.float64), float(radius_m))
+    rms = float("nan")
+    for _ in range(iterations):
+        c, r = x[:3], x[3]
+        b = d @ c
+        disc = b * b - a * (c @ c - r * r)
+        hit = disc > 1e-12
+        if hit.sum() < max(4, p.shape[0] // 2):
+            return None
+        sq = np.sqrt(disc[hit])
+        ah, bh, dh = a[hit], b[hit], d[hit]
+        res = (bh - sq) / ah - z[hit]
+        rms = float(np.sqrt(np.mean(res * res)))
+        J = np.empty((dh.shape[0], 4))
+        J[:, :3] = (dh - (bh[:, None] * dh - ah[:, None] * c[None, :]) / sq[:, None]) / ah[:, None]
+        J[:, 3] = -r / sq
+        try:
+            step = np.linalg.solve(J.T @ J, -(J.T @ res))
+        except np.linalg.LinAlgError:
+            return None
+        x = x + step
+        if not np.all(np.isfinite(x)):
+            return None
+        if np.abs(step).max() < 1e-7:
+            break
+    return x[:3], float(x[3]), rms

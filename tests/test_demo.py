@@ -3,8 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harvest_plan.demo import perceive_stop, targets_from_perception
+from harvest_plan.demo import DemoConfig, perceive_stop, targets_from_perception
 from harvest_plan.dual_arm import DualArmRobot
+from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.orchard import generate_orchard
 from perception import SAME_FRUIT_DISTANCE_M
 
@@ -32,3 +33,9 @@ def test_uncertain_fruit_are_apart_from_the_targets(stop) -> None:
 def test_no_uncertain_fruit_without_a_lower_threshold(stop, threshold) -> None:
     orchard, robot = stop
     assert perceive_stop(orchard, robot, 0, uncertain_score_threshold=threshold)[1] == []
+
+
+@pytest.mark.parametrize("padding", [-0.001, float("nan"), float("inf")])
+def test_a_negative_or_non_finite_fruit_padding_is_refused(padding) -> None:
+    with pytest.raises(InvalidInputError, match="fruit_padding_m"):
+        DemoConfig(fruit_padding_m=padding)

@@ -46,3 +46,37 @@ def test_ransac_radius_limits_and_degenerate():
     )
     assert fit_sphere_ransac(plane) is None
     assert fit_sphere_ransac(np.zeros((3, 3))) is None
+
+
+def test_ray_fit_removes_the_far_cap_bias_of_the_orthogonal_fit():
+    # A 4 cm sphere 1.4 m from the camera, its central cap seen with depth noise along the
+    # rays (σ = 5 mm, the D435-like model there). The orthogonal fit's centre comes several
+    # millimetres too close; the fit along the rays does not.
+    from perception.sphere_fit import refine_sphere_along_rays
+
+    rng = np.random.default_rng(0)
+    r, z, sigma = 0.04, 1.4, 0.0051
+    geo, ray = [], []
+    for _ in range(20):
+        rho = 0.85 * r * np.sqrt(rng.random(600))
+        phi = 2 * np.pi * rng.random(600)
+        x, y = rho * np.cos(phi), rho * np.sin(phi)
+        z_true = z - np.sqrt(r * r - x * x - y * y)
+        z_meas = z_true + sigma * rng.standard_normal(600)
+        p = np.stack([x, y, z_true], 1) * (z_meas / z_true)[:, None]  # moved along the ray
+        fit = fit_sphere_ransac(p, tolerance_m=0.012, radius_limits_m=(0.025, 0.075), rng=rng)
+        assert fit is not None
+        out = refine_sphere_along_rays(p, fit.centre, fit.radius_m)
+        assert out is not None
+        geo.append(fit.centre[2] - z)
+        ray.append(out[0][2] - z)
+    assert np.median(geo) < -0.004  # the bias this fit removes
+    assert abs(np.median(ray)) < 0.001
+
+
+def test_ray_fit_needs_rays_that_hit():
+    from perception.sphere_fit import refine_sphere_along_rays
+
+    p = np.array([[0.5, 0.5, 1.0]] * 10)  # rays far off a sphere on the optical axis
+    assert refine_sphere_along_rays(p, np.array([0.0, 0.0, 1.0]), 0.04) is None
+    assert refine_sphere_along_rays(p[:3], np.array([0.0, 0.0, 1.0]), 0.04) is None
