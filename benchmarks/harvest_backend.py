@@ -141,6 +141,29 @@ class HarvestPlanBackend:
         Q[:, grp.q_indices] = np.concatenate(samples)
         return float(np.min(self.planner.clearance(Q, collision="fast")))
 
+    def position_limits(self, problem: BenchProblem) -> tuple[np.ndarray, np.ndarray]:
+        """The planned joints' URDF position limits, rad."""
+        grp = self.robot.group(problem.joints)
+        return np.asarray(grp.lower, dtype=float), np.asarray(grp.upper, dtype=float)
+
+    def samples_free(self, problem: BenchProblem, qs: np.ndarray) -> bool:
+        """Whether every row of ``qs`` is collision-free with the exact meshes.
+
+        Consecutive rows are also joined by straight checked motions (at the validation step
+        of ``PlanOptions``); dense samples of a timed spline are that close already.
+        """
+        from harvest_plan.planners import PlanOptions
+
+        self._use_scene(problem)
+        q_fixed = problem.q_fixed if problem.q_fixed is not None else self.planner.q_fixed
+        ok, _, _ = self.planner.validate_path(
+            problem.joints,
+            np.asarray(qs, dtype=float),
+            step_rad=PlanOptions().validation_step_rad,
+            q_fixed=q_fixed,
+        )
+        return bool(ok)
+
     def simplify_time_limit_s(self) -> float:
         """harvest_plan's default simplification budget (``PlanOptions``), s."""
         from harvest_plan.planners import PlanOptions

@@ -63,6 +63,7 @@ class RunRecord:
         path_plan_s: ``planning_time_s + simplify_time_s``: the reference's "PathPlan", s.
         execution_time_s: Duration of the path after time-parameterisation under the joint
             velocity and acceleration limits: the reference's "Harvest", s (NaN without a path).
+            The timing is the harvest executive's (``timing`` says which was used).
         sum_s: ``path_plan_s + execution_time_s``: the reference's "Sum", s (NaN without a path).
         path_length_rad: Joint-space length of the returned path, rad (NaN without a path).
         cost: Cost of the returned path under the planner's objective (T-RRT's clearance cost
@@ -78,6 +79,9 @@ class RunRecord:
             along the returned path (sampled every ``0.02`` rad per joint, conservative capsule
             model, so a lower bound), m; NaN without a solved path. Comparable across planners,
             peer included.
+        timing: How ``execution_time_s`` was timed: ``"spline"`` (one cubic spline through the
+            waypoints, its dense samples checked with the exact model), ``"linear"`` (the
+            polyline, rest to rest at every waypoint) or empty without a timed path.
     """
 
     problem: str
@@ -102,6 +106,7 @@ class RunRecord:
     error: str = ""
     wall_time_s: float = math.nan
     min_clearance_m: float = math.nan
+    timing: str = ""
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -137,8 +142,8 @@ class RunRecord:
         kwargs: dict[str, Any] = {}
         for f in dataclasses.fields(cls):
             if f.name not in d:
-                if f.name in ("error", "wall_time_s", "min_clearance_m"):
-                    kwargs[f.name] = "" if f.name == "error" else math.nan
+                if f.name in ("error", "wall_time_s", "min_clearance_m", "timing"):
+                    kwargs[f.name] = "" if f.name in ("error", "timing") else math.nan
                     continue
                 raise ValueError(f"run record lacks field {f.name!r}: {dict(d)}")
             kwargs[f.name] = _convert(f.name, d[f.name])

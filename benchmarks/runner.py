@@ -179,6 +179,14 @@ class Backend(Protocol):
         """Smallest robot–obstacle distance along ``path`` ((n, dof), rad), m (NaN: unknown)."""
         ...
 
+    def position_limits(self, problem: BenchProblem) -> tuple[np.ndarray, np.ndarray]:
+        """(dof,) lower and upper joint position limits of the planned joints, rad."""
+        ...
+
+    def samples_free(self, problem: BenchProblem, qs: np.ndarray) -> bool:
+        """Whether every row of ``qs`` ((m, dof), rad) is collision-free (exact model)."""
+        ...
+
 
 @dataclass(frozen=True)
 class SweepConfig:
@@ -192,6 +200,11 @@ class SweepConfig:
         optimizing_time_limit_s: Time limit of :data:`OPTIMIZING_PLANNERS` (the reference used
             10 s), s.
         collision: harvest_plan collision model for planning (``"fast"`` or ``"exact"``).
+        timing: How a solved path's execution time ("Harvest") is computed: ``"spline"``
+            (the harvest executive's rule, :func:`harvest_plan.timing.time_for_execution`:
+            one cubic spline through the waypoints where its dense samples are collision-free,
+            else the polyline) or ``"linear"`` (always the polyline, stopping at every
+            waypoint).
         planner_params: Per planner name, parameters passed to it by name.
         backend: ``"module:factory"`` of the :class:`Backend` workers build.
         peer_motion_step_rad: Euclidean joint-space step of the peer's motion checks, rad
@@ -206,6 +219,7 @@ class SweepConfig:
     time_limit_s: float = 1.0
     optimizing_time_limit_s: float = 1.0
     collision: str = "fast"
+    timing: str = "spline"
     planner_params: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     backend: str = DEFAULT_BACKEND
     peer_motion_step_rad: float | None = None
@@ -216,6 +230,8 @@ class SweepConfig:
             raise ValueError("no planners given")
         if not self.seeds:
             raise ValueError("no seeds given (need at least one run per planner)")
+        if self.timing not in ("spline", "linear"):
+            raise ValueError(f"timing must be 'spline' or 'linear', got {self.timing!r}")
         if self.peer_collision not in ("broadphase", "pairs"):
             raise ValueError(
                 f"peer_collision must be 'broadphase' or 'pairs', got {self.peer_collision!r}"
@@ -247,6 +263,7 @@ class SweepConfig:
             "time_limit_s": self.time_limit_s,
             "optimizing_time_limit_s": self.optimizing_time_limit_s,
             "collision": self.collision,
+            "timing": self.timing,
             "planner_params": {k: dict(v) for k, v in sorted(self.planner_params.items())},
             "backend": self.backend,
             "peer_motion_step_rad": self.peer_motion_step_rad,
@@ -336,11 +353,28 @@ def _path_length(path: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum()) if len(path) > 1 else 0.0
 
 
-def _execution_time_s(path: np.ndarray, vel: np.ndarray, acc: np.ndarray) -> float:
-    from harvest_plan.timing import JointLimits, time_parameterize
+def _execution_time_s(
+    path: np.ndarray,
+    limits: tuple[np.ndarray, np.ndarray],
+    timing: str,
+    backend: Backend | None,
+    problem: BenchProblem,
+) -> tuple[float, str]:
+    """Execution time of a solved path, s, and the timing used (``"spline"``/``"linear"``)."""
+    from harvest_plan.timing import JointLimits, time_for_execution, time_parameterize
 
-    traj = time_parameterize(path, JointLimits(velocity_rad_s=vel, acceleration_rad_s2=acc))
-    return float(traj.duration_s)
+    lim = JointLimits(velocity_rad_s=limits[0], acceleration_rad_s2=limits[1])
+    if timing == "spline" and backend is not None:
+        lo, hi = backend.position_limits(problem)
+
+        def free(qs: np.ndarray) -> bool:
+            return bool(backend.samples_free(problem, qs))
+
+        traj = time_for_execution(path, lim, free, lo, hi)
+    else:
+        traj = time_parameterize(path, lim, "linear")
+    used = "spline" if traj.interpolation == "spline" else "linear"
+    return float(traj.duration_s), used
 
 
 def _record(
@@ -355,6 +389,7 @@ def _record(
     t_start: float | None = None,
     extra_wall_s: float = 0.0,
     backend: Backend | None = None,
+    timing: str = "spline",
 ) -> RunRecord:
     if out is None:
         return RunRecord(
@@ -369,13 +404,14 @@ def _record(
     path = None if out.path is None else np.asarray(out.path, dtype=float)
     path_plan = float(out.planning_time_s) + float(out.simplify_time_s or 0.0)
     exec_s = length = clearance = math.nan
+    timed = ""
     if path is not None and len(path):
         length = _path_length(path)
         if out.status == "solved" and backend is not None:
             clearance = float(backend.path_clearance_m(problem, path))
         if out.status == "solved" and limits is not None:
             try:
-                exec_s = _execution_time_s(path, *limits)
+                exec_s, timed = _execution_time_s(path, limits, timing, backend, problem)
             except Exception as e:  # the run stays solved; its Harvest time is unknown
                 logger.warning("%s %s seed %d: time parameterisation failed: %s",
                                problem.name, label, seed, e)  # fmt: skip
@@ -403,6 +439,7 @@ def _record(
         error=error,
         wall_time_s=_elapsed(t_start) + extra_wall_s,
         min_clearance_m=clearance,
+        timing=timed,
     )
 
 
@@ -431,7 +468,7 @@ def run_batch(spec: WorkerSpec, batch: Batch) -> list[RunRecord]:
                 out = backend.plan(problem, planner, seed, tl, params, cfg.collision)
                 records.append(
                     _record(problem, planner, backend.name, seed, tl, out, limits, t_start=t0,
-                            backend=backend)
+                            backend=backend, timing=cfg.timing)
                 )  # fmt: skip
             except Exception as e:  # recorded, retried on resume
                 logger.warning("%s %s seed %d raised %r", problem.name, planner, seed, e)
@@ -489,7 +526,8 @@ def run_batch(spec: WorkerSpec, batch: Batch) -> list[RunRecord]:
         )
         records.append(
             _record(problem, label, "ompl_py", r.seed, tl, out, limits,
-                    t_start=time.perf_counter(), extra_wall_s=r.wall_time_s, backend=backend)
+                    t_start=time.perf_counter(), extra_wall_s=r.wall_time_s, backend=backend,
+                    timing=cfg.timing)
         )  # fmt: skip
     return records
 
@@ -884,6 +922,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="time limit of RRTstar/PRM/PRMstar/... (the reference used 10), s",
     )  # fmt: skip
     ap.add_argument("--collision", default="fast", choices=("fast", "exact"))
+    ap.add_argument(
+        "--timing", default="spline", choices=("spline", "linear"),
+        help="execution timing of solved paths: the executive's (a spline where its samples "
+        "are collision-free, else the polyline) or always the polyline (stop at every waypoint)",
+    )  # fmt: skip
     ap.add_argument("--peer-collision", default="broadphase", choices=("broadphase", "pairs"))
     ap.add_argument(
         "--peer-motion-step", type=float, default=None,
@@ -918,6 +961,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         time_limit_s=ns.time_limit,
         optimizing_time_limit_s=ns.optimizing_time_limit,
         collision=ns.collision,
+        timing=ns.timing,
         planner_params=params,
         peer_motion_step_rad=ns.peer_motion_step,
         peer_collision=ns.peer_collision,

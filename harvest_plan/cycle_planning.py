@@ -23,7 +23,13 @@ from harvest_plan.harvest_motion import HarvestMotion, plan_harvest_motion
 from harvest_plan.path_shortcut import shortcut_path
 from harvest_plan.scene import Scene
 from harvest_plan.scene_switch import SceneSwitch
-from harvest_plan.timing import JointLimits, Trajectory, hold, time_parameterize
+from harvest_plan.timing import (
+    JointLimits,
+    Trajectory,
+    hold,
+    time_for_execution,
+    time_parameterize,
+)
 
 __all__ = ["CyclePlanner"]
 
@@ -66,19 +72,18 @@ class CyclePlanner:
         """Time a ``(n, 6)`` path (spline if valid, else linear); return it and its validity."""
         group = self.robot.groups[arm]
         lim = self.limits[arm]
-        if self.params.spline_timing and len(path) > 2:
-            traj = time_parameterize(path, lim, "spline")
-            _, qs = traj.dense_samples(self.params.validation_step_rad)
-            inside = np.all(qs >= group.lower - 1e-9) and np.all(qs <= group.upper + 1e-9)
-            if inside:
-                ok, _ = self.backend.validate(group, qs, q_fixed, self.params.validation_step_rad)
-                if ok:
-                    return traj, True
-        traj = time_parameterize(path, lim, "linear")
-        ok, _ = self.backend.validate(
-            group, traj.waypoints, q_fixed, self.params.validation_step_rad
-        )
-        return traj, ok
+        step = self.params.validation_step_rad
+
+        def free(qs: np.ndarray) -> bool:
+            return bool(self.backend.validate(group, qs, q_fixed, step)[0])
+
+        if not self.params.spline_timing:
+            traj = time_parameterize(path, lim, "linear")
+        else:
+            traj = time_for_execution(path, lim, free, group.lower, group.upper, step)
+            if traj.interpolation == "spline":
+                return traj, True  # its dense samples were checked
+        return traj, free(traj.waypoints)
 
     def reverse(self, arm: str, traj: Trajectory) -> Trajectory:
         """The same geometric path backwards, re-timed (rest to rest, same limits)."""

@@ -11,9 +11,13 @@ Two geometric interpolations of the waypoints are offered:
 * ``"linear"`` (the default) follows the piecewise-linear path exactly — the path the planner
   validated — and stops at every interior waypoint (each segment is timed rest to rest).
 * ``"spline"`` passes a natural cubic spline through the waypoints and times it as one
-  curve: faster, but the executed curve leaves the validated polyline between waypoints,
+  curve: usually faster, but the executed curve leaves the validated polyline between waypoints,
   so the caller must validate the samples of the timed trajectory
   (:meth:`Trajectory.dense_samples`) before trusting it.
+
+:func:`time_for_execution` is the rule the harvest executive runs by, and the benchmark's
+"Harvest" time with it: the spline when it is the faster and its dense samples stay within
+the joint bounds and pass the caller's collision check, else the polyline.
 
 Joint velocity limits come from the robot model (the URDF ``<limit velocity=...>`` of each
 joint, :attr:`harvest_plan.robot.JointGroup.velocity`). URDFs carry no acceleration limits,
@@ -25,6 +29,7 @@ own.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -324,6 +329,53 @@ def time_parameterize(
         segment_times_s=times,
         _pieces=tuple(pieces),
     )
+
+
+def time_for_execution(
+    waypoints: npt.ArrayLike,
+    limits: JointLimits,
+    samples_free: Callable[[np.ndarray], bool],
+    lower: npt.ArrayLike,
+    upper: npt.ArrayLike,
+    max_step_rad: float = 0.01,
+) -> Trajectory:
+    """The timing a validated path is executed with: a spline where it is safe, else linear.
+
+    The polyline is timed rest to rest at every waypoint, and a path of more than two
+    waypoints also as one cubic spline (no stop at the interior waypoints). The spline is
+    kept if it is faster (around a sharp corner its curvature can make it slower) and safe:
+    it leaves the polyline between waypoints, so its samples, no joint moving more than
+    ``max_step_rad`` between neighbours, must lie within ``[lower, upper]`` and
+    ``samples_free`` must accept them all. The polyline itself is not checked here: it is
+    the planner's validated path.
+
+    Args:
+        waypoints: ``(n, dof)`` joint waypoints, rad.
+        limits: Joint limits with ``limits.dof == dof``.
+        samples_free: Whether every row of an ``(m, dof)`` array of configurations (rad) is
+            collision-free; the caller checks them with the exact model.
+        lower: ``(dof,)`` lower joint position limits, rad.
+        upper: ``(dof,)`` upper joint position limits, rad.
+        max_step_rad: Largest joint change between checked spline samples, rad.
+
+    Returns:
+        The timed trajectory; its ``interpolation`` says which timing was kept.
+
+    Raises:
+        InvalidInputError: As :func:`time_parameterize`.
+    """
+    linear = time_parameterize(waypoints, limits, "linear")
+    if len(linear.waypoints) <= 2:
+        return linear
+    spline = time_parameterize(linear.waypoints, limits, "spline")
+    if spline.duration_s >= linear.duration_s:
+        return linear
+    _, qs = spline.dense_samples(max_step_rad)
+    lo = np.asarray(lower, dtype=float) - 1e-9
+    hi = np.asarray(upper, dtype=float) + 1e-9
+    if np.all(qs >= lo) and np.all(qs <= hi) and samples_free(qs):
+        return spline
+    return linear
 
 
 def concatenate(trajectories: list[Trajectory]) -> Trajectory:

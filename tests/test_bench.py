@@ -8,6 +8,7 @@ child interpreters.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import json
 import math
@@ -85,6 +86,16 @@ class StandInBackend:
 
     def path_clearance_m(self, problem, path):
         return float(np.min(np.linalg.norm(path, axis=1)))
+
+    def position_limits(self, problem):
+        dof = len(problem.start)
+        return np.full(dof, -np.pi), np.full(dof, np.pi)
+
+    def samples_free(self, problem, qs):
+        return bool(np.all(np.abs(qs) <= FREE_BOX_RAD))  # free space: a box around 0
+
+
+FREE_BOX_RAD = 1.1
 
 
 BACKEND = f"{__name__}:StandInBackend"
@@ -303,6 +314,39 @@ def test_sweep_process_pool_writes_everything_and_resumes(tmp_path):
     # other settings in the same folder are refused
     with pytest.raises(ValueError, match="other settings"):
         run_sweep(problems, _config(time_limit_s=2.0), tmp_path, workers=0, progress=False)
+
+
+def test_execution_time_is_the_executives_timing(tmp_path):
+    from harvest_plan.timing import JointLimits, time_parameterize
+
+    problems = _problems(n=3)
+    cfg = _config(planners=("A",), seeds=tuple(range(8)))
+    spline = run_sweep(problems, cfg, tmp_path / "s", workers=0, progress=False, plots=False,
+                       write_db=False)  # fmt: skip
+    linear = run_sweep(problems, dataclasses.replace(cfg, timing="linear"), tmp_path / "l",
+                       workers=0, progress=False, plots=False, write_db=False)  # fmt: skip
+    by_linear = {r.key: r for r in linear.records}
+    lim = JointLimits(np.full(3, 1.5), np.full(3, 3.0))
+    used = set()
+    for r in spline.records:
+        prob = next(p for p in problems if p.name == r.problem)
+        path = StandInBackend().plan(prob, "A", r.seed, 0.5, {}, "fast").path
+        rest_to_rest = time_parameterize(path, lim, "linear").duration_s
+        lin = by_linear[r.key]
+        assert lin.timing == "linear"
+        assert lin.execution_time_s == pytest.approx(rest_to_rest)
+        smooth = time_parameterize(path, lim, "spline")
+        inside = np.all(np.abs(smooth.dense_samples(0.01)[1]) <= FREE_BOX_RAD)
+        if len(path) > 2 and inside and smooth.duration_s < rest_to_rest:
+            assert r.timing == "spline"
+            assert r.execution_time_s == pytest.approx(smooth.duration_s)
+        else:  # one segment, a slower spline or one that leaves the free box: the polyline
+            assert r.timing == "linear"
+            assert r.execution_time_s == pytest.approx(rest_to_rest)
+        used.add(r.timing)
+    assert used == {"spline", "linear"}  # the stand-in's paths exercise both branches
+    with pytest.raises(ValueError, match="timing"):
+        _config(timing="smooth")
 
 
 def test_sweep_survives_a_worker_that_dies(tmp_path):

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 
 from harvest_plan.exceptions import InvalidInputError
-from harvest_plan.timing import JointLimits, concatenate, hold, time_parameterize
+from harvest_plan.timing import (
+    JointLimits,
+    concatenate,
+    hold,
+    time_for_execution,
+    time_parameterize,
+)
 
 VEL = np.array([3.15, 3.15, 3.15, 3.2, 3.2, 3.2])
 ACC = 3.0
@@ -117,3 +123,41 @@ def test_bad_limits_and_interpolation_raise() -> None:
         JointLimits(np.zeros(6), 1.0)
     with pytest.raises(InvalidInputError):
         time_parameterize(np.zeros((2, 6)), JointLimits(VEL, ACC), "cubic")  # type: ignore[arg-type]
+
+
+def test_execution_timing_keeps_the_spline_only_where_its_samples_are_free() -> None:
+    lim = JointLimits(VEL, ACC)
+    path = np.array([[0.0] * 6, [1.0, 0.5, 0, 0, 0, 0], [1.5, -0.5, 0.2, 0, 0, 0]])
+    lo, hi = np.full(6, -np.pi), np.full(6, np.pi)
+    seen: list[np.ndarray] = []
+
+    def free(qs: np.ndarray) -> bool:
+        seen.append(qs)
+        return True
+
+    smooth = time_for_execution(path, lim, free, lo, hi)
+    assert smooth.interpolation == "spline"
+    # It checked the spline's own samples, at most 0.01 rad apart, not the polyline's.
+    (qs,) = seen
+    assert np.max(np.abs(np.diff(qs, axis=0))) <= 0.01 + 1e-9
+    np.testing.assert_allclose(qs, smooth.dense_samples(0.01)[1])
+    linear = time_parameterize(path, lim, "linear")
+    assert smooth.duration_s < linear.duration_s  # no stop at the middle waypoint
+
+    # A spline sample in collision, or one past a joint limit, gives the polyline.
+    blocked = time_for_execution(path, lim, lambda qs: False, lo, hi)
+    assert blocked.interpolation == "linear"
+    assert blocked.duration_s == pytest.approx(linear.duration_s)
+    at_the_limit = hi.copy()
+    at_the_limit[1] = 0.5  # the waypoint's value; the spline overshoots it (to 0.513 rad)
+    assert time_for_execution(path, lim, free, lo, at_the_limit).interpolation == "linear"
+    # Out and back: the spline is no faster than stopping at the turn, so nothing is checked.
+    seen.clear()
+    reversal = np.array([[0.0] * 6, [1.0, 0, 0, 0, 0, 0], [0.0, 0.05, 0, 0, 0, 0]])
+    back = time_for_execution(reversal, lim, free, lo, hi)
+    assert back.interpolation == "linear" and seen == []
+    assert back.duration_s <= time_parameterize(reversal, lim, "spline").duration_s
+    # Two waypoints: one straight segment, nothing to check.
+    seen.clear()
+    assert time_for_execution(path[:2], lim, free, lo, hi).interpolation == "linear"
+    assert seen == []
