@@ -80,7 +80,8 @@ class RunRecord:
             model, so a lower bound), m; NaN without a solved path. Comparable across planners,
             peer included.
         timing: How ``execution_time_s`` was timed: ``"spline"`` (one cubic spline through the
-            waypoints, its dense samples checked with the exact model), ``"linear"`` (the
+            waypoints, faster than the polyline and its dense samples checked with the exact
+            model), ``"linear"`` (the
             polyline, rest to rest at every waypoint) or empty without a timed path.
     """
 

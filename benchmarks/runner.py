@@ -202,9 +202,9 @@ class SweepConfig:
         collision: harvest_plan collision model for planning (``"fast"`` or ``"exact"``).
         timing: How a solved path's execution time ("Harvest") is computed: ``"spline"``
             (the harvest executive's rule, :func:`harvest_plan.timing.time_for_execution`:
-            one cubic spline through the waypoints where its dense samples are collision-free,
-            else the polyline) or ``"linear"`` (always the polyline, stopping at every
-            waypoint).
+            one cubic spline through the waypoints where it is faster and its dense samples
+            are collision-free, else the polyline) or ``"linear"`` (always the polyline,
+            stopping at every waypoint).
         planner_params: Per planner name, parameters passed to it by name.
         backend: ``"module:factory"`` of the :class:`Backend` workers build.
         peer_motion_step_rad: Euclidean joint-space step of the peer's motion checks, rad
@@ -924,8 +924,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--collision", default="fast", choices=("fast", "exact"))
     ap.add_argument(
         "--timing", default="spline", choices=("spline", "linear"),
-        help="execution timing of solved paths: the executive's (a spline where its samples "
-        "are collision-free, else the polyline) or always the polyline (stop at every waypoint)",
+        help="execution timing of solved paths: the executive's (a spline where it is faster "
+        "and its samples are collision-free, else the polyline) or always the polyline (stop "
+        "at every waypoint)",
     )  # fmt: skip
     ap.add_argument("--peer-collision", default="broadphase", choices=("broadphase", "pairs"))
     ap.add_argument(
