@@ -81,8 +81,8 @@ class RunRecord:
             peer included.
         timing: How ``execution_time_s`` was timed: ``"spline"`` (one cubic spline through the
             waypoints, faster than the polyline and its dense samples checked with the exact
-            model), ``"linear"`` (the
-            polyline, rest to rest at every waypoint) or empty without a timed path.
+            model), ``"linear"`` (the polyline, rest to rest at every waypoint) or empty
+            without a timed path.
     """
 
     problem: str
