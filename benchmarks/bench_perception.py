@@ -70,7 +70,6 @@ BARS = {
 }
 #: Canopy seeds of the benchmark start here (training draws its canopies from another stream).
 HELD_OUT_BASE = 7_000_000
-#: Camera frames of the dual-arm URDF, in the order of ``default_camera_poses``.
 
 
 @dataclass(frozen=True)
@@ -95,14 +94,15 @@ def synthetic_scene() -> Scene:
 
 def orchard_scene() -> Scene:
     """Trellis stops of ``harvest_plan.orchard`` seen from the URDF cameras at home (world)."""
-    from harvest_plan.demo import CAMERA_FRAMES
     from harvest_plan.dual_arm import DualArmRobot
     from harvest_plan.orchard import OrchardParams, generate_orchard
+    from harvest_plan.urdf_builder import DEFAULT_CAMERA_FRAMES
 
     robot = DualArmRobot.default()
     q = robot.home()
     poses = {
-        name: np.asarray(robot.frame_pose(name, q), dtype=np.float64) for name in CAMERA_FRAMES
+        name: np.asarray(robot.frame_pose(name, q), dtype=np.float64)
+        for name in DEFAULT_CAMERA_FRAMES
     }
 
     def canopy(seed: int) -> Canopy:

@@ -47,9 +47,6 @@ __all__ = [
 DEFAULT_STOP_X_RANGE_M = (-0.8, 0.8)
 """Extent along the alley of the default stop, m (60 fruits fit; the arms reach about ±0.5 m)."""
 
-CAMERA_FRAMES = DEFAULT_CAMERA_FRAMES
-"""The default URDF's four camera optical frames, the demo's synthetic RGB-D views."""
-
 
 @dataclass(frozen=True)
 class DemoConfig:
@@ -201,7 +198,7 @@ def perceive_stop(
     }
     q0 = robot.neutral()
     frames = []
-    for k, name in enumerate(CAMERA_FRAMES):
+    for k, name in enumerate(DEFAULT_CAMERA_FRAMES):  # the demo's synthetic RGB-D views
         cam = Camera(T_arm_cam=robot.frame_pose(name, q0), name=name)
         frame = render_rgbd(canopy, cam, seed=seed * 10 + k)
         frames.append((frame.rgb, frame.depth_m, cam))

@@ -31,7 +31,12 @@ from perception.camera import Camera
 from perception.detection import Detection, check_rgb
 from perception.errors import PerceptionInputError
 from perception.observation import FruitObservation
-from perception.sphere_fit import SphereFit, fit_sphere_ransac, refine_sphere_along_rays
+from perception.sphere_fit import (
+    SphereFit,
+    fit_sphere_ransac,
+    ray_sphere_terms,
+    refine_sphere_along_rays,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -319,15 +324,13 @@ def _fit_layer(
     keep = (zs > lo) & (zs < hi)
     if int(keep.sum()) < cfg.min_points:
         return None
-    us, vs, zs = us[keep], vs[keep], zs[keep]
-    every = None
-    if us.size > cfg.max_points:
-        every = k.back_project(us, vs, zs)
-        sel = rng.choice(us.size, cfg.max_points, replace=False)
-        us, vs, zs = us[sel], vs[sel], zs[sel]
+    pts = k.back_project(us[keep], vs[keep], zs[keep])
+    sample = pts
+    if len(pts) > cfg.max_points:
+        sample = pts[rng.choice(len(pts), cfg.max_points, replace=False)]
     tol = max(0.002, cfg.inlier_tolerance_m * z_layer * z_layer)
     fit = fit_sphere_ransac(
-        k.back_project(us, vs, zs),
+        sample,
         tolerance_m=tol,
         radius_limits_m=cfg.radius_limits_m,
         iterations=iterations,
@@ -337,7 +340,6 @@ def _fit_layer(
         # RANSAC ran on a sample (speed). The final fit uses up to `max_refine_points` of the
         # pixels it explains, and fits their depths along the rays (the direction of depth
         # noise) rather than orthogonal distances, which bias far fruit towards the camera.
-        pts = every if every is not None else k.back_project(us, vs, zs)
         inl = np.abs(np.linalg.norm(pts - fit.centre, axis=1) - fit.radius_m) < tol
         sub = np.flatnonzero(inl)
         if sub.size > cfg.max_refine_points:
@@ -387,9 +389,7 @@ def _seen_through_fraction(fit: SphereFit, depth: np.ndarray, camera: Camera) ->
         return 0.0
     vv, uu = np.mgrid[va0:va1, ua0:ua1]
     dx, dy = (uu - k.cx) / k.fx, (vv - k.cy) / k.fy
-    a = dx * dx + dy * dy + 1.0
-    b = dx * c[0] + dy * c[1] + c[2]
-    disc = b * b - a * (c @ c - r * r)
+    a, b, disc = ray_sphere_terms(np.stack([dx, dy, np.ones_like(dx)], axis=-1), c, r)
     zz = depth[va0:va1, ua0:ua1]
     m = (disc > 0) & (zz > 0)
     if not m.any():

@@ -155,6 +155,22 @@ def refine_sphere(
     return SphereFit(c, float(r), inl, float(np.sqrt(np.mean(res * res))))
 
 
+def ray_sphere_terms(
+    rays: np.ndarray, centre: np.ndarray, radius_m: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the rays ``t·d`` from the optical centre meet a sphere.
+
+    ``rays`` holds directions ``d = (x/z, y/z, 1)`` in its last axis. Returns ``(a, b, disc)``
+    of ``a t² − 2 b t + (|c|² − r²) = 0``: a ray hits the sphere when ``disc > 0``, first at
+    optical depth ``t = (b − √disc) / a``. Camera optical frame, m.
+    """
+    c = np.asarray(centre, dtype=np.float64)
+    a = (rays * rays).sum(-1)
+    b = rays @ c
+    disc = b * b - a * (c @ c - radius_m * radius_m)
+    return a, b, disc
+
+
 def refine_sphere_along_rays(
     points_cam: npt.ArrayLike,
     centre_cam: npt.ArrayLike,
@@ -185,13 +201,11 @@ def refine_sphere_along_rays(
         return None
     d = p / p[:, 2:3]
     z = p[:, 2]
-    a = (d * d).sum(1)
     x = np.append(np.asarray(centre_cam, dtype=np.float64), float(radius_m))
     rms = float("nan")
     for _ in range(iterations):
         c, r = x[:3], x[3]
-        b = d @ c
-        disc = b * b - a * (c @ c - r * r)
+        a, b, disc = ray_sphere_terms(d, c, r)
         hit = disc > 1e-12
         if hit.sum() < max(4, p.shape[0] // 2):
             return None

@@ -365,6 +365,20 @@ def _cache_key(n: int, n_val: int, seed: int) -> str:
     return f"synthetic_images n={n} val={n_val} seed={seed} 320x240"
 
 
+#: The synthetic validation frames of a run with ``--seed S`` are rendered with seed
+#: ``S + VAL_SEED_OFFSET`` (a stream apart from the training frames').
+VAL_SEED_OFFSET = 1_000_003
+
+
+def _cached_frames(
+    args: argparse.Namespace,
+) -> tuple[list[LabelledImage], list[LabelledImage]] | None:
+    """The ``--cache`` file's (training, validation) frames if it holds this run's, else None."""
+    if args.cache is None or not args.cache.is_file():
+        return None
+    return _load_cache(args.cache, _cache_key(args.synthetic, args.val, args.seed))
+
+
 def _load_cache(
     path: Path, key: str | None = None
 ) -> tuple[list[LabelledImage], list[LabelledImage]] | None:
@@ -451,29 +465,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     t0 = time.perf_counter()
     min_precision = args.min_precision if args.min_precision > 0 else None
     if args.rethreshold is not None:
-        cached = None
-        if args.cache is not None and args.cache.is_file():
-            cached = _load_cache(args.cache, _cache_key(args.synthetic, args.val, args.seed))
+        cached = _cached_frames(args)
         val_only = (
             cached[1]
             if cached is not None
-            else list(synthetic_images(args.val, seed=args.seed + 1_000_003))
+            else list(synthetic_images(args.val, seed=args.seed + VAL_SEED_OFFSET))
         )
         rethreshold(args.rethreshold, val_only, min_precision)
         return 0
     items: list[LabelledImage] = []
     val: list[LabelledImage] = []
     if args.synthetic > 0:
-        key = _cache_key(args.synthetic, args.val, args.seed)
-        cached = None
-        if args.cache is not None and args.cache.is_file():
-            cached = _load_cache(args.cache, key)
+        cached = _cached_frames(args)
         if cached is not None:
             items, val = cached
         else:
             items += list(synthetic_images(args.synthetic, seed=args.seed))
-            val += list(synthetic_images(args.val, seed=args.seed + 1_000_003))
+            val += list(synthetic_images(args.val, seed=args.seed + VAL_SEED_OFFSET))
             if args.cache is not None:
+                key = _cache_key(args.synthetic, args.val, args.seed)
                 _save_cache(args.cache, items, val, key)
         logger.info(
             "rendered %d + %d synthetic frames in %.0f s",
