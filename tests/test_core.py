@@ -148,3 +148,64 @@ def test_core_rejects_bad_capsule_links(ur5):
             np.array([0.1]),
             np.array([0.1]),
         )
+
+
+_BALL_URDF = """<robot name="ball">
+  <link name="base"/>
+  <link name="ball">
+    <collision><geometry><sphere radius="0.1"/></geometry></collision>
+  </link>
+  <joint name="spin" type="revolute">
+    <parent link="base"/><child link="ball"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+</robot>"""
+
+
+@pytest.mark.parametrize(("face_z", "touches"), [(0.095, False), (0.08, True)])
+def test_a_cylinder_is_checked_as_a_cylinder_not_its_bounding_capsule(face_z, touches):
+    """The core tests a cylinder against its bounding capsule first (closed form, cheap); the
+    capsule's end cap reaches past the flat end, so a ball beside the end face, inside the
+    capsule but outside the cylinder, must still read free."""
+    from harvest_plan.robot import Robot
+    from harvest_plan.scene import Cylinder
+
+    robot = Robot(_BALL_URDF, (), groups={"spin": ["spin"]})
+    planner = Planner(robot, fast=False)
+    # Ball r = 0.1 at the origin; a vertical cylinder r = 0.05, its axis 0.1 m off the ball's
+    # centre, its lower face at face_z. The nearest point of the cylinder is its rim, at
+    # sqrt(0.05² + face_z²) from the centre (0.107 free, 0.094 touching); the bounding
+    # capsule's cap centre is sqrt(0.1² + face_z²) < 0.15 away, so the capsule overlaps the
+    # ball in both cases, and so do the two bounding boxes (no broad-phase shortcut).
+    cylinder = Cylinder("stem", 0.05, 0.4, _translate(0.1, 0.0, face_z + 0.2))
+    assert np.hypot(0.05, face_z) > 0.1 if not touches else np.hypot(0.05, face_z) < 0.1
+    q = np.zeros((1, 1))
+    assert planner.is_free(q, "exact", scene=Scene((cylinder,)))[0] == (not touches)
+
+
+def test_restricted_checks_agree_with_full_checks_and_stay_conservative(dual_arm):
+    """Planning restricts the checker to the planned joints (still objects placed once, their
+    pairs culled as a group, mesh-checked pairs skipped where their capsules are apart): the
+    verdicts must be those of the full check, and never free where the meshes collide."""
+    from harvest_plan.orchard import generate_orchard
+
+    planner = Planner(dual_arm)
+    scene = generate_orchard(seed=0, n_fruits=30).to_scene(include=("fruits", "branches"))
+    handle = planner._make_handle(scene)
+    grp = dual_arm.group("upper")
+    rng = np.random.default_rng(7)
+    Q = np.tile(dual_arm.neutral(), (1500, 1))
+    Q[:, grp.q_indices] = rng.uniform(
+        np.maximum(grp.lower, -np.pi), np.minimum(grp.upper, np.pi), size=(len(Q), grp.dof)
+    )
+    moving = [int(i) for i in grp.q_indices]
+    full = np.array(planner.world.check(Q, "fast", "", handle))
+    restricted = np.array(planner.world.check(Q, "fast", "", handle, moving=moving))
+    brute = np.array(planner.world.check(Q, "fast", "brute", handle, moving=moving))
+    exact = np.array(planner.world.check(Q, "exact", "", handle))
+    np.testing.assert_array_equal(restricted, full)
+    np.testing.assert_array_equal(brute, full)
+    assert 0.1 * len(Q) < full.sum() < 0.9 * len(Q)  # the sample holds both verdicts
+    assert not np.any(full & ~exact), "fast said free where the meshes collide"
+    with pytest.raises(ValueError, match="not in moving"):
+        planner.world.check(Q[:2] + np.eye(2, Q.shape[1]), "fast", "", handle, moving=moving[:1])

@@ -175,13 +175,27 @@ class PyWorld {
   void need_q(const Mat& q) { need_cols(q, static_cast<size_t>(w_->nq()), "q"); }
 
   std::vector<bool> check(Mat q, const std::string& model, const std::string& method,
-                          const PyScene* scene) {
+                          const PyScene* scene, const std::vector<int>& moving) {
     need_q(q);
     const auto m = parse_model(model);
+    const size_t nq = q.shape(1);
+    std::vector<char> is_moving(nq, 0);
+    for (int iq : moving) {
+      if (iq < 0 || static_cast<size_t>(iq) >= nq)
+        throw std::invalid_argument("moving index " + std::to_string(iq) + " is out of range");
+      is_moving[iq] = 1;
+    }
+    if (!moving.empty())
+      for (size_t i = 1; i < q.shape(0); ++i)
+        for (size_t k = 0; k < nq; ++k)
+          if (!is_moving[k] && q(i, k) != q(0, k))
+            throw std::invalid_argument("rows of q differ in joint index " + std::to_string(k) +
+                                        ", which is not in moving");
     std::vector<bool> out(q.shape(0));
     {
       nb::gil_scoped_release rel;
       hp::Checker c(*w_, m, method_or_default(method, m), sd_of(scene));
+      if (!moving.empty()) c.restrict_to_joints(moving);
       for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
     }
     return out;
@@ -374,7 +388,10 @@ NB_MODULE(_ext, m) {
            "Replace the active robot link pairs of one model; fast only: mesh_pairs are checked "
            "with the exact geometry of both links instead of their capsules.")
       .def("check", &PyWorld::check, "q"_a, "model"_a = "exact", "method"_a = "",
-           "scene"_a = nb::none(), "Collision-free verdict per row of q (m, nq).")
+           "scene"_a = nb::none(), "moving"_a = std::vector<int>{},
+           "Collision-free verdict per row of q (m, nq). With `moving` (q indices), the checker "
+           "is restricted to those joints, as when planning a joint group: every row must "
+           "share the other joints' values.")
       .def("time_checks", &PyWorld::time_checks, "q"_a, "model"_a, "method"_a,
            "scene"_a = nb::none(),
            "Verdicts and total wall time (s) of checking every row of q in one C++ loop.")

@@ -59,6 +59,12 @@ struct GeomSet {
   std::vector<RobotObj> objs;
   std::vector<char> active;               // n*n, robot-robot pairs to check
   std::vector<std::pair<int, int>> pairs; // i<j active
+  // Fast model: for a pair of auxiliary (exact) objects, the pairs of the two links' ordinary
+  // objects (capsules and exact primitives, which together contain each link's exact geometry).
+  // When none of these guard pairs touch, the exact geometry cannot touch either, so the costly
+  // exact check is skipped. guard_of[i*n+j] indexes guards (-1: no guard).
+  std::vector<int> guard_of;
+  std::vector<std::vector<std::pair<int, int>>> guards;
 };
 
 struct WorldImpl {
@@ -122,6 +128,20 @@ void build_pairs(GeomSet& gs, const std::vector<NamePair>& link_pairs, const Wor
         gs.pairs.emplace_back(i, j);
       }
     }
+  gs.guard_of.assign(static_cast<size_t>(n) * n, -1);
+  gs.guards.clear();
+  for (const auto& [i, j] : gs.pairs) {
+    if (!gs.objs[i].aux) continue;
+    std::vector<std::pair<int, int>> g;
+    for (int a = 0; a < n; ++a)
+      for (int b = 0; b < n; ++b)
+        if (!gs.objs[a].aux && !gs.objs[b].aux && gs.objs[a].link == gs.objs[i].link &&
+            gs.objs[b].link == gs.objs[j].link)
+          g.emplace_back(a, b);
+    if (g.empty()) continue;
+    gs.guard_of[i * n + j] = gs.guard_of[j * n + i] = static_cast<int>(gs.guards.size());
+    gs.guards.push_back(std::move(g));
+  }
 }
 
 void rebuild_fast(WorldImpl& w) {
@@ -312,6 +332,42 @@ int World::n_scene_objects() const { return static_cast<int>(scene()->geoms.size
 
 // ---------------------------------------------------------------------------------------------
 
+/// One pair's narrow phase: Coal's pre-dispatched functor (coal::collide looks the solver up on
+/// every call). Where one side is a cylinder and neither is a mesh, the same test on the
+/// cylinder's bounding capsule runs first: the capsule of the cylinder's radius and length
+/// contains it, so a free capsule proves the cylinder free, and Coal solves capsule-capsule and
+/// capsule-sphere in closed form where capsule-cylinder needs GJK.
+struct NarrowTest {
+  std::shared_ptr<coal::CollisionGeometry> bound_a, bound_b;  // owned by this test
+  std::unique_ptr<coal::ComputeCollision> pre, exact;
+
+  static std::shared_ptr<coal::CollisionGeometry> capsule_around(const coal::CollisionGeometry* g) {
+    if (g->getNodeType() != coal::GEOM_CYLINDER) return nullptr;
+    const auto* c = static_cast<const coal::Cylinder*>(g);
+    return std::make_shared<coal::Capsule>(c->radius, 2 * c->halfLength);
+  }
+
+  NarrowTest(const coal::CollisionGeometry* a, const coal::CollisionGeometry* b)
+      : exact(std::make_unique<coal::ComputeCollision>(a, b)) {
+    if (a->getObjectType() == coal::OT_BVH || b->getObjectType() == coal::OT_BVH) return;
+    bound_a = capsule_around(a);
+    bound_b = capsule_around(b);
+    if (!bound_a && !bound_b) return;
+    pre = std::make_unique<coal::ComputeCollision>(bound_a ? bound_a.get() : a,
+                                                   bound_b ? bound_b.get() : b);
+  }
+
+  bool collides(const coal::Transform3s& ta, const coal::Transform3s& tb,
+                const coal::CollisionRequest& req) const {
+    if (pre) {
+      coal::CollisionResult r0;
+      if ((*pre)(ta, tb, req, r0) == 0) return false;
+    }
+    coal::CollisionResult res;
+    return (*exact)(ta, tb, req, res) > 0;
+  }
+};
+
 struct CheckerState {
   std::shared_ptr<const WorldImpl> w;
   std::shared_ptr<const SceneData> scene;
@@ -325,13 +381,19 @@ struct CheckerState {
   coal::CollisionRequest req;
   int hit_a = -1, hit_b = -1;  // last colliding pair (robot index, robot or kSceneTag + scene index)
   // Pre-dispatched narrow-phase functors (coal::collide looks the solver up on every call).
-  std::vector<std::unique_ptr<coal::ComputeCollision>> self_cc;  // parallel to gs->pairs
-  std::vector<coal::ComputeCollision*> self_cc_mat;              // n*n, null if inactive
-  std::vector<std::unique_ptr<coal::ComputeCollision>> scene_cc; // n_robot * n_scene, lazy
+  std::vector<std::unique_ptr<NarrowTest>> self_cc;  // parallel to gs->pairs
+  std::vector<NarrowTest*> self_cc_mat;              // n*n, null if inactive
+  std::vector<std::unique_ptr<NarrowTest>> scene_cc; // n_robot * n_scene, lazy
+  std::vector<std::vector<std::unique_ptr<NarrowTest>>> guard_cc;  // parallel to gs->guards
+  bool placed_still = false;  // objects that do not move were placed (restricted checkers)
   // Objects that move with the planned joints; pairs of two still objects (and still objects
   // against the scene) are skipped when the checker is restricted to a joint group.
   std::vector<char> moving;
-  std::vector<std::pair<int, int>> pairs;  // active pairs with at least one moving object
+  std::vector<std::pair<int, int>> pairs;  // active pairs of two moving objects
+  // Active pairs of a still object (first) and a moving one (second), grouped by the still
+  // object: when the box around all moving objects misses a still object's box, its whole
+  // group is skipped. Empty unless the checker is restricted to a joint group.
+  std::vector<std::pair<int, std::vector<int>>> still_pairs;
 
   CheckerState(const World& world, GeomModel m, PairMethod pm, std::shared_ptr<const SceneData> sd)
       : w(world.impl()), scene(sd ? std::move(sd) : world.scene()), gs(&w->set(m)), model(m), method(pm), data(w->model) {
@@ -352,11 +414,17 @@ struct CheckerState {
     const size_t n = robot.size();
     self_cc_mat.assign(n * n, nullptr);
     for (const auto& p : gs->pairs) {
-      self_cc.push_back(std::make_unique<coal::ComputeCollision>(gs->objs[p.first].geom.get(),
+      self_cc.push_back(std::make_unique<NarrowTest>(gs->objs[p.first].geom.get(),
                                                                  gs->objs[p.second].geom.get()));
       self_cc_mat[p.first * n + p.second] = self_cc_mat[p.second * n + p.first] = self_cc.back().get();
     }
     scene_cc.resize(n * sc.size());
+    for (const auto& g : gs->guards) {
+      guard_cc.emplace_back();
+      for (const auto& [a, b] : g)
+        guard_cc.back().push_back(std::make_unique<NarrowTest>(gs->objs[a].geom.get(),
+                                                                           gs->objs[b].geom.get()));
+    }
     moving.assign(n, 1);
     pairs = gs->pairs;
     if (pm == PairMethod::Broad) {
@@ -372,11 +440,14 @@ struct CheckerState {
   void place(const double* q) {
     Eigen::Map<const Eigen::VectorXd> qm(q, w->model.nq);
     pinocchio::forwardKinematics(w->model, data, qm);
+    // Objects that the planned joints do not move keep their placement from the first call.
     for (size_t i = 0; i < robot.size(); ++i) {
+      if (placed_still && !moving[i]) continue;
       const auto& o = gs->objs[i];
       robot[i]->setTransform(tf_from_se3(data.oMi[o.joint] * o.placement));
       robot[i]->computeAABB();
     }
+    placed_still = true;
   }
 
   /// Scene objects whose boxes come within `margin` of the box around all moving objects.
@@ -403,21 +474,34 @@ struct CheckerState {
     return coal::collide(a, b, req, res) > 0;
   }
 
+  /// True when some guard pair of the auxiliary pair (i, j) touches (or it has no guard).
+  bool guard_hit(int i, int j) {
+    const int g = gs->guard_of[i * robot.size() + j];
+    if (g < 0) return true;
+    const auto& gp = gs->guards[g];
+    for (size_t k = 0; k < gp.size(); ++k) {
+      const auto [a, b] = gp[k];
+      if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
+      if (guard_cc[g][k]->collides(robot[a]->getTransform(), robot[b]->getTransform(), req))
+        return true;
+    }
+    return false;
+  }
+
   bool self_collides(int i, int j) {
-    coal::CollisionResult res;
+    if (!guard_hit(i, j)) return false;
     const auto* cc = self_cc_mat[i * robot.size() + j];
     const bool swap = i > j;  // functor was built for (first, second) of the pair
     if (cc == nullptr) return pair_collides(robot[i].get(), robot[j].get());
     // The functor of pair (a, b) takes the transforms in (a, b) order.
     const int a = swap ? j : i, b = swap ? i : j;
-    return (*cc)(robot[a]->getTransform(), robot[b]->getTransform(), req, res) > 0;
+    return cc->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
   }
 
   bool scene_collides(int i, int k) {
     auto& cc = scene_cc[static_cast<size_t>(i) * sc.size() + k];
-    if (!cc) cc = std::make_unique<coal::ComputeCollision>(gs->objs[i].geom.get(), scene->geoms[k].get());
-    coal::CollisionResult res;
-    return (*cc)(robot[i]->getTransform(), sc[k]->getTransform(), req, res) > 0;
+    if (!cc) cc = std::make_unique<NarrowTest>(gs->objs[i].geom.get(), scene->geoms[k].get());
+    return cc->collides(robot[i]->getTransform(), sc[k]->getTransform(), req);
   }
 
   // Returns true when in collision.
@@ -429,6 +513,28 @@ struct CheckerState {
         hit_a = p.first;
         hit_b = p.second;
         return true;
+      }
+    }
+    if (!still_pairs.empty()) {
+      coal::AABB moved;
+      bool any = false;
+      for (int i = 0; i < n; ++i) {
+        if (!moving[i]) continue;
+        if (!any) moved = robot[i]->getAABB();
+        else moved += robot[i]->getAABB();
+        any = true;
+      }
+      for (const auto& [still, partners] : still_pairs) {
+        const auto& box = robot[still]->getAABB();
+        if (cull && !moved.overlap(box)) continue;
+        for (int m : partners) {
+          if (cull && !robot[m]->getAABB().overlap(box)) continue;
+          if (self_collides(m, still)) {
+            hit_a = m;
+            hit_b = still;
+            return true;
+          }
+        }
       }
     }
     if (cull) near_scene(0.0, near_buf);
@@ -529,9 +635,16 @@ void Checker::restrict_to_joints(const std::vector<int>& q_indices) {
       for (auto j : model.supports[s->gs->objs[i].joint]) m |= planned[j];
       s->moving[i] = m;
     }
+    s->placed_still = false;
     s->pairs.clear();
-    for (const auto& p : s->gs->pairs)
-      if (s->moving[p.first] || s->moving[p.second]) s->pairs.push_back(p);
+    s->still_pairs.clear();
+    std::map<int, std::vector<int>> by_still;
+    for (const auto& [a, b] : s->gs->pairs) {
+      if (s->moving[a] && s->moving[b]) s->pairs.emplace_back(a, b);
+      else if (s->moving[a]) by_still[b].push_back(a);
+      else if (s->moving[b]) by_still[a].push_back(b);
+    }
+    s->still_pairs.assign(by_still.begin(), by_still.end());
   }
 }
 GeomModel Checker::model() const { return model_; }
