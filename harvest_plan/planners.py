@@ -107,10 +107,20 @@ class PlanOptions:
             path, rad (≤ 0.01 as required).
         simplify_time_limit_s: Safety budget of path simplification, s. The simplifier runs a
             fixed sequence of OMPL PathSimplifier steps (reduce vertices, collapse close
-            vertices, shortcut, reduce vertices — no B-spline smoothing, whose extra vertices
-            each cost a stop in rest-to-rest timing; every change is motion-checked) so that a
-            seed gives one path; the budget is checked between steps, and a query that hits it
-            is no longer repeatable.
+            vertices, then ``simplify_rounds`` rounds of shortcut + reduce vertices — no
+            B-spline smoothing, whose extra vertices each cost a stop in rest-to-rest timing;
+            every change is motion-checked) so that a seed gives one path; the budget is
+            checked between steps, and a query that hits it is no longer repeatable.
+        simplify_rounds: Most rounds of random shortcuts then vertex reduction (≥ 1); a round
+            after the first runs only while the one before shortened the path by ≥ 0.1 %.
+        shortcut_attempts: Shortcut attempts per round (OMPL ``shortcutPath``'s ``maxSteps``,
+            ≥ 1); a round also ends after a quarter of that many attempts in a row fail.
+            OMPL's default is one attempt per path state (6 for a 6-state path).
+        shortcut_range_ratio: Longest shortcut tried, as a fraction of the path length
+            (OMPL's ``rangeRatio``, in (0, 1]; OMPL's default 0.33). The defaults (3 rounds,
+            20 attempts, 0.5) were chosen on problems disjoint from the benchmark's (30
+            standard problems of seed 1, 3 runs each, RRT): median Sum 1.334 → 1.243 s,
+            mean 1.565 → 1.407 s, for 1.6 ms more PathPlan than OMPL's single default pass.
         max_checks: Deterministic planning budget: the planner stops after this many
             state-validity checks, or at the time limit, whichever comes first. A seeded query
             that ends by this budget (solved or not) gives the same result on any machine at
@@ -138,6 +148,9 @@ class PlanOptions:
     motion_step_rad: float = 0.02
     validation_step_rad: float = 0.01
     simplify_time_limit_s: float = 1.0
+    simplify_rounds: int = 3
+    shortcut_attempts: int = 20
+    shortcut_range_ratio: float = 0.5
     repair: bool = True
     joint_window_rad: float | None = 1.0
     grow_from: str = "goal"
@@ -149,6 +162,16 @@ class PlanOptions:
         ):
             raise InvalidInputError(
                 f"max_checks must be a positive integer or None, got {self.max_checks!r}"
+            )
+        for name, n in (
+            ("simplify_rounds", self.simplify_rounds),
+            ("shortcut_attempts", self.shortcut_attempts),
+        ):
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise InvalidInputError(f"{name} must be an integer >= 1, got {n!r}")
+        if not 0 < self.shortcut_range_ratio <= 1:
+            raise InvalidInputError(
+                f"shortcut_range_ratio must be in (0, 1], got {self.shortcut_range_ratio}"
             )
         if self.grow_from not in GROW_FROM:
             raise InvalidInputError(

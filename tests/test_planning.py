@@ -116,6 +116,42 @@ def test_same_seed_same_path(ur5_planner, wall):
         assert a.seed == b.seed == 2
 
 
+def _length(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def test_more_shortcut_rounds_never_lengthen_a_seeded_path(ur5_planner, wall):
+    """Round one is the same for a seed; every later change is an accepted shortcut or a
+    removed vertex, so more rounds can only shorten the path."""
+    start, goal = at_pan(-1.0), at_pan(1.0)
+    one, more = [], []
+    for seed in range(6):
+        for rounds, out in ((1, one), (4, more)):
+            res = ur5_planner.plan(
+                "arm", start, goal, planner="RRT", time_limit_s=2.0, seed=seed, scene=wall,
+                options=PlanOptions(simplify_rounds=rounds),
+            )  # fmt: skip
+            _assert_valid_path(ur5_planner, "arm", res, start, goal, scene=wall)
+            out.append(_length(res.path))
+    assert all(m <= o + 1e-9 for m, o in zip(more, one, strict=True)), (one, more)
+    assert sum(more) < sum(one)  # and here they do
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [
+        {"simplify_rounds": 0},
+        {"simplify_rounds": 1.5},
+        {"shortcut_attempts": 0},
+        {"shortcut_range_ratio": 0.0},
+        {"shortcut_range_ratio": 1.5},
+    ],
+)
+def test_simplification_options_are_checked(bad):
+    with pytest.raises(InvalidInputError, match=next(iter(bad))):
+        PlanOptions(**bad)
+
+
 def test_a_checks_budget_ends_a_seeded_run_at_the_same_point(ur5_planner, wall):
     # Impossible: only the budget can end it before 30 s.
     runs = [

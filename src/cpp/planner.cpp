@@ -350,6 +350,10 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
   if (!(spec.motion_step_rad > 0)) throw std::invalid_argument("motion_step_rad must be > 0");
   if (!(spec.time_limit_s > 0)) throw std::invalid_argument("time_limit_s must be > 0");
   if (!(spec.clearance_safe_m > 0)) throw std::invalid_argument("clearance_safe_m must be > 0");
+  if (spec.simplify_rounds < 1) throw std::invalid_argument("simplify_rounds must be >= 1");
+  if (spec.shortcut_attempts < 1) throw std::invalid_argument("shortcut_attempts must be >= 1");
+  if (!(spec.shortcut_range_ratio > 0 && spec.shortcut_range_ratio <= 1))
+    throw std::invalid_argument("shortcut_range_ratio must be in (0, 1]");
   const Factory& fac = factory(spec.planner);
 
   SeedSource seeds{spec.seeded, spec.seed, 0};
@@ -409,25 +413,47 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
     og::PathGeometric p(*path);
     if (spec.simplify && st == ob::PlannerStatus::EXACT_SOLUTION && p.getStateCount() > 2) {
       const auto t1 = Clock::now();
-      SeededSimplifier simp(s.si, pdef->getGoal(), obj);
-      simp.seed_rng(seeds.seeded ? seeds.next() : mix(0x5eed, static_cast<std::uint32_t>(Clock::now().time_since_epoch().count())));
-      og::PathGeometric backup(p);
+      const std::uint32_t simp_seed =
+          seeds.seeded ? seeds.next()
+                       : mix(0x5eed, static_cast<std::uint32_t>(Clock::now().time_since_epoch().count()));
+      const og::PathGeometric raw(p);
       // A fixed sequence of OMPL's simplification steps (not simplify(ptc), whose result
       // depends on the wall clock): repeatable for a seed. The budget is checked between steps.
-      const auto over = [&] { return seconds_since(t1) > spec.simplify_time_limit_s; };
-      simp.reduceVertices(p);
-      if (!over()) simp.collapseCloseVertices(p);
-      if (!over()) simp.shortcutPath(p);
-      if (!over()) simp.reduceVertices(p);
+      // Rounds of random shortcuts then vertex reduction, as OMPL's simplify() loops them.
       // No smoothBSpline: every B-spline pass doubles the vertex count, and a rest-to-rest
       // timing of the validated polyline stops at each vertex, so smoothing made execution
       // several times slower than the shortcut polyline (measured: benchmarks.runner).
-      // The simplifier only applies checked motions, but keep the planner's path if anything
-      // made the result invalid (or it stopped reaching the goal).
-      const bool at_goal = s.si->distance(p.getState(p.getStateCount() - 1), goal.get()) < 1e-9;
-      if (!p.check() || !at_goal) {
-        p = backup;
-        out.message += "simplification discarded (result failed its own check); ";
+      const auto over = [&] { return seconds_since(t1) > spec.simplify_time_limit_s; };
+      const unsigned empty = std::max(1u, spec.shortcut_attempts / 4);
+      const auto simplified = [&](int rounds) {
+        SeededSimplifier simp(s.si, pdef->getGoal(), obj);
+        simp.seed_rng(simp_seed);
+        og::PathGeometric q(raw);
+        simp.reduceVertices(q);
+        if (!over()) simp.collapseCloseVertices(q);
+        for (int r = 0; r < rounds && !over(); ++r) {
+          const double before = q.length();
+          simp.shortcutPath(q, spec.shortcut_attempts, empty, spec.shortcut_range_ratio);
+          if (!over()) simp.reduceVertices(q);
+          if (r > 0 && q.length() > before * 0.999) break;  // a further round gained < 0.1 %
+        }
+        return q;
+      };
+      // Every step applies only motions it checked, but a shortcut keeps pieces of old
+      // segments whose sampled states differ from the ones the planner checked, so a piece
+      // can fail the check its whole segment passed. A result that fails its own check (or
+      // stopped reaching the goal) is redone with one round fewer — the same random draws, so
+      // the same path as that many rounds — down to none, then the planner's path is kept.
+      bool done = false;
+      for (int rounds = spec.simplify_rounds; rounds >= 0 && !done; --rounds) {
+        p = simplified(rounds);
+        done = p.check() && s.si->distance(p.getState(p.getStateCount() - 1), goal.get()) < 1e-9;
+        if (!done) out.message += "simplification with " + std::to_string(rounds) +
+                                  " shortcut rounds failed its own check; ";
+      }
+      if (!done) {
+        p = raw;
+        out.message += "simplification discarded; ";
       }
       out.simplify_time_s = seconds_since(t1);
     }

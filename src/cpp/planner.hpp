@@ -29,6 +29,10 @@ struct PlanSpec {
   std::uint32_t seed = 0;
   bool simplify = true;
   double simplify_time_limit_s = 0.1;
+  int simplify_rounds = 3;              // shortcut + reduce-vertices rounds (a further round
+                                        // runs only while the last one gained >= 0.1 %)
+  unsigned shortcut_attempts = 20;      // shortcutPath maxSteps per round (maxEmptySteps = 1/4)
+  double shortcut_range_ratio = 0.5;    // shortcutPath rangeRatio (fraction of the path length)
   double motion_step_rad = 0.02;     // max joint change between checked states of a motion
   std::string objective = "default"; // default | path_length | clearance | max_min_clearance
   double clearance_safe_m = 0.05;    // clearance objective: cost is 0 beyond this distance
