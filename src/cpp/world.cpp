@@ -19,6 +19,7 @@
 
 #include <coal/broadphase/broadphase_callbacks.h>
 #include <coal/broadphase/broadphase_dynamic_AABB_tree.h>
+#include <coal/BVH/BVH_model.h>
 #include <coal/collision.h>
 #include <coal/collision_object.h>
 #include <coal/distance.h>
@@ -53,6 +54,9 @@ struct RobotObj {
   std::shared_ptr<coal::CollisionGeometry> geom;
   std::string name;
   bool aux = false;            // fast model only: exact geometry used for mesh-checked pairs
+  // Fast model, auxiliary meshes only: the mesh's convex hull, which contains it (null when
+  // Coal cannot build one).
+  std::shared_ptr<coal::CollisionGeometry> hull;
 };
 
 struct GeomSet {
@@ -157,6 +161,17 @@ void rebuild_fast(WorldImpl& w) {
     if (in_mesh_pair[o.link]) {
       RobotObj a = o;
       a.aux = true;
+      if (auto* bvh = dynamic_cast<coal::BVHModelBase*>(o.geom.get())) {
+        try {
+          if (!bvh->convex) bvh->buildConvexHull(false, "Qt");
+          if (bvh->convex) {
+            bvh->convex->computeLocalAABB();
+            a.hull = bvh->convex;
+          }
+        } catch (const std::exception&) {
+          a.hull = nullptr;  // no hull: the mesh itself decides, as before
+        }
+      }
       objs.push_back(a);
     }
   build_pairs(w.fast, w.fast_link_pairs, w, "fast", w.fast_mesh_pairs);
@@ -385,11 +400,15 @@ struct CheckerState {
   std::vector<NarrowTest*> self_cc_mat;              // n*n, null if inactive
   std::vector<std::unique_ptr<NarrowTest>> scene_cc; // n_robot * n_scene, lazy
   std::vector<std::vector<std::unique_ptr<NarrowTest>>> guard_cc;  // parallel to gs->guards
+  std::vector<std::unique_ptr<NarrowTest>> hull_cc;  // parallel to gs->guards; null: no hull
   bool placed_still = false;  // objects that do not move were placed (restricted checkers)
   // Objects that move with the planned joints; pairs of two still objects (and still objects
   // against the scene) are skipped when the checker is restricted to a joint group.
   std::vector<char> moving;
-  std::vector<std::pair<int, int>> pairs;  // active pairs of two moving objects
+  std::vector<std::pair<int, int>> pairs;  // active pairs of two moving objects (no mesh)
+  // Active pairs of two moving objects with a mesh among them: checked last, after the scene,
+  // so that a state that collides anywhere else never pays for a mesh traversal.
+  std::vector<std::pair<int, int>> mesh_pairs;
   // Active pairs of a still object (first) and a moving one (second), grouped by the still
   // object: when the box around all moving objects misses a still object's box, its whole
   // group is skipped. Empty unless the checker is restricted to a joint group.
@@ -419,6 +438,17 @@ struct CheckerState {
       self_cc_mat[p.first * n + p.second] = self_cc_mat[p.second * n + p.first] = self_cc.back().get();
     }
     scene_cc.resize(n * sc.size());
+    for (const auto& [i, j] : gs->pairs) {
+      const int g = gs->guard_of[i * n + j];
+      if (g < 0) continue;
+      if (hull_cc.size() <= static_cast<size_t>(g)) hull_cc.resize(g + 1);
+      const auto& oi = gs->objs[i];
+      const auto& oj = gs->objs[j];
+      if (oi.hull || oj.hull)
+        hull_cc[g] = std::make_unique<NarrowTest>(oi.hull ? oi.hull.get() : oi.geom.get(),
+                                                  oj.hull ? oj.hull.get() : oj.geom.get());
+    }
+    hull_cc.resize(gs->guards.size());
     for (const auto& g : gs->guards) {
       guard_cc.emplace_back();
       for (const auto& [a, b] : g)
@@ -426,7 +456,7 @@ struct CheckerState {
                                                                            gs->objs[b].geom.get()));
     }
     moving.assign(n, 1);
-    pairs = gs->pairs;
+    split_pairs();
     if (pm == PairMethod::Broad) {
       robot_mgr = std::make_unique<coal::DynamicAABBTreeCollisionManager>();
       scene_mgr = std::make_unique<coal::DynamicAABBTreeCollisionManager>();
@@ -435,6 +465,21 @@ struct CheckerState {
       robot_mgr->setup();
       scene_mgr->setup();
     }
+  }
+
+  /// Sort the active pairs by what moves (see `pairs`, `mesh_pairs`, `still_pairs`).
+  void split_pairs() {
+    pairs.clear();
+    mesh_pairs.clear();
+    still_pairs.clear();
+    std::map<int, std::vector<int>> by_still;
+    const auto is_mesh = [&](int i) { return gs->objs[i].geom->getObjectType() == coal::OT_BVH; };
+    for (const auto& [a, b] : gs->pairs) {
+      if (moving[a] && moving[b]) (is_mesh(a) || is_mesh(b) ? mesh_pairs : pairs).emplace_back(a, b);
+      else if (moving[a]) by_still[b].push_back(a);
+      else if (moving[b]) by_still[a].push_back(b);
+    }
+    still_pairs.assign(by_still.begin(), by_still.end());
   }
 
   void place(const double* q) {
@@ -479,13 +524,18 @@ struct CheckerState {
     const int g = gs->guard_of[i * robot.size() + j];
     if (g < 0) return true;
     const auto& gp = gs->guards[g];
-    for (size_t k = 0; k < gp.size(); ++k) {
+    bool hit = false;
+    for (size_t k = 0; k < gp.size() && !hit; ++k) {
       const auto [a, b] = gp[k];
       if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
-      if (guard_cc[g][k]->collides(robot[a]->getTransform(), robot[b]->getTransform(), req))
-        return true;
+      hit = guard_cc[g][k]->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
     }
-    return false;
+    if (!hit) return false;
+    // The capsules touch: the convex hulls (which contain the meshes) may still be apart.
+    const auto& h = hull_cc[g];
+    const bool swap = i > j;  // hull_cc was built for the pair in (first, second) order
+    const int a = swap ? j : i, b = swap ? i : j;
+    return !h || h->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
   }
 
   bool self_collides(int i, int j) {
@@ -551,6 +601,14 @@ struct CheckerState {
           return true;
         }
       }
+    for (const auto& p : mesh_pairs) {
+      if (cull && !robot[p.first]->getAABB().overlap(robot[p.second]->getAABB())) continue;
+      if (self_collides(p.first, p.second)) {
+        hit_a = p.first;
+        hit_b = p.second;
+        return true;
+      }
+    }
     return false;
   }
 
@@ -636,15 +694,7 @@ void Checker::restrict_to_joints(const std::vector<int>& q_indices) {
       s->moving[i] = m;
     }
     s->placed_still = false;
-    s->pairs.clear();
-    s->still_pairs.clear();
-    std::map<int, std::vector<int>> by_still;
-    for (const auto& [a, b] : s->gs->pairs) {
-      if (s->moving[a] && s->moving[b]) s->pairs.emplace_back(a, b);
-      else if (s->moving[a]) by_still[b].push_back(a);
-      else if (s->moving[b]) by_still[a].push_back(b);
-    }
-    s->still_pairs.assign(by_still.begin(), by_still.end());
+    s->split_pairs();
   }
 }
 GeomModel Checker::model() const { return model_; }
