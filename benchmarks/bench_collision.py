@@ -8,7 +8,14 @@ loop per method, with:
 * ``exact broad``: the exact meshes with Coal dynamic AABB trees (robot vs robot, robot vs scene);
 * ``fast``: the conservative capsule model (plus exact primitives and mesh-checked loose pairs),
   each pair behind an AABB test;
-* ``hybrid``: fast first, exact broad phase where fast reports a collision.
+* ``hybrid``: fast first, exact broad phase where fast reports a collision;
+* ``fast restricted``: the fast model as planning uses it, restricted to the arm's joints
+  (the other arm's objects placed once, their pairs culled as a group).
+
+Every fast variant also runs with the core's verdict-preserving shortcuts off (capsule and
+convex-hull guards of mesh-checked pairs, bounding capsules of cylinders, still objects
+placed once and culled as a group), interleaved with the shortcuts on, ``--reps`` times each
+(the fastest kept): the ratio is measured side by side in one run, and the verdicts must agree.
 
 Scene: one orchard stop (``--fruits`` fruit spheres; ``--trellis`` adds posts, wires, branches).
 Prints one JSON record per arm (seed, machine, µs per check, free rates, false-free count) and a
@@ -56,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trellis", action="store_true", help="add posts, wires and branches")
     ap.add_argument("--per-link", type=int, default=3, help="capsules per mesh link")
     ap.add_argument("--mesh-pair-excess", type=float, default=0.05)
+    ap.add_argument("--reps", type=int, default=3, help="interleaved repetitions (min kept)")
     ap.add_argument("--out", default="", help="append JSON lines here")
     args = ap.parse_args(argv)
 
@@ -82,6 +90,18 @@ def main(argv: list[str] | None = None) -> int:
             key = f"{model} {method}".strip()
             verdicts[key] = np.asarray(free, dtype=bool)
             us[key] = 1e6 * secs / args.n
+        moving = [int(i) for i in grp.q_indices]
+        for key, mv in (("fast culled", []), ("fast restricted", moving)):
+            best = {True: np.inf, False: np.inf}
+            for _ in range(args.reps):
+                for on in (True, False):
+                    free, secs = planner.world.time_checks(
+                        Q, "fast", "culled", handle, moving=mv, shortcuts=on
+                    )
+                    best[on] = min(best[on], secs)
+                    verdicts[key if on else f"{key}, no shortcuts"] = np.asarray(free, dtype=bool)
+            us[key] = 1e6 * best[True] / args.n
+            us[f"{key}, no shortcuts"] = 1e6 * best[False] / args.n
         exact = verdicts["exact broad"]
         rec = {
             "bench": "collision",
@@ -98,6 +118,12 @@ def main(argv: list[str] | None = None) -> int:
             "fast_false_free": int(np.sum(verdicts["fast culled"] & ~exact)),
             "hybrid_mismatch": int(np.sum(verdicts["hybrid"] != exact)),
             "brute_vs_broad_mismatch": int(np.sum(verdicts["exact brute"] != exact)),
+            "fast_variants_mismatch": int(
+                sum(np.sum(verdicts[k] != verdicts["fast culled"]) for k in verdicts if "fast" in k)
+            ),
+            "shortcut_speedup": us["fast culled, no shortcuts"] / us["fast culled"],
+            "shortcut_speedup_restricted": us["fast restricted, no shortcuts"]
+            / us["fast restricted"],
             "speedup_fast_vs_brute": us["exact brute"] / us["fast culled"],
             "speedup_fast_vs_broad": us["exact broad"] / us["fast culled"],
             "free_rate_gap_points": 100 * float(exact.mean() - verdicts["fast culled"].mean()),
@@ -111,17 +137,22 @@ def main(argv: list[str] | None = None) -> int:
         records.append(rec)
         print(json.dumps(rec))
     print()
-    print(f"{'arm':6s} {'method':12s} {'us/check':>9s} {'free %':>7s}")
+    print(f"{'arm':6s} {'method':30s} {'us/check':>9s} {'free %':>7s}")
     for rec in records:
         for k in rec["us_per_check"]:
             print(
-                f"{rec['arm']:6s} {k:12s} {rec['us_per_check'][k]:9.2f} "
+                f"{rec['arm']:6s} {k:30s} {rec['us_per_check'][k]:9.2f} "
                 f"{100 * rec['free_rate'][k]:7.2f}"
             )
         print(
             f"{rec['arm']:6s} fast: {rec['speedup_fast_vs_brute']:.1f}x vs brute, "
             f"{rec['speedup_fast_vs_broad']:.1f}x vs broad, false-free "
             f"{rec['fast_false_free']}, gap {rec['free_rate_gap_points']:.2f} points"
+        )
+        print(
+            f"{rec['arm']:6s} shortcuts save {rec['shortcut_speedup']:.2f}x (unrestricted), "
+            f"{rec['shortcut_speedup_restricted']:.2f}x (restricted, as in planning); "
+            f"fast verdict mismatches {rec['fast_variants_mismatch']}"
         )
     append_jsonl(args.out, records)
     return 0

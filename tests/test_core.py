@@ -185,8 +185,9 @@ def test_a_cylinder_is_checked_as_a_cylinder_not_its_bounding_capsule(face_z, to
 
 def test_restricted_checks_agree_with_full_checks_and_stay_conservative(dual_arm):
     """Planning restricts the checker to the planned joints (still objects placed once, their
-    pairs culled as a group, mesh-checked pairs skipped where their capsules are apart): the
-    verdicts must be those of the full check, and never free where the meshes collide."""
+    pairs culled as a group, mesh-checked pairs skipped where their capsules or hulls are
+    apart): the verdicts must be those of the full check and of the check without shortcuts,
+    and never free where the meshes collide."""
     from harvest_plan.orchard import generate_orchard
 
     planner = Planner(dual_arm)
@@ -203,8 +204,10 @@ def test_restricted_checks_agree_with_full_checks_and_stay_conservative(dual_arm
     restricted = np.array(planner.world.check(Q, "fast", "", handle, moving=moving))
     brute = np.array(planner.world.check(Q, "fast", "brute", handle, moving=moving))
     exact = np.array(planner.world.check(Q, "exact", "", handle))
+    plain, _ = planner.world.time_checks(Q, "fast", "", handle, moving=moving, shortcuts=False)
     np.testing.assert_array_equal(restricted, full)
     np.testing.assert_array_equal(brute, full)
+    np.testing.assert_array_equal(np.array(plain), full)  # the shortcuts change no verdict
     assert 0.1 * len(Q) < full.sum() < 0.9 * len(Q)  # the sample holds both verdicts
     assert not np.any(full & ~exact), "fast said free where the meshes collide"
     with pytest.raises(ValueError, match="not in moving"):

@@ -174,10 +174,8 @@ class PyWorld {
 
   void need_q(const Mat& q) { need_cols(q, static_cast<size_t>(w_->nq()), "q"); }
 
-  std::vector<bool> check(Mat q, const std::string& model, const std::string& method,
-                          const PyScene* scene, const std::vector<int>& moving) {
-    need_q(q);
-    const auto m = parse_model(model);
+  /// `moving` holds valid q indices, and the rows of q differ only in those joints.
+  static void need_moving_rows(const Mat& q, const std::vector<int>& moving) {
     const size_t nq = q.shape(1);
     std::vector<char> is_moving(nq, 0);
     for (int iq : moving) {
@@ -191,6 +189,13 @@ class PyWorld {
           if (!is_moving[k] && q(i, k) != q(0, k))
             throw std::invalid_argument("rows of q differ in joint index " + std::to_string(k) +
                                         ", which is not in moving");
+  }
+
+  std::vector<bool> check(Mat q, const std::string& model, const std::string& method,
+                          const PyScene* scene, const std::vector<int>& moving) {
+    need_q(q);
+    const auto m = parse_model(model);
+    need_moving_rows(q, moving);
     std::vector<bool> out(q.shape(0));
     {
       nb::gil_scoped_release rel;
@@ -202,14 +207,18 @@ class PyWorld {
   }
 
   std::pair<std::vector<bool>, double> time_checks(Mat q, const std::string& model,
-                                                   const std::string& method, const PyScene* scene) {
+                                                   const std::string& method, const PyScene* scene,
+                                                   const std::vector<int>& moving, bool shortcuts) {
     need_q(q);
     const auto m = parse_model(model);
+    need_moving_rows(q, moving);
     std::vector<bool> out(q.shape(0));
     double secs;
     {
       nb::gil_scoped_release rel;
       hp::Checker c(*w_, m, method_or_default(method, m), sd_of(scene));
+      if (!moving.empty()) c.restrict_to_joints(moving);
+      c.set_shortcuts(shortcuts);
       const auto t0 = std::chrono::steady_clock::now();
       for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
       secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -397,8 +406,10 @@ NB_MODULE(_ext, m) {
            "is restricted to those joints, as when planning a joint group: every row must "
            "share the other joints' values.")
       .def("time_checks", &PyWorld::time_checks, "q"_a, "model"_a, "method"_a,
-           "scene"_a = nb::none(),
-           "Verdicts and total wall time (s) of checking every row of q in one C++ loop.")
+           "scene"_a = nb::none(), "moving"_a = std::vector<int>{}, "shortcuts"_a = true,
+           "Verdicts and total wall time (s) of checking every row of q in one C++ loop "
+           "(`moving` as for check; `shortcuts=False` turns the verdict-preserving "
+           "narrow-phase shortcuts off, to measure what they save).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
            "scene"_a = nb::none())
       .def("explain", &PyWorld::explain, "q"_a, "model"_a = "exact", "scene"_a = nb::none())

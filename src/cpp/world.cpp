@@ -373,8 +373,8 @@ struct NarrowTest {
   }
 
   bool collides(const coal::Transform3s& ta, const coal::Transform3s& tb,
-                const coal::CollisionRequest& req) const {
-    if (pre) {
+                const coal::CollisionRequest& req, bool use_pre = true) const {
+    if (pre && use_pre) {
       coal::CollisionResult r0;
       if ((*pre)(ta, tb, req, r0) == 0) return false;
     }
@@ -402,6 +402,7 @@ struct CheckerState {
   std::vector<std::vector<std::unique_ptr<NarrowTest>>> guard_cc;  // parallel to gs->guards
   std::vector<std::unique_ptr<NarrowTest>> hull_cc;  // parallel to gs->guards; null: no hull
   bool placed_still = false;  // objects that do not move were placed (restricted checkers)
+  bool shortcuts = true;      // the verdict-preserving shortcuts (off: for benchmarks only)
   // Objects that move with the planned joints; pairs of two still objects (and still objects
   // against the scene) are skipped when the checker is restricted to a joint group.
   std::vector<char> moving;
@@ -487,7 +488,7 @@ struct CheckerState {
     pinocchio::forwardKinematics(w->model, data, qm);
     // Objects that the planned joints do not move keep their placement from the first call.
     for (size_t i = 0; i < robot.size(); ++i) {
-      if (placed_still && !moving[i]) continue;
+      if (shortcuts && placed_still && !moving[i]) continue;
       const auto& o = gs->objs[i];
       robot[i]->setTransform(tf_from_se3(data.oMi[o.joint] * o.placement));
       robot[i]->computeAABB();
@@ -522,7 +523,7 @@ struct CheckerState {
   /// True when some guard pair of the auxiliary pair (i, j) touches (or it has no guard).
   bool guard_hit(int i, int j) {
     const int g = gs->guard_of[i * robot.size() + j];
-    if (g < 0) return true;
+    if (g < 0 || !shortcuts) return true;
     const auto& gp = gs->guards[g];
     bool hit = false;
     for (size_t k = 0; k < gp.size() && !hit; ++k) {
@@ -545,13 +546,13 @@ struct CheckerState {
     if (cc == nullptr) return pair_collides(robot[i].get(), robot[j].get());
     // The functor of pair (a, b) takes the transforms in (a, b) order.
     const int a = swap ? j : i, b = swap ? i : j;
-    return cc->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
+    return cc->collides(robot[a]->getTransform(), robot[b]->getTransform(), req, shortcuts);
   }
 
   bool scene_collides(int i, int k) {
     auto& cc = scene_cc[static_cast<size_t>(i) * sc.size() + k];
     if (!cc) cc = std::make_unique<NarrowTest>(gs->objs[i].geom.get(), scene->geoms[k].get());
-    return cc->collides(robot[i]->getTransform(), sc[k]->getTransform(), req);
+    return cc->collides(robot[i]->getTransform(), sc[k]->getTransform(), req, shortcuts);
   }
 
   // Returns true when in collision.
@@ -576,7 +577,7 @@ struct CheckerState {
       }
       for (const auto& [still, partners] : still_pairs) {
         const auto& box = robot[still]->getAABB();
-        if (cull && !moved.overlap(box)) continue;
+        if (cull && shortcuts && !moved.overlap(box)) continue;
         for (int m : partners) {
           if (cull && !robot[m]->getAABB().overlap(box)) continue;
           if (self_collides(m, still)) {
@@ -698,6 +699,11 @@ void Checker::restrict_to_joints(const std::vector<int>& q_indices) {
   }
 }
 GeomModel Checker::model() const { return model_; }
+
+void Checker::set_shortcuts(bool on) {
+  for (CheckerState* s : {st_.get(), exact_.get()})
+    if (s != nullptr) s->shortcuts = on;
+}
 
 bool Checker::valid(const double* q) {
   ++n_checks_;

@@ -130,6 +130,12 @@ class Checker {
   /// already known to be collision-free (planning a joint group from a checked start).
   void restrict_to_joints(const std::vector<int>& q_indices);
 
+  /// Turn the narrow-phase shortcuts off or on (default on): the capsule and convex-hull
+  /// guards of mesh-checked pairs, the bounding capsule of cylinders, placing still objects
+  /// once and culling their pairs as a group. Verdicts are the same either way; off is for
+  /// benchmarks that measure what the shortcuts save, side by side.
+  void set_shortcuts(bool on);
+
   std::uint64_t n_checks() const { return n_checks_; }
   GeomModel model() const;
 
