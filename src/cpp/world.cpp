@@ -558,14 +558,18 @@ struct CheckerState {
   // Returns true when in collision.
   bool self_and_scene(bool cull) {
     const int n = static_cast<int>(robot.size());
-    for (const auto& p : pairs) {
-      if (cull && !robot[p.first]->getAABB().overlap(robot[p.second]->getAABB())) continue;
-      if (self_collides(p.first, p.second)) {
-        hit_a = p.first;
-        hit_b = p.second;
-        return true;
+    const auto any_pair_collides = [&](const std::vector<std::pair<int, int>>& list) {
+      for (const auto& [a, b] : list) {
+        if (cull && !robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
+        if (self_collides(a, b)) {
+          hit_a = a;
+          hit_b = b;
+          return true;
+        }
       }
-    }
+      return false;
+    };
+    if (any_pair_collides(pairs)) return true;
     if (!still_pairs.empty()) {
       coal::AABB moved;
       bool any = false;
@@ -602,15 +606,7 @@ struct CheckerState {
           return true;
         }
       }
-    for (const auto& p : mesh_pairs) {
-      if (cull && !robot[p.first]->getAABB().overlap(robot[p.second]->getAABB())) continue;
-      if (self_collides(p.first, p.second)) {
-        hit_a = p.first;
-        hit_b = p.second;
-        return true;
-      }
-    }
-    return false;
+    return any_pair_collides(mesh_pairs);
   }
 
   struct CB : coal::CollisionCallBackBase {
