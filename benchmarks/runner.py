@@ -49,6 +49,7 @@ import os
 import pickle
 import platform
 import sys
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -536,6 +537,25 @@ def _pool_init(spec: WorkerSpec) -> None:
     global _POOL_SPEC
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     _POOL_SPEC = spec
+    _exit_with_parent()
+
+
+def _exit_with_parent(poll_s: float = 1.0) -> None:
+    """End this worker within ``poll_s`` once the sweep's driver is gone.
+
+    A driver killed by a signal never shuts its pool down, and its workers would go on
+    planning (and competing for the CPU with the next sweep) with nobody to read their
+    results: a daemon thread watches the parent pid and exits the process when it changes.
+    """
+    parent = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(poll_s)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="exit-with-parent", daemon=True).start()
 
 
 def _pool_run_batch(batch: Batch) -> list[RunRecord]:

@@ -54,6 +54,12 @@ class StandInBackend:
             import os
 
             os._exit(3)
+        if planner == "Sleeping":  # says which process it is, then plans for a long time
+            import os
+            import time
+
+            Path(params["pid_dir"], f"{os.getpid()}.pid").touch()
+            time.sleep(float(params["sleep_s"]))
         rng = np.random.default_rng([seed, zlib.crc32(f"{problem.name}/{planner}".encode())])
         if planner == "Failing":
             return PlanOutcome("failed", "Timeout", None, planning_time_s=time_limit_s)
@@ -347,6 +353,55 @@ def test_execution_time_is_the_executives_timing(tmp_path):
     assert used == {"spline", "linear"}  # the stand-in's paths exercise both branches
     with pytest.raises(ValueError, match="timing"):
         _config(timing="smooth")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/status").read_text().split("State:")[1].split()[0]
+    except (FileNotFoundError, IndexError):
+        return False
+    return state not in ("Z", "X")  # a zombie has exited; only its parent may reap it
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_exit_when_the_driver_is_killed(tmp_path):
+    """A sweep's driver killed by SIGTERM must not leave its pool planning on."""
+    import os
+    import signal
+    import subprocess
+    import time
+
+    pid_dir = tmp_path / "pids"
+    pid_dir.mkdir()
+    driver = f"""
+import sys
+sys.path[:0] = {[str(Path(__file__).parent), str(Path(__file__).parents[1])]!r}
+import {__name__} as tb
+from benchmarks.runner import run_sweep
+cfg = tb._config(planners=("Sleeping",), seeds=(0, 1),
+                 planner_params={{"Sleeping": {{"pid_dir": {str(pid_dir)!r}, "sleep_s": 120}}}})
+run_sweep(tb._problems(2), cfg, {str(tmp_path / "out")!r}, workers=2, progress=False,
+          plots=False, write_db=False)
+"""
+    proc = subprocess.Popen([sys.executable, "-c", driver])
+    try:
+        deadline = time.monotonic() + 120
+        while len(list(pid_dir.glob("*.pid"))) < 2 and time.monotonic() < deadline:
+            assert proc.poll() is None, "the driver ended before its workers started planning"
+            time.sleep(0.2)
+        workers = [int(f.stem) for f in pid_dir.glob("*.pid")]
+        assert len(workers) == 2 and all(_alive(w) for w in workers)
+        os.kill(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not any(_alive(w) for w in workers), "workers outlived their driver"
+    finally:
+        proc.kill()
+        for w in pid_dir.glob("*.pid"):
+            if _alive(int(w.stem)):
+                os.kill(int(w.stem), signal.SIGKILL)
 
 
 def test_sweep_survives_a_worker_that_dies(tmp_path):
