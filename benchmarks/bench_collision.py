@@ -41,7 +41,8 @@ from harvest_plan.orchard import generate_orchard
 from harvest_plan.planning import Planner
 from harvest_plan.problems import arm_configuration_tool_up
 
-METHODS = (("exact", "brute"), ("exact", "broad"), ("fast", "culled"), ("hybrid", ""))
+# The fast model is timed apart, with and without the core's shortcuts (below).
+METHODS = (("exact", "brute"), ("exact", "broad"), ("hybrid", ""))
 
 
 def home_configuration(robot: DualArmRobot) -> np.ndarray:

@@ -66,9 +66,10 @@ struct GeomSet {
   // Fast model: for a pair of auxiliary (exact) objects, the pairs of the two links' ordinary
   // objects (capsules and exact primitives, which together contain each link's exact geometry).
   // When none of these guard pairs touch, the exact geometry cannot touch either, so the costly
-  // exact check is skipped. guard_of[i*n+j] indexes guards (-1: no guard).
+  // exact check is skipped. guard_of[i*n+j] indexes guards and guarded (-1: no guard).
   std::vector<int> guard_of;
   std::vector<std::vector<std::pair<int, int>>> guards;
+  std::vector<std::pair<int, int>> guarded;  // the auxiliary pair (i < j) of each guard
 };
 
 struct WorldImpl {
@@ -134,6 +135,7 @@ void build_pairs(GeomSet& gs, const std::vector<NamePair>& link_pairs, const Wor
     }
   gs.guard_of.assign(static_cast<size_t>(n) * n, -1);
   gs.guards.clear();
+  gs.guarded.clear();
   for (const auto& [i, j] : gs.pairs) {
     if (!gs.objs[i].aux) continue;
     std::vector<std::pair<int, int>> g;
@@ -145,6 +147,7 @@ void build_pairs(GeomSet& gs, const std::vector<NamePair>& link_pairs, const Wor
     if (g.empty()) continue;
     gs.guard_of[i * n + j] = gs.guard_of[j * n + i] = static_cast<int>(gs.guards.size());
     gs.guards.push_back(std::move(g));
+    gs.guarded.emplace_back(i, j);
   }
 }
 
@@ -439,22 +442,17 @@ struct CheckerState {
       self_cc_mat[p.first * n + p.second] = self_cc_mat[p.second * n + p.first] = self_cc.back().get();
     }
     scene_cc.resize(n * sc.size());
-    for (const auto& [i, j] : gs->pairs) {
-      const int g = gs->guard_of[i * n + j];
-      if (g < 0) continue;
-      if (hull_cc.size() <= static_cast<size_t>(g)) hull_cc.resize(g + 1);
-      const auto& oi = gs->objs[i];
-      const auto& oj = gs->objs[j];
-      if (oi.hull || oj.hull)
-        hull_cc[g] = std::make_unique<NarrowTest>(oi.hull ? oi.hull.get() : oi.geom.get(),
-                                                  oj.hull ? oj.hull.get() : oj.geom.get());
-    }
-    hull_cc.resize(gs->guards.size());
-    for (const auto& g : gs->guards) {
+    for (size_t g = 0; g < gs->guards.size(); ++g) {
       guard_cc.emplace_back();
-      for (const auto& [a, b] : g)
-        guard_cc.back().push_back(std::make_unique<NarrowTest>(gs->objs[a].geom.get(),
-                                                                           gs->objs[b].geom.get()));
+      for (const auto& [a, b] : gs->guards[g])
+        guard_cc.back().push_back(
+            std::make_unique<NarrowTest>(gs->objs[a].geom.get(), gs->objs[b].geom.get()));
+      const auto& oi = gs->objs[gs->guarded[g].first];
+      const auto& oj = gs->objs[gs->guarded[g].second];
+      hull_cc.push_back(oi.hull || oj.hull
+                            ? std::make_unique<NarrowTest>(oi.hull ? oi.hull.get() : oi.geom.get(),
+                                                           oj.hull ? oj.hull.get() : oj.geom.get())
+                            : nullptr);
     }
     moving.assign(n, 1);
     split_pairs();
@@ -500,17 +498,22 @@ struct CheckerState {
   void near_scene(double margin, std::vector<int>& out) const {
     out.clear();
     coal::AABB u;
-    bool any = false;
-    for (size_t i = 0; i < robot.size(); ++i) {
-      if (!moving[i] || gs->objs[i].aux) continue;
-      if (!any) u = robot[i]->getAABB();
-      else u += robot[i]->getAABB();
-      any = true;
-    }
-    if (!any) return;
+    if (!moving_box(false, u)) return;
     if (margin > 0) u.expand(margin);
     for (size_t k = 0; k < sc.size(); ++k)
       if (u.overlap(sc[k]->getAABB())) out.push_back(static_cast<int>(k));
+  }
+
+  /// Box around the moving objects (auxiliary ones too when `with_aux`); false if none moves.
+  bool moving_box(bool with_aux, coal::AABB& out) const {
+    bool any = false;
+    for (size_t i = 0; i < robot.size(); ++i) {
+      if (!moving[i] || (!with_aux && gs->objs[i].aux)) continue;
+      if (!any) out = robot[i]->getAABB();
+      else out += robot[i]->getAABB();
+      any = true;
+    }
+    return any;
   }
 
   std::vector<int> near_buf;
@@ -534,8 +537,7 @@ struct CheckerState {
     if (!hit) return false;
     // The capsules touch: the convex hulls (which contain the meshes) may still be apart.
     const auto& h = hull_cc[g];
-    const bool swap = i > j;  // hull_cc was built for the pair in (first, second) order
-    const int a = swap ? j : i, b = swap ? i : j;
+    const auto [a, b] = gs->guarded[g];  // the order hull_cc[g] was built in
     return !h || h->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
   }
 
@@ -572,13 +574,7 @@ struct CheckerState {
     if (any_pair_collides(pairs)) return true;
     if (!still_pairs.empty()) {
       coal::AABB moved;
-      bool any = false;
-      for (int i = 0; i < n; ++i) {
-        if (!moving[i]) continue;
-        if (!any) moved = robot[i]->getAABB();
-        else moved += robot[i]->getAABB();
-        any = true;
-      }
+      moving_box(true, moved);  // still pairs exist only when something moves
       for (const auto& [still, partners] : still_pairs) {
         const auto& box = robot[still]->getAABB();
         if (cull && shortcuts && !moved.overlap(box)) continue;
