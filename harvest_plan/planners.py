@@ -121,6 +121,17 @@ class PlanOptions:
             20 attempts, 0.5) were chosen on problems disjoint from the benchmark's (30
             standard problems of seed 1, 3 runs each, RRT): median Sum 1.334 → 1.243 s,
             mean 1.565 → 1.407 s, for 1.6 ms more PathPlan than OMPL's single default pass.
+        partial_shortcut_attempts: One-joint shortcuts per round, after the round's OMPL
+            shortcuts (0: none; a round's partial shortcuts also end after half that many
+            failures in a row). Each moves a single random joint linearly between two random
+            points of the path while the other joints keep their motion, and is kept when the
+            path gets shorter and every new motion is valid (the "partial shortcut" of
+            Geraerts & Overmars, IJRR 2007). OMPL's shortcuts move all joints at once, so a
+            joint that swings out and back while another one goes around an obstacle keeps its
+            swing; partial shortcuts remove it, and the slowest joint's travel sets the
+            execution time. Chosen on problems disjoint from the benchmark's
+            (50 standard problems of seed 1, 5 runs each, RRT): mean Sum 1.473 → 1.398 s,
+            median PathPlan 3.3 → 6.4 ms (20 per round; 50 or 100 gained no more than noise).
         max_checks: Deterministic planning budget: the planner stops after this many
             state-validity checks, or at the time limit, whichever comes first. A seeded query
             that ends by this budget (solved or not) gives the same result on any machine at
@@ -151,6 +162,7 @@ class PlanOptions:
     simplify_rounds: int = 3
     shortcut_attempts: int = 20
     shortcut_range_ratio: float = 0.5
+    partial_shortcut_attempts: int = 20
     repair: bool = True
     joint_window_rad: float | None = 1.0
     grow_from: str = "goal"
@@ -169,6 +181,9 @@ class PlanOptions:
         ):
             if isinstance(n, bool) or not isinstance(n, int) or n < 1:
                 raise InvalidInputError(f"{name} must be an integer >= 1, got {n!r}")
+        n = self.partial_shortcut_attempts
+        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n < 2**32:
+            raise InvalidInputError(f"partial_shortcut_attempts must be an integer >= 0, got {n!r}")
         if not 0 < self.shortcut_range_ratio <= 1:
             raise InvalidInputError(
                 f"shortcut_range_ratio must be in (0, 1], got {self.shortcut_range_ratio}"

@@ -137,9 +137,30 @@ def test_more_shortcut_rounds_never_lengthen_a_seeded_path(ur5_planner, wall):
     assert sum(more) < sum(one)  # and here they do
 
 
+def test_partial_shortcuts_cut_needless_joint_travel(ur5_planner, wall):
+    """Around the wall the pan joint and the others must move together; OMPL's shortcuts keep
+    every joint's swing that a shortcut of all joints would hit the wall without. One-joint
+    shortcuts take those swings out, so the joints travel less in all."""
+    start, goal = at_pan(-1.0), at_pan(1.0)
+    travel = {}
+    for attempts in (0, 20):
+        travel[attempts] = []
+        for seed in range(6):
+            res = ur5_planner.plan(
+                "arm", start, goal, planner="RRT", time_limit_s=2.0, seed=seed, scene=wall,
+                options=PlanOptions(partial_shortcut_attempts=attempts),
+            )  # fmt: skip
+            _assert_valid_path(ur5_planner, "arm", res, start, goal, scene=wall)
+            travel[attempts].append(float(np.abs(np.diff(res.path, axis=0)).sum()))
+    shorter = sum(p < o - 1e-6 for p, o in zip(travel[20], travel[0], strict=True))
+    assert shorter >= 3 and sum(travel[20]) < sum(travel[0]), travel
+
+
 @pytest.mark.parametrize(
     "bad",
     [
+        {"partial_shortcut_attempts": -1},
+        {"partial_shortcut_attempts": 2.0},
         {"simplify_rounds": 0},
         {"simplify_rounds": 1.5},
         {"shortcut_attempts": 0},

@@ -285,7 +285,8 @@ class PyWorld {
                 double time_limit_s, std::uint64_t max_checks, std::optional<std::uint32_t> seed,
                 bool simplify,
                 double simplify_time_limit_s, int simplify_rounds, std::uint32_t shortcut_attempts,
-                double shortcut_range_ratio, double motion_step_rad, const std::string& objective,
+                double shortcut_range_ratio, std::uint32_t partial_shortcut_attempts,
+                double motion_step_rad, double validation_step_rad, const std::string& objective,
                 double clearance_safe_m, double clearance_weight, double path_length_weight,
                 const std::string& model, const std::string& method, const PyScene* scene) {
     const size_t dof = q_indices.shape(0);
@@ -313,7 +314,9 @@ class PyWorld {
     spec.simplify_rounds = simplify_rounds;
     spec.shortcut_attempts = shortcut_attempts;
     spec.shortcut_range_ratio = shortcut_range_ratio;
+    spec.partial_shortcut_attempts = partial_shortcut_attempts;
     spec.motion_step_rad = motion_step_rad;
+    spec.validation_step_rad = validation_step_rad;
     spec.objective = objective;
     spec.clearance_safe_m = clearance_safe_m;
     spec.clearance_weight = clearance_weight;
@@ -420,7 +423,7 @@ NB_MODULE(_ext, m) {
       .def("plan", &PyWorld::plan, "q_indices"_a, "q_fixed"_a, "lower"_a, "upper"_a, "start"_a,
            "goal"_a, "planner"_a, "params"_a, "time_limit_s"_a, "max_checks"_a, "seed"_a.none(), "simplify"_a,
            "simplify_time_limit_s"_a, "simplify_rounds"_a, "shortcut_attempts"_a,
-           "shortcut_range_ratio"_a, "motion_step_rad"_a, "objective"_a, "clearance_safe_m"_a,
+           "shortcut_range_ratio"_a, "partial_shortcut_attempts"_a, "motion_step_rad"_a, "validation_step_rad"_a, "objective"_a, "clearance_safe_m"_a,
            "clearance_weight"_a, "path_length_weight"_a, "model"_a, "method"_a = "",
            "scene"_a = nb::none());
 

@@ -106,6 +106,75 @@ class SeededSimplifier : public og::PathSimplifier {
  public:
   using og::PathSimplifier::PathSimplifier;
   void seed_rng(std::uint32_t s) { rng_.setLocalSeed(s); }
+
+  /// Partial shortcuts (Geraerts & Overmars, "Creating high-quality paths for motion
+  /// planning", IJRR 2007): a shortcut in one joint only. Two random points of the path and one
+  /// random joint are drawn; between the points that joint moves linearly (in path length)
+  /// while the others keep their motion. It is kept when the path gets shorter and the moved
+  /// vertices and every new motion are valid. OMPL's shortcuts move all joints at once, so they
+  /// cannot remove one joint's needless swing while another joint still has to go around an
+  /// obstacle; these can. Ends after `max_steps` attempts, `max_empty` failed ones in a row, or
+  /// when `stop()` says so. Returns whether the path changed.
+  bool partialShortcutPath(og::PathGeometric& path, unsigned max_steps, unsigned max_empty,
+                           const std::function<bool()>& stop) {
+    const unsigned dof = si_->getStateDimension();
+    const auto values = [](ob::State* q) { return q->as<ob::RealVectorStateSpace::StateType>()->values; };
+    bool changed = false;
+    unsigned empty = 0;
+    for (unsigned step = 0; step < max_steps && empty < max_empty && !stop(); ++step) {
+      std::vector<ob::State*>& st = path.getStates();
+      const std::size_t n = st.size();
+      if (n < 3) break;
+      std::vector<double> cum(n, 0.0);  // path length up to each vertex
+      for (std::size_t k = 1; k < n; ++k) cum[k] = cum[k - 1] + si_->distance(st[k - 1], st[k]);
+      double t1 = rng_.uniformReal(0.0, cum.back()), t2 = rng_.uniformReal(0.0, cum.back());
+      if (t1 > t2) std::swap(t1, t2);
+      const auto j = static_cast<unsigned>(rng_.uniformInt(0, static_cast<int>(dof) - 1));
+      const auto segment_at = [&](double t) {
+        const auto k = static_cast<std::size_t>(std::upper_bound(cum.begin(), cum.end(), t) - cum.begin());
+        return std::min<std::size_t>(k - 1, n - 2);
+      };
+      const std::size_t i1 = segment_at(t1), i2 = segment_at(t2);
+      ++empty;
+      if (i1 == i2) continue;
+      const auto point_at = [&](std::size_t i, double t) {
+        ob::State* q = si_->allocState();
+        const double len = cum[i + 1] - cum[i];
+        si_->getStateSpace()->interpolate(st[i], st[i + 1], len > 0 ? (t - cum[i]) / len : 0.0, q);
+        return q;
+      };
+      // The new stretch: the point at t1, vertices i1+1..i2 with joint j re-timed, the point at t2.
+      std::vector<ob::State*> fresh{point_at(i1, t1)};
+      for (std::size_t k = i1 + 1; k <= i2; ++k) fresh.push_back(si_->cloneState(st[k]));
+      fresh.push_back(point_at(i2, t2));
+      const double a = values(fresh.front())[j], b = values(fresh.back())[j];
+      double old_len = 0.0, travel = 0.0;
+      for (std::size_t k = 1; k < fresh.size(); ++k) {
+        old_len += si_->distance(fresh[k - 1], fresh[k]);
+        travel += std::abs(values(fresh[k])[j] - values(fresh[k - 1])[j]);
+      }
+      bool keep = travel - std::abs(b - a) > 1e-9;  // joint j does not move monotonically here
+      if (keep) {
+        for (std::size_t k = 1; k + 1 < fresh.size(); ++k)
+          values(fresh[k])[j] = a + (cum[i1 + k] - t1) / (t2 - t1) * (b - a);
+        double new_len = 0.0;
+        for (std::size_t k = 1; k < fresh.size(); ++k) new_len += si_->distance(fresh[k - 1], fresh[k]);
+        keep = new_len < old_len;
+        for (std::size_t k = 1; k + 1 < fresh.size() && keep; ++k) keep = si_->isValid(fresh[k]);
+        for (std::size_t k = 1; k < fresh.size() && keep; ++k) keep = si_->checkMotion(fresh[k - 1], fresh[k]);
+      }
+      if (!keep) {
+        for (ob::State* q : fresh) si_->freeState(q);
+        continue;
+      }
+      for (std::size_t k = i1 + 1; k <= i2; ++k) si_->freeState(st[k]);
+      const auto first = st.begin() + static_cast<std::ptrdiff_t>(i1 + 1);
+      st.insert(st.erase(first, first + static_cast<std::ptrdiff_t>(i2 - i1)), fresh.begin(), fresh.end());
+      changed = true;
+      empty = 0;
+    }
+    return changed;
+  }
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -348,6 +417,8 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
   if (spec.upper.size() != dof || spec.start.size() != dof || spec.goal.size() != dof || dof == 0)
     throw std::invalid_argument("bounds, start and goal must have the same (non-zero) length");
   if (!(spec.motion_step_rad > 0)) throw std::invalid_argument("motion_step_rad must be > 0");
+  if (!(spec.validation_step_rad >= 0 && std::isfinite(spec.validation_step_rad)))
+    throw std::invalid_argument("validation_step_rad must be >= 0");
   if (!(spec.time_limit_s > 0)) throw std::invalid_argument("time_limit_s must be > 0");
   if (!(spec.clearance_safe_m > 0)) throw std::invalid_argument("clearance_safe_m must be > 0");
   if (spec.simplify_rounds < 1) throw std::invalid_argument("simplify_rounds must be >= 1");
@@ -434,6 +505,9 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
         for (int r = 0; r < rounds && !over(); ++r) {
           const double before = q.length();
           simp.shortcutPath(q, spec.shortcut_attempts, empty, spec.shortcut_range_ratio);
+          if (spec.partial_shortcut_attempts > 0 && !over())
+            simp.partialShortcutPath(q, spec.partial_shortcut_attempts,
+                                     std::max(1u, spec.partial_shortcut_attempts / 2), over);
           if (!over()) simp.reduceVertices(q);
           if (r > 0 && q.length() > before * 0.999) break;  // a further round gained < 0.1 %
         }
@@ -444,10 +518,21 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
       // can fail the check its whole segment passed. A result that fails its own check (or
       // stopped reaching the goal) is redone with one round fewer — the same random draws, so
       // the same path as that many rounds — down to none, then the planner's path is kept.
+      // The check is made at the validation step: the model is conservative, so a path that
+      // passes it at the very states the exact validation will sample passes that too.
+      const StepMotionValidator fine(s.si, spec.validation_step_rad > 0 ? spec.validation_step_rad
+                                                                        : spec.motion_step_rad);
+      const auto self_check = [&](og::PathGeometric& path) {
+        const auto& st = path.getStates();
+        if (!s.si->isValid(st.front())) return false;
+        for (std::size_t k = 0; k + 1 < st.size(); ++k)
+          if (!fine.checkMotion(st[k], st[k + 1])) return false;
+        return s.si->distance(st.back(), goal.get()) < 1e-9;
+      };
       bool done = false;
       for (int rounds = spec.simplify_rounds; rounds >= 0 && !done; --rounds) {
         p = simplified(rounds);
-        done = p.check() && s.si->distance(p.getState(p.getStateCount() - 1), goal.get()) < 1e-9;
+        done = self_check(p);
         if (!done) out.message += "simplification with " + std::to_string(rounds) +
                                   " shortcut rounds failed its own check; ";
       }
