@@ -130,8 +130,10 @@ class PlanOptions:
             joint that swings out and back while another one goes around an obstacle keeps its
             swing; partial shortcuts remove it, and the slowest joint's travel sets the
             execution time. Chosen on problems disjoint from the benchmark's
-            (50 standard problems of seed 1, 5 runs each, RRT): mean Sum 1.473 → 1.398 s,
-            median PathPlan 3.3 → 6.4 ms (20 per round; 50 or 100 gained no more than noise).
+            (50 standard problems of seed 1, 5 runs each, RRT; Sum = PathPlan + Harvest):
+            0 per round: median Sum 1.223 s, mean 1.473 s, median PathPlan 3.7 ms; 10: 1.222,
+            1.430, 4.5 ms; 20: 1.199, 1.414, 6.1 ms; 50: 1.215, 1.408, 7.8 ms; 100: 1.215,
+            1.396, 13.0 ms. 20 has the lowest median for a small part of the planning time.
         max_checks: Deterministic planning budget: the planner stops after this many
             state-validity checks, or at the time limit, whichever comes first. A seeded query
             that ends by this budget (solved or not) gives the same result on any machine at

@@ -423,7 +423,8 @@ NB_MODULE(_ext, m) {
       .def("plan", &PyWorld::plan, "q_indices"_a, "q_fixed"_a, "lower"_a, "upper"_a, "start"_a,
            "goal"_a, "planner"_a, "params"_a, "time_limit_s"_a, "max_checks"_a, "seed"_a.none(), "simplify"_a,
            "simplify_time_limit_s"_a, "simplify_rounds"_a, "shortcut_attempts"_a,
-           "shortcut_range_ratio"_a, "partial_shortcut_attempts"_a, "motion_step_rad"_a, "validation_step_rad"_a, "objective"_a, "clearance_safe_m"_a,
+           "shortcut_range_ratio"_a, "partial_shortcut_attempts"_a, "motion_step_rad"_a,
+           "validation_step_rad"_a, "objective"_a, "clearance_safe_m"_a,
            "clearance_weight"_a, "path_length_weight"_a, "model"_a, "method"_a = "",
            "scene"_a = nb::none());
 

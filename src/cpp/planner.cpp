@@ -118,7 +118,9 @@ class SeededSimplifier : public og::PathSimplifier {
   bool partialShortcutPath(og::PathGeometric& path, unsigned max_steps, unsigned max_empty,
                            const std::function<bool()>& stop) {
     const unsigned dof = si_->getStateDimension();
-    const auto values = [](ob::State* q) { return q->as<ob::RealVectorStateSpace::StateType>()->values; };
+    const auto values = [](ob::State* q) {
+      return q->as<ob::RealVectorStateSpace::StateType>()->values;
+    };
     bool changed = false;
     unsigned empty = 0;
     for (unsigned step = 0; step < max_steps && empty < max_empty && !stop(); ++step) {
@@ -131,8 +133,8 @@ class SeededSimplifier : public og::PathSimplifier {
       if (t1 > t2) std::swap(t1, t2);
       const auto j = static_cast<unsigned>(rng_.uniformInt(0, static_cast<int>(dof) - 1));
       const auto segment_at = [&](double t) {
-        const auto k = static_cast<std::size_t>(std::upper_bound(cum.begin(), cum.end(), t) - cum.begin());
-        return std::min<std::size_t>(k - 1, n - 2);
+        const auto above = std::upper_bound(cum.begin(), cum.end(), t);
+        return std::min<std::size_t>(static_cast<std::size_t>(above - cum.begin()) - 1, n - 2);
       };
       const std::size_t i1 = segment_at(t1), i2 = segment_at(t2);
       ++empty;
@@ -158,10 +160,12 @@ class SeededSimplifier : public og::PathSimplifier {
         for (std::size_t k = 1; k + 1 < fresh.size(); ++k)
           values(fresh[k])[j] = a + (cum[i1 + k] - t1) / (t2 - t1) * (b - a);
         double new_len = 0.0;
-        for (std::size_t k = 1; k < fresh.size(); ++k) new_len += si_->distance(fresh[k - 1], fresh[k]);
+        for (std::size_t k = 1; k < fresh.size(); ++k)
+          new_len += si_->distance(fresh[k - 1], fresh[k]);
         keep = new_len < old_len;
         for (std::size_t k = 1; k + 1 < fresh.size() && keep; ++k) keep = si_->isValid(fresh[k]);
-        for (std::size_t k = 1; k < fresh.size() && keep; ++k) keep = si_->checkMotion(fresh[k - 1], fresh[k]);
+        for (std::size_t k = 1; k < fresh.size() && keep; ++k)
+          keep = si_->checkMotion(fresh[k - 1], fresh[k]);
       }
       if (!keep) {
         for (ob::State* q : fresh) si_->freeState(q);
@@ -169,7 +173,8 @@ class SeededSimplifier : public og::PathSimplifier {
       }
       for (std::size_t k = i1 + 1; k <= i2; ++k) si_->freeState(st[k]);
       const auto first = st.begin() + static_cast<std::ptrdiff_t>(i1 + 1);
-      st.insert(st.erase(first, first + static_cast<std::ptrdiff_t>(i2 - i1)), fresh.begin(), fresh.end());
+      const auto gap = st.erase(first, first + static_cast<std::ptrdiff_t>(i2 - i1));
+      st.insert(gap, fresh.begin(), fresh.end());
       changed = true;
       empty = 0;
     }
