@@ -35,6 +35,7 @@ then ``bench_ref/table.md`` (Table 3), ``bench_ref/plots/*.png``, ``bench_ref/ru
 from __future__ import annotations
 
 import argparse
+import atexit
 import concurrent.futures as cf
 import dataclasses
 import datetime as _dt
@@ -328,6 +329,10 @@ class SweepResult:
 
 _WORKER_CACHE: dict[str, tuple[WorkerSpec, Backend]] = {}
 _POOL_SPEC: WorkerSpec | None = None
+# The cached backend holds compiled objects (the collision world); dropping it before the
+# interpreter tears modules down frees them while their extension is still loaded (nanobind
+# otherwise reports every one of them as leaked at exit).
+atexit.register(_WORKER_CACHE.clear)
 
 
 def _import_factory(path: str) -> Callable[[], Backend]:

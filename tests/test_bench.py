@@ -557,6 +557,20 @@ def test_harvest_backend_sweep_with_peer(tmp_path):
     assert con.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 6
 
 
+def test_a_sweep_exits_without_leaking_compiled_objects(tmp_path):
+    """The worker cache keeps the compiled collision world between runs; it must be dropped
+    before the interpreter unloads the extension, or nanobind reports it leaked at exit."""
+    import subprocess
+
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmarks.runner", "--problems", "reference", "--runs", "1",
+         "--planners", "RRT", "--out", str(tmp_path), "--quiet", "--no-db", "--no-plots"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "leaked" not in out.stderr, out.stderr
+
+
 def test_cli_help_and_bad_arguments(capsys):
     from harvest_plan.bench import main as bench_main
 
