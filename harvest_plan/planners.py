@@ -104,7 +104,9 @@ class PlanOptions:
             arm links, so nothing thinner than a link can pass between two checks unseen; the
             final word is the exact re-validation at ``validation_step_rad``.
         validation_step_rad: Joint step of the dense exact-mesh re-validation of the returned
-            path, rad (≤ 0.01 as required).
+            path, rad (≤ 0.01 as required). The core's self-check of a simplified path uses the
+            same step with the planning model, so a fast path that passes it samples the same
+            states and, the capsules containing the meshes, passes the validation too.
         simplify_time_limit_s: Safety budget of path simplification, s. The simplifier runs a
             fixed sequence of OMPL PathSimplifier steps (reduce vertices, collapse close
             vertices, then ``simplify_rounds`` rounds of shortcut + reduce vertices — no
