@@ -179,15 +179,13 @@ class PlanOptions:
             raise InvalidInputError(
                 f"max_checks must be a positive integer or None, got {self.max_checks!r}"
             )
-        for name, n in (
-            ("simplify_rounds", self.simplify_rounds),
-            ("shortcut_attempts", self.shortcut_attempts),
+        for name, n, lowest in (
+            ("simplify_rounds", self.simplify_rounds, 1),
+            ("shortcut_attempts", self.shortcut_attempts, 1),
+            ("partial_shortcut_attempts", self.partial_shortcut_attempts, 0),
         ):
-            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                raise InvalidInputError(f"{name} must be an integer >= 1, got {n!r}")
-        n = self.partial_shortcut_attempts
-        if isinstance(n, bool) or not isinstance(n, int) or not 0 <= n < 2**32:
-            raise InvalidInputError(f"partial_shortcut_attempts must be an integer >= 0, got {n!r}")
+            if isinstance(n, bool) or not isinstance(n, int) or not lowest <= n < 2**31:
+                raise InvalidInputError(f"{name} must be an integer >= {lowest}, got {n!r}")
         if not 0 < self.shortcut_range_ratio <= 1:
             raise InvalidInputError(
                 f"shortcut_range_ratio must be in (0, 1], got {self.shortcut_range_ratio}"

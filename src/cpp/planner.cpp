@@ -422,8 +422,7 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
   if (spec.upper.size() != dof || spec.start.size() != dof || spec.goal.size() != dof || dof == 0)
     throw std::invalid_argument("bounds, start and goal must have the same (non-zero) length");
   if (!(spec.motion_step_rad > 0)) throw std::invalid_argument("motion_step_rad must be > 0");
-  if (!(spec.validation_step_rad >= 0 && std::isfinite(spec.validation_step_rad)))
-    throw std::invalid_argument("validation_step_rad must be >= 0");
+  if (!(spec.validation_step_rad > 0)) throw std::invalid_argument("validation_step_rad must be > 0");
   if (!(spec.time_limit_s > 0)) throw std::invalid_argument("time_limit_s must be > 0");
   if (!(spec.clearance_safe_m > 0)) throw std::invalid_argument("clearance_safe_m must be > 0");
   if (spec.simplify_rounds < 1) throw std::invalid_argument("simplify_rounds must be >= 1");
@@ -525,8 +524,7 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
       // the same path as that many rounds — down to none, then the planner's path is kept.
       // The check is made at the validation step: the model is conservative, so a path that
       // passes it at the very states the exact validation will sample passes that too.
-      const StepMotionValidator fine(s.si, spec.validation_step_rad > 0 ? spec.validation_step_rad
-                                                                        : spec.motion_step_rad);
+      const StepMotionValidator fine(s.si, spec.validation_step_rad);
       const auto self_check = [&](og::PathGeometric& path) {
         const auto& st = path.getStates();
         if (!s.si->isValid(st.front())) return false;

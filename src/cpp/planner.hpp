@@ -35,7 +35,7 @@ struct PlanSpec {
   double shortcut_range_ratio = 0.5;    // shortcutPath rangeRatio (fraction of the path length)
   unsigned partial_shortcut_attempts = 20;  // one-joint shortcuts per round (0: none)
   double motion_step_rad = 0.02;     // max joint change between checked states of a motion
-  double validation_step_rad = 0.01;  // step of the simplified path's self-check (0: motion step)
+  double validation_step_rad = 0.01;  // step of the simplified path's self-check (> 0)
   std::string objective = "default"; // default | path_length | clearance | max_min_clearance
   double clearance_safe_m = 0.05;    // clearance objective: cost is 0 beyond this distance
   double clearance_weight = 1.0;     // clearance objective: cost at contact
