@@ -19,12 +19,12 @@ import time
 
 import numpy as np
 
-from benchmarks.output import write_json
-from harvest_plan.capsules import fit_capsules
-from harvest_plan.collision_checker import CollisionChecker
-from harvest_plan.dual_arm import DualArmRobot
-from harvest_plan.orchard import generate_orchard
-from harvest_plan.problems import HOME_TIP_WORLD, arm_configuration_tool_up
+from harvest_plan.bench.output import write_json
+from harvest_plan.collision.capsules import fit_capsules
+from harvest_plan.collision.checker import CollisionChecker
+from harvest_plan.harvest.problems import HOME_TIP_WORLD, arm_configuration_tool_up
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.scene.orchard import generate_orchard
 
 
 def check_all(checker: CollisionChecker, qs: np.ndarray) -> tuple[np.ndarray, float]:

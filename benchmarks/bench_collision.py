@@ -34,12 +34,12 @@ import time
 
 import numpy as np
 
-from benchmarks.output import append_jsonl
-from harvest_plan.capsules import fit_capsules
-from harvest_plan.dual_arm import DualArmRobot
-from harvest_plan.orchard import generate_orchard
-from harvest_plan.planning import Planner
-from harvest_plan.problems import arm_configuration_tool_up
+from harvest_plan.bench.output import append_jsonl
+from harvest_plan.collision.capsules import fit_capsules
+from harvest_plan.harvest.problems import arm_configuration_tool_up
+from harvest_plan.planning.planner import Planner
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.scene.orchard import generate_orchard
 
 # The fast model is timed apart, with and without the core's shortcuts (below).
 METHODS = (("exact", "brute"), ("exact", "broad"), ("hybrid", ""))
@@ -47,7 +47,7 @@ METHODS = (("exact", "brute"), ("exact", "broad"), ("hybrid", ""))
 
 def home_configuration(robot: DualArmRobot) -> np.ndarray:
     """Both arms at their home configuration (tool up), as in the standard problems."""
-    from harvest_plan.problems import HOME_TIP_WORLD
+    from harvest_plan.harvest.problems import HOME_TIP_WORLD
 
     q = robot.neutral()
     for arm in ("upper", "lower"):

@@ -24,10 +24,10 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from benchmarks.output import write_json
-from harvest_plan.ik import UR_DH, ur_ik
-from harvest_plan.robot import Robot
-from harvest_plan.urdf_builder import ur_urdf_path
+from harvest_plan.bench.output import write_json
+from harvest_plan.robot.ik import UR_DH, ur_ik
+from harvest_plan.robot.robot import Robot
+from harvest_plan.robot.urdf_builder import ur_urdf_path
 
 
 def _pin_fk(robot: Robot, q: np.ndarray) -> np.ndarray:

@@ -16,7 +16,7 @@ thread. Every record carries the seed.
 
 Scenes: ``synthetic`` (default) renders ``perception.synthetic.sample_canopy`` patches from
 ``perception.synthetic.default_camera_poses``; ``orchard`` renders whole trellis stops of
-``harvest_plan.orchard.generate_orchard`` (``Orchard.to_dict()`` read by
+``harvest_plan.scene.orchard.generate_orchard`` (``Orchard.to_dict()`` read by
 ``Canopy.from_dict``) from the four camera frames of the dual-arm URDF at the home
 configuration (``DualArmRobot.default().frame_pose(name, robot.home())``). Both use the
 ``world`` frame as the "arm" frame of the metrics (``T_arm_cam = T_world_cam``); errors are
@@ -93,10 +93,10 @@ def synthetic_scene() -> Scene:
 
 
 def orchard_scene() -> Scene:
-    """Trellis stops of ``harvest_plan.orchard`` seen from the URDF cameras at home (world)."""
-    from harvest_plan.dual_arm import DualArmRobot
-    from harvest_plan.orchard import OrchardParams, generate_orchard
-    from harvest_plan.urdf_builder import DEFAULT_CAMERA_FRAMES
+    """Trellis stops of ``harvest_plan.scene.orchard`` seen from the URDF cameras at home."""
+    from harvest_plan.robot.dual_arm import DualArmRobot
+    from harvest_plan.robot.urdf_builder import DEFAULT_CAMERA_FRAMES
+    from harvest_plan.scene.orchard import OrchardParams, generate_orchard
 
     robot = DualArmRobot.default()
     q = robot.home()

@@ -7,7 +7,7 @@ joint step) passed. Planning time is the OMPL solve time (failures count at thei
 simplification and validation are reported apart.
 
 The peer (``--peer``): the PyPI ``ompl`` wheel's RRTConnect with a Python Pinocchio/Coal
-validity callback on the exact meshes (``benchmarks.peer_python_ompl``), run in child
+validity callback on the exact meshes (``harvest_plan.bench.peer_python_ompl``), run in child
 interpreters (the wheel bundles its own libompl, which must not share a process with
 harvest_plan._core). Ratios are medians measured in this one run. Run::
 
@@ -25,11 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from benchmarks.output import append_jsonl
-from harvest_plan.dual_arm import DualArmRobot
-from harvest_plan.planners import REQUIRED_PLANNERS, PlanOptions
-from harvest_plan.planning import Planner, PlanStatus
-from harvest_plan.problems import standard_problems
+from harvest_plan.bench.output import append_jsonl
+from harvest_plan.harvest.problems import standard_problems
+from harvest_plan.planning.options import REQUIRED_PLANNERS, PlanOptions
+from harvest_plan.planning.planner import Planner, PlanStatus
+from harvest_plan.robot.dual_arm import DualArmRobot
 
 
 def summarise(times: list[float], solved: list[bool]) -> dict[str, float]:
@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         for line in failures[:5]:
             print("   failed", line[:160], flush=True)
     if args.peer:
-        from benchmarks.peer_python_ompl import PeerProblem, run_peer
+        from harvest_plan.bench.peer_python_ompl import PeerProblem, run_peer
 
         peer_problems = [
             PeerProblem.from_harvest(

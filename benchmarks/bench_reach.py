@@ -17,9 +17,9 @@ import argparse
 
 import numpy as np
 
-from harvest_plan.dual_arm import DualArmRobot
 from harvest_plan.exceptions import UnreachablePoseError
-from harvest_plan.grasp import solve_grasp
+from harvest_plan.harvest.grasp import solve_grasp
+from harvest_plan.robot.dual_arm import DualArmRobot
 
 BANDS_M = {"upper band 1.2-1.9 m": (1.2, 1.9), "lower band 0.6-1.3 m": (0.6, 1.3)}
 

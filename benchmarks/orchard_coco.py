@@ -1,7 +1,7 @@
 """Labelled training images of whole trellis stops, seen from the robot's own cameras (COCO).
 
 The committed detector is trained on ``perception.synthetic.sample_canopy`` patches. The
-demo's cameras see whole stops of ``harvest_plan.orchard`` instead (wider, further, the
+demo's cameras see whole stops of ``harvest_plan.scene.orchard`` instead (wider, further, the
 lowest row from the side), where it finds fewer fruit (``bench_perception --scene orchard``).
 This writes such views as a COCO dataset that ``python -m perception.train --coco`` reads,
 the same route a user takes with their own labelled photos:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from hypothesis import settings
 
-from harvest_plan.dual_arm import DualArmRobot
+from harvest_plan.robot.dual_arm import DualArmRobot
 
 # Property tests draw the same examples on every run (CI must not be flaky); the example
 # database is off so a local run cannot differ from a clean clone.

@@ -10,8 +10,8 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from harvest_plan.capsules import fit_capsules
-from harvest_plan.dual_arm import DualArmRobot
+from harvest_plan.collision.capsules import fit_capsules
+from harvest_plan.robot.dual_arm import DualArmRobot
 
 
 def main() -> None:

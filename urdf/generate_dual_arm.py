@@ -6,8 +6,8 @@ Usage::
 
 The URDF composes example-robot-data's ``ur5_robot.urdf`` (upper arm) and ``ur3_robot.urdf``
 (lower arm) with the body, pedestal, end-effectors and camera frames of
-:class:`harvest_plan.urdf_builder.DualArmLayout`; the SRDF lists link pairs that are adjacent,
-always or never in collision (see :mod:`harvest_plan.collision_matrix`).
+:class:`harvest_plan.robot.urdf_builder.DualArmLayout`; the SRDF lists link pairs that are adjacent,
+always or never in collision (see :mod:`harvest_plan.robot.collision_matrix`).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from harvest_plan.collision_matrix import compute_disabled_pairs, write_srdf
-from harvest_plan.robot import Robot
-from harvest_plan.urdf_builder import build_dual_arm_urdf
+from harvest_plan.robot.collision_matrix import compute_disabled_pairs, write_srdf
+from harvest_plan.robot.robot import Robot
+from harvest_plan.robot.urdf_builder import build_dual_arm_urdf
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import generate_capsules  # noqa: E402  (the sibling script in urdf/)

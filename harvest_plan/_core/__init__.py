@@ -1,7 +1,7 @@
 """Compiled planning core (private): Pinocchio/Coal collision world and OMPL planners.
 
 Built from ``src/cpp`` by ``pip install`` (scikit-build-core + nanobind). Use
-``harvest_plan.planning`` instead of this module directly.
+``harvest_plan.planning.planner`` instead of this module directly.
 """
 
 from harvest_plan._core._ext import (

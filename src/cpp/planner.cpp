@@ -497,7 +497,7 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
       // Rounds of random shortcuts then vertex reduction, as OMPL's simplify() loops them.
       // No smoothBSpline: every B-spline pass doubles the vertex count, and a rest-to-rest
       // timing of the validated polyline stops at each vertex, so smoothing made execution
-      // several times slower than the shortcut polyline (measured: benchmarks.runner).
+      // several times slower than the shortcut polyline (measured: harvest_plan.bench.runner).
       const auto over = [&] { return seconds_since(t1) > spec.simplify_time_limit_s; };
       const unsigned empty = std::max(1u, spec.shortcut_attempts / 4);
       const auto simplified = [&](int rounds) {

@@ -118,7 +118,7 @@ def test_sampler_fruits_do_not_overlap():
 
 def test_real_orchard_dict_loads_and_renders():
     # The benchmark's --scene orchard path: the planner's orchard passed in as plain data.
-    from harvest_plan.orchard import OrchardParams, generate_orchard
+    from harvest_plan.scene.orchard import OrchardParams, generate_orchard
 
     orch = generate_orchard(OrchardParams(seed=11, n_fruits=40, kind="mixed", n_leaves=60))
     can = Canopy.from_dict(orch.to_dict())

@@ -1,0 +1,357 @@
+"""The simulated harvest of one orchard stop, end to end (what ``harvest-plan demo`` runs).
+
+orchard (seeded) → targets (synthetic cameras + :mod:`perception`, or ground truth) →
+:class:`~harvest_plan.executive.executive.HarvestExecutive` → JSON report + meshcat HTML preview.
+
+This module (with :mod:`harvest_plan.executive.executive` and :mod:`harvest_plan.app.cli`) is where
+``harvest_plan`` and ``perception`` meet; ``perception`` is imported only in perception mode.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from harvest_plan.exceptions import InvalidInputError
+from harvest_plan.executive.executive import (
+    ExecutiveParams,
+    HarvestExecutive,
+    HarvestRun,
+    PlannerBackend,
+    Target,
+)
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.robot.urdf_builder import DEFAULT_CAMERA_FRAMES
+from harvest_plan.scene.orchard import Orchard, generate_orchard
+from harvest_plan.scene.scene import Scene, Sphere
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "DEFAULT_STOP_X_RANGE_M",
+    "DemoConfig",
+    "DemoResult",
+    "perception_available",
+    "run_demo",
+    "targets_from_ground_truth",
+    "perceive_stop",
+    "targets_from_perception",
+    "write_run_preview",
+]
+
+DEFAULT_STOP_X_RANGE_M = (-0.8, 0.8)
+"""Extent along the alley of the default stop, m (60 fruits fit; the arms reach about ±0.5 m)."""
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """What to simulate.
+
+    Attributes:
+        seed: Orchard seed (also the executive's base seed).
+        n_fruits: Fruits in the stop (30–120).
+        kind: ``"pear"``, ``"apple"`` or ``"mixed"``.
+        x_range_m: Stop extent along the alley, m.
+        targets: ``"perception"`` (synthetic cameras + the perception package; falls back to
+            ground truth, said in the report, when the package is not importable) or
+            ``"ground-truth"``.
+        executive: Executive parameters.
+        max_targets: Harvest only the first targets (``None``: all).
+        fruit_padding_m: In perception mode, perceived fruit are planning obstacles with
+            their radius grown by this much, m. The default is none: the localiser's error on
+            the demo's own views is small (centre median 0.46 mm, p95 2.4 mm: ``python -m
+            benchmarks.bench_perception --scene orchard``), and every millimetre of padding
+            makes the free-cup test fail on more graspable fruit next to a perceived
+            neighbour. Seeds 0-9 with ``--planning-time 0.5``, padding 0 / 1 / 2 / 3 mm: 117
+            / 112 / 108 / 103 of 132 graspable fruit picked, 11 / 11 / 10 / 11 contacts, of
+            which 0 / 0 / 1 / 1 with a perceived fruit (the rest are fruit the cameras
+            missed, and one arm-branch graze with 0 and 1 mm).
+        uncertain_score_threshold: In perception mode, fruit found only by detections
+            scoring at least this (below the detector's own threshold) are planning obstacles
+            (padded like the targets) but not targets: a fruit the detector is unsure of is
+            avoided, not picked (``None``: ignored like any other undetected fruit). Seeds
+            0-9 with ``--planning-time 0.5`` and no padding: 117 of 132 graspable fruit
+            picked either way; contacts 24 without it, 11 with 0.1.
+        preview_fps: Samples per simulated second of the HTML animation.
+        preview_speed: Simulated seconds per second of playback.
+    """
+
+    seed: int = 0
+    n_fruits: int = 60
+    kind: str = "pear"
+    x_range_m: tuple[float, float] = DEFAULT_STOP_X_RANGE_M
+    targets: str = "perception"
+    executive: ExecutiveParams = field(default_factory=ExecutiveParams)
+    max_targets: int | None = None
+    fruit_padding_m: float = 0.0
+    uncertain_score_threshold: float | None = 0.1
+    preview_fps: float = 5.0
+    preview_speed: float = 4.0
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.fruit_padding_m < float("inf")):
+            raise InvalidInputError(
+                f"fruit_padding_m must be a finite distance >= 0 m, got {self.fruit_padding_m}"
+            )
+
+
+@dataclass
+class DemoResult:
+    """Outputs of :func:`run_demo`.
+
+    Attributes:
+        run: The simulated run (report, timelines).
+        orchard: The orchard stop.
+        targets_source: Where the targets came from, with the fallback reason if any.
+        report_path: Written JSON report (``None`` if not written).
+        preview_path: Written HTML preview (``None`` if not written).
+    """
+
+    run: HarvestRun
+    orchard: Orchard
+    targets_source: str
+    report_path: Path | None = None
+    preview_path: Path | None = None
+
+
+def perception_available() -> bool:
+    """Whether the ``perception`` package (and its torch/OpenCV dependencies) imports."""
+    if importlib.util.find_spec("perception") is None:
+        return False
+    try:
+        import perception  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def targets_from_ground_truth(orchard: Orchard) -> list[Target]:
+    """Every fruit of the orchard, ordered by x (approach side first), lower first in ties.
+
+    Returns:
+        Targets named like the scene's fruits (``fruit_<i>``).
+    """
+    c = orchard.fruit_centre
+    order = np.lexsort((c[:, 2], np.round(c[:, 0] / 0.05)))
+    return [Target(f"fruit_{i}", c[i], float(orchard.fruit_radius[i])) for i in order]
+
+
+def targets_from_perception(orchard: Orchard, robot: DualArmRobot, seed: int = 0) -> list[Target]:
+    """Render the four robot cameras, detect, localise, merge and order the fruit.
+
+    Uses the trained SSD detector when its weights load, else the colour detector.
+
+    Returns:
+        Targets ``target_<k>`` in harvest order (``world`` frame: the perception "arm frame"
+        here is the robot's ``world``).
+    """
+    return perceive_stop(orchard, robot, seed)[0]
+
+
+def perceive_stop(
+    orchard: Orchard,
+    robot: DualArmRobot,
+    seed: int = 0,
+    uncertain_score_threshold: float | None = None,
+) -> tuple[list[Target], list[Target]]:
+    """The stop's perceived fruit: targets, and fruit only low-scoring detections found.
+
+    Like :func:`targets_from_perception`; with ``uncertain_score_threshold`` below the SSD
+    detector's own threshold, the frames are also merged at that threshold, and each fruit
+    of that list farther than the merge distance from every target is returned as an
+    ``uncertain_<k>`` fruit (world frame): something to avoid, not to pick. The colour
+    detector has no such scores (second list empty).
+
+    Returns:
+        (targets in harvest order, uncertain fruit).
+    """
+    from perception import (
+        SAME_FRUIT_DISTANCE_M,
+        Camera,
+        ColorDetector,
+        SSDDetector,
+        WeightsNotFoundError,
+        order_for_harvest,
+        perceive,
+    )
+    from perception.synthetic import render_rgbd
+
+    canopy = {
+        "fruit_centres": orchard.fruit_centre,
+        "fruit_radii": orchard.fruit_radius,
+        "fruit_branch": orchard.fruit_branch,
+        "fruit_kind": tuple(orchard.fruit_kind),
+        "branch_p0": orchard.branch_p0,
+        "branch_p1": orchard.branch_p1,
+        "branch_radii": orchard.branch_radius,
+        "leaf_centres": orchard.leaf_centre,
+        "leaf_normals": orchard.leaf_normal,
+        "leaf_radii": orchard.leaf_radius,
+        "structure_p0": np.vstack([orchard.post_p0, orchard.wire_p0]),
+        "structure_p1": np.vstack([orchard.post_p1, orchard.wire_p1]),
+        "structure_radii": np.concatenate([orchard.post_radius, orchard.wire_radius]),
+    }
+    q0 = robot.neutral()
+    frames = []
+    for k, name in enumerate(DEFAULT_CAMERA_FRAMES):  # the demo's synthetic RGB-D views
+        cam = Camera(T_arm_cam=robot.frame_pose(name, q0), name=name)
+        frame = render_rgbd(canopy, cam, seed=seed * 10 + k)
+        frames.append((frame.rgb, frame.depth_m, cam))
+    detector: SSDDetector | ColorDetector
+    try:
+        detector = SSDDetector(num_threads=1)
+    except (WeightsNotFoundError, OSError) as e:
+        logger.warning("SSD weights not loadable (%s); using the colour detector", e)
+        detector = ColorDetector()
+    fruits = order_for_harvest(perceive(frames, detector))
+    targets = [Target(f"target_{k}", f.centre_m, float(f.radius_m)) for k, f in enumerate(fruits)]
+    uncertain: list[Target] = []
+    if (
+        uncertain_score_threshold is not None
+        and isinstance(detector, SSDDetector)
+        and uncertain_score_threshold < detector.score_threshold
+    ):
+        detector.score_threshold = float(uncertain_score_threshold)
+        centres = np.array([f.centre_m for f in fruits]).reshape(-1, 3)
+        for f in perceive(frames, detector):
+            if centres.size and np.linalg.norm(centres - f.centre_m, axis=1).min() <= (
+                SAME_FRUIT_DISTANCE_M
+            ):
+                continue
+            uncertain.append(Target(f"uncertain_{len(uncertain)}", f.centre_m, float(f.radius_m)))
+    return targets, uncertain
+
+
+def _match(targets: list[Target], orchard: Orchard, max_m: float = 0.05) -> dict[str, str]:
+    out: dict[str, str] = {}
+    used: set[int] = set()
+    for t in targets:
+        d = np.linalg.norm(orchard.fruit_centre - t.centre_world, axis=1)
+        for i in np.argsort(d):
+            if d[i] > max_m:
+                break
+            if int(i) not in used:
+                used.add(int(i))
+                out[t.name] = f"fruit_{int(i)}"
+                break
+    return out
+
+
+def run_demo(
+    config: DemoConfig | None = None,
+    *,
+    out_dir: str | Path | None = "out",
+    robot: DualArmRobot | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    write_preview: bool = True,
+) -> DemoResult:
+    """Run the whole simulated harvest and write its report and preview.
+
+    Args:
+        config: What to simulate.
+        out_dir: Folder for ``report.json`` and ``preview.html`` (``None``: write nothing).
+        robot: The robot (default :meth:`DualArmRobot.default`).
+        progress: ``progress(done, total)`` after each target.
+        write_preview: Also write the HTML preview.
+
+    Returns:
+        The run, the orchard and the paths written.
+
+    Raises:
+        InvalidInputError: On an unknown targets mode.
+    """
+    cfg = config or DemoConfig()
+    if cfg.targets not in ("perception", "ground-truth"):
+        raise InvalidInputError(
+            f"targets must be 'perception' or 'ground-truth', got {cfg.targets!r}"
+        )
+    robot = robot or DualArmRobot.default()
+    orchard = generate_orchard(
+        seed=cfg.seed,
+        n_fruits=cfg.n_fruits,
+        kind=cfg.kind,
+        x_range_m=cfg.x_range_m,
+    )
+    truth = orchard.to_scene()
+    source = cfg.targets
+    if cfg.targets == "perception" and not perception_available():
+        source = "ground-truth (perception package not importable)"
+        logger.warning("perception is not importable; using ground-truth targets")
+    if source == "perception":
+        targets, uncertain = perceive_stop(orchard, robot, cfg.seed, cfg.uncertain_score_threshold)
+        trellis = orchard.to_scene(include=("posts", "wires", "branches"))
+        pad = cfg.fruit_padding_m
+        scene = trellis.with_objects(
+            Sphere.at(t.name, t.centre_world, t.radius_m + pad) for t in targets + uncertain
+        )
+        gt = _match(targets, orchard)
+    else:
+        targets = targets_from_ground_truth(orchard)
+        scene = truth
+        gt = {t.name: t.name for t in targets}
+    if cfg.max_targets is not None:
+        targets = targets[: cfg.max_targets]
+    params = replace(cfg.executive, seed=cfg.seed)
+    backend = PlannerBackend(robot)
+    executive = HarvestExecutive(robot, scene, backend, params, ground_truth_scene=truth)
+    run = executive.run(
+        targets, ground_truth_of=gt, targets_source=source, orchard_seed=cfg.seed, progress=progress
+    )
+    result = DemoResult(run, orchard, source)
+    if out_dir is not None:
+        out = Path(out_dir)
+        result.report_path = run.report.to_json(out / "report.json")
+        if write_preview:
+            result.preview_path = write_run_preview(
+                out / "preview.html", run, truth, cfg.preview_fps, cfg.preview_speed, orchard
+            )
+    return result
+
+
+def write_run_preview(
+    path: str | Path,
+    run: HarvestRun,
+    scene: Scene,
+    fps: float = 5.0,
+    speed: float = 4.0,
+    orchard: Orchard | None = None,
+) -> Path:
+    """Write the meshcat HTML preview of a run (fruit disappear when picked).
+
+    Args:
+        path: Output ``.html`` file.
+        run: The simulated run.
+        scene: Scene to draw (the ground truth).
+        fps: Animation samples per simulated second.
+        speed: Simulated seconds per second of playback.
+        orchard: If given, fruit are coloured by kind (pear yellow-green, apple red).
+
+    Returns:
+        The written path.
+    """
+    from harvest_plan.app.preview import PreviewRun, write_preview
+
+    t, q = run.sample(1.0 / (4.0 * fps))
+    names = set(scene.names)
+    hidden = {name: t_s for name, t_s in run.picked_at_s.items() if name in names}
+    traces = tuple(f"{arm}_ee_tip" for arm in run.timelines)
+    colours = {}
+    if orchard is not None:
+        colours = {
+            f"fruit_{i}": (0xC8C83C if kind == "pear" else 0xD23C28)
+            for i, kind in enumerate(orchard.fruit_kind)
+        }
+    return write_preview(
+        path,
+        run.robot,
+        scene,
+        PreviewRun(t, q, hidden, traces),
+        fps=fps,
+        playback_speed=speed,
+        fruit_colors=colours,
+    )

@@ -1,0 +1,1 @@
+"""Collision models: conservative capsule fits of robot links and the Python collision checker."""

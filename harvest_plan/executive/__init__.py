@@ -1,0 +1,1 @@
+"""The dual-arm harvest executive: cycles, timelines, arm assignment, audit and the run report."""

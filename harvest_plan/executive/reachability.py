@@ -1,0 +1,157 @@
+"""Which arms can grasp a fruit from below (the harvest rate's denominators).
+
+Two definitions, both for the grasp pose of
+:func:`harvest_plan.harvest.grasp.grasp_poses_from_below`
+(tool up, the tip ``grasp_tip_offset_m`` into the fruit) with an IK solution within the joint
+limits: :meth:`Reachability.ee_reachable_by` asks only the end-effector to be free,
+:meth:`Reachability.reachable_by` the whole robot (the other arm at its drop pose).
+Positions are in ``world``, m.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from harvest_plan.executive.arm_configuration import ARMS, full_configuration, other_arm
+from harvest_plan.executive.params import ExecutiveParams
+from harvest_plan.executive.scene_switch import SceneSwitch
+from harvest_plan.harvest.grasp import grasp_poses_from_below
+from harvest_plan.harvest.motion import with_twist_start
+from harvest_plan.robot.dual_arm import ArmInfo, DualArmRobot
+from harvest_plan.scene.scene import Scene
+
+__all__ = ["Reachability"]
+
+
+class Reachability:
+    """Reachability queries of one robot, cached per scene object."""
+
+    def __init__(
+        self,
+        robot: DualArmRobot,
+        params: ExecutiveParams,
+        switch: SceneSwitch,
+        q_drop: Mapping[str, np.ndarray],
+    ) -> None:
+        """Set up the queries.
+
+        Args:
+            robot: The dual-arm robot.
+            params: Executive parameters (grasp offset, twist margin).
+            switch: The shared backend, for the whole-robot checks.
+            q_drop: Per arm, its drop pose (6,), rad (where the other arm waits).
+        """
+        self.robot = robot
+        self.params = params
+        self.switch = switch
+        self.q_drop = q_drop
+        self._reach_cache: dict[object, tuple[Scene, tuple[str, ...]]] = {}
+        self._coal_cache: dict[int, tuple[Scene, list[tuple[str, Any, Any]]]] = {}
+
+    def _grasp_solutions(self, info: ArmInfo, centre: np.ndarray, radius: float) -> np.ndarray:
+        """``(k, 6)`` IK solutions (rad, within limits) of the arm's grasp of a fruit."""
+        from harvest_plan.robot.ik import nearest_equivalent, ur_ik
+
+        T = grasp_poses_from_below(
+            centre, radius, info.ee_length_m, [0.0], self.params.motion.grasp_tip_offset_m
+        )[0]
+        sols = ur_ik(info.ur_model, np.linalg.solve(info.T_world_base, T))
+        sols = nearest_equivalent(sols, np.zeros(6), info.group.lower, info.group.upper)
+        return sols[~np.isnan(sols).any(axis=1)]
+
+    def ee_reachable_by(
+        self, centre: np.ndarray, radius: float, name: str | None, scene: Scene
+    ) -> tuple[str, ...]:
+        """Arms with an IK grasp of a fruit whose end-effector is collision-free.
+
+        The issue's definition of a *reachable* fruit: some IK solution of the grasp pose
+        exists within the joint limits, and the end-effector there (its exact collision
+        geometry, checked with Coal) touches no scene object but the fruit itself; the rest
+        of the arm is not checked (:meth:`reachable_by` checks it). The end-effector is
+        axially symmetric and its pose is fixed by the grasp, so any one solution decides.
+
+        Args:
+            centre: (3,) fruit centre, ``world``, m.
+            radius: Fruit radius, m.
+            name: The fruit's object name in ``scene`` (ignored in the check), or ``None``.
+            scene: Scene to check against.
+        """
+        import coal
+        import pinocchio as pin
+
+        shapes = self._coal_scene(scene)
+        model, gmodel = self.robot.model, self.robot.collision_model
+        data, gdata = model.createData(), pin.GeometryData(gmodel)
+        out = []
+        for arm in ARMS:
+            info = self.robot.arm(arm)
+            sols = self._grasp_solutions(info, centre, radius)
+            if sols.size == 0:
+                continue
+            q = self.robot.neutral()
+            q[info.group.q_indices] = sols[0]
+            pin.updateGeometryPlacements(model, data, gmodel, gdata, q)
+            free = True
+            for gid, go in enumerate(gmodel.geometryObjects):
+                if self.robot.link_of_geometry(gid) != f"{arm}_ee":
+                    continue
+                T_ee = coal.Transform3s(gdata.oMg[gid].rotation, gdata.oMg[gid].translation)
+                for obj_name, shape, T_obj in shapes:
+                    if obj_name == name:
+                        continue
+                    req, res = coal.CollisionRequest(), coal.CollisionResult()
+                    if coal.collide(go.geometry, T_ee, shape, T_obj, req, res):
+                        free = False
+                        break
+                if not free:
+                    break
+            if free:
+                out.append(arm)
+        return tuple(out)
+
+    def _coal_scene(self, scene: Scene) -> list[tuple[str, object, object]]:
+        """Scene primitives as Coal shapes with their poses (cached per scene)."""
+        # Keyed by id, with the scene kept in the entry: a live scene's id is never reused.
+        entry = self._coal_cache.get(id(scene))
+        if entry is None or entry[0] is not scene:
+            entry = (scene, scene.to_coal())
+            self._coal_cache[id(scene)] = entry
+        return entry[1]
+
+    def reachable_by(
+        self, centre: np.ndarray, radius: float, name: str | None, scene: Scene
+    ) -> tuple[str, ...]:
+        """Arms with an IK grasp of a fruit whose configuration is collision-free.
+
+        The fruit (scene object ``name``) may touch the end-effector; the other arm is at
+        its drop pose. Arguments as :meth:`ee_reachable_by`.
+        """
+        key = (id(scene), name, tuple(np.round(np.asarray(centre, dtype=float), 9)), radius)
+        hit = self._reach_cache.get(key)
+        if hit is not None and hit[0] is scene:  # the entry holds its scene: no id reuse
+            return hit[1]
+        out = []
+        margin = self.params.motion.twist_joint_margin_rad
+        for arm in ARMS:
+            info = self.robot.arm(arm)
+            allowed: tuple[tuple[str, str], ...] = ()
+            if name is not None and name in set(scene.names):
+                allowed = ((name, f"{arm}_ee"),)
+            self.switch.use(scene, frozenset(), allowed)
+            sols = self._grasp_solutions(info, centre, radius)
+            if sols.size == 0:
+                continue
+            q_other = self.q_drop[other_arm(arm)]
+            qs = np.stack(
+                [
+                    full_configuration(self.robot, arm, with_twist_start(s, info, margin), q_other)
+                    for s in sols
+                ]
+            )
+            if bool(np.any(self.switch.backend.is_free(qs))):
+                out.append(arm)
+        self._reach_cache[key] = (scene, tuple(out))
+        return tuple(out)

@@ -1,0 +1,1 @@
+"""Harvest motions: grasps from below, approach/insert/twist/retreat, harvest problem sets."""

@@ -1,0 +1,712 @@
+"""Collision-free joint-space planning for any URDF robot: OMPL planners over a compiled core.
+
+:func:`plan` is the one-call entry point; :class:`Planner` keeps the compiled collision world
+(meshes, capsules, scene) between queries, for benchmarks and the executive.
+
+How a query runs:
+
+1. start and goal are checked (shape, NaN, joint limits, exact-mesh collision) and errors are
+   raised with the offending joint or colliding pair;
+2. an OMPL planner plans in the joint group's space (the other joints fixed at ``q_fixed``),
+   with validity and motion checks in C++ against the ``fast`` capsule model or the ``exact``
+   meshes (broad phase), motions checked every ``motion_step_rad``; by default the query is
+   solved goal → start and reversed (``PlanOptions.grow_from``) inside a window of ±1 rad
+   around the start-goal span (``PlanOptions.joint_window_rad``), with
+   :data:`~harvest_plan.planning.options.PLANNER_DEFAULTS` for TRRT/RRT;
+3. OMPL's PathSimplifier shortens and smooths the path (each change motion-checked);
+4. the path is re-validated densely against the exact meshes (every joint step ≤ 0.01 rad);
+   if that fails the query is replanned once with the exact model; a path that still fails
+   is returned with status ``VALIDATION_FAILED`` and ``validated=False``, never as a solution.
+
+Frames and units: configurations in rad (m for prismatic joints), scene in the URDF root frame
+(``world``), distances in m, times in s.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import weakref
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from harvest_plan._core import SceneHandle, World
+from harvest_plan.exceptions import (
+    InvalidGoalError,
+    InvalidInputError,
+    InvalidStartError,
+    JointLimitError,
+    PlannerError,
+    SceneError,
+)
+from harvest_plan.planning.options import PLANNER_DEFAULTS, PlanOptions, check_planner
+from harvest_plan.robot.robot import JointGroup, Robot
+from harvest_plan.scene.scene import Scene
+
+__all__ = ["PlanResult", "PlanStatus", "Planner", "plan"]
+
+log = logging.getLogger(__name__)
+
+#: ``fast``: conservative capsules (+ exact primitives, mesh-checked loose pairs);
+#: ``hybrid``: capsules first, exact meshes where the capsules report a collision (the exact
+#: verdict at near-capsule cost in free space); ``exact``: meshes with a broad phase.
+COLLISION_MODELS = ("fast", "hybrid", "exact")
+
+
+class PlanStatus(IntEnum):
+    """Outcome of a query; values 0–8 mirror ``ompl::base::PlannerStatus::StatusType``."""
+
+    UNKNOWN = 0
+    INVALID_START = 1
+    INVALID_GOAL = 2
+    UNRECOGNIZED_GOAL_TYPE = 3
+    TIMEOUT = 4
+    APPROXIMATE_SOLUTION = 5
+    EXACT_SOLUTION = 6
+    CRASH = 7
+    ABORT = 8
+    #: Ours: the planner returned a path that the exact-mesh re-validation rejected (and the
+    #: repair failed). The path is kept for inspection but is not collision-free.
+    VALIDATION_FAILED = 100
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Result of one planning query.
+
+    Attributes:
+        status: :class:`PlanStatus`. Only ``EXACT_SOLUTION`` with ``validated`` is a solution.
+        path: (n, dof) read-only waypoints in joint order of ``joint_names``, rad; straight
+            joint-space segments between them. Empty (0, dof) when nothing was found.
+        planning_time_s: Wall time inside the OMPL planner(s), s (both attempts if repaired).
+        simplify_time_s: Wall time of path simplification, s.
+        n_checks: Collision checks (state validity calls) while planning and simplifying.
+        cost: Path cost under ``objective`` (inf when no path).
+        validated: True when every state of the path, densely interpolated at
+            ``validation_step_rad``, is collision-free against the exact meshes and the scene.
+        seed: Seed that reproduces the query (drawn at random when none was given).
+        planner: OMPL planner name.
+        message: Human-readable notes (model switches, repairs, validation failures).
+        joint_names: Joints of the path columns.
+        collision: Collision model the returned path was planned with (``fast``/``exact``).
+        objective: Optimisation objective used.
+        validation_time_s: Wall time of the exact re-validation(s), s.
+        n_validation_checks: Exact checks spent on re-validation.
+        repaired: True when the first path failed validation and the query was replanned.
+    """
+
+    status: PlanStatus
+    path: np.ndarray
+    planning_time_s: float
+    simplify_time_s: float
+    n_checks: int
+    cost: float
+    validated: bool
+    seed: int | None
+    planner: str
+    message: str = ""
+    joint_names: tuple[str, ...] = ()
+    collision: str = "fast"
+    objective: str = ""
+    validation_time_s: float = 0.0
+    n_validation_checks: int = 0
+    repaired: bool = False
+
+    @property
+    def success(self) -> bool:
+        """True for an exact solution that passed the exact-mesh validation."""
+        return self.status == PlanStatus.EXACT_SOLUTION and self.validated
+
+
+class CapsuleLike(Protocol):
+    """What :class:`Planner` reads from a capsule model (``harvest_plan.collision.capsules``)."""
+
+    @property
+    def capsules(self) -> Sequence[Any]:
+        """Items with ``link_name``, ``T_link_capsule``, ``radius_m``, ``length_m``."""
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    a.setflags(write=False)
+    return a
+
+
+def _param_str(v: Any) -> str:
+    if isinstance(v, bool):
+        return "1" if v else "0"
+    if isinstance(v, (int, float, np.integer, np.floating)):
+        return repr(float(v)) if isinstance(v, (float, np.floating)) else str(int(v))
+    if isinstance(v, str):
+        return v
+    raise InvalidInputError(
+        f"planner parameter values must be numbers, bools or strings, got {v!r}"
+    )
+
+
+class Planner:
+    """Reusable planning context: compiled collision world of one robot plus a scene.
+
+    Building it parses the URDF, loads the meshes, loads (or fits) the capsule model and
+    samples which link pairs the capsules need disabled; reuse it across queries.
+    Thread-safe for concurrent :meth:`plan` calls (the GIL is released while planning);
+    :meth:`set_scene` and :meth:`set_q_fixed` affect later calls only.
+
+    Args:
+        robot: The robot (:class:`harvest_plan.robot.robot.Robot`, any URDF).
+        scene: Obstacles in the URDF root frame (default: none).
+        capsules: Fast model (``harvest_plan.collision.capsules.CapsuleModel`` or any object with
+            ``capsules`` items carrying ``link_name``, ``T_link_capsule``, ``radius_m``,
+            ``length_m``); default ``fit_capsules(robot)`` (cached). Links without capsules
+            and non-mesh geometry keep their exact geometry in the fast model.
+        fast: False builds the exact model only (``collision="fast"`` then raises).
+        q_fixed: (nq,) full configuration for the joints outside a query's group (default:
+            the neutral configuration), rad.
+        pair_samples: Random configurations (uniform in the joint limits) used to find link
+            pairs whose capsules are too loose: pairs that collide in >= 95 % of them (e.g. the
+            UR5 shoulder housing sits 8–17 mm from the base mesh in every configuration) or in
+            ``mesh_pair_excess`` more of them than the meshes do (neighbouring wrist links).
+            The fast model checks those pairs with the exact meshes of both links, so it stays
+            conservative while its free-rate stays close to the exact model's.
+        pair_seed: Seed of that sampling.
+        mesh_pair_excess: Excess collision rate (fraction of samples) above which a link pair
+            is mesh-checked in the fast model; 1.0 keeps only the always-colliding rule.
+
+    Raises:
+        RobotModelError: the core cannot build the robot's geometry.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        scene: Scene | None = None,
+        *,
+        capsules: CapsuleLike | None = None,
+        fast: bool = True,
+        q_fixed: npt.ArrayLike | None = None,
+        pair_samples: int = 2000,
+        pair_seed: int = 0,
+        mesh_pair_excess: float = 0.05,
+    ) -> None:
+        self.robot = robot
+        self.exact_link_pairs: list[tuple[str, str]] = [
+            (str(a), str(b)) for a, b in robot.active_link_pairs()
+        ]
+        if fast and capsules is None:
+            from harvest_plan.collision.capsules import fit_capsules
+
+            capsules = fit_capsules(robot)
+        caps = list(capsules.capsules) if (fast and capsules is not None) else []
+        links = [c.link_name for c in caps]
+        T = np.array([np.asarray(c.T_link_capsule, dtype=np.float64) for c in caps]).reshape(
+            -1, 4, 4
+        )
+        radius = np.array([c.radius_m for c in caps], dtype=np.float64)
+        length = np.array([c.length_m for c in caps], dtype=np.float64)
+        try:
+            self.world = World(
+                robot.urdf_xml,
+                list(robot.package_dirs),
+                self.exact_link_pairs,
+                self.exact_link_pairs,
+                links,
+                np.ascontiguousarray(T),
+                radius,
+                length,
+            )
+        except ValueError as e:
+            from harvest_plan.exceptions import RobotModelError
+
+            raise RobotModelError(f"the planning core cannot build the robot: {e}") from e
+        self.has_fast = bool(caps)
+        self.fast_mesh_link_pairs: tuple[tuple[str, str], ...] = ()
+        if self.has_fast:
+            self._choose_mesh_checked_pairs(pair_samples, pair_seed, mesh_pair_excess)
+        self._link_names = [f.name for f in robot.model.frames if f.type == pin.FrameType.BODY]
+        self._q_fixed = robot.neutral()
+        if q_fixed is not None:
+            self.set_q_fixed(q_fixed)
+        self._scene = Scene(()) if scene is None else scene
+        self._handle = self._make_handle(self._scene)
+
+    # ----------------------------------------------------------------- setup
+    def _choose_mesh_checked_pairs(self, n: int, seed: int, excess: float) -> None:
+        lo, hi = self._limits()
+        Q = np.random.default_rng(seed).uniform(lo, hi, size=(max(int(n), 1), self.world.nq))
+        fast = self.world.pair_counts(Q, "fast")
+        exact = self.world.pair_counts(Q, "exact")
+        m = len(Q)
+        loose = sorted(
+            (str(p[0]), str(p[1]))
+            for p, c in fast.items()
+            if c >= 0.95 * m or (c - exact.get(p, 0)) > excess * m
+        )
+        if loose:
+            log.info(
+                "fast model: link pairs %s are checked with their meshes (their capsules collide "
+                "in >= 95%% of random configurations or %.0f%% more often than the meshes)",
+                loose,
+                100 * excess,
+            )
+            self.world.set_link_pairs("fast", self.exact_link_pairs, loose)
+        self.fast_mesh_link_pairs = tuple(loose)
+
+    def _limits(self) -> tuple[np.ndarray, np.ndarray]:
+        m = self.robot.model
+        return np.asarray(m.lowerPositionLimit).copy(), np.asarray(m.upperPositionLimit).copy()
+
+    def _make_handle(self, scene: Scene) -> SceneHandle:
+        arrays = scene.to_arrays()
+        n = len(arrays["names"])
+        allowed = scene.allowed_pairs(self._link_names)
+        links = set(self._link_names)
+        unknown = sorted({link for _, link in allowed} - links)
+        if unknown:
+            raise SceneError(f"allowed-collision entries name unknown robot links {unknown}")
+        try:
+            return self.world.make_scene(
+                np.ascontiguousarray(arrays["kind"], dtype=np.int32).reshape(n),
+                np.ascontiguousarray(arrays["size"], dtype=np.float64).reshape(n, 3),
+                np.ascontiguousarray(arrays["pose"], dtype=np.float64).reshape(n, 4, 4),
+                list(arrays["names"]),
+                [(str(o), str(link)) for o, link in allowed],
+            )
+        except ValueError as e:
+            raise SceneError(str(e)) from e
+
+    @property
+    def scene(self) -> Scene:
+        """The current default scene."""
+        return self._scene
+
+    def set_scene(self, scene: Scene) -> None:
+        """Replace the default scene of later queries (objects in the URDF root frame)."""
+        handle = self._make_handle(scene)
+        self._scene, self._handle = scene, handle
+
+    @property
+    def q_fixed(self) -> np.ndarray:
+        """(nq,) read-only configuration of the joints outside a query's group, rad."""
+        return _readonly(self._q_fixed)
+
+    def set_q_fixed(self, q: npt.ArrayLike) -> None:
+        """Set the full configuration used for joints outside a query's group.
+
+        Raises:
+            InvalidInputError: wrong length, NaN, or outside the joint limits.
+        """
+        self._q_fixed = self.robot.groups["all"].check(q, "q_fixed").copy()
+
+    # ---------------------------------------------------------------- checks
+    def _full(self, q: npt.ArrayLike) -> np.ndarray:
+        arr = np.asarray(q, dtype=np.float64)
+        if arr.ndim == 1:
+            arr = arr[None]
+        if arr.ndim != 2 or arr.shape[1] != self.world.nq:
+            raise InvalidInputError(
+                f"q must be (nq,) or (m, nq) with nq = {self.world.nq}, got {np.shape(q)}"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise InvalidInputError("q contains NaN or inf")
+        return np.ascontiguousarray(arr)
+
+    def _handle_for(self, scene: Scene | None) -> SceneHandle:
+        return self._handle if scene is None else self._make_handle(scene)
+
+    def is_free(
+        self, q: npt.ArrayLike, collision: str = "exact", scene: Scene | None = None
+    ) -> np.ndarray | bool:
+        """Collision-free verdict of full configurations.
+
+        Args:
+            q: (nq,) or (m, nq) full configurations, rad.
+            collision: ``"exact"`` (meshes, broad phase) or ``"fast"`` (capsules).
+            scene: Scene to check against (default: the current one).
+
+        Returns:
+            A bool for (nq,) input, else an (m,) bool array.
+        """
+        model = self._model(collision)
+        Q = self._full(q)
+        out = np.asarray(self.world.check(Q, model, "", self._handle_for(scene)), dtype=bool)
+        return bool(out[0]) if np.ndim(q) == 1 else out
+
+    def explain(
+        self, q: npt.ArrayLike, collision: str = "exact", scene: Scene | None = None
+    ) -> str:
+        """The first colliding pair at full configuration q, or ``""`` when free."""
+        Q = self._full(q)
+        return str(self.world.explain(Q[0], self._model(collision), self._handle_for(scene)))
+
+    def clearance(
+        self,
+        q: npt.ArrayLike,
+        collision: str = "fast",
+        cap_m: float = 1.0,
+        scene: Scene | None = None,
+    ) -> np.ndarray:
+        """(m,) distance from the robot to the nearest scene object it may not touch, m.
+
+        Capped at ``cap_m``; 0 in contact. Robot self-distance is not included.
+        """
+        Q = self._full(q)
+        return np.asarray(
+            self.world.clearance(Q, self._model(collision), float(cap_m), self._handle_for(scene))
+        )
+
+    def _model(self, collision: str) -> str:
+        if collision not in COLLISION_MODELS:
+            raise InvalidInputError(
+                f"collision must be one of {COLLISION_MODELS}, got {collision!r}"
+            )
+        if collision in ("fast", "hybrid") and not self.has_fast:
+            raise PlannerError("this Planner was built without a fast (capsule) model")
+        return collision
+
+    def validate_path(
+        self,
+        joints: str | Sequence[str],
+        path: npt.ArrayLike,
+        q_fixed: npt.ArrayLike | None = None,
+        step_rad: float = 0.01,
+        scene: Scene | None = None,
+    ) -> tuple[bool, str, int]:
+        """Dense exact-mesh check of a joint-space path.
+
+        Every segment is interpolated so that no joint moves more than ``step_rad`` between
+        checked states; each state is checked against the exact meshes and the scene.
+
+        Args:
+            joints: Group name or joint names of the path columns.
+            path: (n, dof) waypoints, rad.
+            q_fixed: (nq,) configuration of the other joints (default: the Planner's).
+            step_rad: Largest joint step between checked states, rad.
+            scene: Scene to check against (default: the current one).
+
+        Returns:
+            ``(ok, message, n_checks)``; the message names the first colliding segment and pair.
+        """
+        grp = self.robot.group(joints)
+        P = np.asarray(path, dtype=np.float64)
+        if P.ndim != 2 or P.shape[1] != grp.dof or len(P) == 0:
+            raise InvalidInputError(f"path must be (n, {grp.dof}) with n >= 1, got {P.shape}")
+        if not np.all(np.isfinite(P)):
+            raise InvalidInputError("path contains NaN or inf")
+        qf = (
+            self._q_fixed if q_fixed is None else self.robot.groups["all"].check(q_fixed, "q_fixed")
+        )
+        out = self.world.validate_path(
+            np.ascontiguousarray(P),
+            np.ascontiguousarray(grp.q_indices, dtype=np.int64),
+            np.ascontiguousarray(qf),
+            float(step_rad),
+            "exact",
+            self._handle_for(scene),
+        )
+        return bool(out["ok"]), str(out["message"]), int(out["n_checks"])
+
+    # -------------------------------------------------------------- planning
+    def plan(
+        self,
+        joints: str | Sequence[str],
+        start: npt.ArrayLike,
+        goal: npt.ArrayLike,
+        planner: str = "TRRT",
+        time_limit_s: float = 1.0,
+        seed: int | None = None,
+        collision: str = "fast",
+        q_fixed: npt.ArrayLike | None = None,
+        simplify: bool = True,
+        options: PlanOptions | None = None,
+        scene: Scene | None = None,
+        **planner_params: Any,
+    ) -> PlanResult:
+        """Plan a collision-free joint-space path of one joint group.
+
+        Args:
+            joints: Group name (``"upper"``, ``"both"``, …) or a list of joint names.
+            start: (dof,) start configuration, rad.
+            goal: (dof,) goal configuration, rad, or a (4, 4) pose of the arm's ``tool0`` in
+                the URDF root frame (only for arm groups of a ``DualArmRobot``; solved with
+                the closed-form IK, the collision-free branch nearest to ``start``).
+            planner: OMPL planner name (see ``harvest_plan.planning.options.available_planners()``).
+            time_limit_s: Planner time limit, s (simplification and validation come on top).
+            seed: Seed; the same seed gives the same path for planners that stop at their
+                first solution (TRRT, RRT, RRTConnect, …). None draws one (stored in the result).
+            collision: ``"fast"`` (capsules; then exact re-validation), ``"hybrid"`` (capsules,
+                meshes where they collide) or ``"exact"`` (meshes). A ``fast`` query whose
+                start or goal touches the capsules but not the meshes runs as ``hybrid``.
+            q_fixed: (nq,) configuration of the joints outside the group (default: the
+                Planner's), rad.
+            simplify: Run OMPL's path simplifier.
+            options: Objective, resolutions and repair settings (:class:`PlanOptions`).
+            scene: Scene for this query only (default: the Planner's current scene).
+            **planner_params: OMPL parameters by name (``range=0.5``, ``goal_bias=0.1``, …).
+
+        Returns:
+            The :class:`PlanResult`; "no path within the time limit" is a status, not an error.
+
+        Raises:
+            InvalidInputError: wrong joint count, NaN/inf, bad option values.
+            InvalidStartError: start out of limits or in collision (exact meshes).
+            InvalidGoalError: goal out of limits, in collision or unreachable.
+            PlannerError: unknown planner or planner parameter (the message lists valid names).
+        """
+        opts = options if options is not None else PlanOptions()
+        check_planner(planner)
+        model = self._model(collision)
+        if not (np.isfinite(time_limit_s) and time_limit_s > 0):
+            raise InvalidInputError(f"time_limit_s must be a positive number, got {time_limit_s}")
+        grp = self.robot.group(joints)
+        qf = (
+            self._q_fixed if q_fixed is None else self.robot.groups["all"].check(q_fixed, "q_fixed")
+        )
+        handle = self._handle_for(scene)
+        q_start = _check_config(grp, start, "start", InvalidStartError)
+        goal_arr = np.asarray(goal, dtype=np.float64)
+        if goal_arr.shape == (4, 4):
+            q_goal = self._goal_from_pose(grp, goal_arr, q_start, qf, handle)
+        else:
+            q_goal = _check_config(grp, goal, "goal", InvalidGoalError)
+        notes: list[str] = []
+        for q, what, err in (
+            (q_start, "start", InvalidStartError),
+            (q_goal, "goal", InvalidGoalError),
+        ):
+            full = qf.copy()
+            full[grp.q_indices] = q
+            why = self.world.explain(full, "exact", handle)
+            if why:
+                raise err(f"{what} configuration is in collision (exact meshes): {why}")
+            if model == "fast" and self.world.explain(full, "fast", handle):
+                notes.append(
+                    f"{what} collides with the conservative capsules but not with the meshes; "
+                    "planned with the hybrid model"
+                )
+                model = "hybrid"
+        if seed is None:
+            seed = int.from_bytes(os.urandom(4), "little")
+        if not 0 <= int(seed) < 2**32:
+            raise InvalidInputError(f"seed must be in [0, 2**32), got {seed}")
+        params = dict(PLANNER_DEFAULTS.get(planner, {}))
+        params.update({str(k): _param_str(v) for k, v in planner_params.items()})
+        # grow_from="goal": the planner solves goal → start; the path is reversed below.
+        q_from, q_to = (q_goal, q_start) if opts.grow_from == "goal" else (q_start, q_goal)
+        lower = np.asarray(grp.lower, dtype=np.float64)
+        upper = np.asarray(grp.upper, dtype=np.float64)
+        if opts.joint_window_rad is not None:
+            w = opts.joint_window_rad
+            lower = np.maximum(lower, np.minimum(q_start, q_goal) - w)
+            upper = np.minimum(upper, np.maximum(q_start, q_goal) + w)
+
+        def run(model_: str, step: float, seed_: int) -> dict[str, Any]:
+            try:
+                res = dict(
+                    self.world.plan(
+                        np.ascontiguousarray(grp.q_indices, dtype=np.int64),
+                        np.ascontiguousarray(qf),
+                        np.ascontiguousarray(lower),
+                        np.ascontiguousarray(upper),
+                        q_from,
+                        q_to,
+                        planner,
+                        params,
+                        float(time_limit_s),
+                        int(opts.max_checks or 0),
+                        int(seed_),
+                        bool(simplify),
+                        opts.simplify_time_limit_s,
+                        opts.simplify_rounds,
+                        opts.shortcut_attempts,
+                        opts.shortcut_range_ratio,
+                        opts.partial_shortcut_attempts,
+                        step,
+                        opts.validation_step_rad,
+                        opts.objective,
+                        opts.clearance_safe_m,
+                        opts.clearance_weight,
+                        opts.path_length_weight,
+                        model_,
+                        "",
+                        handle,
+                    )
+                )
+            except ValueError as e:
+                raise PlannerError(str(e)) from e
+            if opts.grow_from == "goal":
+                res["path"] = np.asarray(res["path"], dtype=np.float64).reshape(-1, grp.dof)[::-1]
+            return res
+
+        out = run(model, opts.motion_step_rad, int(seed))
+        totals = {
+            "plan": out["planning_time_s"],
+            "simp": out["simplify_time_s"],
+            "checks": out["n_checks"],
+        }
+        vtime, vchecks, repaired = 0.0, 0, False
+        path = np.asarray(out["path"], dtype=np.float64).reshape(-1, grp.dof)
+        validated = False
+        status = (
+            PlanStatus(out["status"])
+            if out["status"] in PlanStatus._value2member_map_
+            else PlanStatus.UNKNOWN
+        )
+        if out["message"]:
+            notes.append(str(out["message"]).strip().rstrip(";"))
+        if len(path):
+            validated, msg, n, dt = self._validate(grp, path, qf, opts.validation_step_rad, handle)
+            vtime, vchecks = vtime + dt, vchecks + n
+            if not validated and status == PlanStatus.EXACT_SOLUTION:
+                notes.append(f"{model} path failed exact validation: {msg}")
+                if opts.repair:
+                    repaired = True
+                    model = "exact"
+                    out = run("exact", opts.validation_step_rad, int(seed) ^ 0x5A5A5A5A)
+                    totals["plan"] += out["planning_time_s"]
+                    totals["simp"] += out["simplify_time_s"]
+                    totals["checks"] += out["n_checks"]
+                    path = np.asarray(out["path"], dtype=np.float64).reshape(-1, grp.dof)
+                    status = PlanStatus(out["status"])
+                    validated = False
+                    if len(path):
+                        validated, msg, n, dt = self._validate(
+                            grp, path, qf, opts.validation_step_rad, handle
+                        )
+                        vtime, vchecks = vtime + dt, vchecks + n
+                    notes.append(
+                        "replanned with the exact model: "
+                        + ("validated" if validated else f"status {status.name}, {msg}")
+                    )
+                if status == PlanStatus.EXACT_SOLUTION and not validated:
+                    status = PlanStatus.VALIDATION_FAILED
+        return PlanResult(
+            status=status,
+            path=_readonly(path),
+            planning_time_s=float(totals["plan"]),
+            simplify_time_s=float(totals["simp"]),
+            n_checks=int(totals["checks"]),
+            cost=float(out["cost"]),
+            validated=bool(validated),
+            seed=int(seed),
+            planner=planner,
+            message="; ".join(notes),
+            joint_names=grp.joint_names,
+            collision=model,
+            objective=str(out["objective"]),
+            validation_time_s=vtime,
+            n_validation_checks=vchecks,
+            repaired=repaired,
+        )
+
+    def _validate(
+        self, grp: JointGroup, path: np.ndarray, qf: np.ndarray, step: float, handle: SceneHandle
+    ) -> tuple[bool, str, int, float]:
+        import time
+
+        t0 = time.perf_counter()
+        out = self.world.validate_path(
+            np.ascontiguousarray(path),
+            np.ascontiguousarray(grp.q_indices, dtype=np.int64),
+            np.ascontiguousarray(qf),
+            step,
+            "exact",
+            handle,
+        )
+        return bool(out["ok"]), str(out["message"]), int(out["n_checks"]), time.perf_counter() - t0
+
+    def _goal_from_pose(
+        self,
+        grp: JointGroup,
+        T_world_tool: np.ndarray,
+        q_start: np.ndarray,
+        qf: np.ndarray,
+        handle: SceneHandle,
+    ) -> np.ndarray:
+        arms: Mapping[str, Any] = getattr(self.robot, "arms", {})
+        arm = arms.get(grp.name)
+        if arm is None:
+            raise InvalidInputError(
+                f"a (4, 4) goal pose needs an arm group with closed-form IK (one of "
+                f"{sorted(arms)}); group {grp.name!r} takes a (dof,) joint goal"
+            )
+        if not np.all(np.isfinite(T_world_tool)):
+            raise InvalidInputError("goal pose contains NaN or inf")
+        from harvest_plan.exceptions import UnreachablePoseError
+        from harvest_plan.robot.ik_selection import select_ik_solution
+
+        def free(q: np.ndarray) -> bool:
+            full = qf.copy()
+            full[grp.q_indices] = q
+            return not self.world.explain(full, "exact", handle)
+
+        T_base_tool = np.linalg.inv(arm.T_world_base) @ T_world_tool
+        try:
+            q, _, _ = select_ik_solution(
+                arm.ur_model, T_base_tool[None], q_start, grp.lower, grp.upper, is_valid=free
+            )
+        except UnreachablePoseError as e:
+            raise InvalidGoalError(f"goal pose: {e}") from e
+        return np.asarray(q, dtype=np.float64)
+
+
+def _check_config(grp: JointGroup, q: npt.ArrayLike, what: str, err: type[Exception]) -> np.ndarray:
+    """``grp.check`` with out-of-limits re-raised as ``err`` (start/goal error type)."""
+    try:
+        return grp.check(q, what)
+    except JointLimitError as e:
+        raise err(str(e)) from e
+
+
+_CONTEXTS: weakref.WeakKeyDictionary[Robot, Planner] = weakref.WeakKeyDictionary()
+
+
+def plan(
+    robot: Robot,
+    joints: str | Sequence[str],
+    scene: Scene | None,
+    start: npt.ArrayLike,
+    goal: npt.ArrayLike,
+    planner: str = "TRRT",
+    time_limit_s: float = 1.0,
+    seed: int | None = None,
+    collision: str = "fast",
+    q_fixed: npt.ArrayLike | None = None,
+    simplify: bool = True,
+    options: PlanOptions | None = None,
+    **planner_params: Any,
+) -> PlanResult:
+    """Plan a collision-free path for a joint group of any URDF robot (one call).
+
+    The compiled world of ``robot`` is built on first use and kept (weakly keyed by the
+    robot object) for later calls; the scene is per call. See :meth:`Planner.plan` for the
+    arguments, result and errors.
+
+    Example:
+        >>> robot = DualArmRobot.default()  # doctest: +SKIP
+        >>> res = plan(robot, "upper", scene, q0, q1, planner="TRRT", seed=1)  # doctest: +SKIP
+        >>> res.success, res.path.shape  # doctest: +SKIP
+    """
+    ctx = _CONTEXTS.get(robot)
+    if ctx is None or (collision != "exact" and not ctx.has_fast):
+        ctx = Planner(robot, fast=collision != "exact")
+        _CONTEXTS[robot] = ctx
+    return ctx.plan(
+        joints,
+        start,
+        goal,
+        planner=planner,
+        time_limit_s=time_limit_s,
+        seed=seed,
+        collision=collision,
+        q_fixed=q_fixed,
+        simplify=simplify,
+        options=options,
+        scene=scene if scene is not None else Scene(()),
+        **planner_params,
+    )

@@ -1,0 +1,348 @@
+"""A robot loaded from URDF: Pinocchio kinematics, Coal collision geometry, joint groups.
+
+Works for any URDF with revolute/prismatic joints. Collision pairs are all pairs of
+geometry objects on different links, minus the SRDF's ``disable_collisions`` entries
+(adjacent links, pairs that never or always collide — see
+:mod:`harvest_plan.robot.collision_matrix`), minus pairs rigidly attached to the same joint.
+Frames: configurations and poses are in the URDF root frame (``world`` for our robot).
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+import xml.etree.ElementTree as ET
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import coal
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from harvest_plan.exceptions import InvalidInputError, JointLimitError, RobotModelError
+from harvest_plan.paths import default_package_dirs
+
+__all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "read_srdf_disabled_pairs"]
+
+log = logging.getLogger(__name__)
+
+#: Default joint acceleration limit (URDF has no such field), rad/s². The value of
+#: Universal Robots' own MoveIt configuration (``ur_moveit_config/config/joint_limits.yaml``
+#: of the Universal_Robots_ROS2_Driver: ``max_acceleration: 5.0`` for every joint, "chosen
+#: conservatively"; the controller itself limits torques, not accelerations).
+DEFAULT_ACCELERATION_RAD_S2 = 5.0
+
+
+@dataclass(frozen=True)
+class JointGroup:
+    """A set of 1-DoF joints planned together (e.g. one arm).
+
+    Attributes:
+        name: Group name (``"upper"``, ``"lower"``, ``"both"``, ``"all"``, …).
+        joint_names: Joint names in configuration order.
+        q_indices: (k,) indices of these joints in the full configuration ``q``.
+        lower: (k,) lower position limits, rad (m for prismatic).
+        upper: (k,) upper position limits, rad.
+        velocity: (k,) velocity limits, rad/s.
+        acceleration: (k,) acceleration limits, rad/s² (a default: URDF has none).
+    """
+
+    name: str
+    joint_names: tuple[str, ...]
+    q_indices: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+    @property
+    def dof(self) -> int:
+        """Number of joints in the group."""
+        return len(self.joint_names)
+
+    def check(self, q: npt.ArrayLike, what: str = "configuration") -> np.ndarray:
+        """Validate a group configuration: shape, finiteness, limits.
+
+        Args:
+            q: (dof,) joint values, rad.
+            what: Name used in error messages (``"start"``, ``"goal"``, …).
+
+        Returns:
+            q as a float64 array.
+
+        Raises:
+            InvalidInputError: wrong length or NaN/inf.
+            JointLimitError: outside the joint limits (a subclass of InvalidInputError).
+        """
+        arr = np.asarray(q, dtype=np.float64)
+        if arr.shape != (self.dof,):
+            raise InvalidInputError(
+                f"{what} must have {self.dof} values for group {self.name!r} "
+                f"({', '.join(self.joint_names)}), got shape {arr.shape}"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise InvalidInputError(f"{what} contains NaN or inf: {arr}")
+        out = (arr < self.lower - 1e-9) | (arr > self.upper + 1e-9)
+        if out.any():
+            i = int(np.flatnonzero(out)[0])
+            raise JointLimitError(
+                f"{what} joint {self.joint_names[i]} = {arr[i]:.4f} is outside its limits "
+                f"[{self.lower[i]:.4f}, {self.upper[i]:.4f}]"
+            )
+        return arr
+
+
+def disable_cached_gjk_guess(gdata: pin.GeometryData) -> None:
+    """Make every collision request of ``gdata`` start GJK from the default guess.
+
+    Coal 3.0.3 with its cached GJK guess (warm start from the previous query, on by default in
+    Pinocchio's requests) once reported a forearm capsule and the end-effector cylinder apart
+    although they overlapped by 9 mm (1 of 20,000 random states, depending on the previous
+    state checked); without the cache the verdict is repeatable.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for req in gdata.collisionRequests:
+            req.enable_cached_gjk_guess = False
+            req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+
+
+def read_srdf_disabled_pairs(srdf_path: str | Path) -> frozenset[tuple[str, str]]:
+    """Read ``<disable_collisions link1= link2=/>`` entries of an SRDF.
+
+    Returns:
+        Sorted (link_a, link_b) name pairs.
+
+    Raises:
+        RobotModelError: the file is missing or is not valid SRDF XML.
+    """
+    path = Path(srdf_path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as e:
+        raise RobotModelError(f"cannot read SRDF {path}: {e}") from e
+    pairs = set()
+    for elem in root.iter("disable_collisions"):
+        a, b = elem.get("link1"), elem.get("link2")
+        if not a or not b:
+            raise RobotModelError(f"{path}: <disable_collisions> needs link1 and link2")
+        pairs.add((min(a, b), max(a, b)))
+    return frozenset(pairs)
+
+
+class Robot:
+    """Kinematic and collision model of a robot from URDF.
+
+    Attributes:
+        urdf_path: Source URDF file (None when built from a string).
+        urdf_xml: The URDF text (passed to the compiled core).
+        package_dirs: Directories resolving ``package://`` mesh URIs.
+        model: Pinocchio kinematic model.
+        collision_model: Coal collision geometry (exact meshes) with active pairs set.
+        visual_model: Visual geometry.
+        groups: Joint groups by name; always holds ``"all"`` (every 1-DoF joint).
+        disabled_link_pairs: Sorted link-name pairs never checked for collision.
+    """
+
+    def __init__(
+        self,
+        urdf_xml: str,
+        package_dirs: Sequence[str] | None = None,
+        disabled_link_pairs: Iterable[tuple[str, str]] = (),
+        groups: Mapping[str, Sequence[str]] | None = None,
+        urdf_path: Path | None = None,
+    ) -> None:
+        """Build the models from URDF text; prefer :meth:`from_urdf` for files."""
+        self.urdf_path = urdf_path
+        self.urdf_xml = urdf_xml
+        self.package_dirs = tuple(package_dirs) if package_dirs else tuple(default_package_dirs())
+        try:
+            self.model = pin.buildModelFromXML(urdf_xml)
+            self.collision_model = pin.buildGeomFromUrdfString(
+                self.model,
+                urdf_xml,
+                pin.GeometryType.COLLISION,
+                package_dirs=list(self.package_dirs),
+            )
+            self.visual_model = pin.buildGeomFromUrdfString(
+                self.model, urdf_xml, pin.GeometryType.VISUAL, package_dirs=list(self.package_dirs)
+            )
+        except (RuntimeError, ValueError) as e:
+            where = urdf_path or "URDF string"
+            raise RobotModelError(f"cannot build a model from {where}: {e}") from e
+        for j in range(1, self.model.njoints):
+            if self.model.joints[j].nq != 1 or self.model.joints[j].nv != 1:
+                raise RobotModelError(
+                    f"joint {self.model.names[j]!r} has nq={self.model.joints[j].nq}; only 1-DoF "
+                    "(revolute/prismatic) joints are supported (continuous joints: use revolute "
+                    "with limits)"
+                )
+        links = {f.name for f in self.model.frames if f.type == pin.FrameType.BODY}
+        pairs = {(min(a, b), max(a, b)) for a, b in disabled_link_pairs}
+        unknown = sorted({n for p in pairs for n in p} - links)
+        if unknown:
+            log.warning("disabled collision pairs name unknown links (ignored): %s", unknown)
+        self.disabled_link_pairs = frozenset(pairs)
+        self._data = self.model.createData()
+        self._set_collision_pairs()
+        self._geom_data = pin.GeometryData(self.collision_model)
+        disable_cached_gjk_guess(self._geom_data)
+        self.groups: dict[str, JointGroup] = {}
+        all_joints = [self.model.names[j] for j in range(1, self.model.njoints)]
+        self.groups["all"] = self._make_group("all", all_joints)
+        for name, joints in (groups or {}).items():
+            self.groups[name] = self._make_group(name, joints)
+
+    @classmethod
+    def from_urdf(
+        cls,
+        urdf_path: str | Path,
+        package_dirs: Sequence[str] | None = None,
+        srdf_path: str | Path | None = None,
+        groups: Mapping[str, Sequence[str]] | None = None,
+    ) -> Robot:
+        """Load a robot from a URDF file, honouring an SRDF's ``disable_collisions``.
+
+        Args:
+            urdf_path: URDF file.
+            package_dirs: Directories resolving ``package://`` URIs; defaults to the
+                example-robot-data share folder.
+            srdf_path: Optional SRDF; its ``disable_collisions`` pairs are not checked.
+                Without it only pairs of geometries on the same joint are skipped.
+            groups: Optional joint groups, name → joint names.
+
+        Raises:
+            RobotModelError: missing or malformed URDF/SRDF, unsupported joints.
+        """
+        path = Path(urdf_path)
+        try:
+            xml = path.read_text()
+        except OSError as e:
+            raise RobotModelError(f"cannot read URDF {path}: {e}") from e
+        try:
+            ET.fromstring(xml)
+        except ET.ParseError as e:
+            raise RobotModelError(f"URDF {path} is not valid XML: {e}") from e
+        disabled = read_srdf_disabled_pairs(srdf_path) if srdf_path is not None else frozenset()
+        return cls(xml, package_dirs, disabled, groups, urdf_path=path)
+
+    # ------------------------------------------------------------------ groups
+    def _make_group(self, name: str, joint_names: Sequence[str]) -> JointGroup:
+        idx, lo, hi, vel = [], [], [], []
+        for jn in joint_names:
+            if not self.model.existJointName(jn):
+                valid = [self.model.names[j] for j in range(1, self.model.njoints)]
+                raise RobotModelError(f"group {name!r}: no joint {jn!r}; joints are {valid}")
+            j = self.model.getJointId(jn)
+            iq = self.model.idx_qs[j]
+            idx.append(iq)
+            lo.append(self.model.lowerPositionLimit[iq])
+            hi.append(self.model.upperPositionLimit[iq])
+            vel.append(self.model.velocityLimit[self.model.idx_vs[j]])
+        return JointGroup(
+            name=name,
+            joint_names=tuple(joint_names),
+            q_indices=np.array(idx, dtype=np.int64),
+            lower=np.array(lo),
+            upper=np.array(hi),
+            velocity=np.array(vel),
+            acceleration=np.full(len(idx), DEFAULT_ACCELERATION_RAD_S2),
+        )
+
+    def group(self, joints: str | Sequence[str]) -> JointGroup:
+        """A group by name, or an ad-hoc group from a list of joint names.
+
+        Raises:
+            RobotModelError: unknown group or joint name.
+        """
+        if isinstance(joints, str):
+            try:
+                return self.groups[joints]
+            except KeyError:
+                raise RobotModelError(
+                    f"unknown joint group {joints!r}; groups are {sorted(self.groups)}"
+                ) from None
+        return self._make_group("custom", list(joints))
+
+    # --------------------------------------------------------------- geometry
+    def link_of_geometry(self, index: int) -> str:
+        """Name of the link (body frame) a collision geometry object belongs to."""
+        go = self.collision_model.geometryObjects[index]
+        return str(self.model.frames[go.parentFrame].name)
+
+    def _set_collision_pairs(self) -> None:
+        gm = self.collision_model
+        gm.removeAllCollisionPairs()
+        n = len(gm.geometryObjects)
+        for i in range(n):
+            gi = gm.geometryObjects[i]
+            li = self.link_of_geometry(i)
+            for j in range(i + 1, n):
+                gj = gm.geometryObjects[j]
+                if gi.parentJoint == gj.parentJoint:
+                    continue  # rigidly attached: their relative pose never changes
+                lj = self.link_of_geometry(j)
+                if (min(li, lj), max(li, lj)) in self.disabled_link_pairs:
+                    continue
+                gm.addCollisionPair(pin.CollisionPair(i, j))
+
+    def collision_pairs(self) -> list[tuple[int, int]]:
+        """Active geometry-object index pairs of the exact collision model."""
+        return [(cp.first, cp.second) for cp in self.collision_model.collisionPairs]
+
+    def active_link_pairs(self) -> list[tuple[str, str]]:
+        """Active pairs as sorted link-name pairs (what the fast model must also check)."""
+        pairs = {
+            tuple(sorted((self.link_of_geometry(a), self.link_of_geometry(b))))
+            for a, b in self.collision_pairs()
+        }
+        return sorted(pairs)  # type: ignore[arg-type]
+
+    # ------------------------------------------------------------ kinematics
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (all zeros for revolute joints), (nq,)."""
+        return np.asarray(pin.neutral(self.model)).copy()
+
+    def full_configuration(
+        self, group: JointGroup, q_group: npt.ArrayLike, q_fixed: npt.ArrayLike | None = None
+    ) -> np.ndarray:
+        """Embed a group configuration into a full (nq,) one; other joints from ``q_fixed``."""
+        q = self.neutral() if q_fixed is None else np.array(q_fixed, dtype=np.float64)
+        if q.shape != (self.model.nq,):
+            raise InvalidInputError(f"q_fixed must have shape ({self.model.nq},), got {q.shape}")
+        q[group.q_indices] = q_group
+        return q
+
+    def frame_pose(self, frame: str, q: npt.ArrayLike) -> np.ndarray:
+        """Pose of a frame in the URDF root frame, (4, 4), at full configuration q."""
+        if not self.model.existFrame(frame):
+            raise RobotModelError(f"no frame {frame!r} in the model")
+        pin.framesForwardKinematics(self.model, self._data, np.asarray(q, dtype=np.float64))
+        return np.asarray(self._data.oMf[self.model.getFrameId(frame)].homogeneous).copy()
+
+    def in_collision(self, q: npt.ArrayLike, stop_at_first: bool = True) -> bool:
+        """Exact (mesh) self-collision check at a full configuration, Python side."""
+        qa = np.asarray(q, dtype=np.float64)
+        return bool(
+            pin.computeCollisions(
+                self.model, self._data, self.collision_model, self._geom_data, qa, stop_at_first
+            )
+        )
+
+    def colliding_link_pairs(self, q: npt.ArrayLike) -> list[tuple[str, str]]:
+        """Link pairs in contact at full configuration q (exact model), for diagnostics."""
+        pin.computeCollisions(
+            self.model,
+            self._data,
+            self.collision_model,
+            self._geom_data,
+            np.asarray(q, dtype=np.float64),
+            False,
+        )
+        out = []
+        for k, cp in enumerate(self.collision_model.collisionPairs):
+            if self._geom_data.collisionResults[k].isCollision():
+                out.append((self.link_of_geometry(cp.first), self.link_of_geometry(cp.second)))
+        return out

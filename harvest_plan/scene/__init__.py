@@ -1,0 +1,1 @@
+"""Planning scenes: primitives in `world`, MoveIt scene I/O, the generated V-trellis orchard."""

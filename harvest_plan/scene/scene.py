@@ -1,0 +1,398 @@
+"""Planning scene: primitive obstacles in the ``world`` frame and allowed contacts.
+
+Conventions follow MoveIt's ``shape_msgs/SolidPrimitive``: a :class:`Box` is centred on its
+pose with edge lengths ``size_m = (x, y, z)``; a :class:`Cylinder` runs along its local z axis,
+centred, ``length_m`` long; a :class:`Sphere` is centred. :class:`Capsule` (not a MoveIt
+primitive) is a cylinder of ``length_m`` along local z, centred, capped by two hemispheres of
+``radius_m``; its total length is ``length_m + 2 * radius_m``. Every pose is ``T_world_object``
+(4×4, metres). All values are validated once, at construction; objects are immutable.
+
+``Scene.allowed`` holds ``(object name, robot link name)`` pairs that may touch (for example the
+target fruit and the end-effector during insertion). The link name ``"*"`` means every link.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, Self, TypeAlias
+
+import numpy as np
+import numpy.typing as npt
+
+from harvest_plan.exceptions import SceneError
+
+__all__ = [
+    "ANY_LINK",
+    "Box",
+    "Capsule",
+    "Cylinder",
+    "KIND_BOX",
+    "KIND_CAPSULE",
+    "KIND_CYLINDER",
+    "KIND_SPHERE",
+    "Primitive",
+    "Scene",
+    "Sphere",
+]
+
+ANY_LINK = "*"
+"""Link name in ``Scene.allowed`` that stands for every robot link."""
+
+KIND_SPHERE = 0
+KIND_BOX = 1
+KIND_CYLINDER = 2
+KIND_CAPSULE = 3
+
+
+def _check_pose(name: str, pose: npt.ArrayLike) -> np.ndarray:
+    T = np.array(pose, dtype=np.float64)
+    if T.shape != (4, 4):
+        raise SceneError(f"object {name!r}: pose must be a 4x4 matrix, got shape {T.shape}")
+    if not np.all(np.isfinite(T)):
+        raise SceneError(f"object {name!r}: pose holds NaN or inf: {T.tolist()}")
+    R = T[:3, :3]
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
+        raise SceneError(f"object {name!r}: pose's last row must be [0, 0, 0, 1], got {T[3]}")
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0.0:
+        raise SceneError(
+            f"object {name!r}: the pose's rotation block is not a rotation matrix "
+            "(orthonormal, det +1); re-orthonormalise it"
+        )
+    T.flags.writeable = False
+    return T
+
+
+def _check_length(name: str, what: str, value: float, allow_zero: bool = False) -> float:
+    v = float(value)
+    if not np.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise SceneError(f"object {name!r}: {what} must be finite and {bound} metres, got {value}")
+    return v
+
+
+def _check_name(name: str) -> str:
+    if not isinstance(name, str) or not name or name == ANY_LINK:
+        raise SceneError(f"object names must be non-empty strings other than '*', got {name!r}")
+    return name
+
+
+def _pose_from_axis(p0: npt.ArrayLike, p1: npt.ArrayLike) -> tuple[np.ndarray, float]:
+    """Pose whose local z runs from ``p0`` to ``p1``, centred between them, and the length."""
+    a = np.asarray(p0, dtype=np.float64).reshape(3)
+    b = np.asarray(p1, dtype=np.float64).reshape(3)
+    d = b - a
+    length = float(np.linalg.norm(d))
+    if not np.isfinite(length) or length <= 0.0:
+        raise SceneError(f"segment end points must differ and be finite, got {a} and {b}")
+    z = d / length
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = 0.5 * (a + b)
+    return T, length
+
+
+class _PrimitiveMixin:
+    """Equality over name, dimensions and pose for the array-holding primitives."""
+
+    name: str
+    pose: np.ndarray
+
+    def _dims(self) -> tuple[float, ...]:
+        raise NotImplementedError
+
+    @property
+    def position(self) -> np.ndarray:
+        """(3,) object centre in ``world``, m."""
+        return self.pose[:3, 3].copy()
+
+    def __eq__(self, other: object) -> bool:
+        return (
+            type(self) is type(other)
+            and self.name == other.name
+            and self._dims() == other._dims()
+            and bool(np.array_equal(self.pose, other.pose))
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class Sphere(_PrimitiveMixin):
+    """Sphere centred on its pose.
+
+    Attributes:
+        name: Unique object name in its scene.
+        radius_m: Radius, m (> 0).
+        pose: (4, 4) ``T_world_object``; only the translation matters.
+    """
+
+    name: str
+    radius_m: float
+    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", _check_name(self.name))
+        object.__setattr__(self, "radius_m", _check_length(self.name, "radius_m", self.radius_m))
+        object.__setattr__(self, "pose", _check_pose(self.name, self.pose))
+
+    @classmethod
+    def at(cls, name: str, centre: npt.ArrayLike, radius_m: float) -> Sphere:
+        """Sphere of ``radius_m`` at ``centre`` ((3,) in ``world``, m)."""
+        T = np.eye(4)
+        T[:3, 3] = np.asarray(centre, dtype=np.float64).reshape(3)
+        return cls(name, radius_m, T)
+
+    def _dims(self) -> tuple[float, ...]:
+        return (self.radius_m,)
+
+
+@dataclass(frozen=True, eq=False)
+class Box(_PrimitiveMixin):
+    """Box centred on its pose.
+
+    Attributes:
+        name: Unique object name in its scene.
+        size_m: Edge lengths along the box's local x, y, z, m (each > 0).
+        pose: (4, 4) ``T_world_object``.
+    """
+
+    name: str
+    size_m: tuple[float, float, float]
+    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", _check_name(self.name))
+        size = tuple(np.asarray(self.size_m, dtype=np.float64).ravel().tolist())
+        if len(size) != 3:
+            raise SceneError(f"object {self.name!r}: size_m needs 3 values, got {self.size_m}")
+        checked = tuple(_check_length(self.name, "size_m", s) for s in size)
+        object.__setattr__(self, "size_m", checked)
+        object.__setattr__(self, "pose", _check_pose(self.name, self.pose))
+
+    def _dims(self) -> tuple[float, ...]:
+        return self.size_m
+
+
+@dataclass(frozen=True, eq=False)
+class _AxialPrimitive(_PrimitiveMixin):
+    """Shared fields and checks of the shapes defined by a radius and a length along local z."""
+
+    name: str
+    radius_m: float
+    length_m: float
+    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    _zero_length_ok: ClassVar[bool] = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "name", _check_name(self.name))
+        object.__setattr__(self, "radius_m", _check_length(self.name, "radius_m", self.radius_m))
+        length = _check_length(
+            self.name, "length_m", self.length_m, allow_zero=self._zero_length_ok
+        )
+        object.__setattr__(self, "length_m", length)
+        object.__setattr__(self, "pose", _check_pose(self.name, self.pose))
+
+    @classmethod
+    def between(cls, name: str, p0: npt.ArrayLike, p1: npt.ArrayLike, radius_m: float) -> Self:
+        """The shape whose axis runs from ``p0`` to ``p1`` ((3,) in ``world``, m)."""
+        T, length = _pose_from_axis(p0, p1)
+        return cls(name, radius_m, length, T)
+
+    def _dims(self) -> tuple[float, ...]:
+        return (self.radius_m, self.length_m)
+
+
+@dataclass(frozen=True, eq=False)
+class Cylinder(_AxialPrimitive):
+    """Cylinder along its local z axis, centred on its pose.
+
+    Attributes:
+        name: Unique object name in its scene.
+        radius_m: Radius, m (> 0).
+        length_m: Length along local z, m (> 0).
+        pose: (4, 4) ``T_world_object``.
+    """
+
+
+@dataclass(frozen=True, eq=False)
+class Capsule(_AxialPrimitive):
+    """Capsule: segment along local z of ``length_m``, centred, swept by a ball of ``radius_m``.
+
+    Attributes:
+        name: Unique object name in its scene.
+        radius_m: Radius, m (> 0).
+        length_m: Length of the cylindrical part (the segment), m (>= 0).
+        pose: (4, 4) ``T_world_object``.
+    """
+
+    _zero_length_ok: ClassVar[bool] = True
+
+
+Primitive: TypeAlias = Sphere | Box | Cylinder | Capsule
+
+
+def coal_shape(obj: Primitive) -> Any:
+    """The Coal collision shape of a primitive, in the primitive's own frame (m)."""
+    import coal
+
+    if isinstance(obj, Sphere):
+        return coal.Sphere(obj.radius_m)
+    if isinstance(obj, Box):
+        return coal.Box(*obj.size_m)
+    if isinstance(obj, Cylinder):
+        return coal.Cylinder(obj.radius_m, obj.length_m)
+    return coal.Capsule(obj.radius_m, obj.length_m)
+
+
+def _check_allowed(pairs: Iterable[tuple[str, str]], names: set[str]) -> frozenset[tuple[str, str]]:
+    out = set()
+    for pair in pairs:
+        if not (isinstance(pair, tuple | list) and len(pair) == 2):
+            raise SceneError(f"allowed entries are (object name, link name) pairs, got {pair!r}")
+        obj, link = str(pair[0]), str(pair[1])
+        if obj not in names:
+            raise SceneError(
+                f"allowed entry {pair!r} names object {obj!r}, which is not in the scene; "
+                f"objects: {sorted(names)[:20]}"
+            )
+        if not link:
+            raise SceneError(f"allowed entry {pair!r} has an empty link name")
+        out.add((obj, link))
+    return frozenset(out)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Obstacles in the ``world`` frame plus allowed (object, link) contacts.
+
+    Attributes:
+        objects: The primitives, names unique.
+        allowed: ``(object name, robot link name)`` pairs that may touch; link ``"*"`` = any link.
+    """
+
+    objects: tuple[Primitive, ...] = ()
+    allowed: frozenset[tuple[str, str]] = frozenset()
+
+    def __post_init__(self) -> None:
+        objects = tuple(self.objects)
+        seen: set[str] = set()
+        for obj in objects:
+            if not isinstance(obj, Sphere | Box | Cylinder | Capsule):
+                raise SceneError(
+                    f"scene objects must be Sphere, Box, Cylinder or Capsule, got {type(obj)}"
+                )
+            if obj.name in seen:
+                raise SceneError(f"duplicate object name {obj.name!r}; names must be unique")
+            seen.add(obj.name)
+        object.__setattr__(self, "objects", objects)
+        object.__setattr__(self, "allowed", _check_allowed(self.allowed, seen))
+
+    def __len__(self) -> int:
+        return len(self.objects)
+
+    @property
+    def names(self) -> list[str]:
+        """Object names in scene order."""
+        return [o.name for o in self.objects]
+
+    def get(self, name: str) -> Primitive:
+        """The object called ``name``; raises :class:`SceneError` if absent."""
+        for obj in self.objects:
+            if obj.name == name:
+                return obj
+        raise SceneError(f"no object named {name!r}; objects: {self.names[:20]}")
+
+    def with_objects(self, objects: Iterable[Primitive]) -> Scene:
+        """A new scene with ``objects`` appended (names must stay unique)."""
+        return Scene(self.objects + tuple(objects), self.allowed)
+
+    def with_allowed(self, pairs: Iterable[tuple[str, str]]) -> Scene:
+        """A new scene that also allows the given ``(object name, link name)`` contacts."""
+        return Scene(self.objects, self.allowed | frozenset((str(a), str(b)) for a, b in pairs))
+
+    def without(self, names: Iterable[str]) -> Scene:
+        """A new scene without the named objects (and their allowed entries).
+
+        A name ``"tree"`` also removes the primitives ``"tree/0"``, ``"tree/1"``, … that a
+        multi-primitive MoveIt object was split into.
+
+        Raises:
+            SceneError: If a name matches no object (a typo would otherwise pass silently).
+        """
+        drop = set(names)
+        keep: list[Primitive] = []
+        matched: set[str] = set()
+        for obj in self.objects:
+            base = obj.name.rsplit("/", 1)[0] if "/" in obj.name else None
+            if obj.name in drop:
+                matched.add(obj.name)
+            elif base is not None and base in drop:
+                matched.add(base)
+            else:
+                keep.append(obj)
+        missing = drop - matched
+        if missing:
+            raise SceneError(f"cannot remove {sorted(missing)}: no such objects in the scene")
+        kept = {o.name for o in keep}
+        return Scene(tuple(keep), frozenset(p for p in self.allowed if p[0] in kept))
+
+    def allowed_pairs(self, link_names: Iterable[str]) -> list[tuple[str, str]]:
+        """Allowed ``(object, link)`` pairs with ``"*"`` expanded over ``link_names``, sorted."""
+        links = list(link_names)
+        out: set[tuple[str, str]] = set()
+        for obj, link in self.allowed:
+            if link == ANY_LINK:
+                out.update((obj, name) for name in links)
+            else:
+                out.add((obj, link))
+        return sorted(out)
+
+    def to_arrays(self) -> dict[str, Any]:
+        """Plain arrays for the compiled core.
+
+        Returns:
+            ``kind`` (n,) int32 (0 sphere, 1 box, 2 cylinder, 3 capsule); ``size`` (n, 3) float64
+            (sphere ``r, 0, 0``; box ``x, y, z``; cylinder/capsule ``r, length, 0``, m);
+            ``pose`` (n, 4, 4) float64 ``T_world_object``; ``names`` list[str].
+        """
+        n = len(self.objects)
+        kind = np.zeros(n, dtype=np.int32)
+        size = np.zeros((n, 3), dtype=np.float64)
+        pose = np.zeros((n, 4, 4), dtype=np.float64)
+        for i, obj in enumerate(self.objects):
+            pose[i] = obj.pose
+            if isinstance(obj, Sphere):
+                kind[i], size[i, 0] = KIND_SPHERE, obj.radius_m
+            elif isinstance(obj, Box):
+                kind[i], size[i] = KIND_BOX, obj.size_m
+            else:
+                kind[i] = KIND_CYLINDER if isinstance(obj, Cylinder) else KIND_CAPSULE
+                size[i, :2] = (obj.radius_m, obj.length_m)
+        return {"kind": kind, "size": size, "pose": pose, "names": self.names}
+
+    def to_geometry_objects(self) -> list[Any]:
+        """Pinocchio ``GeometryObject`` per object (Coal shapes on the universe joint), in order.
+
+        For Python-side checks: add them to a ``pin.GeometryModel`` together with the robot's.
+        """
+        import pinocchio as pin
+
+        out = []
+        for obj in self.objects:
+            placement = pin.SE3(obj.pose[:3, :3].copy(), obj.pose[:3, 3].copy())
+            out.append(pin.GeometryObject(obj.name, 0, 0, placement, coal_shape(obj)))
+        return out
+
+    def to_coal(self) -> list[tuple[str, Any, Any]]:
+        """``(name, coal shape, coal.Transform3s pose in world)`` per object, in order."""
+        import coal
+
+        return [
+            (o.name, coal_shape(o), coal.Transform3s(o.pose[:3, :3].copy(), o.pose[:3, 3].copy()))
+            for o in self.objects
+        ]

@@ -1,0 +1,41 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harvest_plan.app.demo import DemoConfig, perceive_stop, targets_from_perception
+from harvest_plan.exceptions import InvalidInputError
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.scene.orchard import generate_orchard
+from perception import SAME_FRUIT_DISTANCE_M
+
+
+@pytest.fixture(scope="module")
+def stop():
+    return generate_orchard(seed=0, n_fruits=60), DualArmRobot.default()
+
+
+def test_uncertain_fruit_are_apart_from_the_targets(stop) -> None:
+    orchard, robot = stop
+    targets, uncertain = perceive_stop(orchard, robot, 0, uncertain_score_threshold=0.1)
+    assert targets and uncertain  # seed 0 has fruit the detector is unsure of
+    centres = np.array([t.centre_world for t in targets])
+    for u in uncertain:
+        assert u.name.startswith("uncertain_")
+        assert np.linalg.norm(centres - u.centre_world, axis=1).min() > SAME_FRUIT_DISTANCE_M
+    # The targets do not depend on the uncertain list.
+    same = targets_from_perception(orchard, robot, 0)
+    assert [t.name for t in same] == [t.name for t in targets]
+    assert np.allclose([t.centre_world for t in same], centres)
+
+
+@pytest.mark.parametrize("threshold", [None, 0.99])
+def test_no_uncertain_fruit_without_a_lower_threshold(stop, threshold) -> None:
+    orchard, robot = stop
+    assert perceive_stop(orchard, robot, 0, uncertain_score_threshold=threshold)[1] == []
+
+
+@pytest.mark.parametrize("padding", [-0.001, float("nan"), float("inf")])
+def test_a_negative_or_non_finite_fruit_padding_is_refused(padding) -> None:
+    with pytest.raises(InvalidInputError, match="fruit_padding_m"):
+        DemoConfig(fruit_padding_m=padding)

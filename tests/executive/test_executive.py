@@ -1,0 +1,195 @@
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from harvest_plan.executive.executive import (
+    ExecutiveParams,
+    HarvestExecutive,
+    PlannerBackend,
+    Target,
+)
+from harvest_plan.scene.scene import Box, Scene, Sphere
+
+# Free-space fruit each arm can reach from below, one out of reach, one inside a box.
+FRUIT = {
+    "fruit_0": ((0.0, 0.70, 1.50), 0.045),
+    "fruit_1": ((0.2, 0.72, 1.45), 0.045),
+    "fruit_2": ((0.2, 0.75, 0.80), 0.040),
+    "fruit_3": ((-0.2, 0.75, 0.85), 0.040),
+    "fruit_far": ((0.0, 3.0, 1.0), 0.040),
+    "fruit_boxed": ((-0.25, 0.75, 1.40), 0.040),
+}
+
+
+def _scene() -> Scene:
+    objs = [Sphere.at(n, c, r) for n, (c, r) in FRUIT.items()]
+    T = np.eye(4)
+    T[:3, 3] = FRUIT["fruit_boxed"][0]
+    objs.append(Box("box_0", (0.3, 0.3, 0.5), T))  # encloses fruit_boxed
+    return Scene(tuple(objs))
+
+
+def _targets() -> list[Target]:
+    return [Target(n, np.array(c), r) for n, (c, r) in FRUIT.items()]
+
+
+@pytest.fixture(scope="module")
+def backend(dual_arm) -> PlannerBackend:
+    return PlannerBackend(dual_arm)
+
+
+@pytest.fixture(scope="module")
+def dual_run(dual_arm, backend):
+    ex = HarvestExecutive(dual_arm, _scene(), backend, ExecutiveParams(seed=1))
+    return ex.run(_targets())
+
+
+def test_outcomes_and_reasons(dual_run) -> None:
+    rec = {f.target: f for f in dual_run.report.fruits}
+    assert rec["fruit_far"].outcome == "unreachable" and rec["fruit_far"].reason
+    assert rec["fruit_boxed"].outcome in ("unreachable", "skipped") and rec["fruit_boxed"].reason
+    harvested = {n for n, f in rec.items() if f.outcome == "harvested"}
+    assert {"fruit_0", "fruit_1", "fruit_2", "fruit_3"} <= harvested
+    assert {rec[n].arm for n in harvested} == {"upper", "lower"}  # both arms work
+    for n in harvested:
+        f = rec[n]
+        assert f.validated and f.ik_branch is not None and f.planning_time_s > 0
+        # Four turns, no faster than the wrist_3 velocity limit (UR5 π, UR3 2π rad/s).
+        wrist_3_limit = dual_run.robot.groups[f.arm].velocity[-1]
+        assert f.twist_s >= 8 * np.pi / wrist_3_limit
+        assert f.t_start_s < f.t_picked_s < f.t_end_s
+
+
+def test_timelines_are_contiguous_cycles(dual_run) -> None:
+    for tl in dual_run.timelines.values():
+        segs = tl.segments
+        for a, b in zip(segs[:-1], segs[1:], strict=True):
+            assert b.t0_s == pytest.approx(a.t1_s, abs=1e-9)
+            np.testing.assert_allclose(b.trajectory.start, a.trajectory.end, atol=1e-6)
+        kinds = [s.kind for s in segs if s.kind != "wait"]
+        assert len(kinds) % 5 == 0
+        for k in range(0, len(kinds), 5):
+            assert kinds[k : k + 5] == ["approach", "insertion", "twist", "retreat", "drop"]
+        np.testing.assert_allclose(tl.q_end, tl.q_start, atol=1e-9)  # back at the drop pose
+
+
+def test_planning_is_on_the_timeline(dual_run) -> None:
+    fruits = [f for f in dual_run.report.fruits if f.outcome == "harvested"]
+    for arm in ("upper", "lower"):
+        mine = sorted((f for f in fruits if f.arm == arm), key=lambda f: f.t_start_s)
+        # The first approach waits for its planner; later ones were planned during a twist.
+        assert mine[0].t_start_s >= mine[0].planning_time_s - 1e-9
+        for prev, nxt in zip(mine[:-1], mine[1:], strict=True):
+            twist_start = prev.t_picked_s - prev.twist_s
+            assert nxt.t_start_s >= prev.t_end_s - 1e-9
+            assert nxt.t_start_s <= max(prev.t_end_s, twist_start + nxt.planning_time_s) + 1e-6
+
+
+def test_report_totals_and_audit(dual_run) -> None:
+    rep = dual_run.report
+    assert rep.n_contacts == 0, rep.contacts
+    assert rep.all_paths_validated and rep.n_audit_samples > 100
+    assert rep.makespan_s == pytest.approx(max(a.end_s for a in rep.arms))
+    assert rep.single_arm_makespan_s >= rep.makespan_s - 1e-9
+    assert rep.n_harvested == sum(a.n_harvested for a in rep.arms)
+    assert rep.harvest_rate_reachable == pytest.approx(rep.n_harvested / rep.n_reachable)
+    assert set(dual_run.picked_at_s) == {f.target for f in rep.fruits if f.outcome == "harvested"}
+
+
+def test_single_arm_mode_never_moves_both(dual_arm, backend) -> None:
+    params = ExecutiveParams(seed=1, dual_arm=False, audit=False)
+    ex = HarvestExecutive(dual_arm, _scene(), backend, params)
+    run = ex.run([t for t in _targets() if t.name in ("fruit_0", "fruit_2")])
+    assert run.report.mode == "single-arm" and run.report.n_harvested == 2
+    moving = {
+        arm: [(s.t0_s, s.t1_s) for s in tl.segments if s.kind != "wait"]
+        for arm, tl in run.timelines.items()
+    }
+    for a0, a1 in moving["upper"]:
+        for b0, b1 in moving["lower"]:
+            assert a1 <= b0 + 1e-9 or b1 <= a0 + 1e-9
+
+
+def test_drop_pose_moves_away_from_an_obstacle(dual_arm, backend) -> None:
+    params = ExecutiveParams()
+    nominal = HarvestExecutive(dual_arm, Scene(()), backend, params).q_drop["upper"]
+    q = dual_arm.neutral()
+    q[dual_arm.groups["upper"].q_indices] = nominal
+    tip = dual_arm.frame_pose("upper_ee_tip", q)[:3, 3]
+    blocked = Scene((Sphere.at("fruit_in_the_way", tip, 0.05),))
+    ex = HarvestExecutive(dual_arm, blocked, backend, params)
+    assert not np.allclose(ex.q_drop["upper"], nominal)
+    q[dual_arm.groups["upper"].q_indices] = ex.q_drop["upper"]
+    q[dual_arm.groups["lower"].q_indices] = ex.q_drop["lower"]
+    backend.set_scene(blocked)
+    assert backend.is_free(q[None])[0]
+
+
+def test_no_drop_pose_raises(dual_arm, backend) -> None:
+    from harvest_plan.exceptions import InvalidInputError
+
+    T = np.eye(4)
+    T[:3, 3] = (0.0, 0.45, 1.0)
+    wall = Scene((Box("wall", (1.5, 0.5, 1.5), T),))  # fills the space in front of the body
+    with pytest.raises(InvalidInputError, match="drop_tip_world"):
+        HarvestExecutive(dual_arm, wall, backend, ExecutiveParams())
+
+
+def test_reachability_definitions(dual_arm, backend) -> None:
+    centre = np.array(FRUIT["fruit_0"][0])
+    # A neighbour touching the target from the side sits inside the 6 cm end-effector cup.
+    neighbour = Sphere.at("fruit_n", centre + (0.085, 0.0, 0.0), 0.04)
+    alone = Scene((Sphere.at("fruit_0", centre, 0.045),))
+    crowded = alone.with_objects([neighbour])
+    ex = HarvestExecutive(dual_arm, alone, backend, ExecutiveParams())
+    assert "upper" in ex.ee_reachable_by(centre, 0.045, "fruit_0", alone)
+    assert "upper" in ex.reachable_by(centre, 0.045, "fruit_0", alone)
+    assert "upper" not in ex.ee_reachable_by(centre, 0.045, "fruit_0", crowded)
+    assert "upper" not in ex.reachable_by(centre, 0.045, "fruit_0", crowded)
+    assert ex.ee_reachable_by(np.array(FRUIT["fruit_far"][0]), 0.04, None, alone) == ()
+
+
+def test_a_reproducible_run_repeats_exactly(dual_arm, backend) -> None:
+    # Simulated planning time + a checks budget per planner call: nothing reads the clock.
+    params = ExecutiveParams(seed=3, planning_time_s=0.4, reproducible_max_checks=20_000)
+    assert params.call_max_checks == 20_000 and params.call_time_limit_s >= 10.0
+    runs = [HarvestExecutive(dual_arm, _scene(), backend, params).run(_targets()) for _ in "ab"]
+    a, b = (r.report.to_dict() for r in runs)
+    for key in ("makespan_s", "n_harvested", "breakdown_mean_s", "n_contacts"):
+        assert a[key] == b[key], key  # the breakdown's planning is the booked time
+    assert any(f["plan_attempts"] > 0 for f in a["fruits"])  # a planner call was made
+    for f in a["fruits"]:  # 0.4 s booked per planner call, at least one per planning job
+        if f["outcome"] != "unreachable":
+            assert f["planning_booked_s"] == pytest.approx(0.4 * max(1, f["plan_attempts"]))
+    keep = ("outcome", "arm", "reason", "planner", "q_grasp", "t_start_s", "t_end_s")
+    keep += ("planning_booked_s",)
+    assert [{k: f[k] for k in keep} for f in a["fruits"]] == [
+        {k: f[k] for k in keep} for f in b["fruits"]
+    ]
+    assert ExecutiveParams().call_max_checks is None  # wall-clock runs keep the clock
+
+
+def test_shared_fruit_are_split_by_estimated_work(dual_arm, backend, dual_run) -> None:
+    ex = HarvestExecutive(dual_arm, _scene(), backend, ExecutiveParams(seed=1))
+    overhead = ex.params.cycle_overhead_estimate_s
+    for f in dual_run.report.fruits:  # the estimate's twist is the executed one
+        if f.outcome == "harvested":
+            twist = ex.cycle_estimate_s(f.arm) - overhead[f.arm]
+            assert twist == pytest.approx(f.twist_s, rel=1e-6)
+    # A lower arm with less to do besides its (twice as fast) twist takes more of them.
+    ex.params = replace(ex.params, cycle_overhead_estimate_s={"upper": 4.0, "lower": 4.0})
+    cost = {arm: ex.cycle_estimate_s(arm) for arm in ("upper", "lower")}
+    assert cost["lower"] < cost["upper"]
+    targets = [Target(f"fruit_{k}", np.array([0.0, 0.7, 1.0 + 0.01 * k]), 0.04) for k in range(9)]
+    ex.reachable_by = lambda *args: ("upper", "lower")  # type: ignore[method-assign]
+    per_arm, _ = ex.assign(targets)
+    k = len(per_arm["upper"])
+    assert k + len(per_arm["lower"]) == len(targets)
+    best = min(max(j * cost["upper"], (9 - j) * cost["lower"]) for j in range(10))
+    assert max(k * cost["upper"], (9 - k) * cost["lower"]) == pytest.approx(best)
+    assert k < len(per_arm["lower"])  # the faster arm takes more
+    highest = sorted(targets, key=lambda t: -t.centre_world[2])[:k]
+    assert {t.name for t in per_arm["upper"]} == {t.name for t in highest}

@@ -1,0 +1,214 @@
+"""The compiled core: collision world (exact meshes, fast capsules, scene) and path validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from planning_support import crude_capsules, ur5_robot
+
+from harvest_plan import _core
+from harvest_plan.exceptions import SceneError
+from harvest_plan.planning.options import REQUIRED_PLANNERS, available_planners, planner_parameters
+from harvest_plan.planning.planner import Planner
+from harvest_plan.scene.scene import Box, Scene, Sphere
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return ur5_robot()
+
+
+@pytest.fixture(scope="module")
+def ur5_planner(ur5):
+    return Planner(ur5, capsules=crude_capsules(ur5))
+
+
+def _ball_scene(n: int = 20, seed: int = 0) -> Scene:
+    rng = np.random.default_rng(seed)
+    objs = []
+    for i in range(n):
+        d = rng.uniform(0.3, 0.8)
+        a = rng.uniform(-np.pi, np.pi)
+        c = (d * np.cos(a), d * np.sin(a), rng.uniform(0.0, 0.7))
+        objs.append(Sphere.at(f"fruit_{i}", c, rng.uniform(0.035, 0.05)))
+    objs.append(Box("post", (0.08, 0.08, 1.0), _translate(0.5, -0.5, 0.5)))
+    return Scene(tuple(objs))
+
+
+def _translate(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _random_q(planner: Planner, n: int, seed: int) -> np.ndarray:
+    lo, hi = planner.robot.model.lowerPositionLimit, planner.robot.model.upperPositionLimit
+    return np.random.default_rng(seed).uniform(lo, hi, size=(n, planner.robot.model.nq))
+
+
+def test_required_planners_are_exposed():
+    assert set(REQUIRED_PLANNERS) <= set(available_planners())
+    names = {p.name for p in planner_parameters("TRRT")}
+    assert {"range", "goal_bias", "init_temperature", "frontier_threshold"} <= names
+
+
+def test_world_reads_joints_and_limits_from_the_urdf(ur5, ur5_planner):
+    w = ur5_planner.world
+    assert w.nq == ur5.model.nq
+    for name, iq, lo, hi, _vel in w.joints:
+        j = ur5.model.getJointId(name)
+        assert ur5.model.idx_qs[j] == iq
+        assert lo == ur5.model.lowerPositionLimit[iq] and hi == ur5.model.upperPositionLimit[iq]
+
+
+def test_brute_force_and_broad_phase_agree(ur5_planner):
+    Q = _random_q(ur5_planner, 300, seed=1)
+    handle = ur5_planner._make_handle(_ball_scene())
+    brute = ur5_planner.world.check(Q, "exact", "brute", handle)
+    broad = ur5_planner.world.check(Q, "exact", "broad", handle)
+    assert brute == broad
+    assert 0 < sum(brute) < len(Q)  # the sample holds both verdicts
+
+
+def test_exact_core_matches_pinocchio_self_collision(ur5, ur5_planner):
+    Q = _random_q(ur5_planner, 200, seed=2)
+    core = ur5_planner.is_free(Q, "exact", scene=Scene(()))
+    py = np.array([not ur5.in_collision(q) for q in Q])
+    np.testing.assert_array_equal(core, py)
+
+
+def test_fast_model_is_conservative(ur5_planner):
+    Q = _random_q(ur5_planner, 1500, seed=3)
+    scene = _ball_scene()
+    fast = ur5_planner.is_free(Q, "fast", scene=scene)
+    exact = ur5_planner.is_free(Q, "exact", scene=scene)
+    assert fast.sum() > 0
+    assert not np.any(fast & ~exact), "fast said free where exact collides"
+
+
+def test_allowed_pairs_let_a_link_touch_an_object(ur5, ur5_planner):
+    q = np.array([0.0, -1.0, 1.0, 0.0, 0.5, 0.0])
+    tip = ur5.frame_pose("ee_link", q)[:3, 3]
+    ball = Sphere.at("target", tip, 0.04)
+    touching = Scene((ball,))
+    assert not ur5_planner.is_free(q, "exact", scene=touching)
+    assert "target" in ur5_planner.explain(q, "exact", scene=touching)
+    links = {ur5.link_of_geometry(i) for i in range(len(ur5.collision_model.geometryObjects))}
+    near = [ln for ln in links if ln in ("ee_link", "wrist_3_link", "wrist_2_link")]
+    allowed = Scene((ball,), frozenset(("target", ln) for ln in near))
+    assert ur5_planner.is_free(q, "exact", scene=allowed)
+
+
+def test_clearance_falls_as_an_obstacle_approaches(ur5, ur5_planner):
+    q = np.array([0.0, -1.0, 1.0, 0.0, 0.5, 0.0])
+    tip = ur5.frame_pose("ee_link", q)[:3, 3]
+    d = []
+    for gap in (0.3, 0.2, 0.1, 0.05):
+        scene = Scene((Sphere.at("ball", tip + np.array([0.0, 0.0, 0.04 + gap + 0.1]), 0.04),))
+        d.append(float(ur5_planner.clearance(q, "exact", cap_m=1.0, scene=scene)[0]))
+    assert all(a > b for a, b in zip(d, d[1:], strict=False))
+    touching = Scene((Sphere.at("ball", tip, 0.04),))
+    assert ur5_planner.clearance(q, "exact", scene=touching)[0] == 0.0
+    far = Scene((Sphere.at("ball", (5.0, 5.0, 5.0), 0.04),))
+    assert ur5_planner.clearance(q, "fast", cap_m=0.05, scene=far)[0] == 0.05
+
+
+def test_validation_catches_a_path_through_an_obstacle(ur5, ur5_planner):
+    a = np.array([-1.0, -0.6, 0.6, 0.0, 0.0, 0.0])
+    b = np.array([1.0, -0.6, 0.6, 0.0, 0.0, 0.0])
+    mid = a.copy()
+    mid[0] = 0.0
+    tip = ur5.frame_pose("ee_link", mid)[:3, 3]
+    scene = Scene((Sphere.at("ball", tip, 0.05),))
+    ok_a, _, _ = ur5_planner.validate_path("arm", a[None], scene=scene)
+    ok_b, _, _ = ur5_planner.validate_path("arm", b[None], scene=scene)
+    assert ok_a and ok_b
+    ok, msg, n = ur5_planner.validate_path("arm", np.stack([a, b]), scene=scene)
+    assert not ok and "segment 0" in msg and "ball" in msg
+    assert n >= 2
+    # The dense check visits states between the waypoints: 2 rad at 0.01 rad per step.
+    ok, _, n = ur5_planner.validate_path("arm", np.stack([a, b]), scene=Scene(()))
+    assert ok and n >= 200
+
+
+def test_scene_errors_are_scene_errors(ur5_planner):
+    with pytest.raises(SceneError, match="unknown robot links"):
+        ur5_planner.set_scene(Scene((Sphere.at("s", (1, 1, 1), 0.1),), frozenset({("s", "nope")})))
+
+
+def test_core_rejects_bad_capsule_links(ur5):
+    with pytest.raises(ValueError, match="unknown link"):
+        _core.World(
+            ur5.urdf_xml,
+            list(ur5.package_dirs),
+            [],
+            [],
+            ["no_such_link"],
+            np.eye(4)[None],
+            np.array([0.1]),
+            np.array([0.1]),
+        )
+
+
+_BALL_URDF = """<robot name="ball">
+  <link name="base"/>
+  <link name="ball">
+    <collision><geometry><sphere radius="0.1"/></geometry></collision>
+  </link>
+  <joint name="spin" type="revolute">
+    <parent link="base"/><child link="ball"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/>
+  </joint>
+</robot>"""
+
+
+@pytest.mark.parametrize(("face_z", "touches"), [(0.095, False), (0.08, True)])
+def test_a_cylinder_is_checked_as_a_cylinder_not_its_bounding_capsule(face_z, touches):
+    """The core tests a cylinder against its bounding capsule first (closed form, cheap); the
+    capsule's end cap reaches past the flat end, so a ball beside the end face, inside the
+    capsule but outside the cylinder, must still read free."""
+    from harvest_plan.robot.robot import Robot
+    from harvest_plan.scene.scene import Cylinder
+
+    robot = Robot(_BALL_URDF, (), groups={"spin": ["spin"]})
+    planner = Planner(robot, fast=False)
+    # Ball r = 0.1 at the origin; a vertical cylinder r = 0.05, its axis 0.1 m off the ball's
+    # centre, its lower face at face_z. The nearest point of the cylinder is its rim, at
+    # sqrt(0.05² + face_z²) from the centre (0.107 free, 0.094 touching); the bounding
+    # capsule's cap centre is sqrt(0.1² + face_z²) < 0.15 away, so the capsule overlaps the
+    # ball in both cases, and so do the two bounding boxes (no broad-phase shortcut).
+    cylinder = Cylinder("stem", 0.05, 0.4, _translate(0.1, 0.0, face_z + 0.2))
+    assert np.hypot(0.05, face_z) > 0.1 if not touches else np.hypot(0.05, face_z) < 0.1
+    q = np.zeros((1, 1))
+    assert planner.is_free(q, "exact", scene=Scene((cylinder,)))[0] == (not touches)
+
+
+def test_restricted_checks_agree_with_full_checks_and_stay_conservative(dual_arm):
+    """Planning restricts the checker to the planned joints (still objects placed once, their
+    pairs culled as a group, mesh-checked pairs skipped where their capsules or hulls are
+    apart): the verdicts must be those of the full check and of the check without shortcuts,
+    and never free where the meshes collide."""
+    from harvest_plan.scene.orchard import generate_orchard
+
+    planner = Planner(dual_arm)
+    scene = generate_orchard(seed=0, n_fruits=30).to_scene(include=("fruits", "branches"))
+    handle = planner._make_handle(scene)
+    grp = dual_arm.group("upper")
+    rng = np.random.default_rng(7)
+    Q = np.tile(dual_arm.neutral(), (1500, 1))
+    Q[:, grp.q_indices] = rng.uniform(
+        np.maximum(grp.lower, -np.pi), np.minimum(grp.upper, np.pi), size=(len(Q), grp.dof)
+    )
+    moving = [int(i) for i in grp.q_indices]
+    full = np.array(planner.world.check(Q, "fast", "", handle))
+    restricted = np.array(planner.world.check(Q, "fast", "", handle, moving=moving))
+    brute = np.array(planner.world.check(Q, "fast", "brute", handle, moving=moving))
+    exact = np.array(planner.world.check(Q, "exact", "", handle))
+    plain, _ = planner.world.time_checks(Q, "fast", "", handle, moving=moving, shortcuts=False)
+    np.testing.assert_array_equal(restricted, full)
+    np.testing.assert_array_equal(brute, full)
+    np.testing.assert_array_equal(np.array(plain), full)  # the shortcuts change no verdict
+    assert 0.1 * len(Q) < full.sum() < 0.9 * len(Q)  # the sample holds both verdicts
+    assert not np.any(full & ~exact), "fast said free where the meshes collide"
+    with pytest.raises(ValueError, match="not in moving"):
+        planner.world.check(Q[:2] + np.eye(2, Q.shape[1]), "fast", "", handle, moving=moving[:1])
