@@ -25,18 +25,14 @@ _ROOT = Path(__file__).resolve().parents[2]
 if importlib.util.find_spec("benchmarks") is None:  # benchmarks/ lives beside the package
     sys.path.insert(0, str(_ROOT))
 
+from harvest_plan.bench.config import SweepConfig  # noqa: E402
 from harvest_plan.bench.ompl_log import run_benchmark_statistics, write_ompl_logs  # noqa: E402
 from harvest_plan.bench.peer_python_ompl import PeerProblem, run_peer  # noqa: E402
 from harvest_plan.bench.plots import box_plots  # noqa: E402
+from harvest_plan.bench.problem import BenchProblem, PlanOutcome  # noqa: E402
 from harvest_plan.bench.records import RunRecord, RunStore, read_csv, write_csv  # noqa: E402
 from harvest_plan.bench.report_table import format_table, summarise  # noqa: E402
-from harvest_plan.bench.runner import (  # noqa: E402
-    BenchProblem,
-    PlanOutcome,
-    SweepConfig,
-    plan_batches,
-    run_sweep,
-)
+from harvest_plan.bench.sweep import plan_batches, run_sweep  # noqa: E402
 
 # ---------------------------------------------------------------------------------------------
 # A deterministic stand-in backend (importable by spawned workers and Ray workers by module name).
@@ -377,7 +373,7 @@ def test_workers_exit_when_the_driver_is_killed(tmp_path):
 import sys
 sys.path[:0] = {[str(Path(__file__).parent), str(Path(__file__).parents[2])]!r}
 import {__name__} as tb
-from harvest_plan.bench.runner import run_sweep
+from harvest_plan.bench.sweep import run_sweep
 cfg = tb._config(planners=("Sleeping",), seeds=(0, 1),
                  planner_params={{"Sleeping": {{"pid_dir": {str(pid_dir)!r}, "sleep_s": 120}}}})
 run_sweep(tb._problems(2), cfg, {str(tmp_path / "out")!r}, workers=2, progress=False,
