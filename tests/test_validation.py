@@ -128,3 +128,14 @@ def test_atomic_write_keeps_the_old_file_on_failure(tmp_path) -> None:
     assert [p.name for p in tmp_path.iterdir()] == ["report.json"]  # no temp file left
     write_text_atomic(path, "new")
     assert path.read_text() == "new"
+
+
+def test_atomic_write_gives_the_umask_mode(tmp_path) -> None:
+    import os
+
+    old = os.umask(0o022)
+    try:
+        path = write_text_atomic(tmp_path / "preview.html", "x")
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o644
