@@ -61,16 +61,9 @@ set_target_properties(_ext PROPERTIES
   BUILD_RPATH "${HP_CMEEL_PREFIX}/lib"
   INSTALL_RPATH "$ORIGIN/../../cmeel.prefix/lib;${HP_CMEEL_PREFIX}/lib")
 
-# scikit-build-core's editable "inplace" mode configures with the source tree as build tree: put
-# the module next to harvest_plan/_core/__init__.py so `import harvest_plan._core` finds it.
-if(CMAKE_BINARY_DIR STREQUAL CMAKE_SOURCE_DIR)
-  set(HP_CORE_OUT "${CMAKE_SOURCE_DIR}/harvest_plan/_core")
-  set_target_properties(_ext PROPERTIES
-    LIBRARY_OUTPUT_DIRECTORY "${HP_CORE_OUT}"
-    BUILD_WITH_INSTALL_RPATH ON)
-else()
-  set(HP_CORE_OUT "${CMAKE_CURRENT_BINARY_DIR}")
-endif()
+# Every output stays in the build tree (build/{wheel_tag}, pyproject.toml); the wheel and the
+# editable install both take the module from install() below.
+set(HP_CORE_OUT "${CMAKE_CURRENT_BINARY_DIR}")
 
 # Type stubs generated from the built module (never hand-kept; git-ignored).
 nanobind_add_stub(_ext_stub MODULE _ext OUTPUT "${HP_CORE_OUT}/_ext.pyi"
