@@ -9,6 +9,12 @@ branches) and a ``solved`` row counts the runs that returned a validated path to
 - PathPlan is taken over every run (a failed run still spent its time).
 - Harvest and Sum are taken over the runs that returned a path; a planner that solved none shows
   ``—``.
+
+Each metric's row label says its statistics ("median / p95", clearance "median / p5"), and the
+table ends with a footer (:data:`TABLE_FOOTER`) that says what PathPlan includes: the planner's
+solve call **plus path simplification**. The Planner Arena database of the same sweep
+(``benchmark.db``, ``ompl_logs/``) follows OMPL's names instead: its ``time`` is the solve call
+alone, ``simplification time`` the simplification, and ``path plan time`` the table's PathPlan.
 """
 
 from __future__ import annotations
@@ -21,7 +27,19 @@ import numpy as np
 
 from harvest_plan.bench.records import RunRecord
 
-__all__ = ["Summary", "estimate_sweep_time_s", "format_table", "summarise"]
+__all__ = ["TABLE_FOOTER", "Summary", "estimate_sweep_time_s", "format_table", "summarise"]
+
+TABLE_FOOTER = (
+    "Cells: median / p95 over the seeded runs of each planner on each target (clearance: "
+    "median / p5, the close calls). PathPlan = the planner's solve call + path simplification, "
+    "over every run (a failed run still spent its time); Harvest = the path's execution time "
+    "after time-parameterisation and Sum = PathPlan + Harvest, over the runs that returned a "
+    "path; clearance = the smallest robot-obstacle distance along the path. The Planner Arena "
+    "database (benchmark.db, ompl_logs/) uses OMPL's names: its `time` is the solve call only "
+    "(planning, no simplification), `simplification time` the simplification and `path plan "
+    "time` this table's PathPlan."
+)
+"""The note printed under :func:`format_table`'s table (Markdown: a blank line, then text)."""
 
 
 @dataclass(frozen=True)
@@ -126,16 +144,23 @@ def _num(x: float) -> str:
     return f"{x:.3f}"
 
 
-def format_table(records: Iterable[RunRecord], *, planners: Sequence[str] | None = None) -> str:
+def format_table(
+    records: Iterable[RunRecord],
+    *,
+    planners: Sequence[str] | None = None,
+    footer: bool = True,
+) -> str:
     """The Table 3 layout as a Markdown table: rows per target and metric, a column per planner.
 
     Args:
         records: Runs of a sweep.
         planners: Column order (default: first-seen order).
+        footer: Append :data:`TABLE_FOOTER` (what the cells and PathPlan mean, and how
+            PathPlan maps to the Planner Arena database's ``time``) after a blank line.
 
     Returns:
-        The table text; every cell is ``median / p95`` in seconds, ``solved`` cells are
-        ``solved/runs``.
+        The table text; time cells are ``median / p95`` in seconds, clearance cells
+        ``median / p5`` in mm, ``solved`` cells ``solved/runs``; each row label says so.
     """
     summaries = summarise(records)
     cols = list(planners) if planners is not None else _ordered(s.planner for s in summaries)
@@ -144,11 +169,11 @@ def format_table(records: Iterable[RunRecord], *, planners: Sequence[str] | None
     rows: list[list[str]] = []
     for target in _ordered(s.target for s in summaries):
         metrics: list[tuple[str, list[str]]] = [
-            ("PathPlan [s]", []),
-            ("Harvest [s]", []),
-            ("Sum [s]", []),
-            ("clearance [mm]", []),
-            ("solved", []),
+            ("PathPlan [s] median / p95", []),
+            ("Harvest [s] median / p95", []),
+            ("Sum [s] median / p95", []),
+            ("clearance [mm] median / p5", []),
+            ("solved / runs", []),
         ]
         for p in cols:
             s = by_key.get((target, p))
@@ -175,6 +200,8 @@ def format_table(records: Iterable[RunRecord], *, planners: Sequence[str] | None
     lines += [
         "| " + " | ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)) + " |" for r in rows
     ]
+    if footer:
+        lines += ["", TABLE_FOOTER]
     return "\n".join(lines)
 
 
