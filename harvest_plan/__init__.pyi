@@ -11,6 +11,8 @@ from .app.demo import (
     run_demo as run_demo,
 )
 from .app.preview import (
+    PreviewRun as PreviewRun,
+    preview_html as preview_html,
     write_preview as write_preview,
 )
 from .collision.capsules import (
@@ -68,6 +70,7 @@ from .planning.planner import (
     plan as plan,
 )
 from .planning.timing import (
+    JointLimits as JointLimits,
     Trajectory as Trajectory,
     time_parameterize as time_parameterize,
 )
