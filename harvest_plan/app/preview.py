@@ -710,6 +710,7 @@ body.hp-clean .hp-panel, body.hp-clean .dg.main { display: none !important; }
   <div id="hp-clock"></div>
   <table id="hp-arms"></table>
   <div id="hp-fruit"></div>
+  <div><label><input id="hp-follow" type="checkbox" checked> camera follows the robot</label></div>
 </div>
 <div id="hp-legend" class="hp-panel"></div>
 <script>@VIEWER_JS@</script>
@@ -930,8 +931,29 @@ _APP_JS = r"""
   viewer.controls.target.copy(target);
   viewer.controls.update();
   viewer.set_dirty();
-  document.body.dataset.camera = JSON.stringify({ target: [target.x, -target.z, target.y],
-    position: [cam.position.x, -cam.position.z, cam.position.y] });
+  function reportCamera() {
+    const c = viewer.controls.target, p = cam.position;
+    document.body.dataset.camera = JSON.stringify({ target: [c.x, -c.z, c.y],
+      position: [p.x, -p.z, p.y] });
+  }
+  reportCamera();
+  // With a moving platform the camera follows the robot body's translation (a checkbox turns
+  // it off); orbiting and zooming still work around the moved target.
+  const followBox = document.getElementById("hp-follow");
+  const platform0 = platform.position.clone();
+  const shifted = new THREE.Vector3();
+  if (!plat) followBox.parentElement.style.display = "none";
+  function follow() {
+    if (!plat || !followBox.checked) return;
+    const want = up(platform.position.clone().sub(platform0).toArray());
+    const step = want.clone().sub(shifted);
+    if (step.lengthSq() === 0) return;
+    cam.position.add(step);
+    viewer.controls.target.add(step);
+    viewer.controls.update();
+    shifted.copy(want);
+    reportCamera();
+  }
 
   // Overlay and legend.
   const O = D.overlay;
@@ -1001,6 +1023,7 @@ _APP_JS = r"""
   function draw() {
     const tc = Math.min(t, T_END);
     pose(tc);
+    follow();
     overlay(tc);
     slider.value = tc;
     play.textContent = playing ? "pause" : "play";

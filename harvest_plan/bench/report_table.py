@@ -20,6 +20,7 @@ alone, ``simplification time`` the simplification, and ``path plan time`` the ta
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -29,7 +30,7 @@ from harvest_plan.bench.records import RunRecord
 
 __all__ = ["TABLE_FOOTER", "Summary", "estimate_sweep_time_s", "format_table", "summarise"]
 
-TABLE_FOOTER = (
+TABLE_FOOTER = textwrap.fill(
     "Cells: median / p95 over the seeded runs of each planner on each target (clearance: "
     "median / p5, the close calls). PathPlan = the planner's solve call + path simplification, "
     "over every run (a failed run still spent its time); Harvest = the path's execution time "
@@ -37,7 +38,8 @@ TABLE_FOOTER = (
     "path; clearance = the smallest robot-obstacle distance along the path. The Planner Arena "
     "database (benchmark.db, ompl_logs/) uses OMPL's names: its `time` is the solve call only "
     "(planning, no simplification), `simplification time` the simplification and `path plan "
-    "time` this table's PathPlan."
+    "time` this table's PathPlan.",
+    width=100,
 )
 """The note printed under :func:`format_table`'s table (Markdown: a blank line, then text)."""
 

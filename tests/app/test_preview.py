@@ -232,3 +232,22 @@ def test_overlay_clock_counters_and_hidden_fruit_follow_the_time(dual_arm, tmp_p
     shown = _fruit_mask(_screenshot(control, tmp_path, "shown", "t=1.5&clean")).sum()
     gone = _fruit_mask(_screenshot(page, tmp_path, "gone", "t=1.5&clean")).sum()
     assert gone < 0.8 * shown
+
+
+@needs_chromium
+def test_camera_follows_a_moving_platform(dual_arm, tmp_path: Path) -> None:
+    base = _run(dual_arm)
+    poses = np.tile(np.eye(4), (base.times_s.size, 1, 1))
+    poses[:, 0, 3] = np.linspace(0.0, 2.0, base.times_s.size)  # 2 m along the row
+    moved = PreviewRun(base.times_s, base.q, base.hidden_from_s, base.traces, platform_poses=poses)
+    page = write_preview(tmp_path / "moving.html", dual_arm, _scene(), moved)
+
+    def camera(hash_: str) -> dict:
+        dom = _dom(page, tmp_path, hash_.replace("=", "_"), hash_)
+        raw = re.search(r'data-camera="([^"]*)"', dom).group(1).replace("&quot;", '"')
+        return json.loads(raw)
+
+    start, end = camera("t=0"), camera("t=2")
+    assert end["target"][0] - start["target"][0] == pytest.approx(2.0, abs=1e-3)
+    assert end["position"][0] - start["position"][0] == pytest.approx(2.0, abs=1e-3)
+    assert end["target"][1:] == pytest.approx(start["target"][1:], abs=1e-6)
