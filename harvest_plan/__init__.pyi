@@ -8,14 +8,12 @@ __version__: str
 
 from .app.demo import DemoConfig as DemoConfig
 from .app.demo import run_demo as run_demo
-from .app.preview import (
-    write_preview as write_preview,
-)
+from .app.preview import PreviewRun as PreviewRun
+from .app.preview import preview_html as preview_html
+from .app.preview import write_preview as write_preview
 from .collision.capsules import CapsuleModel as CapsuleModel
 from .collision.capsules import fit_capsules as fit_capsules
-from .collision.checker import (
-    CollisionChecker as CollisionChecker,
-)
+from .collision.checker import CollisionChecker as CollisionChecker
 from .exceptions import HarvestPlanError as HarvestPlanError
 from .exceptions import InvalidGoalError as InvalidGoalError
 from .exceptions import InvalidInputError as InvalidInputError
@@ -47,6 +45,7 @@ from .planning.planner import Planner as Planner
 from .planning.planner import PlanResult as PlanResult
 from .planning.planner import PlanStatus as PlanStatus
 from .planning.planner import plan as plan
+from .planning.timing import JointLimits as JointLimits
 from .planning.timing import Trajectory as Trajectory
 from .planning.timing import time_parameterize as time_parameterize
 from .robot.dual_arm import ArmInfo as ArmInfo
