@@ -3,7 +3,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: setup demo test lint
+.PHONY: setup demo test lint wheel-smoke
 setup:
 	bash scripts/setup.sh
 
@@ -17,3 +17,7 @@ lint:
 
 test: setup lint
 	$(PY) -m pytest
+
+# The wheel as a user installs it: built, installed into a fresh venv, run outside the checkout.
+wheel-smoke: setup
+	bash scripts/wheel_smoke.sh
