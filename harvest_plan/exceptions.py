@@ -7,6 +7,8 @@ within the time limit" is *not* an error: planners report it as a result status.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 
 class HarvestPlanError(Exception):
     """Root of every error raised on purpose by harvest_plan."""
@@ -52,5 +54,34 @@ class PlannerError(HarvestPlanError):
     """Unknown planner or parameter name, or a planner set-up failure."""
 
 
-class PerceptionInputError(HarvestPlanError):
-    """An image, depth map or camera description given to perception is unusable."""
+def __getattr__(name: str) -> Any:
+    """``PerceptionInputError`` is perception's own class, imported on first use.
+
+    :mod:`perception` never imports :mod:`harvest_plan`, so the one class lives there
+    (:class:`perception.errors.PerceptionInputError`, a ``ValueError``, rooted in
+    :class:`perception.errors.PerceptionError`, *not* in :class:`HarvestPlanError`); this
+    name is that class, so catching either catches what perception raises. It is imported
+    lazily because importing :mod:`perception` loads OpenCV and torch. Without the perception
+    package nothing can raise it, and the name is a placeholder subclass of
+    :class:`HarvestPlanError`.
+    """
+    if name == "PerceptionInputError":
+        global _perception_input_error
+        if _perception_input_error is None:
+            try:
+                from perception.errors import PerceptionInputError as cls
+            except ImportError:
+
+                class cls(HarvestPlanError, ValueError):  # type: ignore[no-redef]  # noqa: N801
+                    """Placeholder: the perception package is not importable."""
+
+                cls.__name__ = cls.__qualname__ = "PerceptionInputError"
+            _perception_input_error = cls
+        return _perception_input_error
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+_perception_input_error: type[Exception] | None = None
+
+if TYPE_CHECKING:
+    from perception.errors import PerceptionInputError as PerceptionInputError

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from perception._validation import as_float, as_int, short
 from perception.errors import PerceptionInputError
 
 #: RealSense D435 colour stream at 640×480 (typical factory calibration, metres/pixels).
@@ -22,6 +23,13 @@ D435_FX = 615.0
 D435_FY = 615.0
 D435_CX = 319.5
 D435_CY = 239.5
+
+
+#: Distortion coefficients of a camera model (pyrealsense2 always gives 5).
+N_DISTORTION_COEFFS = 5
+
+#: Largest image side accepted, px (2^15: OpenCV's own image limit is 2^30 pixels).
+MAX_IMAGE_SIDE_PX = 32768
 
 
 @dataclass(frozen=True)
@@ -38,6 +46,10 @@ class CameraIntrinsics:
         model: Distortion model name as pyrealsense2 spells it (informational; the
             synthetic images and the localisation assume an undistorted, aligned image).
         coeffs: Distortion coefficients (5 values, pyrealsense2 order).
+
+    Raises:
+        PerceptionInputError: width/height not integers in [1, 32768], fx/fy not finite and
+            > 0, cx/cy not finite, or coeffs not 5 finite numbers.
     """
 
     width: int = D435_WIDTH
@@ -50,19 +62,31 @@ class CameraIntrinsics:
     coeffs: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        if int(self.width) <= 0 or int(self.height) <= 0:
+        width = as_int("width", self.width, low=1, high=MAX_IMAGE_SIDE_PX)
+        height = as_int("height", self.height, low=1, high=MAX_IMAGE_SIDE_PX)
+        for name in ("fx", "fy"):
+            as_float(name, getattr(self, name), low=0.0, low_open=True)
+        for name in ("cx", "cy"):
+            as_float(name, getattr(self, name))
+        if not isinstance(self.model, str):
             raise PerceptionInputError(
-                f"image size must be positive, got width={self.width}, height={self.height}"
+                f"model must be a distortion model name (str), got {type(self.model).__name__}"
             )
-        vals = (self.fx, self.fy, self.cx, self.cy)
-        if not all(np.isfinite(v) for v in vals) or self.fx <= 0 or self.fy <= 0:
+        if isinstance(self.coeffs, str | bytes) or not hasattr(self.coeffs, "__len__"):
             raise PerceptionInputError(
-                f"focal lengths must be finite and > 0 px and the principal point finite, "
-                f"got fx={self.fx}, fy={self.fy}, cx={self.cx}, cy={self.cy}"
+                f"coeffs must be {N_DISTORTION_COEFFS} numbers, got {short(self.coeffs)}"
             )
-        object.__setattr__(self, "width", int(self.width))
-        object.__setattr__(self, "height", int(self.height))
-        object.__setattr__(self, "coeffs", tuple(float(c) for c in self.coeffs))
+        if len(self.coeffs) != N_DISTORTION_COEFFS:
+            raise PerceptionInputError(
+                f"coeffs must hold {N_DISTORTION_COEFFS} distortion coefficients (pyrealsense2 "
+                f"order), got {len(self.coeffs)}"
+            )
+        coeffs = tuple(as_float(f"coeffs[{i}]", c) for i, c in enumerate(self.coeffs))
+        object.__setattr__(self, "width", width)
+        object.__setattr__(self, "height", height)
+        for name in ("fx", "fy", "cx", "cy"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        object.__setattr__(self, "coeffs", coeffs)
 
     @property
     def K(self) -> np.ndarray:  # noqa: N802 - standard name of the intrinsic matrix
@@ -133,7 +157,12 @@ def check_transform(T: npt.ArrayLike, name: str = "T_arm_cam") -> np.ndarray:
         PerceptionInputError: Wrong shape, non-finite values, last row not ``[0 0 0 1]`` or
             a rotation block that is not orthonormal with determinant +1 (tolerance 1e-6).
     """
-    M = np.array(T, dtype=np.float64)
+    if isinstance(T, str | bytes | dict) or T is None:
+        raise PerceptionInputError(f"{name} must be a 4x4 matrix, got {type(T).__name__}")
+    try:
+        M = np.array(T, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise PerceptionInputError(f"{name} must be a 4x4 matrix of numbers: {e}") from None
     if M.shape != (4, 4) or not np.all(np.isfinite(M)):
         raise PerceptionInputError(f"{name} must be a finite 4x4 matrix, got shape {M.shape}")
     R = M[:3, :3]

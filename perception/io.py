@@ -1,8 +1,10 @@
 """Loaders for real camera data: RGB images, aligned depth maps, intrinsics and extrinsics.
 
 * RGB: PNG or JPEG (any OpenCV-readable file), returned in RGB order, uint8.
-* Depth: 16-bit PNG in millimetres (the RealSense convention, 0 = no depth), or ``.npy`` /
-  ``.npz`` in metres; returned as float32 metres with 0 for missing depth.
+* Depth: 16-bit PNG or uint16 ``.npy`` / ``.npz`` in units of ``depth_scale_m`` (default
+  millimetres, the RealSense convention, 0 = no depth), or float ``.npy`` / ``.npz`` in metres
+  (the same units per dtype as :func:`perception.localise.check_depth`); returned as float32
+  metres with 0 for missing depth.
 * Intrinsics: JSON with the field names of ``pyrealsense2.intrinsics``
   (``width``, ``height``, ``ppx``, ``ppy``, ``fx``, ``fy``, ``model``, ``coeffs``).
 * Extrinsics: ``T_arm_cam`` 4×4 from JSON (a ``T_arm_cam`` key or a bare nested list), YAML,
@@ -18,8 +20,12 @@ from typing import Any
 import cv2
 import numpy as np
 
+from perception._validation import as_float
 from perception.camera import Camera, CameraIntrinsics, check_transform
 from perception.errors import PerceptionInputError
+
+#: Most pixels of an image file that is decoded (OpenCV's own limit, ``CV_IO_MAX_IMAGE_PIXELS``).
+MAX_IMAGE_PIXELS = 1 << 30
 
 
 def _exists(path: str | Path) -> Path:
@@ -29,6 +35,17 @@ def _exists(path: str | Path) -> Path:
     return p
 
 
+def _imread(p: Path, flags: int) -> np.ndarray | None:
+    """``cv2.imread`` with OpenCV's errors (e.g. over :data:`MAX_IMAGE_PIXELS`) as ours."""
+    try:
+        return cv2.imread(str(p), flags)
+    except cv2.error as e:
+        msg = str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__
+        raise PerceptionInputError(
+            f"cannot decode image {p} (at most {MAX_IMAGE_PIXELS} pixels are read): {msg[:200]}"
+        ) from None
+
+
 def load_rgb(path: str | Path) -> np.ndarray:
     """Read a colour image file and return it as (H, W, 3) uint8 in RGB order.
 
@@ -36,7 +53,7 @@ def load_rgb(path: str | Path) -> np.ndarray:
         PerceptionInputError: Missing or unreadable file.
     """
     p = _exists(path)
-    img = cv2.imread(str(p), cv2.IMREAD_COLOR)
+    img = _imread(p, cv2.IMREAD_COLOR)
     if img is None or img.size == 0:
         raise PerceptionInputError(f"cannot decode {p} as an image (PNG/JPEG expected)")
     return np.ascontiguousarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
@@ -46,14 +63,17 @@ def load_depth(path: str | Path, depth_scale_m: float = 0.001) -> np.ndarray:
     """Read an aligned depth map and return it as (H, W) float32 metres (0 = no depth).
 
     Args:
-        path: A 16-bit PNG (units of ``depth_scale_m``, default millimetres), or a ``.npy`` /
-            ``.npz`` file holding metres (``.npz``: key ``depth`` or its only array).
-        depth_scale_m: Metres per PNG unit (RealSense ``depth_scale``; 0.001 for mm).
+        path: A 16-bit PNG or a uint16 ``.npy`` / ``.npz`` array (units of ``depth_scale_m``,
+            default millimetres), or a float ``.npy`` / ``.npz`` array in metres (``.npz``:
+            key ``depth`` or its only array).
+        depth_scale_m: Metres per uint16 unit (RealSense ``depth_scale``; 0.001 for mm),
+            finite and > 0.
 
     Raises:
-        PerceptionInputError: Missing file, an 8-bit PNG (depth needs 16 bits), or an array
-            that is not 2-D.
+        PerceptionInputError: Missing file, an 8-bit PNG (depth needs 16 bits), an array that
+            is neither uint16 nor float, not 2-D, or a bad ``depth_scale_m``.
     """
+    scale = as_float("depth_scale_m", depth_scale_m, low=0.0, low_open=True)
     p = _exists(path)
     suffix = p.suffix.lower()
     if suffix in (".npy", ".npz"):
@@ -71,9 +91,18 @@ def load_depth(path: str | Path, depth_scale_m: float = 0.001) -> np.ndarray:
                 raise PerceptionInputError(f"{p} holds arrays {keys}; name the depth array 'depth'")
         else:
             arr = data
-        depth = np.asarray(arr, dtype=np.float32)
+        arr = np.asarray(arr)
+        if arr.dtype == np.uint16:
+            depth = arr.astype(np.float32) * np.float32(scale)
+        elif np.issubdtype(arr.dtype, np.floating):
+            depth = arr.astype(np.float32)
+        else:
+            raise PerceptionInputError(
+                f"depth array in {p} is {arr.dtype}; store float metres or uint16 units of "
+                "depth_scale_m (millimetres by default)"
+            )
     else:
-        raw = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
+        raw = _imread(p, cv2.IMREAD_UNCHANGED)
         if raw is None:
             raise PerceptionInputError(f"cannot decode {p} as a depth image")
         if raw.dtype != np.uint16:
@@ -82,7 +111,7 @@ def load_depth(path: str | Path, depth_scale_m: float = 0.001) -> np.ndarray:
             )
         if raw.ndim != 2:
             raise PerceptionInputError(f"{p} has {raw.shape[2]} channels; depth needs one")
-        depth = raw.astype(np.float32) * np.float32(depth_scale_m)
+        depth = raw.astype(np.float32) * np.float32(scale)
     if depth.ndim != 2:
         raise PerceptionInputError(f"depth in {p} must be 2-D (H, W), got shape {depth.shape}")
     return np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
@@ -99,20 +128,23 @@ def save_depth_png(path: str | Path, depth_m: np.ndarray) -> None:
 def intrinsics_from_dict(d: dict[str, Any]) -> CameraIntrinsics:
     """Build intrinsics from pyrealsense2 field names (``ppx``/``ppy``; ``cx``/``cy`` accepted)."""
     try:
-        return CameraIntrinsics(
-            width=int(d["width"]),
-            height=int(d["height"]),
-            fx=float(d["fx"]),
-            fy=float(d["fy"]),
-            cx=float(d["ppx"] if "ppx" in d else d["cx"]),
-            cy=float(d["ppy"] if "ppy" in d else d["cy"]),
-            model=str(d.get("model", "none")),
-            coeffs=tuple(float(c) for c in d.get("coeffs", (0.0,) * 5)),
-        )
-    except (KeyError, TypeError, ValueError) as e:
+        fields = {
+            "width": d["width"],
+            "height": d["height"],
+            "fx": d["fx"],
+            "fy": d["fy"],
+            "cx": d["ppx"] if "ppx" in d else d["cx"],
+            "cy": d["ppy"] if "ppy" in d else d["cy"],
+        }
+    except (KeyError, TypeError) as e:
         raise PerceptionInputError(
             f"intrinsics need width, height, ppx, ppy, fx, fy (pyrealsense2 names): {e!r}"
         ) from e
+    model = d.get("model", "none")
+    coeffs = d.get("coeffs", (0.0,) * 5)
+    if not isinstance(coeffs, list | tuple):
+        raise PerceptionInputError(f"intrinsics coeffs must be a list of 5 numbers, got {coeffs!r}")
+    return CameraIntrinsics(**fields, model=model, coeffs=tuple(coeffs))
 
 
 def load_intrinsics_json(path: str | Path) -> CameraIntrinsics:
@@ -122,9 +154,9 @@ def load_intrinsics_json(path: str | Path) -> CameraIntrinsics:
     """
     p = _exists(path)
     try:
-        d = json.loads(p.read_text())
-    except ValueError as e:
-        raise PerceptionInputError(f"{p} is not valid JSON: {e}") from e
+        d = json.loads(p.read_text(encoding="utf-8"))
+    except ValueError as e:  # UnicodeDecodeError included
+        raise PerceptionInputError(f"{p} is not valid UTF-8 JSON: {e}") from e
     if isinstance(d, dict):
         for key in ("intrinsics", "color"):
             if key in d and isinstance(d[key], dict):
@@ -149,9 +181,12 @@ def load_extrinsics(path: str | Path) -> np.ndarray:
         elif suffix in (".yaml", ".yml"):
             import yaml
 
-            M = yaml.safe_load(p.read_text())
+            try:
+                M = yaml.safe_load(p.read_text(encoding="utf-8"))
+            except yaml.YAMLError as e:
+                raise ValueError(f"not valid YAML: {str(e)[:200]}") from None
         else:
-            M = json.loads(p.read_text())
+            M = json.loads(p.read_text(encoding="utf-8"))
         if isinstance(M, dict):
             M = M["T_arm_cam"]
     except (OSError, ValueError, KeyError, TypeError) as e:

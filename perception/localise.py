@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from perception._validation import as_float, short
 from perception.camera import Camera
 from perception.detection import Detection, check_rgb
 from perception.errors import PerceptionInputError
@@ -194,11 +195,27 @@ def localise(
     grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
     rng = np.random.default_rng(0)
     out: list[FruitObservation] = []
-    for det in detections:
+    for i, det in enumerate(detections):
+        _check_detection(i, det)
         obs = _localise_one(grey, d, det, camera, cfg, rng)
         if obs is not None:
             out.append(obs)
     return out
+
+
+def _check_detection(i: int, det: object) -> None:
+    """A detection has a box of 4 numbers (px; NaN boxes are skipped later) and a score."""
+    box, score = getattr(det, "box_xyxy", None), getattr(det, "score", None)
+    try:
+        ok = box is not None and len(box) == 4 and all(isinstance(float(v), float) for v in box)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise PerceptionInputError(
+            f"detections[{i}].box_xyxy must be 4 numbers (x_min, y_min, x_max, y_max) px, "
+            f"got {short(box)}"
+        )
+    as_float(f"detections[{i}].score", score)
 
 
 def _localise_one(
@@ -211,7 +228,13 @@ def _localise_one(
 ) -> FruitObservation | None:
     H, W = grey.shape
     x0, y0, x1, y1 = (float(v) for v in det.box_xyxy)
-    if not (np.isfinite([x0, y0, x1, y1]).all() and x1 > x0 + 1 and y1 > y0 + 1):
+    if not np.isfinite([x0, y0, x1, y1]).all():
+        logger.debug("skipping non-finite box %s", det.box_xyxy)
+        return None
+    # Clip to the image: a box far outside it (±2e5 px) made the Hough search run for minutes.
+    x0, x1 = min(max(x0, 0.0), float(W)), min(max(x1, 0.0), float(W))
+    y0, y1 = min(max(y0, 0.0), float(H)), min(max(y1, 0.0), float(H))
+    if not (x1 > x0 + 1 and y1 > y0 + 1):
         logger.debug("skipping degenerate box %s", det.box_xyxy)
         return None
     box = (x0, y0, x1, y1)

@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 import torch
 
+from perception._validation import as_float, as_int
 from perception.detection import Detection, check_rgb
 from perception.errors import WeightsNotFoundError
 from perception.ssd.anchors import AnchorConfig, decode, iou_matrix, make_anchors
@@ -46,26 +47,46 @@ def save_weights(
 
 
 def load_net(path: str | Path) -> tuple[SSDNet, dict[str, Any]]:
-    """Load a checkpoint written by :func:`save_weights`; returns (network in eval mode, ckpt)."""
+    """Load a checkpoint written by :func:`save_weights`; returns (network in eval mode, ckpt).
+
+    The file is read with ``torch.load(weights_only=True)`` (no arbitrary objects unpickled).
+
+    Raises:
+        WeightsNotFoundError: missing, corrupt, or not a format-v1 checkpoint (missing keys,
+            a state dict that does not fit the network).
+    """
     p = Path(path)
     if not p.is_file():
         raise WeightsNotFoundError(
             f"detector weights not found at {p}; train them with `python -m perception.train` "
             "or pass weights=<path>"
         )
-    ckpt = torch.load(str(p), map_location="cpu", weights_only=True)
+    try:
+        ckpt = torch.load(str(p), map_location="cpu", weights_only=True)
+    except Exception as e:  # UnpicklingError, RuntimeError (not a zip), EOFError, ...
+        raise WeightsNotFoundError(
+            f"cannot read detector weights {p} ({type(e).__name__}: {str(e)[:200]}); the file "
+            "is corrupt or not a torch checkpoint"
+        ) from None
     if not isinstance(ckpt, dict) or ckpt.get("format") != "perception-ssd-v1":
         raise WeightsNotFoundError(f"{p} is not a perception SSD checkpoint (format v1)")
-    a = ckpt["anchors"]
-    cfg = AnchorConfig(
-        width=int(a["width"]),
-        height=int(a["height"]),
-        strides=tuple(int(s) for s in a["strides"]),
-        sizes=tuple(tuple(float(x) for x in s) for s in a["sizes"]),
-        aspect_ratios=tuple(float(r) for r in a["aspect_ratios"]),
-    )
-    net = SSDNet(cfg, width_mult=float(ckpt.get("width_mult", 1.0)))
-    net.load_state_dict(ckpt["state_dict"])
+    try:
+        a = ckpt["anchors"]
+        cfg = AnchorConfig(
+            width=int(a["width"]),
+            height=int(a["height"]),
+            strides=tuple(int(s) for s in a["strides"]),
+            sizes=tuple(tuple(float(x) for x in s) for s in a["sizes"]),
+            aspect_ratios=tuple(float(r) for r in a["aspect_ratios"]),
+        )
+        net = SSDNet(cfg, width_mult=float(ckpt.get("width_mult", 1.0)))
+        net.load_state_dict(ckpt["state_dict"])
+    except (KeyError, TypeError, ValueError, RuntimeError) as e:
+        raise WeightsNotFoundError(
+            f"{p} is a damaged perception SSD checkpoint ({type(e).__name__}: {str(e)[:200]}); "
+            "it needs 'anchors' (width, height, strides, sizes, aspect_ratios) and a "
+            "'state_dict' matching the network"
+        ) from None
     net.eval()
     return net, ckpt
 
@@ -82,6 +103,12 @@ class SSDDetector:
             overlapping it by at least this IoU (box voting); None keeps the NMS winner.
         max_detections: Maximum boxes returned per image.
         num_threads: If given, ``torch.set_num_threads`` is called with it on construction.
+
+    Raises:
+        PerceptionInputError: ``score_threshold``, ``nms_iou`` or ``vote_iou`` not in [0, 1],
+            ``max_detections`` or ``num_threads`` not an integer >= 1.
+        WeightsNotFoundError: the weights file is missing, corrupt or not a checkpoint of this
+            format (missing keys, a state dict that does not fit).
     """
 
     def __init__(
@@ -94,16 +121,25 @@ class SSDDetector:
         max_detections: int = 100,
         num_threads: int | None = None,
     ) -> None:
+        nms_iou = as_float("nms_iou", nms_iou, low=0.0, high=1.0)
+        if vote_iou is not None:
+            vote_iou = as_float("vote_iou", vote_iou, low=0.0, high=1.0)
+        max_detections = as_int("max_detections", max_detections, low=1)
+        if score_threshold is not None:
+            score_threshold = as_float("score_threshold", score_threshold, low=0.0, high=1.0)
         if num_threads is not None:
-            torch.set_num_threads(int(num_threads))
+            torch.set_num_threads(as_int("num_threads", num_threads, low=1))
         self.weights_path = Path(weights) if weights is not None else DEFAULT_WEIGHTS
         self.net, ckpt = load_net(self.weights_path)
-        self.score_threshold = float(
-            ckpt.get("score_threshold", 0.5) if score_threshold is None else score_threshold
+        self.score_threshold = as_float(
+            "score_threshold",
+            ckpt.get("score_threshold", 0.5) if score_threshold is None else score_threshold,
+            low=0.0,
+            high=1.0,
         )
-        self.nms_iou = float(nms_iou)
+        self.nms_iou = nms_iou
         self.vote_iou = vote_iou
-        self.max_detections = int(max_detections)
+        self.max_detections = max_detections
         self._anchors = torch.from_numpy(make_anchors(self.net.cfg))
 
     @classmethod
@@ -112,7 +148,7 @@ class SSDDetector:
         self = cls.__new__(cls)
         self.weights_path = Path("<in-memory>")
         self.net = net
-        self.score_threshold = float(score_threshold)
+        self.score_threshold = as_float("score_threshold", score_threshold, low=0.0, high=1.0)
         self.nms_iou = 0.45
         self.vote_iou = 0.6
         self.max_detections = 100

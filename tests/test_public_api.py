@@ -34,10 +34,20 @@ def test_names_users_import_stay_public(name: str) -> None:
 
 def test_public_names_are_defined_in_a_subpackage_module() -> None:
     for name in harvest_plan.__all__:
-        if name == "__version__":
+        if name in ("__version__", "PerceptionInputError"):  # see the next test
             continue
         module = getattr(getattr(harvest_plan, name), "__module__", "")
         assert module.startswith("harvest_plan.") and module.count(".") >= 1, (name, module)
+
+
+def test_perception_input_error_is_perceptions_one_class() -> None:
+    """perception raises its own class; harvest_plan's name must be that class (issue 20.15)."""
+    import perception
+
+    assert harvest_plan.PerceptionInputError is perception.PerceptionInputError
+    from harvest_plan.exceptions import PerceptionInputError
+
+    assert PerceptionInputError is perception.PerceptionInputError
 
 
 def test_unknown_name_raises_attribute_error() -> None:

@@ -25,11 +25,20 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 import yaml
 
+from harvest_plan._io import write_json_atomic
+from harvest_plan._validation import (
+    MAX_TIME_LIMIT_S,
+    as_choice,
+    as_float,
+    as_int,
+    as_time_limit,
+    ensure_output_dir,
+)
 from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 
 __all__ = ["main"]
@@ -37,22 +46,36 @@ __all__ = ["main"]
 logger = logging.getLogger(__name__)
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="harvest-plan", description=__doc__.split("\n")[0])
-    p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
-    sub = p.add_subparsers(dest="command", required=True)
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (and exit status 2)."""
 
-    d = sub.add_parser("demo", help="simulate the harvest of one orchard stop")
-    d.add_argument("--seed", type=int, default=0, help="orchard seed (default 0)")
+    def error(self, message: str) -> NoReturn:
+        """Print ``<prog>: error: <message>`` and exit 2 (argparse's status for bad usage)."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="harvest-plan",
+        description="harvest-plan command line: demo (simulated harvest), plan (one problem), "
+        "bench (the planner benchmark).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+
+    d = sub.add_parser("demo", help="simulate the harvest of one orchard stop", formatter_class=fmt)
+    d.add_argument("--seed", type=int, default=0, help="orchard seed")
     d.add_argument("--n-fruits", type=int, default=60, help="fruits in the stop (30-120)")
-    d.add_argument("--kind", choices=("pear", "apple", "mixed"), default="pear")
+    d.add_argument("--kind", choices=("pear", "apple", "mixed"), default="pear", help="fruit kind")
     d.add_argument(
         "--x-range",
         type=float,
         nargs=2,
         metavar=("LOW", "HIGH"),
         default=None,
-        help="extent of the stop along the alley, m (default -0.8 0.8)",
+        help="extent of the stop along the alley, m (default: DemoConfig's, -0.8 0.8)",
     )
     d.add_argument(
         "--targets",
@@ -61,8 +84,8 @@ def _parser() -> argparse.ArgumentParser:
         help="where the targets come from (perception falls back to ground truth, "
         "stated in the report, when the package is not importable)",
     )
-    d.add_argument("--out", type=Path, default=Path("out"), help="output folder (default out/)")
-    d.add_argument("--planner", default="TRRT", help="planner for approach/drop (default TRRT)")
+    d.add_argument("--out", type=Path, default=Path("out"), help="output folder")
+    d.add_argument("--planner", default="TRRT", help="planner for approach/drop")
     d.add_argument("--time-limit", type=float, default=1.0, help="planner time limit, s")
     d.add_argument("--give-up", type=float, default=10.0, help="per-fruit give-up time, s")
     d.add_argument("--single-arm", action="store_true", help="one arm moves at a time")
@@ -70,14 +93,15 @@ def _parser() -> argparse.ArgumentParser:
         "--twist-acceleration",
         type=float,
         default=None,
-        help="wrist_3 acceleration of the twist, rad/s^2 (default: the model's joint default)",
+        help="wrist_3 acceleration of the twist, rad/s^2 (default: None, the model's joint "
+        "default)",
     )
     d.add_argument(
         "--planning-time",
         type=float,
         default=None,
         help="simulated seconds per planner call, at least one per planning job (default: "
-        "measured wall time); makes the whole run reproducible (planner calls bounded by "
+        "None, measured wall time); makes the whole run reproducible (planner calls bounded by "
         "collision checks, not the clock)",
     )
     d.add_argument(
@@ -85,20 +109,28 @@ def _parser() -> argparse.ArgumentParser:
         type=float,
         default=None,
         help="perception mode: fruit found only by detections scoring at least this (below "
-        "the detector's threshold) are avoided, not picked (default: DemoConfig's, 0.1; 1 "
-        "turns it off)",
+        "the detector's threshold) are avoided, not picked (default: None, DemoConfig's 0.1; "
+        "1 turns it off)",
     )
-    d.add_argument("--max-targets", type=int, default=None, help="harvest only the first N")
+    d.add_argument(
+        "--max-targets", type=int, default=None, help="harvest only the first N (default: all)"
+    )
     d.add_argument("--no-preview", action="store_true", help="skip the HTML preview")
     d.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
-    pl = sub.add_parser("plan", help="solve one planning problem from a YAML/JSON file")
+    pl = sub.add_parser(
+        "plan", help="solve one planning problem from a YAML/JSON file", formatter_class=fmt
+    )
     pl.add_argument("problem", type=Path, help="problem file (see the module docs)")
-    pl.add_argument("--planner", default="TRRT")
+    pl.add_argument("--planner", default="TRRT", help="planner name")
     pl.add_argument("--time-limit", type=float, default=1.0, help="planner time limit, s")
-    pl.add_argument("--seed", type=int, default=0)
-    pl.add_argument("--collision", choices=("fast", "exact"), default="fast")
-    pl.add_argument("--out", type=Path, default=None, help="write the result as JSON here")
+    pl.add_argument("--seed", type=int, default=0, help="planner seed")
+    pl.add_argument(
+        "--collision", choices=("fast", "exact"), default="fast", help="collision model"
+    )
+    pl.add_argument(
+        "--out", type=Path, default=None, help="write the result as JSON here (default: none)"
+    )
 
     sub.add_parser(
         "bench",
@@ -106,6 +138,50 @@ def _parser() -> argparse.ArgumentParser:
         add_help=False,
     )
     return p
+
+
+def _planner_choice(name: str, value: Any) -> str:
+    from harvest_plan.planning.options import available_planners
+
+    return as_choice(name, value, available_planners())
+
+
+#: Largest accepted seed (numpy and OMPL seeds are unsigned 32/64-bit; 2**32 - 1 fits both).
+MAX_SEED = 2**32 - 1
+
+
+def _check_demo_args(args: argparse.Namespace) -> None:
+    """Check every ``demo`` option before any work starts; create (or refuse) ``--out``.
+
+    An older run's ``report.json`` in ``--out`` is renamed ``report.previous.json`` first, so
+    a run that dies leaves no report that looks like its own.
+
+    Raises:
+        InvalidInputError: the first bad option, named as on the command line.
+    """
+    as_int("--seed", args.seed, low=0, high=MAX_SEED)
+    as_int("--n-fruits", args.n_fruits, low=30, high=120)
+    _planner_choice("--planner", args.planner)
+    as_time_limit("--time-limit", args.time_limit)
+    as_float("--give-up", args.give_up, low=0.0, low_open=True, high=MAX_TIME_LIMIT_S)
+    if args.x_range is not None:
+        lo = as_float("--x-range LOW", args.x_range[0])
+        hi = as_float("--x-range HIGH", args.x_range[1])
+        if not lo < hi:
+            raise InvalidInputError(f"--x-range must have LOW < HIGH, got {lo} {hi}")
+    if args.twist_acceleration is not None:
+        as_float("--twist-acceleration", args.twist_acceleration, low=0.0, low_open=True)
+    if args.planning_time is not None:
+        as_time_limit("--planning-time", args.planning_time)
+    if args.uncertain_threshold is not None:
+        as_float("--uncertain-threshold", args.uncertain_threshold, low=0.0, high=1.0)
+    if args.max_targets is not None:
+        as_int("--max-targets", args.max_targets, low=1)
+    out = ensure_output_dir("--out", args.out)
+    old = out / "report.json"
+    if old.is_file():
+        old.replace(out / "report.previous.json")
+        logger.info("moved the previous run's %s to report.previous.json", old)
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -162,9 +238,12 @@ def _demo(args: argparse.Namespace) -> int:
 def _load_problem(path: Path) -> dict[str, Any]:
     try:
         text = path.read_text(encoding="utf-8")
-    except OSError as e:
+    except (OSError, UnicodeDecodeError) as e:
         raise InvalidInputError(f"cannot read problem file {path}: {e}") from e
-    data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    try:
+        data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    except (ValueError, yaml.YAMLError) as e:
+        raise InvalidInputError(f"{path} is not valid {path.suffix[1:] or 'YAML'}: {e}") from e
     if not isinstance(data, dict):
         raise InvalidInputError(f"{path}: a problem file is a mapping with group/start/goal/scene")
     missing = [k for k in ("group", "start", "goal") if k not in data]
@@ -188,6 +267,23 @@ def _problem_scene(data: dict[str, Any], base: Path) -> Any:
     if kinds[0] == "scene_file":
         return load_moveit_scene(base / str(data["scene_file"]))
     return generate_orchard(**dict(data["orchard"])).to_scene()
+
+
+def _check_plan_args(args: argparse.Namespace) -> None:
+    """Check every ``plan`` option before any work starts; create (or refuse) ``--out``'s folder.
+
+    Raises:
+        InvalidInputError: the first bad option, named as on the command line.
+    """
+    if not args.problem.is_file():
+        raise InvalidInputError(f"problem file {str(args.problem)!r} does not exist")
+    _planner_choice("--planner", args.planner)
+    as_time_limit("--time-limit", args.time_limit)
+    as_int("--seed", args.seed, low=0, high=MAX_SEED)
+    if args.out is not None:
+        if args.out.is_dir():
+            raise InvalidInputError(f"--out {str(args.out)!r} is a folder; give a file name")
+        ensure_output_dir("--out", args.out.parent)
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -228,8 +324,7 @@ def _plan(args: argparse.Namespace) -> int:
         f"planning {res.planning_time_s * 1e3:.1f} ms"
     )
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(out, indent=2), encoding="utf-8")
+        write_json_atomic(args.out, out, indent=2)
         print(f"result: {args.out}")
     return 0 if res.success else 1
 
@@ -244,22 +339,35 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit status: 0 on success, 1 when ``plan`` finds no valid path, 2 on an error.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] == "bench":
-        from harvest_plan.bench.runner import main as bench_main
-
-        return int(bench_main(argv[1:]) or 0)
-    args = _parser().parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-    )
     try:
+        if argv and argv[0] == "bench":
+            from harvest_plan.bench.runner import main as bench_main
+
+            return int(bench_main(argv[1:]) or 0)
+        args = _parser().parse_args(argv)
+        logging.basicConfig(
+            level=logging.INFO if args.verbose else logging.WARNING,
+            format="%(levelname)s %(name)s: %(message)s",
+        )
         if args.command == "demo":
+            _check_demo_args(args)
             return _demo(args)
+        _check_plan_args(args)
         return _plan(args)
-    except HarvestPlanError as e:
-        print(f"harvest-plan: error: {e}", file=sys.stderr)
+    except _user_errors() as e:
+        print(f"harvest-plan: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
+
+
+def _user_errors() -> tuple[type[Exception], ...]:
+    """The errors the one handler of :func:`main` reports as an error line.
+
+    harvest_plan's, and perception's when it was loaded (it roots its errors in its own class).
+    """
+    perception_errors = sys.modules.get("perception.errors")
+    if perception_errors is None:
+        return (HarvestPlanError,)
+    return (HarvestPlanError, perception_errors.PerceptionError)
 
 
 if __name__ == "__main__":

@@ -57,10 +57,18 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
+from harvest_plan._io import write_bytes_atomic, write_text_atomic
+from harvest_plan._validation import (
+    as_float,
+    as_int,
+    as_time_limit,
+    ensure_output_dir,
+    short,
+)
 from harvest_plan.bench.problem import (
     DEFAULT_BACKEND,
     DEFAULT_PLANNERS,
@@ -72,6 +80,7 @@ from harvest_plan.bench.problem import (
     PlanOutcome,
 )
 from harvest_plan.bench.records import RunKey, RunRecord, RunStore, write_csv, write_json
+from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 
 __all__ = [
     "DEFAULT_PLANNERS",
@@ -131,26 +140,25 @@ class SweepConfig:
 
     def __post_init__(self) -> None:
         if not self.planners and not self.peer_planners:
-            raise ValueError("no planners given")
+            raise InvalidInputError("no planners given")
         if not self.seeds:
-            raise ValueError("no seeds given (need at least one run per planner)")
+            raise InvalidInputError("no seeds given (need at least one run per planner)")
         if self.timing not in ("spline", "linear"):
-            raise ValueError(f"timing must be 'spline' or 'linear', got {self.timing!r}")
+            raise InvalidInputError(f"timing must be 'spline' or 'linear', got {self.timing!r}")
         if self.peer_collision not in ("broadphase", "pairs"):
-            raise ValueError(
+            raise InvalidInputError(
                 f"peer_collision must be 'broadphase' or 'pairs', got {self.peer_collision!r}"
             )
         if len(set(self.seeds)) != len(self.seeds):
-            raise ValueError(f"seeds repeat: {self.seeds}")
+            raise InvalidInputError(f"seeds repeat: {self.seeds}")
         for name, v in (
             ("time_limit_s", self.time_limit_s),
             ("optimizing_time_limit_s", self.optimizing_time_limit_s),
         ):
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0 s, got {v}")
+            as_time_limit(name, v)
         for p in (*self.planners, *self.peer_planners):
             if not p or any(c in p for c in ";\n ,"):
-                raise ValueError(f"planner names hold no spaces, commas or ';': {p!r}")
+                raise InvalidInputError(f"planner names hold no spaces, commas or ';': {p!r}")
 
     def time_limit_for(self, planner: str) -> float:
         """Time limit of ``planner`` (a harvest_plan name or a peer's), s."""
@@ -504,28 +512,52 @@ def plan_batches(
     return batches
 
 
+def _check_settings(out_dir: Path, config: SweepConfig) -> dict[str, Any] | None:
+    """The sweep record of ``out_dir`` (None if new), refusing one made with other settings.
+
+    Raises:
+        InvalidInputError: ``sweep.json`` is unreadable or was written with other settings.
+    """
+    meta = out_dir / "sweep.json"
+    if not meta.exists():
+        return None
+    try:
+        old_meta = json.loads(meta.read_text(encoding="utf-8"))
+        if not isinstance(old_meta, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, ValueError) as e:
+        raise InvalidInputError(
+            f"{meta} is unreadable ({e}); use another output folder or delete it"
+        ) from e
+    old = old_meta.get("fingerprint")
+    new = json.loads(json.dumps(config.fingerprint()))
+    if old is not None and old != new:
+        changed = sorted(k for k in {*old, *new} if old.get(k) != new.get(k))
+        raise InvalidInputError(
+            f"{out_dir} holds runs made with other settings (differing: "
+            f"{', '.join(changed)}; there {short({k: old.get(k) for k in changed})}, now "
+            f"{short({k: new.get(k) for k in changed})}). Use another output folder, or delete "
+            f"{out_dir / 'runs.jsonl'} and {meta} to restart"
+        )
+    return old_meta
+
+
 def _check_resume(out_dir: Path, problems: Sequence[BenchProblem], config: SweepConfig) -> None:
     meta = out_dir / "sweep.json"
-    if meta.exists():
-        old_meta = json.loads(meta.read_text())
-        old = old_meta.get("fingerprint")
-        new = json.loads(json.dumps(config.fingerprint()))
+    old_meta = _check_settings(out_dir, config)
+    if old_meta is not None:
         if old_meta.get("core_sha256") not in (None, _core_fingerprint()):
             logger.warning(
                 "%s holds runs of another harvest_plan._core build (%s, now %s); resumed and "
                 "new runs will mix builds", out_dir, old_meta.get("core_sha256"),
                 _core_fingerprint(),
             )  # fmt: skip
-        if old is not None and old != new:
-            raise ValueError(
-                f"{out_dir} holds runs made with other settings ({old}); these settings are "
-                f"{new}. Use another output folder, or delete {out_dir / 'runs.jsonl'} to restart"
-            )
     out_dir.mkdir(parents=True, exist_ok=True)
     names = [p.name for p in problems]
     if len(set(names)) != len(names):
-        raise ValueError("problem names must be unique within a sweep")
-    meta.write_text(
+        raise InvalidInputError("problem names must be unique within a sweep")
+    write_text_atomic(
+        meta,
         json.dumps(
             {
                 "fingerprint": config.fingerprint(),
@@ -540,7 +572,7 @@ def _check_resume(out_dir: Path, problems: Sequence[BenchProblem], config: Sweep
                 "core_sha256": _core_fingerprint(),
             },
             indent=1,
-        )
+        ),
     )
 
 
@@ -758,7 +790,7 @@ def run_sweep(
         "csv": write_csv(out / "runs.csv", records),
     }
     table = format_table(records, planners=config.labels())
-    (out / "table.md").write_text(table + "\n")
+    write_text_atomic(out / "table.md", table + "\n")
     files["table"] = out / "table.md"
     settings = {
         lbl: {
@@ -811,7 +843,7 @@ def _load_problem_sources(
         problems.extend(load_problem_source(src, n_standard=n_standard, seed=seed))
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
-        cache.write_bytes(pickle.dumps((key, problems), protocol=4))
+        write_bytes_atomic(cache, pickle.dumps((key, problems), protocol=4))
     return problems
 
 
@@ -819,12 +851,21 @@ def _split(text: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (and exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``<prog>: error: <message>`` and exit 2 (argparse's status for bad usage)."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``harvest-plan bench`` / ``python -m harvest_plan.bench.runner`` argument parser."""
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog="harvest-plan bench",
         description="Benchmark planners on harvest problems: seeded runs with time limits, "
         "OMPL logs + Planner Arena database, the reference's Table 3, box plots.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     ap.add_argument(
         "--problems", action="append", default=None, metavar="SOURCE",
@@ -833,7 +874,9 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     ap.add_argument("--n-problems", type=int, default=50, help="size of the standard set")
     ap.add_argument("--problem-seed", type=int, default=0, help="seed of the standard set")
-    ap.add_argument("--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated")
+    ap.add_argument(
+        "--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated planner names"
+    )
     ap.add_argument(
         "--peer-planners", default="",
         help="PyPI-ompl planners for the peer column, comma-separated "
@@ -846,40 +889,76 @@ def build_parser() -> argparse.ArgumentParser:
         "--optimizing-time-limit", type=float, default=1.0,
         help="time limit of RRTstar/PRM/PRMstar/... (the reference used 10), s",
     )  # fmt: skip
-    ap.add_argument("--collision", default="fast", choices=("fast", "exact"))
+    ap.add_argument(
+        "--collision", default="fast", choices=("fast", "exact"), help="collision model"
+    )
     ap.add_argument(
         "--timing", default="spline", choices=("spline", "linear"),
         help="execution timing of solved paths: the executive's (a spline where it is faster "
         "and its samples are collision-free, else the polyline) or always the polyline (stop "
         "at every waypoint)",
     )  # fmt: skip
-    ap.add_argument("--peer-collision", default="broadphase", choices=("broadphase", "pairs"))
+    ap.add_argument(
+        "--peer-collision", default="broadphase", choices=("broadphase", "pairs"),
+        help="the peer's collision callback: Pinocchio's broad phase or every pair in turn",
+    )  # fmt: skip
     ap.add_argument(
         "--peer-motion-step", type=float, default=None,
-        help="Euclidean joint step of the peer's motion checks, rad (default: the core's step)",
+        help="Euclidean joint step of the peer's motion checks, rad (default: None, the core's "
+        "step)",
     )  # fmt: skip
     ap.add_argument(
         "--params", default="{}", help='JSON: {"TRRT": {"range": 0.5}, "py-RRT": {...}}'
     )
-    ap.add_argument("--executor", default="process", choices=("process", "ray"))
-    ap.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1))
-    ap.add_argument("--ray-address", default=None, help="running Ray cluster (default: local)")
+    ap.add_argument(
+        "--executor", default="process", choices=("process", "ray"), help="where runs execute"
+    )
+    ap.add_argument(
+        "--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1),
+        help="parallel workers (default: CPUs - 1)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--ray-address", default=None, help="running Ray cluster (default: None, local)"
+    )
     ap.add_argument("--out", type=Path, default=Path("bench_out"), help="output folder")
     ap.add_argument("--no-db", action="store_true", help="skip ompl_benchmark_statistics")
-    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--no-plots", action="store_true", help="skip the box plots")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the benchmark command line; prints the table and where the files are."""
-    ns = build_parser().parse_args(argv)
+def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
+    """Check every ``bench`` option before any work starts and build the sweep's settings.
+
+    Creates (or refuses) ``--out`` and refuses a resume into a folder made with other settings.
+
+    Raises:
+        InvalidInputError: the first bad option, named as on the command line.
+        PlannerError: an unknown planner name (the message lists the valid ones).
+    """
+    as_int("--n-problems", ns.n_problems, low=1)
+    as_int("--problem-seed", ns.problem_seed, low=0, high=2**32 - 1)
+    as_int("--runs", ns.runs, low=1)
+    as_int("--seed", ns.seed, low=0, high=2**32 - 1 - ns.runs)
+    as_int("--workers", ns.workers, low=1)
+    as_time_limit("--time-limit", ns.time_limit)
+    as_time_limit("--optimizing-time-limit", ns.optimizing_time_limit)
+    if ns.peer_motion_step is not None:
+        as_float("--peer-motion-step", ns.peer_motion_step, low=0.0, low_open=True, high=1.0)
+    for src in ns.problems or ():
+        if src not in ("reference", "standard") and not Path(src).is_file():
+            raise InvalidInputError(
+                f"--problems {src!r} is neither 'reference', 'standard' nor an existing JSON file"
+            )
     try:
         params = json.loads(ns.params)
     except json.JSONDecodeError as e:
-        raise SystemExit(f"--params is not JSON: {e}") from e
-    if ns.runs < 1:
-        raise SystemExit("--runs must be >= 1")
+        raise InvalidInputError(f"--params is not JSON: {e}") from e
+    if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
+        raise InvalidInputError(
+            f'--params must be a JSON object of objects, e.g. {{"TRRT": {{"range": 0.5}}}}, '
+            f"got {short(params)}"
+        )
     config = SweepConfig(
         planners=_split(ns.planners),
         peer_planners=_split(ns.peer_planners),
@@ -897,6 +976,33 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         for p in config.planners:
             check_planner(p)
+    unknown = sorted(set(params) - set(config.labels()))
+    if unknown:
+        raise InvalidInputError(
+            f"--params names planners not in the sweep: {unknown}; planners: {config.labels()}"
+        )
+    ensure_output_dir("--out", ns.out)
+    _check_settings(ns.out, config)
+    return config
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark command line; prints the table and where the files are.
+
+    Returns:
+        0, or 2 after printing one ``harvest-plan bench: error: ...`` line for a bad option or
+        input (every option is checked before any work starts).
+    """
+    ns = build_parser().parse_args(argv)
+    try:
+        return _run(ns)
+    except HarvestPlanError as e:
+        print(f"harvest-plan bench: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
+
+
+def _run(ns: argparse.Namespace) -> int:
+    config = _check_bench_args(ns)
     problems = _load_problem_sources(
         ns.problems or ["reference", "standard"], ns.n_problems, ns.problem_seed, ns.out
     )

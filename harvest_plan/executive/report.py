@@ -9,10 +9,11 @@ reproducible run a fixed time per planner call; the breakdown's ``planning`` ave
 
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+
+from harvest_plan._io import write_json_atomic
 
 __all__ = ["ArmSummary", "Contact", "FruitRecord", "HarvestReport"]
 
@@ -202,12 +203,14 @@ class HarvestReport:
         return asdict(self)
 
     def to_json(self, path: str | Path) -> Path:
-        """Write the report as indented JSON (parents created) and return the path."""
+        """Write the report as indented JSON (parents created) and return the path.
+
+        The file is written atomically (a temporary file, then ``os.replace``): it is the
+        whole report or, if anything fails, left as it was; NaN is refused (ValueError).
+        """
         out = Path(path)
         out.parent.mkdir(parents=True, exist_ok=True)
-        text = json.dumps(self.to_dict(), indent=2, default=float, allow_nan=False)
-        out.write_text(text, encoding="utf-8")
-        return out
+        return write_json_atomic(out, self.to_dict(), indent=2, default=float)
 
     def summary(self) -> str:
         """A few human-readable lines with the headline numbers."""

@@ -224,7 +224,7 @@ class Planner:
             from harvest_plan.exceptions import RobotModelError
 
             raise RobotModelError(f"the planning core cannot build the robot: {e}") from e
-        self.has_fast = bool(caps)
+        self.has_fast = fast and self.world.has_fast  # no meshes: primitives, exactly
         self.fast_mesh_link_pairs: tuple[tuple[str, str], ...] = ()
         if self.has_fast:
             self._choose_mesh_checked_pairs(pair_samples, pair_seed, mesh_pair_excess)

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from harvest_plan._io import write_text_atomic
 from harvest_plan.robot.robot import Robot, disable_cached_gjk_guess
 
 __all__ = ["DisabledPair", "adjacent_link_pairs", "compute_disabled_pairs", "write_srdf"]
@@ -132,4 +133,6 @@ def write_srdf(
     for p in pairs:
         ET.SubElement(root, "disable_collisions", link1=p.link1, link2=p.link2, reason=p.reason)
     ET.indent(root, space="  ")
-    Path(path).write_text('<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n")
+    write_text_atomic(
+        path, '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    )

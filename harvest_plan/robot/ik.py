@@ -17,10 +17,13 @@ Branch ``b`` of the ``8`` solutions is ``4 * shoulder + 2 * wrist + elbow``.
 Singularities:
     * **Shoulder**: the wrist centre lies within ``d4`` of the base z axis — no solution
       (reason ``"shoulder"``). On the boundary both θ1 branches coincide.
-    * **Wrist** (``|sin θ5| < wrist_tol``, default 1e-9): joints 4 and 6 are aligned, θ6 is
-      free. We set θ6 to ``q6_ref`` (default 0) and solve θ2-θ4 exactly for it, so every
-      returned solution still reproduces the pose; the other members of the 1-D family are
-      omitted.
+    * **Wrist** (``|sin θ5| < wrist_tol``, default 1e-9, at most :data:`MAX_WRIST_TOL`):
+      joints 4 and 6 are aligned, θ6 is free. We set θ6 to ``q6_ref`` (default 0) and solve
+      θ2-θ4 exactly for it; the other members of the 1-D family are omitted. Fixing θ6 moves
+      the pose by about ``2 * wrist_tol`` (measured: 1.9e-9 at 1e-9, 1.8e-6 at 1e-6, 1.9e-3 at
+      1e-3), so ``wrist_tol`` is bounded, and every such branch is checked by forward
+      kinematics: one whose pose misses the target by more than :data:`FK_CHECK_TOL` is not
+      returned (reason ``"wrist"`` when no branch is left).
     * **Stretched elbow** (θ3 = 0 exactly, on the reach boundary): rounding in the pose
       (1e-11 m) can put it out of reach by more than the boundary slack (1e-9 relative); the
       branch then reports no solution rather than a solution ~1e-7 m off. Worst with the wrist
@@ -43,9 +46,12 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
+from harvest_plan._validation import as_float
 from harvest_plan.exceptions import InvalidInputError, UnreachablePoseError
 
 __all__ = [
+    "FK_CHECK_TOL",
+    "MAX_WRIST_TOL",
     "T_BASELINK_BASE",
     "UR_DH",
     "IKResult",
@@ -110,7 +116,14 @@ T_BASELINK_BASE = np.array(
 )
 
 #: Reasons a pose has no solution, per branch family.
-REASONS = ("ok", "shoulder", "elbow")
+REASONS = ("ok", "shoulder", "elbow", "wrist")
+
+MAX_WRIST_TOL = 1e-6
+"""Largest accepted ``wrist_tol`` (``|sin θ5|``): fixing θ6 there moves the pose ~2e-6."""
+
+FK_CHECK_TOL = 1e-5
+"""Largest entry of ``|FK(q) - T|`` (m for the translation, unitless for the rotation) of a
+returned wrist-singular solution; a branch that misses by more is dropped."""
 
 _ORTHO_TOL = 1e-6
 #: Relative slack at the reach boundaries (stretched elbow, shoulder): a pose that misses a
@@ -128,6 +141,17 @@ def _params(model: str) -> URParameters:
         raise InvalidInputError(
             f"unknown UR model {model!r}; choose one of {sorted(UR_DH)}"
         ) from None
+
+
+def _check_wrist(wrist_tol: Any, q6_ref: Any) -> tuple[float, float]:
+    """``wrist_tol`` in [0, :data:`MAX_WRIST_TOL`] and a finite ``q6_ref``, rad."""
+    tol = as_float("wrist_tol", wrist_tol, low=0.0, high=MAX_WRIST_TOL)
+    return tol, as_float("q6_ref", q6_ref)
+
+
+def _fk_misses(model_params: URParameters, q: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """(k,) bool: the FK pose of each (k, 6) solution misses its (k, 4, 4) target."""
+    return np.abs(_fk(model_params, q) - T).max(axis=(1, 2)) > FK_CHECK_TOL
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -194,8 +218,9 @@ class IKResult:
         valid: (N, 8) bool, which branches hold a solution.
         reason: (N,) str, ``"ok"`` when at least one branch is valid, otherwise the first
             failing stage: ``"shoulder"`` (wrist centre within d4 of the base axis),
-            or ``"elbow"`` (beyond the 2R reach). (Once θ1 exists the wrist equations
-            always have a solution.)
+            ``"elbow"`` (beyond the 2R reach) or ``"wrist"`` (only wrist-singular branches,
+            and their fixed θ6 misses the pose; cannot happen with ``wrist_tol`` ≤
+            :data:`MAX_WRIST_TOL`, kept as a guard).
         wrist_singular: (N, 8) bool, branches where θ6 was fixed to ``q6_ref``.
     """
 
@@ -268,12 +293,19 @@ def _solve(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) -> I
     q_branches[..., 3] = _wrap(th4)
     q_branches[..., 4] = th5
     q_branches[..., 5] = th6
-    valid = np.broadcast_to(ok1 & ok3, shape).reshape(n, 8)
+    valid = np.broadcast_to(ok1 & ok3, shape).reshape(n, 8).copy()
     q = q_branches.reshape(n, 8, 6)
     q[~valid] = np.nan
     ok1n = ok1.reshape(n)
     reason = np.where(valid.any(axis=1), "ok", np.where(~ok1n, "shoulder", "elbow"))
     wrist_sing = np.broadcast_to(singular, shape).reshape(n, 8) & valid
+    if wrist_sing.any():  # θ6 was fixed: keep only branches that still reach the pose
+        ii, bb = np.nonzero(wrist_sing)
+        miss = _fk_misses(p, q[ii, bb], T[ii])
+        valid[ii[miss], bb[miss]] = False
+        wrist_sing[ii[miss], bb[miss]] = False
+        q[~valid] = np.nan
+        reason = np.where(valid.any(axis=1) | (reason != "ok"), reason, "wrist")
     return IKResult(q=q, valid=valid, reason=reason, wrist_singular=wrist_sing)
 
 
@@ -320,6 +352,7 @@ def _solve_one(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) 
     phi1 = math.atan2(p5y, p5x)
     phi2 = math.acos(min(1.0, d4 / rho))
     two_pi, sin, cos, atan2, sqrt = _TWO_PI, math.sin, math.cos, math.atan2, math.sqrt
+    singular: list[int] = []  # first branch index of each wrist-singular pair
     for i1, sg1 in enumerate((1.0, -1.0)):
         th1 = phi1 + sg1 * phi2 + math.pi / 2
         th1 -= two_pi * round(th1 / two_pi)
@@ -332,6 +365,7 @@ def _solve_one(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) 
             th5 = atan2(s5, c5)
             if abs(s5) < wrist_tol:
                 th6, c6, s6 = q6_ref, cos(q6_ref), sin(q6_ref)
+                singular.append(4 * i1 + 2 * i5)
             else:
                 th6 = atan2(-y6z1 / s5, x6z1 / s5)
                 c6, s6 = cos(th6), sin(th6)
@@ -351,7 +385,13 @@ def _solve_one(T: np.ndarray, p: URParameters, wrist_tol: float, q6_ref: float) 
                 th2 -= two_pi * round(th2 / two_pi)
                 th4 -= two_pi * round(th4 / two_pi)
                 out[4 * i1 + 2 * i5 + i3] = [th1, th2, th3, th4, th5, th6]
-    return np.array(out)
+    q = np.array(out)
+    if singular:  # θ6 was fixed: keep only branches that still reach the pose
+        rows = [b + k for b in singular for k in (0, 1) if not math.isnan(out[b + k][0])]
+        if rows:
+            miss = _fk_misses(p, q[rows], np.broadcast_to(T, (len(rows), 4, 4)))
+            q[np.asarray(rows)[miss]] = np.nan
+    return q
 
 
 def ur_ik_with_reasons(
@@ -362,16 +402,19 @@ def ur_ik_with_reasons(
     Args:
         model: ``"ur3"`` or ``"ur5"``.
         T: (4, 4) or (N, 4, 4) tool0 pose(s) in the arm's DH ``base`` frame, m.
-        wrist_tol: ``|sin θ5|`` below which the wrist counts as singular (θ6 := q6_ref).
-        q6_ref: θ6 used at a wrist singularity, rad.
+        wrist_tol: ``|sin θ5|`` below which the wrist counts as singular (θ6 := q6_ref), in
+            [0, :data:`MAX_WRIST_TOL`].
+        q6_ref: θ6 used at a wrist singularity, rad (finite).
 
     Returns:
         An :class:`IKResult` with a leading batch axis (N = 1 for a single pose).
 
     Raises:
-        InvalidInputError: wrong shape, NaN/inf, non-orthonormal rotation, unknown model.
+        InvalidInputError: wrong shape, NaN/inf, non-orthonormal rotation, unknown model,
+            ``wrist_tol`` outside [0, :data:`MAX_WRIST_TOL`] or ``q6_ref`` not finite.
     """
     params = _params(model)
+    wrist_tol, q6_ref = _check_wrist(wrist_tol, q6_ref)
     arr, _ = _check_poses(T)
     return _solve(arr, params, wrist_tol, q6_ref)
 
@@ -384,14 +427,19 @@ def ur_ik(
     Args:
         model: ``"ur3"`` or ``"ur5"``.
         T: (4, 4) or (N, 4, 4) tool0 pose(s) in the arm's DH ``base`` frame, m.
-        wrist_tol: ``|sin θ5|`` below which the wrist counts as singular.
-        q6_ref: θ6 chosen at a wrist singularity, rad.
+        wrist_tol: ``|sin θ5|`` below which the wrist counts as singular, in
+            [0, :data:`MAX_WRIST_TOL`].
+        q6_ref: θ6 chosen at a wrist singularity, rad (finite).
 
     Returns:
         (8, 6) or (N, 8, 6) joint angles, rad, wrapped to [-π, π], NaN rows where a branch
         has no solution. Use :func:`ur_ik_with_reasons` to learn why.
+
+    Raises:
+        InvalidInputError: as :func:`ur_ik_with_reasons`.
     """
     params = _params(model)
+    wrist_tol, q6_ref = _check_wrist(wrist_tol, q6_ref)
     one = _check_pose_one(T)
     if one is not None:
         return _solve_one(one, params, wrist_tol, q6_ref)
@@ -441,7 +489,12 @@ def ur_fk(model: str, q: npt.ArrayLike) -> np.ndarray:
         raise InvalidInputError(f"q must have shape (6,) or (N, 6), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise InvalidInputError("q contains NaN or inf")
-    arr = arr.reshape(-1, 6)
+    T = _fk(p, arr.reshape(-1, 6))
+    return T[0] if single else T
+
+
+def _fk(p: URParameters, arr: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) DH forward kinematics of validated (N, 6) joint angles."""
     n = arr.shape[0]
     ct, st = np.cos(arr), np.sin(arr)
     ca, sa = np.cos(p.alpha), np.sin(p.alpha)
@@ -461,7 +514,7 @@ def ur_fk(model: str, q: npt.ArrayLike) -> np.ndarray:
     T = A[:, 0]
     for i in range(1, 6):
         T = T @ A[:, i]
-    return T[0] if single else T
+    return T
 
 
 def nearest_equivalent(

@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from harvest_plan.exceptions import InvalidInputError, JointLimitError, RobotModelError
 from harvest_plan.paths import default_package_dirs
+from harvest_plan.robot.urdf_check import MAX_URDF_BYTES, check_urdf, decode_urdf
 
 __all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "read_srdf_disabled_pairs"]
 
@@ -154,7 +155,15 @@ class Robot:
         groups: Mapping[str, Sequence[str]] | None = None,
         urdf_path: Path | None = None,
     ) -> None:
-        """Build the models from URDF text; prefer :meth:`from_urdf` for files."""
+        """Build the models from URDF text; prefer :meth:`from_urdf` for files.
+
+        The text is checked first (:func:`harvest_plan.robot.urdf_check.check_urdf`: tree
+        structure, size, finite and positive geometry and limits), so what Pinocchio cannot
+        model is refused with a :class:`RobotModelError` instead of loading without it.
+        """
+        if not isinstance(urdf_xml, str):
+            raise RobotModelError(f"urdf_xml must be a str, got {type(urdf_xml).__name__}")
+        check_urdf(urdf_xml, f"URDF {urdf_path}" if urdf_path is not None else "URDF string")
         self.urdf_path = urdf_path
         self.urdf_xml = urdf_xml
         self.package_dirs = tuple(package_dirs) if package_dirs else tuple(default_package_dirs())
@@ -214,17 +223,19 @@ class Robot:
             groups: Optional joint groups, name → joint names.
 
         Raises:
-            RobotModelError: missing or malformed URDF/SRDF, unsupported joints.
+            RobotModelError: missing, malformed or unmodellable URDF (see
+                :mod:`harvest_plan.robot.urdf_check`), bad SRDF, unsupported joints.
         """
         path = Path(urdf_path)
         try:
-            xml = path.read_text()
+            if path.stat().st_size > MAX_URDF_BYTES:
+                raise RobotModelError(
+                    f"URDF {path} is {path.stat().st_size} bytes; at most {MAX_URDF_BYTES} "
+                    "are accepted"
+                )
+            xml = decode_urdf(path.read_bytes(), str(path))
         except OSError as e:
             raise RobotModelError(f"cannot read URDF {path}: {e}") from e
-        try:
-            ET.fromstring(xml)
-        except ET.ParseError as e:
-            raise RobotModelError(f"URDF {path} is not valid XML: {e}") from e
         disabled = read_srdf_disabled_pairs(srdf_path) if srdf_path is not None else frozenset()
         return cls(xml, package_dirs, disabled, groups, urdf_path=path)
 

@@ -235,7 +235,10 @@ World::World(const WorldSpec& spec) : impl_(std::make_shared<WorldImpl>()), mute
     w.fast.objs.push_back({it->second, fr.parentJoint, fr.placement * se3_from_mat4(c.T_link_capsule),
                            geom, c.link + "_capsule"});
   }
-  w.has_fast = !w.fast.objs.empty();
+  // A robot without meshes has a fast model without capsules: its primitives, exactly.
+  bool any_mesh = false;
+  for (const auto& o : w.exact.objs) any_mesh = any_mesh || o.geom->getObjectType() == coal::OT_BVH;
+  w.has_fast = !w.fast.objs.empty() || !any_mesh;
   w.fast_link_pairs = spec.fast_link_pairs;
   if (w.has_fast) {
     // Links with exact geometry but no capsule keep their exact geometry in the fast model, so

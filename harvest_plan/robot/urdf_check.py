@@ -1,0 +1,276 @@
+"""Refuse a URDF that the robot model cannot represent, before Pinocchio builds it.
+
+Pinocchio and urdfdom accept much that they cannot model: a ``<box size="nan 0.1 0.1"/>``,
+``<sphere radius="abc"/>`` or ``<mesh scale="nan nan nan"/>`` loads as a link *without* collision
+geometry (so planned paths go through it), a link with two parent joints silently loses one of
+them, and very long chains exhaust memory or crash inside model building. :func:`check_urdf`
+reads the XML first and raises :class:`~harvest_plan.exceptions.RobotModelError` naming the
+link or joint and the attribute for:
+
+- text: not UTF-8, larger than :data:`MAX_URDF_BYTES`, not XML, root element not ``<robot>``;
+- names: a link or joint without a name, or a name used twice;
+- structure: a joint whose parent or child link does not exist, a link with more than one
+  parent joint, a joint from a link to itself, a loop, more than one root link;
+- size: more than :data:`MAX_URDF_LINKS` links (or :data:`MAX_URDF_JOINTS` joints);
+- numbers: every ``origin`` ``xyz``/``rpy``, joint ``axis`` (finite, not zero), ``limit``
+  (finite; ``lower <= upper``; ``velocity > 0`` and ``effort >= 0`` on moving joints),
+  inertial ``mass`` (finite, >= 0) and ``inertia`` (finite);
+- geometry of every ``<collision>`` and ``<visual>``: exactly one shape; box ``size`` (3 values
+  > 0), sphere ``radius`` > 0, cylinder/capsule ``radius`` and ``length`` > 0, mesh ``filename``
+  given and ``scale`` (3 values > 0). All finite.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+from harvest_plan._validation import as_float, short
+from harvest_plan.exceptions import RobotModelError
+
+__all__ = ["MAX_URDF_BYTES", "MAX_URDF_JOINTS", "MAX_URDF_LINKS", "check_urdf", "decode_urdf"]
+
+MAX_URDF_LINKS = 256
+"""Most links a URDF may have. Model building grows faster than linearly with the chain length
+(collision pairs are quadratic): measured on this project's 2-core machines, a 400-link chain
+took 14 s and 4.1 GB, 1000 links tried to allocate about 64 GB and 5000 crashed (SIGSEGV). 256
+links is several times any manipulator (the dual-arm robot has 33)."""
+
+MAX_URDF_JOINTS = MAX_URDF_LINKS
+"""Most joints a URDF may have (a tree of n links has n - 1)."""
+
+MAX_URDF_BYTES = 16 * 1024 * 1024
+"""Largest URDF text accepted, bytes (the dual-arm URDF is about 30 kB)."""
+
+_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
+_MOVING = ("revolute", "prismatic")
+_SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
+
+
+def decode_urdf(data: bytes, where: str) -> str:
+    """URDF bytes as text: UTF-8 (a BOM allowed), at most :data:`MAX_URDF_BYTES`.
+
+    Raises:
+        RobotModelError: too large or not UTF-8 (the message gives the byte offset).
+    """
+    if len(data) > MAX_URDF_BYTES:
+        raise RobotModelError(
+            f"URDF {where} is {len(data)} bytes; at most {MAX_URDF_BYTES} are accepted"
+        )
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise RobotModelError(
+            f"URDF {where} is not UTF-8 text (byte {e.start}: {e.reason})"
+        ) from None
+
+
+def _numbers(text: str | None, n: int, what: str) -> list[float]:
+    """``n`` whitespace-separated finite numbers from an attribute's text."""
+    parts = (text or "").split()
+    if len(parts) != n:
+        raise RobotModelError(f"{what} must hold {n} numbers, got {short(text)}")
+    out = []
+    for p in parts:
+        try:
+            x = float(p)
+        except ValueError:
+            raise RobotModelError(f"{what} must hold numbers, got {short(text)}") from None
+        if not math.isfinite(x):
+            raise RobotModelError(f"{what} must be finite, got {short(text)}")
+        out.append(x)
+    return out
+
+
+def _positive(elem: ET.Element, attr: str, what: str, n: int = 1) -> None:
+    for x in _numbers(elem.get(attr), n, f"{what} {attr}"):
+        as_float(f"{what} {attr}", x, low=0.0, low_open=True, error=RobotModelError)
+
+
+def _check_origin(parent: ET.Element, what: str) -> None:
+    origin = parent.find("origin")
+    if origin is None:
+        return
+    for attr in ("xyz", "rpy"):
+        if origin.get(attr) is not None:
+            _numbers(origin.get(attr), 3, f"{what} <origin> {attr}")
+
+
+def _check_geometry(elem: ET.Element, what: str) -> None:
+    _check_origin(elem, what)
+    geom = elem.find("geometry")
+    if geom is None:
+        raise RobotModelError(f"{what} has no <geometry>")
+    shapes = [c for c in geom if c.tag in _SHAPES]
+    others = [c.tag for c in geom if c.tag not in _SHAPES]
+    if len(shapes) != 1 or others:
+        raise RobotModelError(
+            f"{what} <geometry> must hold exactly one of {list(_SHAPES)}, got "
+            f"{[c.tag for c in geom]}"
+        )
+    s = shapes[0]
+    w = f"{what} <{s.tag}>"
+    if s.tag == "box":
+        _positive(s, "size", w, 3)
+    elif s.tag == "sphere":
+        _positive(s, "radius", w)
+    elif s.tag in ("cylinder", "capsule"):
+        _positive(s, "radius", w)
+        _positive(s, "length", w)
+    else:
+        if not (s.get("filename") or "").strip():
+            raise RobotModelError(f"{w} needs a filename")
+        if s.get("scale") is not None:
+            _positive(s, "scale", w, 3)
+
+
+def _check_link(link: ET.Element, name: str) -> None:
+    inertial = link.find("inertial")
+    if inertial is not None:
+        _check_origin(inertial, f"link {name!r} <inertial>")
+        mass = inertial.find("mass")
+        if mass is not None:
+            (m,) = _numbers(mass.get("value"), 1, f"link {name!r} <mass> value")
+            as_float(f"link {name!r} <mass> value", m, low=0.0, error=RobotModelError)
+        inertia = inertial.find("inertia")
+        if inertia is not None:
+            for attr in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                if inertia.get(attr) is not None:
+                    _numbers(inertia.get(attr), 1, f"link {name!r} <inertia> {attr}")
+    for tag in ("collision", "visual"):
+        for k, elem in enumerate(link.findall(tag)):
+            label = elem.get("name")
+            what = f"link {name!r} <{tag}>" + (f" {label!r}" if label else f" #{k}")
+            _check_geometry(elem, what)
+
+
+def _check_joint(joint: ET.Element, name: str, links: set[str]) -> tuple[str, str]:
+    jtype = joint.get("type")
+    if jtype not in _JOINT_TYPES:
+        raise RobotModelError(
+            f"joint {name!r} type must be one of {list(_JOINT_TYPES)}, got {short(jtype)}"
+        )
+    ends = []
+    for tag in ("parent", "child"):
+        ref = joint.find(tag)
+        link = None if ref is None else ref.get("link")
+        if not link:
+            raise RobotModelError(f"joint {name!r} needs <{tag} link=...>")
+        if link not in links:
+            raise RobotModelError(f"joint {name!r} <{tag}> names no link of the URDF: {link!r}")
+        ends.append(link)
+    if ends[0] == ends[1]:
+        raise RobotModelError(f"joint {name!r} joins link {ends[0]!r} to itself")
+    _check_origin(joint, f"joint {name!r}")
+    axis = joint.find("axis")
+    if axis is not None and axis.get("xyz") is not None:
+        xyz = _numbers(axis.get("xyz"), 3, f"joint {name!r} <axis> xyz")
+        if jtype != "fixed" and not any(xyz):
+            raise RobotModelError(f"joint {name!r} <axis> xyz must not be zero")
+    limit = joint.find("limit")
+    if limit is not None:
+        vals = {}
+        for attr in ("lower", "upper", "velocity", "effort"):
+            if limit.get(attr) is not None:
+                (vals[attr],) = _numbers(limit.get(attr), 1, f"joint {name!r} <limit> {attr}")
+        lo, hi = vals.get("lower", 0.0), vals.get("upper", 0.0)
+        if jtype in _MOVING and lo > hi:
+            raise RobotModelError(f"joint {name!r} <limit> lower ({lo}) must be <= upper ({hi})")
+        if jtype in _MOVING and "velocity" in vals:
+            as_float(
+                f"joint {name!r} <limit> velocity",
+                vals["velocity"],
+                low=0.0,
+                low_open=True,
+                error=RobotModelError,
+            )
+        if "effort" in vals:
+            as_float(
+                f"joint {name!r} <limit> effort", vals["effort"], low=0.0, error=RobotModelError
+            )
+    elif jtype in _MOVING:
+        raise RobotModelError(f"{jtype} joint {name!r} needs a <limit>")
+    return ends[0], ends[1]
+
+
+def check_urdf(xml: str, where: str = "URDF string") -> ET.Element:
+    """Check a URDF's text, structure, size and numbers (module docstring); return its root.
+
+    Args:
+        xml: The URDF text.
+        where: How messages name the source (``"URDF <path>"`` or ``"URDF string"``).
+
+    Raises:
+        RobotModelError: the first problem found, naming the link or joint and the attribute.
+    """
+    if len(xml) > MAX_URDF_BYTES:
+        raise RobotModelError(
+            f"{where} has {len(xml)} characters; at most {MAX_URDF_BYTES} are accepted"
+        )
+    try:
+        root = ET.fromstring(xml)
+    except ET.ParseError as e:
+        raise RobotModelError(f"{where} is not valid XML: {e}") from None
+    if root.tag != "robot":
+        raise RobotModelError(f"{where}: the root element must be <robot>, got <{root.tag}>")
+    links = root.findall("link")
+    joints = root.findall("joint")
+    if len(links) > MAX_URDF_LINKS or len(joints) > MAX_URDF_JOINTS:
+        raise RobotModelError(
+            f"{where} has {len(links)} links and {len(joints)} joints; at most "
+            f"{MAX_URDF_LINKS} links and {MAX_URDF_JOINTS} joints are accepted "
+            "(harvest_plan.robot.urdf_check.MAX_URDF_LINKS)"
+        )
+    if not links:
+        raise RobotModelError(f"{where} has no <link>")
+    try:
+        return _check_tree(root, links, joints)
+    except RobotModelError as e:
+        raise RobotModelError(f"{where}: {e}") from None
+
+
+def _check_tree(root: ET.Element, links: list[ET.Element], joints: list[ET.Element]) -> ET.Element:
+    link_names: set[str] = set()
+    for link in links:
+        name = link.get("name")
+        if not name:
+            raise RobotModelError("a <link> has no name")
+        if name in link_names:
+            raise RobotModelError(f"link name {name!r} is used twice")
+        link_names.add(name)
+        _check_link(link, name)
+    joint_names: set[str] = set()
+    parent_of: dict[str, tuple[str, str]] = {}  # child link -> (parent link, joint)
+    children: dict[str, list[str]] = {}
+    for joint in joints:
+        name = joint.get("name")
+        if not name:
+            raise RobotModelError("a <joint> has no name")
+        if name in joint_names:
+            raise RobotModelError(f"joint name {name!r} is used twice")
+        joint_names.add(name)
+        parent, child = _check_joint(joint, name, link_names)
+        if child in parent_of:
+            raise RobotModelError(
+                f"link {child!r} has two parent joints ({parent_of[child][1]!r} and {name!r}); "
+                "a URDF is a tree: each link has at most one parent"
+            )
+        parent_of[child] = (parent, name)
+        children.setdefault(parent, []).append(child)
+    roots = sorted(link_names - set(parent_of))
+    if not roots:
+        raise RobotModelError("the joints form a loop: every link has a parent")
+    if len(roots) > 1:
+        raise RobotModelError(
+            f"links {roots[:10]} have no parent joint; a URDF has exactly one root link"
+        )
+    seen = {roots[0]}
+    stack = [roots[0]]
+    while stack:
+        for c in children.get(stack.pop(), ()):
+            seen.add(c)
+            stack.append(c)
+    if len(seen) != len(link_names):
+        loop = sorted(link_names - seen)
+        raise RobotModelError(f"the joints form a loop through links {loop[:10]}")
+    return root
