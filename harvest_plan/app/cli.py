@@ -46,6 +46,15 @@ __all__ = ["main"]
 logger = logging.getLogger(__name__)
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows each option's default, unless its help already says it ("(default: ...)")."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if "(default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr (and exit status 2)."""
 
@@ -59,11 +68,11 @@ def _parser() -> argparse.ArgumentParser:
         prog="harvest-plan",
         description="harvest-plan command line: demo (simulated harvest), plan (one problem), "
         "bench (the planner benchmark).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_HelpFormatter,
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    fmt = argparse.ArgumentDefaultsHelpFormatter
+    fmt = _HelpFormatter
 
     d = sub.add_parser("demo", help="simulate the harvest of one orchard stop", formatter_class=fmt)
     d.add_argument("--seed", type=int, default=0, help="orchard seed")

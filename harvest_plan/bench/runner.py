@@ -851,6 +851,15 @@ def _split(text: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows each option's default, unless its help already says it ("(default: ...)")."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if "(default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
 class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line on stderr (and exit status 2)."""
 
@@ -865,7 +874,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="harvest-plan bench",
         description="Benchmark planners on harvest problems: seeded runs with time limits, "
         "OMPL logs + Planner Arena database, the reference's Table 3, box plots.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=_HelpFormatter,
     )
     ap.add_argument(
         "--problems", action="append", default=None, metavar="SOURCE",

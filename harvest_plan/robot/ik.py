@@ -46,7 +46,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from harvest_plan._validation import as_float
+from harvest_plan._validation import as_array, as_float
 from harvest_plan.exceptions import InvalidInputError, UnreachablePoseError
 
 __all__ = [
@@ -161,7 +161,7 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
 
 def _check_poses(T: npt.ArrayLike) -> tuple[np.ndarray, bool]:
     """Validate a (4,4) or (N,4,4) homogeneous transform; return it as (N,4,4) float64."""
-    arr = np.asarray(T, dtype=np.float64)
+    arr = as_array("pose", T, finite=False)
     single = arr.ndim == 2
     if arr.shape[-2:] != (4, 4) or arr.ndim not in (2, 3):
         raise InvalidInputError(f"pose must have shape (4, 4) or (N, 4, 4), got {arr.shape}")
@@ -185,7 +185,10 @@ def _check_poses(T: npt.ArrayLike) -> tuple[np.ndarray, bool]:
 
 def _check_pose_one(T: npt.ArrayLike) -> np.ndarray | None:
     """Fast validation of a single pose; None when T is not a (4,4) array (use the batch path)."""
-    arr = np.asarray(T, dtype=np.float64)
+    try:
+        arr = np.asarray(T, dtype=np.float64)
+    except (TypeError, ValueError):
+        return None  # the batch path's as_array says what is wrong
     if arr.shape != (4, 4):
         return None
     rows = arr.tolist()
@@ -483,7 +486,7 @@ def ur_fk(model: str, q: npt.ArrayLike) -> np.ndarray:
         (4, 4) or (N, 4, 4) tool0 pose(s) in the arm's DH ``base`` frame, m.
     """
     p = _params(model)
-    arr = np.asarray(q, dtype=np.float64)
+    arr = as_array("q", q, finite=False)
     single = arr.ndim == 1
     if arr.shape[-1] != 6 or arr.ndim not in (1, 2):
         raise InvalidInputError(f"q must have shape (6,) or (N, 6), got {arr.shape}")

@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from harvest_plan._validation import as_array
 from harvest_plan.exceptions import InvalidInputError, JointLimitError, RobotModelError
 from harvest_plan.paths import default_package_dirs
 from harvest_plan.robot.urdf_check import MAX_URDF_BYTES, check_urdf, decode_urdf
@@ -77,7 +78,7 @@ class JointGroup:
             InvalidInputError: wrong length or NaN/inf.
             JointLimitError: outside the joint limits (a subclass of InvalidInputError).
         """
-        arr = np.asarray(q, dtype=np.float64)
+        arr = as_array(what, q, finite=False)
         if arr.shape != (self.dof,):
             raise InvalidInputError(
                 f"{what} must have {self.dof} values for group {self.name!r} "

@@ -20,6 +20,7 @@ from typing import Any, ClassVar, Self, TypeAlias
 import numpy as np
 import numpy.typing as npt
 
+from harvest_plan._validation import as_array, as_float, as_rigid_transform
 from harvest_plan.exceptions import SceneError
 
 __all__ = [
@@ -46,29 +47,15 @@ KIND_CAPSULE = 3
 
 
 def _check_pose(name: str, pose: npt.ArrayLike) -> np.ndarray:
-    T = np.array(pose, dtype=np.float64)
-    if T.shape != (4, 4):
-        raise SceneError(f"object {name!r}: pose must be a 4x4 matrix, got shape {T.shape}")
-    if not np.all(np.isfinite(T)):
-        raise SceneError(f"object {name!r}: pose holds NaN or inf: {T.tolist()}")
-    R = T[:3, :3]
-    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
-        raise SceneError(f"object {name!r}: pose's last row must be [0, 0, 0, 1], got {T[3]}")
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0.0:
-        raise SceneError(
-            f"object {name!r}: the pose's rotation block is not a rotation matrix "
-            "(orthonormal, det +1); re-orthonormalise it"
-        )
+    T = as_rigid_transform(f"object {name!r}: pose", pose, error=SceneError)
     T.flags.writeable = False
     return T
 
 
 def _check_length(name: str, what: str, value: float, allow_zero: bool = False) -> float:
-    v = float(value)
-    if not np.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise SceneError(f"object {name!r}: {what} must be finite and {bound} metres, got {value}")
-    return v
+    return as_float(
+        f"object {name!r}: {what} (m)", value, low=0.0, low_open=not allow_zero, error=SceneError
+    )
 
 
 def _check_name(name: str) -> str:
@@ -166,10 +153,8 @@ class Box(_PrimitiveMixin):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "name", _check_name(self.name))
-        size = tuple(np.asarray(self.size_m, dtype=np.float64).ravel().tolist())
-        if len(size) != 3:
-            raise SceneError(f"object {self.name!r}: size_m needs 3 values, got {self.size_m}")
-        checked = tuple(_check_length(self.name, "size_m", s) for s in size)
+        size = as_array(f"object {self.name!r}: size_m", self.size_m, (3,), error=SceneError)
+        checked = tuple(_check_length(self.name, "size_m", s) for s in size.tolist())
         object.__setattr__(self, "size_m", checked)
         object.__setattr__(self, "pose", _check_pose(self.name, self.pose))
 

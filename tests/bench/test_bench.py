@@ -579,7 +579,7 @@ def test_cli_help_and_bad_arguments(capsys):
         bench_main(["--help"])
     assert exc.value.code == 0
     assert "--peer-planners" in capsys.readouterr().out
-    with pytest.raises(SystemExit, match="--runs"):
-        bench_main(["--runs", "0"])
+    assert bench_main(["--runs", "0"]) == 2  # one error line, no traceback (issue 19)
+    assert "harvest-plan bench: error: --runs must be >= 1" in capsys.readouterr().err
     with pytest.raises(ValueError, match="repeat"):
         SweepConfig(seeds=(1, 1), backend=BACKEND)

@@ -1,0 +1,199 @@
+"""Every CLI option is checked before work starts: one error line on stderr, exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from harvest_plan.app import cli
+from harvest_plan.bench import runner
+
+
+def _one_error_line(capsys: pytest.CaptureFixture[str], prog: str, *needles: str) -> str:
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"{prog}: error: "), err
+    assert "Traceback" not in err
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (["--planner", "FOO"], ("--planner", "FOO", "TRRT")),
+        (["--time-limit", "-1"], ("--time-limit", "> 0")),
+        (["--time-limit", "nan"], ("--time-limit", "finite")),
+        (["--time-limit", "1e10"], ("--time-limit", "<=")),
+        (["--max-targets", "-1"], ("--max-targets", ">= 1")),
+        (["--max-targets", "0"], ("--max-targets",)),
+        (["--give-up", "0"], ("--give-up",)),
+        (["--n-fruits", "5"], ("--n-fruits", "30")),
+        (["--seed", "-3"], ("--seed", ">= 0")),
+        (["--x-range", "1", "-1"], ("--x-range", "LOW < HIGH")),
+        (["--x-range", "nan", "1"], ("--x-range LOW",)),
+        (["--planning-time", "0"], ("--planning-time",)),
+        (["--twist-acceleration", "-2"], ("--twist-acceleration",)),
+        (["--uncertain-threshold", "2"], ("--uncertain-threshold",)),
+        (["--seed", "abc"], ("--seed", "invalid int")),
+        (["--kind", "plum"], ("--kind",)),
+    ],
+)
+def test_bad_demo_options_exit_2_with_one_line(
+    args: list[str], needles: tuple[str, ...], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    try:
+        rc = cli.main(["demo", "--out", str(out), *args])
+    except SystemExit as e:  # argparse's own type/choice errors
+        rc = e.code  # type: ignore[assignment]
+    assert rc == 2
+    prog = (
+        "harvest-plan demo" if "invalid" in needles[-1] or args[0] == "--kind" else "harvest-plan"
+    )
+    _one_error_line(capsys, prog, *needles)
+    assert not out.exists()  # refused before any work, the output folder included
+
+
+def test_unwritable_out_is_refused_up_front(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["demo", "--out", "/proc/x"]) == 2
+    _one_error_line(capsys, "harvest-plan", "--out", "/proc/x")
+
+
+def test_out_that_is_a_file_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "file"
+    f.write_text("x")
+    assert cli.main(["demo", "--out", str(f)]) == 2
+    _one_error_line(capsys, "harvest-plan", "--out")
+
+
+def test_plan_on_a_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["plan", str(tmp_path / "nope.yaml")]) == 2
+    _one_error_line(capsys, "harvest-plan", "nope.yaml", "does not exist")
+
+
+@pytest.mark.parametrize(
+    ("text", "args", "needles"),
+    [
+        ("group: upper\nstart: [0]\ngoal: [0]\n", ["--planner", "FOO"], ("--planner",)),
+        ("group: upper\nstart: [0]\ngoal: [0]\n", ["--time-limit", "0"], ("--time-limit",)),
+        ("group: upper\nstart: [0]\ngoal: [0]\n", ["--seed", "-1"], ("--seed",)),
+        ("group: [upper\n", [], ("not valid",)),
+        ("- 1\n- 2\n", [], ("mapping",)),
+        ("group: upper\n", [], ("missing keys",)),
+    ],
+)
+def test_bad_plan_input(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    text: str,
+    args: list[str],
+    needles: tuple[str, ...],
+) -> None:
+    problem = tmp_path / "p.yaml"
+    problem.write_text(text)
+    assert cli.main(["plan", str(problem), *args]) == 2
+    _one_error_line(capsys, "harvest-plan", *needles)
+
+
+def test_plan_out_folder_is_refused_up_front(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    problem = tmp_path / "p.yaml"
+    problem.write_text("group: upper\nstart: [0]\ngoal: [0]\n")
+    assert cli.main(["plan", str(problem), "--out", "/proc/x/r.json"]) == 2
+    _one_error_line(capsys, "harvest-plan", "--out")
+    assert cli.main(["plan", str(problem), "--out", str(tmp_path)]) == 2
+    _one_error_line(capsys, "harvest-plan", "is a folder")
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (["--planners", "FOO"], ("unknown planner 'FOO'",)),
+        (["--problems", "/no/such/problems.json"], ("--problems", "problems.json")),
+        (["--runs", "0"], ("--runs",)),
+        (["--n-problems", "0"], ("--n-problems",)),
+        (["--workers", "0"], ("--workers",)),
+        (["--time-limit", "inf"], ("--time-limit",)),
+        (["--optimizing-time-limit", "-1"], ("--optimizing-time-limit",)),
+        (["--peer-motion-step", "0"], ("--peer-motion-step",)),
+        (["--params", "{not json"], ("--params",)),
+        (["--params", '{"TRRT": 3}'], ("--params",)),
+        (["--params", '{"NOPE": {}}'], ("--params", "NOPE")),
+        (["--out", "/proc/x"], ("--out",)),
+    ],
+)
+def test_bad_bench_options_exit_2_with_one_line(
+    args: list[str], needles: tuple[str, ...], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    base = ["--problems", "reference", "--out", str(tmp_path / "b")]
+    assert cli.main(["bench", *base, *args]) == 2
+    _one_error_line(capsys, "harvest-plan bench", *needles)
+
+
+def test_bench_resume_with_other_settings_is_refused_before_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "b"
+    out.mkdir()
+    cfg = runner.SweepConfig(planners=("RRTConnect",), seeds=(0,), time_limit_s=1.0)
+    (out / "sweep.json").write_text(json.dumps({"fingerprint": cfg.fingerprint()}))
+    args = ["bench", "--problems", "reference", "--planners", "RRTConnect", "--runs", "1"]
+    assert cli.main([*args, "--time-limit", "2", "--out", str(out)]) == 2
+    _one_error_line(capsys, "harvest-plan bench", "other settings", "time_limit_s")
+    (out / "sweep.json").write_text("{broken")
+    assert cli.main([*args, "--out", str(out)]) == 2
+    _one_error_line(capsys, "harvest-plan bench", "sweep.json", "unreadable")
+
+
+@pytest.mark.parametrize("sub", ["demo", "plan", "bench"])
+def test_every_option_help_shows_its_default(sub: str, capsys) -> None:
+    with pytest.raises(SystemExit):
+        cli.main([sub, "--help"])
+    out = capsys.readouterr().out.split("options:", 1)[1]
+    blocks: dict[str, str] = {}  # first option string of each entry -> its help text
+    for entry in re.split(r"\n(?=  -)", out):
+        entry = entry.strip()
+        if entry.startswith("-"):
+            blocks[entry.split()[0].rstrip(",")] = " ".join(entry.split())
+    parser = runner.build_parser() if sub == "bench" else cli._parser()
+    if sub != "bench":
+        subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        parser = subparsers.choices[sub]
+    checked = 0
+    for action in parser._actions:
+        if action.option_strings and action.dest != "help":
+            text = blocks[action.option_strings[0]]
+            assert "(default" in text, text
+            checked += 1
+    assert checked >= 4
+
+
+def test_top_level_help_has_no_rst_backticks(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        cli.main(["--help"])
+    out = capsys.readouterr().out
+    assert "``" not in out and "demo" in out and "bench" in out
+
+
+def test_console_script_gives_no_traceback(tmp_path: Path) -> None:
+    """The installed entry point, as a user runs it."""
+    exe = Path(sys.executable).with_name("harvest-plan")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "harvest_plan.app.cli"]
+    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    run = subprocess.run(
+        [*cmd, "demo", "--planner", "FOO", "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, timeout=120, env=env, check=False,
+    )  # fmt: skip
+    assert run.returncode == 2
+    assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr

@@ -1,0 +1,191 @@
+"""URDFs the model cannot represent are refused at load, naming the link/joint and attribute."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from harvest_plan.exceptions import HarvestPlanError, RobotModelError
+from harvest_plan.planning.planner import plan
+from harvest_plan.robot.robot import Robot
+from harvest_plan.robot.urdf_check import MAX_URDF_LINKS
+from harvest_plan.scene.scene import Box, Scene
+
+from ._urdf import LIMIT, chain, joint, link
+
+BAD_GEOMETRY = [
+    ('<box size="nan 0.1 0.1"/>', "size"),
+    ('<box size="-1 0.1 0.1"/>', "size"),
+    ('<box size="0.1 0.1"/>', "size"),
+    ('<box size="0 0.1 0.1"/>', "size"),
+    ('<box size="inf 0.1 0.1"/>', "size"),
+    ('<sphere radius="abc"/>', "radius"),
+    ('<sphere radius="0"/>', "radius"),
+    ("<sphere/>", "radius"),
+    ('<cylinder radius="0.1" length="nan"/>', "length"),
+    ('<cylinder radius="-0.1" length="0.2"/>', "radius"),
+    ('<mesh filename="x.stl" scale="nan nan nan"/>', "scale"),
+    ('<mesh filename="x.stl" scale="0 0 0"/>', "scale"),
+    ('<mesh filename="x.stl" scale="1 -1 1"/>', "scale"),
+    ('<mesh scale="1 1 1"/>', "filename"),
+]
+
+
+@pytest.mark.parametrize(("geom", "attr"), BAD_GEOMETRY)
+def test_bad_geometry_is_refused_naming_link_and_attribute(geom: str, attr: str) -> None:
+    with pytest.raises(RobotModelError) as e:
+        Robot(chain(2, geom))
+    assert "link 'l0'" in str(e.value) and attr in str(e.value)
+
+
+def test_empty_or_two_shape_geometry_is_refused() -> None:
+    with pytest.raises(RobotModelError, match="exactly one"):
+        Robot(chain(1, ""))
+    with pytest.raises(RobotModelError, match="exactly one"):
+        Robot(chain(1, '<box size="1 1 1"/><sphere radius="1"/>'))
+
+
+@pytest.mark.parametrize(
+    ("limit", "attr"),
+    [
+        ('<limit lower="nan" upper="1" velocity="1" effort="1"/>', "lower"),
+        ('<limit lower="-1" upper="inf" velocity="1" effort="1"/>', "upper"),
+        ('<limit lower="1" upper="-1" velocity="1" effort="1"/>', "lower"),
+        ('<limit lower="-1" upper="1" velocity="0" effort="1"/>', "velocity"),
+        ('<limit lower="-1" upper="1" velocity="-2" effort="1"/>', "velocity"),
+        ('<limit lower="-1" upper="1" velocity="1" effort="-1"/>', "effort"),
+        ('<limit lower="x" upper="1" velocity="1" effort="1"/>', "lower"),
+        ("", "limit"),
+    ],
+)
+def test_bad_limits_are_refused_naming_joint_and_attribute(limit: str, attr: str) -> None:
+    with pytest.raises(RobotModelError) as e:
+        Robot(chain(2, limit=limit))
+    assert "joint 'j0'" in str(e.value) and attr in str(e.value)
+
+
+def test_bad_origin_and_axis_are_refused() -> None:
+    bad_origin = chain(1).replace('xyz="0 0 0.1"', 'xyz="0 nan 0.1"', 1)
+    with pytest.raises(RobotModelError, match=r"joint 'j0' <origin> xyz"):
+        Robot(bad_origin)
+    zero_axis = chain(1).replace('<axis xyz="0 1 0"/>', '<axis xyz="0 0 0"/>')
+    with pytest.raises(RobotModelError, match=r"joint 'j0' <axis> xyz must not be zero"):
+        Robot(zero_axis)
+
+
+def test_a_link_with_two_parents_is_refused() -> None:
+    # Pinocchio loaded this as joints [j1, j3, j3]: j2 vanished and c's geometry doubled.
+    xml = (
+        '<robot name="t">' + link("a") + link("b") + link("c")
+        + joint("j1", "a", "b") + joint("j2", "b", "c") + joint("j3", "a", "c") + "</robot>"
+    )  # fmt: skip
+    with pytest.raises(RobotModelError, match=r"link 'c' has two parent joints \('j2' and 'j3'\)"):
+        Robot(xml)
+
+
+@pytest.mark.parametrize(
+    ("body", "match"),
+    [
+        (link("a") + link("a"), "link name 'a' is used twice"),
+        (link("a") + link("b") + link("c") + joint("j", "a", "b") + joint("j", "b", "c"),
+         "joint name 'j' is used twice"),
+        (link("a") + link("b") + joint("j", "a", "b") + joint("k", "b", "a"), "loop"),
+        (link("a") + link("b") + link("c") + joint("j", "a", "b") + joint("k", "c", "c"),
+         "to itself"),
+        (link("a") + link("b") + link("c") + joint("j", "b", "c") + joint("k", "c", "b"), "loop"),
+        (link("a") + link("b") + link("c") + joint("j", "a", "b"), "no parent joint"),
+        (link("a") + joint("j", "a", "ghost"), "names no link"),
+        (link("a") + link("b") + joint("j", "a", "b", jtype="hinge"), "type"),
+        ('<link/>', "no name"),
+        ("", "no <link>"),
+    ],
+)  # fmt: skip
+def test_tree_structure_is_checked(body: str, match: str) -> None:
+    with pytest.raises(RobotModelError, match=match):
+        Robot(f'<robot name="t">{body}</robot>')
+
+
+def test_too_many_links_are_refused_before_pinocchio() -> None:
+    with pytest.raises(RobotModelError, match=f"at most {MAX_URDF_LINKS} links"):
+        Robot(chain(MAX_URDF_LINKS))  # MAX + 1 links
+    assert Robot(chain(3)).model.nq == 3
+
+
+def test_a_5000_link_chain_gives_an_error_not_a_crash(tmp_path: Path) -> None:
+    """Pinocchio crashed (SIGSEGV) on this; now the loader refuses it with one error line."""
+    urdf = tmp_path / "long.urdf"
+    urdf.write_text(chain(5000))
+    code = (
+        "import sys\nfrom harvest_plan.robot.robot import Robot\n"
+        "from harvest_plan.exceptions import RobotModelError\n"
+        f"try:\n    Robot.from_urdf({str(urdf)!r})\n"
+        "except RobotModelError as e:\n    print('refused:', e)\n    sys.exit(3)\n"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert run.returncode == 3, run.stderr[-2000:]
+    assert "5001 links" in run.stdout
+
+
+def test_invalid_utf8_and_not_xml_files(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_bytes(chain(1).encode().replace(b'name="l0"', b'name="l\xff0"'))
+    with pytest.raises(RobotModelError, match=r"not UTF-8.*byte"):
+        Robot.from_urdf(bad)
+    bad.write_text("<robot><link name='a'></robot>")
+    with pytest.raises(RobotModelError, match="not valid XML"):
+        Robot.from_urdf(bad)
+    bad.write_text("<sdf/>")
+    with pytest.raises(RobotModelError, match="root element must be <robot>"):
+        Robot.from_urdf(bad)
+    with pytest.raises(RobotModelError, match="cannot read URDF"):
+        Robot.from_urdf(tmp_path / "missing.urdf")
+    with pytest.raises(RobotModelError, match="must be a str"):
+        Robot(b"<robot/>")  # type: ignore[arg-type]
+
+
+def test_refused_geometry_would_have_been_dropped() -> None:
+    """The repro: a NaN box used to load with *no* collision object (paths went through it)."""
+    good = Robot(chain(1, '<box size="0.1 0.1 0.1"/>'))
+    assert len(good.collision_model.geometryObjects) == 2
+    with pytest.raises(RobotModelError):
+        Robot(chain(1, '<box size="nan 0.1 0.1"/>'))
+
+
+@given(
+    value=st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True).filter(lambda x: not x > 0 or x != x),
+        st.text(alphabet="abc-+e.", min_size=1, max_size=5),
+    )
+)
+def test_any_non_positive_or_non_numeric_radius_is_refused(value: object) -> None:
+    text = repr(value) if isinstance(value, float) else str(value)
+    try:
+        ok = float(text) > 0 and np.isfinite(float(text))
+    except ValueError:
+        ok = False
+    if ok:  # a string such as "1e-1" that is a valid positive number
+        return
+    with pytest.raises(RobotModelError, match="radius"):
+        Robot(chain(1, f'<sphere radius="{text}"/>'))
+
+
+def test_primitive_only_urdf_plans_with_the_default_fast_model() -> None:
+    """Issue 20 item 9: primitives stay exact in the fast model, so it exists without meshes."""
+    robot = Robot(chain(3))
+    scene = Scene((Box("wall", (0.02, 1.0, 0.1), np.eye(4)),))
+    scene = Scene(())
+    res = plan(robot, "all", scene, np.zeros(3), np.array([0.5, 0.5, 0.5]), seed=0)
+    assert res.success and res.validated, res.message
+
+
+def test_errors_are_harvest_plan_errors() -> None:
+    assert issubclass(RobotModelError, HarvestPlanError)
+    assert LIMIT in chain(1)
