@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from perception._validation import as_float, short
+from perception._validation import as_float, as_int, short
 from perception.camera import Camera
 from perception.detection import Detection, check_rgb
 from perception.errors import PerceptionInputError
@@ -75,6 +75,23 @@ class LocaliserConfig:
     max_points: int = 300
     max_refine_points: int = 1000
     layered_min_score: float = 0.9
+
+    def __post_init__(self) -> None:
+        lims = self.radius_limits_m
+        if isinstance(lims, str) or not hasattr(lims, "__len__") or len(lims) != 2:
+            raise PerceptionInputError(
+                f"radius_limits_m must be (min, max) in m, got {short(self.radius_limits_m)}"
+            )
+        lo = as_float("radius_limits_m[0]", lims[0], low=0.0, low_open=True)
+        hi = as_float("radius_limits_m[1]", lims[1], low=lo)
+        object.__setattr__(self, "radius_limits_m", (lo, hi))
+        as_float("inlier_tolerance_m", self.inlier_tolerance_m, low=0.0, low_open=True)
+        as_int("ransac_iterations", self.ransac_iterations, low=1)
+        as_float("circle_shrink", self.circle_shrink, low=0.0, low_open=True, high=1.0)
+        as_int("min_points", self.min_points, low=4)  # a sphere needs 4 points
+        as_int("max_points", self.max_points, low=self.min_points)
+        as_int("max_refine_points", self.max_refine_points, low=4)
+        as_float("layered_min_score", self.layered_min_score, low=0.0, high=1.0)
 
 
 def check_depth(depth: object, shape_hw: tuple[int, int] | None = None) -> np.ndarray:

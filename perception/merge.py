@@ -7,6 +7,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 import numpy.typing as npt
 
+from perception._validation import as_float, short
 from perception.errors import PerceptionInputError
 from perception.observation import FruitObservation
 
@@ -33,8 +34,7 @@ def merge_observations(
     Returns:
         The merged list (arm frame), in order of first sighting.
     """
-    if not np.isfinite(distance_m) or distance_m <= 0:
-        raise PerceptionInputError(f"distance_m must be a positive number, got {distance_m}")
+    distance_m = as_float("distance_m", distance_m, low=0.0, low_open=True)
     merged: list[FruitObservation] = []
     centres = np.empty((0, 3))
     thr2 = distance_m * distance_m
@@ -83,15 +83,19 @@ def order_for_harvest(
     Returns:
         A new list in harvest order.
     """
+    x_threshold_m = as_float("x_threshold_m", x_threshold_m, low=0.0)
     n = len(fruits)
     if n == 0:
         return []
-    if x_threshold_m < 0 or not np.isfinite(x_threshold_m):
-        raise PerceptionInputError(f"x_threshold_m must be ≥ 0, got {x_threshold_m}")
     b = np.zeros(n, dtype=np.int64) if branch_ids is None else np.asarray(branch_ids).reshape(-1)
     if b.shape[0] != n:
         raise PerceptionInputError(f"branch_ids has {b.shape[0]} entries for {n} fruits")
-    up = np.asarray(up_axis, dtype=np.float64).reshape(3)
+    try:
+        up = np.asarray(up_axis, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        up = np.empty(0)
+    if up.shape != (3,) or not np.all(np.isfinite(up)):
+        raise PerceptionInputError(f"up_axis must be 3 finite numbers, got {short(up_axis)}")
     if np.linalg.norm(up) < 1e-12:
         raise PerceptionInputError("up_axis must be a non-zero vector")
     up = up / np.linalg.norm(up)

@@ -27,12 +27,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any, NoReturn
 
-import numpy as np
 import yaml
 
 from harvest_plan._io import write_json_atomic
 from harvest_plan._validation import (
     MAX_TIME_LIMIT_S,
+    as_array,
     as_choice,
     as_float,
     as_int,
@@ -275,7 +275,15 @@ def _problem_scene(data: dict[str, Any], base: Path) -> Any:
         return scene_from_moveit_dict(data["scene"])
     if kinds[0] == "scene_file":
         return load_moveit_scene(base / str(data["scene_file"]))
-    return generate_orchard(**dict(data["orchard"])).to_scene()
+    orchard = data["orchard"]
+    if not isinstance(orchard, dict):
+        raise InvalidInputError(
+            f"orchard must be a mapping of generate_orchard arguments, got {orchard!r:.80}"
+        )
+    try:
+        return generate_orchard(**orchard).to_scene()
+    except TypeError as e:  # an unknown or missing keyword
+        raise InvalidInputError(f"orchard: {e}") from e
 
 
 def _check_plan_args(args: argparse.Namespace) -> None:
@@ -307,8 +315,8 @@ def _plan(args: argparse.Namespace) -> int:
         robot,
         group,
         scene,
-        np.asarray(data["start"], dtype=float),
-        np.asarray(data["goal"], dtype=float),
+        as_array("start", data["start"]),
+        as_array("goal", data["goal"]),
         planner=args.planner,
         time_limit_s=args.time_limit,
         seed=args.seed,

@@ -197,3 +197,28 @@ def test_console_script_gives_no_traceback(tmp_path: Path) -> None:
     )  # fmt: skip
     assert run.returncode == 2
     assert run.stderr.count("\n") == 1 and "Traceback" not in run.stderr
+
+
+@pytest.mark.parametrize(
+    ("problem", "needles"),
+    [
+        ({"group": "upper", "start": "abc", "goal": [0] * 6}, ("start",)),
+        ({"group": "upper", "start": [0] * 6, "goal": [[1], [2, 3]]}, ("goal",)),
+        ({"group": "upper", "start": [0] * 6, "goal": [0] * 6, "orchard": 3}, ("orchard",)),
+        (
+            {"group": "upper", "start": [0] * 6, "goal": [0] * 6, "orchard": {"nope": 1}},
+            ("orchard", "nope"),
+        ),
+        (
+            {"group": "upper", "start": [0] * 6, "goal": [0] * 6, "orchard": {}, "scene": {}},
+            ("give one of",),
+        ),
+    ],
+)
+def test_bad_problem_contents(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], problem: dict, needles: tuple[str, ...]
+) -> None:
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(problem))
+    assert cli.main(["plan", str(path)]) == 2
+    _one_error_line(capsys, "harvest-plan", *needles)

@@ -185,3 +185,33 @@ def test_one_perception_input_error_class() -> None:
     assert harvest_plan.PerceptionInputError is PerceptionInputError
     with pytest.raises(harvest_plan.PerceptionInputError):
         CameraIntrinsics(width=0)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"radius_limits_m": (0.05, 0.01)}, r"radius_limits_m\[1\]"),
+        ({"radius_limits_m": (0.0, 0.01)}, r"radius_limits_m\[0\]"),
+        ({"radius_limits_m": 0.05}, "radius_limits_m"),
+        ({"inlier_tolerance_m": math.nan}, "inlier_tolerance_m"),
+        ({"ransac_iterations": 0}, "ransac_iterations"),
+        ({"circle_shrink": 1.5}, "circle_shrink"),
+        ({"min_points": 2}, "min_points"),
+        ({"max_points": 5}, "max_points"),
+        ({"layered_min_score": -1.0}, "layered_min_score"),
+    ],
+)
+def test_bad_localiser_config_is_refused(kwargs: dict[str, object], field: str) -> None:
+    from perception import LocaliserConfig
+
+    with pytest.raises(PerceptionInputError, match=field):
+        LocaliserConfig(**kwargs)  # type: ignore[arg-type]
+
+
+def test_bad_merge_and_order_arguments() -> None:
+    from perception import merge_observations, order_for_harvest
+
+    with pytest.raises(PerceptionInputError, match="distance_m"):
+        merge_observations([], distance_m=math.nan)
+    with pytest.raises(PerceptionInputError, match="x_threshold_m"):
+        order_for_harvest([], x_threshold_m=-1.0)
