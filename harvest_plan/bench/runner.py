@@ -985,6 +985,8 @@ def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
 
         for p in config.planners:
             check_planner(p)
+    if config.peer_planners:
+        _check_peer_planners(config.peer_planners)
     unknown = sorted(set(params) - set(config.labels()))
     if unknown:
         raise InvalidInputError(
@@ -993,6 +995,42 @@ def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
     ensure_output_dir("--out", ns.out)
     _check_settings(ns.out, config)
     return config
+
+
+def _check_peer_planners(names: Sequence[str]) -> None:
+    """Refuse peer planner names the PyPI ``ompl`` wheel lacks.
+
+    The wheel is asked in a child process, where the peer runs too (its OMPL must not share a
+    process with the core's).
+
+    Raises:
+        InvalidInputError: the wheel is not importable, or lacks one of ``names``.
+    """
+    import subprocess
+
+    code = (
+        "import json, sys\nfrom ompl import geometric as og\n"
+        "print(json.dumps([n for n in json.loads(sys.argv[1]) if not hasattr(og, n)]))"
+    )
+    try:
+        run = subprocess.run(
+            [sys.executable, "-c", code, json.dumps(list(names))],
+            capture_output=True, text=True, timeout=120, check=False,
+        )  # fmt: skip
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise InvalidInputError(f"--peer-planners: cannot ask the ompl wheel ({e})") from e
+    lines = run.stdout.strip().splitlines()
+    if run.returncode != 0 or not lines:
+        tail = (run.stderr.strip().splitlines() or ["no output"])[-1]
+        raise InvalidInputError(
+            f"--peer-planners needs the PyPI ompl wheel (pip install ompl): {tail[:200]}"
+        )
+    missing = json.loads(lines[-1])
+    if missing:
+        raise InvalidInputError(
+            f"--peer-planners: the ompl wheel has no geometric planner {missing} "
+            "(e.g. RRT, RRTConnect, PRM, RRTstar)"
+        )
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -131,6 +131,7 @@ def test_plan_out_folder_is_refused_up_front(
         (["--params", '{"TRRT": 3}'], ("--params",)),
         (["--params", '{"NOPE": {}}'], ("--params", "NOPE")),
         (["--out", "/proc/x"], ("--out",)),
+        (["--peer-planners", "FOO"], ("--peer-planners",)),
     ],
 )
 def test_bad_bench_options_exit_2_with_one_line(
