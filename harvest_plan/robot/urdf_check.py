@@ -12,6 +12,8 @@ link or joint and the attribute for:
 - structure: a joint whose parent or child link does not exist, a link with more than one
   parent joint, a joint from a link to itself, a loop, more than one root link;
 - size: more than :data:`MAX_URDF_LINKS` links (or :data:`MAX_URDF_JOINTS` joints);
+- joints: a type URDF knows; ``<mimic>`` (not modelled: the planner would move the joint
+  independently); revolute/prismatic joints need a ``<limit>`` with ``velocity`` and ``effort``;
 - numbers: every ``origin`` ``xyz``/``rpy``, joint ``axis`` (finite, not zero), ``limit``
   (finite; ``lower <= upper``; ``velocity > 0`` and ``effort >= 0`` on moving joints),
   inertial ``mass`` (finite, >= 0) and ``inertia`` (finite);
@@ -33,8 +35,9 @@ __all__ = ["MAX_URDF_BYTES", "MAX_URDF_JOINTS", "MAX_URDF_LINKS", "check_urdf", 
 MAX_URDF_LINKS = 256
 """Most links a URDF may have. Model building grows faster than linearly with the chain length
 (collision pairs are quadratic): measured on this project's 2-core machines, a 400-link chain
-took 14 s and 4.1 GB, 1000 links tried to allocate about 64 GB and 5000 crashed (SIGSEGV). 256
-links is several times any manipulator (the dual-arm robot has 33)."""
+took 14 s and 4.1 GB, 1000 links tried to allocate about 64 GB and 5000 crashed (SIGSEGV); a
+chain of 256 box links at the limit loads in 1.7 s (``Robot``) + 0.8 s (``Planner``, exact),
+1.1 GB peak. 256 links is several times any manipulator (the dual-arm robot has 29)."""
 
 MAX_URDF_JOINTS = MAX_URDF_LINKS
 """Most joints a URDF may have (a tree of n links has n - 1)."""
@@ -162,6 +165,11 @@ def _check_joint(joint: ET.Element, name: str, links: set[str]) -> tuple[str, st
     if ends[0] == ends[1]:
         raise RobotModelError(f"joint {name!r} joins link {ends[0]!r} to itself")
     _check_origin(joint, f"joint {name!r}")
+    if joint.find("mimic") is not None:
+        raise RobotModelError(
+            f"joint {name!r} has <mimic>: mimic joints are not supported (the planner would "
+            "move it independently); make it a fixed joint or an independent one"
+        )
     axis = joint.find("axis")
     if axis is not None and axis.get("xyz") is not None:
         xyz = _numbers(axis.get("xyz"), 3, f"joint {name!r} <axis> xyz")
@@ -173,6 +181,9 @@ def _check_joint(joint: ET.Element, name: str, links: set[str]) -> tuple[str, st
         for attr in ("lower", "upper", "velocity", "effort"):
             if limit.get(attr) is not None:
                 (vals[attr],) = _numbers(limit.get(attr), 1, f"joint {name!r} <limit> {attr}")
+        for attr in ("velocity", "effort"):
+            if jtype in _MOVING and attr not in vals:
+                raise RobotModelError(f"joint {name!r} <limit> needs {attr} (URDF requires it)")
         lo, hi = vals.get("lower", 0.0), vals.get("upper", 0.0)
         if jtype in _MOVING and lo > hi:
             raise RobotModelError(f"joint {name!r} <limit> lower ({lo}) must be <= upper ({hi})")

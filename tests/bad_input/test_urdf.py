@@ -62,6 +62,9 @@ def test_empty_or_two_shape_geometry_is_refused() -> None:
         ('<limit lower="-1" upper="1" velocity="1" effort="-1"/>', "effort"),
         ('<limit lower="x" upper="1" velocity="1" effort="1"/>', "lower"),
         ("", "limit"),
+        ('<limit lower="-1" upper="1" effort="1"/>', "velocity"),
+        ('<limit lower="-1" upper="1" velocity="1"/>', "effort"),
+        (LIMIT + '<mimic joint="j1"/>', "mimic"),
     ],
 )
 def test_bad_limits_are_refused_naming_joint_and_attribute(limit: str, attr: str) -> None:
@@ -180,12 +183,14 @@ def test_any_non_positive_or_non_numeric_radius_is_refused(value: object) -> Non
 def test_primitive_only_urdf_plans_with_the_default_fast_model() -> None:
     """Issue 20 item 9: primitives stay exact in the fast model, so it exists without meshes."""
     robot = Robot(chain(3))
-    scene = Scene((Box("wall", (0.02, 1.0, 0.1), np.eye(4)),))
-    scene = Scene(())
-    res = plan(robot, "all", scene, np.zeros(3), np.array([0.5, 0.5, 0.5]), seed=0)
+    wall = np.eye(4)
+    wall[:3, 3] = (0.3, 0.0, 0.2)  # beside the chain, clear of start and goal
+    scene = Scene((Box("wall", (0.02, 0.3, 0.1), wall),))
+    res = plan(robot, "all", scene, np.zeros(3), np.array([-0.8, -0.3, -0.3]), seed=0)
     assert res.success and res.validated, res.message
+    assert res.path.shape[1] == 3
 
 
-def test_errors_are_harvest_plan_errors() -> None:
-    assert issubclass(RobotModelError, HarvestPlanError)
-    assert LIMIT in chain(1)
+def test_a_refused_urdf_is_a_harvest_plan_error() -> None:
+    with pytest.raises(HarvestPlanError):
+        Robot(chain(1, '<sphere radius="abc"/>'))
