@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import os
 import re
@@ -11,6 +13,8 @@ import sys
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from harvest_plan.app import cli
 from harvest_plan.bench import runner
@@ -223,3 +227,29 @@ def test_bad_problem_contents(
     path.write_text(json.dumps(problem))
     assert cli.main(["plan", str(path)]) == 2
     _one_error_line(capsys, "harvest-plan", *needles)
+
+
+@settings(max_examples=40)
+@given(
+    st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True).filter(lambda x: not 0 < x <= 1e6),
+        st.text(alphabet="0123456789.-+eE xn", min_size=1, max_size=6),
+    )
+)
+def test_any_bad_time_limit_is_one_error_line(value: float | str) -> None:
+    text = repr(value) if isinstance(value, float) else value
+    try:
+        good = 0 < float(text) <= 1e6
+    except ValueError:
+        good = False
+    if good:
+        return
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        try:
+            rc = cli.main(["demo", "--time-limit", text, "--out", "/proc/never"])
+        except SystemExit as e:  # argparse: not a float at all
+            rc = e.code  # type: ignore[assignment]
+    assert rc == 2
+    lines = err.getvalue().strip().splitlines()
+    assert len(lines) == 1 and "--time-limit" in lines[0], err.getvalue()
