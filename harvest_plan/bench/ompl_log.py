@@ -27,6 +27,7 @@ from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
+from harvest_plan._io import write_text_atomic
 from harvest_plan.bench.records import RunRecord
 
 __all__ = [
@@ -227,7 +228,7 @@ def write_ompl_logs(
                 lines.append("".join(_fmt(vals[field]) + "; " for _, field in _RUN_PROPERTIES))
             lines.append(".")
         path = out / f"{experiment_prefix}_{problem}.log"
-        path.write_text("\n".join(lines) + "\n")
+        write_text_atomic(path, "\n".join(lines) + "\n")
         paths.append(path)
     return paths
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import json
 import logging
 import math
@@ -19,6 +20,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from harvest_plan._io import write_text_atomic
 
 __all__ = [
     "RECORD_FIELDS",
@@ -224,18 +227,19 @@ class RunStore:
 def write_json(path: Path | str, records: Iterable[RunRecord]) -> Path:
     """Write runs as a JSON list of objects (NaN as ``null``); returns the path."""
     path = Path(path)
-    path.write_text(json.dumps([r.to_json_dict() for r in records], indent=1) + "\n")
+    write_text_atomic(path, json.dumps([r.to_json_dict() for r in records], indent=1) + "\n")
     return path
 
 
 def write_csv(path: Path | str, records: Iterable[RunRecord]) -> Path:
     """Write runs as CSV with a header of :data:`RECORD_FIELDS` (NaN as empty); returns the path."""
     path = Path(path)
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(RECORD_FIELDS))
-        w.writeheader()
-        for r in records:
-            w.writerow({k: ("" if v is None else v) for k, v in r.to_json_dict().items()})
+    fh = io.StringIO(newline="")
+    w = csv.DictWriter(fh, fieldnames=list(RECORD_FIELDS))
+    w.writeheader()
+    for r in records:
+        w.writerow({k: ("" if v is None else v) for k, v in r.to_json_dict().items()})
+    write_text_atomic(path, fh.getvalue())
     return path
 
 

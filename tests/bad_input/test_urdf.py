@@ -194,3 +194,12 @@ def test_primitive_only_urdf_plans_with_the_default_fast_model() -> None:
 def test_a_refused_urdf_is_a_harvest_plan_error() -> None:
     with pytest.raises(HarvestPlanError):
         Robot(chain(1, '<sphere radius="abc"/>'))
+
+
+def test_a_bad_dual_arm_layout_is_refused_when_built() -> None:
+    from harvest_plan.robot.urdf_builder import DualArmLayout, build_dual_arm_urdf
+
+    with pytest.raises(RobotModelError, match=r"link 'body'.*size"):
+        build_dual_arm_urdf(DualArmLayout(body_size_m=(0.8, float("nan"), 1.1)))
+    with pytest.raises(RobotModelError, match=r"link 'upper_ee'.*radius"):
+        build_dual_arm_urdf(DualArmLayout(ee_radius_m=-0.06))
