@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -79,19 +80,23 @@ def load_depth(path: str | Path, depth_scale_m: float = 0.001) -> np.ndarray:
     if suffix in (".npy", ".npz"):
         try:
             data: Any = np.load(str(p), allow_pickle=False)
-        except (OSError, ValueError) as e:
-            raise PerceptionInputError(f"cannot read depth array {p}: {e}") from e
-        if suffix == ".npz":
-            keys = list(data.keys())
-            if "depth" in keys:
-                arr = data["depth"]
-            elif len(keys) == 1:
-                arr = data[keys[0]]
+            if suffix == ".npz" and hasattr(data, "keys"):
+                keys = list(data.keys())
+                if "depth" in keys:
+                    arr = data["depth"]
+                elif len(keys) == 1:
+                    arr = data[keys[0]]
+                else:
+                    raise PerceptionInputError(
+                        f"{p} holds arrays {keys}; name the depth array 'depth'"
+                    )
             else:
-                raise PerceptionInputError(f"{p} holds arrays {keys}; name the depth array 'depth'")
-        else:
-            arr = data
-        arr = np.asarray(arr)
+                arr = data
+            arr = np.asarray(arr)
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            if isinstance(e, PerceptionInputError):
+                raise
+            raise PerceptionInputError(f"cannot read depth array {p}: {e}") from e
         if arr.dtype == np.uint16:
             depth = arr.astype(np.float32) * np.float32(scale)
         elif np.issubdtype(arr.dtype, np.floating):

@@ -11,7 +11,8 @@ link or joint and the attribute for:
 - names: a link or joint without a name, or a name used twice;
 - structure: a joint whose parent or child link does not exist, a link with more than one
   parent joint, a joint from a link to itself, a loop, more than one root link;
-- size: more than :data:`MAX_URDF_LINKS` links (or :data:`MAX_URDF_JOINTS` joints);
+- size: more than :data:`MAX_URDF_LINKS` links (or :data:`MAX_URDF_JOINTS` joints), or more
+  than :data:`MAX_URDF_COLLISIONS` collision elements;
 - joints: a type URDF knows; ``<mimic>`` (not modelled: the planner would move the joint
   independently); revolute/prismatic joints need a ``<limit>`` with ``velocity`` and ``effort``;
 - numbers: every ``origin`` ``xyz``/``rpy``, joint ``axis`` (finite, not zero), ``limit``
@@ -30,7 +31,14 @@ import xml.etree.ElementTree as ET
 from harvest_plan._validation import as_float, short
 from harvest_plan.exceptions import RobotModelError
 
-__all__ = ["MAX_URDF_BYTES", "MAX_URDF_JOINTS", "MAX_URDF_LINKS", "check_urdf", "decode_urdf"]
+__all__ = [
+    "MAX_URDF_BYTES",
+    "MAX_URDF_COLLISIONS",
+    "MAX_URDF_JOINTS",
+    "MAX_URDF_LINKS",
+    "check_urdf",
+    "decode_urdf",
+]
 
 MAX_URDF_LINKS = 256
 """Most links a URDF may have. Model building grows faster than linearly with the chain length
@@ -41,6 +49,12 @@ chain of 256 box links at the limit loads in 1.7 s (``Robot``) + 0.8 s (``Planne
 
 MAX_URDF_JOINTS = MAX_URDF_LINKS
 """Most joints a URDF may have (a tree of n links has n - 1)."""
+
+MAX_URDF_COLLISIONS = 512
+"""Most ``<collision>`` elements of a URDF: every pair on different joints is checked, so the
+pairs (and memory) grow with the square. Measured on a 255-joint chain of boxes: 512 collision
+objects (130k pairs) load in 2.5 s with 1.4 GB peak, 1024 (522k pairs) take 27.5 s and 3.6 GB;
+two links holding 1000 boxes each (1M pairs) took 50 s and 5.8 GB."""
 
 MAX_URDF_BYTES = 16 * 1024 * 1024
 """Largest URDF text accepted, bytes (the dual-arm URDF is about 30 kB)."""
@@ -234,6 +248,13 @@ def check_urdf(xml: str, where: str = "URDF string") -> ET.Element:
         )
     if not links:
         raise RobotModelError(f"{where} has no <link>")
+    n_collisions = sum(len(link.findall("collision")) for link in links)
+    if n_collisions > MAX_URDF_COLLISIONS:
+        raise RobotModelError(
+            f"{where} has {n_collisions} <collision> elements; at most {MAX_URDF_COLLISIONS} "
+            "are accepted (harvest_plan.robot.urdf_check.MAX_URDF_COLLISIONS; collision pairs "
+            "grow with the square)"
+        )
     try:
         return _check_tree(root, links, joints)
     except RobotModelError as e:

@@ -215,3 +215,27 @@ def test_bad_merge_and_order_arguments() -> None:
         merge_observations([], distance_m=math.nan)
     with pytest.raises(PerceptionInputError, match="x_threshold_m"):
         order_for_harvest([], x_threshold_m=-1.0)
+
+
+@pytest.mark.parametrize(
+    ("name", "data"),
+    [
+        ("d.npz", b"PK\x03\x04truncated zip"),
+        ("d.npy", b"\x93NUMPY garbage"),
+        ("d.npy", b""),
+        ("d.png", b"\x89PNG\r\n\x1a\n broken"),
+    ],
+)
+def test_corrupt_depth_files_are_refused(tmp_path: Path, name: str, data: bytes) -> None:
+    (tmp_path / name).write_bytes(data)
+    with pytest.raises(PerceptionInputError, match=name):
+        load_depth(tmp_path / name)
+
+
+def test_depth_npz_with_many_arrays_and_object_arrays(tmp_path: Path) -> None:
+    np.savez(tmp_path / "two.npz", a=np.ones((2, 2)), b=np.ones((2, 2)))
+    with pytest.raises(PerceptionInputError, match="'depth'"):
+        load_depth(tmp_path / "two.npz")
+    np.save(tmp_path / "obj.npy", np.array([{"x": 1}], dtype=object), allow_pickle=True)
+    with pytest.raises(PerceptionInputError, match="obj.npy"):
+        load_depth(tmp_path / "obj.npy")

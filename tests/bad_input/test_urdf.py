@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from harvest_plan.exceptions import HarvestPlanError, RobotModelError
 from harvest_plan.planning.planner import plan
 from harvest_plan.robot.robot import Robot
-from harvest_plan.robot.urdf_check import MAX_URDF_LINKS
+from harvest_plan.robot.urdf_check import MAX_URDF_COLLISIONS, MAX_URDF_LINKS
 from harvest_plan.scene.scene import Box, Scene
 
 from ._urdf import LIMIT, chain, joint, link
@@ -118,6 +118,16 @@ def test_too_many_links_are_refused_before_pinocchio() -> None:
     with pytest.raises(RobotModelError, match=f"at most {MAX_URDF_LINKS} links"):
         Robot(chain(MAX_URDF_LINKS))  # MAX + 1 links
     assert Robot(chain(3)).model.nq == 3
+
+
+def test_too_many_collision_objects_are_refused() -> None:
+    box = '<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>'
+    many = f'<link name="a">{box * 300}</link><link name="b">{box * 300}</link>'
+    xml = f'<robot name="t">{many}{joint("j", "a", "b")}</robot>'
+    with pytest.raises(
+        RobotModelError, match=f"600 <collision> elements; at most {MAX_URDF_COLLISIONS}"
+    ):
+        Robot(xml)
 
 
 def test_a_5000_link_chain_gives_an_error_not_a_crash(tmp_path: Path) -> None:
