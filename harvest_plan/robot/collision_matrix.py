@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from harvest_plan._io import write_text_atomic
+from harvest_plan._validation import as_float, as_int
 from harvest_plan.robot.robot import Robot, disable_cached_gjk_guess
 
 __all__ = ["DisabledPair", "adjacent_link_pairs", "compute_disabled_pairs", "write_srdf"]
@@ -81,7 +82,16 @@ def compute_disabled_pairs(
 
     Returns:
         Disabled pairs sorted by (link1, link2).
+
+    Raises:
+        InvalidInputError: ``n_samples`` < 1, ``n_distance_samples`` < 0 (at most
+            ``n_samples`` are used),
+            ``never_margin_m`` not finite and >= 0, or ``seed`` not an integer >= 0.
     """
+    n_samples = as_int("n_samples", n_samples, low=1)
+    n_distance_samples = as_int("n_distance_samples", n_distance_samples, low=0)
+    never_margin_m = as_float("never_margin_m", never_margin_m, low=0.0)
+    seed = as_int("seed", seed, low=0)
     model, gm = robot.model, robot.collision_model.copy()
     gm.removeAllCollisionPairs()
     n_geom = len(gm.geometryObjects)

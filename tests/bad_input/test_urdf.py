@@ -213,3 +213,21 @@ def test_a_bad_dual_arm_layout_is_refused_when_built() -> None:
         build_dual_arm_urdf(DualArmLayout(body_size_m=(0.8, float("nan"), 1.1)))
     with pytest.raises(RobotModelError, match=r"link 'upper_ee'.*radius"):
         build_dual_arm_urdf(DualArmLayout(ee_radius_m=-0.06))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"n_samples": 0}, "n_samples"),
+        ({"n_samples": 10.5}, "n_samples"),
+        ({"n_distance_samples": -1}, "n_distance_samples"),
+        ({"never_margin_m": float("nan")}, "never_margin_m"),
+        ({"seed": -1}, "seed"),
+    ],
+)
+def test_bad_collision_matrix_sampling_is_refused(kwargs: dict[str, object], field: str) -> None:
+    from harvest_plan.exceptions import InvalidInputError
+    from harvest_plan.robot.collision_matrix import compute_disabled_pairs
+
+    with pytest.raises(InvalidInputError, match=field):
+        compute_disabled_pairs(Robot(chain(2)), **kwargs)  # type: ignore[arg-type]
