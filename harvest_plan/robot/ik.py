@@ -46,7 +46,7 @@ from typing import Any, Literal
 import numpy as np
 import numpy.typing as npt
 
-from harvest_plan._validation import as_array, as_float
+from harvest_plan._validation import as_array, as_float, short
 from harvest_plan.exceptions import InvalidInputError, UnreachablePoseError
 
 __all__ = [
@@ -135,12 +135,9 @@ _TWO_PI = 2.0 * math.pi
 
 
 def _params(model: str) -> URParameters:
-    try:
-        return UR_DH[model]
-    except KeyError:
-        raise InvalidInputError(
-            f"unknown UR model {model!r}; choose one of {sorted(UR_DH)}"
-        ) from None
+    if not isinstance(model, str) or model not in UR_DH:
+        raise InvalidInputError(f"unknown UR model {short(model)}; choose one of {sorted(UR_DH)}")
+    return UR_DH[model]
 
 
 def _check_wrist(wrist_tol: Any, q6_ref: Any) -> tuple[float, float]:

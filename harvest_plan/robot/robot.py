@@ -165,9 +165,16 @@ class Robot:
         if not isinstance(urdf_xml, str):
             raise RobotModelError(f"urdf_xml must be a str, got {type(urdf_xml).__name__}")
         check_urdf(urdf_xml, f"URDF {urdf_path}" if urdf_path is not None else "URDF string")
+        if isinstance(package_dirs, str | Path):
+            raise RobotModelError(
+                f"package_dirs must be a list of folders, got one {type(package_dirs).__name__} "
+                f"({str(package_dirs)!r}); pass [{str(package_dirs)!r}]"
+            )
         self.urdf_path = urdf_path
         self.urdf_xml = urdf_xml
-        self.package_dirs = tuple(package_dirs) if package_dirs else tuple(default_package_dirs())
+        self.package_dirs = (
+            tuple(str(d) for d in package_dirs) if package_dirs else tuple(default_package_dirs())
+        )
         try:
             self.model = pin.buildModelFromXML(urdf_xml)
             self.collision_model = pin.buildGeomFromUrdfString(
@@ -242,6 +249,10 @@ class Robot:
 
     # ------------------------------------------------------------------ groups
     def _make_group(self, name: str, joint_names: Sequence[str]) -> JointGroup:
+        if isinstance(joint_names, str) or not all(isinstance(j, str) for j in joint_names):
+            raise RobotModelError(
+                f"group {name!r} must be a list of joint names, got {joint_names!r:.200}"
+            )
         idx, lo, hi, vel = [], [], [], []
         for jn in joint_names:
             if not self.model.existJointName(jn):

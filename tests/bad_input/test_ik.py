@@ -87,3 +87,11 @@ def test_group_check_names_the_configuration(dual_arm) -> None:
         group.check("abc", "start")
     with pytest.raises(InvalidInputError, match="goal"):
         group.check([0.0] * 5, "goal")
+
+
+@pytest.mark.parametrize("model", ["ur10", None, ["ur5"], 5])
+def test_unknown_models_are_refused(model: object) -> None:
+    with pytest.raises(InvalidInputError, match="unknown UR model"):
+        ur_ik(model, T_SINGULAR)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="unknown UR model"):
+        ur_fk(model, np.zeros(6))  # type: ignore[arg-type]

@@ -231,3 +231,12 @@ def test_bad_collision_matrix_sampling_is_refused(kwargs: dict[str, object], fie
 
     with pytest.raises(InvalidInputError, match=field):
         compute_disabled_pairs(Robot(chain(2)), **kwargs)  # type: ignore[arg-type]
+
+
+def test_bad_package_dirs_and_groups_are_refused() -> None:
+    with pytest.raises(RobotModelError, match="package_dirs must be a list"):
+        Robot(chain(1), package_dirs="/opt/share")  # type: ignore[arg-type]
+    with pytest.raises(RobotModelError, match="group 'arm' must be a list of joint names"):
+        Robot(chain(2), groups={"arm": "j0"})
+    with pytest.raises(RobotModelError, match="no joint 'j9'"):
+        Robot(chain(2), groups={"arm": ["j0", "j9"]})
