@@ -353,7 +353,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv: Arguments (default: ``sys.argv[1:]``).
 
     Returns:
-        The exit status: 0 on success, 1 when ``plan`` finds no valid path, 2 on an error.
+        The exit status: 0 on success, 1 when ``plan`` finds no valid path, 2 on an error
+        (one ``harvest-plan: error: ...`` line on stderr, no traceback), 130 when interrupted.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -374,6 +375,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _user_errors() as e:
         print(f"harvest-plan: error: {' '.join(str(e).split())}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("harvest-plan: interrupted", file=sys.stderr)
+        return 130  # 128 + SIGINT, as a shell reports it
 
 
 def _user_errors() -> tuple[type[Exception], ...]:

@@ -253,3 +253,14 @@ def test_any_bad_time_limit_is_one_error_line(value: float | str) -> None:
     assert rc == 2
     lines = err.getvalue().strip().splitlines()
     assert len(lines) == 1 and "--time-limit" in lines[0], err.getvalue()
+
+
+def test_ctrl_c_is_one_line_and_status_130(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def interrupted(args: object) -> int:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_demo", interrupted)
+    assert cli.main(["demo", "--out", str(tmp_path / "o")]) == 130
+    assert capsys.readouterr().err == "harvest-plan: interrupted\n"
