@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from harvest_plan._validation import as_time_limit
 from harvest_plan.bench.problem import (
     DEFAULT_BACKEND,
     DEFAULT_PLANNERS,
@@ -16,6 +16,7 @@ from harvest_plan.bench.problem import (
     BenchProblem,
 )
 from harvest_plan.bench.records import RunRecord
+from harvest_plan.exceptions import InvalidInputError
 
 __all__ = ["SweepConfig", "Batch", "WorkerSpec", "SweepResult"]
 
@@ -61,26 +62,25 @@ class SweepConfig:
 
     def __post_init__(self) -> None:
         if not self.planners and not self.peer_planners:
-            raise ValueError("no planners given")
+            raise InvalidInputError("no planners given")
         if not self.seeds:
-            raise ValueError("no seeds given (need at least one run per planner)")
+            raise InvalidInputError("no seeds given (need at least one run per planner)")
         if self.timing not in ("spline", "linear"):
-            raise ValueError(f"timing must be 'spline' or 'linear', got {self.timing!r}")
+            raise InvalidInputError(f"timing must be 'spline' or 'linear', got {self.timing!r}")
         if self.peer_collision not in ("broadphase", "pairs"):
-            raise ValueError(
+            raise InvalidInputError(
                 f"peer_collision must be 'broadphase' or 'pairs', got {self.peer_collision!r}"
             )
         if len(set(self.seeds)) != len(self.seeds):
-            raise ValueError(f"seeds repeat: {self.seeds}")
+            raise InvalidInputError(f"seeds repeat: {self.seeds}")
         for name, v in (
             ("time_limit_s", self.time_limit_s),
             ("optimizing_time_limit_s", self.optimizing_time_limit_s),
         ):
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0 s, got {v}")
+            as_time_limit(name, v)
         for p in (*self.planners, *self.peer_planners):
             if not p or any(c in p for c in ";\n ,"):
-                raise ValueError(f"planner names hold no spaces, commas or ';': {p!r}")
+                raise InvalidInputError(f"planner names hold no spaces, commas or ';': {p!r}")
 
     def time_limit_for(self, planner: str) -> float:
         """Time limit of ``planner`` (a harvest_plan name or a peer's), s."""

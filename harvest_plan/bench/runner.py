@@ -44,14 +44,18 @@ import pickle
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
+from harvest_plan._io import write_bytes_atomic
+from harvest_plan._validation import as_float, as_int, as_time_limit, ensure_output_dir, short
 from harvest_plan.bench.config import SweepConfig
 from harvest_plan.bench.problem import (
     DEFAULT_BACKEND,
     DEFAULT_PLANNERS,
     BenchProblem,
 )
-from harvest_plan.bench.sweep import run_sweep
+from harvest_plan.bench.sweep import check_settings, run_sweep
+from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 
 __all__ = ["build_parser", "main"]
 
@@ -83,7 +87,7 @@ def _load_problem_sources(
         problems.extend(load_problem_source(src, n_standard=n_standard, seed=seed))
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
-        cache.write_bytes(pickle.dumps((key, problems), protocol=4))
+        write_bytes_atomic(cache, pickle.dumps((key, problems), protocol=4))
     return problems
 
 
@@ -91,12 +95,30 @@ def _split(text: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows each option's default, unless its help already says it ("(default: ...)")."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if "(default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (and exit status 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``<prog>: error: <message>`` and exit 2 (argparse's status for bad usage)."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``harvest-plan bench`` / ``python -m harvest_plan.bench.runner`` argument parser."""
-    ap = argparse.ArgumentParser(
+    ap = _Parser(
         prog="harvest-plan bench",
         description="Benchmark planners on harvest problems: seeded runs with time limits, "
         "OMPL logs + Planner Arena database, the reference's Table 3, box plots.",
+        formatter_class=_HelpFormatter,
     )
     ap.add_argument(
         "--problems", action="append", default=None, metavar="SOURCE",
@@ -105,7 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     ap.add_argument("--n-problems", type=int, default=50, help="size of the standard set")
     ap.add_argument("--problem-seed", type=int, default=0, help="seed of the standard set")
-    ap.add_argument("--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated")
+    ap.add_argument(
+        "--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated planner names"
+    )
     ap.add_argument(
         "--peer-planners", default="",
         help="PyPI-ompl planners for the peer column, comma-separated "
@@ -118,40 +142,76 @@ def build_parser() -> argparse.ArgumentParser:
         "--optimizing-time-limit", type=float, default=1.0,
         help="time limit of RRTstar/PRM/PRMstar/... (the reference used 10), s",
     )  # fmt: skip
-    ap.add_argument("--collision", default="fast", choices=("fast", "exact"))
+    ap.add_argument(
+        "--collision", default="fast", choices=("fast", "exact"), help="collision model"
+    )
     ap.add_argument(
         "--timing", default="spline", choices=("spline", "linear"),
         help="execution timing of solved paths: the executive's (a spline where it is faster "
         "and its samples are collision-free, else the polyline) or always the polyline (stop "
         "at every waypoint)",
     )  # fmt: skip
-    ap.add_argument("--peer-collision", default="broadphase", choices=("broadphase", "pairs"))
+    ap.add_argument(
+        "--peer-collision", default="broadphase", choices=("broadphase", "pairs"),
+        help="the peer's collision callback: Pinocchio's broad phase or every pair in turn",
+    )  # fmt: skip
     ap.add_argument(
         "--peer-motion-step", type=float, default=None,
-        help="Euclidean joint step of the peer's motion checks, rad (default: the core's step)",
+        help="Euclidean joint step of the peer's motion checks, rad (default: None, the core's "
+        "step)",
     )  # fmt: skip
     ap.add_argument(
         "--params", default="{}", help='JSON: {"TRRT": {"range": 0.5}, "py-RRT": {...}}'
     )
-    ap.add_argument("--executor", default="process", choices=("process", "ray"))
-    ap.add_argument("--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1))
-    ap.add_argument("--ray-address", default=None, help="running Ray cluster (default: local)")
+    ap.add_argument(
+        "--executor", default="process", choices=("process", "ray"), help="where runs execute"
+    )
+    ap.add_argument(
+        "--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1),
+        help="parallel workers (default: CPUs - 1)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--ray-address", default=None, help="running Ray cluster (default: None, local)"
+    )
     ap.add_argument("--out", type=Path, default=Path("bench_out"), help="output folder")
     ap.add_argument("--no-db", action="store_true", help="skip ompl_benchmark_statistics")
-    ap.add_argument("--no-plots", action="store_true")
+    ap.add_argument("--no-plots", action="store_true", help="skip the box plots")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the benchmark command line; prints the table and where the files are."""
-    ns = build_parser().parse_args(argv)
+def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
+    """Check every ``bench`` option before any work starts and build the sweep's settings.
+
+    Creates (or refuses) ``--out`` and refuses a resume into a folder made with other settings.
+
+    Raises:
+        InvalidInputError: the first bad option, named as on the command line.
+        PlannerError: an unknown planner name (the message lists the valid ones).
+    """
+    as_int("--n-problems", ns.n_problems, low=1)
+    as_int("--problem-seed", ns.problem_seed, low=0, high=2**32 - 1)
+    as_int("--runs", ns.runs, low=1)
+    as_int("--seed", ns.seed, low=0, high=2**32 - 1 - ns.runs)
+    as_int("--workers", ns.workers, low=1)
+    as_time_limit("--time-limit", ns.time_limit)
+    as_time_limit("--optimizing-time-limit", ns.optimizing_time_limit)
+    if ns.peer_motion_step is not None:
+        as_float("--peer-motion-step", ns.peer_motion_step, low=0.0, low_open=True, high=1.0)
+    for src in ns.problems or ():
+        if src not in ("reference", "standard") and not Path(src).is_file():
+            raise InvalidInputError(
+                f"--problems {src!r} is neither 'reference', 'standard' nor an existing JSON file"
+            )
     try:
         params = json.loads(ns.params)
     except json.JSONDecodeError as e:
-        raise SystemExit(f"--params is not JSON: {e}") from e
-    if ns.runs < 1:
-        raise SystemExit("--runs must be >= 1")
+        raise InvalidInputError(f"--params is not JSON: {e}") from e
+    if not isinstance(params, dict) or not all(isinstance(v, dict) for v in params.values()):
+        raise InvalidInputError(
+            f'--params must be a JSON object of objects, e.g. {{"TRRT": {{"range": 0.5}}}}, '
+            f"got {short(params)}"
+        )
     config = SweepConfig(
         planners=_split(ns.planners),
         peer_planners=_split(ns.peer_planners),
@@ -169,6 +229,71 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         for p in config.planners:
             check_planner(p)
+    if config.peer_planners:
+        _check_peer_planners(config.peer_planners)
+    unknown = sorted(set(params) - set(config.labels()))
+    if unknown:
+        raise InvalidInputError(
+            f"--params names planners not in the sweep: {unknown}; planners: {config.labels()}"
+        )
+    ensure_output_dir("--out", ns.out)
+    check_settings(ns.out, config)
+    return config
+
+
+def _check_peer_planners(names: Sequence[str]) -> None:
+    """Refuse peer planner names the PyPI ``ompl`` wheel lacks.
+
+    The wheel is asked in a child process, where the peer runs too (its OMPL must not share a
+    process with the core's).
+
+    Raises:
+        InvalidInputError: the wheel is not importable, or lacks one of ``names``.
+    """
+    import subprocess
+
+    code = (
+        "import json, sys\nfrom ompl import geometric as og\n"
+        "print(json.dumps([n for n in json.loads(sys.argv[1]) if not hasattr(og, n)]))"
+    )
+    try:
+        run = subprocess.run(
+            [sys.executable, "-c", code, json.dumps(list(names))],
+            capture_output=True, text=True, timeout=120, check=False,
+        )  # fmt: skip
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise InvalidInputError(f"--peer-planners: cannot ask the ompl wheel ({e})") from e
+    lines = run.stdout.strip().splitlines()
+    if run.returncode != 0 or not lines:
+        tail = (run.stderr.strip().splitlines() or ["no output"])[-1]
+        raise InvalidInputError(
+            f"--peer-planners needs the PyPI ompl wheel (pip install ompl): {tail[:200]}"
+        )
+    missing = json.loads(lines[-1])
+    if missing:
+        raise InvalidInputError(
+            f"--peer-planners: the ompl wheel has no geometric planner {missing} "
+            "(e.g. RRT, RRTConnect, PRM, RRTstar)"
+        )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the benchmark command line; prints the table and where the files are.
+
+    Returns:
+        0, or 2 after printing one ``harvest-plan bench: error: ...`` line for a bad option or
+        input (every option is checked before any work starts).
+    """
+    ns = build_parser().parse_args(argv)
+    try:
+        return _run(ns)
+    except HarvestPlanError as e:
+        print(f"harvest-plan bench: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
+
+
+def _run(ns: argparse.Namespace) -> int:
+    config = _check_bench_args(ns)
     problems = _load_problem_sources(
         ns.problems or ["reference", "standard"], ns.n_problems, ns.problem_seed, ns.out
     )

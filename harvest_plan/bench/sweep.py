@@ -17,6 +17,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from harvest_plan._io import write_text_atomic
+from harvest_plan._validation import short
 from harvest_plan.bench.config import Batch, SweepConfig, SweepResult, WorkerSpec
 from harvest_plan.bench.executors import execute_local, execute_ray
 from harvest_plan.bench.problem import (
@@ -24,8 +26,9 @@ from harvest_plan.bench.problem import (
     BenchProblem,
 )
 from harvest_plan.bench.records import RunKey, RunRecord, RunStore, write_csv, write_json
+from harvest_plan.exceptions import InvalidInputError
 
-__all__ = ["plan_batches", "run_sweep"]
+__all__ = ["check_settings", "plan_batches", "run_sweep"]
 
 logger = logging.getLogger(__name__)
 
@@ -65,28 +68,52 @@ def plan_batches(
     return batches
 
 
+def check_settings(out_dir: Path, config: SweepConfig) -> dict[str, Any] | None:
+    """The sweep record of ``out_dir`` (None if new), refusing one made with other settings.
+
+    Raises:
+        InvalidInputError: ``sweep.json`` is unreadable or was written with other settings.
+    """
+    meta = out_dir / "sweep.json"
+    if not meta.exists():
+        return None
+    try:
+        old_meta = json.loads(meta.read_text(encoding="utf-8"))
+        if not isinstance(old_meta, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, ValueError) as e:
+        raise InvalidInputError(
+            f"{meta} is unreadable ({e}); use another output folder or delete it"
+        ) from e
+    old = old_meta.get("fingerprint")
+    new = json.loads(json.dumps(config.fingerprint()))
+    if old is not None and old != new:
+        changed = sorted(k for k in {*old, *new} if old.get(k) != new.get(k))
+        raise InvalidInputError(
+            f"{out_dir} holds runs made with other settings (differing: "
+            f"{', '.join(changed)}; there {short({k: old.get(k) for k in changed})}, now "
+            f"{short({k: new.get(k) for k in changed})}). Use another output folder, or delete "
+            f"{out_dir / 'runs.jsonl'} and {meta} to restart"
+        )
+    return old_meta
+
+
 def _check_resume(out_dir: Path, problems: Sequence[BenchProblem], config: SweepConfig) -> None:
     meta = out_dir / "sweep.json"
-    if meta.exists():
-        old_meta = json.loads(meta.read_text())
-        old = old_meta.get("fingerprint")
-        new = json.loads(json.dumps(config.fingerprint()))
+    old_meta = check_settings(out_dir, config)
+    if old_meta is not None:
         if old_meta.get("core_sha256") not in (None, _core_fingerprint()):
             logger.warning(
                 "%s holds runs of another harvest_plan._core build (%s, now %s); resumed and "
                 "new runs will mix builds", out_dir, old_meta.get("core_sha256"),
                 _core_fingerprint(),
             )  # fmt: skip
-        if old is not None and old != new:
-            raise ValueError(
-                f"{out_dir} holds runs made with other settings ({old}); these settings are "
-                f"{new}. Use another output folder, or delete {out_dir / 'runs.jsonl'} to restart"
-            )
     out_dir.mkdir(parents=True, exist_ok=True)
     names = [p.name for p in problems]
     if len(set(names)) != len(names):
-        raise ValueError("problem names must be unique within a sweep")
-    meta.write_text(
+        raise InvalidInputError("problem names must be unique within a sweep")
+    write_text_atomic(
+        meta,
         json.dumps(
             {
                 "fingerprint": config.fingerprint(),
@@ -101,7 +128,7 @@ def _check_resume(out_dir: Path, problems: Sequence[BenchProblem], config: Sweep
                 "core_sha256": _core_fingerprint(),
             },
             indent=1,
-        )
+        ),
     )
 
 
@@ -210,7 +237,7 @@ def run_sweep(
         "csv": write_csv(out / "runs.csv", records),
     }
     table = format_table(records, planners=config.labels())
-    (out / "table.md").write_text(table + "\n")
+    write_text_atomic(out / "table.md", table + "\n")
     files["table"] = out / "table.md"
     settings = {
         lbl: {
