@@ -1,7 +1,8 @@
 # Compiled planning core of harvest_plan: harvest_plan._core._ext (nanobind).
 #
 # Two worlds meet here and must not share a translation unit:
-#  - Pinocchio + Coal from the pip wheels (cmeel prefix, Boost 1.90), used by src/cpp/world.cpp;
+#  - Pinocchio + Coal from the pip wheels (cmeel prefix, Boost 1.90), used by src/cpp/world.cpp
+#    and src/cpp/checker_state.cpp;
 #  - OMPL from Debian's libompl-dev (Boost 1.74 headers under /usr/include), src/cpp/planner.cpp.
 # They talk through plain C++ types (world.hpp, planner.hpp); bindings.cpp includes neither.
 cmake_minimum_required(VERSION 3.18)
@@ -41,8 +42,8 @@ execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
                 COMMAND_ERROR_IS_FATAL ANY)
 find_package(nanobind CONFIG REQUIRED)
 
-# Collision world (Pinocchio + Coal only).
-add_library(hp_world OBJECT src/cpp/world.cpp)
+# Collision world and its checkers (Pinocchio + Coal only).
+add_library(hp_world OBJECT src/cpp/world.cpp src/cpp/checker_state.cpp)
 target_compile_features(hp_world PRIVATE cxx_std_17)
 target_link_libraries(hp_world PUBLIC pinocchio::pinocchio coal::coal)
 

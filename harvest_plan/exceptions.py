@@ -17,7 +17,29 @@ class InvalidInputError(HarvestPlanError, ValueError):
 
 
 class JointLimitError(InvalidInputError):
-    """A joint value lies outside its position limits (the message names joint and limits)."""
+    """A joint value lies outside its position limits (the message names joint and limits).
+
+    Attributes:
+        joint: Name of the joint (None when not given).
+        value: Its value, rad (m for prismatic joints).
+        lower: Its lower position limit, same unit.
+        upper: Its upper position limit, same unit.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        joint: str | None = None,
+        value: float | None = None,
+        lower: float | None = None,
+        upper: float | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.joint = joint
+        self.value = value
+        self.lower = lower
+        self.upper = upper
 
 
 class UnreachablePoseError(HarvestPlanError):
@@ -40,11 +62,38 @@ class SceneError(HarvestPlanError):
     """A planning scene (Python or MoveIt YAML) is malformed."""
 
 
-class InvalidStartError(HarvestPlanError):
-    """The start configuration is out of limits or in collision."""
+class _EndpointError(HarvestPlanError):
+    """A query end (start or goal) that cannot be planned from or to.
+
+    Attributes:
+        link: Robot link in contact (None when the cause is not a collision).
+        other: The other link (``kind == "robot-robot"``) or scene object
+            (``"robot-scene"``) in contact; None when the cause is not a collision.
+        kind: ``"robot-robot"`` or ``"robot-scene"``; None when the cause is not a collision.
+        joint: Joint outside its limits (None when the cause is not the limits).
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        link: str | None = None,
+        other: str | None = None,
+        kind: str | None = None,
+        joint: str | None = None,
+    ) -> None:
+        super().__init__(message)
+        self.link = link
+        self.other = other
+        self.kind = kind
+        self.joint = joint
 
 
-class InvalidGoalError(HarvestPlanError):
+class InvalidStartError(_EndpointError):
+    """The start configuration is out of limits or in collision (see the attributes)."""
+
+
+class InvalidGoalError(_EndpointError):
     """The goal configuration or pose is out of limits, unreachable or in collision."""
 
 

@@ -5,6 +5,10 @@ Built from ``src/cpp`` by ``pip install`` (scikit-build-core + nanobind). Use
 """
 
 from harvest_plan._core._ext import (
+    Contact,
+    PathCheck,
+    PlanOutcome,
+    PlanSettings,
     SceneHandle,
     World,
     ompl_version,
@@ -14,6 +18,10 @@ from harvest_plan._core._ext import (
 )
 
 __all__ = [
+    "Contact",
+    "PathCheck",
+    "PlanOutcome",
+    "PlanSettings",
     "SceneHandle",
     "World",
     "ompl_version",

@@ -10,7 +10,6 @@ their own.
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -111,8 +110,8 @@ class PlannerBackend:
 
     def contacts(self, q: np.ndarray) -> list[tuple[str, str]]:
         """The first contact at ``q`` (exact) as ``(link, link or object)`` names."""
-        text = str(self.planner.explain(np.asarray(q, dtype=float)))  # type: ignore[attr-defined]
-        return [_parse_explain(text)] if text else []
+        hit = self.planner.first_collision(np.asarray(q, dtype=float))  # type: ignore[attr-defined]
+        return [] if hit is None else [(str(hit.link), str(hit.other))]
 
     def validate(
         self, group: JointGroup, path: np.ndarray, q_fixed: np.ndarray, step_rad: float
@@ -160,12 +159,3 @@ class PlannerBackend:
             bool(res.validated),
             res.status.name,
         )
-
-
-def _parse_explain(text: str) -> tuple[str, str]:
-    """``"a_0 (link a) vs scene object 'x'"`` / ``"... vs b_0 (link b)"`` → ``(a, x or b)``."""
-    links = re.findall(r"\(link ([^)]+)\)", text)
-    obj = re.findall(r"scene object '([^']+)'", text)
-    first = links[0] if links else text
-    second = obj[0] if obj else (links[1] if len(links) > 1 else "")
-    return first, second

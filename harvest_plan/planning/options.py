@@ -10,14 +10,29 @@ T-RRT clearance cost), motion-checking resolution, simplification and validation
 
 from __future__ import annotations
 
+import math
+import numbers
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
+from harvest_plan._core import PlanSettings
 from harvest_plan._core import planner_names as _planner_names
 from harvest_plan._core import planner_params as _planner_params
+from harvest_plan._validation import (
+    MAX_TIME_LIMIT_S,
+    as_bool,
+    as_choice,
+    as_float,
+    as_int,
+    short,
+)
 from harvest_plan.exceptions import InvalidInputError, PlannerError
 
 __all__ = [
+    "DEFAULT_PLANNER",
+    "DEFAULT_TIME_LIMIT_S",
     "GROW_FROM",
     "OBJECTIVES",
     "PLANNER_DEFAULTS",
@@ -26,8 +41,18 @@ __all__ = [
     "PlannerParameter",
     "available_planners",
     "check_planner",
+    "check_planner_params",
     "planner_parameters",
 ]
+
+#: The core's settings with their defaults: the one place the defaults of a query are defined
+#: (C++ ``hp::PlanSettings``); :class:`PlanOptions` and :meth:`Planner.plan` read them here.
+_CORE = PlanSettings()
+
+#: Planner of a query when none is named.
+DEFAULT_PLANNER: str = _CORE.planner
+#: Planner time limit of a query when none is given, s.
+DEFAULT_TIME_LIMIT_S: float = _CORE.time_limit_s
 
 #: The planners every release must provide (the issue's list); more are available.
 REQUIRED_PLANNERS = (
@@ -44,13 +69,10 @@ REQUIRED_PLANNERS = (
 )
 
 #: Where harvest_plan's defaults differ from OMPL's, per planner (user parameters override).
-#: OMPL derives ``range`` as 20 % of the space extent (≈ 6 rad for a 6-joint arm with ±2π
-#: limits) and uses a goal bias of 0.05; for single-tree planners among fruit and branches that
-#: means few, long, mostly invalid extensions and a goal that is rarely reached. On the
-#: standard problem set TRRT solved 44 % within 1 s with OMPL's defaults, and 100 % (median
-#: 2.7 ms, p95 58 ms) with these plus ``PlanOptions``' ``grow_from="goal"`` and
-#: ``joint_window_rad=1.0`` (range 0.5 gave p95 114 ms, 0.7 gave 140 ms), measured by
-#: ``benchmarks/bench_planning.py``. RRT gets the same values so the comparison stays fair.
+#: OMPL's derived ``range`` (20 % of the space extent, ≈ 6 rad) and goal bias 0.05 give
+#: single-tree planners few, long, mostly invalid extensions among fruit and branches; these
+#: values solve far more of the standard set (measurements: docs/tuning.md). RRT gets the same
+#: values so the comparison stays fair.
 PLANNER_DEFAULTS: dict[str, dict[str, str]] = {
     "TRRT": {"range": "1.0", "goal_bias": "0.3"},
     "RRT": {"range": "1.0", "goal_bias": "0.3"},
@@ -120,9 +142,8 @@ class PlanOptions:
             OMPL's default is one attempt per path state (6 for a 6-state path).
         shortcut_range_ratio: Longest shortcut tried, as a fraction of the path length
             (OMPL's ``rangeRatio``, in (0, 1]; OMPL's default 0.33). The defaults (3 rounds,
-            20 attempts, 0.5) were chosen on problems disjoint from the benchmark's (30
-            standard problems of seed 1, 3 runs each, RRT): median Sum 1.334 → 1.243 s,
-            mean 1.565 → 1.407 s, for 1.6 ms more PathPlan than OMPL's single default pass.
+            20 attempts, 0.5) shorten execution for ~2 ms more planning than OMPL's single
+            default pass, on problems disjoint from the benchmark's (docs/tuning.md).
         partial_shortcut_attempts: One-joint shortcuts per round, after the round's OMPL
             shortcuts (0: none; a round's partial shortcuts also end after half that many
             failures in a row). Each moves a single random joint linearly between two random
@@ -131,11 +152,8 @@ class PlanOptions:
             Geraerts & Overmars, IJRR 2007). OMPL's shortcuts move all joints at once, so a
             joint that swings out and back while another one goes around an obstacle keeps its
             swing; partial shortcuts remove it, and the slowest joint's travel sets the
-            execution time. Chosen on problems disjoint from the benchmark's
-            (50 standard problems of seed 1, 5 runs each, RRT; Sum = PathPlan + Harvest):
-            0 per round: median Sum 1.223 s, mean 1.473 s, median PathPlan 3.7 ms; 10: 1.222,
-            1.430, 4.5 ms; 20: 1.199, 1.414, 6.1 ms; 50: 1.215, 1.408, 7.8 ms; 100: 1.215,
-            1.396, 13.0 ms. 20 has the lowest median for a small part of the planning time.
+            execution time. 20 per round gave the lowest median planning + execution time for
+            a small part of the planning time (grid: docs/tuning.md).
         max_checks: Deterministic planning budget: the planner stops after this many
             state-validity checks, or at the time limit, whichever comes first. A seeded query
             that ends by this budget (solved or not) gives the same result on any machine at
@@ -156,70 +174,120 @@ class PlanOptions:
             planners are indifferent. ``"start"`` plans as given.
     """
 
-    objective: str = "default"
-    clearance_safe_m: float = 0.05
-    clearance_weight: float = 1.0
-    path_length_weight: float = 1e-5
-    motion_step_rad: float = 0.02
-    validation_step_rad: float = 0.01
-    simplify_time_limit_s: float = 1.0
-    simplify_rounds: int = 3
-    shortcut_attempts: int = 20
-    shortcut_range_ratio: float = 0.5
-    partial_shortcut_attempts: int = 20
+    objective: str = _CORE.objective
+    clearance_safe_m: float = _CORE.clearance_safe_m
+    clearance_weight: float = _CORE.clearance_weight
+    path_length_weight: float = _CORE.path_length_weight
+    motion_step_rad: float = _CORE.motion_step_rad
+    validation_step_rad: float = _CORE.validation_step_rad
+    simplify_time_limit_s: float = _CORE.simplify_time_limit_s
+    simplify_rounds: int = _CORE.simplify_rounds
+    shortcut_attempts: int = _CORE.shortcut_attempts
+    shortcut_range_ratio: float = _CORE.shortcut_range_ratio
+    partial_shortcut_attempts: int = _CORE.partial_shortcut_attempts
     repair: bool = True
     joint_window_rad: float | None = 1.0
     grow_from: str = "goal"
-    max_checks: int | None = None
+    max_checks: int | None = None  # the core's 0: no budget
 
     def __post_init__(self) -> None:
-        if self.max_checks is not None and not (
-            isinstance(self.max_checks, int) and self.max_checks > 0
+        # Each field is checked and stored as the type the core takes (numpy scalars become
+        # Python numbers), so a bad value is an InvalidInputError naming it, never a binding
+        # TypeError or a silent cast.
+        def put(name: str, value: Any) -> None:
+            object.__setattr__(self, name, value)
+
+        if self.max_checks is not None:
+            put("max_checks", as_int("max_checks", self.max_checks, low=1, high=2**63 - 1))
+        for name, lowest in (
+            ("simplify_rounds", 1),
+            ("shortcut_attempts", 1),
+            ("partial_shortcut_attempts", 0),
         ):
-            raise InvalidInputError(
-                f"max_checks must be a positive integer or None, got {self.max_checks!r}"
+            put(name, as_int(name, getattr(self, name), low=lowest, high=2**31 - 1))
+        put(
+            "shortcut_range_ratio",
+            as_float(
+                "shortcut_range_ratio",
+                self.shortcut_range_ratio,
+                low=0.0,
+                low_open=True,
+                high=1.0,
+            ),
+        )
+        put("grow_from", as_choice("grow_from", self.grow_from, GROW_FROM))
+        put("objective", as_choice("objective", self.objective, OBJECTIVES))
+        put("repair", as_bool("repair", self.repair))
+        for name in ("clearance_safe_m", "motion_step_rad"):
+            put(name, as_float(name, getattr(self, name), low=0.0, low_open=True))
+        put(
+            "validation_step_rad",
+            as_float(
+                "validation_step_rad", self.validation_step_rad, low=0.0, low_open=True, high=0.01
+            ),
+        )
+        for name in ("clearance_weight", "path_length_weight"):
+            put(name, as_float(name, getattr(self, name), low=0.0))
+        put(
+            "simplify_time_limit_s",
+            as_float(
+                "simplify_time_limit_s", self.simplify_time_limit_s, low=0.0, high=MAX_TIME_LIMIT_S
+            ),
+        )
+        if self.joint_window_rad is not None:
+            put(
+                "joint_window_rad",
+                as_float(
+                    "joint_window_rad",
+                    self.joint_window_rad,
+                    low=0.0,
+                    low_open=True,
+                    allow_inf=True,
+                ),
             )
-        for name, n, lowest in (
-            ("simplify_rounds", self.simplify_rounds, 1),
-            ("shortcut_attempts", self.shortcut_attempts, 1),
-            ("partial_shortcut_attempts", self.partial_shortcut_attempts, 0),
-        ):
-            if isinstance(n, bool) or not isinstance(n, int) or not lowest <= n < 2**31:
-                raise InvalidInputError(f"{name} must be an integer >= {lowest}, got {n!r}")
-        if not 0 < self.shortcut_range_ratio <= 1:
-            raise InvalidInputError(
-                f"shortcut_range_ratio must be in (0, 1], got {self.shortcut_range_ratio}"
-            )
-        if self.grow_from not in GROW_FROM:
-            raise InvalidInputError(
-                f"unknown grow_from {self.grow_from!r}; valid: {', '.join(GROW_FROM)}"
-            )
-        if self.objective not in OBJECTIVES:
-            raise InvalidInputError(
-                f"unknown objective {self.objective!r}; valid: {', '.join(OBJECTIVES)}"
-            )
-        positive = {
-            "clearance_safe_m": self.clearance_safe_m,
-            "motion_step_rad": self.motion_step_rad,
-            "validation_step_rad": self.validation_step_rad,
-        }
-        non_negative = {
-            "clearance_weight": self.clearance_weight,
-            "path_length_weight": self.path_length_weight,
-            "simplify_time_limit_s": self.simplify_time_limit_s,
-        }
-        for name, v in positive.items():
-            if not (v > 0 and v < float("inf")):
-                raise InvalidInputError(f"{name} must be a positive finite number, got {v}")
-        for name, v in non_negative.items():
-            if not (v >= 0 and v < float("inf")):
-                raise InvalidInputError(f"{name} must be a finite number >= 0, got {v}")
-        if self.joint_window_rad is not None and not self.joint_window_rad > 0:
-            raise InvalidInputError(f"joint_window_rad must be > 0, got {self.joint_window_rad}")
-        if self.validation_step_rad > 0.01:
-            raise InvalidInputError(
-                f"validation_step_rad must be <= 0.01 rad, got {self.validation_step_rad}"
-            )
+
+    def core_settings(
+        self,
+        *,
+        planner: str,
+        params: Mapping[str, str],
+        time_limit_s: float,
+        seed: int,
+        simplify: bool,
+        collision: str,
+        motion_step_rad: float | None = None,
+    ) -> PlanSettings:
+        """The core's settings of one query: these options plus the query's own values.
+
+        Args:
+            planner: OMPL planner name (checked).
+            params: OMPL parameter values as strings (see :func:`check_planner_params`).
+            time_limit_s: Planner time limit, s (checked).
+            seed: Seed in [0, 2**32).
+            simplify: Run the simplifier.
+            collision: Checker model, ``"fast"``, ``"hybrid"`` or ``"exact"``.
+            motion_step_rad: Motion-check step overriding :attr:`motion_step_rad`, rad.
+        """
+        s = PlanSettings()
+        s.planner = planner
+        s.params = dict(params)
+        s.time_limit_s = time_limit_s
+        s.max_checks = self.max_checks or 0
+        s.seed = seed
+        s.simplify = simplify
+        s.simplify_time_limit_s = self.simplify_time_limit_s
+        s.simplify_rounds = self.simplify_rounds
+        s.shortcut_attempts = self.shortcut_attempts
+        s.shortcut_range_ratio = self.shortcut_range_ratio
+        s.partial_shortcut_attempts = self.partial_shortcut_attempts
+        s.motion_step_rad = self.motion_step_rad if motion_step_rad is None else motion_step_rad
+        s.validation_step_rad = self.validation_step_rad
+        s.objective = self.objective
+        s.clearance_safe_m = self.clearance_safe_m
+        s.clearance_weight = self.clearance_weight
+        s.path_length_weight = self.path_length_weight
+        s.collision = collision
+        return s
 
 
 @cache
@@ -255,3 +323,76 @@ def planner_parameters(name: str, dof: int = 6) -> tuple[PlannerParameter, ...]:
     check_planner(name)
     ours = PLANNER_DEFAULTS.get(name, {})
     return tuple(PlannerParameter(n, ours.get(n, v), r) for n, v, r in _planner_params(name, dof))
+
+
+def check_planner_params(planner: str, params: Mapping[str, Any], dof: int = 6) -> dict[str, str]:
+    """Check OMPL parameter values against what the planner declares; return them as strings.
+
+    Each parameter's type and range come from OMPL's ``ParamSet`` range suggestion (see
+    :func:`planner_parameters`): ``"0,1"`` is a boolean (``True``/``False`` or 0/1),
+    ``"low:step:high"`` or ``"low:high"`` with integer bounds an integer, with decimal bounds
+    a float, both within ``[low, high]``. Parameters without a declared range (T-RRT's
+    temperatures and thresholds, KPIECE's fractions) are floats >= 0; ``inf`` is accepted only
+    where it is the default (``cost_threshold``). Strings are accepted when they parse as the
+    declared type. Floats are never truncated to integers.
+
+    Args:
+        planner: Planner name.
+        params: Values by parameter name.
+        dof: Joint count of the query's space.
+
+    Returns:
+        The values as the strings OMPL's ``ParamSet`` takes.
+
+    Raises:
+        PlannerError: unknown planner or parameter name (the message lists the valid ones).
+        InvalidInputError: a value of the wrong type or outside the declared range (the message
+            names the parameter).
+    """
+    declared = {p.name: p for p in planner_parameters(planner, dof)}
+    out: dict[str, str] = {}
+    for name, value in params.items():
+        if name not in declared:
+            raise PlannerError(
+                f"unknown parameter {name!r} for planner {planner}; valid parameters: "
+                f"{', '.join(sorted(declared)) or '(none)'}"
+            )
+        out[name] = _param_value(f"{planner} parameter {name}", declared[name], value)
+    return out
+
+
+def _param_value(field: str, p: PlannerParameter, value: Any) -> str:
+    if p.range == "0,1":
+        if isinstance(value, str) and value.strip().lower() in ("0", "1", "true", "false"):
+            return "1" if value.strip().lower() in ("1", "true") else "0"
+        if isinstance(value, numbers.Integral) and not isinstance(value, bool) and value in (0, 1):
+            return str(int(value))
+        return "1" if as_bool(field, value) else "0"
+    parts = p.range.split(":") if p.range else []
+    if len(parts) in (2, 3) and all(_is_int_text(x) for x in parts):
+        low, high = int(parts[0]), int(parts[-1])
+        if isinstance(value, str):
+            value = _parse(field, value, int)
+        return str(as_int(field, value, low=low, high=high))
+    if isinstance(value, str):
+        value = _parse(field, value, float)
+    if len(parts) in (2, 3):
+        low_f, high_f = float(parts[0]), float(parts[-1])
+        return repr(as_float(field, value, low=low_f, high=high_f))
+    allow_inf = p.default == "inf"
+    x = as_float(field, value, low=0.0, allow_inf=allow_inf)
+    return repr(x) if math.isfinite(x) else "inf"
+
+
+def _is_int_text(text: str) -> bool:
+    t = text.strip().lstrip("+-")
+    return t.isdigit()
+
+
+def _parse(field: str, text: str, kind: type) -> Any:
+    try:
+        return kind(text.strip())
+    except ValueError:
+        raise InvalidInputError(
+            f"{field} must be {'an integer' if kind is int else 'a number'}, got {short(text)}"
+        ) from None

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 import os
+import time
 import weakref
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -36,7 +37,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from harvest_plan._core import SceneHandle, World
+from harvest_plan._core import Contact, PlanOutcome, PlanSettings, SceneHandle, World
+from harvest_plan._validation import as_array, as_bool, as_int, as_time_limit, short
 from harvest_plan.exceptions import (
     InvalidGoalError,
     InvalidInputError,
@@ -44,8 +46,16 @@ from harvest_plan.exceptions import (
     JointLimitError,
     PlannerError,
     SceneError,
+    _EndpointError,
 )
-from harvest_plan.planning.options import PLANNER_DEFAULTS, PlanOptions, check_planner
+from harvest_plan.planning.options import (
+    DEFAULT_PLANNER,
+    DEFAULT_TIME_LIMIT_S,
+    PLANNER_DEFAULTS,
+    PlanOptions,
+    check_planner,
+    check_planner_params,
+)
 from harvest_plan.robot.robot import JointGroup, Robot
 from harvest_plan.scene.scene import Scene
 
@@ -74,6 +84,12 @@ class PlanStatus(IntEnum):
     #: Ours: the planner returned a path that the exact-mesh re-validation rejected (and the
     #: repair failed). The path is kept for inspection but is not collision-free.
     VALIDATION_FAILED = 100
+
+    def __str__(self) -> str:
+        return self.name
+
+    def __format__(self, spec: str) -> str:
+        return format(self.name, spec)
 
 
 @dataclass(frozen=True)
@@ -136,18 +152,6 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a, dtype=np.float64)
     a.setflags(write=False)
     return a
-
-
-def _param_str(v: Any) -> str:
-    if isinstance(v, bool):
-        return "1" if v else "0"
-    if isinstance(v, (int, float, np.integer, np.floating)):
-        return repr(float(v)) if isinstance(v, (float, np.floating)) else str(int(v))
-    if isinstance(v, str):
-        return v
-    raise InvalidInputError(
-        f"planner parameter values must be numbers, bools or strings, got {v!r}"
-    )
 
 
 class Planner:
@@ -340,9 +344,22 @@ class Planner:
     def explain(
         self, q: npt.ArrayLike, collision: str = "exact", scene: Scene | None = None
     ) -> str:
-        """The first colliding pair at full configuration q, or ``""`` when free."""
+        """The first colliding pair at full configuration q as text, or ``""`` when free."""
+        hit = self.first_collision(q, collision, scene)
+        return "" if hit is None else str(hit)
+
+    def first_collision(
+        self, q: npt.ArrayLike, collision: str = "exact", scene: Scene | None = None
+    ) -> Contact | None:
+        """The first colliding pair at full configuration q, or None when free.
+
+        Returns:
+            A ``Contact`` with ``link`` and ``object`` (the robot link and its collision
+            object), ``other`` and ``other_object`` (the other link and object, or the scene
+            object's name twice) and ``kind`` (``"robot-robot"`` or ``"robot-scene"``).
+        """
         Q = self._full(q)
-        return str(self.world.explain(Q[0], self._model(collision), self._handle_for(scene)))
+        return self.world.first_collision(Q[0], self._model(collision), self._handle_for(scene))
 
     def clearance(
         self,
@@ -409,7 +426,7 @@ class Planner:
             "exact",
             self._handle_for(scene),
         )
-        return bool(out["ok"]), str(out["message"]), int(out["n_checks"])
+        return bool(out.ok), str(out.message), int(out.n_checks)
 
     # -------------------------------------------------------------- planning
     def plan(
@@ -417,8 +434,8 @@ class Planner:
         joints: str | Sequence[str],
         start: npt.ArrayLike,
         goal: npt.ArrayLike,
-        planner: str = "TRRT",
-        time_limit_s: float = 1.0,
+        planner: str = DEFAULT_PLANNER,
+        time_limit_s: float = DEFAULT_TIME_LIMIT_S,
         seed: int | None = None,
         collision: str = "fast",
         q_fixed: npt.ArrayLike | None = None,
@@ -436,7 +453,8 @@ class Planner:
                 the URDF root frame (only for arm groups of a ``DualArmRobot``; solved with
                 the closed-form IK, the collision-free branch nearest to ``start``).
             planner: OMPL planner name (see ``harvest_plan.planning.options.available_planners()``).
-            time_limit_s: Planner time limit, s (simplification and validation come on top).
+            time_limit_s: Planner time limit, s, in (0, 1e6] (simplification and validation
+                come on top).
             seed: Seed; the same seed gives the same path for planners that stop at their
                 first solution (TRRT, RRT, RRTConnect, …). None draws one (stored in the result).
             collision: ``"fast"`` (capsules; then exact re-validation), ``"hybrid"`` (capsules,
@@ -453,27 +471,77 @@ class Planner:
             The :class:`PlanResult`; "no path within the time limit" is a status, not an error.
 
         Raises:
-            InvalidInputError: wrong joint count, NaN/inf, bad option values.
-            InvalidStartError: start out of limits or in collision (exact meshes).
-            InvalidGoalError: goal out of limits, in collision or unreachable.
+            InvalidInputError: wrong joint count, NaN/inf, a value of the wrong type (strings,
+                mappings or ragged lists as start/goal, a non-integer seed, a non-bool
+                ``simplify``, ``options`` that is not a :class:`PlanOptions`), a time limit
+                outside (0, 1e6] s, or a planner parameter outside OMPL's declared range.
+            InvalidStartError: start out of limits or in collision (exact meshes); the
+                attributes name the colliding pair (``link``, ``other``, ``kind``) or the joint.
+            InvalidGoalError: goal out of limits, in collision or unreachable (same attributes).
             PlannerError: unknown planner or planner parameter (the message lists valid names).
         """
-        opts = options if options is not None else PlanOptions()
+        opts = _check_options(options)
         check_planner(planner)
         model = self._model(collision)
-        if not (np.isfinite(time_limit_s) and time_limit_s > 0):
-            raise InvalidInputError(f"time_limit_s must be a positive number, got {time_limit_s}")
+        time_limit = as_time_limit("time_limit_s", time_limit_s)
+        do_simplify = as_bool("simplify", simplify)
+        seed_ = None if seed is None else as_int("seed", seed, low=0, high=2**32 - 1)
         grp = self.robot.group(joints)
+        params = check_planner_params(
+            planner, {**PLANNER_DEFAULTS.get(planner, {}), **planner_params}, grp.dof
+        )
         qf = (
             self._q_fixed if q_fixed is None else self.robot.groups["all"].check(q_fixed, "q_fixed")
         )
         handle = self._handle_for(scene)
+        q_start, q_goal, model, notes = self._check_endpoints(grp, start, goal, qf, handle, model)
+        if seed_ is None:
+            seed_ = int.from_bytes(os.urandom(4), "little")
+        lower, upper = _joint_window(grp, q_start, q_goal, opts.joint_window_rad)
+        # grow_from="goal": the planner solves goal → start; the path is reversed back.
+        reverse = opts.grow_from == "goal"
+        query = _Query(
+            grp=grp,
+            q_fixed=qf,
+            lower=lower,
+            upper=upper,
+            q_from=q_goal if reverse else q_start,
+            q_to=q_start if reverse else q_goal,
+            reverse=reverse,
+            handle=handle,
+            options=opts,
+            settings=opts.core_settings(
+                planner=planner,
+                params=params,
+                time_limit_s=time_limit,
+                seed=seed_,
+                simplify=do_simplify,
+                collision=model,
+            ),
+        )
+        return self._validate_and_repair(query, *self._run_core(query), notes)
+
+    def _check_endpoints(
+        self,
+        grp: JointGroup,
+        start: npt.ArrayLike,
+        goal: npt.ArrayLike,
+        qf: np.ndarray,
+        handle: SceneHandle,
+        model: str,
+    ) -> tuple[np.ndarray, np.ndarray, str, list[str]]:
+        """Start and goal checked (shape, limits, exact collision); goal poses solved by IK.
+
+        Returns:
+            ``(q_start, q_goal, model, notes)``: ``model`` becomes ``"hybrid"`` for a ``fast``
+            query whose start or goal touches the capsules but not the meshes.
+        """
         q_start = _check_config(grp, start, "start", InvalidStartError)
-        goal_arr = np.asarray(goal, dtype=np.float64)
+        goal_arr = as_array("goal", goal, finite=False)
         if goal_arr.shape == (4, 4):
             q_goal = self._goal_from_pose(grp, goal_arr, q_start, qf, handle)
         else:
-            q_goal = _check_config(grp, goal, "goal", InvalidGoalError)
+            q_goal = _check_config(grp, goal_arr, "goal", InvalidGoalError)
         notes: list[str] = []
         for q, what, err in (
             (q_start, "start", InvalidStartError),
@@ -481,103 +549,75 @@ class Planner:
         ):
             full = qf.copy()
             full[grp.q_indices] = q
-            why = self.world.explain(full, "exact", handle)
-            if why:
-                raise err(f"{what} configuration is in collision (exact meshes): {why}")
-            if model == "fast" and self.world.explain(full, "fast", handle):
+            hit = self.world.first_collision(full, "exact", handle)
+            if hit is not None:
+                raise err(
+                    f"{what} configuration is in collision (exact meshes): {hit}",
+                    link=hit.link,
+                    other=hit.other,
+                    kind=hit.kind,
+                )
+            if model == "fast" and self.world.first_collision(full, "fast", handle) is not None:
                 notes.append(
                     f"{what} collides with the conservative capsules but not with the meshes; "
                     "planned with the hybrid model"
                 )
                 model = "hybrid"
-        if seed is None:
-            seed = int.from_bytes(os.urandom(4), "little")
-        if not 0 <= int(seed) < 2**32:
-            raise InvalidInputError(f"seed must be in [0, 2**32), got {seed}")
-        params = dict(PLANNER_DEFAULTS.get(planner, {}))
-        params.update({str(k): _param_str(v) for k, v in planner_params.items()})
-        # grow_from="goal": the planner solves goal → start; the path is reversed below.
-        q_from, q_to = (q_goal, q_start) if opts.grow_from == "goal" else (q_start, q_goal)
-        lower = np.asarray(grp.lower, dtype=np.float64)
-        upper = np.asarray(grp.upper, dtype=np.float64)
-        if opts.joint_window_rad is not None:
-            w = opts.joint_window_rad
-            lower = np.maximum(lower, np.minimum(q_start, q_goal) - w)
-            upper = np.minimum(upper, np.maximum(q_start, q_goal) + w)
+        return q_start, q_goal, model, notes
 
-        def run(model_: str, step: float, seed_: int) -> dict[str, Any]:
-            try:
-                res = dict(
-                    self.world.plan(
-                        np.ascontiguousarray(grp.q_indices, dtype=np.int64),
-                        np.ascontiguousarray(qf),
-                        np.ascontiguousarray(lower),
-                        np.ascontiguousarray(upper),
-                        q_from,
-                        q_to,
-                        planner,
-                        params,
-                        float(time_limit_s),
-                        int(opts.max_checks or 0),
-                        int(seed_),
-                        bool(simplify),
-                        opts.simplify_time_limit_s,
-                        opts.simplify_rounds,
-                        opts.shortcut_attempts,
-                        opts.shortcut_range_ratio,
-                        opts.partial_shortcut_attempts,
-                        step,
-                        opts.validation_step_rad,
-                        opts.objective,
-                        opts.clearance_safe_m,
-                        opts.clearance_weight,
-                        opts.path_length_weight,
-                        model_,
-                        "",
-                        handle,
-                    )
-                )
-            except ValueError as e:
-                raise PlannerError(str(e)) from e
-            if opts.grow_from == "goal":
-                res["path"] = np.asarray(res["path"], dtype=np.float64).reshape(-1, grp.dof)[::-1]
-            return res
+    def _run_core(
+        self, query: _Query, settings: PlanSettings | None = None
+    ) -> tuple[PlanOutcome, np.ndarray]:
+        """One call of the core's planner; the path comes back start → goal of the query."""
+        grp = query.grp
+        try:
+            out = self.world.plan(
+                np.ascontiguousarray(grp.q_indices, dtype=np.int64),
+                np.ascontiguousarray(query.q_fixed),
+                np.ascontiguousarray(query.lower),
+                np.ascontiguousarray(query.upper),
+                np.ascontiguousarray(query.q_from),
+                np.ascontiguousarray(query.q_to),
+                query.settings if settings is None else settings,
+                query.handle,
+            )
+        except ValueError as e:
+            raise PlannerError(str(e)) from e
+        path = np.asarray(out.path, dtype=np.float64).reshape(-1, grp.dof)
+        return out, (path[::-1] if query.reverse else path)
 
-        out = run(model, opts.motion_step_rad, int(seed))
-        totals = {
-            "plan": out["planning_time_s"],
-            "simp": out["simplify_time_s"],
-            "checks": out["n_checks"],
-        }
-        vtime, vchecks, repaired = 0.0, 0, False
-        path = np.asarray(out["path"], dtype=np.float64).reshape(-1, grp.dof)
-        validated = False
-        status = (
-            PlanStatus(out["status"])
-            if out["status"] in PlanStatus._value2member_map_
-            else PlanStatus.UNKNOWN
-        )
-        if out["message"]:
-            notes.append(str(out["message"]).strip().rstrip(";"))
+    def _validate_and_repair(
+        self, query: _Query, out: PlanOutcome, path: np.ndarray, notes: list[str]
+    ) -> PlanResult:
+        """Exact re-validation of the core's path; one exact replan when it fails."""
+        opts, s = query.options, query.settings
+        model = s.collision
+        totals = [out.planning_time_s, out.simplify_time_s, out.n_checks]
+        vtime, vchecks, repaired, validated = 0.0, 0, False, False
+        status = _status(out.status)
+        if out.message:
+            notes.append(str(out.message).strip().rstrip(";"))
         if len(path):
-            validated, msg, n, dt = self._validate(grp, path, qf, opts.validation_step_rad, handle)
+            validated, msg, n, dt = self._validate(query, path)
             vtime, vchecks = vtime + dt, vchecks + n
             if not validated and status == PlanStatus.EXACT_SOLUTION:
                 notes.append(f"{model} path failed exact validation: {msg}")
                 if opts.repair:
-                    repaired = True
-                    model = "exact"
-                    out = run("exact", opts.validation_step_rad, int(seed) ^ 0x5A5A5A5A)
-                    totals["plan"] += out["planning_time_s"]
-                    totals["simp"] += out["simplify_time_s"]
-                    totals["checks"] += out["n_checks"]
-                    path = np.asarray(out["path"], dtype=np.float64).reshape(-1, grp.dof)
-                    status = PlanStatus(out["status"])
-                    validated = False
+                    repaired, model = True, "exact"
+                    retry = opts.core_settings(
+                        planner=s.planner,
+                        params=s.params,
+                        time_limit_s=s.time_limit_s,
+                        seed=int(s.seed or 0) ^ 0x5A5A5A5A,
+                        simplify=s.simplify,
+                        collision="exact",
+                        motion_step_rad=opts.validation_step_rad,
+                    )
+                    out, path = self._run_core(query, retry)
+                    totals = [a + b for a, b in zip(totals, _costs(out), strict=True)]
+                    status, validated = _status(out.status), False
                     if len(path):
-                        validated, msg, n, dt = self._validate(
-                            grp, path, qf, opts.validation_step_rad, handle
-                        )
+                        validated, msg, n, dt = self._validate(query, path)
                         vtime, vchecks = vtime + dt, vchecks + n
                     notes.append(
                         "replanned with the exact model: "
@@ -588,37 +628,33 @@ class Planner:
         return PlanResult(
             status=status,
             path=_readonly(path),
-            planning_time_s=float(totals["plan"]),
-            simplify_time_s=float(totals["simp"]),
-            n_checks=int(totals["checks"]),
-            cost=float(out["cost"]),
+            planning_time_s=float(totals[0]),
+            simplify_time_s=float(totals[1]),
+            n_checks=int(totals[2]),
+            cost=float(out.cost),
             validated=bool(validated),
-            seed=int(seed),
-            planner=planner,
+            seed=s.seed,
+            planner=s.planner,
             message="; ".join(notes),
-            joint_names=grp.joint_names,
+            joint_names=query.grp.joint_names,
             collision=model,
-            objective=str(out["objective"]),
+            objective=str(out.objective),
             validation_time_s=vtime,
             n_validation_checks=vchecks,
             repaired=repaired,
         )
 
-    def _validate(
-        self, grp: JointGroup, path: np.ndarray, qf: np.ndarray, step: float, handle: SceneHandle
-    ) -> tuple[bool, str, int, float]:
-        import time
-
+    def _validate(self, query: _Query, path: np.ndarray) -> tuple[bool, str, int, float]:
         t0 = time.perf_counter()
         out = self.world.validate_path(
             np.ascontiguousarray(path),
-            np.ascontiguousarray(grp.q_indices, dtype=np.int64),
-            np.ascontiguousarray(qf),
-            step,
+            np.ascontiguousarray(query.grp.q_indices, dtype=np.int64),
+            np.ascontiguousarray(query.q_fixed),
+            query.options.validation_step_rad,
             "exact",
-            handle,
+            query.handle,
         )
-        return bool(out["ok"]), str(out["message"]), int(out["n_checks"]), time.perf_counter() - t0
+        return bool(out.ok), str(out.message), int(out.n_checks), time.perf_counter() - t0
 
     def _goal_from_pose(
         self,
@@ -643,7 +679,7 @@ class Planner:
         def free(q: np.ndarray) -> bool:
             full = qf.copy()
             full[grp.q_indices] = q
-            return not self.world.explain(full, "exact", handle)
+            return self.world.first_collision(full, "exact", handle) is None
 
         T_base_tool = np.linalg.inv(arm.T_world_base) @ T_world_tool
         try:
@@ -655,12 +691,59 @@ class Planner:
         return np.asarray(q, dtype=np.float64)
 
 
-def _check_config(grp: JointGroup, q: npt.ArrayLike, what: str, err: type[Exception]) -> np.ndarray:
+def _check_config(grp: JointGroup, q: Any, what: str, err: type[_EndpointError]) -> np.ndarray:
     """``grp.check`` with out-of-limits re-raised as ``err`` (start/goal error type)."""
+    arr = as_array(what, q, finite=False)
     try:
-        return grp.check(q, what)
+        return grp.check(arr, what)
     except JointLimitError as e:
-        raise err(str(e)) from e
+        raise err(str(e), joint=e.joint) from e
+
+
+def _check_options(options: Any) -> PlanOptions:
+    if options is None:
+        return PlanOptions()
+    if not isinstance(options, PlanOptions):
+        raise InvalidInputError(
+            f"options must be a PlanOptions or None, got {type(options).__name__} {short(options)}"
+        )
+    return options
+
+
+def _joint_window(
+    grp: JointGroup, q_start: np.ndarray, q_goal: np.ndarray, window_rad: float | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint bounds of a query: the limits, narrowed to the start-goal span ± the window."""
+    lower = np.asarray(grp.lower, dtype=np.float64)
+    upper = np.asarray(grp.upper, dtype=np.float64)
+    if window_rad is not None:
+        lower = np.maximum(lower, np.minimum(q_start, q_goal) - window_rad)
+        upper = np.minimum(upper, np.maximum(q_start, q_goal) + window_rad)
+    return lower, upper
+
+
+def _status(value: int) -> PlanStatus:
+    return PlanStatus(value) if value in PlanStatus._value2member_map_ else PlanStatus.UNKNOWN
+
+
+def _costs(out: PlanOutcome) -> list[float]:
+    return [out.planning_time_s, out.simplify_time_s, out.n_checks]
+
+
+@dataclass(frozen=True)
+class _Query:
+    """One planning query as the core sees it (the path is reversed back when ``reverse``)."""
+
+    grp: JointGroup
+    q_fixed: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    q_from: np.ndarray
+    q_to: np.ndarray
+    reverse: bool
+    handle: SceneHandle
+    options: PlanOptions
+    settings: PlanSettings
 
 
 _CONTEXTS: weakref.WeakKeyDictionary[Robot, Planner] = weakref.WeakKeyDictionary()
@@ -672,8 +755,8 @@ def plan(
     scene: Scene | None,
     start: npt.ArrayLike,
     goal: npt.ArrayLike,
-    planner: str = "TRRT",
-    time_limit_s: float = 1.0,
+    planner: str = DEFAULT_PLANNER,
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S,
     seed: int | None = None,
     collision: str = "fast",
     q_fixed: npt.ArrayLike | None = None,
@@ -692,6 +775,13 @@ def plan(
         >>> res = plan(robot, "upper", scene, q0, q1, planner="TRRT", seed=1)  # doctest: +SKIP
         >>> res.success, res.path.shape  # doctest: +SKIP
     """
+    if not isinstance(robot, Robot):
+        raise InvalidInputError(
+            f"robot must be a harvest_plan Robot (e.g. DualArmRobot.default()), got "
+            f"{type(robot).__name__}"
+        )
+    if not isinstance(collision, str):
+        raise InvalidInputError(f"collision must be one of {COLLISION_MODELS}, got {collision!r}")
     ctx = _CONTEXTS.get(robot)
     if ctx is None or (collision != "exact" and not ctx.has_fast):
         ctx = Planner(robot, fast=collision != "exact")

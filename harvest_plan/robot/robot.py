@@ -89,7 +89,11 @@ class JointGroup:
             i = int(np.flatnonzero(out)[0])
             raise JointLimitError(
                 f"{what} joint {self.joint_names[i]} = {arr[i]:.4f} is outside its limits "
-                f"[{self.lower[i]:.4f}, {self.upper[i]:.4f}]"
+                f"[{self.lower[i]:.4f}, {self.upper[i]:.4f}]",
+                joint=self.joint_names[i],
+                value=float(arr[i]),
+                lower=float(self.lower[i]),
+                upper=float(self.upper[i]),
             )
         return arr
 

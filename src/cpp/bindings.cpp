@@ -88,25 +88,32 @@ struct GroupAdapter : hp::GroupChecker {
   }
 };
 
-struct Validation {
-  bool ok;
-  long first_bad_segment;   // -1 when ok
-  std::vector<double> bad_q;  // full configuration of the first colliding state
-  std::uint64_t n_checks;
-  std::string message;
+/// Result of a dense path check.
+struct PathCheck {
+  bool ok = false;
+  long first_bad_segment = -1;      // -1 when ok or when the first state collides
+  std::vector<double> bad_q;        // full configuration of the first colliding state
+  std::uint64_t n_checks = 0;
+  std::string message;              // names the first colliding segment and pair
+  std::optional<hp::Contact> collision;  // the colliding pair (none when ok or empty)
 };
 
-Validation validate(const hp::World& w, const std::vector<double>& path, size_t n, size_t dof,
-                    const std::vector<std::int64_t>& idx, std::vector<double> q, double step,
-                    hp::GeomModel model, std::shared_ptr<const hp::SceneData> scene) {
+PathCheck validate(const hp::World& w, const std::vector<double>& path, size_t n, size_t dof,
+                   const std::vector<std::int64_t>& idx, std::vector<double> q, double step,
+                   hp::GeomModel model, std::shared_ptr<const hp::SceneData> scene) {
   hp::Checker c(w, model, default_method(model), std::move(scene));
   std::vector<double> g(dof);
   auto check = [&](const double* gq) {
     for (size_t i = 0; i < dof; ++i) q[idx[i]] = gq[i];
     return c.valid(q.data());
   };
-  if (n == 0) return {false, -1, {}, 0, "empty path"};
-  if (!check(&path[0])) return {false, 0, q, c.n_checks(), "first state in collision: " + c.explain(q.data())};
+  const auto failed = [&](long segment, const std::string& where) {
+    PathCheck r{false, segment, q, c.n_checks(), "", c.first_collision(q.data())};
+    r.message = where + (r.collision ? r.collision->describe() : std::string());
+    return r;
+  };
+  if (n == 0) return {false, -1, {}, 0, "empty path", std::nullopt};
+  if (!check(&path[0])) return failed(0, "first state in collision: ");
   for (size_t s = 0; s + 1 < n; ++s) {
     const double* a = &path[s * dof];
     const double* b = &path[(s + 1) * dof];
@@ -117,12 +124,18 @@ Validation validate(const hp::World& w, const std::vector<double>& path, size_t 
       const double t = static_cast<double>(j) / k;
       for (size_t i = 0; i < dof; ++i) g[i] = a[i] + t * (b[i] - a[i]);
       if (!check(g.data()))
-        return {false, static_cast<long>(s), q, c.n_checks(),
-                "segment " + std::to_string(s) + " in collision at t=" + std::to_string(t) + ": " +
-                    c.explain(q.data())};
+        return failed(static_cast<long>(s), "segment " + std::to_string(s) +
+                                                " in collision at t=" + std::to_string(t) + ": ");
     }
   }
-  return {true, -1, {}, c.n_checks(), ""};
+  return {true, -1, {}, c.n_checks(), "", std::nullopt};
+}
+
+/// (n, dof) float64 numpy copy of a row-major buffer.
+nb::ndarray<nb::numpy, double, nb::ndim<2>> rows(const std::vector<double>& v, size_t n, size_t dof) {
+  auto* data = new std::vector<double>(v);
+  nb::capsule owner(data, [](void* p) noexcept { delete static_cast<std::vector<double>*>(p); });
+  return nb::ndarray<nb::numpy, double, nb::ndim<2>>(data->data(), {n, dof}, owner);
 }
 
 /// An immutable scene snapshot built by World.make_scene (thread-safe to share).
@@ -236,12 +249,12 @@ class PyWorld {
     return out;
   }
 
-  std::string explain(Vec q, const std::string& model, const PyScene* scene) {
+  std::optional<hp::Contact> first_collision(Vec q, const std::string& model, const PyScene* scene) {
     if (q.shape(0) != static_cast<size_t>(w_->nq()))
       throw std::invalid_argument("q must have nq = " + std::to_string(w_->nq()) + " values");
     const auto m = parse_model(model);
     hp::Checker c(*w_, m, default_method(m), sd_of(scene));
-    return c.explain(q.data());
+    return c.first_collision(q.data());
   }
 
   std::map<hp::NamePair, int> pair_counts(Mat q, const std::string& model,
@@ -255,7 +268,7 @@ class PyWorld {
     return out;
   }
 
-  nb::dict validate_path(Mat path, IdxVec q_indices, Vec q_fixed, double step_rad,
+  PathCheck validate_path(Mat path, IdxVec q_indices, Vec q_fixed, double step_rad,
                          const std::string& model, const PyScene* scene) {
     const size_t dof = q_indices.shape(0);
     need_cols(path, dof, "path");
@@ -266,29 +279,16 @@ class PyWorld {
     std::vector<std::int64_t> idx(q_indices.data(), q_indices.data() + dof);
     std::vector<double> q(q_fixed.data(), q_fixed.data() + q_fixed.shape(0));
     const auto m = parse_model(model);
-    Validation v;
+    PathCheck v;
     {
       nb::gil_scoped_release rel;
       v = validate(*w_, p, path.shape(0), dof, idx, q, step_rad, m, sd_of(scene));
     }
-    nb::dict d;
-    d["ok"] = v.ok;
-    d["first_bad_segment"] = v.first_bad_segment;
-    d["bad_q"] = v.bad_q;
-    d["n_checks"] = v.n_checks;
-    d["message"] = v.message;
-    return d;
+    return v;
   }
 
-  nb::dict plan(IdxVec q_indices, Vec q_fixed, Vec lower, Vec upper, Vec start, Vec goal,
-                const std::string& planner, const std::map<std::string, std::string>& params,
-                double time_limit_s, std::uint64_t max_checks, std::optional<std::uint32_t> seed,
-                bool simplify,
-                double simplify_time_limit_s, int simplify_rounds, std::uint32_t shortcut_attempts,
-                double shortcut_range_ratio, std::uint32_t partial_shortcut_attempts,
-                double motion_step_rad, double validation_step_rad, const std::string& objective,
-                double clearance_safe_m, double clearance_weight, double path_length_weight,
-                const std::string& model, const std::string& method, const PyScene* scene) {
+  hp::PlanOutcome plan(IdxVec q_indices, Vec q_fixed, Vec lower, Vec upper, Vec start, Vec goal,
+                       const hp::PlanSettings& settings, const PyScene* scene) {
     const size_t dof = q_indices.shape(0);
     if (lower.shape(0) != dof || upper.shape(0) != dof || start.shape(0) != dof ||
         goal.shape(0) != dof)
@@ -303,30 +303,12 @@ class PyWorld {
     spec.upper.assign(upper.data(), upper.data() + dof);
     spec.start.assign(start.data(), start.data() + dof);
     spec.goal.assign(goal.data(), goal.data() + dof);
-    spec.planner = planner;
-    for (const auto& kv : params) spec.params.emplace_back(kv.first, kv.second);
-    spec.time_limit_s = time_limit_s;
-    spec.max_checks = max_checks;
-    spec.seeded = seed.has_value();
-    spec.seed = seed.value_or(0);
-    spec.simplify = simplify;
-    spec.simplify_time_limit_s = simplify_time_limit_s;
-    spec.simplify_rounds = simplify_rounds;
-    spec.shortcut_attempts = shortcut_attempts;
-    spec.shortcut_range_ratio = shortcut_range_ratio;
-    spec.partial_shortcut_attempts = partial_shortcut_attempts;
-    spec.motion_step_rad = motion_step_rad;
-    spec.validation_step_rad = validation_step_rad;
-    spec.objective = objective;
-    spec.clearance_safe_m = clearance_safe_m;
-    spec.clearance_weight = clearance_weight;
-    spec.path_length_weight = path_length_weight;
-    const auto m = parse_model(model);
-    const auto pm = method_or_default(method, m);
+    spec.settings = settings;
+    const auto m = parse_model(settings.collision);
+    const auto pm = method_or_default(settings.pair_method, m);
     std::vector<std::int64_t> idx(q_indices.data(), q_indices.data() + dof);
     std::vector<double> q(q_fixed.data(), q_fixed.data() + q_fixed.shape(0));
     hp::PlanOutcome out;
-    std::uint64_t n_checks;
     {
       nb::gil_scoped_release rel;
       hp::Checker c(*w_, m, pm, sd_of(scene));
@@ -336,23 +318,12 @@ class PyWorld {
       std::vector<int> moved(idx.begin(), idx.end());
       c.restrict_to_joints(moved);
       cl.restrict_to_joints(moved);
-      GroupAdapter ga(c, cl, q, idx, clearance_safe_m);
+      GroupAdapter ga(c, cl, q, idx, settings.clearance_safe_m);
       out = hp::plan_group(spec, ga);
-      n_checks = c.n_checks();
+      out.n_checks = c.n_checks();
     }
-    nb::dict d;
-    d["status"] = out.status;
-    d["status_name"] = out.status_name;
-    d["path"] = out.path;
-    d["n_states"] = out.n_states;
-    d["dof"] = dof;
-    d["planning_time_s"] = out.planning_time_s;
-    d["simplify_time_s"] = out.simplify_time_s;
-    d["cost"] = out.cost;
-    d["objective"] = out.objective;
-    d["n_checks"] = n_checks;
-    d["message"] = out.message;
-    return d;
+    out.dof = static_cast<int>(dof);
+    return out;
   }
 
  private:
@@ -364,6 +335,80 @@ class PyWorld {
 NB_MODULE(_ext, m) {
   m.doc() = "Compiled planning core: Pinocchio/Coal collision world and OMPL planners.";
   hp::set_ompl_log_level(3);
+
+  nb::class_<hp::Contact>(m, "Contact",
+                          "The first colliding pair of a check: a robot collision object and "
+                          "another robot object (kind 'robot-robot') or a scene object "
+                          "(kind 'robot-scene').")
+      .def_ro("link", &hp::Contact::link, "Link of the robot collision object.")
+      .def_ro("object", &hp::Contact::object, "Robot collision object (geometry) name.")
+      .def_ro("other", &hp::Contact::other,
+              "The other link (robot-robot) or the scene object's name (robot-scene).")
+      .def_ro("other_object", &hp::Contact::other_object,
+              "The other robot collision object (robot-robot) or the scene object.")
+      .def_prop_ro("kind", &hp::Contact::kind, "'robot-robot' or 'robot-scene'.")
+      .def("__str__", &hp::Contact::describe)
+      .def("__repr__", [](const hp::Contact& c) {
+        return "Contact(link='" + c.link + "', other='" + c.other + "', kind='" + c.kind() + "')";
+      });
+
+  nb::class_<PathCheck>(m, "PathCheck", "Result of World.validate_path.")
+      .def_ro("ok", &PathCheck::ok)
+      .def_ro("first_bad_segment", &PathCheck::first_bad_segment,
+              "Index of the first colliding segment (-1 when ok; 0 also when the first state "
+              "collides).")
+      .def_ro("bad_q", &PathCheck::bad_q, "Full configuration of the first colliding state, rad.")
+      .def_ro("n_checks", &PathCheck::n_checks)
+      .def_ro("message", &PathCheck::message)
+      .def_ro("collision", &PathCheck::collision, "The colliding pair (None when ok).");
+
+  nb::class_<hp::PlanSettings>(m, "PlanSettings",
+                               "Settings of one planning query; its defaults are the package's "
+                               "(PlanOptions reads them from here).")
+      .def(nb::init<>())
+      .def_rw("planner", &hp::PlanSettings::planner, "OMPL planner name.")
+      .def_rw("params", &hp::PlanSettings::params, "OMPL ParamSet values by name (strings).")
+      .def_rw("time_limit_s", &hp::PlanSettings::time_limit_s, "Planner time limit, s.")
+      .def_rw("max_checks", &hp::PlanSettings::max_checks,
+              "Stop after this many state-validity checks (0: time limit only).")
+      .def_rw("seed", &hp::PlanSettings::seed, "Seed (None: unseeded).")
+      .def_rw("simplify", &hp::PlanSettings::simplify, "Run the path simplifier.")
+      .def_rw("simplify_time_limit_s", &hp::PlanSettings::simplify_time_limit_s,
+              "Safety budget of simplification, s.")
+      .def_rw("simplify_rounds", &hp::PlanSettings::simplify_rounds)
+      .def_rw("shortcut_attempts", &hp::PlanSettings::shortcut_attempts)
+      .def_rw("shortcut_range_ratio", &hp::PlanSettings::shortcut_range_ratio)
+      .def_rw("partial_shortcut_attempts", &hp::PlanSettings::partial_shortcut_attempts)
+      .def_rw("motion_step_rad", &hp::PlanSettings::motion_step_rad,
+              "Largest joint change between checked states of a motion, rad.")
+      .def_rw("validation_step_rad", &hp::PlanSettings::validation_step_rad,
+              "Joint step of the simplified path's self-check, rad.")
+      .def_rw("objective", &hp::PlanSettings::objective)
+      .def_rw("clearance_safe_m", &hp::PlanSettings::clearance_safe_m)
+      .def_rw("clearance_weight", &hp::PlanSettings::clearance_weight)
+      .def_rw("path_length_weight", &hp::PlanSettings::path_length_weight)
+      .def_rw("collision", &hp::PlanSettings::collision, "'fast', 'hybrid' or 'exact'.")
+      .def_rw("pair_method", &hp::PlanSettings::pair_method,
+              "'brute', 'broad', 'culled' or '' (the model's default).");
+
+  nb::class_<hp::PlanOutcome>(m, "PlanOutcome", "Result of World.plan.")
+      .def_ro("status", &hp::PlanOutcome::status,
+              "ompl::base::PlannerStatus::StatusType value.")
+      .def_ro("status_name", &hp::PlanOutcome::status_name)
+      .def_prop_ro("path",
+                   [](const hp::PlanOutcome& o) {
+                     return rows(o.path, static_cast<size_t>(o.n_states),
+                                 static_cast<size_t>(o.dof));
+                   },
+                   nb::rv_policy::move,
+                   "(n, dof) waypoints in the order planned (start to goal of the query), rad.")
+      .def_ro("planning_time_s", &hp::PlanOutcome::planning_time_s)
+      .def_ro("simplify_time_s", &hp::PlanOutcome::simplify_time_s)
+      .def_ro("cost", &hp::PlanOutcome::cost, "Path cost under the objective (inf: no path).")
+      .def_ro("objective", &hp::PlanOutcome::objective, "Objective used (resolved name).")
+      .def_ro("n_checks", &hp::PlanOutcome::n_checks,
+              "State-validity checks while planning and simplifying.")
+      .def_ro("message", &hp::PlanOutcome::message);
 
   nb::class_<PyScene>(m, "SceneHandle", "Immutable scene snapshot of one World.")
       .def_prop_ro("n_objects", &PyScene::size);
@@ -415,18 +460,16 @@ NB_MODULE(_ext, m) {
            "narrow-phase shortcuts off, to measure what they save).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
            "scene"_a = nb::none())
-      .def("explain", &PyWorld::explain, "q"_a, "model"_a = "exact", "scene"_a = nb::none())
+      .def("first_collision", &PyWorld::first_collision, "q"_a, "model"_a = "exact",
+           "scene"_a = nb::none(), "The first colliding pair at full configuration q (None: free).")
       .def("pair_counts", &PyWorld::pair_counts, "q"_a, "model"_a, "only"_a = std::vector<hp::NamePair>{},
            "How often each active robot link pair (sorted names) collides over the rows of q.")
       .def("validate_path", &PyWorld::validate_path, "path"_a, "q_indices"_a, "q_fixed"_a,
            "step_rad"_a = 0.01, "model"_a = "exact", "scene"_a = nb::none())
       .def("plan", &PyWorld::plan, "q_indices"_a, "q_fixed"_a, "lower"_a, "upper"_a, "start"_a,
-           "goal"_a, "planner"_a, "params"_a, "time_limit_s"_a, "max_checks"_a, "seed"_a.none(), "simplify"_a,
-           "simplify_time_limit_s"_a, "simplify_rounds"_a, "shortcut_attempts"_a,
-           "shortcut_range_ratio"_a, "partial_shortcut_attempts"_a, "motion_step_rad"_a,
-           "validation_step_rad"_a, "objective"_a, "clearance_safe_m"_a,
-           "clearance_weight"_a, "path_length_weight"_a, "model"_a, "method"_a = "",
-           "scene"_a = nb::none());
+           "goal"_a, "settings"_a, "scene"_a = nb::none(),
+           "Plan a joint group from start to goal within [lower, upper] (the other joints at "
+           "q_fixed); the caller has checked start and goal.");
 
   m.def("planner_names", &hp::planner_names);
   m.def("planner_params",

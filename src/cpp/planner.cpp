@@ -394,7 +394,7 @@ const char* status_name(ob::PlannerStatus::StatusType t) {
   }
 }
 
-void set_params(ob::Planner& p, const std::vector<std::pair<std::string, std::string>>& params) {
+void set_params(ob::Planner& p, const std::map<std::string, std::string>& params) {
   for (const auto& kv : params) {
     if (!p.params().hasParam(kv.first)) {
       std::vector<std::string> names;
@@ -415,27 +415,123 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+void check_spec(const PlanSpec& spec) {
+  const PlanSettings& o = spec.settings;
+  const std::size_t dof = spec.lower.size();
+  if (spec.upper.size() != dof || spec.start.size() != dof || spec.goal.size() != dof || dof == 0)
+    throw std::invalid_argument("bounds, start and goal must have the same (non-zero) length");
+  if (!(o.motion_step_rad > 0)) throw std::invalid_argument("motion_step_rad must be > 0");
+  if (!(o.validation_step_rad > 0)) throw std::invalid_argument("validation_step_rad must be > 0");
+  if (!(o.time_limit_s > 0)) throw std::invalid_argument("time_limit_s must be > 0");
+  if (!(o.clearance_safe_m > 0)) throw std::invalid_argument("clearance_safe_m must be > 0");
+  if (o.simplify_rounds < 1) throw std::invalid_argument("simplify_rounds must be >= 1");
+  if (o.shortcut_attempts < 1) throw std::invalid_argument("shortcut_attempts must be >= 1");
+  if (!(o.shortcut_range_ratio > 0 && o.shortcut_range_ratio <= 1))
+    throw std::invalid_argument("shortcut_range_ratio must be in (0, 1]");
+}
+
+/// The optimisation objective named by the settings ("default": T-RRT's clearance cost for
+/// TRRT/BiTRRT, path length for the rest); `name` receives the resolved name.
+ob::OptimizationObjectivePtr make_objective(const ob::SpaceInformationPtr& si,
+                                            const PlanSettings& o, std::string& name) {
+  name = o.objective;
+  if (name == "default")
+    name = (o.planner == "TRRT" || o.planner == "BiTRRT") ? "clearance" : "path_length";
+  if (name == "clearance")
+    return std::make_shared<ClearanceWorkObjective>(si, o.clearance_safe_m, o.clearance_weight,
+                                                    o.path_length_weight);
+  if (name == "path_length") return std::make_shared<ob::PathLengthOptimizationObjective>(si);
+  if (name == "max_min_clearance") return std::make_shared<ob::MaximizeMinClearanceObjective>(si);
+  throw std::invalid_argument("unknown objective '" + o.objective +
+                              "'; valid: default, path_length, clearance, max_min_clearance");
+}
+
+/// The time limit, or-ed with the budget of validity checks when there is one.
+ob::PlannerTerminationCondition termination(const PlanSettings& o,
+                                            const std::shared_ptr<ValidityChecker>& validity) {
+  ob::PlannerTerminationCondition ptc = ob::timedPlannerTerminationCondition(o.time_limit_s);
+  if (o.max_checks == 0) return ptc;
+  // A budget of checks ends a seeded run at the same point on any machine, at any load
+  // (single-threaded planners; the time limit stays as a safety net).
+  const std::uint64_t budget = validity->calls() + o.max_checks;
+  return ob::plannerOrTerminationCondition(
+      ptc, ob::PlannerTerminationCondition([validity, budget] { return validity->calls() >= budget; }));
+}
+
+/// Simplifies `p` (an exact solution) in place with a fixed, seeded sequence of steps and keeps
+/// the result only where it passes its own check at the validation step; the time budget counts
+/// from `t1`; notes go to `message`.
+void simplify_checked(og::PathGeometric& p, const PlanSettings& o, const ob::SpaceInformationPtr& si,
+                      const ob::ProblemDefinitionPtr& pdef, const ob::OptimizationObjectivePtr& obj,
+                      const ob::State* goal, std::uint32_t seed, Clock::time_point t1,
+                      std::string& message) {
+  const og::PathGeometric raw(p);
+  // A fixed sequence of OMPL's simplification steps (not simplify(ptc), whose result
+  // depends on the wall clock): repeatable for a seed. The budget is checked between steps.
+  // Rounds of random shortcuts then vertex reduction, as OMPL's simplify() loops them.
+  // No smoothBSpline: every B-spline pass doubles the vertex count, and a rest-to-rest
+  // timing of the validated polyline stops at each vertex (see docs/tuning.md).
+  const auto over = [&] { return seconds_since(t1) > o.simplify_time_limit_s; };
+  const unsigned empty = std::max(1u, o.shortcut_attempts / 4);
+  const auto simplified = [&](int rounds) {
+    SeededSimplifier simp(si, pdef->getGoal(), obj);
+    simp.seed_rng(seed);
+    og::PathGeometric q(raw);
+    simp.reduceVertices(q);
+    if (!over()) simp.collapseCloseVertices(q);
+    for (int r = 0; r < rounds && !over(); ++r) {
+      const double before = q.length();
+      simp.shortcutPath(q, o.shortcut_attempts, empty, o.shortcut_range_ratio);
+      if (o.partial_shortcut_attempts > 0 && !over())
+        simp.partialShortcutPath(q, o.partial_shortcut_attempts,
+                                 std::max(1u, o.partial_shortcut_attempts / 2), over);
+      if (!over()) simp.reduceVertices(q);
+      if (r > 0 && q.length() > before * 0.999) break;  // a further round gained < 0.1 %
+    }
+    return q;
+  };
+  // Every step applies only motions it checked, but a shortcut keeps pieces of old
+  // segments whose sampled states differ from the ones the planner checked, so a piece
+  // can fail the check its whole segment passed. A result that fails its own check (or
+  // stopped reaching the goal) is redone with one round fewer — the same random draws, so
+  // the same path as that many rounds — down to none, then the planner's path is kept.
+  // The check is made at the validation step: the model is conservative, so a path that
+  // passes it at the very states the exact validation will sample passes that too.
+  const StepMotionValidator fine(si, o.validation_step_rad);
+  const auto self_check = [&](og::PathGeometric& path) {
+    const auto& st = path.getStates();
+    if (!si->isValid(st.front())) return false;
+    for (std::size_t k = 0; k + 1 < st.size(); ++k)
+      if (!fine.checkMotion(st[k], st[k + 1])) return false;
+    return si->distance(st.back(), goal) < 1e-9;
+  };
+  bool done = false;
+  for (int rounds = o.simplify_rounds; rounds >= 0 && !done; --rounds) {
+    p = simplified(rounds);
+    done = self_check(p);
+    if (!done)
+      message += "simplification with " + std::to_string(rounds) +
+                 " shortcut rounds failed its own check; ";
+  }
+  if (!done) {
+    p = raw;
+    message += "simplification discarded; ";
+  }
+}
+
 }  // namespace
 
 PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
+  check_spec(spec);
+  const PlanSettings& o = spec.settings;
   const unsigned dof = static_cast<unsigned>(spec.lower.size());
-  if (spec.upper.size() != dof || spec.start.size() != dof || spec.goal.size() != dof || dof == 0)
-    throw std::invalid_argument("bounds, start and goal must have the same (non-zero) length");
-  if (!(spec.motion_step_rad > 0)) throw std::invalid_argument("motion_step_rad must be > 0");
-  if (!(spec.validation_step_rad > 0)) throw std::invalid_argument("validation_step_rad must be > 0");
-  if (!(spec.time_limit_s > 0)) throw std::invalid_argument("time_limit_s must be > 0");
-  if (!(spec.clearance_safe_m > 0)) throw std::invalid_argument("clearance_safe_m must be > 0");
-  if (spec.simplify_rounds < 1) throw std::invalid_argument("simplify_rounds must be >= 1");
-  if (spec.shortcut_attempts < 1) throw std::invalid_argument("shortcut_attempts must be >= 1");
-  if (!(spec.shortcut_range_ratio > 0 && spec.shortcut_range_ratio <= 1))
-    throw std::invalid_argument("shortcut_range_ratio must be in (0, 1]");
-  const Factory& fac = factory(spec.planner);
+  const Factory& fac = factory(o.planner);
 
-  SeedSource seeds{spec.seeded, spec.seed, 0};
+  SeedSource seeds{o.seed.has_value(), o.seed.value_or(0), 0};
   Setup s = make_space(spec.lower, spec.upper, &seeds);
   auto validity = std::make_shared<ValidityChecker>(s.si, checker, dof);
   s.si->setStateValidityChecker(validity);
-  s.si->setMotionValidator(std::make_shared<StepMotionValidator>(s.si, spec.motion_step_rad));
+  s.si->setMotionValidator(std::make_shared<StepMotionValidator>(s.si, o.motion_step_rad));
   s.si->setup();
 
   auto pdef = std::make_shared<ob::ProblemDefinition>(s.si);
@@ -445,116 +541,41 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
     goal[i] = spec.goal[i];
   }
   pdef->setStartAndGoalStates(start, goal);
-
-  std::string objective = spec.objective;
-  if (objective == "default")
-    objective = (spec.planner == "TRRT" || spec.planner == "BiTRRT") ? "clearance" : "path_length";
-  ob::OptimizationObjectivePtr obj;
-  if (objective == "clearance")
-    obj = std::make_shared<ClearanceWorkObjective>(s.si, spec.clearance_safe_m, spec.clearance_weight,
-                                                   spec.path_length_weight);
-  else if (objective == "path_length")
-    obj = std::make_shared<ob::PathLengthOptimizationObjective>(s.si);
-  else if (objective == "max_min_clearance")
-    obj = std::make_shared<ob::MaximizeMinClearanceObjective>(s.si);
-  else
-    throw std::invalid_argument("unknown objective '" + spec.objective +
-                                "'; valid: default, path_length, clearance, max_min_clearance");
+  PlanOutcome out;
+  out.dof = static_cast<int>(dof);
+  const ob::OptimizationObjectivePtr obj = make_objective(s.si, o, out.objective);
   pdef->setOptimizationObjective(obj);
 
   ob::PlannerPtr planner = fac(s.si, seeds);
-  set_params(*planner, spec.params);
+  set_params(*planner, o.params);
   planner->setProblemDefinition(pdef);
   planner->setup();
 
-  PlanOutcome out;
-  out.objective = objective;
   const auto t0 = Clock::now();
-  ob::PlannerTerminationCondition ptc = ob::timedPlannerTerminationCondition(spec.time_limit_s);
-  if (spec.max_checks > 0) {
-    // A budget of checks ends a seeded run at the same point on any machine, at any load
-    // (single-threaded planners; the time limit stays as a safety net).
-    const std::uint64_t budget = validity->calls() + spec.max_checks;
-    ptc = ob::plannerOrTerminationCondition(
-        ptc, ob::PlannerTerminationCondition([validity, budget] { return validity->calls() >= budget; }));
-  }
-  ob::PlannerStatus st = planner->solve(ptc);
+  ob::PlannerStatus st = planner->solve(termination(o, validity));
   out.planning_time_s = seconds_since(t0);
   out.status = static_cast<int>(st.operator ob::PlannerStatus::StatusType());
   out.status_name = status_name(st);
-
-  if (pdef->hasSolution()) {
-    auto path = std::static_pointer_cast<og::PathGeometric>(pdef->getSolutionPath());
-    og::PathGeometric p(*path);
-    if (spec.simplify && st == ob::PlannerStatus::EXACT_SOLUTION && p.getStateCount() > 2) {
-      const auto t1 = Clock::now();
-      const std::uint32_t simp_seed =
-          seeds.seeded ? seeds.next()
-                       : mix(0x5eed, static_cast<std::uint32_t>(Clock::now().time_since_epoch().count()));
-      const og::PathGeometric raw(p);
-      // A fixed sequence of OMPL's simplification steps (not simplify(ptc), whose result
-      // depends on the wall clock): repeatable for a seed. The budget is checked between steps.
-      // Rounds of random shortcuts then vertex reduction, as OMPL's simplify() loops them.
-      // No smoothBSpline: every B-spline pass doubles the vertex count, and a rest-to-rest
-      // timing of the validated polyline stops at each vertex, so smoothing made execution
-      // several times slower than the shortcut polyline (measured: harvest_plan.bench.runner).
-      const auto over = [&] { return seconds_since(t1) > spec.simplify_time_limit_s; };
-      const unsigned empty = std::max(1u, spec.shortcut_attempts / 4);
-      const auto simplified = [&](int rounds) {
-        SeededSimplifier simp(s.si, pdef->getGoal(), obj);
-        simp.seed_rng(simp_seed);
-        og::PathGeometric q(raw);
-        simp.reduceVertices(q);
-        if (!over()) simp.collapseCloseVertices(q);
-        for (int r = 0; r < rounds && !over(); ++r) {
-          const double before = q.length();
-          simp.shortcutPath(q, spec.shortcut_attempts, empty, spec.shortcut_range_ratio);
-          if (spec.partial_shortcut_attempts > 0 && !over())
-            simp.partialShortcutPath(q, spec.partial_shortcut_attempts,
-                                     std::max(1u, spec.partial_shortcut_attempts / 2), over);
-          if (!over()) simp.reduceVertices(q);
-          if (r > 0 && q.length() > before * 0.999) break;  // a further round gained < 0.1 %
-        }
-        return q;
-      };
-      // Every step applies only motions it checked, but a shortcut keeps pieces of old
-      // segments whose sampled states differ from the ones the planner checked, so a piece
-      // can fail the check its whole segment passed. A result that fails its own check (or
-      // stopped reaching the goal) is redone with one round fewer — the same random draws, so
-      // the same path as that many rounds — down to none, then the planner's path is kept.
-      // The check is made at the validation step: the model is conservative, so a path that
-      // passes it at the very states the exact validation will sample passes that too.
-      const StepMotionValidator fine(s.si, spec.validation_step_rad);
-      const auto self_check = [&](og::PathGeometric& path) {
-        const auto& st = path.getStates();
-        if (!s.si->isValid(st.front())) return false;
-        for (std::size_t k = 0; k + 1 < st.size(); ++k)
-          if (!fine.checkMotion(st[k], st[k + 1])) return false;
-        return s.si->distance(st.back(), goal.get()) < 1e-9;
-      };
-      bool done = false;
-      for (int rounds = spec.simplify_rounds; rounds >= 0 && !done; --rounds) {
-        p = simplified(rounds);
-        done = self_check(p);
-        if (!done) out.message += "simplification with " + std::to_string(rounds) +
-                                  " shortcut rounds failed its own check; ";
-      }
-      if (!done) {
-        p = raw;
-        out.message += "simplification discarded; ";
-      }
-      out.simplify_time_s = seconds_since(t1);
-    }
-    out.n_states = static_cast<int>(p.getStateCount());
-    out.path.resize(static_cast<size_t>(out.n_states) * dof);
-    for (int k = 0; k < out.n_states; ++k) {
-      const auto* v = p.getState(k)->as<ob::RealVectorStateSpace::StateType>()->values;
-      std::copy(v, v + dof, out.path.begin() + static_cast<std::ptrdiff_t>(k) * dof);
-    }
-    out.cost = p.cost(obj).value();
-  } else {
+  if (!pdef->hasSolution()) {
     out.cost = std::numeric_limits<double>::infinity();
+    return out;
   }
+  og::PathGeometric p(*std::static_pointer_cast<og::PathGeometric>(pdef->getSolutionPath()));
+  if (o.simplify && st == ob::PlannerStatus::EXACT_SOLUTION && p.getStateCount() > 2) {
+    const auto t1 = Clock::now();
+    const std::uint32_t simp_seed =
+        seeds.seeded ? seeds.next()
+                     : mix(0x5eed, static_cast<std::uint32_t>(Clock::now().time_since_epoch().count()));
+    simplify_checked(p, o, s.si, pdef, obj, goal.get(), simp_seed, t1, out.message);
+    out.simplify_time_s = seconds_since(t1);
+  }
+  out.n_states = static_cast<int>(p.getStateCount());
+  out.path.resize(static_cast<size_t>(out.n_states) * dof);
+  for (int k = 0; k < out.n_states; ++k) {
+    const auto* v = p.getState(k)->as<ob::RealVectorStateSpace::StateType>()->values;
+    std::copy(v, v + dof, out.path.begin() + static_cast<std::ptrdiff_t>(k) * dof);
+  }
+  out.cost = p.cost(obj).value();
   return out;
 }
 

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -55,6 +56,23 @@ struct JointInfo {
   std::string name;
   int idx_q;
   double lower, upper, velocity;
+};
+
+/// The first colliding pair a check found: a robot collision object and either another robot
+/// object (kind "robot-robot") or a scene object (kind "robot-scene").
+struct Contact {
+  std::string link;          // link of the robot object
+  std::string object;        // robot collision object (URDF geometry or capsule) name
+  std::string other;         // the other link (robot-robot) or the scene object's name
+  std::string other_object;  // the other robot collision object (robot-robot) or the scene object
+  bool with_scene = false;
+  std::string kind() const { return with_scene ? "robot-scene" : "robot-robot"; }
+  /// "object (link L) vs scene object 'O'" or "object (link L) vs object2 (link L2)".
+  std::string describe() const {
+    const std::string a = object + " (link " + link + ")";
+    if (with_scene) return a + " vs scene object '" + other + "'";
+    return a + " vs " + other_object + " (link " + other + ")";
+  }
 };
 
 struct WorldImpl;
@@ -120,8 +138,8 @@ class Checker {
   /// Distance (m) from the robot to the nearest non-allowed scene object, capped at `cap_m`;
   /// 0 in contact. Objects whose bounding boxes are farther than `cap_m` are skipped.
   double clearance(const double* q, double cap_m);
-  /// Names of the first colliding pair ("" when free), for messages.
-  std::string explain(const double* q);
+  /// The first colliding pair at q (exact model in a hybrid checker); empty when free.
+  std::optional<Contact> first_collision(const double* q);
   /// Active robot link pairs (sorted names) in collision at q; restricted to `only` if not empty.
   std::vector<NamePair> colliding_link_pairs(const double* q, const std::vector<NamePair>& only);
 

@@ -1,0 +1,95 @@
+// Internal data of the collision world (Pinocchio + Coal types): the robot's geometry sets, the
+// World's shared state and scene snapshots. Private to the Pinocchio translation units
+// (world.cpp, checker_state.cpp); never include it from OMPL code or the bindings.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/multibody/data.hpp>
+#include <pinocchio/multibody/geometry.hpp>
+#include <pinocchio/multibody/model.hpp>
+#include <pinocchio/parsers/urdf.hpp>
+
+#include <coal/broadphase/broadphase_callbacks.h>
+#include <coal/broadphase/broadphase_dynamic_AABB_tree.h>
+#include <coal/BVH/BVH_model.h>
+#include <coal/collision.h>
+#include <coal/collision_object.h>
+#include <coal/distance.h>
+#include <coal/shape/geometric_shapes.h>
+
+#include "world.hpp"
+
+namespace hp {
+
+inline pinocchio::SE3 se3_from_mat4(const Mat4& m) {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) R(r, c) = m[4 * r + c];
+    t(r) = m[4 * r + 3];
+  }
+  return pinocchio::SE3(R, t);
+}
+
+inline coal::Transform3s tf_from_se3(const pinocchio::SE3& M) {
+  return coal::Transform3s(M.rotation(), M.translation());
+}
+
+/// User-data tag of scene objects in the broad phase (robot objects carry their index).
+constexpr std::intptr_t kSceneTag = 1 << 24;
+
+struct RobotObj {
+  int link;                    // index into WorldImpl::links
+  pinocchio::JointIndex joint; // parent joint
+  pinocchio::SE3 placement;    // joint frame -> geometry
+  std::shared_ptr<coal::CollisionGeometry> geom;
+  std::string name;
+  bool aux = false;            // fast model only: exact geometry used for mesh-checked pairs
+  // Fast model, auxiliary meshes only: the mesh's convex hull, which contains it (null when
+  // Coal cannot build one).
+  std::shared_ptr<coal::CollisionGeometry> hull;
+};
+
+struct GeomSet {
+  std::vector<RobotObj> objs;
+  std::vector<char> active;               // n*n, robot-robot pairs to check
+  std::vector<std::pair<int, int>> pairs; // i<j active
+  // Fast model: for a pair of auxiliary (exact) objects, the pairs of the two links' ordinary
+  // objects (capsules and exact primitives, which together contain each link's exact geometry).
+  // When none of these guard pairs touch, the exact geometry cannot touch either, so the costly
+  // exact check is skipped. guard_of[i*n+j] indexes guards and guarded (-1: no guard).
+  std::vector<int> guard_of;
+  std::vector<std::vector<std::pair<int, int>>> guards;
+  std::vector<std::pair<int, int>> guarded;  // the auxiliary pair (i < j) of each guard
+};
+
+struct WorldImpl {
+  pinocchio::Model model;
+  std::vector<std::string> links;   // all BODY frame names
+  std::map<std::string, int> link_id;
+  std::vector<JointInfo> joints;
+  GeomSet exact, fast;
+  bool has_fast = false;
+  std::vector<NamePair> fast_link_pairs, fast_mesh_pairs;
+
+  const GeomSet& set(GeomModel m) const { return m == GeomModel::Exact ? exact : fast; }
+};
+
+struct SceneData {
+  std::vector<std::shared_ptr<coal::CollisionGeometry>> geoms;
+  std::vector<coal::Transform3s> tfs;
+  std::vector<std::string> names;
+  std::vector<char> allowed;  // n_obj * n_links
+  int n_links = 0;
+  bool is_allowed(int obj, int link) const { return allowed[obj * n_links + link] != 0; }
+};
+
+}  // namespace hp
