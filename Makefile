@@ -14,6 +14,7 @@ lint:
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(VENV)/bin/mypy
+	clang-format --dry-run --Werror src/cpp/*
 
 test: setup lint
 	$(PY) -m pytest

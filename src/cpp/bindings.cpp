@@ -35,7 +35,8 @@ hp::GeomModel parse_model(const std::string& m) {
   if (m == "exact") return hp::GeomModel::Exact;
   if (m == "fast") return hp::GeomModel::Fast;
   if (m == "hybrid") return hp::GeomModel::Hybrid;
-  throw std::invalid_argument("collision model must be 'exact', 'fast' or 'hybrid', got '" + m + "'");
+  throw std::invalid_argument("collision model must be 'exact', 'fast' or 'hybrid', got '" + m +
+                              "'");
 }
 
 hp::PairMethod parse_method(const std::string& m) {
@@ -91,10 +92,10 @@ struct GroupAdapter : hp::GroupChecker {
 /// Result of a dense path check.
 struct PathCheck {
   bool ok = false;
-  long first_bad_segment = -1;      // -1 when ok or when the first state collides
-  std::vector<double> bad_q;        // full configuration of the first colliding state
+  long first_bad_segment = -1;  // -1 when ok or when the first state collides
+  std::vector<double> bad_q;    // full configuration of the first colliding state
   std::uint64_t n_checks = 0;
-  std::string message;              // names the first colliding segment and pair
+  std::string message;                   // names the first colliding segment and pair
   std::optional<hp::Contact> collision;  // the colliding pair (none when ok or empty)
 };
 
@@ -132,7 +133,8 @@ PathCheck validate(const hp::World& w, const std::vector<double>& path, size_t n
 }
 
 /// (n, dof) float64 numpy copy of a row-major buffer.
-nb::ndarray<nb::numpy, double, nb::ndim<2>> rows(const std::vector<double>& v, size_t n, size_t dof) {
+nb::ndarray<nb::numpy, double, nb::ndim<2>> rows(const std::vector<double>& v, size_t n,
+                                                 size_t dof) {
   auto* data = new std::vector<double>(v);
   nb::capsule owner(data, [](void* p) noexcept { delete static_cast<std::vector<double>*>(p); });
   return nb::ndarray<nb::numpy, double, nb::ndim<2>>(data->data(), {n, dof}, owner);
@@ -169,17 +171,20 @@ class PyWorld {
 
   hp::World& w() { return *w_; }
 
-  PyScene make_scene(nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> kind,
-                     Mat size, Mat3 pose, const std::vector<std::string>& names,
-                     const std::vector<hp::NamePair>& allowed) {
+  PyScene make_scene(
+      nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> kind, Mat size,
+      Mat3 pose, const std::vector<std::string>& names, const std::vector<hp::NamePair>& allowed) {
     const size_t n = kind.shape(0);
     if (size.shape(0) != n || size.shape(1) != 3 || pose.shape(0) != n || pose.shape(1) != 4 ||
         pose.shape(2) != 4 || names.size() != n)
-      throw std::invalid_argument("scene arrays must be kind (n,), size (n,3), pose (n,4,4), names n");
+      throw std::invalid_argument(
+          "scene arrays must be kind (n,), size (n,3), pose (n,4,4), names n");
     std::vector<hp::ScenePrim> prims;
     for (size_t i = 0; i < n; ++i)
-      prims.push_back({static_cast<int>(kind(i)), {size(i, 0), size(i, 1), size(i, 2)},
-                       mat4(pose.data() + 16 * i), names[i]});
+      prims.push_back({static_cast<int>(kind(i)),
+                       {size(i, 0), size(i, 1), size(i, 2)},
+                       mat4(pose.data() + 16 * i),
+                       names[i]});
     return PyScene{w_->make_scene(prims, allowed)};
   }
 
@@ -249,7 +254,8 @@ class PyWorld {
     return out;
   }
 
-  std::optional<hp::Contact> first_collision(Vec q, const std::string& model, const PyScene* scene) {
+  std::optional<hp::Contact> first_collision(Vec q, const std::string& model,
+                                             const PyScene* scene) {
     if (q.shape(0) != static_cast<size_t>(w_->nq()))
       throw std::invalid_argument("q must have nq = " + std::to_string(w_->nq()) + " values");
     const auto m = parse_model(model);
@@ -269,7 +275,7 @@ class PyWorld {
   }
 
   PathCheck validate_path(Mat path, IdxVec q_indices, Vec q_fixed, double step_rad,
-                         const std::string& model, const PyScene* scene) {
+                          const std::string& model, const PyScene* scene) {
     const size_t dof = q_indices.shape(0);
     need_cols(path, dof, "path");
     if (q_fixed.shape(0) != static_cast<size_t>(w_->nq()))
@@ -292,7 +298,8 @@ class PyWorld {
     const size_t dof = q_indices.shape(0);
     if (lower.shape(0) != dof || upper.shape(0) != dof || start.shape(0) != dof ||
         goal.shape(0) != dof)
-      throw std::invalid_argument("lower, upper, start and goal must have one value per group joint");
+      throw std::invalid_argument(
+          "lower, upper, start and goal must have one value per group joint");
     if (q_fixed.shape(0) != static_cast<size_t>(w_->nq()))
       throw std::invalid_argument("q_fixed must have nq values");
     for (size_t i = 0; i < dof; ++i)
@@ -392,16 +399,15 @@ NB_MODULE(_ext, m) {
               "'brute', 'broad', 'culled' or '' (the model's default).");
 
   nb::class_<hp::PlanOutcome>(m, "PlanOutcome", "Result of World.plan.")
-      .def_ro("status", &hp::PlanOutcome::status,
-              "ompl::base::PlannerStatus::StatusType value.")
+      .def_ro("status", &hp::PlanOutcome::status, "ompl::base::PlannerStatus::StatusType value.")
       .def_ro("status_name", &hp::PlanOutcome::status_name)
-      .def_prop_ro("path",
-                   [](const hp::PlanOutcome& o) {
-                     return rows(o.path, static_cast<size_t>(o.n_states),
-                                 static_cast<size_t>(o.dof));
-                   },
-                   nb::rv_policy::move,
-                   "(n, dof) waypoints in the order planned (start to goal of the query), rad.")
+      .def_prop_ro(
+          "path",
+          [](const hp::PlanOutcome& o) {
+            return rows(o.path, static_cast<size_t>(o.n_states), static_cast<size_t>(o.dof));
+          },
+          nb::rv_policy::move,
+          "(n, dof) waypoints in the order planned (start to goal of the query), rad.")
       .def_ro("planning_time_s", &hp::PlanOutcome::planning_time_s)
       .def_ro("simplify_time_s", &hp::PlanOutcome::simplify_time_s)
       .def_ro("cost", &hp::PlanOutcome::cost, "Path cost under the objective (inf: no path).")
@@ -420,34 +426,39 @@ NB_MODULE(_ext, m) {
            "urdf_xml"_a, "package_dirs"_a, "exact_link_pairs"_a, "fast_link_pairs"_a,
            "capsule_links"_a, "capsule_T"_a, "capsule_radius"_a, "capsule_length"_a)
       .def_prop_ro("nq", [](PyWorld& s) { return s.w().nq(); })
-      .def_prop_ro("joints",
-                   [](PyWorld& s) {
-                     std::vector<std::tuple<std::string, int, double, double, double>> out;
-                     for (const auto& j : s.w().joints())
-                       out.emplace_back(j.name, j.idx_q, j.lower, j.upper, j.velocity);
-                     return out;
-                   },
-                   "(name, idx_q, lower rad, upper rad, velocity rad/s) of every 1-DoF joint")
+      .def_prop_ro(
+          "joints",
+          [](PyWorld& s) {
+            std::vector<std::tuple<std::string, int, double, double, double>> out;
+            for (const auto& j : s.w().joints())
+              out.emplace_back(j.name, j.idx_q, j.lower, j.upper, j.velocity);
+            return out;
+          },
+          "(name, idx_q, lower rad, upper rad, velocity rad/s) of every 1-DoF joint")
       .def_prop_ro("link_names", [](PyWorld& s) { return s.w().link_names(); })
       .def_prop_ro("fast_link_names", [](PyWorld& s) { return s.w().fast_link_names(); })
       .def_prop_ro("n_exact_objects", [](PyWorld& s) { return s.w().n_exact_objects(); })
       .def_prop_ro("n_fast_objects", [](PyWorld& s) { return s.w().n_fast_objects(); })
       .def_prop_ro("has_fast", [](PyWorld& s) { return s.w().has_fast(); })
       .def_prop_ro("n_scene_objects", [](PyWorld& s) { return s.w().n_scene_objects(); })
-      .def("n_self_pairs",
-           [](PyWorld& s, const std::string& model) { return s.w().n_self_pairs(parse_model(model)); },
-           "model"_a)
+      .def(
+          "n_self_pairs",
+          [](PyWorld& s, const std::string& model) {
+            return s.w().n_self_pairs(parse_model(model));
+          },
+          "model"_a)
       .def("make_scene", &PyWorld::make_scene, "kind"_a, "size"_a, "pose"_a, "names"_a, "allowed"_a,
            "Scene snapshot from Scene.to_arrays() data; allowed = (object, link) pairs.")
       .def("set_scene", &PyWorld::set_scene, "scene"_a, "Default scene of checks without scene=.")
-      .def("set_link_pairs",
-           [](PyWorld& s, const std::string& model, const std::vector<hp::NamePair>& pairs,
-              const std::vector<hp::NamePair>& mesh_pairs) {
-             s.w().set_link_pairs(parse_model(model), pairs, mesh_pairs);
-           },
-           "model"_a, "link_pairs"_a, "mesh_pairs"_a = std::vector<hp::NamePair>{},
-           "Replace the active robot link pairs of one model; fast only: mesh_pairs are checked "
-           "with the exact geometry of both links instead of their capsules.")
+      .def(
+          "set_link_pairs",
+          [](PyWorld& s, const std::string& model, const std::vector<hp::NamePair>& pairs,
+             const std::vector<hp::NamePair>& mesh_pairs) {
+            s.w().set_link_pairs(parse_model(model), pairs, mesh_pairs);
+          },
+          "model"_a, "link_pairs"_a, "mesh_pairs"_a = std::vector<hp::NamePair>{},
+          "Replace the active robot link pairs of one model; fast only: mesh_pairs are checked "
+          "with the exact geometry of both links instead of their capsules.")
       .def("check", &PyWorld::check, "q"_a, "model"_a = "exact", "method"_a = "",
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{},
            "Collision-free verdict per row of q (m, nq). With `moving` (q indices), the checker "
@@ -462,7 +473,8 @@ NB_MODULE(_ext, m) {
            "scene"_a = nb::none())
       .def("first_collision", &PyWorld::first_collision, "q"_a, "model"_a = "exact",
            "scene"_a = nb::none(), "The first colliding pair at full configuration q (None: free).")
-      .def("pair_counts", &PyWorld::pair_counts, "q"_a, "model"_a, "only"_a = std::vector<hp::NamePair>{},
+      .def("pair_counts", &PyWorld::pair_counts, "q"_a, "model"_a,
+           "only"_a = std::vector<hp::NamePair>{},
            "How often each active robot link pair (sorted names) collides over the rows of q.")
       .def("validate_path", &PyWorld::validate_path, "path"_a, "q_indices"_a, "q_fixed"_a,
            "step_rad"_a = 0.01, "model"_a = "exact", "scene"_a = nb::none())
@@ -472,13 +484,15 @@ NB_MODULE(_ext, m) {
            "q_fixed); the caller has checked start and goal.");
 
   m.def("planner_names", &hp::planner_names);
-  m.def("planner_params",
-        [](const std::string& name, int dof) {
-          std::vector<std::tuple<std::string, std::string, std::string>> out;
-          for (const auto& p : hp::planner_params(name, dof)) out.emplace_back(p.name, p.value, p.range);
-          return out;
-        },
-        "planner"_a, "dof"_a = 6);
+  m.def(
+      "planner_params",
+      [](const std::string& name, int dof) {
+        std::vector<std::tuple<std::string, std::string, std::string>> out;
+        for (const auto& p : hp::planner_params(name, dof))
+          out.emplace_back(p.name, p.value, p.range);
+        return out;
+      },
+      "planner"_a, "dof"_a = 6);
   m.def("set_ompl_log_level", &hp::set_ompl_log_level, "level"_a);
   m.def("ompl_version", &hp::ompl_version);
 }

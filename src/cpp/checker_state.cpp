@@ -92,7 +92,8 @@ std::optional<Contact> Checker::first_collision(const double* q) {
   return c;
 }
 
-std::vector<NamePair> Checker::colliding_link_pairs(const double* q, const std::vector<NamePair>& only) {
+std::vector<NamePair> Checker::colliding_link_pairs(const double* q,
+                                                    const std::vector<NamePair>& only) {
   auto& s = *st_;
   s.place(q);
   std::vector<NamePair> out;

@@ -15,7 +15,6 @@
 
 namespace hp {
 
-
 /// One pair's narrow phase: Coal's pre-dispatched functor (coal::collide looks the solver up on
 /// every call). Where one side is a cylinder and neither is a mesh, the same test on the
 /// cylinder's bounding capsule runs first: the capsule of the cylinder's radius and length
@@ -63,11 +62,12 @@ struct CheckerState {
   std::vector<int> robot_link;
   std::unique_ptr<coal::DynamicAABBTreeCollisionManager> robot_mgr, scene_mgr;
   coal::CollisionRequest req;
-  int hit_a = -1, hit_b = -1;  // last colliding pair (robot index, robot or kSceneTag + scene index)
+  int hit_a = -1,
+      hit_b = -1;  // last colliding pair (robot index, robot or kSceneTag + scene index)
   // Pre-dispatched narrow-phase functors (coal::collide looks the solver up on every call).
-  std::vector<std::unique_ptr<NarrowTest>> self_cc;  // parallel to gs->pairs
-  std::vector<NarrowTest*> self_cc_mat;              // n*n, null if inactive
-  std::vector<std::unique_ptr<NarrowTest>> scene_cc; // n_robot * n_scene, lazy
+  std::vector<std::unique_ptr<NarrowTest>> self_cc;                // parallel to gs->pairs
+  std::vector<NarrowTest*> self_cc_mat;                            // n*n, null if inactive
+  std::vector<std::unique_ptr<NarrowTest>> scene_cc;               // n_robot * n_scene, lazy
   std::vector<std::vector<std::unique_ptr<NarrowTest>>> guard_cc;  // parallel to gs->guards
   std::vector<std::unique_ptr<NarrowTest>> hull_cc;  // parallel to gs->guards; null: no hull
   bool placed_still = false;  // objects that do not move were placed (restricted checkers)
@@ -85,11 +85,17 @@ struct CheckerState {
   std::vector<std::pair<int, std::vector<int>>> still_pairs;
 
   CheckerState(const World& world, GeomModel m, PairMethod pm, std::shared_ptr<const SceneData> sd)
-      : w(world.impl()), scene(sd ? std::move(sd) : world.scene()), gs(&w->set(m)), model(m), method(pm), data(w->model) {
+      : w(world.impl()),
+        scene(sd ? std::move(sd) : world.scene()),
+        gs(&w->set(m)),
+        model(m),
+        method(pm),
+        data(w->model) {
     req.num_max_contacts = 1;
     req.enable_contact = false;
     for (size_t i = 0; i < gs->objs.size(); ++i) {
-      auto co = std::make_unique<coal::CollisionObject>(gs->objs[i].geom, coal::Transform3s(), false);
+      auto co =
+          std::make_unique<coal::CollisionObject>(gs->objs[i].geom, coal::Transform3s(), false);
       co->setUserData(reinterpret_cast<void*>(static_cast<std::intptr_t>(i)));
       robot_link.push_back(gs->objs[i].link);
       robot.push_back(std::move(co));
@@ -104,8 +110,9 @@ struct CheckerState {
     self_cc_mat.assign(n * n, nullptr);
     for (const auto& p : gs->pairs) {
       self_cc.push_back(std::make_unique<NarrowTest>(gs->objs[p.first].geom.get(),
-                                                                 gs->objs[p.second].geom.get()));
-      self_cc_mat[p.first * n + p.second] = self_cc_mat[p.second * n + p.first] = self_cc.back().get();
+                                                     gs->objs[p.second].geom.get()));
+      self_cc_mat[p.first * n + p.second] = self_cc_mat[p.second * n + p.first] =
+          self_cc.back().get();
     }
     scene_cc.resize(n * sc.size());
     for (size_t g = 0; g < gs->guards.size(); ++g) {
@@ -140,9 +147,12 @@ struct CheckerState {
     std::map<int, std::vector<int>> by_still;
     const auto is_mesh = [&](int i) { return gs->objs[i].geom->getObjectType() == coal::OT_BVH; };
     for (const auto& [a, b] : gs->pairs) {
-      if (moving[a] && moving[b]) (is_mesh(a) || is_mesh(b) ? mesh_pairs : pairs).emplace_back(a, b);
-      else if (moving[a]) by_still[b].push_back(a);
-      else if (moving[b]) by_still[a].push_back(b);
+      if (moving[a] && moving[b])
+        (is_mesh(a) || is_mesh(b) ? mesh_pairs : pairs).emplace_back(a, b);
+      else if (moving[a])
+        by_still[b].push_back(a);
+      else if (moving[b])
+        by_still[a].push_back(b);
     }
     still_pairs.assign(by_still.begin(), by_still.end());
   }
@@ -175,8 +185,10 @@ struct CheckerState {
     bool any = false;
     for (size_t i = 0; i < robot.size(); ++i) {
       if (!moving[i] || (!with_aux && gs->objs[i].aux)) continue;
-      if (!any) out = robot[i]->getAABB();
-      else out += robot[i]->getAABB();
+      if (!any)
+        out = robot[i]->getAABB();
+      else
+        out += robot[i]->getAABB();
       any = true;
     }
     return any;
@@ -312,12 +324,9 @@ struct CheckerState {
     hit_a = hit_b = -1;
     place(q);
     switch (method) {
-      case PairMethod::Brute:
-        return self_and_scene(false);
-      case PairMethod::Culled:
-        return self_and_scene(true);
-      case PairMethod::Broad:
-        return broad();
+      case PairMethod::Brute: return self_and_scene(false);
+      case PairMethod::Culled: return self_and_scene(true);
+      case PairMethod::Broad: return broad();
     }
     return true;
   }

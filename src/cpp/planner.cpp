@@ -98,7 +98,10 @@ class Seeded : public P {
  public:
   using P::P;
   void seed_rng(std::uint32_t s) {
+    // clang-format 14 reads this requires-expression as a multiplication.
+    // clang-format off
     if constexpr (requires(Seeded& x) { x.rng_.setLocalSeed(1u); }) this->rng_.setLocalSeed(s);
+    // clang-format on
   }
 };
 
@@ -262,7 +265,8 @@ class StepMotionValidator : public ob::MotionValidator {
       si_->getStateSpace()->interpolate(s1, s2, static_cast<double>(j) / n, t);
       if (!si_->isValid(t)) {
         const double f = static_cast<double>(j - 1) / n;
-        if (last_valid.first != nullptr) si_->getStateSpace()->interpolate(s1, s2, f, last_valid.first);
+        if (last_valid.first != nullptr)
+          si_->getStateSpace()->interpolate(s1, s2, f, last_valid.first);
         last_valid.second = f;
         si_->freeState(t);
         ++invalid_;
@@ -324,18 +328,30 @@ Factory make() {
 
 const std::map<std::string, Factory>& registry() {
   static const std::map<std::string, Factory> r = {
-      {"ABITstar", make<og::ABITstar>()},   {"AITstar", make<og::AITstar>()},
-      {"BFMT", make<og::BFMT>()},           {"BiEST", make<og::BiEST>()},
-      {"BiTRRT", make<og::BiTRRT>()},       {"BITstar", make<og::BITstar>()},
-      {"BKPIECE1", make<og::BKPIECE1>()},   {"EST", make<og::EST>()},
-      {"FMT", make<og::FMT>()},             {"InformedRRTstar", make<og::InformedRRTstar>()},
-      {"KPIECE1", make<og::KPIECE1>()},     {"LazyPRM", make<og::LazyPRM>()},
-      {"LazyPRMstar", make<og::LazyPRMstar>()}, {"LazyRRT", make<og::LazyRRT>()},
-      {"LBKPIECE1", make<og::LBKPIECE1>()}, {"LBTRRT", make<og::LBTRRT>()},
-      {"PRM", make<og::PRM>()},             {"PRMstar", make<og::PRMstar>()},
-      {"RRT", make<og::RRT>()},             {"RRTConnect", make<og::RRTConnect>()},
-      {"RRTstar", make<og::RRTstar>()},     {"SBL", make<og::SBL>()},
-      {"STRIDE", make<og::STRIDE>()},       {"TRRT", make<og::TRRT>()},
+      {"ABITstar", make<og::ABITstar>()},
+      {"AITstar", make<og::AITstar>()},
+      {"BFMT", make<og::BFMT>()},
+      {"BiEST", make<og::BiEST>()},
+      {"BiTRRT", make<og::BiTRRT>()},
+      {"BITstar", make<og::BITstar>()},
+      {"BKPIECE1", make<og::BKPIECE1>()},
+      {"EST", make<og::EST>()},
+      {"FMT", make<og::FMT>()},
+      {"InformedRRTstar", make<og::InformedRRTstar>()},
+      {"KPIECE1", make<og::KPIECE1>()},
+      {"LazyPRM", make<og::LazyPRM>()},
+      {"LazyPRMstar", make<og::LazyPRMstar>()},
+      {"LazyRRT", make<og::LazyRRT>()},
+      {"LBKPIECE1", make<og::LBKPIECE1>()},
+      {"LBTRRT", make<og::LBTRRT>()},
+      {"PRM", make<og::PRM>()},
+      {"PRMstar", make<og::PRMstar>()},
+      {"RRT", make<og::RRT>()},
+      {"RRTConnect", make<og::RRTConnect>()},
+      {"RRTstar", make<og::RRTstar>()},
+      {"SBL", make<og::SBL>()},
+      {"STRIDE", make<og::STRIDE>()},
+      {"TRRT", make<og::TRRT>()},
   };
   return r;
 }
@@ -401,8 +417,8 @@ void set_params(ob::Planner& p, const std::map<std::string, std::string>& params
       p.params().getParamNames(names);
       std::string valid;
       for (const auto& n : names) valid += (valid.empty() ? "" : ", ") + n;
-      throw std::invalid_argument("unknown parameter '" + kv.first + "' for planner " + p.getName() +
-                                  "; valid parameters: " + valid);
+      throw std::invalid_argument("unknown parameter '" + kv.first + "' for planner " +
+                                  p.getName() + "; valid parameters: " + valid);
     }
     if (!p.params().setParam(kv.first, kv.second))
       throw std::invalid_argument("planner " + p.getName() + " rejected value '" + kv.second +
@@ -454,17 +470,18 @@ ob::PlannerTerminationCondition termination(const PlanSettings& o,
   // A budget of checks ends a seeded run at the same point on any machine, at any load
   // (single-threaded planners; the time limit stays as a safety net).
   const std::uint64_t budget = validity->calls() + o.max_checks;
-  return ob::plannerOrTerminationCondition(
-      ptc, ob::PlannerTerminationCondition([validity, budget] { return validity->calls() >= budget; }));
+  return ob::plannerOrTerminationCondition(ptc, ob::PlannerTerminationCondition([validity, budget] {
+                                             return validity->calls() >= budget;
+                                           }));
 }
 
 /// Simplifies `p` (an exact solution) in place with a fixed, seeded sequence of steps and keeps
 /// the result only where it passes its own check at the validation step; the time budget counts
 /// from `t1`; notes go to `message`.
-void simplify_checked(og::PathGeometric& p, const PlanSettings& o, const ob::SpaceInformationPtr& si,
-                      const ob::ProblemDefinitionPtr& pdef, const ob::OptimizationObjectivePtr& obj,
-                      const ob::State* goal, std::uint32_t seed, Clock::time_point t1,
-                      std::string& message) {
+void simplify_checked(og::PathGeometric& p, const PlanSettings& o,
+                      const ob::SpaceInformationPtr& si, const ob::ProblemDefinitionPtr& pdef,
+                      const ob::OptimizationObjectivePtr& obj, const ob::State* goal,
+                      std::uint32_t seed, Clock::time_point t1, std::string& message) {
   const og::PathGeometric raw(p);
   // A fixed sequence of OMPL's simplification steps (not simplify(ptc), whose result
   // depends on the wall clock): repeatable for a seed. The budget is checked between steps.
@@ -564,8 +581,9 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
   if (o.simplify && st == ob::PlannerStatus::EXACT_SOLUTION && p.getStateCount() > 2) {
     const auto t1 = Clock::now();
     const std::uint32_t simp_seed =
-        seeds.seeded ? seeds.next()
-                     : mix(0x5eed, static_cast<std::uint32_t>(Clock::now().time_since_epoch().count()));
+        seeds.seeded
+            ? seeds.next()
+            : mix(0x5eed, static_cast<std::uint32_t>(Clock::now().time_since_epoch().count()));
     simplify_checked(p, o, s.si, pdef, obj, goal.get(), simp_seed, t1, out.message);
     out.simplify_time_s = seconds_since(t1);
   }

@@ -53,9 +53,9 @@ struct PlanSpec {
 };
 
 struct PlanOutcome {
-  int status = 0;                // ompl::base::PlannerStatus::StatusType value
+  int status = 0;  // ompl::base::PlannerStatus::StatusType value
   std::string status_name;
-  std::vector<double> path;      // n * dof, row-major
+  std::vector<double> path;  // n * dof, row-major
   int n_states = 0, dof = 0;
   double planning_time_s = 0, simplify_time_s = 0, cost = 0;
   std::string objective;

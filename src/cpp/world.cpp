@@ -46,9 +46,12 @@ void build_pairs(GeomSet& gs, const std::vector<NamePair>& link_pairs, const Wor
       if (li == lj) continue;
       const bool ai = gs.objs[i].aux, aj = gs.objs[j].aux;
       bool on;
-      if (ai != aj) on = false;
-      else if (ai) on = mp[li * L + lj] != 0;
-      else on = lp[li * L + lj] != 0 && mp[li * L + lj] == 0;
+      if (ai != aj)
+        on = false;
+      else if (ai)
+        on = mp[li * L + lj] != 0;
+      else
+        on = lp[li * L + lj] != 0 && mp[li * L + lj] == 0;
       if (on) {
         gs.active[i * n + j] = gs.active[j * n + i] = 1;
         gs.pairs.emplace_back(i, j);
@@ -103,7 +106,8 @@ void rebuild_fast(WorldImpl& w) {
 
 }  // namespace
 
-World::World(const WorldSpec& spec) : impl_(std::make_shared<WorldImpl>()), mutex_(std::make_shared<std::mutex>()) {
+World::World(const WorldSpec& spec)
+    : impl_(std::make_shared<WorldImpl>()), mutex_(std::make_shared<std::mutex>()) {
   WorldImpl& w = *impl_;
   try {
     pinocchio::urdf::buildModelFromXML(spec.urdf_xml, w.model);
@@ -153,8 +157,9 @@ World::World(const WorldSpec& spec) : impl_(std::make_shared<WorldImpl>()), mute
     const auto& fr = w.model.frames[fid];
     auto geom = std::make_shared<coal::Capsule>(c.radius_m, c.length_m);
     geom->computeLocalAABB();
-    w.fast.objs.push_back({it->second, fr.parentJoint, fr.placement * se3_from_mat4(c.T_link_capsule),
-                           geom, c.link + "_capsule"});
+    w.fast.objs.push_back({it->second, fr.parentJoint,
+                           fr.placement * se3_from_mat4(c.T_link_capsule), geom,
+                           c.link + "_capsule"});
   }
   w.has_fast = !w.fast.objs.empty();
   w.fast_link_pairs = spec.fast_link_pairs;
@@ -183,7 +188,8 @@ int World::n_self_pairs(GeomModel m) const { return static_cast<int>(impl_->set(
 static std::vector<std::string> links_of(const WorldImpl& w, const GeomSet& gs) {
   std::vector<std::string> out;
   for (const auto& o : gs.objs)
-    if (std::find(out.begin(), out.end(), w.links[o.link]) == out.end()) out.push_back(w.links[o.link]);
+    if (std::find(out.begin(), out.end(), w.links[o.link]) == out.end())
+      out.push_back(w.links[o.link]);
   return out;
 }
 std::vector<std::string> World::link_names() const { return links_of(*impl_, impl_->exact); }
@@ -240,8 +246,7 @@ std::shared_ptr<const SceneData> World::make_scene(const std::vector<ScenePrim>&
         if (!(s[0] > 0 && s[1] >= 0)) bad("capsule radius must be > 0, length >= 0");
         g = std::make_shared<coal::Capsule>(s[0], s[1]);
         break;
-      default:
-        bad("kind must be 0 (sphere), 1 (box), 2 (cylinder) or 3 (capsule)");
+      default: bad("kind must be 0 (sphere), 1 (box), 2 (cylinder) or 3 (capsule)");
     }
     g->computeLocalAABB();
     by_name[p.name] = static_cast<int>(sd->geoms.size());

@@ -30,17 +30,17 @@ using NamePair = std::pair<std::string, std::string>;
 
 /// One capsule of the fast model, in the frame of a link (axis = local z, centred).
 struct CapsuleSpec {
-  std::string link;   // link (Pinocchio BODY frame) name
+  std::string link;  // link (Pinocchio BODY frame) name
   Mat4 T_link_capsule;
   double radius_m;
-  double length_m;    // length of the cylindrical part
+  double length_m;  // length of the cylindrical part
 };
 
 /// One scene primitive in the world (URDF root) frame.
 struct ScenePrim {
-  int kind;            // 0 sphere, 1 box, 2 cylinder, 3 capsule
+  int kind;                    // 0 sphere, 1 box, 2 cylinder, 3 capsule
   std::array<double, 3> size;  // sphere (r,0,0); box (x,y,z); cylinder/capsule (r,length,0)
-  Mat4 pose;           // T_world_object
+  Mat4 pose;                   // T_world_object
   std::string name;
 };
 

@@ -47,12 +47,12 @@ inline coal::Transform3s tf_from_se3(const pinocchio::SE3& M) {
 constexpr std::intptr_t kSceneTag = 1 << 24;
 
 struct RobotObj {
-  int link;                    // index into WorldImpl::links
-  pinocchio::JointIndex joint; // parent joint
-  pinocchio::SE3 placement;    // joint frame -> geometry
+  int link;                     // index into WorldImpl::links
+  pinocchio::JointIndex joint;  // parent joint
+  pinocchio::SE3 placement;     // joint frame -> geometry
   std::shared_ptr<coal::CollisionGeometry> geom;
   std::string name;
-  bool aux = false;            // fast model only: exact geometry used for mesh-checked pairs
+  bool aux = false;  // fast model only: exact geometry used for mesh-checked pairs
   // Fast model, auxiliary meshes only: the mesh's convex hull, which contains it (null when
   // Coal cannot build one).
   std::shared_ptr<coal::CollisionGeometry> hull;
@@ -60,8 +60,8 @@ struct RobotObj {
 
 struct GeomSet {
   std::vector<RobotObj> objs;
-  std::vector<char> active;               // n*n, robot-robot pairs to check
-  std::vector<std::pair<int, int>> pairs; // i<j active
+  std::vector<char> active;                // n*n, robot-robot pairs to check
+  std::vector<std::pair<int, int>> pairs;  // i<j active
   // Fast model: for a pair of auxiliary (exact) objects, the pairs of the two links' ordinary
   // objects (capsules and exact primitives, which together contain each link's exact geometry).
   // When none of these guard pairs touch, the exact geometry cannot touch either, so the costly
@@ -73,7 +73,7 @@ struct GeomSet {
 
 struct WorldImpl {
   pinocchio::Model model;
-  std::vector<std::string> links;   // all BODY frame names
+  std::vector<std::string> links;  // all BODY frame names
   std::map<std::string, int> link_id;
   std::vector<JointInfo> joints;
   GeomSet exact, fast;

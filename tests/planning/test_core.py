@@ -212,3 +212,102 @@ def test_restricted_checks_agree_with_full_checks_and_stay_conservative(dual_arm
     assert not np.any(full & ~exact), "fast said free where the meshes collide"
     with pytest.raises(ValueError, match="not in moving"):
         planner.world.check(Q[:2] + np.eye(2, Q.shape[1]), "fast", "", handle, moving=moving[:1])
+
+
+# ---------------------------------------------------------------- the core driven directly
+def _wall_handle(planner: Planner):
+    T = _translate(0.75, 0.0, 0.15)
+    return planner._make_handle(Scene((Box("wall", (0.9, 0.04, 0.9), T),)))
+
+
+def test_core_checker_verdicts_match_the_exact_model(ur5_planner):
+    """World.check: 'hybrid' gives the exact verdict, 'fast' is never free where exact collides,
+    and first_collision reports a pair exactly where the check says 'in collision'."""
+    w = ur5_planner.world
+    handle = ur5_planner._make_handle(_ball_scene(seed=4))
+    Q = _random_q(ur5_planner, 600, seed=5)
+    exact = np.array(w.check(Q, "exact", "", handle))
+    brute = np.array(w.check(Q, "exact", "brute", handle))
+    hybrid = np.array(w.check(Q, "hybrid", "", handle))
+    fast = np.array(w.check(Q, "fast", "", handle))
+    np.testing.assert_array_equal(brute, exact)
+    np.testing.assert_array_equal(hybrid, exact)
+    assert not np.any(fast & ~exact), "fast said free where exact collides"
+    assert 0 < exact.sum() < len(Q)
+    kinds = set()
+    links = {f.name for f in ur5_planner.robot.model.frames}
+    scene_names = {f"fruit_{i}" for i in range(20)} | {"post"}
+    for q, free in zip(Q[:200], exact[:200], strict=True):
+        hit = w.first_collision(np.ascontiguousarray(q), "exact", handle)
+        assert (hit is None) == bool(free)
+        if hit is None:
+            continue
+        kinds.add(hit.kind)
+        assert hit.link in links
+        if hit.kind == "robot-scene":
+            assert hit.other in scene_names and hit.other_object == hit.other
+        else:
+            assert hit.kind == "robot-robot" and hit.other in links and hit.other != hit.link
+        assert str(hit).startswith(f"{hit.object} (link {hit.link}) vs ")
+    assert kinds == {"robot-robot", "robot-scene"}  # the sample holds both kinds
+
+
+def test_core_validate_path_reports_the_pair(ur5, ur5_planner):
+    a = np.array([-1.0, -0.6, 0.6, 0.0, 0.0, 0.0])
+    b = np.array([1.0, -0.6, 0.6, 0.0, 0.0, 0.0])
+    idx = np.ascontiguousarray(ur5.group("arm").q_indices, dtype=np.int64)
+    q0 = np.ascontiguousarray(ur5.neutral())
+    out = ur5_planner.world.validate_path(
+        np.stack([a, b]), idx, q0, 0.01, "exact", _wall_handle(ur5_planner)
+    )
+    assert not out.ok and out.first_bad_segment == 0
+    assert out.collision.kind == "robot-scene" and out.collision.other == "wall"
+    assert str(out.collision) in out.message and len(out.bad_q) == ur5.model.nq
+    free = ur5_planner.world.validate_path(np.stack([a, a]), idx, q0, 0.01, "exact", None)
+    assert free.ok and free.collision is None and free.first_bad_segment == -1
+
+
+def _core_plan(planner: Planner, seed: int, simplify: bool, handle):
+    grp = planner.robot.group("arm")
+    s = _core.PlanSettings()
+    s.planner, s.seed, s.simplify, s.collision = "RRTConnect", seed, simplify, "hybrid"
+    s.time_limit_s = 10.0
+    start = np.array([-1.0, -0.6, 0.6, 0.0, 0.0, 0.0])
+    goal = np.array([1.0, -0.6, 0.6, 0.0, 0.0, 0.0])
+    return planner.world.plan(
+        np.ascontiguousarray(grp.q_indices, dtype=np.int64),
+        np.ascontiguousarray(planner.robot.neutral()),
+        np.ascontiguousarray(grp.lower),
+        np.ascontiguousarray(grp.upper),
+        start,
+        goal,
+        s,
+        handle,
+    )
+
+
+def _length(path: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def test_core_simplifier_never_lengthens_and_passes_the_check(ur5, ur5_planner):
+    """Same seed with and without simplification: the planner's raw path is the same (the
+    simplifier draws its seed after planning), so the simplified one must be no longer, keep
+    the ends, and pass the dense check with the planning model and with the exact meshes."""
+    handle = _wall_handle(ur5_planner)
+    idx = np.ascontiguousarray(ur5.group("arm").q_indices, dtype=np.int64)
+    q0 = np.ascontiguousarray(ur5.neutral())
+    shortened = 0
+    for seed in range(1, 6):
+        raw = _core_plan(ur5_planner, seed, False, handle)
+        simp = _core_plan(ur5_planner, seed, True, handle)
+        assert raw.status_name == simp.status_name == "EXACT_SOLUTION"
+        assert raw.path.shape[1] == simp.path.shape[1] == 6 and raw.simplify_time_s == 0.0
+        np.testing.assert_array_equal(simp.path[[0, -1]], raw.path[[0, -1]])
+        assert _length(simp.path) <= _length(raw.path) + 1e-9
+        shortened += _length(simp.path) < _length(raw.path) - 1e-6
+        for model in ("hybrid", "exact"):
+            check = ur5_planner.world.validate_path(simp.path, idx, q0, 0.01, model, handle)
+            assert check.ok, (seed, model, check.message)
+        assert np.isfinite(simp.cost) and simp.n_checks > raw.n_checks
+    assert shortened >= 3  # the simplifier does work on these paths
