@@ -35,7 +35,8 @@ hp::GeomModel parse_model(const std::string& m) {
   if (m == "exact") return hp::GeomModel::Exact;
   if (m == "fast") return hp::GeomModel::Fast;
   if (m == "hybrid") return hp::GeomModel::Hybrid;
-  throw std::invalid_argument("collision model must be 'exact', 'fast' or 'hybrid', got '" + m + "'");
+  throw std::invalid_argument("collision model must be 'exact', 'fast' or 'hybrid', got '" + m +
+                              "'");
 }
 
 hp::PairMethod parse_method(const std::string& m) {
@@ -88,25 +89,32 @@ struct GroupAdapter : hp::GroupChecker {
   }
 };
 
-struct Validation {
-  bool ok;
-  long first_bad_segment;   // -1 when ok
-  std::vector<double> bad_q;  // full configuration of the first colliding state
-  std::uint64_t n_checks;
-  std::string message;
+/// Result of a dense path check.
+struct PathCheck {
+  bool ok = false;
+  long first_bad_segment = -1;  // -1 when ok or when the first state collides
+  std::vector<double> bad_q;    // full configuration of the first colliding state
+  std::uint64_t n_checks = 0;
+  std::string message;                   // names the first colliding segment and pair
+  std::optional<hp::Contact> collision;  // the colliding pair (none when ok or empty)
 };
 
-Validation validate(const hp::World& w, const std::vector<double>& path, size_t n, size_t dof,
-                    const std::vector<std::int64_t>& idx, std::vector<double> q, double step,
-                    hp::GeomModel model, std::shared_ptr<const hp::SceneData> scene) {
+PathCheck validate(const hp::World& w, const std::vector<double>& path, size_t n, size_t dof,
+                   const std::vector<std::int64_t>& idx, std::vector<double> q, double step,
+                   hp::GeomModel model, std::shared_ptr<const hp::SceneData> scene) {
   hp::Checker c(w, model, default_method(model), std::move(scene));
   std::vector<double> g(dof);
   auto check = [&](const double* gq) {
     for (size_t i = 0; i < dof; ++i) q[idx[i]] = gq[i];
     return c.valid(q.data());
   };
-  if (n == 0) return {false, -1, {}, 0, "empty path"};
-  if (!check(&path[0])) return {false, 0, q, c.n_checks(), "first state in collision: " + c.explain(q.data())};
+  const auto failed = [&](long segment, const std::string& where) {
+    PathCheck r{false, segment, q, c.n_checks(), "", c.first_collision(q.data())};
+    r.message = where + (r.collision ? r.collision->describe() : std::string());
+    return r;
+  };
+  if (n == 0) return {false, -1, {}, 0, "empty path", std::nullopt};
+  if (!check(&path[0])) return failed(0, "first state in collision: ");
   for (size_t s = 0; s + 1 < n; ++s) {
     const double* a = &path[s * dof];
     const double* b = &path[(s + 1) * dof];
@@ -117,12 +125,19 @@ Validation validate(const hp::World& w, const std::vector<double>& path, size_t 
       const double t = static_cast<double>(j) / k;
       for (size_t i = 0; i < dof; ++i) g[i] = a[i] + t * (b[i] - a[i]);
       if (!check(g.data()))
-        return {false, static_cast<long>(s), q, c.n_checks(),
-                "segment " + std::to_string(s) + " in collision at t=" + std::to_string(t) + ": " +
-                    c.explain(q.data())};
+        return failed(static_cast<long>(s), "segment " + std::to_string(s) +
+                                                " in collision at t=" + std::to_string(t) + ": ");
     }
   }
-  return {true, -1, {}, c.n_checks(), ""};
+  return {true, -1, {}, c.n_checks(), "", std::nullopt};
+}
+
+/// (n, dof) float64 numpy copy of a row-major buffer.
+nb::ndarray<nb::numpy, double, nb::ndim<2>> rows(const std::vector<double>& v, size_t n,
+                                                 size_t dof) {
+  auto* data = new std::vector<double>(v);
+  nb::capsule owner(data, [](void* p) noexcept { delete static_cast<std::vector<double>*>(p); });
+  return nb::ndarray<nb::numpy, double, nb::ndim<2>>(data->data(), {n, dof}, owner);
 }
 
 /// An immutable scene snapshot built by World.make_scene (thread-safe to share).
@@ -156,17 +171,20 @@ class PyWorld {
 
   hp::World& w() { return *w_; }
 
-  PyScene make_scene(nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> kind,
-                     Mat size, Mat3 pose, const std::vector<std::string>& names,
-                     const std::vector<hp::NamePair>& allowed) {
+  PyScene make_scene(
+      nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> kind, Mat size,
+      Mat3 pose, const std::vector<std::string>& names, const std::vector<hp::NamePair>& allowed) {
     const size_t n = kind.shape(0);
     if (size.shape(0) != n || size.shape(1) != 3 || pose.shape(0) != n || pose.shape(1) != 4 ||
         pose.shape(2) != 4 || names.size() != n)
-      throw std::invalid_argument("scene arrays must be kind (n,), size (n,3), pose (n,4,4), names n");
+      throw std::invalid_argument(
+          "scene arrays must be kind (n,), size (n,3), pose (n,4,4), names n");
     std::vector<hp::ScenePrim> prims;
     for (size_t i = 0; i < n; ++i)
-      prims.push_back({static_cast<int>(kind(i)), {size(i, 0), size(i, 1), size(i, 2)},
-                       mat4(pose.data() + 16 * i), names[i]});
+      prims.push_back({static_cast<int>(kind(i)),
+                       {size(i, 0), size(i, 1), size(i, 2)},
+                       mat4(pose.data() + 16 * i),
+                       names[i]});
     return PyScene{w_->make_scene(prims, allowed)};
   }
 
@@ -236,12 +254,13 @@ class PyWorld {
     return out;
   }
 
-  std::string explain(Vec q, const std::string& model, const PyScene* scene) {
+  std::optional<hp::Contact> first_collision(Vec q, const std::string& model,
+                                             const PyScene* scene) {
     if (q.shape(0) != static_cast<size_t>(w_->nq()))
       throw std::invalid_argument("q must have nq = " + std::to_string(w_->nq()) + " values");
     const auto m = parse_model(model);
     hp::Checker c(*w_, m, default_method(m), sd_of(scene));
-    return c.explain(q.data());
+    return c.first_collision(q.data());
   }
 
   std::map<hp::NamePair, int> pair_counts(Mat q, const std::string& model,
@@ -255,8 +274,8 @@ class PyWorld {
     return out;
   }
 
-  nb::dict validate_path(Mat path, IdxVec q_indices, Vec q_fixed, double step_rad,
-                         const std::string& model, const PyScene* scene) {
+  PathCheck validate_path(Mat path, IdxVec q_indices, Vec q_fixed, double step_rad,
+                          const std::string& model, const PyScene* scene) {
     const size_t dof = q_indices.shape(0);
     need_cols(path, dof, "path");
     if (q_fixed.shape(0) != static_cast<size_t>(w_->nq()))
@@ -266,33 +285,21 @@ class PyWorld {
     std::vector<std::int64_t> idx(q_indices.data(), q_indices.data() + dof);
     std::vector<double> q(q_fixed.data(), q_fixed.data() + q_fixed.shape(0));
     const auto m = parse_model(model);
-    Validation v;
+    PathCheck v;
     {
       nb::gil_scoped_release rel;
       v = validate(*w_, p, path.shape(0), dof, idx, q, step_rad, m, sd_of(scene));
     }
-    nb::dict d;
-    d["ok"] = v.ok;
-    d["first_bad_segment"] = v.first_bad_segment;
-    d["bad_q"] = v.bad_q;
-    d["n_checks"] = v.n_checks;
-    d["message"] = v.message;
-    return d;
+    return v;
   }
 
-  nb::dict plan(IdxVec q_indices, Vec q_fixed, Vec lower, Vec upper, Vec start, Vec goal,
-                const std::string& planner, const std::map<std::string, std::string>& params,
-                double time_limit_s, std::uint64_t max_checks, std::optional<std::uint32_t> seed,
-                bool simplify,
-                double simplify_time_limit_s, int simplify_rounds, std::uint32_t shortcut_attempts,
-                double shortcut_range_ratio, std::uint32_t partial_shortcut_attempts,
-                double motion_step_rad, double validation_step_rad, const std::string& objective,
-                double clearance_safe_m, double clearance_weight, double path_length_weight,
-                const std::string& model, const std::string& method, const PyScene* scene) {
+  hp::PlanOutcome plan(IdxVec q_indices, Vec q_fixed, Vec lower, Vec upper, Vec start, Vec goal,
+                       const hp::PlanSettings& settings, const PyScene* scene) {
     const size_t dof = q_indices.shape(0);
     if (lower.shape(0) != dof || upper.shape(0) != dof || start.shape(0) != dof ||
         goal.shape(0) != dof)
-      throw std::invalid_argument("lower, upper, start and goal must have one value per group joint");
+      throw std::invalid_argument(
+          "lower, upper, start and goal must have one value per group joint");
     if (q_fixed.shape(0) != static_cast<size_t>(w_->nq()))
       throw std::invalid_argument("q_fixed must have nq values");
     for (size_t i = 0; i < dof; ++i)
@@ -303,30 +310,12 @@ class PyWorld {
     spec.upper.assign(upper.data(), upper.data() + dof);
     spec.start.assign(start.data(), start.data() + dof);
     spec.goal.assign(goal.data(), goal.data() + dof);
-    spec.planner = planner;
-    for (const auto& kv : params) spec.params.emplace_back(kv.first, kv.second);
-    spec.time_limit_s = time_limit_s;
-    spec.max_checks = max_checks;
-    spec.seeded = seed.has_value();
-    spec.seed = seed.value_or(0);
-    spec.simplify = simplify;
-    spec.simplify_time_limit_s = simplify_time_limit_s;
-    spec.simplify_rounds = simplify_rounds;
-    spec.shortcut_attempts = shortcut_attempts;
-    spec.shortcut_range_ratio = shortcut_range_ratio;
-    spec.partial_shortcut_attempts = partial_shortcut_attempts;
-    spec.motion_step_rad = motion_step_rad;
-    spec.validation_step_rad = validation_step_rad;
-    spec.objective = objective;
-    spec.clearance_safe_m = clearance_safe_m;
-    spec.clearance_weight = clearance_weight;
-    spec.path_length_weight = path_length_weight;
-    const auto m = parse_model(model);
-    const auto pm = method_or_default(method, m);
+    spec.settings = settings;
+    const auto m = parse_model(settings.collision);
+    const auto pm = method_or_default(settings.pair_method, m);
     std::vector<std::int64_t> idx(q_indices.data(), q_indices.data() + dof);
     std::vector<double> q(q_fixed.data(), q_fixed.data() + q_fixed.shape(0));
     hp::PlanOutcome out;
-    std::uint64_t n_checks;
     {
       nb::gil_scoped_release rel;
       hp::Checker c(*w_, m, pm, sd_of(scene));
@@ -336,23 +325,12 @@ class PyWorld {
       std::vector<int> moved(idx.begin(), idx.end());
       c.restrict_to_joints(moved);
       cl.restrict_to_joints(moved);
-      GroupAdapter ga(c, cl, q, idx, clearance_safe_m);
+      GroupAdapter ga(c, cl, q, idx, settings.clearance_safe_m);
       out = hp::plan_group(spec, ga);
-      n_checks = c.n_checks();
+      out.n_checks = c.n_checks();
     }
-    nb::dict d;
-    d["status"] = out.status;
-    d["status_name"] = out.status_name;
-    d["path"] = out.path;
-    d["n_states"] = out.n_states;
-    d["dof"] = dof;
-    d["planning_time_s"] = out.planning_time_s;
-    d["simplify_time_s"] = out.simplify_time_s;
-    d["cost"] = out.cost;
-    d["objective"] = out.objective;
-    d["n_checks"] = n_checks;
-    d["message"] = out.message;
-    return d;
+    out.dof = static_cast<int>(dof);
+    return out;
   }
 
  private:
@@ -365,6 +343,79 @@ NB_MODULE(_ext, m) {
   m.doc() = "Compiled planning core: Pinocchio/Coal collision world and OMPL planners.";
   hp::set_ompl_log_level(3);
 
+  nb::class_<hp::Contact>(m, "Contact",
+                          "The first colliding pair of a check: a robot collision object and "
+                          "another robot object (kind 'robot-robot') or a scene object "
+                          "(kind 'robot-scene').")
+      .def_ro("link", &hp::Contact::link, "Link of the robot collision object.")
+      .def_ro("object", &hp::Contact::object, "Robot collision object (geometry) name.")
+      .def_ro("other", &hp::Contact::other,
+              "The other link (robot-robot) or the scene object's name (robot-scene).")
+      .def_ro("other_object", &hp::Contact::other_object,
+              "The other robot collision object (robot-robot) or the scene object.")
+      .def_prop_ro("kind", &hp::Contact::kind, "'robot-robot' or 'robot-scene'.")
+      .def("__str__", &hp::Contact::describe)
+      .def("__repr__", [](const hp::Contact& c) {
+        return "Contact(link='" + c.link + "', other='" + c.other + "', kind='" + c.kind() + "')";
+      });
+
+  nb::class_<PathCheck>(m, "PathCheck", "Result of World.validate_path.")
+      .def_ro("ok", &PathCheck::ok)
+      .def_ro("first_bad_segment", &PathCheck::first_bad_segment,
+              "Index of the first colliding segment (-1 when ok; 0 also when the first state "
+              "collides).")
+      .def_ro("bad_q", &PathCheck::bad_q, "Full configuration of the first colliding state, rad.")
+      .def_ro("n_checks", &PathCheck::n_checks)
+      .def_ro("message", &PathCheck::message)
+      .def_ro("collision", &PathCheck::collision, "The colliding pair (None when ok).");
+
+  nb::class_<hp::PlanSettings>(m, "PlanSettings",
+                               "Settings of one planning query; its defaults are the package's "
+                               "(PlanOptions reads them from here).")
+      .def(nb::init<>())
+      .def_rw("planner", &hp::PlanSettings::planner, "OMPL planner name.")
+      .def_rw("params", &hp::PlanSettings::params, "OMPL ParamSet values by name (strings).")
+      .def_rw("time_limit_s", &hp::PlanSettings::time_limit_s, "Planner time limit, s.")
+      .def_rw("max_checks", &hp::PlanSettings::max_checks,
+              "Stop after this many state-validity checks (0: time limit only).")
+      .def_rw("seed", &hp::PlanSettings::seed, "Seed (None: unseeded).")
+      .def_rw("simplify", &hp::PlanSettings::simplify, "Run the path simplifier.")
+      .def_rw("simplify_time_limit_s", &hp::PlanSettings::simplify_time_limit_s,
+              "Safety budget of simplification, s.")
+      .def_rw("simplify_rounds", &hp::PlanSettings::simplify_rounds)
+      .def_rw("shortcut_attempts", &hp::PlanSettings::shortcut_attempts)
+      .def_rw("shortcut_range_ratio", &hp::PlanSettings::shortcut_range_ratio)
+      .def_rw("partial_shortcut_attempts", &hp::PlanSettings::partial_shortcut_attempts)
+      .def_rw("motion_step_rad", &hp::PlanSettings::motion_step_rad,
+              "Largest joint change between checked states of a motion, rad.")
+      .def_rw("validation_step_rad", &hp::PlanSettings::validation_step_rad,
+              "Joint step of the simplified path's self-check, rad.")
+      .def_rw("objective", &hp::PlanSettings::objective)
+      .def_rw("clearance_safe_m", &hp::PlanSettings::clearance_safe_m)
+      .def_rw("clearance_weight", &hp::PlanSettings::clearance_weight)
+      .def_rw("path_length_weight", &hp::PlanSettings::path_length_weight)
+      .def_rw("collision", &hp::PlanSettings::collision, "'fast', 'hybrid' or 'exact'.")
+      .def_rw("pair_method", &hp::PlanSettings::pair_method,
+              "'brute', 'broad', 'culled' or '' (the model's default).");
+
+  nb::class_<hp::PlanOutcome>(m, "PlanOutcome", "Result of World.plan.")
+      .def_ro("status", &hp::PlanOutcome::status, "ompl::base::PlannerStatus::StatusType value.")
+      .def_ro("status_name", &hp::PlanOutcome::status_name)
+      .def_prop_ro(
+          "path",
+          [](const hp::PlanOutcome& o) {
+            return rows(o.path, static_cast<size_t>(o.n_states), static_cast<size_t>(o.dof));
+          },
+          nb::rv_policy::move,
+          "(n, dof) waypoints in the order planned (start to goal of the query), rad.")
+      .def_ro("planning_time_s", &hp::PlanOutcome::planning_time_s)
+      .def_ro("simplify_time_s", &hp::PlanOutcome::simplify_time_s)
+      .def_ro("cost", &hp::PlanOutcome::cost, "Path cost under the objective (inf: no path).")
+      .def_ro("objective", &hp::PlanOutcome::objective, "Objective used (resolved name).")
+      .def_ro("n_checks", &hp::PlanOutcome::n_checks,
+              "State-validity checks while planning and simplifying.")
+      .def_ro("message", &hp::PlanOutcome::message);
+
   nb::class_<PyScene>(m, "SceneHandle", "Immutable scene snapshot of one World.")
       .def_prop_ro("n_objects", &PyScene::size);
 
@@ -375,34 +426,39 @@ NB_MODULE(_ext, m) {
            "urdf_xml"_a, "package_dirs"_a, "exact_link_pairs"_a, "fast_link_pairs"_a,
            "capsule_links"_a, "capsule_T"_a, "capsule_radius"_a, "capsule_length"_a)
       .def_prop_ro("nq", [](PyWorld& s) { return s.w().nq(); })
-      .def_prop_ro("joints",
-                   [](PyWorld& s) {
-                     std::vector<std::tuple<std::string, int, double, double, double>> out;
-                     for (const auto& j : s.w().joints())
-                       out.emplace_back(j.name, j.idx_q, j.lower, j.upper, j.velocity);
-                     return out;
-                   },
-                   "(name, idx_q, lower rad, upper rad, velocity rad/s) of every 1-DoF joint")
+      .def_prop_ro(
+          "joints",
+          [](PyWorld& s) {
+            std::vector<std::tuple<std::string, int, double, double, double>> out;
+            for (const auto& j : s.w().joints())
+              out.emplace_back(j.name, j.idx_q, j.lower, j.upper, j.velocity);
+            return out;
+          },
+          "(name, idx_q, lower rad, upper rad, velocity rad/s) of every 1-DoF joint")
       .def_prop_ro("link_names", [](PyWorld& s) { return s.w().link_names(); })
       .def_prop_ro("fast_link_names", [](PyWorld& s) { return s.w().fast_link_names(); })
       .def_prop_ro("n_exact_objects", [](PyWorld& s) { return s.w().n_exact_objects(); })
       .def_prop_ro("n_fast_objects", [](PyWorld& s) { return s.w().n_fast_objects(); })
       .def_prop_ro("has_fast", [](PyWorld& s) { return s.w().has_fast(); })
       .def_prop_ro("n_scene_objects", [](PyWorld& s) { return s.w().n_scene_objects(); })
-      .def("n_self_pairs",
-           [](PyWorld& s, const std::string& model) { return s.w().n_self_pairs(parse_model(model)); },
-           "model"_a)
+      .def(
+          "n_self_pairs",
+          [](PyWorld& s, const std::string& model) {
+            return s.w().n_self_pairs(parse_model(model));
+          },
+          "model"_a)
       .def("make_scene", &PyWorld::make_scene, "kind"_a, "size"_a, "pose"_a, "names"_a, "allowed"_a,
            "Scene snapshot from Scene.to_arrays() data; allowed = (object, link) pairs.")
       .def("set_scene", &PyWorld::set_scene, "scene"_a, "Default scene of checks without scene=.")
-      .def("set_link_pairs",
-           [](PyWorld& s, const std::string& model, const std::vector<hp::NamePair>& pairs,
-              const std::vector<hp::NamePair>& mesh_pairs) {
-             s.w().set_link_pairs(parse_model(model), pairs, mesh_pairs);
-           },
-           "model"_a, "link_pairs"_a, "mesh_pairs"_a = std::vector<hp::NamePair>{},
-           "Replace the active robot link pairs of one model; fast only: mesh_pairs are checked "
-           "with the exact geometry of both links instead of their capsules.")
+      .def(
+          "set_link_pairs",
+          [](PyWorld& s, const std::string& model, const std::vector<hp::NamePair>& pairs,
+             const std::vector<hp::NamePair>& mesh_pairs) {
+            s.w().set_link_pairs(parse_model(model), pairs, mesh_pairs);
+          },
+          "model"_a, "link_pairs"_a, "mesh_pairs"_a = std::vector<hp::NamePair>{},
+          "Replace the active robot link pairs of one model; fast only: mesh_pairs are checked "
+          "with the exact geometry of both links instead of their capsules.")
       .def("check", &PyWorld::check, "q"_a, "model"_a = "exact", "method"_a = "",
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{},
            "Collision-free verdict per row of q (m, nq). With `moving` (q indices), the checker "
@@ -415,27 +471,28 @@ NB_MODULE(_ext, m) {
            "narrow-phase shortcuts off, to measure what they save).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
            "scene"_a = nb::none())
-      .def("explain", &PyWorld::explain, "q"_a, "model"_a = "exact", "scene"_a = nb::none())
-      .def("pair_counts", &PyWorld::pair_counts, "q"_a, "model"_a, "only"_a = std::vector<hp::NamePair>{},
+      .def("first_collision", &PyWorld::first_collision, "q"_a, "model"_a = "exact",
+           "scene"_a = nb::none(), "The first colliding pair at full configuration q (None: free).")
+      .def("pair_counts", &PyWorld::pair_counts, "q"_a, "model"_a,
+           "only"_a = std::vector<hp::NamePair>{},
            "How often each active robot link pair (sorted names) collides over the rows of q.")
       .def("validate_path", &PyWorld::validate_path, "path"_a, "q_indices"_a, "q_fixed"_a,
            "step_rad"_a = 0.01, "model"_a = "exact", "scene"_a = nb::none())
       .def("plan", &PyWorld::plan, "q_indices"_a, "q_fixed"_a, "lower"_a, "upper"_a, "start"_a,
-           "goal"_a, "planner"_a, "params"_a, "time_limit_s"_a, "max_checks"_a, "seed"_a.none(), "simplify"_a,
-           "simplify_time_limit_s"_a, "simplify_rounds"_a, "shortcut_attempts"_a,
-           "shortcut_range_ratio"_a, "partial_shortcut_attempts"_a, "motion_step_rad"_a,
-           "validation_step_rad"_a, "objective"_a, "clearance_safe_m"_a,
-           "clearance_weight"_a, "path_length_weight"_a, "model"_a, "method"_a = "",
-           "scene"_a = nb::none());
+           "goal"_a, "settings"_a, "scene"_a = nb::none(),
+           "Plan a joint group from start to goal within [lower, upper] (the other joints at "
+           "q_fixed); the caller has checked start and goal.");
 
   m.def("planner_names", &hp::planner_names);
-  m.def("planner_params",
-        [](const std::string& name, int dof) {
-          std::vector<std::tuple<std::string, std::string, std::string>> out;
-          for (const auto& p : hp::planner_params(name, dof)) out.emplace_back(p.name, p.value, p.range);
-          return out;
-        },
-        "planner"_a, "dof"_a = 6);
+  m.def(
+      "planner_params",
+      [](const std::string& name, int dof) {
+        std::vector<std::tuple<std::string, std::string, std::string>> out;
+        for (const auto& p : hp::planner_params(name, dof))
+          out.emplace_back(p.name, p.value, p.range);
+        return out;
+      },
+      "planner"_a, "dof"_a = 6);
   m.def("set_ompl_log_level", &hp::set_ompl_log_level, "level"_a);
   m.def("ompl_version", &hp::ompl_version);
 }
