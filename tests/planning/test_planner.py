@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -199,23 +200,30 @@ def test_a_budget_it_never_reaches_changes_nothing(ur5_planner, wall):
 
 def test_planning_releases_the_gil_and_threads_are_independent(ur5_planner, wall):
     start, goal = at_pan(-1.0), at_pan(1.0)
-    serial = [
-        ur5_planner.plan("arm", start, goal, planner="RRTConnect", seed=s, scene=wall).path
-        for s in (11, 12)
-    ]
+    # The result must not depend on the clock: simplification ends by its rounds, not by a
+    # time budget that a loaded machine could exhaust.
+    opts = PlanOptions(simplify_time_limit_s=120.0)
+
+    def plan(s: int) -> np.ndarray:
+        res = ur5_planner.plan(
+            "arm", start, goal, planner="RRTConnect", seed=s, scene=wall, options=opts,
+            time_limit_s=60.0,
+        )  # fmt: skip
+        return res.path
+
+    serial = [plan(s) for s in (11, 12)]
     results: dict[int, np.ndarray] = {}
     ticks = []
 
     def work(s: int) -> None:
-        results[s] = ur5_planner.plan(
-            "arm", start, goal, planner="RRTConnect", seed=s, scene=wall
-        ).path
+        results[s] = plan(s)
 
     threads = [threading.Thread(target=work, args=(s,)) for s in (11, 12)]
     for t in threads:
         t.start()
     while any(t.is_alive() for t in threads):
         ticks.append(1)  # Python code runs while both threads plan
+        time.sleep(0.001)
     for t in threads:
         t.join()
     np.testing.assert_array_equal(results[11], serial[0])
