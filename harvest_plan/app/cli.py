@@ -28,7 +28,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 
@@ -160,11 +159,15 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _load_problem(path: Path) -> dict[str, Any]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as e:
-        raise InvalidInputError(f"cannot read problem file {path}: {e}") from e
-    data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
+    from harvest_plan.scene.yaml_input import load_yaml
+
+    if path.suffix == ".json":
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise InvalidInputError(f"cannot read problem file {path}: {e}") from e
+    else:
+        data = load_yaml(path, what="problem file", error=InvalidInputError)
     if not isinstance(data, dict):
         raise InvalidInputError(f"{path}: a problem file is a mapping with group/start/goal/scene")
     missing = [k for k in ("group", "start", "goal") if k not in data]

@@ -1,47 +1,58 @@
 """Read and write MoveIt planning scenes (``moveit_msgs/PlanningScene`` as YAML) as a `Scene`.
 
-Accepted layout (the message's own field names, as ``ros2 topic echo`` or MoveIt's scene
-dumps write them; a bare ``PlanningSceneWorld`` with top-level ``collision_objects`` works too)::
+Two dialects are read, mixed freely in one file: the ROS message layout (``ros2 topic echo``,
+MoveIt's scene dumps) and robowflex's (the format of MotionBenchMaker's published problem
+sets), which writes vectors and quaternions as lists, omits ``header`` when the frame is
+``world`` and writes ACM rows as plain lists. A bare ``PlanningSceneWorld`` with top-level
+``collision_objects`` works too::
 
     name: my_scene                       # optional
     fixed_frame_transforms:              # optional extra frames, parent must be known
-      - header: {frame_id: world}
+      - header: {frame_id: world}        # no header: world
         child_frame_id: table
         transform: {translation: {x: 0, y: 0.5, z: 0.7}, rotation: {x: 0, y: 0, z: 0, w: 1}}
+      - {child_frame_id: world, transform: {translation: [0, 0, 0], rotation: [0, 0, 0, 1]}}
     world:
       collision_objects:
         - id: crate
-          header: {frame_id: table}      # "", "world" or a known frame
-          pose: {position: {x: 0, y: 0, z: 0}, orientation: {x: 0, y: 0, z: 0, w: 1}}
-          primitives: [{type: 1, dimensions: [0.4, 0.3, 0.2]}]     # or type: BOX
+          header: {frame_id: table}      # "", "world", a known frame, or a robot link
+          pose: {position: [0, 0, 0], orientation: [0, 0, 0, 1]}
+          primitives: [{type: box, dimensions: [0.4, 0.3, 0.2]}]   # or type: 1 / BOX
           primitive_poses: [{position: {x: 0, y: 0, z: 0.1}}]
           operation: 0                   # ADD (0) | REMOVE (1) | APPEND (2) | MOVE (3)
     allowed_collision_matrix:
       entry_names: [crate, upper_ee]
-      entry_values: [{enabled: [false, true]}, {enabled: [true, false]}]
+      entry_values: [{enabled: [false, true]}, [true, false]]   # either row form
       default_entry_names: [net]         # optional: object may touch every link
       default_entry_values: [true]
 
 Rules:
 
 * A primitive's pose in ``world`` is ``T_world_frame @ T_frame_object @ T_object_primitive``
-  (object ``pose`` and ``primitive_poses`` both default to identity; quaternions are x, y, z, w).
-* Primitive types (number or name): BOX (1, ``[x, y, z]``), SPHERE (2, ``[r]``), CYLINDER
-  (3, ``[height, radius]``). CONE, PRISM, meshes, planes, octomaps and attached objects raise
-  :class:`SceneError`.
-* Quaternions: a norm within 1e-6 of 1 is used as is; within 1e-2 it is normalised and a warning
-  is logged (rounded hand-written values such as 0.7071); an all-zero quaternion (an unset
-  ROS message) means identity, with a warning, as in MoveIt; anything else raises.
+  (object ``pose`` and ``primitive_poses`` both default to identity). Vectors and quaternions
+  are read by :mod:`harvest_plan.scene.moveit_fields` (its quaternion rule: exact zeros are an
+  unset message = identity; otherwise the norm must be within 1e-2 of 1).
+* ``world`` cannot be redefined: a ``fixed_frame_transforms`` entry whose child is ``world``
+  is accepted only as the identity from ``world`` (robowflex writes one); any other, or a
+  frame defined twice, raises. Robot links are frames only when a robot is given
+  (:func:`robot_frames`).
+* Primitive types (integer or name, any case): BOX (1, ``[x, y, z]``), SPHERE (2, ``[r]``),
+  CYLINDER (3, ``[height, radius]``). CONE, PRISM, ``meshes``, ``planes``, octomaps and
+  attached objects raise :class:`SceneError` (a mesh has no exact primitive form here; give its
+  bounding box or a few boxes). A type or operation of 1.7 is refused, not truncated; so are
+  boolean or string dimensions.
 * Operations run in file order: ADD replaces an object of the same id, REMOVE deletes it (empty
   id: every object), APPEND adds primitives to it (creating it if absent), MOVE sets its ``pose``.
 * An object with one primitive keeps its id as name; with k > 1 they are named ``id/0`` …
   ``id/k-1`` (``Scene.without(["id"])`` removes them all).
-* ACM entries (``entry_values[i].enabled[j]``) between an object and a name that is not an
-  object become allowed ``(object, link)`` pairs; object–object entries are irrelevant (world
-  objects are never checked against each other) and link–link entries are ignored (robot self
-  collision comes from the SRDF); both are logged at INFO. ``default_entry_values: true`` for an
-  object allows it against every link (``"*"``). A default of true for an object that also has an
-  explicit ``false`` entry raises (it cannot be represented without the robot's link list).
+* ACM values must be YAML booleans (``true``/``false``; a quoted ``'false'`` raises). Entries
+  between an object and a name that is not an object become allowed ``(object, link)`` pairs;
+  object–object entries are irrelevant (world objects are never checked against each other)
+  and link–link entries are ignored (robot self collision comes from the SRDF); both are
+  logged at INFO. ``default_entry_values: true`` for an object allows it against every link
+  (``"*"``). A default of true for an object that also has an explicit ``false`` entry raises.
+* Errors name the key path in the file (``world.collision_objects[3].primitives[0].type``)
+  and quote values through :func:`harvest_plan._validation.short`.
 """
 
 from __future__ import annotations
@@ -52,14 +63,31 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 import yaml
 
-from harvest_plan.exceptions import SceneError
+from harvest_plan._io import write_text_atomic
+from harvest_plan._validation import as_rigid_transform, short
+from harvest_plan.exceptions import HarvestPlanError, SceneError
+from harvest_plan.robot.robot import Robot
+from harvest_plan.scene.moveit_fields import (
+    WORLD_ALIASES,
+    as_list,
+    as_mapping,
+    frame_id,
+    message_bool,
+    message_int,
+    message_number,
+    message_string,
+    pose,
+)
 from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Primitive, Scene, Sphere
+from harvest_plan.scene.yaml_input import load_yaml
 
 __all__ = [
     "load_moveit_scene",
+    "robot_frames",
     "save_moveit_scene",
     "scene_from_moveit_dict",
     "scene_to_moveit_dict",
@@ -68,7 +96,6 @@ __all__ = [
 logger = logging.getLogger(__name__)
 
 WORLD_FRAME = "world"
-_WORLD_ALIASES = ("", "world", "/world")
 _TYPES = {"BOX": 1, "SPHERE": 2, "CYLINDER": 3, "CONE": 4, "PRISM": 5}
 _TYPE_NAMES = {v: k for k, v in _TYPES.items()}
 _N_DIMS = {1: 3, 2: 1, 3: 2}
@@ -87,125 +114,103 @@ _TOP_KEYS = {
     "collision_objects",
     "octomap",
 }
+_OBJECT_KEYS = {
+    "header",
+    "id",
+    "pose",
+    "type",
+    "primitives",
+    "primitive_poses",
+    "meshes",
+    "mesh_poses",
+    "planes",
+    "plane_poses",
+    "subframe_names",
+    "subframe_poses",
+    "operation",
+}
 
 
-def _num(where: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError) as e:
-        raise SceneError(f"{where}: expected a number, got {value!r}") from e
-    if not np.isfinite(v):
-        raise SceneError(f"{where}: value is NaN or inf")
-    return v
+def _known_frames(
+    data: Mapping[str, Any], frames: Mapping[str, Any] | None
+) -> dict[str, np.ndarray]:
+    """``{frame: T_world_frame}``: world, the caller's frames, then ``fixed_frame_transforms``.
 
-
-def _mapping(where: str, value: Any) -> Mapping[str, Any]:
-    if value is None:
-        return {}
-    if not isinstance(value, Mapping):
-        raise SceneError(f"{where}: expected a mapping, got {type(value).__name__}: {value!r}")
-    return value
-
-
-def _list(where: str, value: Any) -> list[Any]:
-    if value is None:
-        return []
-    if not isinstance(value, list | tuple):
-        raise SceneError(f"{where}: expected a list, got {type(value).__name__}: {value!r}")
-    return list(value)
-
-
-def _quat_xyzw(where: str, q: Mapping[str, Any]) -> np.ndarray:
-    v = np.array([_num(f"{where}.{k}", q.get(k, 0.0)) for k in ("x", "y", "z", "w")])
-    n = float(np.linalg.norm(v))
-    if n == 0.0:
-        logger.warning("%s: all-zero quaternion read as identity (unset ROS message)", where)
-        return np.array([0.0, 0.0, 0.0, 1.0])
-    if abs(n - 1.0) > 1e-2:
-        raise SceneError(
-            f"{where}: quaternion (x, y, z, w) = {v.tolist()} has norm {n:.4f}; give a unit "
-            "quaternion (norms within 1e-2 of 1 are normalised with a warning)"
-        )
-    if abs(n - 1.0) > 1e-6:
-        logger.warning("%s: quaternion norm %.6f normalised to 1", where, n)
-    return v / n
-
-
-def _pose(where: str, msg: Any) -> np.ndarray:
-    """``geometry_msgs/Pose`` (or ``Transform``) mapping → 4×4."""
-    m = _mapping(where, msg)
-    pos = _mapping(f"{where}.position", m.get("position", m.get("translation")))
-    ori = m.get("orientation", m.get("rotation"))
-    xyz = [_num(f"{where}.position.{k}", pos.get(k, 0.0)) for k in ("x", "y", "z")]
-    quat = _quat_xyzw(f"{where}.orientation", _mapping(where, ori)) if ori is not None else None
-    if quat is None:
-        quat = np.array([0.0, 0.0, 0.0, 1.0])
-    return np.asarray(pin.XYZQUATToSE3(np.concatenate([xyz, quat])).homogeneous, dtype=np.float64)
-
-
-def _pose_msg(T: np.ndarray) -> dict[str, Any]:
-    v = np.asarray(pin.SE3ToXYZQUAT(pin.SE3(T[:3, :3], T[:3, 3])), dtype=np.float64)
-    keys = ("x", "y", "z")
-    return {
-        "position": {k: float(v[i]) for i, k in enumerate(keys)},
-        "orientation": {k: float(v[3 + i]) for i, k in enumerate((*keys, "w"))},
-    }
-
-
-def _resolve_frames(data: Mapping[str, Any], frames: Mapping[str, Any] | None) -> dict[str, Any]:
-    known: dict[str, np.ndarray] = {name: np.eye(4) for name in _WORLD_ALIASES}
+    An entry whose child is ``world`` is accepted only when it is the identity relative to
+    ``world`` (robowflex writes the planning frame so); any other redefinition of ``world`` or
+    of a frame defined already is refused, since it would silently move every object given in
+    that frame.
+    """
+    known: dict[str, np.ndarray] = {WORLD_FRAME: np.eye(4)}
     for name, T in (frames or {}).items():
-        M = np.asarray(T, dtype=np.float64)
-        if M.shape != (4, 4) or not np.all(np.isfinite(M)):
-            raise SceneError(f"frames[{name!r}] must be a finite 4x4 T_world_frame")
-        known[name] = M
-    pending = list(enumerate(_list("fixed_frame_transforms", data.get("fixed_frame_transforms"))))
-    while pending:
-        progress = []
-        for i, tf in pending:
-            where = f"fixed_frame_transforms[{i}]"
-            tf = _mapping(where, tf)
-            parent = str(_mapping(f"{where}.header", tf.get("header")).get("frame_id", ""))
-            child = str(tf.get("child_frame_id", ""))
-            if not child:
-                raise SceneError(f"{where}: child_frame_id is missing or empty")
-            if parent in known:
-                known[child] = known[parent] @ _pose(f"{where}.transform", tf.get("transform"))
-                progress.append(i)
+        if str(name) in WORLD_ALIASES:
+            raise SceneError(f"frames: {name!r} is the planning frame and cannot be redefined")
+        known[str(name)] = as_rigid_transform(f"frames[{short(name)}]", T, error=SceneError)
+    where_list = "fixed_frame_transforms"
+    pending = list(enumerate(as_list(where_list, data.get("fixed_frame_transforms"))))
+    parsed: dict[int, tuple[str, str, np.ndarray]] = {}
+    for i, tf in pending:
+        where = f"{where_list}[{i}]"
+        m = as_mapping(where, tf)
+        parent = frame_id(f"{where}.header", m.get("header"))
+        child = message_string(f"{where}.child_frame_id", m.get("child_frame_id"))
+        if not child:
+            raise SceneError(f"{where}.child_frame_id is missing or empty")
+        T = pose(f"{where}.transform", m.get("transform"), transform=True)
+        if child in WORLD_ALIASES:
+            if parent != WORLD_FRAME or not np.allclose(T, np.eye(4), atol=1e-9):
+                raise SceneError(
+                    f"{where}: child_frame_id {child!r} would redefine the planning frame "
+                    "'world' and move every object given in it; only an identity transform "
+                    "from 'world' is accepted"
+                )
+            continue
+        if child in known or any(c == child for _, c, _ in parsed.values()):
+            raise SceneError(f"{where}: frame {child!r} is defined twice")
+        parsed[i] = (parent, child, T)
+    todo = dict(parsed)
+    while todo:
+        progress = [i for i, (parent, _, _) in todo.items() if parent in known]
         if not progress:
-            bad = [_mapping("tf", tf).get("child_frame_id") for _, tf in pending]
+            bad = {todo[i][1]: todo[i][0] for i in sorted(todo)}
             raise SceneError(
-                f"fixed_frame_transforms {bad} hang from unknown parent frames; known frames: "
-                f"{sorted(k for k in known if k)}"
+                f"{where_list}: frames {short(bad)} (child: parent) hang from unknown parent "
+                f"frames; known frames: {short(sorted(known))}"
             )
-        pending = [(i, tf) for i, tf in pending if i not in progress]
+        for i in progress:
+            parent, child, T = todo.pop(i)
+            known[child] = known[parent] @ T
     return known
 
 
 def _primitive(where: str, msg: Any) -> tuple[int, list[float]]:
-    m = _mapping(where, msg)
+    m = as_mapping(where, msg)
     raw = m.get("type")
     if isinstance(raw, str):
         if raw.upper() not in _TYPES:
-            raise SceneError(f"{where}: unknown primitive type {raw!r}; use BOX, SPHERE, CYLINDER")
+            raise SceneError(
+                f"{where}.type: unknown primitive type {short(raw)}; use box, sphere, cylinder"
+            )
         kind = _TYPES[raw.upper()]
     else:
-        kind = int(_num(f"{where}.type", raw))
+        kind = message_int(f"{where}.type", raw)
     if kind not in _N_DIMS:
         name = _TYPE_NAMES.get(kind, str(kind))
         raise SceneError(
-            f"{where}: primitive type {name} is not supported; use BOX (1), SPHERE (2) or "
+            f"{where}.type: primitive type {name} is not supported; use BOX (1), SPHERE (2) or "
             "CYLINDER (3) (approximate cones/prisms by a bounding cylinder or box)"
         )
+    dims_where = f"{where}.dimensions"
     dims = [
-        _num(f"{where}.dimensions", d) for d in _list(f"{where}.dimensions", m.get("dimensions"))
+        message_number(f"{dims_where}[{k}]", d)
+        for k, d in enumerate(as_list(dims_where, m.get("dimensions")))
     ]
     if len(dims) != _N_DIMS[kind]:
         raise SceneError(
-            f"{where}: {_TYPE_NAMES[kind]} needs {_N_DIMS[kind]} dimensions, got {dims}"
+            f"{dims_where}: {_TYPE_NAMES[kind]} needs {_N_DIMS[kind]} dimensions, got {short(dims)}"
         )
     if any(d <= 0.0 for d in dims):
-        raise SceneError(f"{where}: dimensions must be > 0 metres, got {dims}")
+        raise SceneError(f"{dims_where}: dimensions must be > 0 metres, got {short(dims)}")
     return kind, dims
 
 
@@ -214,9 +219,9 @@ def _operation(where: str, raw: Any) -> int:
         return 0
     if isinstance(raw, str):
         if raw.upper() not in _OPS:
-            raise SceneError(f"{where}: unknown operation {raw!r}; use one of {list(_OPS)}")
+            raise SceneError(f"{where}: unknown operation {short(raw)}; use one of {list(_OPS)}")
         return _OPS[raw.upper()]
-    op = int(_num(where, raw))
+    op = message_int(where, raw)
     if op not in _OPS.values():
         raise SceneError(f"{where}: unknown operation {op}; use 0 ADD, 1 REMOVE, 2 APPEND, 3 MOVE")
     return op
@@ -225,51 +230,61 @@ def _operation(where: str, raw: Any) -> int:
 _Obj = tuple[np.ndarray, list[tuple[int, list[float], np.ndarray]]]
 
 
-def _collision_objects(items: list[Any], known: Mapping[str, np.ndarray]) -> dict[str, _Obj]:
+def _collision_objects(
+    base: str, items: list[Any], known: Mapping[str, np.ndarray]
+) -> dict[str, _Obj]:
     objects: dict[str, _Obj] = {}
     for i, raw in enumerate(items):
-        where = f"collision_objects[{i}]"
-        co = _mapping(where, raw)
-        oid = str(co.get("id", "") or "")
+        where = f"{base}[{i}]"
+        co = as_mapping(where, raw)
+        oid = message_string(f"{where}.id", co.get("id"))
+        label = f"{where} ({short(oid)})"
+        unknown = sorted(str(k) for k in co if k not in _OBJECT_KEYS)
+        if unknown:
+            logger.warning("%s: unknown keys %s ignored", label, short(unknown))
         op = _operation(f"{where}.operation", co.get("operation"))
         for unsupported in ("meshes", "planes"):
-            if _list(f"{where}.{unsupported}", co.get(unsupported)):
+            if as_list(f"{where}.{unsupported}", co.get(unsupported)):
                 raise SceneError(
-                    f"{where} ({oid!r}): {unsupported} are not supported; give the object as "
-                    "BOX/SPHERE/CYLINDER primitives"
+                    f"{where}.{unsupported} ({short(oid)}): {unsupported} are not supported; "
+                    "give the object as box/sphere/cylinder primitives (for a mesh, its "
+                    "bounding box or a set of boxes)"
                 )
         if op == _OPS["REMOVE"]:
             if not oid:
                 objects.clear()
             elif objects.pop(oid, None) is None:
-                raise SceneError(f"{where}: REMOVE of {oid!r}, which does not exist at that point")
+                raise SceneError(
+                    f"{label}: REMOVE of {short(oid)}, which does not exist at that point"
+                )
             continue
         if not oid:
-            raise SceneError(f"{where}: collision object without an id")
-        frame = str(_mapping(f"{where}.header", co.get("header")).get("frame_id", "") or "")
+            raise SceneError(f"{where}.id: collision object without an id")
+        frame = frame_id(f"{where}.header", co.get("header"))
         if frame not in known:
             raise SceneError(
-                f"{where} ({oid!r}): unknown frame_id {frame!r}; use 'world' or add it to "
-                f"fixed_frame_transforms (known: {sorted(k for k in known if k)})"
+                f"{where}.header.frame_id ({short(oid)}): unknown frame_id {short(frame)}; use "
+                "'world', a robot link (with a robot given) or a frame of "
+                f"fixed_frame_transforms (known: {short(sorted(known))})"
             )
-        T_world_obj = known[frame] @ _pose(f"{where}.pose", co.get("pose"))
+        T_world_obj = known[frame] @ pose(f"{where}.pose", co.get("pose"))
         if op == _OPS["MOVE"]:
             if oid not in objects:
-                raise SceneError(f"{where}: MOVE of {oid!r}, which does not exist at that point")
+                raise SceneError(f"{label}: MOVE of {short(oid)}, which does not exist then")
             objects[oid] = (T_world_obj, objects[oid][1])
             continue
-        prims_msg = _list(f"{where}.primitives", co.get("primitives"))
-        poses_msg = _list(f"{where}.primitive_poses", co.get("primitive_poses"))
+        prims_msg = as_list(f"{where}.primitives", co.get("primitives"))
+        poses_msg = as_list(f"{where}.primitive_poses", co.get("primitive_poses"))
         if poses_msg and len(poses_msg) != len(prims_msg):
             raise SceneError(
-                f"{where} ({oid!r}): {len(prims_msg)} primitives but {len(poses_msg)} "
-                "primitive_poses; give one pose per primitive (or none for identity)"
+                f"{where}.primitive_poses ({short(oid)}): {len(prims_msg)} primitives but "
+                f"{len(poses_msg)} primitive_poses; give one pose per primitive (or none)"
             )
         prims = []
         for k, pm in enumerate(prims_msg):
             kind, dims = _primitive(f"{where}.primitives[{k}]", pm)
             T_obj_prim = (
-                _pose(f"{where}.primitive_poses[{k}]", poses_msg[k]) if poses_msg else np.eye(4)
+                pose(f"{where}.primitive_poses[{k}]", poses_msg[k]) if poses_msg else np.eye(4)
             )
             prims.append((kind, dims, T_obj_prim))
         if op == _OPS["APPEND"] and oid in objects:
@@ -278,7 +293,7 @@ def _collision_objects(items: list[Any], known: Mapping[str, np.ndarray]) -> dic
             objects[oid] = (T_old, old + [(k, d, rel @ T) for k, d, T in prims])
             continue
         if not prims:
-            raise SceneError(f"{where} ({oid!r}): ADD without primitives")
+            raise SceneError(f"{where}.primitives ({short(oid)}): ADD without primitives")
         objects[oid] = (T_world_obj, prims)
     return objects
 
@@ -291,27 +306,40 @@ def _make(name: str, kind: int, dims: list[float], T: np.ndarray) -> Primitive:
     return Cylinder(name, radius_m=dims[1], length_m=dims[0], pose=T)
 
 
+def _acm_row(where: str, row: Any) -> list[Any]:
+    """One ``entry_values`` row: ``{enabled: [...]}`` (ROS) or a plain list (robowflex)."""
+    if isinstance(row, list | tuple):
+        return list(row)
+    m = as_mapping(where, row)
+    unknown = sorted(str(k) for k in m if k != "enabled")
+    if unknown:
+        raise SceneError(f"{where}: unknown keys {short(unknown)}; an entry has 'enabled'")
+    return as_list(f"{where}.enabled", m.get("enabled"))
+
+
 def _acm(data: Mapping[str, Any], groups: Mapping[str, list[str]]) -> frozenset[tuple[str, str]]:
-    acm = _mapping("allowed_collision_matrix", data.get("allowed_collision_matrix"))
-    names = [str(n) for n in _list("entry_names", acm.get("entry_names"))]
-    values = _list("entry_values", acm.get("entry_values"))
+    base = "allowed_collision_matrix"
+    acm = as_mapping(base, data.get(base))
+    names = [
+        message_string(f"{base}.entry_names[{i}]", n)
+        for i, n in enumerate(as_list(f"{base}.entry_names", acm.get("entry_names")))
+    ]
+    values = as_list(f"{base}.entry_values", acm.get("entry_values"))
     if len(values) != len(names):
         raise SceneError(
-            f"allowed_collision_matrix: {len(names)} entry_names but {len(values)} entry_values"
+            f"{base}: {len(names)} entry_names but {len(values)} entry_values (one row per name)"
         )
     matrix = np.zeros((len(names), len(names)), dtype=bool)
     for i, row in enumerate(values):
-        enabled = _list(
-            f"entry_values[{i}].enabled", _mapping(f"entry_values[{i}]", row).get("enabled")
-        )
+        where = f"{base}.entry_values[{i}]"
+        enabled = _acm_row(where, row)
         if len(enabled) != len(names):
             raise SceneError(
-                f"allowed_collision_matrix.entry_values[{i}].enabled has {len(enabled)} values, "
-                f"expected {len(names)} (one per entry name)"
+                f"{where} has {len(enabled)} values, expected {len(names)} (one per entry name)"
             )
-        matrix[i] = [bool(e) for e in enabled]
+        matrix[i] = [message_bool(f"{where}[{j}]", e) for j, e in enumerate(enabled)]
     if not np.array_equal(matrix, matrix.T):
-        logger.warning("allowed_collision_matrix is not symmetric; an entry set either way counts")
+        logger.warning("%s is not symmetric; an entry set either way counts", base)
     matrix |= matrix.T
     allowed: set[tuple[str, str]] = set()
     denied: set[tuple[str, str]] = set()
@@ -325,51 +353,107 @@ def _acm(data: Mapping[str, Any], groups: Mapping[str, list[str]]) -> frozenset[
             obj, link = (a, b) if a in groups else (b, a)
             (allowed if matrix[i, j] else denied).add((obj, link))
     if ignored:
-        logger.info("allowed_collision_matrix: %d object-object/link-link entries ignored", ignored)
-    d_names = [str(n) for n in _list("default_entry_names", acm.get("default_entry_names"))]
-    d_values = _list("default_entry_values", acm.get("default_entry_values"))
+        logger.info("%s: %d object-object/link-link entries ignored", base, ignored)
+    d_names = [
+        message_string(f"{base}.default_entry_names[{i}]", n)
+        for i, n in enumerate(
+            as_list(f"{base}.default_entry_names", acm.get("default_entry_names"))
+        )
+    ]
+    d_values = [
+        message_bool(f"{base}.default_entry_values[{i}]", v)
+        for i, v in enumerate(
+            as_list(f"{base}.default_entry_values", acm.get("default_entry_values"))
+        )
+    ]
     if len(d_names) != len(d_values):
-        raise SceneError("allowed_collision_matrix: default_entry_names/values differ in length")
+        raise SceneError(
+            f"{base}: {len(d_names)} default_entry_names but {len(d_values)} default_entry_values"
+        )
     for name, value in zip(d_names, d_values, strict=True):
-        if bool(value) and name in groups:
+        if value and name in groups:
             if any(obj == name for obj, _ in denied):
                 raise SceneError(
-                    f"allowed_collision_matrix: object {name!r} has default_entry true and "
-                    "explicit false entries; list the allowed links explicitly instead"
+                    f"{base}: object {short(name)} has default_entry true and explicit false "
+                    "entries; list the allowed links explicitly instead"
                 )
             allowed.add((name, ANY_LINK))
     return frozenset((prim, link) for obj, link in allowed for prim in groups[obj])
 
 
+def robot_frames(robot: Robot, q: npt.ArrayLike | None = None) -> dict[str, np.ndarray]:
+    """Robot link frames usable as a scene object's ``header.frame_id``.
+
+    Args:
+        robot: The robot (its URDF root frame is ``world``).
+        q: (nq,) configuration, rad. ``None`` gives only the links rigidly attached to the root
+            (their pose does not depend on the joints), which is what a scene file can name
+            without a robot state; with ``q`` every link at that configuration (MoveIt places
+            objects given in a moving link's frame with the current robot state).
+
+    Returns:
+        ``{link name: T_world_link}`` (4×4, m).
+    """
+    import pinocchio as pin
+
+    model = robot.model
+    q_arr = robot.neutral() if q is None else robot.groups["all"].check(q, "q")
+    out: dict[str, np.ndarray] = {}
+    for f in model.frames:
+        if f.type != pin.FrameType.BODY or f.name in WORLD_ALIASES:
+            continue
+        if q is None and f.parentJoint != 0:
+            continue
+        out[str(f.name)] = robot.frame_pose(str(f.name), q_arr)
+    return out
+
+
 def scene_from_moveit_dict(
-    data: Mapping[str, Any], frames: Mapping[str, Any] | None = None
+    data: Mapping[str, Any],
+    frames: Mapping[str, Any] | None = None,
+    *,
+    robot: Robot | None = None,
 ) -> Scene:
     """Build a :class:`Scene` from a MoveIt ``PlanningScene`` mapping (layout: module docstring).
 
     Args:
-        data: The parsed message.
+        data: The parsed message (ROS mapping form, robowflex list form, or both mixed).
         frames: Extra named frames ``{name: T_world_frame}`` (4×4, m), e.g. robot links at a
             known configuration, usable as ``header.frame_id``.
+        robot: A robot whose links may be named as ``frame_id``: the links fixed to the root
+            always, moving links at the scene's ``robot_state.joint_state`` when it gives every
+            joint (see :func:`robot_frames`).
 
     Raises:
-        SceneError: For anything malformed or unsupported; the message names the entry.
+        SceneError: For anything malformed or unsupported; the message names the file's key path.
     """
-    data = _mapping("planning scene", data)
-    unknown = set(data) - _TOP_KEYS
+    data = as_mapping("planning scene", data)
+    unknown = sorted(str(k) for k in data if k not in _TOP_KEYS)
     if unknown:
-        logger.warning("planning scene: unknown keys %s ignored", sorted(unknown))
-    state = _mapping("robot_state", data.get("robot_state"))
-    if _list("robot_state.attached_collision_objects", state.get("attached_collision_objects")):
+        logger.warning("planning scene: unknown keys %s ignored", short(unknown))
+    state = as_mapping("robot_state", data.get("robot_state"))
+    if as_list("robot_state.attached_collision_objects", state.get("attached_collision_objects")):
         raise SceneError(
             "robot_state.attached_collision_objects are not supported; model attached bodies "
             "as URDF links or drop them"
         )
-    world = _mapping("world", data.get("world")) if "world" in data else data
-    octomap = _mapping("world.octomap", world.get("octomap"))
-    if _list("octomap.data", _mapping("octomap", octomap.get("octomap")).get("data")):
-        raise SceneError("world.octomap is not supported; give obstacles as primitives")
-    known = _resolve_frames(data, frames)
-    objects = _collision_objects(_list("collision_objects", world.get("collision_objects")), known)
+    all_frames: dict[str, Any] = {}
+    if robot is not None:
+        all_frames.update(robot_frames(robot, _scene_state(robot, state)))
+    all_frames.update(frames or {})
+    in_world = "world" in data
+    world = as_mapping("world", data.get("world")) if in_world else data
+    prefix = "world." if in_world else ""
+    octomap = as_mapping(f"{prefix}octomap", world.get("octomap"))
+    inner = as_mapping(f"{prefix}octomap.octomap", octomap.get("octomap"))
+    if inner.get("data"):
+        raise SceneError(f"{prefix}octomap is not supported; give obstacles as primitives")
+    known = _known_frames(data, all_frames)
+    objects = _collision_objects(
+        f"{prefix}collision_objects",
+        as_list(f"{prefix}collision_objects", world.get("collision_objects")),
+        known,
+    )
     prims: list[Primitive] = []
     groups: dict[str, list[str]] = {}
     for oid, (T_world_obj, parts) in objects.items():
@@ -378,6 +462,45 @@ def scene_from_moveit_dict(
         for name, (kind, dims, T_obj_prim) in zip(names, parts, strict=True):
             prims.append(_make(name, kind, dims, T_world_obj @ T_obj_prim))
     return Scene(tuple(prims), _acm(data, groups))
+
+
+def _scene_state(robot: Robot, state: Mapping[str, Any]) -> np.ndarray | None:
+    """The scene's ``robot_state.joint_state`` as a full configuration, or ``None``.
+
+    ``None`` unless it gives every joint of the robot within limits (then only the links
+    fixed to the root are frames).
+    """
+    js = as_mapping("robot_state.joint_state", state.get("joint_state"))
+    names = [
+        message_string(f"robot_state.joint_state.name[{i}]", n)
+        for i, n in enumerate(as_list("robot_state.joint_state.name", js.get("name")))
+    ]
+    pos = as_list("robot_state.joint_state.position", js.get("position"))
+    if not names or len(pos) != len(names):
+        return None
+    values = {
+        n: message_number(f"robot_state.joint_state.position[{i}]", v)
+        for i, (n, v) in enumerate(zip(names, pos, strict=True))
+    }
+    joints = robot.groups["all"].joint_names
+    if not all(j in values for j in joints):
+        return None
+    q = np.array([values[j] for j in joints])
+    full = robot.neutral()
+    full[robot.groups["all"].q_indices] = q
+    try:
+        return robot.groups["all"].check(full, "robot_state.joint_state")
+    except HarvestPlanError:
+        return None
+
+
+def _pose_msg(T: np.ndarray) -> dict[str, Any]:
+    v = np.asarray(pin.SE3ToXYZQUAT(pin.SE3(T[:3, :3], T[:3, 3])), dtype=np.float64)
+    keys = ("x", "y", "z")
+    return {
+        "position": {k: float(v[i]) for i, k in enumerate(keys)},
+        "orientation": {k: float(v[3 + i]) for i, k in enumerate((*keys, "w"))},
+    }
 
 
 def _object_msg(obj: Primitive) -> dict[str, Any]:
@@ -437,22 +560,28 @@ def scene_to_moveit_dict(scene: Scene) -> dict[str, Any]:
     }
 
 
-def load_moveit_scene(path: str | Path, frames: Mapping[str, Any] | None = None) -> Scene:
-    """Read a MoveIt planning-scene YAML file (first document if there are several)."""
-    p = Path(path)
+def load_moveit_scene(
+    path: str | Path,
+    frames: Mapping[str, Any] | None = None,
+    *,
+    robot: Robot | None = None,
+) -> Scene:
+    """Read a MoveIt planning-scene YAML file (first document if there are several).
+
+    The file is read with :func:`harvest_plan.scene.yaml_input.load_yaml` (bounded size,
+    depth and alias expansion, UTF-8, no duplicate keys). ``frames`` and ``robot`` as in
+    :func:`scene_from_moveit_dict`.
+
+    Raises:
+        SceneError: unreadable or malformed file; the message names the file and key path.
+    """
+    data = load_yaml(path, what="planning scene")
     try:
-        docs = [d for d in yaml.safe_load_all(p.read_text()) if d is not None]
-    except OSError as e:
-        raise SceneError(f"cannot read planning scene {p}: {e}") from e
-    except yaml.YAMLError as e:
-        raise SceneError(f"{p} is not valid YAML: {e}") from e
-    if not docs:
-        raise SceneError(f"{p} holds no YAML document")
-    if len(docs) > 1:
-        logger.warning("%s holds %d YAML documents; reading the first", p, len(docs))
-    return scene_from_moveit_dict(docs[0], frames=frames)
+        return scene_from_moveit_dict(data, frames=frames, robot=robot)
+    except SceneError as e:
+        raise SceneError(f"{path}: {e}") from e
 
 
 def save_moveit_scene(scene: Scene, path: str | Path) -> None:
-    """Write ``scene`` to ``path`` as a MoveIt planning-scene YAML file."""
-    Path(path).write_text(yaml.safe_dump(scene_to_moveit_dict(scene), sort_keys=False))
+    """Write ``scene`` to ``path`` as a MoveIt planning-scene YAML file (atomically)."""
+    write_text_atomic(path, yaml.safe_dump(scene_to_moveit_dict(scene), sort_keys=False))

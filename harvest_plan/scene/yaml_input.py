@@ -1,0 +1,237 @@
+"""The one YAML reader of harvest_plan: safe, bounded, with errors that name the file.
+
+Every YAML file the package reads (MoveIt planning scenes and motion-plan requests, ``plan``
+problem files) goes through :func:`load_yaml_documents` / :func:`load_yaml`. On top of
+PyYAML's ``SafeLoader`` (no Python objects) it enforces:
+
+* **Size**: at most :data:`MAX_YAML_BYTES` of input.
+* **Text**: UTF-8 (a byte-order mark is allowed); other bytes give a clear error with the
+  offset, never a ``UnicodeDecodeError``.
+* **Depth**: at most :data:`MAX_DEPTH` nested mappings/sequences (deeper input is refused
+  before Python's recursion limit is reached).
+* **Aliases**: anchors and aliases are allowed, but the document *as expanded* may hold at most
+  :data:`MAX_EXPANDED_NODES` nodes, so an alias bomb ("billion laughs") is refused in
+  milliseconds instead of hanging a reader that walks it. A recursive alias is refused.
+* **Duplicate keys** in one mapping are refused (PyYAML silently keeps the last).
+* **Numbers**: YAML 1.2 floats without a dot (``1e-05``, as C++ emitters such as yaml-cpp write
+  them) are floats, not strings. Booleans are YAML's own (``true``/``false``, and YAML 1.1's
+  ``yes``/``no``/``on``/``off``); a quoted ``'false'`` stays a string and is refused wherever a
+  boolean is expected.
+
+Error messages quote at most :data:`harvest_plan._validation.MAX_MESSAGE_CHARS` characters of
+the input.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any
+
+import yaml
+from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
+
+from harvest_plan.exceptions import SceneError
+
+__all__ = [
+    "MAX_DEPTH",
+    "MAX_EXPANDED_NODES",
+    "MAX_YAML_BYTES",
+    "load_yaml",
+    "load_yaml_documents",
+    "parse_yaml_documents",
+]
+
+MAX_YAML_BYTES = 64 * 2**20
+"""Largest YAML input read, bytes (64 MiB)."""
+
+MAX_DEPTH = 100
+"""Deepest nesting of mappings and sequences accepted."""
+
+MAX_EXPANDED_NODES = 2_000_000
+"""Most nodes a document may hold once every alias is expanded."""
+
+_MAX_ERROR_CHARS = 400
+
+
+def _clip(text: str, limit: int = _MAX_ERROR_CHARS) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+class _Refused(yaml.YAMLError):
+    """Raised inside the loader for input it refuses (depth, duplicates)."""
+
+
+class _BoundedLoader(yaml.SafeLoader):
+    """SafeLoader with a nesting bound, duplicate-key refusal and YAML 1.2 exponent floats."""
+
+    def __init__(self, stream: str) -> None:
+        super().__init__(stream)
+        self._depth = 0
+
+    def compose_node(self, parent: Node | None, index: Any) -> Node | None:
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                mark = self.peek_event().start_mark
+                raise _Refused(
+                    f"nesting deeper than {MAX_DEPTH} levels (line {mark.line + 1}); "
+                    "planning files are never that deep"
+                )
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+    def construct_mapping(self, node: MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            if isinstance(key_node, ScalarNode):
+                key = self.construct_object(key_node, deep=deep)
+                try:
+                    dup = key in seen
+                except TypeError:
+                    continue  # unhashable: PyYAML reports it below
+                if dup:
+                    raise _Refused(
+                        f"duplicate key {_clip(repr(key), 80)} in one mapping "
+                        f"(line {key_node.start_mark.line + 1}); each key may appear once"
+                    )
+                seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+_EXP_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
+_BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXP_FLOAT, list("-+0123456789"))
+
+
+def _expanded_size(root: Node, where: str, error: type[Exception]) -> int:
+    """Node count of ``root`` with aliases expanded (memoised, iterative, cycle-checked)."""
+    size: dict[int, int] = {}
+    on_stack: set[int] = set()
+    stack: list[tuple[Node, bool]] = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        nid = id(node)
+        if done:
+            on_stack.discard(nid)
+            children: list[Node] = []
+            if isinstance(node, SequenceNode):
+                children = list(node.value)
+            elif isinstance(node, MappingNode):
+                children = [n for kv in node.value for n in kv]
+            total = 1 + sum(size[id(c)] for c in children)
+            if total > MAX_EXPANDED_NODES:
+                raise error(
+                    f"{where}: the document expands to more than {MAX_EXPANDED_NODES:,} nodes "
+                    f"(aliases of aliases, line {node.start_mark.line + 1}); refusing it"
+                )
+            size[nid] = total
+            continue
+        if nid in size:
+            continue
+        if nid in on_stack:
+            raise error(
+                f"{where}: recursive alias (an anchor used inside itself, line "
+                f"{node.start_mark.line + 1})"
+            )
+        on_stack.add(nid)
+        stack.append((node, True))
+        if isinstance(node, SequenceNode):
+            stack.extend((c, False) for c in node.value if id(c) not in size)
+        elif isinstance(node, MappingNode):
+            stack.extend((c, False) for kv in node.value for c in kv if id(c) not in size)
+    return size[id(root)]
+
+
+def parse_yaml_documents(
+    text: str | bytes, *, source: str = "YAML input", error: type[Exception] = SceneError
+) -> list[Any]:
+    """Every document of ``text``, parsed with the bounds of this module.
+
+    Args:
+        text: YAML text, or bytes (decoded as UTF-8).
+        source: What to call the input in messages (usually the file path).
+        error: Error class raised (a :class:`~harvest_plan.exceptions.HarvestPlanError`).
+
+    Returns:
+        The documents in order; empty documents are dropped.
+
+    Raises:
+        SceneError: (or ``error``) too large, not UTF-8, not YAML, too deep, an alias bomb, a
+            recursive alias or a duplicate key.
+    """
+    if isinstance(text, bytes | bytearray):
+        raw = bytes(text)
+        if len(raw) > MAX_YAML_BYTES:
+            raise error(f"{source}: {len(raw):,} bytes is over the {MAX_YAML_BYTES:,}-byte limit")
+        try:
+            text = raw.decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            bad = raw[e.start : e.start + 4]
+            raise error(
+                f"{source} is not UTF-8 text: byte {e.start} ({bad!r}) cannot be decoded; "
+                "save the file as UTF-8"
+            ) from e
+    elif len(text) > MAX_YAML_BYTES:
+        raise error(f"{source}: {len(text):,} characters is over the {MAX_YAML_BYTES:,} limit")
+    loader = _BoundedLoader(text)
+    docs: list[Any] = []
+    try:
+        while loader.check_node():
+            node = loader.get_node()
+            if node is None:
+                continue
+            _expanded_size(node, source, error)
+            doc = loader.construct_document(node)
+            if doc is not None:
+                docs.append(doc)
+    except _Refused as e:
+        raise error(f"{source}: {_clip(str(e))}") from e
+    except yaml.YAMLError as e:
+        raise error(f"{source} is not valid YAML: {_clip(str(e))}") from e
+    except RecursionError as e:  # pragma: no cover - the depth bound comes first
+        raise error(f"{source}: nesting too deep") from e
+    finally:
+        loader.dispose()
+    return docs
+
+
+def load_yaml_documents(
+    path: str | Path, *, what: str = "YAML file", error: type[Exception] = SceneError
+) -> list[Any]:
+    """Every document of the YAML file ``path`` (see :func:`parse_yaml_documents`).
+
+    Raises:
+        SceneError: (or ``error``) unreadable file, or anything :func:`parse_yaml_documents`
+            refuses; the message names the file.
+    """
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise error(f"{what} {p}: {size:,} bytes is over the {MAX_YAML_BYTES:,}-byte limit")
+        data = p.read_bytes()
+    except OSError as e:
+        raise error(f"cannot read {what} {p}: {e}") from e
+    return parse_yaml_documents(data, source=str(p), error=error)
+
+
+def load_yaml(
+    path: str | Path, *, what: str = "YAML file", error: type[Exception] = SceneError
+) -> Any:
+    """The first document of the YAML file ``path`` (a warning is logged if there are more).
+
+    Raises:
+        SceneError: (or ``error``) as :func:`load_yaml_documents`, or the file holds no
+            document.
+    """
+    import logging
+
+    docs = load_yaml_documents(path, what=what, error=error)
+    if not docs:
+        raise error(f"{what} {path} holds no YAML document")
+    if len(docs) > 1:
+        logging.getLogger(__name__).warning(
+            "%s holds %d YAML documents; reading the first", path, len(docs)
+        )
+    return docs[0]

@@ -1,0 +1,157 @@
+"""MoveIt scene input in both dialects (ROS mappings, robowflex lists) and its bad-input edges."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harvest_plan._validation import MAX_MESSAGE_CHARS
+from harvest_plan.exceptions import HarvestPlanError, SceneError
+from harvest_plan.scene.moveit_io import load_moveit_scene, scene_from_moveit_dict
+from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder
+from harvest_plan.scene.yaml_input import parse_yaml_documents
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def test_robowflex_file_loads_with_lists_and_mixed_mappings():
+    scene = load_moveit_scene(DATA / "robowflex_scene.yaml")
+    assert scene.names == ["Cube1", "board"]
+    cube = scene.get("Cube1")
+    assert isinstance(cube, Box) and cube.size_m == (0.07, 0.07, 0.07)
+    np.testing.assert_allclose(cube.position, [0.8, 0.0, 0.52])
+    board = scene.get("board")
+    assert isinstance(board, Cylinder) and (board.length_m, board.radius_m) == (0.5, 0.02)
+    # shelf_frame: 0.7 m along x, turned 90 deg about z; the primitive is 0.1 m along its x.
+    np.testing.assert_allclose(board.position, [0.7, 0.1, 1.0], atol=1e-12)
+    # plain-list ACM rows: Cube1 may touch shoulder_link; link-link entries are ignored.
+    assert scene.allowed == frozenset({("Cube1", "shoulder_link")})
+    assert ("Cube1", ANY_LINK) not in scene.allowed
+
+
+def _doc() -> dict:
+    return parse_yaml_documents((DATA / "robowflex_scene.yaml").read_text())[0]
+
+
+def _bad(mutate) -> dict:
+    d = copy.deepcopy(_doc())
+    mutate(d)
+    return d
+
+
+def _obj(d: dict, i: int = 0) -> dict:
+    return d["world"]["collision_objects"][i]
+
+
+def _set(path, value):
+    def f(d):
+        node = d
+        for k in path[:-1]:
+            node = node[k]
+        node[path[-1]] = value
+
+    return f
+
+
+@pytest.mark.parametrize(
+    ("mutate", "where"),
+    [
+        # a fixed frame named world moving world objects
+        (
+            _set(["fixed_frame_transforms", 0, "transform", "translation"], [0, 0, 1]),
+            r"fixed_frame_transforms\[0\].*redefine the planning frame",
+        ),
+        # quoted ACM booleans
+        (
+            _set(["allowed_collision_matrix", "entry_values", 0], ["false", "true", "false"]),
+            r"allowed_collision_matrix\.entry_values\[0\]\[0\] must be True or False",
+        ),
+        (
+            _set(["allowed_collision_matrix", "entry_values", 1], {"enabled": [1, 0, 1]}),
+            r"allowed_collision_matrix\.entry_values\[1\]\[0\] must be True or False",
+        ),
+        # casts: primitive type 1.7, boolean dimensions, operation 1.5
+        (
+            _set(["world", "collision_objects", 0, "primitives", 0, "type"], 1.7),
+            r"world\.collision_objects\[0\]\.primitives\[0\]\.type must be an integer",
+        ),
+        (
+            _set(["world", "collision_objects", 0, "primitives", 0, "dimensions"], [True] * 3),
+            r"world\.collision_objects\[0\]\.primitives\[0\]\.dimensions\[0\] must be a number",
+        ),
+        (
+            _set(["world", "collision_objects", 0, "operation"], 1.5),
+            r"world\.collision_objects\[0\]\.operation must be an integer",
+        ),
+        # a near-zero quaternion is not identity
+        (
+            _set(["world", "collision_objects", 0, "pose", "orientation"], [1e-200, 0, 0, 0]),
+            r"world\.collision_objects\[0\]\.pose\.orientation: quaternion .* norm",
+        ),
+        # the error names the file's own key (translation, not position)
+        (
+            _set(["fixed_frame_transforms", 1, "transform", "translation"], [0.7, 0.0]),
+            r"fixed_frame_transforms\[1\]\.transform\.translation: expected 3 numbers",
+        ),
+        (
+            _set(["fixed_frame_transforms", 1, "transform", "translation"], {"x": 1, "q": 2}),
+            r"fixed_frame_transforms\[1\]\.transform\.translation: unknown keys",
+        ),
+        (
+            _set(["world", "collision_objects", 0, "id"], ["a"] * 10_000),
+            r"world\.collision_objects\[0\]\.id: expected a string",
+        ),
+        (
+            _set(["world", "collision_objects", 1, "header", "frame_id"], "base_link"),
+            r"world\.collision_objects\[1\]\.header\.frame_id .*unknown frame_id 'base_link'",
+        ),
+        (
+            _set(["world", "collision_objects", 0, "meshes"], [{"vertices": [[0, 0, 0]]}]),
+            r"world\.collision_objects\[0\]\.meshes .*not supported",
+        ),
+        (
+            _set(["fixed_frame_transforms", 1, "child_frame_id"], "world"),
+            r"fixed_frame_transforms\[1\].*redefine",
+        ),
+        (
+            lambda d: d["fixed_frame_transforms"].append(
+                copy.deepcopy(d["fixed_frame_transforms"][1])
+            ),
+            r"fixed_frame_transforms\[2\]: frame 'shelf_frame' is defined twice",
+        ),
+    ],
+)
+def test_bad_scene_values_are_refused_naming_the_key(mutate, where):
+    with pytest.raises(SceneError, match=where) as info:
+        scene_from_moveit_dict(_bad(mutate))
+    assert len(str(info.value)) < 4 * MAX_MESSAGE_CHARS + 400
+
+
+def test_one_e_minus_five_is_a_number_not_a_string():
+    scene = scene_from_moveit_dict(
+        parse_yaml_documents(
+            "world: {collision_objects: [{id: s, "
+            "primitives: [{type: sphere, dimensions: [1e-2]}]}]}"
+        )[0]
+    )
+    assert scene.get("s").radius_m == pytest.approx(0.01)
+
+
+def test_robot_links_are_frames_when_a_robot_is_given():
+    from harvest_plan.robot.dual_arm import DualArmRobot
+
+    robot = DualArmRobot.default()
+    d = _doc()
+    d["world"]["collision_objects"][0]["header"] = {"frame_id": "upper_base_link"}
+    with pytest.raises(SceneError, match="unknown frame_id 'upper_base_link'"):
+        scene_from_moveit_dict(d)
+    scene = scene_from_moveit_dict(d, robot=robot)
+    T = robot.frame_pose("upper_base_link", robot.neutral())
+    np.testing.assert_allclose(scene.get("Cube1").position, T[:3, :3] @ [0.8, 0, 0.52] + T[:3, 3])
+
+
+def test_errors_are_harvest_plan_errors():
+    assert issubclass(SceneError, HarvestPlanError)
