@@ -88,6 +88,10 @@ from .scene.moveit_io import (
     load_moveit_scene as load_moveit_scene,
     save_moveit_scene as save_moveit_scene,
 )
+from .scene.moveit_request import (
+    PlanRequest as PlanRequest,
+    load_moveit_request as load_moveit_request,
+)
 from .scene.orchard import (
     Orchard as Orchard,
     OrchardParams as OrchardParams,
