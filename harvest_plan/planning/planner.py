@@ -671,7 +671,7 @@ def plan(
     joints: str | Sequence[str],
     scene: Scene | None,
     start: npt.ArrayLike,
-    goal: npt.ArrayLike,
+    goal: npt.ArrayLike | None = None,
     planner: str = "TRRT",
     time_limit_s: float = 1.0,
     seed: int | None = None,
@@ -679,6 +679,9 @@ def plan(
     q_fixed: npt.ArrayLike | None = None,
     simplify: bool = True,
     options: PlanOptions | None = None,
+    *,
+    goal_pose: npt.ArrayLike | None = None,
+    goal_link: str | None = None,
     **planner_params: Any,
 ) -> PlanResult:
     """Plan a collision-free path for a joint group of any URDF robot (one call).
@@ -686,6 +689,11 @@ def plan(
     The compiled world of ``robot`` is built on first use and kept (weakly keyed by the
     robot object) for later calls; the scene is per call. See :meth:`Planner.plan` for the
     arguments, result and errors.
+
+    A pose goal for any robot: give ``goal_pose`` (4×4 ``T_world_link`` in the URDF root
+    frame, m) and ``goal_link`` instead of ``goal``; the joint goal is the collision-free IK
+    solution nearest to ``start`` (closed form for the dual-arm robot's UR arms, numerical
+    IK otherwise; :func:`harvest_plan.planning.pose_goal.goal_from_pose`).
 
     Example:
         >>> robot = DualArmRobot.default()  # doctest: +SKIP
@@ -696,6 +704,23 @@ def plan(
     if ctx is None or (collision != "exact" and not ctx.has_fast):
         ctx = Planner(robot, fast=collision != "exact")
         _CONTEXTS[robot] = ctx
+    if goal_pose is not None or goal_link is not None:
+        if goal is not None or goal_pose is None or not goal_link:
+            raise InvalidInputError("give either goal, or goal_pose together with goal_link")
+        from harvest_plan.planning.pose_goal import goal_from_pose
+
+        goal = goal_from_pose(
+            ctx,
+            joints,
+            goal_pose,
+            goal_link,
+            start,
+            q_fixed=q_fixed,
+            scene=scene if scene is not None else Scene(()),
+            seed=0 if seed is None else int(seed) % 2**32,
+        )
+    elif goal is None:
+        raise InvalidInputError("give a goal (joint values) or goal_pose with goal_link")
     return ctx.plan(
         joints,
         start,

@@ -51,6 +51,7 @@ __all__ = [
     "IKResult",
     "URParameters",
     "nearest_equivalent",
+    "tool_pose_in_base",
     "ur_fk",
     "ur_ik",
     "ur_ik_single",
@@ -488,3 +489,40 @@ def nearest_equivalent(
     cand = np.where(cand < lo, cand + _TWO_PI, cand)
     inside = (cand >= lo - 1e-12) & (cand <= hi + 1e-12)
     return np.where(inside, cand, np.nan)
+
+
+def tool_pose_in_base(
+    robot: Any,
+    T_world_tool: npt.ArrayLike,
+    base_frame: str = "base",
+    q: npt.ArrayLike | None = None,
+) -> np.ndarray:
+    """``T_base_tool``, the pose :func:`ur_ik` expects, from a tool pose in the robot's ``world``.
+
+    :func:`ur_ik` works in the arm's DH ``base`` frame; a pose from
+    ``Robot.frame_pose("tool0", q)`` is in the URDF root frame (``world``), and passing it
+    directly gives wrong joints whenever the two differ (example-robot-data's ``base_link`` is
+    turned by π about z from ``base``). This helper names the frame instead::
+
+        T = robot.frame_pose("tool0", q)
+        q_all = ur_ik("ur5", tool_pose_in_base(robot, T))   # one row equals q (mod 2π)
+
+    Args:
+        robot: A :class:`harvest_plan.robot.robot.Robot` (anything with ``frame_pose``,
+            ``model`` and ``neutral``).
+        T_world_tool: (4, 4) ``tool0`` pose in the URDF root frame, m.
+        base_frame: The arm's DH base frame in the URDF (``"base"`` in example-robot-data;
+            ``"upper_base"``/``"lower_base"`` on the dual-arm robot).
+        q: (nq,) configuration giving the base frame's pose, rad; needed only when the base
+            hangs from moving joints (default: neutral).
+
+    Raises:
+        InvalidInputError: ``T_world_tool`` is not a rigid transform.
+        RobotModelError: no frame ``base_frame``.
+    """
+    from harvest_plan._validation import as_rigid_transform
+
+    T = as_rigid_transform("T_world_tool", T_world_tool)
+    q_arr = robot.neutral() if q is None else np.asarray(q, dtype=np.float64)
+    T_world_base = np.asarray(robot.frame_pose(base_frame, q_arr), dtype=np.float64)
+    return np.asarray(np.linalg.inv(T_world_base) @ T, dtype=np.float64)
