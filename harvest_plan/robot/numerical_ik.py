@@ -132,7 +132,9 @@ def numerical_ik(
     for s in starts:
         q0 = base.copy()
         q0[idx] = s
-        q = _solve_from(model, data, fid, T_goal, q0, idx, lo, hi, max_iter, damping, tol_m, tol_rad)
+        q = _solve_from(
+            model, data, fid, T_goal, q0, idx, lo, hi, max_iter, damping, tol_m, tol_rad
+        )
         if q is None:
             continue
         pin.framesForwardKinematics(model, data, q)
