@@ -72,7 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     ctx = Planner(robot)
     build_s = time.perf_counter() - t0
     machine = {"node": platform.node(), "cpu_count": os.cpu_count()}
-    options = PlanOptions(motion_step_rad=args.motion_step, repair=not args.no_repair)
+    options = PlanOptions.harvest(motion_step_rad=args.motion_step, repair=not args.no_repair)
     records: list[dict[str, Any]] = []
     summary: dict[str, Any] = {}
     for name in args.planners.split(","):

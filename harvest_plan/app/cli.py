@@ -5,6 +5,8 @@ Examples::
     harvest-plan demo                          # default stop, perception targets, out/
     harvest-plan demo --targets ground-truth --seed 3 --n-fruits 60 --out out/seed3
     harvest-plan plan problem.yaml --planner TRRT --out result.json
+    harvest-plan plan --urdf ur5.urdf --srdf ur5.srdf --scene scene0001.yaml \
+        --request request0001.yaml --planner RRTConnect --out path.json
     harvest-plan bench --help                  # the planner benchmark (harvest_plan.bench)
 
 A ``plan`` problem file (YAML or JSON) holds ``group`` (``upper``/``lower``/``both`` or joint
@@ -91,10 +93,21 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--no-preview", action="store_true", help="skip the HTML preview")
     d.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
-    pl = sub.add_parser("plan", help="solve one planning problem from a YAML/JSON file")
-    pl.add_argument("problem", type=Path, help="problem file (see the module docs)")
+    pl = sub.add_parser(
+        "plan",
+        help="solve one planning problem: a YAML/JSON problem file (dual-arm robot), or "
+        "--urdf ROBOT --scene SCENE.yaml --request REQUEST.yaml (MoveIt files, any robot)",
+    )
+    pl.add_argument("problem", type=Path, nargs="?", help="problem file (see the module docs)")
+    pl.add_argument("--urdf", type=Path, default=None, help="robot URDF (MoveIt form)")
+    pl.add_argument("--srdf", type=Path, default=None, help="its SRDF (disabled pairs)")
+    pl.add_argument("--scene", type=Path, default=None, help="MoveIt planning-scene YAML")
+    pl.add_argument("--request", type=Path, default=None, help="MoveIt MotionPlanRequest YAML")
     pl.add_argument("--planner", default="TRRT")
-    pl.add_argument("--time-limit", type=float, default=1.0, help="planner time limit, s")
+    pl.add_argument(
+        "--time-limit", type=float, default=None,
+        help="planner time limit, s (default: the request's allowed_planning_time, else 1)",
+    )  # fmt: skip
     pl.add_argument("--seed", type=int, default=0)
     pl.add_argument("--collision", choices=("fast", "exact"), default="fast")
     pl.add_argument("--out", type=Path, default=None, help="write the result as JSON here")
@@ -193,10 +206,110 @@ def _problem_scene(data: dict[str, Any], base: Path) -> Any:
     return generate_orchard(**dict(data["orchard"])).to_scene()
 
 
+def _result_json(res: Any, wall_s: float, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    import math
+
+    return {
+        "status": res.status.name,
+        "success": res.success,
+        "validated": res.validated,
+        "planner": res.planner,
+        "planning_time_s": res.planning_time_s,
+        "simplify_time_s": res.simplify_time_s,
+        "validation_time_s": res.validation_time_s,
+        "n_validation_checks": res.n_validation_checks,
+        "wall_time_s": wall_s,
+        "n_checks": res.n_checks,
+        "cost": res.cost if math.isfinite(res.cost) else None,
+        "seed": res.seed,
+        "collision": res.collision,
+        "repaired": res.repaired,
+        "joint_names": list(res.joint_names),
+        "path": res.path.tolist(),
+        "message": res.message,
+        **(extra or {}),
+    }
+
+
+def _write_result(path: Path | None, out: dict[str, Any]) -> None:
+    if path is None:
+        return
+    from harvest_plan._io import write_json_atomic
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(path, out, indent=2)
+    print(f"result: {path}")
+
+
+def _plan_moveit(args: argparse.Namespace) -> int:
+    """``plan --urdf U [--srdf S] --scene X --request R``: any robot, MoveIt files."""
+    from harvest_plan._validation import as_time_limit
+    from harvest_plan.planning.moveit_query import query_from_moveit
+    from harvest_plan.planning.planner import plan
+    from harvest_plan.robot.robot import Robot
+
+    missing = [f"--{k}" for k in ("urdf", "scene", "request") if getattr(args, k) is None]
+    if missing:
+        raise InvalidInputError(f"plan: the MoveIt form needs {', '.join(missing)}")
+    t0 = time.perf_counter()
+    robot = Robot.from_urdf(args.urdf, srdf_path=args.srdf)
+    q = query_from_moveit(robot, args.scene, args.request)
+    limit = args.time_limit if args.time_limit is not None else (q.request.time_limit_s or 1.0)
+    limit = as_time_limit("--time-limit", limit)
+    res = plan(
+        robot,
+        list(q.joints),
+        q.scene,
+        q.start,
+        q.goal,
+        planner=args.planner,
+        time_limit_s=limit,
+        seed=args.seed,
+        collision=args.collision,
+        q_fixed=q.q_fixed,
+        goal_pose=q.goal_pose,
+        goal_link=q.goal_link,
+    )
+    wall = time.perf_counter() - t0
+    print(
+        f"{res.status.name}: validated={res.validated}, {len(res.path)} waypoints, "
+        f"planning {res.planning_time_s * 1e3:.1f} ms, simplification "
+        f"{res.simplify_time_s * 1e3:.1f} ms, wall {wall:.2f} s"
+    )
+    goal = res.path[-1].tolist() if len(res.path) else (None if q.goal is None else q.goal.tolist())
+    _write_result(
+        args.out,
+        _result_json(
+            res,
+            wall,
+            {
+                "urdf": str(args.urdf),
+                "scene": str(args.scene),
+                "request": str(args.request),
+                "time_limit_s": limit,
+                "start": q.start.tolist(),
+                "goal": goal,
+                "goal_link": q.goal_link,
+            },
+        ),
+    )
+    return 0 if res.success else 1
+
+
 def _plan(args: argparse.Namespace) -> int:
+    from harvest_plan.planning.options import PlanOptions
     from harvest_plan.planning.planner import plan
     from harvest_plan.robot.dual_arm import DualArmRobot
 
+    if args.problem is None or any(
+        getattr(args, k) is not None for k in ("urdf", "srdf", "scene", "request")
+    ):
+        if args.problem is not None:
+            raise InvalidInputError(
+                "plan: give a problem file, or --urdf/--scene/--request, not both"
+            )
+        return _plan_moveit(args)
+    t0 = time.perf_counter()
     data = _load_problem(args.problem)
     scene = _problem_scene(data, args.problem.parent)
     robot = DualArmRobot.default()
@@ -208,32 +321,16 @@ def _plan(args: argparse.Namespace) -> int:
         np.asarray(data["start"], dtype=float),
         np.asarray(data["goal"], dtype=float),
         planner=args.planner,
-        time_limit_s=args.time_limit,
+        time_limit_s=1.0 if args.time_limit is None else args.time_limit,
         seed=args.seed,
         collision=args.collision,
+        options=PlanOptions.harvest(),  # problem files are the dual-arm robot's harvest moves
     )
-    out = {
-        "status": res.status.name,
-        "success": res.success,
-        "validated": res.validated,
-        "planner": res.planner,
-        "planning_time_s": res.planning_time_s,
-        "simplify_time_s": res.simplify_time_s,
-        "n_checks": res.n_checks,
-        "cost": res.cost,
-        "seed": res.seed,
-        "joint_names": list(res.joint_names),
-        "path": res.path.tolist(),
-        "message": res.message,
-    }
     print(
         f"{res.status.name}: validated={res.validated}, {len(res.path)} waypoints, "
         f"planning {res.planning_time_s * 1e3:.1f} ms"
     )
-    if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps(out, indent=2), encoding="utf-8")
-        print(f"result: {args.out}")
+    _write_result(args.out, _result_json(res, time.perf_counter() - t0))
     return 0 if res.success else 1
 
 

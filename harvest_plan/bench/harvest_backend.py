@@ -12,6 +12,11 @@ Problem sources (:func:`load_problem_source`):
 - ``"reference"``: four reference-like targets (the paper's Table 3 planned four fruits from
   one position): the first four problems of a standard set generated with seed
   :data:`REFERENCE_SEED`, renamed ``target1`` … ``target4``;
+- ``"moveit:DIR"``: a folder of ``sceneNNNN.yaml``/``requestNNNN.yaml`` pairs (MoveIt
+  planning scenes and motion-plan requests, MotionBenchMaker's layout) for the robot given by
+  ``urdf``/``srdf`` (:mod:`harvest_plan.bench.moveit_problems`); these plan with the general
+  :class:`~harvest_plan.planning.options.PlanOptions` defaults, the harvest sources with the
+  harvest profile (``PlanOptions.harvest()``);
 - a path: a JSON problem file read by ``harvest_plan.harvest.problems.load_problems``.
 """
 
@@ -70,11 +75,32 @@ class HarvestPlanBackend:
         from harvest_plan.planning.planner import Planner
         from harvest_plan.robot.dual_arm import DualArmRobot
 
-        self.robot = DualArmRobot.default()
-        self.planner = Planner(self.robot)
+        self.robot: Any = DualArmRobot.default()
+        self.planner: Any = Planner(self.robot)
+        self._default = (self.robot, self.planner)
+        self._robots: dict[tuple[str, str], tuple[Any, Any]] = {}
         self._scene_of: str | None = None
 
+    def _use_robot(self, problem: BenchProblem) -> None:
+        """Switch to the problem's robot (``extra["urdf"]``/``["srdf"]``; default: dual arm)."""
+        urdf = problem.extra.get("urdf")
+        if urdf is None:
+            pair = self._default
+        else:
+            key = (str(urdf), str(problem.extra.get("srdf") or ""))
+            if key not in self._robots:
+                from harvest_plan.planning.planner import Planner
+                from harvest_plan.robot.robot import Robot
+
+                robot = Robot.from_urdf(key[0], srdf_path=key[1] or None)
+                self._robots[key] = (robot, Planner(robot))
+            pair = self._robots[key]
+        if pair[1] is not self.planner:
+            self.robot, self.planner = pair
+            self._scene_of = None
+
     def _use_scene(self, problem: BenchProblem) -> None:
+        self._use_robot(problem)
         if self._scene_of != problem.name:
             self.planner.set_scene(problem.scene)
             self._scene_of = problem.name
@@ -89,6 +115,8 @@ class HarvestPlanBackend:
         collision: str,
     ) -> PlanOutcome:
         """Plan one run (see :meth:`harvest_plan.planning.planner.Planner.plan`)."""
+        from harvest_plan.planning.options import PlanOptions
+
         self._use_scene(problem)
         res = self.planner.plan(
             problem.joints,
@@ -99,6 +127,7 @@ class HarvestPlanBackend:
             seed=int(seed),
             collision=collision,
             q_fixed=problem.q_fixed,
+            options=PlanOptions.harvest() if _is_harvest(problem) else PlanOptions(),
             **dict(params),
         )
         name = res.status.name
@@ -121,6 +150,7 @@ class HarvestPlanBackend:
         """The planned joints' URDF velocity limits and the robot model's acceleration limits."""
         from harvest_plan.planning.timing import JointLimits
 
+        self._use_robot(problem)
         lim = JointLimits.from_group(self.robot.group(problem.joints))
         return np.array(lim.velocity_rad_s), np.array(lim.acceleration_rad_s2)
 
@@ -144,6 +174,7 @@ class HarvestPlanBackend:
 
     def position_limits(self, problem: BenchProblem) -> tuple[np.ndarray, np.ndarray]:
         """The planned joints' URDF position limits, rad."""
+        self._use_robot(problem)
         grp = self.robot.group(problem.joints)
         return np.asarray(grp.lower, dtype=float), np.asarray(grp.upper, dtype=float)
 
@@ -176,6 +207,7 @@ class HarvestPlanBackend:
         from harvest_plan.bench.peer_python_ompl import PeerProblem
         from harvest_plan.planning.options import PlanOptions
 
+        self._use_robot(problem)
         q_fixed = problem.q_fixed if problem.q_fixed is not None else self.planner.q_fixed
         return PeerProblem.from_harvest(
             self.robot,
@@ -187,6 +219,11 @@ class HarvestPlanBackend:
             name=problem.name,
             motion_step_rad=PlanOptions().motion_step_rad,
         )
+
+
+def _is_harvest(problem: BenchProblem) -> bool:
+    """Harvest problems (the dual-arm robot's sets) plan with the harvest profile."""
+    return problem.extra.get("urdf") is None
 
 
 def to_bench_problem(p: Any, target: str = "standard", name: str | None = None) -> BenchProblem:
@@ -222,18 +259,33 @@ def to_bench_problem(p: Any, target: str = "standard", name: str | None = None) 
     )
 
 
-def load_problem_source(source: str, *, n_standard: int = 50, seed: int = 0) -> list[BenchProblem]:
-    """Problems of one source: ``"standard"``, ``"reference"`` or a JSON problem file.
+def load_problem_source(
+    source: str,
+    *,
+    n_standard: int = 50,
+    seed: int = 0,
+    urdf: str | Path | None = None,
+    srdf: str | Path | None = None,
+) -> list[BenchProblem]:
+    """Problems of one source: ``"standard"``, ``"reference"``, ``"moveit:DIR"`` or a JSON file.
 
     Args:
         source: See the module docstring.
         n_standard: Size of the standard set.
         seed: Seed of the standard set.
+        urdf: Robot of ``moveit:`` sources (required for them).
+        srdf: Its SRDF (disabled collision pairs), optional.
 
     Raises:
         FileNotFoundError: ``source`` is neither keyword nor an existing file.
+        HarvestPlanError: a ``moveit:`` folder without ``urdf``, or a file it cannot read.
     """
     from harvest_plan.harvest import problems as hp_problems
+
+    if source.startswith("moveit:"):
+        from harvest_plan.bench.moveit_problems import load_moveit_folder
+
+        return load_moveit_folder(source.removeprefix("moveit:"), urdf=urdf, srdf=srdf)
 
     if source == "standard":
         return [to_bench_problem(p) for p in hp_problems.standard_problems(n_standard, seed=seed)]

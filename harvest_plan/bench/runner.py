@@ -787,7 +787,12 @@ def run_sweep(
 
 
 def _load_problem_sources(
-    sources: Sequence[str], n_standard: int, seed: int, cache_dir: Path | None = None
+    sources: Sequence[str],
+    n_standard: int,
+    seed: int,
+    cache_dir: Path | None = None,
+    urdf: str | None = None,
+    srdf: str | None = None,
 ) -> list[BenchProblem]:
     """Problems of every source; cached in ``cache_dir/problems.pkl`` for resumed sweeps.
 
@@ -796,7 +801,9 @@ def _load_problem_sources(
     """
     from harvest_plan.bench.harvest_backend import load_problem_source
 
-    key = {"sources": list(sources), "n_standard": n_standard, "seed": seed}
+    key: dict[str, Any] = {"sources": list(sources), "n_standard": n_standard, "seed": seed}
+    if urdf is not None:  # only then, so caches of harvest sweeps keep their key
+        key["robot"] = [str(urdf), str(srdf or "")]
     cache = None if cache_dir is None else cache_dir / "problems.pkl"
     if cache is not None and cache.exists():
         try:
@@ -808,7 +815,9 @@ def _load_problem_sources(
             logger.warning("ignoring unreadable problem cache %s: %s", cache, e)
     problems: list[BenchProblem] = []
     for src in sources:
-        problems.extend(load_problem_source(src, n_standard=n_standard, seed=seed))
+        problems.extend(
+            load_problem_source(src, n_standard=n_standard, seed=seed, urdf=urdf, srdf=srdf)
+        )
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
         cache.write_bytes(pickle.dumps((key, problems), protocol=4))
@@ -828,9 +837,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--problems", action="append", default=None, metavar="SOURCE",
-        help="'reference' (the 4 reference-like targets), 'standard' (the standard set) or a "
-        "JSON problem file; repeatable (default: reference and standard)",
+        help="'reference' (the 4 reference-like targets), 'standard' (the standard set), "
+        "'moveit:DIR' (sceneNNNN.yaml/requestNNNN.yaml pairs for --urdf) or a JSON problem "
+        "file; repeatable (default: reference and standard)",
     )  # fmt: skip
+    ap.add_argument("--urdf", default=None, help="robot of moveit: sources")
+    ap.add_argument("--srdf", default=None, help="its SRDF (disabled collision pairs)")
     ap.add_argument("--n-problems", type=int, default=50, help="size of the standard set")
     ap.add_argument("--problem-seed", type=int, default=0, help="seed of the standard set")
     ap.add_argument("--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated")
@@ -898,7 +910,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         for p in config.planners:
             check_planner(p)
     problems = _load_problem_sources(
-        ns.problems or ["reference", "standard"], ns.n_problems, ns.problem_seed, ns.out
+        ns.problems or ["reference", "standard"],
+        ns.n_problems,
+        ns.problem_seed,
+        ns.out,
+        urdf=ns.urdf,
+        srdf=ns.srdf,
     )
     result = run_sweep(
         problems,

@@ -147,7 +147,7 @@ class PlannerBackend:
                 seed=int(seed) % (2**32),
                 collision=self.collision,
                 q_fixed=q_fixed,
-                options=PlanOptions(max_checks=max_checks),
+                options=PlanOptions.harvest(max_checks=max_checks),
             )
         except HarvestPlanError as e:
             return BackendPlan(

@@ -10,8 +10,9 @@ T-RRT clearance cost), motion-checking resolution, simplification and validation
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
+from typing import Any
 
 from harvest_plan._core import planner_names as _planner_names
 from harvest_plan._core import planner_params as _planner_params
@@ -19,6 +20,7 @@ from harvest_plan.exceptions import InvalidInputError, PlannerError
 
 __all__ = [
     "GROW_FROM",
+    "HARVEST_PLAN_OPTIONS",
     "OBJECTIVES",
     "PLANNER_DEFAULTS",
     "REQUIRED_PLANNERS",
@@ -144,16 +146,22 @@ class PlanOptions:
             roadmap grows in a second thread, so its stopping point still varies.
         repair: When a path planned with ``fast`` fails the exact validation, replan once with
             the exact model (at ``validation_step_rad``) instead of giving up.
-        joint_window_rad: None plans within the joint limits. A value w bounds each joint to
-            ``[min(start, goal) - w, max(start, goal) + w]`` (within its limits), rad: a
-            smaller space for the samplers (UR joints span ±2π, 4 turns), at the price of
-            completeness for motions that need a joint to swing further. Default 1 rad.
+        joint_window_rad: None (the default) plans within the full joint limits. A value w
+            bounds each joint to ``[min(start, goal) - w, max(start, goal) + w]`` (within its
+            limits), rad: a smaller space for the samplers (UR joints span ±2π, 4 turns), at
+            the price of completeness for motions that need a joint to swing further. The
+            harvest profile (:meth:`harvest`) uses 1 rad.
         grow_from: ``"goal"`` solves the reversed query (goal → start) and returns the path
             reversed, so a single-tree planner (TRRT, RRT, …) roots its tree at the goal. A
             harvest goal (a pre-grasp under a fruit, among branches and other fruit) is the
             constrained end: a tree grown out of that pocket reaches the open start easily,
             while a tree grown from the start must hit the pocket exactly. Bidirectional
-            planners are indifferent. ``"start"`` plans as given.
+            planners are indifferent. ``"start"`` (the default) plans as given; the harvest
+            profile (:meth:`harvest`) uses ``"goal"``.
+
+    The defaults are for general problems (any robot, any scene); ``grow_from="goal"`` and
+    ``joint_window_rad=1.0`` were chosen on harvest problems and live in the harvest profile,
+    :data:`HARVEST_PLAN_OPTIONS` / :meth:`harvest`.
     """
 
     objective: str = "default"
@@ -168,9 +176,18 @@ class PlanOptions:
     shortcut_range_ratio: float = 0.5
     partial_shortcut_attempts: int = 20
     repair: bool = True
-    joint_window_rad: float | None = 1.0
-    grow_from: str = "goal"
+    joint_window_rad: float | None = None
+    grow_from: str = "start"
     max_checks: int | None = None
+
+    @classmethod
+    def harvest(cls, **overrides: Any) -> PlanOptions:
+        """The harvest profile: :data:`HARVEST_PLAN_OPTIONS` with ``overrides`` applied.
+
+        The harvest executive, the ``plan`` problem-file form and the harvest benchmark backend
+        pass it explicitly; general problems use the class defaults.
+        """
+        return replace(HARVEST_PLAN_OPTIONS, **overrides)
 
     def __post_init__(self) -> None:
         if self.max_checks is not None and not (
@@ -220,6 +237,15 @@ class PlanOptions:
             raise InvalidInputError(
                 f"validation_step_rad must be <= 0.01 rad, got {self.validation_step_rad}"
             )
+
+
+HARVEST_PLAN_OPTIONS = PlanOptions(joint_window_rad=1.0, grow_from="goal")
+"""The harvest profile: plan goal → start inside ±1 rad of the start-goal span.
+
+Measured on the standard (harvest) problem set, see :data:`PLANNER_DEFAULTS`. Passed
+explicitly by the harvest executive, the ``plan`` problem-file form and the harvest benchmark
+backend, so their results do not depend on the general defaults.
+"""
 
 
 @cache

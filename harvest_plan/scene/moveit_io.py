@@ -582,6 +582,41 @@ def load_moveit_scene(
         raise SceneError(f"{path}: {e}") from e
 
 
-def save_moveit_scene(scene: Scene, path: str | Path) -> None:
-    """Write ``scene`` to ``path`` as a MoveIt planning-scene YAML file (atomically)."""
-    write_text_atomic(path, yaml.safe_dump(scene_to_moveit_dict(scene), sort_keys=False))
+def _to_robowflex(node: Any, key: str = "") -> Any:
+    """The ROS mapping form rewritten in robowflex's list form (same message)."""
+    if isinstance(node, dict):
+        if key in ("position", "translation") and set(node) == {"x", "y", "z"}:
+            return [node["x"], node["y"], node["z"]]
+        if key in ("orientation", "rotation") and set(node) == {"x", "y", "z", "w"}:
+            return [node["x"], node["y"], node["z"], node["w"]]
+        out = {k: _to_robowflex(v, k) for k, v in node.items()}
+        if out.get("header") == {"frame_id": WORLD_FRAME}:
+            del out["header"]  # robowflex omits a world header
+        if key == "" and "primitives" in out:
+            for prim in out["primitives"]:
+                prim["type"] = _TYPE_NAMES[int(prim["type"])].lower()
+        return out
+    if isinstance(node, list):
+        if key == "entry_values":
+            return [row["enabled"] for row in node]
+        return [_to_robowflex(v, "" if key == "collision_objects" else key) for v in node]
+    return node
+
+
+def save_moveit_scene(scene: Scene, path: str | Path, *, dialect: str = "ros") -> None:
+    """Write ``scene`` to ``path`` as a MoveIt planning-scene YAML file (atomically).
+
+    Args:
+        scene: The scene.
+        path: Output file.
+        dialect: ``"ros"`` (message mappings) or ``"robowflex"`` (lists, as MotionBenchMaker
+            writes its scene files); both read back with :func:`load_moveit_scene`.
+    """
+    data = scene_to_moveit_dict(scene)
+    if dialect == "robowflex":
+        data = _to_robowflex(data)
+        data.pop("is_diff", None)
+    elif dialect != "ros":
+        raise SceneError(f"dialect must be 'ros' or 'robowflex', got {short(dialect)}")
+    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+    write_text_atomic(path, text)

@@ -189,9 +189,7 @@ def _pose_goal(where: str, goal: Mapping[str, Any]) -> tuple[str, np.ndarray]:
                 f"{w}.header.frame_id: {short(frame)} is not supported; give the goal in world"
             )
     region = as_mapping(f"{pw}.constraint_region", pc.get("constraint_region"))
-    prim_poses = as_list(
-        f"{pw}.constraint_region.primitive_poses", region.get("primitive_poses")
-    )
+    prim_poses = as_list(f"{pw}.constraint_region.primitive_poses", region.get("primitive_poses"))
     if not prim_poses:
         raise SceneError(
             f"{pw}.constraint_region.primitive_poses: the goal position is the centre of the "
@@ -269,8 +267,7 @@ def request_from_moveit_dict(data: Mapping[str, Any]) -> PlanRequest:
         missing = [n for n in names if n not in start_state]
         if missing:
             raise SceneError(
-                f"start_state.joint_state gives no position for the goal's joints "
-                f"{short(missing)}"
+                f"start_state.joint_state gives no position for the goal's joints {short(missing)}"
             )
         start = np.array([start_state[n] for n in names])
         return PlanRequest(names, _readonly(start), goal=_readonly(q_goal), **common)

@@ -155,3 +155,17 @@ def test_robot_links_are_frames_when_a_robot_is_given():
 
 def test_errors_are_harvest_plan_errors():
     assert issubclass(SceneError, HarvestPlanError)
+
+
+def test_robowflex_writer_round_trips(tmp_path):
+    scene = load_moveit_scene(DATA / "moveit_scene.yaml")
+    path = tmp_path / "rw.yaml"
+    from harvest_plan.scene.moveit_io import save_moveit_scene
+
+    save_moveit_scene(scene, path, dialect="robowflex")
+    text = path.read_text()
+    assert "position: [" in text and "type: box" in text and "enabled" not in text
+    again = load_moveit_scene(path)
+    assert again.names == scene.names and again.allowed == scene.allowed
+    for a, b in zip(scene.objects, again.objects, strict=True):
+        np.testing.assert_allclose(a.pose, b.pose, atol=1e-12)

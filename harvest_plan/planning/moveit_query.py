@@ -1,0 +1,114 @@
+"""A planning query from a MoveIt scene file and a motion-plan request file, for any robot.
+
+:func:`query_from_moveit` reads both files (:func:`harvest_plan.scene.moveit_io.load_moveit_scene`
+and :func:`harvest_plan.scene.moveit_request.load_moveit_request`) and maps them onto the
+robot:
+
+* planned joints: the joint goal's joints, or for a pose goal the request's ``group_name``
+  when the robot has that group, else every joint that moves the goal link (its kinematic
+  chain from the root);
+* ``q_fixed``: the robot's neutral configuration clamped into the joint limits, overwritten
+  by every ``start_state`` joint the robot has (joints the robot lacks are logged and ignored);
+* the scene's ``frame_id`` may name robot links (fixed links always; moving links at the
+  scene's ``robot_state``).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harvest_plan.exceptions import RobotModelError
+from harvest_plan.robot.robot import Robot
+from harvest_plan.scene.moveit_io import load_moveit_scene
+from harvest_plan.scene.moveit_request import PlanRequest, load_moveit_request
+from harvest_plan.scene.scene import Scene
+
+__all__ = ["MoveItQuery", "chain_joints", "query_from_moveit"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class MoveItQuery:
+    """One query, ready for :func:`harvest_plan.planning.planner.plan`.
+
+    Attributes:
+        joints: Planned joint names.
+        start: (dof,) start, rad.
+        goal: (dof,) joint goal, rad, or None for a pose goal.
+        goal_pose: (4, 4) ``T_world_link`` or None.
+        goal_link: Link of the pose goal or None.
+        q_fixed: (nq,) configuration of the other joints, rad.
+        scene: The obstacles.
+        request: The request as read.
+    """
+
+    joints: tuple[str, ...]
+    start: np.ndarray
+    goal: np.ndarray | None
+    goal_pose: np.ndarray | None
+    goal_link: str | None
+    q_fixed: np.ndarray
+    scene: Scene
+    request: PlanRequest
+
+
+def chain_joints(robot: Robot, link: str) -> tuple[str, ...]:
+    """Names of the joints that move ``link`` (root to link order).
+
+    Raises:
+        RobotModelError: no such frame, or nothing moves it.
+    """
+    model = robot.model
+    if not model.existFrame(link):
+        raise RobotModelError(f"no frame {link!r} in the robot model")
+    joint = model.frames[model.getFrameId(link)].parentJoint
+    names = tuple(str(model.names[j]) for j in model.supports[joint] if j != 0)
+    if not names:
+        raise RobotModelError(f"frame {link!r} is fixed to the root; no joint moves it")
+    return names
+
+
+def query_from_moveit(
+    robot: Robot, scene_path: str | Path, request_path: str | Path
+) -> MoveItQuery:
+    """Read a scene and a request file into a query for ``robot`` (rules: module docstring).
+
+    Raises:
+        SceneError: malformed or unsupported files (the message names file and key path).
+        RobotModelError: the request names joints or links the robot lacks.
+    """
+    req = load_moveit_request(request_path)
+    scene = load_moveit_scene(scene_path, robot=robot)
+    all_grp = robot.groups["all"]
+    q_fixed = np.clip(
+        robot.neutral(), robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    )
+    known = set(all_grp.joint_names)
+    ignored = sorted(n for n in req.start_state if n not in known)
+    if ignored:
+        logger.info("%s: start_state joints not in the robot ignored: %s", request_path, ignored)
+    for name, value in req.start_state.items():
+        if name in known:
+            q_fixed[robot.group([name]).q_indices[0]] = value
+    if req.goal is not None:
+        joints = req.joint_names
+        grp = robot.group(list(joints))
+        return MoveItQuery(
+            joints, q_fixed[grp.q_indices].copy(), np.array(req.goal), None, None, q_fixed,
+            scene, req,
+        )  # fmt: skip
+    assert req.goal_link is not None and req.goal_pose is not None
+    if req.group is not None and req.group in robot.groups:
+        joints = tuple(robot.groups[req.group].joint_names)
+    else:
+        joints = chain_joints(robot, req.goal_link)
+    grp = robot.group(list(joints))
+    return MoveItQuery(
+        joints, q_fixed[grp.q_indices].copy(), None, np.array(req.goal_pose), req.goal_link,
+        q_fixed, scene, req,
+    )  # fmt: skip
