@@ -21,7 +21,9 @@ Python-side checks with either model: :class:`harvest_plan.collision.checker.Col
 
 Fits are cached as JSON keyed by a hash of the URDF text, the mesh vertices and the fit
 settings: ``urdf/capsules/`` of the repository (committed for the shipped robot) is read
-first, then ``cache_dir`` (default ``~/.cache/harvest_plan``), where new fits are written.
+first, then ``cache_dir`` (default :func:`default_cache_dir`, overridable with
+``$HARVEST_PLAN_CACHE_DIR``), where new fits are written; the first fit of a robot logs a
+line and shows a progress bar (tqdm, on a terminal).
 """
 
 from __future__ import annotations
@@ -290,8 +292,14 @@ class CapsuleModel:
 
 
 def default_cache_dir() -> Path:
-    """``~/.cache/harvest_plan``: where new capsule fits are written."""
-    return Path.home() / ".cache" / "harvest_plan"
+    """Where new capsule fits are written: :func:`harvest_plan.collision.robot_cache.cache_dir`.
+
+    ``$HARVEST_PLAN_CACHE_DIR`` when set, else ``$XDG_CACHE_HOME/harvest_plan`` or
+    ``~/.cache/harvest_plan``.
+    """
+    from harvest_plan.collision.robot_cache import cache_dir
+
+    return cache_dir()
 
 
 def _primitives(robot: Robot) -> list[LinkPrimitive]:
@@ -418,7 +426,18 @@ def fit_capsules(
                     logger.debug("capsule model loaded from %s", path)
                     return CapsuleModel.from_json(data)
     capsules = []
-    for link, (verts, tris) in link_mesh_points(robot).items():
+    meshes = link_mesh_points(robot)
+    logger.info(
+        "fitting the capsule model of a robot not seen before (%d mesh links; once per robot, "
+        "cached in %s)",
+        len(meshes),
+        write_dir,
+    )
+    from tqdm import tqdm
+
+    for link, (verts, tris) in tqdm(
+        meshes.items(), desc="capsule fit", unit="link", disable=None, leave=False
+    ):
         frame_id = int(robot.model.getFrameId(link))
         for T, r, length in fit_link_capsules(verts, tris, int(per_link), margin_m):
             capsules.append(LinkCapsule(link, frame_id, _ro(T), r, length))
@@ -427,8 +446,10 @@ def fit_capsules(
         pairs = _select_exact_pairs(robot, model, exact_pair_threshold)
         model = CapsuleModel(model.capsules, model.primitives, model.per_link, margin_m, key, pairs)
     try:
+        from harvest_plan._io import write_text_atomic
+
         write_dir.mkdir(parents=True, exist_ok=True)
-        (write_dir / name).write_text(json.dumps(model.to_json(), indent=1))
+        write_text_atomic(write_dir / name, json.dumps(model.to_json(), indent=1))
     except OSError as e:
         logger.warning("could not write the capsule cache to %s: %s", write_dir, e)
     return model

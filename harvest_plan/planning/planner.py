@@ -202,6 +202,7 @@ class Planner:
             from harvest_plan.collision.capsules import fit_capsules
 
             capsules = fit_capsules(robot)
+        self._capsule_key = str(getattr(capsules, "key", "") or "") if fast else ""
         caps = list(capsules.capsules) if (fast and capsules is not None) else []
         links = [c.link_name for c in caps]
         T = np.array([np.asarray(c.T_link_capsule, dtype=np.float64) for c in caps]).reshape(
@@ -237,16 +238,21 @@ class Planner:
 
     # ----------------------------------------------------------------- setup
     def _choose_mesh_checked_pairs(self, n: int, seed: int, excess: float) -> None:
-        lo, hi = self._limits()
-        Q = np.random.default_rng(seed).uniform(lo, hi, size=(max(int(n), 1), self.world.nq))
-        fast = self.world.pair_counts(Q, "fast")
-        exact = self.world.pair_counts(Q, "exact")
-        m = len(Q)
-        loose = sorted(
-            (str(p[0]), str(p[1]))
-            for p, c in fast.items()
-            if c >= 0.95 * m or (c - exact.get(p, 0)) > excess * m
-        )
+        from harvest_plan.planning.pair_cache import cached_loose_pairs
+
+        def sample() -> list[tuple[str, str]]:
+            lo, hi = self._limits()
+            m = max(int(n), 1)
+            Q = np.random.default_rng(seed).uniform(lo, hi, size=(m, self.world.nq))
+            fast = self.world.pair_counts(Q, "fast")
+            exact = self.world.pair_counts(Q, "exact")
+            return sorted(
+                (str(p[0]), str(p[1]))
+                for p, c in fast.items()
+                if c >= 0.95 * m or (c - exact.get(p, 0)) > excess * m
+            )
+
+        loose = cached_loose_pairs(self, n, seed, excess, sample)
         if loose:
             log.info(
                 "fast model: link pairs %s are checked with their meshes (their capsules collide "
@@ -686,8 +692,9 @@ def plan(
 ) -> PlanResult:
     """Plan a collision-free path for a joint group of any URDF robot (one call).
 
-    The compiled world of ``robot`` is built on first use and kept (weakly keyed by the
-    robot object) for later calls; the scene is per call. See :meth:`Planner.plan` for the
+    The compiled world of ``robot`` is built on first use and kept for later calls, also
+    for other objects of the same robot (same URDF, SRDF pairs and groups;
+    :mod:`harvest_plan.planning.contexts`); the scene is per call. See :meth:`Planner.plan` for the
     arguments, result and errors.
 
     A pose goal for any robot: give ``goal_pose`` (4×4 ``T_world_link`` in the URDF root
@@ -702,7 +709,9 @@ def plan(
     """
     ctx = _CONTEXTS.get(robot)
     if ctx is None or (collision != "exact" and not ctx.has_fast):
-        ctx = Planner(robot, fast=collision != "exact")
+        from harvest_plan.planning.contexts import shared_context
+
+        ctx = shared_context(robot, collision != "exact", lambda r, f: Planner(r, fast=f))
         _CONTEXTS[robot] = ctx
     if goal_pose is not None or goal_link is not None:
         if goal is not None or goal_pose is None or not goal_link:

@@ -17,7 +17,7 @@ reproduces the pose to 1e-6 m / 1e-6 rad or an error is raised.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -25,10 +25,21 @@ import pinocchio as pin
 
 from harvest_plan._validation import as_rigid_transform
 from harvest_plan.exceptions import InvalidGoalError, InvalidStartError, UnreachablePoseError
+from harvest_plan.scene.scene import Scene
 
-if TYPE_CHECKING:
-    from harvest_plan.planning.planner import Planner
-    from harvest_plan.scene.scene import Scene
+
+class _PlanningContext(Protocol):
+    """What :func:`goal_from_pose` reads from a :class:`~harvest_plan.planning.planner.Planner`."""
+
+    robot: Any
+
+    @property
+    def q_fixed(self) -> np.ndarray: ...
+
+    def explain(
+        self, q: npt.ArrayLike, collision: str = "exact", scene: Scene | None = None
+    ) -> str: ...
+
 
 __all__ = ["goal_from_pose", "pose_error"]
 
@@ -56,7 +67,7 @@ def _closed_form(robot: Any, grp: Any, link: str, T: np.ndarray, q_start: np.nda
 
 
 def goal_from_pose(
-    planner: Planner,
+    planner: _PlanningContext,
     joints: str | Sequence[str],
     T_world_link: npt.ArrayLike,
     link: str,
