@@ -1,0 +1,76 @@
+"""Straight-line moves for any robot: the link stays on the line, clear statuses otherwise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from harvest_plan.exceptions import InvalidStartError
+from harvest_plan.planning.cartesian import CartesianStatus, plan_cartesian
+from harvest_plan.scene.scene import Box, Scene
+
+
+def _arm(dual_arm):
+    info = dual_arm.arm("upper")
+    q = dual_arm.home()
+    return info, q, q[info.group.q_indices].copy()
+
+
+def _offset(T: np.ndarray, d) -> np.ndarray:
+    out = T.copy()
+    out[:3, 3] += np.asarray(d, dtype=float)
+    return out
+
+
+def test_straight_move_follows_the_line(dual_arm):
+    info, home, start = _arm(dual_arm)
+    T0 = dual_arm.frame_pose(info.tool_frame, home)
+    T1 = _offset(T0, [0.0, 0.0, -0.08])
+    res = plan_cartesian(dual_arm, "upper", Scene(()), start, T1, info.tool_frame, q_fixed=home)
+    assert res.success and res.fraction == 1.0
+    grp = info.group
+    for q in res.path:
+        full = home.copy()
+        full[grp.q_indices] = q
+        T = dual_arm.frame_pose(info.tool_frame, full)
+        # on the segment: distance from the line through T0 and T1 below 1e-6 m
+        p = T[:3, 3] - T0[:3, 3]
+        axis = (T1[:3, 3] - T0[:3, 3]) / 0.08
+        assert np.linalg.norm(p - (p @ axis) * axis) < 1e-6
+        assert np.linalg.norm(pin.log3(T[:3, :3].T @ T0[:3, :3])) < 1e-6
+    full = home.copy()
+    full[grp.q_indices] = res.path[-1]
+    np.testing.assert_allclose(dual_arm.frame_pose(info.tool_frame, full), T1, atol=1e-8)
+
+
+def test_an_obstacle_on_the_line_gives_collision(dual_arm):
+    info, home, start = _arm(dual_arm)
+    T0 = dual_arm.frame_pose(info.tool_frame, home)
+    tip = dual_arm.frame_pose(info.tip_frame, home)
+    T1 = _offset(T0, 0.15 * T0[:3, 2])  # forward along the tool axis
+    block = np.eye(4)
+    block[:3, 3] = tip[:3, 3] + 0.10 * T0[:3, 2]
+    scene = Scene((Box("block", (0.05, 0.05, 0.05), block),))
+    res = plan_cartesian(dual_arm, "upper", scene, start, T1, info.tool_frame, q_fixed=home)
+    assert res.status == CartesianStatus.COLLISION and not res.success
+    assert "block" in res.message
+
+
+def test_out_of_reach_is_a_status(dual_arm):
+    info, home, start = _arm(dual_arm)
+    T0 = dual_arm.frame_pose(info.tool_frame, home)
+    res = plan_cartesian(
+        dual_arm, "upper", Scene(()), start, _offset(T0, [3.0, 0, 0]), info.tool_frame,
+        q_fixed=home, step_m=0.02,
+    )  # fmt: skip
+    assert res.status in (CartesianStatus.UNREACHABLE, CartesianStatus.JOINT_JUMP)
+    assert 0.0 < res.fraction < 1.0 and res.message
+
+
+def test_start_in_collision_raises(dual_arm):
+    info, home, start = _arm(dual_arm)
+    tip = dual_arm.frame_pose(info.tip_frame, home)
+    scene = Scene((Box("on_tip", (0.1, 0.1, 0.1), _offset(np.eye(4), tip[:3, 3])),))
+    with pytest.raises(InvalidStartError, match="in collision"):
+        plan_cartesian(dual_arm, "upper", scene, start, tip, info.tool_frame, q_fixed=home)
