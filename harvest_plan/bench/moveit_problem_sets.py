@@ -370,10 +370,10 @@ def generate_problem_set(
     T_layout = _layout_frame(robot, spec, q_home_full)
     planner = Planner(robot, fast=False, q_fixed=q_home_full)
     counts: dict[str, int] = {}
-    for si, scenario in enumerate(names):
+    for scenario in names:
         folder = out / scenario
         folder.mkdir(parents=True, exist_ok=True)
-        rng = np.random.default_rng([seed, si])
+        rng = np.random.default_rng([seed, list(SCENARIOS).index(scenario)])
         written = 0
         for k in range(n_per_scenario):
             for _attempt in range(50):

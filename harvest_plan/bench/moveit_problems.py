@@ -86,7 +86,7 @@ def load_moveit_folder(
                 )  # fmt: skip
             problems.append(
                 BenchProblem(
-                    name=f"{target}/{number}",
+                    name=f"{target}_{number}",
                     target=target,
                     joints=q.joints,
                     scene=q.scene,

@@ -1,0 +1,60 @@
+"""``harvest-plan plan --urdf --scene --request`` and ``bench --problems moveit:DIR``."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from harvest_plan.app.cli import main
+from harvest_plan.bench.moveit_problem_sets import generate_problem_set
+from harvest_plan.paths import urdf_dir
+
+
+@pytest.fixture(scope="module")
+def dual_set(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dual_set")
+    generate_problem_set("dual_arm", out, n_per_scenario=1, seed=0, scenarios=["box"])
+    return out
+
+
+def test_plan_moveit_form_writes_the_result(dual_set, tmp_path, capsys):
+    out = tmp_path / "r" / "path.json"
+    rc = main([
+        "plan", "--urdf", str(urdf_dir() / "dual_arm.urdf"), "--srdf",
+        str(urdf_dir() / "dual_arm.srdf"), "--scene", str(dual_set / "box" / "scene0001.yaml"),
+        "--request", str(dual_set / "box" / "request0001.yaml"), "--planner", "RRTConnect",
+        "--time-limit", "2", "--out", str(out),
+    ])  # fmt: skip
+    data = json.loads(out.read_text())
+    assert rc == (0 if data["success"] else 1)
+    assert data["validated"] == data["success"]
+    assert {"planning_time_s", "simplify_time_s", "validation_time_s", "wall_time_s"} <= set(data)
+    assert len(data["joint_names"]) == 6 and data["time_limit_s"] == 2.0
+
+
+def test_plan_moveit_form_errors_are_clear(dual_set, capsys):
+    rc = main(["plan", "--urdf", str(urdf_dir() / "dual_arm.urdf"), "--scene", "x.yaml"])
+    assert rc == 2 and "--request" in capsys.readouterr().err
+    bad = dual_set / "bad.yaml"
+    bad.write_text(
+        "goal_constraints: [{joint_constraints: "
+        "[{joint_name: upper_shoulder_pan_joint, position: '1'}]}]\n"
+    )
+    rc = main([
+        "plan", "--urdf", str(urdf_dir() / "dual_arm.urdf"),
+        "--scene", str(dual_set / "box" / "scene0001.yaml"), "--request", str(bad),
+    ])  # fmt: skip
+    err = capsys.readouterr().err
+    assert rc == 2 and "goal_constraints[0].joint_constraints[0].position" in err
+
+
+def test_bench_runs_a_moveit_folder(dual_set, tmp_path, capsys):
+    rc = main([
+        "bench", "--problems", f"moveit:{dual_set}", "--urdf", str(urdf_dir() / "dual_arm.urdf"),
+        "--srdf", str(urdf_dir() / "dual_arm.srdf"), "--planners", "RRTConnect", "--runs", "1",
+        "--workers", "1", "--no-db", "--no-plots", "--quiet", "--out", str(tmp_path / "b"),
+    ])  # fmt: skip
+    assert rc == 0
+    runs = [json.loads(line) for line in (tmp_path / "b" / "runs.jsonl").read_text().splitlines()]
+    assert len(runs) == 1 and runs[0]["problem"] == "box_0001"

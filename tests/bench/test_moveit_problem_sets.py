@@ -1,0 +1,58 @@
+"""Generated MotionBenchMaker-like sets: robowflex files, valid endpoints, loadable by bench."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harvest_plan.bench.moveit_problem_sets import SCENARIOS, generate_problem_set
+from harvest_plan.bench.moveit_problems import load_moveit_folder
+from harvest_plan.exceptions import InvalidInputError
+from harvest_plan.planning.planner import Planner
+from harvest_plan.robot.robot import Robot
+from harvest_plan.scene.moveit_request import load_moveit_request
+
+
+@pytest.fixture(scope="module")
+def ur5_set(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ur5_set")
+    counts = generate_problem_set("ur5_gripper", out, n_per_scenario=1, seed=3)
+    return out, counts
+
+
+def test_every_scenario_is_written_in_the_robowflex_dialect(ur5_set):
+    out, counts = ur5_set
+    assert set(counts) == set(SCENARIOS) and sum(counts.values()) >= len(SCENARIOS) - 1
+    text = (out / "cage" / "scene0001.yaml").read_text()
+    assert "position: [" in text and "type: box" in text and "header" not in text
+
+
+def test_loaded_problems_have_free_endpoints_and_exact_requests(ur5_set):
+    out, _ = ur5_set
+    problems = load_moveit_folder(out, urdf=out / "robot.urdf", srdf=out / "robot.srdf")
+    assert {p.target for p in problems} <= set(SCENARIOS) and len(problems) >= 6
+    robot = Robot.from_urdf(out / "robot.urdf", srdf_path=out / "robot.srdf")
+    planner = Planner(robot, fast=False)
+    for p in problems:
+        scen, number = p.name.rsplit("_", 1)
+        req = load_moveit_request(out / scen / f"request{number}.yaml")
+        assert req.goal is not None
+        np.testing.assert_array_equal(p.goal, req.goal)
+        np.testing.assert_array_equal(p.start, req.start)
+        for q in (p.start, p.goal):
+            full = p.q_fixed.copy()
+            full[robot.group(list(p.joints)).q_indices] = q
+            assert planner.is_free(full, "exact", scene=p.scene), p.name
+
+
+def test_same_seed_same_files(tmp_path, ur5_set):
+    out, _ = ur5_set
+    generate_problem_set("ur5_gripper", tmp_path, n_per_scenario=1, seed=3, scenarios=["box"])
+    assert (tmp_path / "box" / "scene0001.yaml").read_text() == (
+        out / "box" / "scene0001.yaml"
+    ).read_text()
+
+
+def test_moveit_folder_needs_a_robot(ur5_set):
+    with pytest.raises(InvalidInputError, match="--urdf"):
+        load_moveit_folder(ur5_set[0], urdf=None)
