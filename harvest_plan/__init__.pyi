@@ -56,7 +56,13 @@ from .harvest.problems import (
     save_problems as save_problems,
     standard_problems as standard_problems,
 )
+from .planning.cartesian import (
+    CartesianResult as CartesianResult,
+    CartesianStatus as CartesianStatus,
+    plan_cartesian as plan_cartesian,
+)
 from .planning.options import (
+    HARVEST_PLAN_OPTIONS as HARVEST_PLAN_OPTIONS,
     PlanOptions as PlanOptions,
     available_planners as available_planners,
     planner_parameters as planner_parameters,
@@ -77,8 +83,12 @@ from .robot.dual_arm import (
 )
 from .robot.ik import (
     IKResult as IKResult,
+    tool_pose_in_base as tool_pose_in_base,
     ur_fk as ur_fk,
     ur_ik as ur_ik,
+)
+from .robot.numerical_ik import (
+    numerical_ik as numerical_ik,
 )
 from .robot.robot import (
     JointGroup as JointGroup,

@@ -146,22 +146,28 @@ class PlanOptions:
             roadmap grows in a second thread, so its stopping point still varies.
         repair: When a path planned with ``fast`` fails the exact validation, replan once with
             the exact model (at ``validation_step_rad``) instead of giving up.
-        joint_window_rad: None (the default) plans within the full joint limits. A value w
-            bounds each joint to ``[min(start, goal) - w, max(start, goal) + w]`` (within its
-            limits), rad: a smaller space for the samplers (UR joints span ±2π, 4 turns), at
-            the price of completeness for motions that need a joint to swing further. The
-            harvest profile (:meth:`harvest`) uses 1 rad.
+        joint_window_rad: None plans within the full joint limits. A value w bounds each
+            joint to ``[min(start, goal) - w, max(start, goal) + w]`` (within its limits),
+            rad: a smaller space for the samplers (UR joints span ±2π, 4 turns), at the price
+            of completeness for motions that need a joint to swing further. Default 1 rad
+            (measured best on general problems too, see below).
         grow_from: ``"goal"`` solves the reversed query (goal → start) and returns the path
             reversed, so a single-tree planner (TRRT, RRT, …) roots its tree at the goal. A
             harvest goal (a pre-grasp under a fruit, among branches and other fruit) is the
             constrained end: a tree grown out of that pocket reaches the open start easily,
             while a tree grown from the start must hit the pocket exactly. Bidirectional
-            planners are indifferent. ``"start"`` (the default) plans as given; the harvest
-            profile (:meth:`harvest`) uses ``"goal"``.
+            planners are indifferent. ``"start"`` plans as given. Default ``"goal"``.
 
-    The defaults are for general problems (any robot, any scene); ``grow_from="goal"`` and
-    ``joint_window_rad=1.0`` were chosen on harvest problems and live in the harvest profile,
-    :data:`HARVEST_PLAN_OPTIONS` / :meth:`harvest`.
+    General defaults. ``grow_from="goal"`` and ``joint_window_rad=1.0`` were first chosen on
+    harvest problems; they were re-measured on general problems, the MotionBenchMaker-like
+    sets of :mod:`harvest_plan.bench.moveit_problem_sets` (shelves, cage, box, table picks;
+    seed 0, 5 problems per scenario, 2 seeds, 1 s, solved and exact-validated), against
+    planning over the full joint limits. T-RRT, UR5 + gripper (70 runs): start/full limits
+    26, goal/full 39, start/±1 rad 51, goal/±1 rad **68**; dual arm, upper arm (62 runs):
+    20, 18, 37, **40**. RRT-Connect, UR5 + gripper: 66, 66, 68, 68. So the defaults stay
+    the measured best. The harvest code does not rely on them: the executive, the ``plan``
+    problem-file form and the harvest benchmark backend pass the named harvest profile
+    :data:`HARVEST_PLAN_OPTIONS` (:meth:`harvest`) explicitly.
     """
 
     objective: str = "default"
@@ -176,8 +182,8 @@ class PlanOptions:
     shortcut_range_ratio: float = 0.5
     partial_shortcut_attempts: int = 20
     repair: bool = True
-    joint_window_rad: float | None = None
-    grow_from: str = "start"
+    joint_window_rad: float | None = 1.0
+    grow_from: str = "goal"
     max_checks: int | None = None
 
     @classmethod

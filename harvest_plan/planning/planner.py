@@ -9,9 +9,9 @@ How a query runs:
    raised with the offending joint or colliding pair;
 2. an OMPL planner plans in the joint group's space (the other joints fixed at ``q_fixed``),
    with validity and motion checks in C++ against the ``fast`` capsule model or the ``exact``
-   meshes (broad phase), motions checked every ``motion_step_rad``; by default over the full
-   joint limits from start to goal (the harvest profile, ``PlanOptions.harvest()``, solves
-   goal → start inside ±1 rad of the start-goal span instead), with
+   meshes (broad phase), motions checked every ``motion_step_rad``; by default the query is
+   solved goal → start and reversed (``PlanOptions.grow_from``) inside a window of ±1 rad
+   around the start-goal span (``PlanOptions.joint_window_rad``), with
    :data:`~harvest_plan.planning.options.PLANNER_DEFAULTS` for TRRT/RRT;
 3. OMPL's PathSimplifier shortens and smooths the path (each change motion-checked);
 4. the path is re-validated densely against the exact meshes (every joint step ≤ 0.01 rad);
