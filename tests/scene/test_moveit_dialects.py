@@ -169,3 +169,19 @@ def test_robowflex_writer_round_trips(tmp_path):
     assert again.names == scene.names and again.allowed == scene.allowed
     for a, b in zip(scene.objects, again.objects, strict=True):
         np.testing.assert_allclose(a.pose, b.pose, atol=1e-12)
+
+
+def test_moving_link_frames_use_the_scene_robot_state(dual_arm):
+    q = dual_arm.home()
+    names = list(dual_arm.groups["all"].joint_names)
+    d = _doc()
+    d["robot_state"] = {"joint_state": {"name": names, "position": q.tolist()}}
+    d["world"]["collision_objects"][0]["header"] = {"frame_id": "upper_tool0"}
+    scene = scene_from_moveit_dict(d, robot=dual_arm)
+    T = dual_arm.frame_pose("upper_tool0", q)
+    np.testing.assert_allclose(
+        scene.get("Cube1").position, T[:3, :3] @ [0.8, 0, 0.52] + T[:3, 3], atol=1e-12
+    )
+    d["robot_state"] = {"joint_state": {"name": names[:3], "position": q[:3].tolist()}}
+    with pytest.raises(SceneError, match="unknown frame_id 'upper_tool0'"):
+        scene_from_moveit_dict(d, robot=dual_arm)
