@@ -19,8 +19,9 @@ Each problem: goal = the collision-free IK solution (closed form or numerical,
 :func:`harvest_plan.planning.pose_goal.goal_from_pose`) nearest to the start for a target
 pose sampled in the scenario's goal region; start = the home configuration jittered by up to
 0.2 rad per joint and checked collision-free (exact meshes). Samples that fail either are
-redrawn (at most 50 per problem). Output: ``DIR/<scenario>/sceneNNNN.yaml`` and
-``requestNNNN.yaml`` (joint goals), readable by ``bench --problems moveit:DIR``, plus
+redrawn (at most 50 per problem); with ``verify_time_s`` a problem is also redrawn unless
+RRT-Connect solves it in that time (start and goal in one free region). Output:
+``DIR/<scenario>/sceneNNNN.yaml`` and ``requestNNNN.yaml`` (joint goals), readable by ``bench --problems moveit:DIR``, plus
 ``robot.urdf``/``robot.srdf`` for the generated UR5.
 
 Command line::
@@ -329,6 +330,7 @@ def generate_problem_set(
     n_per_scenario: int = 10,
     seed: int = 0,
     scenarios: Sequence[str] | None = None,
+    verify_time_s: float = 0.0,
 ) -> dict[str, int]:
     """Write a problem set (layout: module docstring).
 
@@ -338,6 +340,9 @@ def generate_problem_set(
         n_per_scenario: Problems per scenario.
         seed: Seed of the whole set (same seed: same files).
         scenarios: Scenario names (default: all of :data:`SCENARIOS`).
+        verify_time_s: When > 0, keep only problems that RRT-Connect (seeded, fast model,
+            exact-validated) solves within this many seconds: start and goal then lie in
+            one free region. 0 keeps every problem with collision-free endpoints.
 
     Returns:
         Problems written per scenario (fewer than asked where samples kept failing).
@@ -369,6 +374,7 @@ def generate_problem_set(
         q_home_full[grp.q_indices] = home
     T_layout = _layout_frame(robot, spec, q_home_full)
     planner = Planner(robot, fast=False, q_fixed=q_home_full)
+    verifier = Planner(robot, q_fixed=q_home_full) if verify_time_s > 0 else None
     counts: dict[str, int] = {}
     for scenario in names:
         folder = out / scenario
@@ -401,6 +407,13 @@ def generate_problem_set(
                     )  # fmt: skip
                 except HarvestPlanError:
                     continue
+                if verifier is not None:
+                    check = verifier.plan(
+                        list(grp.joint_names), start, goal, planner="RRTConnect",
+                        time_limit_s=verify_time_s, seed=k, q_fixed=q_home_full, scene=scene,
+                    )  # fmt: skip
+                    if not check.success:
+                        continue
                 break
             else:
                 logger.warning("%s/%d: no valid sample in 50 tries; skipped", scenario, k)
@@ -429,13 +442,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=10, help="problems per scenario")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--scenarios", default="", help="comma-separated (default: all)")
+    ap.add_argument(
+        "--verify", type=float, default=0.0,
+        help="keep only problems RRT-Connect solves within this many s (default 0: off)",
+    )  # fmt: skip
     ap.add_argument("--out", type=Path, required=True)
     ns = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     scen = [s for s in ns.scenarios.split(",") if s] or None
     counts = generate_problem_set(
-        ns.robot, ns.out, n_per_scenario=ns.n, seed=ns.seed, scenarios=scen
-    )
+        ns.robot, ns.out, n_per_scenario=ns.n, seed=ns.seed, scenarios=scen,
+        verify_time_s=ns.verify,
+    )  # fmt: skip
     for k, v in counts.items():
         print(f"{k}: {v} problems")
     robot_args = (
