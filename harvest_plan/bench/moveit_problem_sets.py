@@ -21,8 +21,8 @@ pose sampled in the scenario's goal region; start = the home configuration jitte
 0.2 rad per joint and checked collision-free (exact meshes). Samples that fail either are
 redrawn (at most 50 per problem); with ``verify_time_s`` a problem is also redrawn unless
 RRT-Connect solves it in that time (start and goal in one free region). Output:
-``DIR/<scenario>/sceneNNNN.yaml`` and ``requestNNNN.yaml`` (joint goals), readable by ``bench --problems moveit:DIR``, plus
-``robot.urdf``/``robot.srdf`` for the generated UR5.
+``DIR/<scenario>/sceneNNNN.yaml`` and ``requestNNNN.yaml`` (joint goals), readable by
+``bench --problems moveit:DIR``, plus ``robot.urdf``/``robot.srdf`` for the generated UR5.
 
 Command line::
 
