@@ -367,9 +367,23 @@ def _acm(data: Mapping[str, Any], groups: Mapping[str, list[str]]) -> frozenset[
         )
     ]
     if len(d_names) != len(d_values):
-        raise SceneError(
-            f"{base}: {len(d_names)} default_entry_names but {len(d_values)} default_entry_values"
-        )
+        if d_names == names and d_values:
+            # robowflex writes entry_names as default_entry_names (whatever the defaults'
+            # own names were): the names are lost, so no default allows anything (the
+            # conservative reading: more checks, never a contact the file did not allow).
+            logger.warning(
+                "%s: default_entry_names repeat entry_names (%d) for %d default values "
+                "(robowflex writes them so); the defaults are ignored",
+                base,
+                len(d_names),
+                len(d_values),
+            )
+            d_names, d_values = [], []
+        else:
+            raise SceneError(
+                f"{base}: {len(d_names)} default_entry_names but {len(d_values)} "
+                "default_entry_values"
+            )
     for name, value in zip(d_names, d_values, strict=True):
         if value and name in groups:
             if any(obj == name for obj, _ in denied):

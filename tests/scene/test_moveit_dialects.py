@@ -185,3 +185,16 @@ def test_moving_link_frames_use_the_scene_robot_state(dual_arm):
     d["robot_state"] = {"joint_state": {"name": names[:3], "position": q[:3].tolist()}}
     with pytest.raises(SceneError, match="unknown frame_id 'upper_tool0'"):
         scene_from_moveit_dict(d, robot=dual_arm)
+
+
+def test_robowflex_default_entries_with_lost_names_are_ignored_conservatively(caplog):
+    d = _doc()
+    acm = d["allowed_collision_matrix"]
+    acm["default_entry_names"] = list(acm["entry_names"])
+    acm["default_entry_values"] = [True]
+    scene = scene_from_moveit_dict(d)
+    assert "defaults are ignored" in caplog.text
+    assert scene.allowed == frozenset({("Cube1", "shoulder_link")})
+    acm["default_entry_names"] = ["x", "y"]
+    with pytest.raises(SceneError, match="2 default_entry_names but 1 default_entry_values"):
+        scene_from_moveit_dict(d)
