@@ -58,3 +58,52 @@ def test_bench_runs_a_moveit_folder(dual_set, tmp_path, capsys):
     assert rc == 0
     runs = [json.loads(line) for line in (tmp_path / "b" / "runs.jsonl").read_text().splitlines()]
     assert len(runs) == 1 and runs[0]["problem"] == "box_0001"
+
+
+def test_plan_moveit_form_with_a_pose_goal(dual_set, tmp_path):
+    import pinocchio as pin
+    import yaml
+
+    from harvest_plan.robot.dual_arm import DualArmRobot
+    from harvest_plan.scene.moveit_request import load_moveit_request
+
+    robot = DualArmRobot.default()
+    req_path = dual_set / "box" / "request0001.yaml"
+    req = load_moveit_request(req_path)
+    q = robot.home()
+    for name, v in req.start_state.items():
+        q[robot.group([name]).q_indices[0]] = v
+    assert req.goal is not None
+    q[robot.group(list(req.joint_names)).q_indices] = req.goal
+    T = robot.frame_pose("upper_tool0", q)
+    v = pin.SE3ToXYZQUAT(pin.SE3(T[:3, :3], T[:3, 3]))
+    data = yaml.safe_load(req_path.read_text())
+    data["goal_constraints"] = [
+        {
+            "position_constraints": [
+                {
+                    "link_name": "upper_tool0",
+                    "constraint_region": {"primitive_poses": [{"position": v[:3].tolist()}]},
+                }
+            ],
+            "orientation_constraints": [
+                {"link_name": "upper_tool0", "orientation": v[3:].tolist()}
+            ],
+        }
+    ]
+    pose_req = tmp_path / "pose.yaml"
+    pose_req.write_text(yaml.safe_dump(data))
+    out = tmp_path / "pose.json"
+    main([
+        "plan", "--urdf", str(urdf_dir() / "dual_arm.urdf"), "--srdf",
+        str(urdf_dir() / "dual_arm.srdf"), "--scene", str(dual_set / "box" / "scene0001.yaml"),
+        "--request", str(pose_req), "--planner", "RRTConnect", "--time-limit", "2",
+        "--out", str(out), "--collision", "exact",
+    ])  # fmt: skip
+    res = json.loads(out.read_text())
+    assert res["goal_link"] == "upper_tool0" and res["path"]
+    q_end = q.copy()
+    q_end[robot.group(res["joint_names"]).q_indices] = res["path"][-1]
+    T_end = robot.frame_pose("upper_tool0", q_end)
+    assert res["success"], res["message"]
+    assert abs(T_end - T).max() < 1e-6
