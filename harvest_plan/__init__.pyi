@@ -38,6 +38,10 @@ from .harvest.problems import HarvestProblem as HarvestProblem
 from .harvest.problems import load_problems as load_problems
 from .harvest.problems import save_problems as save_problems
 from .harvest.problems import standard_problems as standard_problems
+from .planning.cartesian import CartesianResult as CartesianResult
+from .planning.cartesian import CartesianStatus as CartesianStatus
+from .planning.cartesian import plan_cartesian as plan_cartesian
+from .planning.options import HARVEST_PLAN_OPTIONS as HARVEST_PLAN_OPTIONS
 from .planning.options import PlanOptions as PlanOptions
 from .planning.options import available_planners as available_planners
 from .planning.options import planner_parameters as planner_parameters
@@ -51,12 +55,16 @@ from .planning.timing import time_parameterize as time_parameterize
 from .robot.dual_arm import ArmInfo as ArmInfo
 from .robot.dual_arm import DualArmRobot as DualArmRobot
 from .robot.ik import IKResult as IKResult
+from .robot.ik import tool_pose_in_base as tool_pose_in_base
 from .robot.ik import ur_fk as ur_fk
 from .robot.ik import ur_ik as ur_ik
+from .robot.numerical_ik import numerical_ik as numerical_ik
 from .robot.robot import JointGroup as JointGroup
 from .robot.robot import Robot as Robot
 from .scene.moveit_io import load_moveit_scene as load_moveit_scene
 from .scene.moveit_io import save_moveit_scene as save_moveit_scene
+from .scene.moveit_request import PlanRequest as PlanRequest
+from .scene.moveit_request import load_moveit_request as load_moveit_request
 from .scene.orchard import Orchard as Orchard
 from .scene.orchard import OrchardParams as OrchardParams
 from .scene.orchard import generate_orchard as generate_orchard

@@ -44,7 +44,7 @@ import pickle
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 from harvest_plan._io import write_bytes_atomic
 from harvest_plan._validation import as_float, as_int, as_time_limit, ensure_output_dir, short
@@ -63,7 +63,12 @@ logger = logging.getLogger(__name__)
 
 
 def _load_problem_sources(
-    sources: Sequence[str], n_standard: int, seed: int, cache_dir: Path | None = None
+    sources: Sequence[str],
+    n_standard: int,
+    seed: int,
+    cache_dir: Path | None = None,
+    urdf: str | None = None,
+    srdf: str | None = None,
 ) -> list[BenchProblem]:
     """Problems of every source; cached in ``cache_dir/problems.pkl`` for resumed sweeps.
 
@@ -72,7 +77,9 @@ def _load_problem_sources(
     """
     from harvest_plan.bench.harvest_backend import load_problem_source
 
-    key = {"sources": list(sources), "n_standard": n_standard, "seed": seed}
+    key: dict[str, Any] = {"sources": list(sources), "n_standard": n_standard, "seed": seed}
+    if urdf is not None:  # only then, so caches of harvest sweeps keep their key
+        key["robot"] = [str(urdf), str(srdf or "")]
     cache = None if cache_dir is None else cache_dir / "problems.pkl"
     if cache is not None and cache.exists():
         try:
@@ -84,7 +91,9 @@ def _load_problem_sources(
             logger.warning("ignoring unreadable problem cache %s: %s", cache, e)
     problems: list[BenchProblem] = []
     for src in sources:
-        problems.extend(load_problem_source(src, n_standard=n_standard, seed=seed))
+        problems.extend(
+            load_problem_source(src, n_standard=n_standard, seed=seed, urdf=urdf, srdf=srdf)
+        )
     if cache is not None:
         cache.parent.mkdir(parents=True, exist_ok=True)
         write_bytes_atomic(cache, pickle.dumps((key, problems), protocol=4))
@@ -122,9 +131,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--problems", action="append", default=None, metavar="SOURCE",
-        help="'reference' (the 4 reference-like targets), 'standard' (the standard set) or a "
-        "JSON problem file; repeatable (default: reference and standard)",
+        help="'reference' (the 4 reference-like targets), 'standard' (the standard set), "
+        "'moveit:DIR' (sceneNNNN.yaml/requestNNNN.yaml pairs for --urdf) or a JSON problem "
+        "file; repeatable (default: reference and standard)",
     )  # fmt: skip
+    ap.add_argument("--urdf", default=None, help="robot of moveit: sources")
+    ap.add_argument("--srdf", default=None, help="its SRDF (disabled collision pairs)")
     ap.add_argument("--n-problems", type=int, default=50, help="size of the standard set")
     ap.add_argument("--problem-seed", type=int, default=0, help="seed of the standard set")
     ap.add_argument(
@@ -295,7 +307,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _run(ns: argparse.Namespace) -> int:
     config = _check_bench_args(ns)
     problems = _load_problem_sources(
-        ns.problems or ["reference", "standard"], ns.n_problems, ns.problem_seed, ns.out
+        ns.problems or ["reference", "standard"],
+        ns.n_problems,
+        ns.problem_seed,
+        ns.out,
+        urdf=ns.urdf,
+        srdf=ns.srdf,
     )
     result = run_sweep(
         problems,

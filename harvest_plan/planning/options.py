@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 from typing import Any
 
@@ -34,6 +34,7 @@ __all__ = [
     "DEFAULT_PLANNER",
     "DEFAULT_TIME_LIMIT_S",
     "GROW_FROM",
+    "HARVEST_PLAN_OPTIONS",
     "OBJECTIVES",
     "PLANNER_DEFAULTS",
     "REQUIRED_PLANNERS",
@@ -162,16 +163,28 @@ class PlanOptions:
             roadmap grows in a second thread, so its stopping point still varies.
         repair: When a path planned with ``fast`` fails the exact validation, replan once with
             the exact model (at ``validation_step_rad``) instead of giving up.
-        joint_window_rad: None plans within the joint limits. A value w bounds each joint to
-            ``[min(start, goal) - w, max(start, goal) + w]`` (within its limits), rad: a
-            smaller space for the samplers (UR joints span ±2π, 4 turns), at the price of
-            completeness for motions that need a joint to swing further. Default 1 rad.
+        joint_window_rad: None plans within the full joint limits. A value w bounds each
+            joint to ``[min(start, goal) - w, max(start, goal) + w]`` (within its limits),
+            rad: a smaller space for the samplers (UR joints span ±2π, 4 turns), at the price
+            of completeness for motions that need a joint to swing further. Default 1 rad
+            (measured best on general problems too, see below).
         grow_from: ``"goal"`` solves the reversed query (goal → start) and returns the path
             reversed, so a single-tree planner (TRRT, RRT, …) roots its tree at the goal. A
             harvest goal (a pre-grasp under a fruit, among branches and other fruit) is the
             constrained end: a tree grown out of that pocket reaches the open start easily,
             while a tree grown from the start must hit the pocket exactly. Bidirectional
-            planners are indifferent. ``"start"`` plans as given.
+            planners are indifferent. ``"start"`` plans as given. Default ``"goal"``.
+
+    General defaults. ``grow_from="goal"`` and ``joint_window_rad=1.0`` were first chosen on
+    harvest problems; they were re-measured on general problems, the MotionBenchMaker-like
+    sets of :mod:`harvest_plan.bench.moveit_problem_sets` (shelves, cage, box, table picks;
+    seed 0, 5 problems per scenario, 2 seeds, 1 s, solved and exact-validated), against
+    planning over the full joint limits. T-RRT, UR5 + gripper (70 runs): start/full limits
+    26, goal/full 39, start/±1 rad 51, goal/±1 rad **68**; dual arm, upper arm (62 runs):
+    20, 18, 37, **40**. RRT-Connect, UR5 + gripper: 66, 66, 68, 68. So the defaults stay
+    the measured best. The harvest code does not rely on them: the executive, the ``plan``
+    problem-file form and the harvest benchmark backend pass the named harvest profile
+    :data:`HARVEST_PLAN_OPTIONS` (:meth:`harvest`) explicitly.
     """
 
     objective: str = _CORE.objective
@@ -189,6 +202,15 @@ class PlanOptions:
     joint_window_rad: float | None = 1.0
     grow_from: str = "goal"
     max_checks: int | None = None  # the core's 0: no budget
+
+    @classmethod
+    def harvest(cls, **overrides: Any) -> PlanOptions:
+        """The harvest profile: :data:`HARVEST_PLAN_OPTIONS` with ``overrides`` applied.
+
+        The harvest executive, the ``plan`` problem-file form and the harvest benchmark backend
+        pass it explicitly; general problems use the class defaults.
+        """
+        return replace(HARVEST_PLAN_OPTIONS, **overrides)
 
     def __post_init__(self) -> None:
         # Each field is checked and stored as the type the core takes (numpy scalars become
@@ -288,6 +310,15 @@ class PlanOptions:
         s.path_length_weight = self.path_length_weight
         s.collision = collision
         return s
+
+
+HARVEST_PLAN_OPTIONS = PlanOptions(joint_window_rad=1.0, grow_from="goal")
+"""The harvest profile: plan goal → start inside ±1 rad of the start-goal span.
+
+Measured on the standard (harvest) problem set, see :data:`PLANNER_DEFAULTS`. Passed
+explicitly by the harvest executive, the ``plan`` problem-file form and the harvest benchmark
+backend, so their results do not depend on the general defaults.
+"""
 
 
 @cache
