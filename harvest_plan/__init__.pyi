@@ -6,97 +6,63 @@ is imported on first use, and type checkers read the same imports.
 
 __version__: str
 
-from .app.demo import (
-    DemoConfig as DemoConfig,
-    run_demo as run_demo,
-)
+from .app.demo import DemoConfig as DemoConfig
+from .app.demo import run_demo as run_demo
 from .app.preview import (
     write_preview as write_preview,
 )
-from .collision.capsules import (
-    CapsuleModel as CapsuleModel,
-    fit_capsules as fit_capsules,
-)
+from .collision.capsules import CapsuleModel as CapsuleModel
+from .collision.capsules import fit_capsules as fit_capsules
 from .collision.checker import (
     CollisionChecker as CollisionChecker,
 )
-from .exceptions import (
-    HarvestPlanError as HarvestPlanError,
-    InvalidGoalError as InvalidGoalError,
-    InvalidInputError as InvalidInputError,
-    InvalidStartError as InvalidStartError,
-    JointLimitError as JointLimitError,
-    PerceptionInputError as PerceptionInputError,
-    PlannerError as PlannerError,
-    RobotModelError as RobotModelError,
-    SceneError as SceneError,
-    UnreachablePoseError as UnreachablePoseError,
-)
-from .executive.executive import (
-    ExecutiveParams as ExecutiveParams,
-    HarvestExecutive as HarvestExecutive,
-    HarvestRun as HarvestRun,
-    Target as Target,
-)
-from .executive.report import (
-    FruitRecord as FruitRecord,
-    HarvestReport as HarvestReport,
-)
-from .harvest.grasp import (
-    GraspPlan as GraspPlan,
-    solve_grasp as solve_grasp,
-)
-from .harvest.motion import (
-    HarvestMotionParams as HarvestMotionParams,
-    plan_harvest_motion as plan_harvest_motion,
-)
-from .harvest.problems import (
-    HarvestProblem as HarvestProblem,
-    load_problems as load_problems,
-    save_problems as save_problems,
-    standard_problems as standard_problems,
-)
-from .planning.options import (
-    PlanOptions as PlanOptions,
-    available_planners as available_planners,
-    planner_parameters as planner_parameters,
-)
-from .planning.planner import (
-    PlanResult as PlanResult,
-    PlanStatus as PlanStatus,
-    Planner as Planner,
-    plan as plan,
-)
-from .planning.timing import (
-    Trajectory as Trajectory,
-    time_parameterize as time_parameterize,
-)
-from .robot.dual_arm import (
-    ArmInfo as ArmInfo,
-    DualArmRobot as DualArmRobot,
-)
-from .robot.ik import (
-    IKResult as IKResult,
-    ur_fk as ur_fk,
-    ur_ik as ur_ik,
-)
-from .robot.robot import (
-    JointGroup as JointGroup,
-    Robot as Robot,
-)
-from .scene.moveit_io import (
-    load_moveit_scene as load_moveit_scene,
-    save_moveit_scene as save_moveit_scene,
-)
-from .scene.orchard import (
-    Orchard as Orchard,
-    OrchardParams as OrchardParams,
-    generate_orchard as generate_orchard,
-)
-from .scene.scene import (
-    Box as Box,
-    Capsule as Capsule,
-    Cylinder as Cylinder,
-    Scene as Scene,
-    Sphere as Sphere,
-)
+from .exceptions import HarvestPlanError as HarvestPlanError
+from .exceptions import InvalidGoalError as InvalidGoalError
+from .exceptions import InvalidInputError as InvalidInputError
+from .exceptions import InvalidStartError as InvalidStartError
+from .exceptions import JointLimitError as JointLimitError
+from .exceptions import PerceptionInputError as PerceptionInputError
+from .exceptions import PlannerError as PlannerError
+from .exceptions import RobotModelError as RobotModelError
+from .exceptions import SceneError as SceneError
+from .exceptions import UnreachablePoseError as UnreachablePoseError
+from .executive.executive import ExecutiveParams as ExecutiveParams
+from .executive.executive import HarvestExecutive as HarvestExecutive
+from .executive.executive import HarvestRun as HarvestRun
+from .executive.executive import Target as Target
+from .executive.report import FruitRecord as FruitRecord
+from .executive.report import HarvestReport as HarvestReport
+from .harvest.grasp import GraspPlan as GraspPlan
+from .harvest.grasp import solve_grasp as solve_grasp
+from .harvest.motion import HarvestMotionParams as HarvestMotionParams
+from .harvest.motion import plan_harvest_motion as plan_harvest_motion
+from .harvest.problems import HarvestProblem as HarvestProblem
+from .harvest.problems import load_problems as load_problems
+from .harvest.problems import save_problems as save_problems
+from .harvest.problems import standard_problems as standard_problems
+from .planning.options import PlanOptions as PlanOptions
+from .planning.options import available_planners as available_planners
+from .planning.options import planner_parameters as planner_parameters
+from .planning.planner import Planner as Planner
+from .planning.planner import PlanResult as PlanResult
+from .planning.planner import PlanStatus as PlanStatus
+from .planning.planner import plan as plan
+from .planning.timing import Trajectory as Trajectory
+from .planning.timing import time_parameterize as time_parameterize
+from .robot.dual_arm import ArmInfo as ArmInfo
+from .robot.dual_arm import DualArmRobot as DualArmRobot
+from .robot.ik import IKResult as IKResult
+from .robot.ik import ur_fk as ur_fk
+from .robot.ik import ur_ik as ur_ik
+from .robot.robot import JointGroup as JointGroup
+from .robot.robot import Robot as Robot
+from .scene.moveit_io import load_moveit_scene as load_moveit_scene
+from .scene.moveit_io import save_moveit_scene as save_moveit_scene
+from .scene.orchard import Orchard as Orchard
+from .scene.orchard import OrchardParams as OrchardParams
+from .scene.orchard import generate_orchard as generate_orchard
+from .scene.scene import Box as Box
+from .scene.scene import Capsule as Capsule
+from .scene.scene import Cylinder as Cylinder
+from .scene.scene import Scene as Scene
+from .scene.scene import Sphere as Sphere

@@ -42,9 +42,32 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
     sub = p.add_subparsers(dest="command", required=True)
 
-    d = sub.add_parser("demo", help="simulate the harvest of one orchard stop")
-    d.add_argument("--seed", type=int, default=0, help="orchard seed (default 0)")
-    d.add_argument("--n-fruits", type=int, default=60, help="fruits in the stop (30-120)")
+    d = sub.add_parser(
+        "demo",
+        help="simulate the harvest of a short row (or of one orchard stop: --single-stop)",
+    )
+    d.add_argument("--seed", type=int, default=0, help="row/orchard seed (default 0)")
+    d.add_argument(
+        "--row-length",
+        type=float,
+        default=3.6,
+        help="row mode: row length, m (bays of about 1.8 m, 30 fruit per metre; default 3.6)",
+    )
+    d.add_argument(
+        "--stops",
+        type=int,
+        default=None,
+        help="row mode: stop after this many platform stops (default: until the row's end)",
+    )
+    d.add_argument(
+        "--single-stop",
+        action="store_true",
+        help="harvest one orchard stop instead of a row (the previous demo); also selected "
+        "by --n-fruits, --x-range or --max-targets, which only apply to one stop",
+    )
+    d.add_argument(
+        "--n-fruits", type=int, default=None, help="single stop: fruits in the stop (30-120; 60)"
+    )
     d.add_argument("--kind", choices=("pear", "apple", "mixed"), default="pear")
     d.add_argument(
         "--x-range",
@@ -52,7 +75,7 @@ def _parser() -> argparse.ArgumentParser:
         nargs=2,
         metavar=("LOW", "HIGH"),
         default=None,
-        help="extent of the stop along the alley, m (default -0.8 0.8)",
+        help="single stop: extent of the stop along the alley, m (default -0.8 0.8)",
     )
     d.add_argument(
         "--targets",
@@ -88,7 +111,9 @@ def _parser() -> argparse.ArgumentParser:
         "the detector's threshold) are avoided, not picked (default: DemoConfig's, 0.1; 1 "
         "turns it off)",
     )
-    d.add_argument("--max-targets", type=int, default=None, help="harvest only the first N")
+    d.add_argument(
+        "--max-targets", type=int, default=None, help="single stop: harvest only the first N"
+    )
     d.add_argument("--no-preview", action="store_true", help="skip the HTML preview")
     d.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
@@ -109,7 +134,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from harvest_plan.app.demo import DemoConfig, run_demo
+    from harvest_plan.app.demo import DemoConfig, RowDemoConfig, run_demo, run_row_demo
     from harvest_plan.executive.executive import ExecutiveParams
     from harvest_plan.harvest.motion import HarvestMotionParams
 
@@ -121,9 +146,15 @@ def _demo(args: argparse.Namespace) -> int:
         motion=HarvestMotionParams(twist_acceleration_rad_s2=args.twist_acceleration),
         planning_time_s=args.planning_time,
     )
+    single = args.single_stop or any(
+        v is not None for v in (args.n_fruits, args.x_range, args.max_targets)
+    )
+    t0 = time.perf_counter()
+    if not single:
+        return _demo_row(args, params, RowDemoConfig, run_row_demo, t0)
     cfg = DemoConfig(
         seed=args.seed,
-        n_fruits=args.n_fruits,
+        n_fruits=60 if args.n_fruits is None else args.n_fruits,
         kind=args.kind,
         targets=args.targets,
         executive=params,
@@ -146,7 +177,6 @@ def _demo(args: argparse.Namespace) -> int:
         bar.n = done
         bar.refresh()
 
-    t0 = time.perf_counter()
     result = run_demo(cfg, out_dir=args.out, progress=progress, write_preview=not args.no_preview)
     if bar is not None:
         bar.close()
@@ -156,6 +186,45 @@ def _demo(args: argparse.Namespace) -> int:
     if result.preview_path is not None:
         print(f"preview: {result.preview_path}")
     print(f"demo wall time: {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _demo_row(args: argparse.Namespace, params: Any, config_cls: Any, run: Any, t0: float) -> int:
+    """The row demo: a progress bar per named stage, then one summary line."""
+    cfg = config_cls(
+        seed=args.seed,
+        row_length_m=args.row_length,
+        kind=args.kind,
+        targets=args.targets,
+        executive=params,
+        max_stops=args.stops,
+    )
+    if args.uncertain_threshold is not None:
+        cfg = replace(cfg, uncertain_score_threshold=args.uncertain_threshold)
+    bar: Any = None
+
+    def progress(stage: str, attempted: int, known: int) -> None:
+        nonlocal bar
+        if args.no_progress:
+            return
+        if bar is None:
+            from tqdm import tqdm
+
+            bar = tqdm(total=max(known, 1), unit="fruit", file=sys.stderr)
+        bar.set_description(stage)
+        bar.total = max(known, attempted, 1)
+        bar.n = attempted
+        bar.refresh()
+
+    result = run(cfg, out_dir=args.out, progress=progress, write_preview=not args.no_preview)
+    if bar is not None:
+        bar.close()
+    rep = result.report
+    line = rep.summary().rsplit("; wall", 1)[0]
+    print(f"{line}; wall {time.perf_counter() - t0:.1f} s")
+    print(f"report: {result.report_path}")
+    if result.preview_path is not None:
+        print(f"preview: {result.preview_path}")
     return 0
 
 

@@ -11,9 +11,11 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -25,9 +27,18 @@ from harvest_plan.executive.executive import (
     PlannerBackend,
     Target,
 )
+from harvest_plan.executive.fruit_map import Observation
+from harvest_plan.executive.row_executive import (
+    RowHarvester,
+    RowHarvestParams,
+    RowRun,
+    StopObservation,
+)
+from harvest_plan.executive.row_report import RowReport
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.robot.urdf_builder import DEFAULT_CAMERA_FRAMES
 from harvest_plan.scene.orchard import Orchard, generate_orchard
+from harvest_plan.scene.row import Row, generate_row
 from harvest_plan.scene.scene import Scene, Sphere
 
 logger = logging.getLogger(__name__)
@@ -36,6 +47,13 @@ __all__ = [
     "DEFAULT_STOP_X_RANGE_M",
     "DemoConfig",
     "DemoResult",
+    "RowDemoConfig",
+    "RowDemoResult",
+    "perceive_observations",
+    "preview_run_kwargs",
+    "row_perceiver",
+    "run_row_demo",
+    "write_row_preview",
     "perception_available",
     "run_demo",
     "targets_from_ground_truth",
@@ -170,6 +188,54 @@ def perceive_stop(
     Returns:
         (targets in harvest order, uncertain fruit).
     """
+    fruits, unsure = perceive_observations(orchard, robot, seed, uncertain_score_threshold)
+    targets = [Target(f"target_{k}", f.centre_m, float(f.radius_m)) for k, f in enumerate(fruits)]
+    uncertain = [
+        Target(f"uncertain_{k}", f.centre_m, float(f.radius_m)) for k, f in enumerate(unsure)
+    ]
+    return targets, uncertain
+
+
+def _canopy(orchard: Orchard, drop_fruit: np.ndarray | None = None) -> dict[str, Any]:
+    """The renderer's canopy dict of an orchard (fruit where ``drop_fruit`` is True left out)."""
+    keep = np.ones(orchard.n_fruits, dtype=bool) if drop_fruit is None else ~drop_fruit
+    return {
+        "fruit_centres": orchard.fruit_centre[keep],
+        "fruit_radii": orchard.fruit_radius[keep],
+        "fruit_branch": orchard.fruit_branch[keep],
+        "fruit_kind": tuple(orchard.fruit_kind[keep]),
+        "branch_p0": orchard.branch_p0,
+        "branch_p1": orchard.branch_p1,
+        "branch_radii": orchard.branch_radius,
+        "leaf_centres": orchard.leaf_centre,
+        "leaf_normals": orchard.leaf_normal,
+        "leaf_radii": orchard.leaf_radius,
+        "structure_p0": np.vstack([orchard.post_p0, orchard.wire_p0]),
+        "structure_p1": np.vstack([orchard.post_p1, orchard.wire_p1]),
+        "structure_radii": np.concatenate([orchard.post_radius, orchard.wire_radius]),
+    }
+
+
+def perceive_observations(
+    orchard: Orchard,
+    robot: DualArmRobot,
+    seed: int = 0,
+    uncertain_score_threshold: float | None = None,
+    drop_fruit: np.ndarray | None = None,
+) -> tuple[list[Any], list[Any]]:
+    """Render the four cameras, detect, localise and merge: perception's own observations.
+
+    Args:
+        orchard: The stop (robot ``world``).
+        robot: The robot (camera frames at its neutral configuration).
+        seed: Render noise seed.
+        uncertain_score_threshold: As :func:`perceive_stop`.
+        drop_fruit: (n_fruits,) fruit not rendered (already picked), or ``None``.
+
+    Returns:
+        ``(targets in harvest order, uncertain)`` as ``perception.FruitObservation`` (centre,
+        radius, score), world frame.
+    """
     from perception import (
         SAME_FRUIT_DISTANCE_M,
         Camera,
@@ -181,21 +247,7 @@ def perceive_stop(
     )
     from perception.synthetic import render_rgbd
 
-    canopy = {
-        "fruit_centres": orchard.fruit_centre,
-        "fruit_radii": orchard.fruit_radius,
-        "fruit_branch": orchard.fruit_branch,
-        "fruit_kind": tuple(orchard.fruit_kind),
-        "branch_p0": orchard.branch_p0,
-        "branch_p1": orchard.branch_p1,
-        "branch_radii": orchard.branch_radius,
-        "leaf_centres": orchard.leaf_centre,
-        "leaf_normals": orchard.leaf_normal,
-        "leaf_radii": orchard.leaf_radius,
-        "structure_p0": np.vstack([orchard.post_p0, orchard.wire_p0]),
-        "structure_p1": np.vstack([orchard.post_p1, orchard.wire_p1]),
-        "structure_radii": np.concatenate([orchard.post_radius, orchard.wire_radius]),
-    }
+    canopy = _canopy(orchard, drop_fruit)
     q0 = robot.neutral()
     frames = []
     for k, name in enumerate(DEFAULT_CAMERA_FRAMES):  # the demo's synthetic RGB-D views
@@ -209,8 +261,7 @@ def perceive_stop(
         logger.warning("SSD weights not loadable (%s); using the colour detector", e)
         detector = ColorDetector()
     fruits = order_for_harvest(perceive(frames, detector))
-    targets = [Target(f"target_{k}", f.centre_m, float(f.radius_m)) for k, f in enumerate(fruits)]
-    uncertain: list[Target] = []
+    uncertain: list[Any] = []
     if (
         uncertain_score_threshold is not None
         and isinstance(detector, SSDDetector)
@@ -223,8 +274,8 @@ def perceive_stop(
                 SAME_FRUIT_DISTANCE_M
             ):
                 continue
-            uncertain.append(Target(f"uncertain_{len(uncertain)}", f.centre_m, float(f.radius_m)))
-    return targets, uncertain
+            uncertain.append(f)
+    return list(fruits), uncertain
 
 
 def _match(targets: list[Target], orchard: Orchard, max_m: float = 0.05) -> dict[str, str]:
@@ -354,4 +405,198 @@ def write_run_preview(
         fps=fps,
         playback_speed=speed,
         fruit_colors=colours,
+    )
+
+
+# --- a whole row -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RowDemoConfig:
+    """What to simulate in row mode (the default of ``harvest-plan demo``).
+
+    Attributes:
+        seed: Row seed (also the executive's base seed and the renders' noise).
+        row_length_m: Row length, m (bays of about 1.8 m).
+        kind: ``"pear"``, ``"apple"`` or ``"mixed"``.
+        targets: ``"perception"`` or ``"ground-truth"`` (as :class:`DemoConfig`).
+        executive: Executive parameters.
+        harvest: Row-harvest parameters (platform, stop grid, re-perception …).
+        max_stops: Stop after this many stops (``None``: the harvest's own bound).
+        uncertain_score_threshold: As :class:`DemoConfig`.
+        preview_fps: Samples per simulated second of the HTML animation.
+        preview_speed: Simulated seconds per second of playback.
+    """
+
+    seed: int = 0
+    row_length_m: float = 3.6
+    kind: str = "pear"
+    targets: str = "perception"
+    executive: ExecutiveParams = field(default_factory=ExecutiveParams)
+    harvest: RowHarvestParams = field(default_factory=RowHarvestParams)
+    max_stops: int | None = None
+    uncertain_score_threshold: float | None = 0.1
+    preview_fps: float = 2.0
+    preview_speed: float = 8.0
+
+
+@dataclass
+class RowDemoResult:
+    """Outputs of :func:`run_row_demo`.
+
+    Attributes:
+        run: The row run.
+        report: Its report.
+        targets_source: Where the targets came from.
+        report_path: Written JSON report (``None`` if not written).
+        preview_path: Written HTML preview (``None`` if not written).
+    """
+
+    run: RowRun
+    report: RowReport
+    targets_source: str
+    report_path: Path | None = None
+    preview_path: Path | None = None
+
+
+def row_perceiver(
+    row: Row, robot: DualArmRobot, cfg: RowDemoConfig, source: str
+) -> Callable[[float, frozenset[int]], StopObservation]:
+    """The row harvest's ``perceive(x, picked)``: the four cameras at a stop, or the truth.
+
+    Perception renders the row's fruit still there (``picked`` left out) from the platform at
+    ``x``; a new render seed per look. Ground truth returns every real fruit still there
+    within 0.8 m of the platform along x (about what the cameras see), score 1.
+    """
+    looks = [0]
+
+    def perceive(x: float, picked: frozenset[int]) -> StopObservation:
+        t0 = time.perf_counter()
+        view, idx = row.view(x, cfg.harvest.view_half_width_m)
+        gone = np.isin(idx, np.fromiter(picked, dtype=np.int64, count=len(picked)))
+        if source != "perception":
+            obs = [
+                Observation(c, float(r), 1.0)
+                for c, r, g in zip(view.fruit_centre, view.fruit_radius, gone, strict=True)
+                if not g and abs(c[0]) <= 0.8
+            ]
+            return StopObservation(obs, [], time.perf_counter() - t0)
+        looks[0] += 1
+        fruits, unsure = perceive_observations(
+            view, robot, cfg.seed * 1000 + looks[0], cfg.uncertain_score_threshold, gone
+        )
+        to_obs = [Observation(f.centre_m, float(f.radius_m), float(f.score)) for f in fruits]
+        un_obs = [Observation(f.centre_m, float(f.radius_m), float(f.score)) for f in unsure]
+        return StopObservation(to_obs, un_obs, time.perf_counter() - t0)
+
+    return perceive
+
+
+def run_row_demo(
+    config: RowDemoConfig | None = None,
+    *,
+    out_dir: str | Path | None = "out",
+    robot: DualArmRobot | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+    write_preview: bool = True,
+) -> RowDemoResult:
+    """Harvest a whole simulated row and write its report and preview.
+
+    Args:
+        config: What to simulate.
+        out_dir: Folder for ``report.json`` and ``preview.html`` (``None``: write nothing).
+        robot: The robot (default :meth:`DualArmRobot.default`).
+        progress: ``progress(stage, fruit attempted, fruit known)``; stages perceive, plan,
+            execute, audit (the report's reachability), preview.
+        write_preview: Also write the HTML preview.
+
+    Returns:
+        The run, its report and the paths written.
+
+    Raises:
+        InvalidInputError: On an unknown targets mode.
+    """
+    cfg = config or RowDemoConfig()
+    if cfg.targets not in ("perception", "ground-truth"):
+        raise InvalidInputError(
+            f"targets must be 'perception' or 'ground-truth', got {cfg.targets!r}"
+        )
+    robot = robot or DualArmRobot.default()
+    row = generate_row(seed=cfg.seed, length_m=cfg.row_length_m, kind=cfg.kind)
+    source = cfg.targets
+    if cfg.targets == "perception" and not perception_available():
+        source = "ground-truth (perception package not importable)"
+        logger.warning("perception is not importable; using ground-truth targets")
+    harvest = cfg.harvest
+    if cfg.max_stops is not None:
+        harvest = replace(harvest, max_stops=int(cfg.max_stops))
+    params = replace(cfg.executive, seed=cfg.seed)
+    harvester = RowHarvester(robot, row, PlannerBackend(robot), params, harvest)
+    run = harvester.run(row_perceiver(row, robot, cfg, source), progress=progress)
+    if progress is not None:
+        progress("audit", len(run.picked), len(run.picked))
+    report = harvester.report(run, source)
+    result = RowDemoResult(run, report, source)
+    if out_dir is not None:
+        out = Path(out_dir)
+        result.report_path = report.to_json(out / "report.json")
+        if write_preview:
+            if progress is not None:
+                progress("preview", len(run.picked), len(run.picked))
+            result.preview_path = write_row_preview(
+                out / "preview.html", run, cfg.preview_fps, cfg.preview_speed
+            )
+    return result
+
+
+def preview_run_kwargs(fields: set[str], extra: dict[str, Any]) -> dict[str, Any]:
+    """The optional :class:`PreviewRun` arguments this preview module knows of.
+
+    ``platform_poses``, ``actions`` and ``picked_by`` are passed only where
+    ``dataclasses.fields(PreviewRun)`` has them (they arrive with the preview's overlay), so
+    the demo works with the preview module before and after that change.
+    """
+    return {k: v for k, v in extra.items() if k in fields}
+
+
+def write_row_preview(path: str | Path, run: RowRun, fps: float = 2.0, speed: float = 8.0) -> Path:
+    """Write the meshcat HTML preview of a row run (the platform moves between stops).
+
+    The scene is the whole row in the row frame; the robot's ``world`` follows the platform
+    (``PreviewRun.platform_poses``) where the preview supports it, else it stays at x = 0.
+
+    Returns:
+        The written path.
+    """
+    import dataclasses
+
+    from harvest_plan.app.preview import PreviewRun, write_preview
+
+    row = run.row
+    scene = row.stop_scene(0.0, half_width_m=row.length_m + 2.0)
+    t, q, poses = run.sample(1.0 / (4.0 * fps))
+    hidden = {row.fruit_name(i): v[2] for i, v in run.picked.items()}
+    actions: dict[str, list[tuple[float, float, str]]] = {}
+    for arm, tl in run.timelines.items():
+        acts = [
+            (s.t0_s, s.t1_s, f"{s.kind} {s.target}" if s.target else s.kind)
+            for s in tl.segments
+            if s.kind != "wait"
+        ]
+        acts += [(t0, t1, "travel") for t0, t1, _, _ in run.platform]
+        actions[arm] = sorted(acts)
+    extra = {
+        "platform_poses": poses,
+        "actions": actions,
+        "picked_by": {row.fruit_name(i): v[1] for i, v in run.picked.items()},
+    }
+    names = {f.name for f in dataclasses.fields(PreviewRun)}
+    colours = {
+        row.fruit_name(i): (0xC8C83C if kind == "pear" else 0xD23C28)
+        for i, kind in enumerate(row.geometry.fruit_kind)
+    }
+    traces = tuple(f"{arm}_ee_tip" for arm in run.timelines)
+    prun = PreviewRun(t, q, hidden, traces, **preview_run_kwargs(names, extra))
+    return write_preview(
+        path, run.robot, scene, prun, fps=fps, playback_speed=speed, fruit_colors=colours
     )

@@ -49,7 +49,7 @@ class Reachability:
         self.switch = switch
         self.q_drop = q_drop
         self._reach_cache: dict[object, tuple[Scene, tuple[str, ...]]] = {}
-        self._coal_cache: dict[int, tuple[Scene, list[tuple[str, Any, Any]]]] = {}
+        self._coal_cache: dict[int, tuple[Scene, Any]] = {}
 
     def _grasp_solutions(self, info: ArmInfo, centre: np.ndarray, radius: float) -> np.ndarray:
         """``(k, 6)`` IK solutions (rad, within limits) of the arm's grasp of a fruit."""
@@ -82,7 +82,7 @@ class Reachability:
         import coal
         import pinocchio as pin
 
-        shapes = self._coal_scene(scene)
+        shapes, centres, radii = self._coal_scene(scene)
         model, gmodel = self.robot.model, self.robot.collision_model
         data, gdata = model.createData(), pin.GeometryData(gmodel)
         out = []
@@ -99,7 +99,12 @@ class Reachability:
                 if self.robot.link_of_geometry(gid) != f"{arm}_ee":
                     continue
                 T_ee = coal.Transform3s(gdata.oMg[gid].rotation, gdata.oMg[gid].translation)
-                for obj_name, shape, T_obj in shapes:
+                go.geometry.computeLocalAABB()
+                c_ee = gdata.oMg[gid].act(np.asarray(go.geometry.aabb_center, dtype=float))
+                # Bounding spheres that do not meet cannot collide: a conservative prefilter.
+                near = np.linalg.norm(centres - c_ee, axis=1) <= radii + go.geometry.aabb_radius
+                for k in np.flatnonzero(near):
+                    obj_name, shape, T_obj = shapes[int(k)]
                     if obj_name == name:
                         continue
                     req, res = coal.CollisionRequest(), coal.CollisionResult()
@@ -112,12 +117,25 @@ class Reachability:
                 out.append(arm)
         return tuple(out)
 
-    def _coal_scene(self, scene: Scene) -> list[tuple[str, object, object]]:
-        """Scene primitives as Coal shapes with their poses (cached per scene)."""
+    def _coal_scene(
+        self, scene: Scene
+    ) -> tuple[list[tuple[str, Any, Any]], np.ndarray, np.ndarray]:
+        """Scene primitives as Coal shapes with their poses, and bounding spheres (cached).
+
+        Returns:
+            ``(shapes, centres (n, 3) world m, radii (n,) m)``: each shape's local AABB's
+            centre in ``world`` and half diagonal.
+        """
         # Keyed by id, with the scene kept in the entry: a live scene's id is never reused.
         entry = self._coal_cache.get(id(scene))
         if entry is None or entry[0] is not scene:
-            entry = (scene, scene.to_coal())
+            shapes = scene.to_coal()
+            centres, radii = np.zeros((len(shapes), 3)), np.zeros(len(shapes))
+            for k, (_, shape, T) in enumerate(shapes):
+                shape.computeLocalAABB()
+                centres[k] = T.transform(np.asarray(shape.aabb_center, dtype=float))
+                radii[k] = float(shape.aabb_radius)
+            entry = (scene, (shapes, centres, radii))
             self._coal_cache[id(scene)] = entry
         return entry[1]
 

@@ -1,0 +1,693 @@
+"""Harvest a whole row: the platform stops, perceives, picks, looks again, and moves on.
+
+Per stop (platform at ``x`` in the row frame, :mod:`harvest_plan.scene.row`):
+
+1. **perceive**: the platform settles, the four cameras capture (``PlatformParams``); the
+   caller's ``perceive(x, picked)`` returns the stop's targets and uncertain fruit (robot
+   ``world``), fused into the row's :class:`~harvest_plan.executive.fruit_map.FruitMap`.
+2. **plan the stops**: :func:`~harvest_plan.executive.stop_planner.plan_stops` over the live
+   certain fruit of the map and candidate stops from here on (the platform only drives
+   forwards), the current stop forced open; the fruit it gives this stop are its targets.
+3. **execute**: one :class:`~harvest_plan.executive.executive.HarvestExecutive` run at this
+   stop (its planning scene: the known trellis + every live map fruit, certain or not, as a
+   sphere; its ground truth: the row's real fruit still there), audited against the truth.
+4. **look again** (re-perception, cheap: only when this stop picked something, one capture,
+   no platform motion): fruit hidden behind picked ones may now be found; new certain fruit
+   this stop can take are harvested in a second pass.
+5. **travel** to the next open stop of the plan (at most ``max_step_m`` ahead while the
+   cameras have not yet seen the rest of the row), or stop at the row's end.
+
+Times are simulated seconds on one row clock; both arms are parked at their drop poses
+while the platform travels, settles or captures.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from harvest_plan.executive.arm_configuration import ARMS, configurations_at
+from harvest_plan.executive.backend import PlanningBackend
+from harvest_plan.executive.executive import HarvestExecutive, HarvestRun
+from harvest_plan.executive.fruit_map import FruitMap, MapRecord, Observation
+from harvest_plan.executive.params import ExecutiveParams, Target
+from harvest_plan.executive.report import Contact
+from harvest_plan.executive.row_report import (
+    ROW_OUTCOMES,
+    RowArmSummary,
+    RowFruitRecord,
+    RowReport,
+    RowStopSummary,
+    arm_time_in,
+    mean_breakdown,
+)
+from harvest_plan.executive.stop_planner import (
+    Option,
+    assignment_lower_bound_s,
+    cycle_lower_bound_s,
+    grasp_ik_solutions,
+    plan_stops,
+)
+from harvest_plan.executive.timeline import ArmTimeline
+from harvest_plan.planning.timing import JointLimits
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.scene.row import PlatformParams, Row
+from harvest_plan.scene.scene import Scene, Sphere
+
+__all__ = ["RowHarvestParams", "RowRun", "RowStop", "StopObservation", "RowHarvester"]
+
+
+@dataclass(frozen=True)
+class StopObservation:
+    """What one capture at one stop found (robot ``world`` frame of that stop).
+
+    Attributes:
+        targets: Fruit the detector accepts.
+        uncertain: Fruit found only by low-scoring detections (avoided, not picked).
+        wall_s: Wall time of the perception, s.
+    """
+
+    targets: list[Observation]
+    uncertain: list[Observation] = field(default_factory=list)
+    wall_s: float = 0.0
+
+
+Perceiver = Callable[[float, frozenset[int]], StopObservation]
+"""``perceive(x_platform_m, picked row fruit indices) → StopObservation``."""
+
+
+@dataclass(frozen=True)
+class RowHarvestParams:
+    """Parameters of a row harvest (lengths m, times s).
+
+    Attributes:
+        platform: The platform's motion and capture times.
+        grid_m: Spacing of the candidate stops, m.
+        horizon_m: Candidate stops reach this far ahead of the platform, m.
+        max_step_m: Largest move while the row's rest is unseen, m (the cameras see about
+            ±0.8 m along x; the arms reach about ±0.5 m, so a fruit first seen after a step
+            of 1 m is still within reach of a later stop).
+        view_half_width_m: Crop of each stop's scene along x, m.
+        reperceive: Look again after a stop's picks (step 4 of the module docs).
+        max_stops: Safety bound on the number of stops.
+        same_fruit_m: The map's same-fruit distance, m (perception's 0.05 m rule).
+        match_m: A map fruit is the real fruit whose centre is nearest within this, m.
+    """
+
+    platform: PlatformParams = field(default_factory=PlatformParams)
+    grid_m: float = 0.1
+    horizon_m: float = 1.0
+    max_step_m: float = 1.0
+    view_half_width_m: float = 1.6
+    reperceive: bool = True
+    max_stops: int = 50
+    same_fruit_m: float = 0.05
+    match_m: float = 0.05
+
+
+@dataclass
+class RowStop:
+    """One stop of the run.
+
+    Attributes:
+        index: Stop number (0 first).
+        x_m: Platform position along the row, m.
+        arrive_s: When the platform stopped, s (row clock).
+        travel_in_s: Travel time to get here, s.
+        perceive_s: Settling and captures here, s (arms parked).
+        work_start_s: When the arms started here, s.
+        leave_s: When the last arm finished here, s.
+        runs: The executive runs here (first pass, and the pass after re-perception).
+        targets: Map fruit given to this stop.
+        n_new_after_look: New certain map fruit found by re-perception.
+        wall_s: Wall time spent at this stop (perception, planning, audit), s.
+    """
+
+    index: int
+    x_m: float
+    arrive_s: float
+    travel_in_s: float
+    perceive_s: float = 0.0
+    work_start_s: float = 0.0
+    leave_s: float = 0.0
+    runs: list[tuple[float, HarvestRun]] = field(default_factory=list)
+    targets: list[str] = field(default_factory=list)
+    n_new_after_look: int = 0
+    wall_s: float = 0.0
+
+
+@dataclass
+class RowRun:
+    """The whole row harvest (simulated times on the row clock, s).
+
+    Attributes:
+        row: The row.
+        robot: The robot.
+        params: Executive parameters.
+        row_params: Row-harvest parameters.
+        stops: The stops in order.
+        fruit_map: The fused map.
+        timelines: Per arm, the row timeline (robot frame joint values).
+        platform: ``(t0_s, t1_s, x0_m, x1_m)`` moves of the platform.
+        picked: Row fruit index → ``(stop, arm, time s, map name)``.
+        contacts: Audit contacts (with the row clock's times).
+        n_audit_samples: Configurations the audits checked.
+        truth_of: Map name → row fruit index it was matched to.
+        attempts: Map name → ``(stop, outcome, reason)`` of every attempt.
+        wall_s: Wall time of the run, s.
+        stage_wall_s: Wall time per stage (perceive, plan, execute, audit), s.
+    """
+
+    row: Row
+    robot: DualArmRobot
+    params: ExecutiveParams
+    row_params: RowHarvestParams
+    stops: list[RowStop]
+    fruit_map: FruitMap
+    timelines: dict[str, ArmTimeline]
+    platform: list[tuple[float, float, float, float]]
+    picked: dict[int, tuple[int, str, float, str]]
+    contacts: list[Contact]
+    n_audit_samples: int
+    truth_of: dict[str, int]
+    attempts: dict[str, list[tuple[int, str, str]]]
+    wall_s: float = 0.0
+    stage_wall_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def makespan_s(self) -> float:
+        """End of the last stop's work, s."""
+        return self.stops[-1].leave_s if self.stops else 0.0
+
+    def platform_x_at(self, t_s: np.ndarray) -> np.ndarray:
+        """Platform x at row-clock times, m."""
+        t = np.asarray(t_s, dtype=float)
+        x = np.full(t.shape, self.stops[0].x_m if self.stops else 0.0)
+        pp = self.row_params.platform
+        for t0, _t1, x0, x1 in self.platform:
+            x = np.where(t >= t0, pp.position_at(x0, x1, t - t0), x)
+        return x
+
+    def sample(self, dt_s: float = 0.05) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(t (m,), q (m, nq), T_row_world (m, 4, 4))`` every ``dt_s`` over the run."""
+        end = max(self.makespan_s, dt_s)
+        t = np.arange(0.0, end + dt_s, dt_s)
+        q = configurations_at(self.robot, self.timelines, t)
+        poses = np.tile(np.eye(4), (t.size, 1, 1))
+        poses[:, 0, 3] = self.platform_x_at(t)
+        return t, q, poses
+
+
+class RowHarvester:
+    """Harvests one row (see the module docs)."""
+
+    def __init__(
+        self,
+        robot: DualArmRobot,
+        row: Row,
+        backend: PlanningBackend,
+        params: ExecutiveParams | None = None,
+        row_params: RowHarvestParams | None = None,
+    ) -> None:
+        """Set up the harvest of ``row`` with one shared planning ``backend``."""
+        self.robot = robot
+        self.row = row
+        self.backend = backend
+        self.params = params or ExecutiveParams()
+        self.rp = row_params or RowHarvestParams()
+        self.limits = {
+            arm: JointLimits.from_group(robot.groups[arm], self.params.acceleration_rad_s2)
+            for arm in ARMS
+        }
+        trellis = row.stop_scene(0.0, include=("posts", "wires", "branches"))
+        probe = HarvestExecutive(robot, trellis, backend, self.params)
+        self.q_drop = probe.q_drop
+        self._probe = probe
+        self.cycle_estimate = {a: probe.cycle_estimate_s(a) for a in ARMS}
+        L = row.length_m
+        self.candidates = np.round(np.arange(0.0, L + 1e-9, self.rp.grid_m), 9)
+
+    # --- coverage -------------------------------------------------------------------------
+
+    def _options(
+        self, records: Sequence[MapRecord], cands: np.ndarray, known: Callable[[float], Scene]
+    ) -> dict[str, list[Option]]:
+        """Map fruit → (candidate, arm) options with an IK grasp and a free end-effector."""
+        out: dict[str, list[Option]] = {}
+        for rec in records:
+            opts: list[Option] = []
+            for s, x in enumerate(cands):
+                if abs(rec.centre_row[0] - x) > 0.9:
+                    continue
+                c = rec.centre_row - np.array([x, 0.0, 0.0])
+                arms = self._probe.ee_reachable_by(c, rec.radius_m, rec.name, known(float(x)))
+                cost_arms = arms if self.params.dual_arm else arms
+                for a in cost_arms:
+                    opts.append(Option(s, a, self.cycle_estimate[a]))
+            out[rec.name] = opts
+        return out
+
+    def _known_scene(self, fmap: FruitMap) -> Callable[[float], Scene]:
+        """Known scene at a platform x: the trellis and every live map fruit as a sphere."""
+        cache: dict[float, Scene] = {}
+
+        def at(x: float) -> Scene:
+            if x not in cache:
+                trellis = self.row.stop_scene(
+                    x,
+                    include=("posts", "wires", "branches"),
+                    half_width_m=self.rp.view_half_width_m,
+                )
+                shift = np.array([x, 0.0, 0.0])
+                cache[x] = trellis.with_objects(
+                    Sphere.at(r.name, r.centre_row - shift, r.radius_m)
+                    for r in fmap.live_records()
+                    if abs(r.centre_row[0] - x) <= self.rp.view_half_width_m
+                )
+            return cache[x]
+
+        return at
+
+    def _match(self, rec: MapRecord, picked: Mapping[int, object]) -> int | None:
+        """The real fruit (row index) nearest to a map record within ``match_m``."""
+        g = self.row.geometry
+        d = np.linalg.norm(g.fruit_centre - rec.centre_row, axis=1)
+        for i in np.argsort(d):
+            if d[i] > self.rp.match_m:
+                return None
+            if int(i) not in picked:
+                return int(i)
+        return None
+
+    # --- the run --------------------------------------------------------------------------
+
+    def run(
+        self,
+        perceive: Perceiver,
+        *,
+        progress: Callable[[str, int, int], None] | None = None,
+    ) -> RowRun:
+        """Harvest the row.
+
+        Args:
+            perceive: The stop's perception (see :data:`Perceiver`).
+            progress: ``progress(stage, fruit attempted, fruit known)`` at each stage change
+                and after each attempted fruit (stages: perceive, plan, execute, audit).
+
+        Returns:
+            The run.
+        """
+        wall0 = time.perf_counter()
+        p, rp, pp = self.params, self.rp, self.rp.platform
+        fmap = FruitMap(rp.same_fruit_m)
+        timelines = {a: ArmTimeline(a, self.q_drop[a]) for a in ARMS}
+        stages = dict.fromkeys(("perceive", "plan", "execute", "audit"), 0.0)
+        run = RowRun(
+            self.row,
+            self.robot,
+            p,
+            rp,
+            [],
+            fmap,
+            timelines,
+            [],
+            {},
+            [],
+            0,
+            {},
+            {},
+            stage_wall_s=stages,
+        )
+        attempted = 0
+
+        def tick(stage: str) -> None:
+            if progress is not None:
+                progress(stage, attempted, len(fmap.live_records(certain_only=True)) + attempted)
+
+        clock = 0.0
+        x = float(self.candidates[0])
+        travel_in = 0.0
+        L = self.row.length_m
+        for k in range(rp.max_stops):
+            stop_wall = time.perf_counter()
+            stop = RowStop(k, x, clock, travel_in)
+            run.stops.append(stop)
+            tick("perceive")
+            w = time.perf_counter()
+            obs = perceive(x, frozenset(run.picked))
+            fmap.fuse(k, x, obs.targets)
+            fmap.fuse(k, x, obs.uncertain, uncertain=True)
+            stages["perceive"] += time.perf_counter() - w
+            clock += pp.settle_s + pp.capture_s
+            stop.perceive_s += pp.settle_s + pp.capture_s
+            tick("plan")
+            w = time.perf_counter()
+            ahead = self.candidates[
+                (self.candidates >= x - 1e-9) & (self.candidates <= x + rp.horizon_m + 1e-9)
+            ]
+            known = self._known_scene(fmap)
+            live = [
+                r
+                for r in fmap.live_records(certain_only=True)
+                if not any(s == k for s, _, _ in run.attempts.get(r.name, ()))
+                and r.centre_row[0] <= ahead[-1] + 0.9
+            ]
+            options = self._options(live, ahead, known)
+            stop_cost = pp.speed_m_s / pp.acceleration_m_s2 + pp.settle_s + pp.capture_s
+            plan = plan_stops(options, len(ahead), stop_cost, forced_open=[0])
+            here = [r for r in live if plan.assignment.get(r.name, (-1, ""))[0] == 0]
+            for r in live:
+                if not options[r.name]:
+                    fmap.note(r.name, k, "no stop ahead can grasp it (map)")
+            stages["plan"] += time.perf_counter() - w
+            stop.work_start_s = clock
+            clock = self._execute(run, stop, here, clock, known, tick, stages)
+            attempted += len(here)
+            if rp.reperceive and any(v[0] == k for v in run.picked.values()):
+                tick("perceive")
+                w = time.perf_counter()
+                obs = perceive(x, frozenset(run.picked))
+                new = fmap.fuse(k, x, obs.targets)
+                fmap.fuse(k, x, obs.uncertain, uncertain=True)
+                stages["perceive"] += time.perf_counter() - w
+                clock += pp.capture_s
+                stop.perceive_s += pp.capture_s
+                known2 = self._known_scene(fmap)
+                fresh = [r for r in new if not r.uncertain]
+                opts = self._options(fresh, np.array([x]), known2)
+                second = [r for r in fresh if opts[r.name]]
+                stop.n_new_after_look = len(fresh)
+                if second:
+                    clock = self._execute(run, stop, second, clock, known2, tick, stages)
+                    attempted += len(second)
+            stop.leave_s = clock
+            stop.wall_s = time.perf_counter() - stop_wall
+            later = [ahead[s] for s in plan.open_stops if s > 0]
+            if later:
+                nxt = float(min(later))
+            elif x + rp.max_step_m < L + 1e-9 and x < L - 1e-9:
+                nxt = float(min(x + rp.max_step_m, L))
+            else:
+                break
+            travel_in = pp.travel_time_s(nxt - x)
+            run.platform.append((clock, clock + travel_in, x, nxt))
+            clock += travel_in
+            x = nxt
+        run.wall_s = time.perf_counter() - wall0
+        tick("audit")
+        return run
+
+    def _execute(
+        self,
+        run: RowRun,
+        stop: RowStop,
+        records: Sequence[MapRecord],
+        clock: float,
+        known: Callable[[float], Scene],
+        tick: Callable[[str], None],
+        stages: dict[str, float],
+    ) -> float:
+        """One executive pass at ``stop`` over ``records``; returns the new clock, s."""
+        if not records:
+            return clock
+        w = time.perf_counter()
+        x, k = stop.x_m, stop.index
+        tick("execute")
+        scene = known(x)
+        truth = self.row.stop_scene(
+            x, exclude_fruit=frozenset(run.picked), half_width_m=self.rp.view_half_width_m
+        )
+        shift = np.array([x, 0.0, 0.0])
+        targets = sorted(
+            (Target(r.name, r.centre_row - shift, r.radius_m) for r in records),
+            key=lambda t: (round(float(t.centre_world[0]) / 0.05), float(t.centre_world[2])),
+        )
+        gt: dict[str, str] = {}
+        for r in records:
+            i = self._match(r, run.picked)
+            if i is not None:
+                run.truth_of[r.name] = i
+                gt[r.name] = self.row.fruit_name(i)
+            stop.targets.append(r.name)
+        params = replace(self.params, seed=self.params.seed * 1000 + k)
+        ex = HarvestExecutive(self.robot, scene, self.backend, params, ground_truth_scene=truth)
+        res = ex.run(targets, ground_truth_of=gt, targets_source="row", orchard_seed=None)
+        for f in res.report.fruits:
+            run.attempts.setdefault(f.target, []).append((k, f.outcome, f.reason))
+            if f.outcome == "harvested":
+                run.fruit_map.mark_picked(f.target, k)
+                i = run.truth_of.get(f.target)
+                if i is not None:
+                    run.picked[i] = (k, str(f.arm), clock + float(f.t_picked_s or 0.0), f.target)
+            else:
+                run.fruit_map.note(f.target, k, f"{f.outcome}: {f.reason}")
+        for c in res.report.contacts:
+            run.contacts.append(replace(c, t_s=c.t_s + clock))
+        run.contacts.extend([])
+        run.n_audit_samples += res.report.n_audit_samples
+        for a in ARMS:
+            for seg in res.timelines[a].segments:
+                if seg.kind == "wait":
+                    continue
+                run.timelines[a].append(seg.trajectory, seg.kind, seg.target, clock + seg.t0_s)
+        stop.runs.append((clock, res))
+        stages["execute"] += time.perf_counter() - w
+        return clock + res.report.makespan_s
+
+    # --- the bound ------------------------------------------------------------------------
+
+    def lower_bound_s(self, run: RowRun) -> tuple[float, float, float]:
+        """``(makespan lower bound, non-overlap time, LP part)``, s (see stop_planner docs).
+
+        Fruit: those harvested; stops: those visited; options: every (stop, arm) where the
+        arm has an IK grasp of the real fruit, with the arm's shortest possible cycle
+        (:func:`~harvest_plan.executive.stop_planner.cycle_lower_bound_s`); one arm at a time
+        (single-arm mode) shares one time per stop. Non-overlap time: travel, settling and
+        captures (arms parked).
+        """
+        g = self.row.geometry
+        mp = self.params.motion
+        options: dict[str, list[Option]] = {}
+        for i in run.picked:
+            opts = []
+            for s, st in enumerate(run.stops):
+                c = g.fruit_centre[i] - np.array([st.x_m, 0.0, 0.0])
+                for a in ARMS:
+                    info = self.robot.arm(a)
+                    if grasp_ik_solutions(info, c, float(g.fruit_radius[i]), mp).size == 0:
+                        continue
+                    lb = cycle_lower_bound_s(
+                        info, c, float(g.fruit_radius[i]), self.q_drop[a], self.limits[a], mp
+                    )
+                    if math.isfinite(lb):
+                        opts.append(Option(s, a if self.params.dual_arm else "one", lb))
+            options[f"fruit_{i}"] = opts
+        lp = assignment_lower_bound_s(options, len(run.stops))
+        fixed = sum(st.travel_in_s + st.perceive_s for st in run.stops)
+        return fixed + lp, fixed, lp
+
+    # --- the report -----------------------------------------------------------------------
+
+    def reachable(self) -> dict[int, tuple[str, ...]]:
+        """Row fruit index → arms with a free-end-effector IK grasp from some candidate stop.
+
+        In the real scene, where fruit that are themselves reachable may be picked first: the
+        fixpoint of "reachable if some arm's grasp from below, from some candidate stop, has
+        an end-effector that touches neither the trellis nor any fruit outside the reachable
+        set" (starting from the empty set; each round can only add fruit). The definition of
+        ``unreachable``.
+        """
+        g = self.row.geometry
+        out: dict[int, tuple[str, ...]] = {}
+        todo = set(range(g.n_fruits))
+        while True:
+            scenes: dict[float, Scene] = {}
+            added = False
+            for i in sorted(todo):
+                c, r = g.fruit_centre[i], float(g.fruit_radius[i])
+                arms: set[str] = set()
+                for x in self.candidates:
+                    if abs(c[0] - x) > 0.9 or len(arms) == 2:
+                        continue
+                    xf = float(x)
+                    if xf not in scenes:
+                        scenes[xf] = self.row.stop_scene(
+                            xf,
+                            exclude_fruit=frozenset(out),
+                            half_width_m=self.rp.view_half_width_m,
+                        )
+                    cw = c - np.array([xf, 0.0, 0.0])
+                    arms |= set(self._probe.ee_reachable_by(cw, r, f"fruit_{i}", scenes[xf]))
+                if arms:
+                    out[i] = tuple(a for a in ARMS if a in arms)
+                    added = True
+            todo -= set(out)
+            if not added or not todo:
+                break
+        return {i: out.get(i, ()) for i in range(g.n_fruits)}
+
+    def report(self, run: RowRun, targets_source: str) -> RowReport:
+        """The run's :class:`~harvest_plan.executive.row_report.RowReport` (checked)."""
+        g = self.row.geometry
+        fmap = run.fruit_map
+        reach = self.reachable()
+        # Map records never matched during the run: nearest real fruit within match_m.
+        assoc: dict[int, list[MapRecord]] = {}
+        n_false = 0
+        for rec in fmap.records:
+            i = run.truth_of.get(rec.name)
+            if i is None:
+                d = np.linalg.norm(g.fruit_centre - rec.centre_row, axis=1)
+                j = int(np.argmin(d))
+                i = j if d[j] <= self.rp.match_m else None
+            if i is None:
+                n_false += 1
+                continue
+            assoc.setdefault(i, []).append(rec)
+        exec_records = {
+            (k, f.target): f
+            for st in run.stops
+            for _, res in st.runs
+            for f in res.report.fruits
+            for k in [st.index]
+        }
+        fruits: list[RowFruitRecord] = []
+        for i in range(g.n_fruits):
+            recs = assoc.get(i, [])
+            tries = [a for r in recs for a in run.attempts.get(r.name, [])]
+            stop_i: int | None = None
+            arm_i: str | None = None
+            t_i: float | None = None
+            if i in run.picked:
+                stop_i, arm_i, t_i, _ = run.picked[i]
+                outcome, why = "harvested", ""
+            elif not reach[i]:
+                outcome = "unreachable"
+                why = "no arm has a free-end-effector IK grasp from any stop"
+            elif not recs:
+                outcome, why = "not_detected", "never detected"
+            elif all(r.uncertain for r in recs):
+                outcome, why = "avoided_uncertain", "only low-scoring detections"
+            elif tries:
+                stop_i, _, why = tries[-1]
+                outcome = "given_up"
+                arm_i = next(
+                    (
+                        exec_records[(stop_i, r.name)].arm
+                        for r in recs
+                        if (stop_i, r.name) in exec_records
+                    ),
+                    None,
+                )
+            else:
+                outcome, why = "not_planned", "the map gave no stop a free grasp of it"
+            fruits.append(
+                RowFruitRecord(
+                    ground_truth=f"fruit_{i}",
+                    outcome=outcome,
+                    stop=stop_i,
+                    arm=arm_i,
+                    reachable=bool(reach[i]),
+                    centre_row=(
+                        float(g.fruit_centre[i, 0]),
+                        float(g.fruit_centre[i, 1]),
+                        float(g.fruit_centre[i, 2]),
+                    ),
+                    map_names=tuple(r.name for r in recs),
+                    seen_at=tuple(sorted({s for r in recs for s in r.seen_at})),
+                    picked_at_s=t_i,
+                    reason=why,
+                    history=tuple(f"stop {s}: {e}" for r in recs for s, e in r.history),
+                )
+            )
+        harvested = [f for f in fruits if f.outcome == "harvested"]
+        n_h = len(harvested)
+        makespan = run.makespan_s
+        lb, fixed, lp = self.lower_bound_s(run)
+        parked = sum(st.travel_in_s + st.perceive_s for st in run.stops)
+        stops = []
+        for st in run.stops:
+            busy = {
+                a: arm_time_in(run.timelines[a].segments, st.work_start_s, st.leave_s) for a in ARMS
+            }
+            work = (
+                st.leave_s
+                - st.work_start_s
+                - (st.perceive_s - self.rp.platform.settle_s - self.rp.platform.capture_s)
+            )
+            stops.append(
+                RowStopSummary(
+                    index=st.index,
+                    x_m=st.x_m,
+                    arrive_s=st.arrive_s,
+                    travel_in_s=st.travel_in_s,
+                    perceive_s=st.perceive_s,
+                    work_s=work,
+                    leave_s=st.leave_s,
+                    n_targets=len(st.targets),
+                    n_harvested=sum(1 for f in harvested if f.stop == st.index),
+                    n_new_after_look=st.n_new_after_look,
+                    busy_s=busy,
+                    idle_s={a: work - busy[a] for a in ARMS},
+                    wall_s=st.wall_s,
+                )
+            )
+        arms = []
+        for a in ARMS:
+            total_busy = arm_time_in(run.timelines[a].segments, 0.0, makespan)
+            arms.append(
+                RowArmSummary(
+                    arm=a,
+                    n_harvested=sum(1 for f in harvested if f.arm == a),
+                    busy_s=total_busy,
+                    parked_s=parked,
+                    idle_s=makespan - total_busy - parked,
+                )
+            )
+        picked_exec = [
+            f
+            for st in run.stops
+            for _, res in st.runs
+            for f in res.report.fruits
+            if f.outcome == "harvested" and run.truth_of.get(f.target) in run.picked
+        ]
+        n_reach = sum(f.reachable for f in fruits)
+        params = {
+            "executive": {k: v for k, v in asdict(self.params).items() if k != "drop_tip_world"},
+            "row": asdict(self.row.params),
+            "harvest": asdict(self.rp),
+        }
+        rep = RowReport(
+            row_seed=self.row.params.seed,
+            row_length_m=self.row.length_m,
+            targets_source=targets_source,
+            mode="dual-arm" if self.params.dual_arm else "single-arm",
+            n_fruits=len(fruits),
+            n_reachable=n_reach,
+            n_harvested=n_h,
+            n_by_outcome={o: sum(f.outcome == o for f in fruits) for o in ROW_OUTCOMES},
+            n_contacts=len(run.contacts),
+            contacts=tuple(run.contacts),
+            n_stops=len(run.stops),
+            n_map_fruit=len(fmap),
+            n_false_map_fruit=n_false,
+            makespan_s=makespan,
+            makespan_lower_bound_s=lb,
+            makespan_ratio=makespan / lb if lb > 0 else None,
+            lower_bound_parts_s={"platform": fixed, "arms_lp": lp},
+            time_per_fruit_s=makespan / n_h if n_h else None,
+            breakdown_mean_s=mean_breakdown(picked_exec, parked, n_h),
+            harvest_rate_reachable=n_h / n_reach if n_reach else 0.0,
+            stops=tuple(stops),
+            arms=tuple(arms),
+            wall_time_s=run.wall_s,
+            stage_wall_s=dict(run.stage_wall_s),
+            fruits=tuple(fruits),
+            params=params,
+        )
+        rep.check()
+        return rep
