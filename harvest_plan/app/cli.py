@@ -51,7 +51,7 @@ def _parser() -> argparse.ArgumentParser:
         "--row-length",
         type=float,
         default=3.6,
-        help="row mode: row length, m (bays of about 1.8 m, 30 fruit per metre; default 3.6)",
+        help="row mode: row length, m (bays of about 1.8 m, 25 fruit per metre; default 3.6)",
     )
     d.add_argument(
         "--stops",
@@ -64,6 +64,12 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="harvest one orchard stop instead of a row (the previous demo); also selected "
         "by --n-fruits, --x-range or --max-targets, which only apply to one stop",
+    )
+    d.add_argument(
+        "--occupancy",
+        action="store_true",
+        help="row mode: an occupancy layer from the depth images (voxel boxes of what the map "
+        "does not explain become obstacles; off by default: leaves become obstacles too)",
     )
     d.add_argument(
         "--n-fruits", type=int, default=None, help="single stop: fruits in the stop (30-120; 60)"
@@ -199,6 +205,10 @@ def _demo_row(args: argparse.Namespace, params: Any, config_cls: Any, run: Any, 
         executive=params,
         max_stops=args.stops,
     )
+    if args.occupancy:
+        from harvest_plan.executive.occupancy import OccupancyParams
+
+        cfg = replace(cfg, harvest=replace(cfg.harvest, occupancy=OccupancyParams()))
     if args.uncertain_threshold is not None:
         cfg = replace(cfg, uncertain_score_threshold=args.uncertain_threshold)
     bar: Any = None

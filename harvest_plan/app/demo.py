@@ -222,6 +222,8 @@ def perceive_observations(
     seed: int = 0,
     uncertain_score_threshold: float | None = None,
     drop_fruit: np.ndarray | None = None,
+    points_out: list[np.ndarray] | None = None,
+    point_stride: int = 2,
 ) -> tuple[list[Any], list[Any]]:
     """Render the four cameras, detect, localise and merge: perception's own observations.
 
@@ -231,6 +233,9 @@ def perceive_observations(
         seed: Render noise seed.
         uncertain_score_threshold: As :func:`perceive_stop`.
         drop_fruit: (n_fruits,) fruit not rendered (already picked), or ``None``.
+        points_out: If given, each camera's depth pixels (every ``point_stride``-th row and
+            column, valid depth only) are appended as (n, 3) points in ``world``.
+        point_stride: Pixel subsampling of ``points_out``.
 
     Returns:
         ``(targets in harvest order, uncertain)`` as ``perception.FruitObservation`` (centre,
@@ -254,6 +259,11 @@ def perceive_observations(
         cam = Camera(T_arm_cam=robot.frame_pose(name, q0), name=name)
         frame = render_rgbd(canopy, cam, seed=seed * 10 + k)
         frames.append((frame.rgb, frame.depth_m, cam))
+        if points_out is not None:
+            z = np.asarray(frame.depth_m, dtype=float)[::point_stride, ::point_stride]
+            v, u = np.nonzero(np.isfinite(z) & (z > 0))
+            pts = cam.intrinsics.back_project(u * point_stride, v * point_stride, z[v, u])
+            points_out.append(cam.cam_to_arm(pts))
     detector: SSDDetector | ColorDetector
     try:
         detector = SSDDetector(num_threads=1)
@@ -482,12 +492,19 @@ def row_perceiver(
             ]
             return StopObservation(obs, [], time.perf_counter() - t0)
         looks[0] += 1
+        clouds: list[np.ndarray] = []
         fruits, unsure = perceive_observations(
-            view, robot, cfg.seed * 1000 + looks[0], cfg.uncertain_score_threshold, gone
+            view,
+            robot,
+            cfg.seed * 1000 + looks[0],
+            cfg.uncertain_score_threshold,
+            gone,
+            points_out=clouds if cfg.harvest.occupancy is not None else None,
         )
         to_obs = [Observation(f.centre_m, float(f.radius_m), float(f.score)) for f in fruits]
         un_obs = [Observation(f.centre_m, float(f.radius_m), float(f.score)) for f in unsure]
-        return StopObservation(to_obs, un_obs, time.perf_counter() - t0)
+        points = np.vstack(clouds) if clouds else None
+        return StopObservation(to_obs, un_obs, time.perf_counter() - t0, points)
 
     return perceive
 

@@ -34,6 +34,7 @@ from harvest_plan.executive.arm_configuration import ARMS, configurations_at
 from harvest_plan.executive.backend import PlanningBackend
 from harvest_plan.executive.executive import HarvestExecutive, HarvestRun
 from harvest_plan.executive.fruit_map import FruitMap, MapRecord, Observation
+from harvest_plan.executive.occupancy import OccupancyParams, occupancy_boxes
 from harvest_plan.executive.params import ExecutiveParams, Target
 from harvest_plan.executive.report import Contact
 from harvest_plan.executive.row_report import (
@@ -69,11 +70,14 @@ class StopObservation:
         targets: Fruit the detector accepts.
         uncertain: Fruit found only by low-scoring detections (avoided, not picked).
         wall_s: Wall time of the perception, s.
+        points_world: (n, 3) depth points of the capture, ``world`` m (``None``: no cloud,
+            no occupancy layer at this stop).
     """
 
     targets: list[Observation]
     uncertain: list[Observation] = field(default_factory=list)
     wall_s: float = 0.0
+    points_world: np.ndarray | None = None
 
 
 Perceiver = Callable[[float, frozenset[int]], StopObservation]
@@ -96,6 +100,13 @@ class RowHarvestParams:
         max_stops: Safety bound on the number of stops.
         same_fruit_m: The map's same-fruit distance, m (perception's 0.05 m rule).
         match_m: A map fruit is the real fruit whose centre is nearest within this, m.
+        occupancy: The occupancy layer from the depth clouds
+            (:mod:`~harvest_plan.executive.occupancy`); ``None`` (the default) turns it off.
+            Off by default because the layer cannot tell a leaf from a missed fruit, and
+            every leaf voxel is then an obstacle: seed 0, a 1.8 m row, perception,
+            ``--planning-time 0.5``, 30 fruit/m: 400–470 boxes per stop (0.3–0.9 s to build),
+            33 of 44 reachable fruit harvested with 2 contacts and a makespan 1.51× the
+            bound, 147 s wall.
     """
 
     platform: PlatformParams = field(default_factory=PlatformParams)
@@ -107,6 +118,7 @@ class RowHarvestParams:
     max_stops: int = 50
     same_fruit_m: float = 0.05
     match_m: float = 0.05
+    occupancy: OccupancyParams | None = None
 
 
 @dataclass
@@ -125,6 +137,9 @@ class RowStop:
         targets: Map fruit given to this stop.
         n_new_after_look: New certain map fruit found by re-perception.
         wall_s: Wall time spent at this stop (perception, planning, audit), s.
+        points: The latest depth cloud here (``world``), or ``None``.
+        n_occupied: Occupancy boxes of the last pass here.
+        occupancy_wall_s: Wall time building the occupancy layer here, s.
     """
 
     index: int
@@ -138,6 +153,9 @@ class RowStop:
     targets: list[str] = field(default_factory=list)
     n_new_after_look: int = 0
     wall_s: float = 0.0
+    points: np.ndarray | None = None
+    n_occupied: int = 0
+    occupancy_wall_s: float = 0.0
 
 
 @dataclass
@@ -339,6 +357,7 @@ class RowHarvester:
             tick("perceive")
             w = time.perf_counter()
             obs = perceive(x, frozenset(run.picked))
+            stop.points = obs.points_world
             fmap.fuse(k, x, obs.targets)
             fmap.fuse(k, x, obs.uncertain, uncertain=True)
             stages["perceive"] += time.perf_counter() - w
@@ -371,6 +390,7 @@ class RowHarvester:
                 tick("perceive")
                 w = time.perf_counter()
                 obs = perceive(x, frozenset(run.picked))
+                stop.points = obs.points_world
                 new = fmap.fuse(k, x, obs.targets)
                 fmap.fuse(k, x, obs.uncertain, uncertain=True)
                 stages["perceive"] += time.perf_counter() - w
@@ -418,6 +438,23 @@ class RowHarvester:
         x, k = stop.x_m, stop.index
         tick("execute")
         scene = known(x)
+        if self.rp.occupancy is not None and stop.points is not None:
+            wo = time.perf_counter()
+            trellis = self.row.view(x, self.rp.view_half_width_m)[0]
+            live = [r for r in run.fruit_map.live_records()]
+            boxes = occupancy_boxes(
+                stop.points,
+                self.rp.occupancy,
+                np.array([r.centre_row - [x, 0.0, 0.0] for r in live]).reshape(-1, 3),
+                np.array([r.radius_m for r in live]),
+                np.vstack([trellis.post_p0, trellis.wire_p0, trellis.branch_p0]),
+                np.vstack([trellis.post_p1, trellis.wire_p1, trellis.branch_p1]),
+                np.concatenate([trellis.post_radius, trellis.wire_radius, trellis.branch_radius]),
+                prefix=f"occupied_{k}_{len(stop.runs)}",
+            )
+            scene = scene.with_objects(boxes)
+            stop.n_occupied = len(boxes)
+            stop.occupancy_wall_s += time.perf_counter() - wo
         truth = self.row.stop_scene(
             x, exclude_fruit=frozenset(run.picked), half_width_m=self.rp.view_half_width_m
         )

@@ -130,7 +130,7 @@ class RowParams:
     seed: int = 0
     length_m: float = 3.6
     bay_length_m: float = 1.8
-    fruit_per_m: float = 30.0
+    fruit_per_m: float = 25.0
     kind: Literal["pear", "apple", "mixed"] = "pear"
     orchard: dict[str, Any] = field(
         default_factory=lambda: {"clearance_m": 0.03, "cluster_fraction": 0.05}

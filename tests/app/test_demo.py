@@ -39,3 +39,40 @@ def test_no_uncertain_fruit_without_a_lower_threshold(stop, threshold) -> None:
 def test_a_negative_or_non_finite_fruit_padding_is_refused(padding) -> None:
     with pytest.raises(InvalidInputError, match="fruit_padding_m"):
         DemoConfig(fruit_padding_m=padding)
+
+
+def test_the_preview_gets_the_platform_fields_only_where_it_has_them() -> None:
+    import dataclasses
+
+    from harvest_plan.app.demo import preview_run_kwargs
+    from harvest_plan.app.preview import PreviewRun
+
+    extra = {"platform_poses": np.eye(4)[None], "actions": {}, "picked_by": {}}
+    names = {f.name for f in dataclasses.fields(PreviewRun)}
+    got = preview_run_kwargs(names, extra)
+    assert set(got) == set(extra) & names
+    assert preview_run_kwargs(names | set(extra), extra) == extra
+    assert preview_run_kwargs(set(), extra) == {}
+
+
+def test_the_row_demo_writes_one_record_per_fruit(tmp_path) -> None:
+    import json
+
+    from harvest_plan.app.demo import RowDemoConfig, run_row_demo
+    from harvest_plan.executive.executive import ExecutiveParams
+
+    cfg = RowDemoConfig(
+        seed=1,
+        row_length_m=1.8,
+        targets="ground-truth",
+        executive=ExecutiveParams(planning_time_s=0.5),
+        max_stops=1,
+    )
+    stages: list[str] = []
+    res = run_row_demo(cfg, out_dir=tmp_path, progress=lambda s, a, k: stages.append(s))
+    rep = json.loads((tmp_path / "report.json").read_text())
+    assert len(rep["fruits"]) == rep["n_fruits"] == res.run.row.n_fruits
+    assert rep["n_harvested"] == sum(f["outcome"] == "harvested" for f in rep["fruits"])
+    assert rep["n_stops"] == 1 and rep["targets_source"] == "ground-truth"
+    assert stages[-1] == "preview" and "audit" in stages
+    assert (tmp_path / "preview.html").stat().st_size > 0

@@ -1,0 +1,109 @@
+"""A short ground-truth row run: the report adds up, and the bound is below every real cycle."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from harvest_plan.exceptions import HarvestPlanError
+from harvest_plan.executive.executive import ExecutiveParams, PlannerBackend
+from harvest_plan.executive.fruit_map import Observation
+from harvest_plan.executive.row_executive import RowHarvester, RowHarvestParams, StopObservation
+from harvest_plan.executive.row_report import ROW_OUTCOMES
+from harvest_plan.executive.stop_planner import cycle_lower_bound_s
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.scene.row import generate_row
+
+
+@pytest.fixture(scope="module")
+def done():
+    row = generate_row(seed=2, length_m=1.8)
+    robot = DualArmRobot.default()
+    params = ExecutiveParams(planning_time_s=0.5)
+    h = RowHarvester(robot, row, PlannerBackend(robot), params, RowHarvestParams(max_stops=2))
+    g = row.geometry
+
+    def perceive(x: float, picked: frozenset[int]) -> StopObservation:
+        return StopObservation(
+            [
+                Observation(c - np.array([x, 0.0, 0.0]), float(r), 1.0)
+                for i, (c, r) in enumerate(zip(g.fruit_centre, g.fruit_radius, strict=True))
+                if i not in picked and abs(c[0] - x) <= 0.8
+            ]
+        )
+
+    stages: list[str] = []
+    run = h.run(perceive, progress=lambda s, a, k: stages.append(s))
+    return h, run, h.report(run, "ground-truth"), stages
+
+
+def test_one_record_per_real_fruit_and_every_counter_is_a_count(done) -> None:
+    h, run, rep, _ = done
+    assert [f.ground_truth for f in rep.fruits] == [f"fruit_{i}" for i in range(h.row.n_fruits)]
+    assert rep.n_fruits == h.row.n_fruits
+    assert rep.n_harvested == sum(f.outcome == "harvested" for f in rep.fruits) > 0
+    assert rep.n_reachable == sum(f.reachable for f in rep.fruits)
+    assert rep.n_harvested <= rep.n_reachable
+    assert rep.n_contacts == len(rep.contacts)
+    assert set(rep.n_by_outcome) == set(ROW_OUTCOMES)
+    assert sum(rep.n_by_outcome.values()) == rep.n_fruits
+    assert sum(s.n_harvested for s in rep.stops) == rep.n_harvested
+    rep.check()
+    for f in rep.fruits:
+        assert (f.outcome == "harvested") == (f.stop is not None and f.picked_at_s is not None) or (
+            f.outcome == "given_up"
+        )
+        assert f.outcome == "harvested" or f.reason
+    # A counter that does not add up is caught.
+    with pytest.raises(HarvestPlanError, match="n_harvested"):
+        replace(rep, n_harvested=rep.n_harvested + 1).check()
+    with pytest.raises(HarvestPlanError, match="n_reachable"):
+        replace(rep, n_reachable=rep.n_reachable - 1).check()
+
+
+def test_the_makespan_adds_up_and_is_above_its_bound(done) -> None:
+    _, run, rep, stages = done
+    assert rep.makespan_s == pytest.approx(run.stops[-1].leave_s)
+    platform = sum(s.travel_in_s + s.perceive_s for s in rep.stops)
+    assert rep.lower_bound_parts_s["platform"] == pytest.approx(platform)
+    assert rep.makespan_lower_bound_s <= rep.makespan_s
+    assert rep.time_per_fruit_s == pytest.approx(rep.makespan_s / rep.n_harvested)
+    for a in rep.arms:
+        assert a.busy_s + a.parked_s + a.idle_s == pytest.approx(rep.makespan_s)
+    assert stages[0] == "perceive" and {"plan", "execute"} <= set(stages)
+    assert len(rep.stops) == 2 and rep.stops[1].x_m > rep.stops[0].x_m
+
+
+def test_every_executed_cycle_lasts_at_least_its_lower_bound(done) -> None:
+    h, run, _, _ = done
+    g = h.row.geometry
+    n = 0
+    for st in run.stops:
+        for _, res in st.runs:
+            for f in res.report.fruits:
+                if f.outcome != "harvested" or f.target not in run.truth_of:
+                    continue
+                i = run.truth_of[f.target]
+                arm = str(f.arm)
+                lb = cycle_lower_bound_s(
+                    h.robot.arm(arm),
+                    g.fruit_centre[i] - np.array([st.x_m, 0.0, 0.0]),
+                    float(g.fruit_radius[i]),
+                    h.q_drop[arm],
+                    h.limits[arm],
+                    h.params.motion,
+                )
+                assert f.cycle_s >= lb - 1e-6, (f.target, f.cycle_s, lb)
+                n += 1
+    assert n >= 3
+
+
+def test_a_fruit_is_picked_at_most_once_and_the_map_keeps_its_history(done) -> None:
+    _, run, rep, _ = done
+    names = [v[3] for v in run.picked.values()]
+    assert len(names) == len(set(names))
+    harvested = [f for f in rep.fruits if f.outcome == "harvested"]
+    assert all(any("picked" in h for h in f.history) for f in harvested)
+    assert all(f.seen_at for f in harvested)

@@ -1,0 +1,78 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from harvest_plan.exceptions import InvalidInputError
+from harvest_plan.scene.orchard import _point_segment_distance
+from harvest_plan.scene.row import PlatformParams, RowParams, generate_row
+
+
+@pytest.fixture(scope="module")
+def row():
+    return generate_row(seed=1, length_m=3.6)
+
+
+def test_a_row_is_bays_of_posts_trees_wires_and_fruit(row) -> None:
+    assert row.params.n_bays == 2 and np.allclose(row.bay_x_m, [0.0, 1.8, 3.6])
+    g = row.geometry
+    assert sorted(np.round(g.post_p0[:, 0], 6)) == [0.0, 1.8, 3.6]  # the last post closes it
+    assert np.sum(g.branch_kind == "trunk") >= 4
+    # Wires are cut at the bay ends: they never overlap along x.
+    assert g.wire_p0[:, 0].min() < 0 and g.wire_p1[:, 0].max() > 3.6
+    assert 80 <= row.n_fruits <= 90
+    assert np.all((g.fruit_centre[:, 0] >= 0) & (g.fruit_centre[:, 0] <= 3.6))
+
+
+def test_fruit_keep_their_clearance_across_bay_joints(row) -> None:
+    g = row.geometry
+    clearance = row.geometry.params.clearance_m
+    for i, (c, r) in enumerate(zip(g.fruit_centre, g.fruit_radius, strict=True)):
+        d = _point_segment_distance(c, g.branch_p0, g.branch_p1) - g.branch_radius - r
+        d[g.fruit_branch[i]] = np.inf
+        assert d.min() >= clearance - 1e-9
+        others = np.delete(np.arange(row.n_fruits), i)
+        dc = np.linalg.norm(g.fruit_centre[others] - c, axis=1) - g.fruit_radius[others] - r
+        assert dc.min() >= -1e-9
+
+
+def test_the_same_seed_gives_the_same_row_and_another_seed_another() -> None:
+    a, b, c = generate_row(seed=4, length_m=1.8), generate_row(seed=4, length_m=1.8), None
+    assert np.array_equal(a.geometry.fruit_centre, b.geometry.fruit_centre)
+    c = generate_row(seed=5, length_m=1.8)
+    assert a.n_fruits != c.n_fruits or not np.allclose(
+        a.geometry.fruit_centre, c.geometry.fruit_centre
+    )
+
+
+def test_a_view_is_the_row_shifted_into_the_robot_frame(row) -> None:
+    view, idx = row.view(1.0, half_width_m=0.5)
+    assert np.allclose(view.fruit_centre, row.geometry.fruit_centre[idx] - [1.0, 0.0, 0.0])
+    assert np.all(np.abs(view.fruit_centre[:, 0]) <= 0.5)
+    scene = row.stop_scene(1.0, exclude_fruit=frozenset({int(idx[0])}), half_width_m=0.5)
+    names = set(scene.names)
+    assert f"fruit_{idx[0]}" not in names and f"fruit_{idx[1]}" in names
+
+
+def test_platform_travel_is_a_trapezoid() -> None:
+    pp = PlatformParams(speed_m_s=0.5, acceleration_m_s2=0.5)
+    assert pp.travel_time_s(0.0) == 0.0
+    assert pp.travel_time_s(1.0) == pytest.approx(1.0 / 0.5 + 0.5 / 0.5)  # cruise reached
+    assert pp.travel_time_s(0.25) == pytest.approx(2.0 * np.sqrt(0.25 / 0.5))  # triangle
+    T = pp.travel_time_s(1.0)
+    x = pp.position_at(2.0, 3.0, np.array([0.0, T / 2, T, T + 1]))
+    assert np.allclose(x, [2.0, 2.5, 3.0, 3.0])
+    xs = pp.position_at(0.0, 1.0, np.linspace(0, T, 50))
+    assert np.all(np.diff(xs) >= 0) and np.max(np.diff(xs) / (T / 49)) <= 0.5 + 1e-6
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"length_m": -1.0}, {"fruit_per_m": 200.0}, {"orchard": {"seed": 3}}, {"orchard": {"x": 1}}],
+)
+def test_bad_row_parameters_are_refused(kwargs) -> None:
+    with pytest.raises(InvalidInputError):
+        generate_row(
+            RowParams(**kwargs) if "orchard" in kwargs else None,
+            **({} if "orchard" in kwargs else kwargs),
+        )
