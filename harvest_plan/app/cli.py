@@ -2,8 +2,9 @@
 
 Examples::
 
-    harvest-plan demo                          # default stop, perception targets, out/
-    harvest-plan demo --targets ground-truth --seed 3 --n-fruits 60 --out out/seed3
+    harvest-plan demo                          # a 2.7 m row, perception targets, out/
+    harvest-plan demo --row-length 5.4 --stops 6 --seed 2 --out out/row2
+    harvest-plan demo --single-stop --targets ground-truth --seed 3 --n-fruits 60
     harvest-plan plan problem.yaml --planner TRRT --out result.json
     harvest-plan bench --help                  # the planner benchmark (harvest_plan.bench)
 
@@ -50,8 +51,8 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument(
         "--row-length",
         type=float,
-        default=3.6,
-        help="row mode: row length, m (bays of about 1.8 m, 25 fruit per metre; default 3.6)",
+        default=2.7,
+        help="row mode: row length, m (bays of about 1.8 m, 25 fruit per metre; default 2.7)",
     )
     d.add_argument(
         "--stops",

@@ -1,7 +1,12 @@
-"""The simulated harvest of one orchard stop, end to end (what ``harvest-plan demo`` runs).
+"""The simulated harvest of a row (``harvest-plan demo``) or of one stop (``--single-stop``).
 
-orchard (seeded) → targets (synthetic cameras + :mod:`perception`, or ground truth) →
-:class:`~harvest_plan.executive.executive.HarvestExecutive` → JSON report + meshcat HTML preview.
+Row (:func:`run_row_demo`): row (seeded, :mod:`harvest_plan.scene.row`) → at each stop the four
+synthetic cameras + :mod:`perception` → :class:`~harvest_plan.executive.row_executive.RowHarvester`
+(fruit map, stop planning, one executive run per stop) → JSON report + meshcat HTML preview.
+
+One stop (:func:`run_demo`): orchard (seeded) → targets (synthetic cameras + :mod:`perception`,
+or ground truth) → :class:`~harvest_plan.executive.executive.HarvestExecutive` → JSON report +
+meshcat HTML preview.
 
 This module (with :mod:`harvest_plan.executive.executive` and :mod:`harvest_plan.app.cli`) is where
 ``harvest_plan`` and ``perception`` meet; ``perception`` is imported only in perception mode.
@@ -439,7 +444,7 @@ class RowDemoConfig:
     """
 
     seed: int = 0
-    row_length_m: float = 3.6
+    row_length_m: float = 2.7
     kind: str = "pear"
     targets: str = "perception"
     executive: ExecutiveParams = field(default_factory=ExecutiveParams)

@@ -258,6 +258,7 @@ class HarvestExecutive:
         targets_source: str = "ground-truth",
         orchard_seed: int | None = None,
         progress: Callable[[int, int], None] | None = None,
+        preferred_arm: Mapping[str, str] | None = None,
     ) -> HarvestRun:
         """Harvest the targets and simulate both arms.
 
@@ -268,6 +269,10 @@ class HarvestExecutive:
             targets_source: ``"ground-truth"`` or ``"perception"`` (stated in the report).
             orchard_seed: Seed of the orchard, for the report.
             progress: Called as ``progress(done, total)`` after each target.
+            preferred_arm: Target name → the arm a caller's plan gave it (the row's stop
+                planner); honoured where that arm reaches the target (whole robot
+                collision-free), else :meth:`assign` decides. Targets not named are split by
+                :meth:`assign`.
 
         Returns:
             The run (report, timelines, pick times).
@@ -277,6 +282,20 @@ class HarvestExecutive:
         truth_names = set(self.truth.names)
         gt = dict(ground_truth_of or {t.name: t.name for t in targets if t.name in truth_names})
         per_arm, reach = self.assign(targets)
+        if preferred_arm:
+            want = {
+                t.name: preferred_arm[t.name]
+                for t in targets
+                if preferred_arm.get(t.name) in reach[t.name]
+            }
+            per_arm = {
+                arm: [
+                    t
+                    for t in targets
+                    if want.get(t.name) == arm or (t.name not in want and t in per_arm[arm])
+                ]
+                for arm in ARMS
+            }
         state = _RunState(
             recorder=FruitRecorder(self.truth, gt, reach, p.planner),
             timelines={arm: ArmTimeline(arm, self.q_drop[arm]) for arm in ARMS},

@@ -100,6 +100,8 @@ class RowHarvestParams:
         max_stops: Safety bound on the number of stops.
         same_fruit_m: The map's same-fruit distance, m (perception's 0.05 m rule).
         match_m: A map fruit is the real fruit whose centre is nearest within this, m.
+        fruit_padding_m: Map fruit are planning obstacles with their radius grown by
+            this, m (as ``DemoConfig.fruit_padding_m``; the target itself may touch its cup).
         occupancy: The occupancy layer from the depth clouds
             (:mod:`~harvest_plan.executive.occupancy`); ``None`` (the default) turns it off.
             Off by default because the layer cannot tell a leaf from a missed fruit, and
@@ -119,6 +121,7 @@ class RowHarvestParams:
     same_fruit_m: float = 0.05
     match_m: float = 0.05
     occupancy: OccupancyParams | None = None
+    fruit_padding_m: float = 0.0
 
 
 @dataclass
@@ -246,6 +249,7 @@ class RowHarvester:
         self.q_drop = probe.q_drop
         self._probe = probe
         self.cycle_estimate = {a: probe.cycle_estimate_s(a) for a in ARMS}
+        self._cycles_done: dict[str, list[float]] = {a: [] for a in ARMS}
         L = row.length_m
         self.candidates = np.round(np.arange(0.0, L + 1e-9, self.rp.grid_m), 9)
 
@@ -263,9 +267,10 @@ class RowHarvester:
                     continue
                 c = rec.centre_row - np.array([x, 0.0, 0.0])
                 arms = self._probe.ee_reachable_by(c, rec.radius_m, rec.name, known(float(x)))
-                cost_arms = arms if self.params.dual_arm else arms
-                for a in cost_arms:
-                    opts.append(Option(s, a, self.cycle_estimate[a]))
+                for a in arms:
+                    # One arm at a time: both arms' work adds up in one time per stop.
+                    label = a if self.params.dual_arm else "one"
+                    opts.append(Option(s, label, self.cycle_estimate[a]))
             out[rec.name] = opts
         return out
 
@@ -282,7 +287,7 @@ class RowHarvester:
                 )
                 shift = np.array([x, 0.0, 0.0])
                 cache[x] = trellis.with_objects(
-                    Sphere.at(r.name, r.centre_row - shift, r.radius_m)
+                    Sphere.at(r.name, r.centre_row - shift, r.radius_m + self.rp.fruit_padding_m)
                     for r in fmap.live_records()
                     if abs(r.centre_row[0] - x) <= self.rp.view_half_width_m
                 )
@@ -321,6 +326,8 @@ class RowHarvester:
         """
         wall0 = time.perf_counter()
         p, rp, pp = self.params, self.rp, self.rp.platform
+        self.cycle_estimate = {a: self._probe.cycle_estimate_s(a) for a in ARMS}
+        self._cycles_done = {a: [] for a in ARMS}
         fmap = FruitMap(rp.same_fruit_m)
         timelines = {a: ArmTimeline(a, self.q_drop[a]) for a in ARMS}
         stages = dict.fromkeys(("perceive", "plan", "execute", "audit"), 0.0)
@@ -384,7 +391,8 @@ class RowHarvester:
                     fmap.note(r.name, k, "no stop ahead can grasp it (map)")
             stages["plan"] += time.perf_counter() - w
             stop.work_start_s = clock
-            clock = self._execute(run, stop, here, clock, known, tick, stages)
+            arm_of = {r.name: plan.assignment[r.name][1] for r in here}
+            clock = self._execute(run, stop, here, clock, known, tick, stages, arm_of)
             attempted += len(here)
             if rp.reperceive and any(v[0] == k for v in run.picked.values()):
                 tick("perceive")
@@ -430,8 +438,14 @@ class RowHarvester:
         known: Callable[[float], Scene],
         tick: Callable[[str], None],
         stages: dict[str, float],
+        arm_of: Mapping[str, str] | None = None,
     ) -> float:
-        """One executive pass at ``stop`` over ``records``; returns the new clock, s."""
+        """One executive pass at ``stop`` over ``records``; returns the new clock, s.
+
+        ``arm_of`` is the stop plan's arm per map fruit (the executive honours it where that
+        arm reaches the fruit). After the pass, each arm's cycle estimate for the stop
+        planner becomes the mean of its executed cycles so far in this row.
+        """
         if not records:
             return clock
         w = time.perf_counter()
@@ -472,7 +486,13 @@ class RowHarvester:
             stop.targets.append(r.name)
         params = replace(self.params, seed=self.params.seed * 1000 + k)
         ex = HarvestExecutive(self.robot, scene, self.backend, params, ground_truth_scene=truth)
-        res = ex.run(targets, ground_truth_of=gt, targets_source="row", orchard_seed=None)
+        res = ex.run(
+            targets,
+            ground_truth_of=gt,
+            targets_source="row",
+            orchard_seed=None,
+            preferred_arm=arm_of,
+        )
         for f in res.report.fruits:
             run.attempts.setdefault(f.target, []).append((k, f.outcome, f.reason))
             if f.outcome == "harvested":
@@ -492,6 +512,13 @@ class RowHarvester:
                     continue
                 run.timelines[a].append(seg.trajectory, seg.kind, seg.target, clock + seg.t0_s)
         stop.runs.append((clock, res))
+        for a in ARMS:
+            cycles = [
+                f.cycle_s for f in res.report.fruits if f.outcome == "harvested" and f.arm == a
+            ]
+            self._cycles_done[a].extend(cycles)
+            if self._cycles_done[a]:
+                self.cycle_estimate[a] = float(np.mean(self._cycles_done[a]))
         stages["execute"] += time.perf_counter() - w
         return clock + res.report.makespan_s
 
@@ -569,6 +596,7 @@ class RowHarvester:
 
     def report(self, run: RowRun, targets_source: str) -> RowReport:
         """The run's :class:`~harvest_plan.executive.row_report.RowReport` (checked)."""
+        w_report = time.perf_counter()
         g = self.row.geometry
         fmap = run.fruit_map
         reach = self.reachable()
@@ -721,8 +749,8 @@ class RowHarvester:
             harvest_rate_reachable=n_h / n_reach if n_reach else 0.0,
             stops=tuple(stops),
             arms=tuple(arms),
-            wall_time_s=run.wall_s,
-            stage_wall_s=dict(run.stage_wall_s),
+            wall_time_s=run.wall_s + time.perf_counter() - w_report,
+            stage_wall_s={**run.stage_wall_s, "audit": time.perf_counter() - w_report},
             fruits=tuple(fruits),
             params=params,
         )

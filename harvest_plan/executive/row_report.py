@@ -168,8 +168,10 @@ class RowReport:
         harvest_rate_reachable: ``n_harvested / n_reachable``.
         stops: Per-stop figures.
         arms: Per-arm figures.
-        wall_time_s: Wall time of the run (perception, planning, execution, audit), s.
-        stage_wall_s: Wall time per stage, s.
+        wall_time_s: Wall time of the run and of this report, s (the preview is not in it).
+        stage_wall_s: Wall time per stage, s: perceive, plan (stop planning and its
+            coverage), execute (the stops' executive runs, their own audits included), audit
+            (this report: the reachability of every real fruit and the bound).
         fruits: One record per real fruit, by index.
         params: The parameters (executive, row, platform).
     """
