@@ -101,7 +101,11 @@ class RowHarvestParams:
         same_fruit_m: The map's same-fruit distance, m (perception's 0.05 m rule).
         match_m: A map fruit is the real fruit whose centre is nearest within this, m.
         fruit_padding_m: Map fruit are planning obstacles with their radius grown by
-            this, m (as ``DemoConfig.fruit_padding_m``; the target itself may touch its cup).
+            this, m (the target itself may touch its cup). 5 mm by default: across stops a
+            fruit's estimate comes from the best single look, and the arms graze neighbours
+            within the localisation error; seed 1 (2.7 m, perception, ``--planning-time
+            0.5``): 0 mm 50/52 harvested with 4 contacts (3 arm-fruit), 5 mm 50/52 with 1
+            (an end-effector–branch graze, the executive's, not the map's).
         occupancy: The occupancy layer from the depth clouds
             (:mod:`~harvest_plan.executive.occupancy`); ``None`` (the default) turns it off.
             Off by default because the layer cannot tell a leaf from a missed fruit, and
@@ -121,7 +125,7 @@ class RowHarvestParams:
     same_fruit_m: float = 0.05
     match_m: float = 0.05
     occupancy: OccupancyParams | None = None
-    fruit_padding_m: float = 0.0
+    fruit_padding_m: float = 0.005
 
 
 @dataclass
