@@ -2,8 +2,9 @@
 
 Examples::
 
-    harvest-plan demo                          # default stop, perception targets, out/
-    harvest-plan demo --targets ground-truth --seed 3 --n-fruits 60 --out out/seed3
+    harvest-plan demo                          # a 2.7 m row, perception targets, out/
+    harvest-plan demo --row-length 5.4 --stops 6 --seed 2 --out out/row2
+    harvest-plan demo --single-stop --targets ground-truth --seed 3 --n-fruits 60
     harvest-plan plan problem.yaml --planner TRRT --out result.json
     harvest-plan plan --urdf ur5.urdf --srdf ur5.srdf --scene scene0001.yaml \
         --request request0001.yaml --planner RRTConnect --out path.json
@@ -74,9 +75,42 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     fmt = _HelpFormatter
 
-    d = sub.add_parser("demo", help="simulate the harvest of one orchard stop", formatter_class=fmt)
-    d.add_argument("--seed", type=int, default=0, help="orchard seed")
-    d.add_argument("--n-fruits", type=int, default=60, help="fruits in the stop (30-120)")
+    d = sub.add_parser(
+        "demo",
+        help="simulate the harvest of a short row (or of one orchard stop: --single-stop)",
+        formatter_class=fmt,
+    )
+    d.add_argument("--seed", type=int, default=0, help="row/orchard seed (default 0)")
+    d.add_argument(
+        "--row-length",
+        type=float,
+        default=2.7,
+        help="row mode: row length, m (bays of about 1.8 m, 25 fruit per metre; default 2.7)",
+    )
+    d.add_argument(
+        "--stops",
+        type=int,
+        default=None,
+        help="row mode: stop after this many platform stops (default: until the row's end)",
+    )
+    d.add_argument(
+        "--single-stop",
+        action="store_true",
+        help="harvest one orchard stop instead of a row (the previous demo); also selected "
+        "by --n-fruits, --x-range or --max-targets, which only apply to one stop",
+    )
+    d.add_argument(
+        "--occupancy",
+        action="store_true",
+        help="row mode: an occupancy layer from the depth images (voxel boxes of what the map "
+        "does not explain become obstacles; off by default: leaves become obstacles too)",
+    )
+    d.add_argument(
+        "--n-fruits",
+        type=int,
+        default=None,
+        help="single stop: fruits in the stop, 30-120 (default: 60)",
+    )
     d.add_argument("--kind", choices=("pear", "apple", "mixed"), default="pear", help="fruit kind")
     d.add_argument(
         "--x-range",
@@ -84,7 +118,7 @@ def _parser() -> argparse.ArgumentParser:
         nargs=2,
         metavar=("LOW", "HIGH"),
         default=None,
-        help="extent of the stop along the alley, m (default: DemoConfig's, -0.8 0.8)",
+        help="single stop: extent of the stop along the alley, m (default: -0.8 0.8)",
     )
     d.add_argument(
         "--targets",
@@ -122,7 +156,10 @@ def _parser() -> argparse.ArgumentParser:
         "1 turns it off)",
     )
     d.add_argument(
-        "--max-targets", type=int, default=None, help="harvest only the first N (default: all)"
+        "--max-targets",
+        type=int,
+        default=None,
+        help="single stop: harvest only the first N (default: all)",
     )
     d.add_argument("--no-preview", action="store_true", help="skip the HTML preview")
     d.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -169,6 +206,10 @@ def _planner_choice(name: str, value: Any) -> str:
 MAX_SEED = 2**32 - 1
 
 
+MAX_ROW_LENGTH_M = 100.0
+"""Longest row ``demo --row-length`` takes, m (a simulated row; longer ones take hours)."""
+
+
 def _check_demo_args(args: argparse.Namespace) -> None:
     """Check every ``demo`` option before any work starts; create (or refuse) ``--out``.
 
@@ -179,7 +220,11 @@ def _check_demo_args(args: argparse.Namespace) -> None:
         InvalidInputError: the first bad option, named as on the command line.
     """
     as_int("--seed", args.seed, low=0, high=MAX_SEED)
-    as_int("--n-fruits", args.n_fruits, low=30, high=120)
+    if args.n_fruits is not None:
+        as_int("--n-fruits", args.n_fruits, low=30, high=120)
+    as_float("--row-length", args.row_length, low=0.0, low_open=True, high=MAX_ROW_LENGTH_M)
+    if args.stops is not None:
+        as_int("--stops", args.stops, low=1)
     _planner_choice("--planner", args.planner)
     as_time_limit("--time-limit", args.time_limit)
     as_float("--give-up", args.give_up, low=0.0, low_open=True, high=MAX_TIME_LIMIT_S)
@@ -204,7 +249,7 @@ def _check_demo_args(args: argparse.Namespace) -> None:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from harvest_plan.app.demo import DemoConfig, run_demo
+    from harvest_plan.app.demo import DemoConfig, RowDemoConfig, run_demo, run_row_demo
     from harvest_plan.executive.executive import ExecutiveParams
     from harvest_plan.harvest.motion import HarvestMotionParams
 
@@ -216,9 +261,15 @@ def _demo(args: argparse.Namespace) -> int:
         motion=HarvestMotionParams(twist_acceleration_rad_s2=args.twist_acceleration),
         planning_time_s=args.planning_time,
     )
+    single = args.single_stop or any(
+        v is not None for v in (args.n_fruits, args.x_range, args.max_targets)
+    )
+    t0 = time.perf_counter()
+    if not single:
+        return _demo_row(args, params, RowDemoConfig, run_row_demo, t0)
     cfg = DemoConfig(
         seed=args.seed,
-        n_fruits=args.n_fruits,
+        n_fruits=60 if args.n_fruits is None else args.n_fruits,
         kind=args.kind,
         targets=args.targets,
         executive=params,
@@ -241,7 +292,6 @@ def _demo(args: argparse.Namespace) -> int:
         bar.n = done
         bar.refresh()
 
-    t0 = time.perf_counter()
     result = run_demo(cfg, out_dir=args.out, progress=progress, write_preview=not args.no_preview)
     if bar is not None:
         bar.close()
@@ -251,6 +301,49 @@ def _demo(args: argparse.Namespace) -> int:
     if result.preview_path is not None:
         print(f"preview: {result.preview_path}")
     print(f"demo wall time: {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def _demo_row(args: argparse.Namespace, params: Any, config_cls: Any, run: Any, t0: float) -> int:
+    """The row demo: a progress bar per named stage, then one summary line."""
+    cfg = config_cls(
+        seed=args.seed,
+        row_length_m=args.row_length,
+        kind=args.kind,
+        targets=args.targets,
+        executive=params,
+        max_stops=args.stops,
+    )
+    if args.occupancy:
+        from harvest_plan.executive.occupancy import OccupancyParams
+
+        cfg = replace(cfg, harvest=replace(cfg.harvest, occupancy=OccupancyParams()))
+    if args.uncertain_threshold is not None:
+        cfg = replace(cfg, uncertain_score_threshold=args.uncertain_threshold)
+    bar: Any = None
+
+    def progress(stage: str, attempted: int, known: int) -> None:
+        nonlocal bar
+        if args.no_progress:
+            return
+        if bar is None:
+            from tqdm import tqdm
+
+            bar = tqdm(total=max(known, 1), unit="fruit", file=sys.stderr)
+        bar.set_description(stage)
+        bar.total = max(known, attempted, 1)
+        bar.n = attempted
+        bar.refresh()
+
+    result = run(cfg, out_dir=args.out, progress=progress, write_preview=not args.no_preview)
+    if bar is not None:
+        bar.close()
+    rep = result.report
+    line = rep.summary().rsplit("; wall", 1)[0]
+    print(f"{line}; wall {time.perf_counter() - t0:.1f} s")
+    print(f"report: {result.report_path}")
+    if result.preview_path is not None:
+        print(f"preview: {result.preview_path}")
     return 0
 
 
