@@ -7,7 +7,9 @@ is imported on first use, and type checkers read the same imports.
 __version__: str
 
 from .app.demo import DemoConfig as DemoConfig
+from .app.demo import RowDemoConfig as RowDemoConfig
 from .app.demo import run_demo as run_demo
+from .app.demo import run_row_demo as run_row_demo
 from .app.preview import PreviewRun as PreviewRun
 from .app.preview import preview_html as preview_html
 from .app.preview import write_preview as write_preview
@@ -30,6 +32,9 @@ from .executive.executive import HarvestRun as HarvestRun
 from .executive.executive import Target as Target
 from .executive.report import FruitRecord as FruitRecord
 from .executive.report import HarvestReport as HarvestReport
+from .executive.row_executive import RowHarvester as RowHarvester
+from .executive.row_executive import RowHarvestParams as RowHarvestParams
+from .executive.row_report import RowReport as RowReport
 from .harvest.grasp import GraspPlan as GraspPlan
 from .harvest.grasp import solve_grasp as solve_grasp
 from .harvest.motion import HarvestMotionParams as HarvestMotionParams
@@ -68,6 +73,10 @@ from .scene.moveit_request import load_moveit_request as load_moveit_request
 from .scene.orchard import Orchard as Orchard
 from .scene.orchard import OrchardParams as OrchardParams
 from .scene.orchard import generate_orchard as generate_orchard
+from .scene.row import PlatformParams as PlatformParams
+from .scene.row import Row as Row
+from .scene.row import RowParams as RowParams
+from .scene.row import generate_row as generate_row
 from .scene.scene import Box as Box
 from .scene.scene import Capsule as Capsule
 from .scene.scene import Cylinder as Cylinder

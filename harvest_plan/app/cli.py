@@ -340,7 +340,11 @@ def _demo_row(args: argparse.Namespace, params: Any, config_cls: Any, run: Any, 
         bar.close()
     rep = result.report
     line = rep.summary().rsplit("; wall", 1)[0]
-    print(f"{line}; wall {time.perf_counter() - t0:.1f} s")
+    wall = time.perf_counter() - t0
+    if result.preview_path is None:
+        print(f"{line}; wall {wall:.1f} s")
+    else:  # the report's wall_time_s stops before the preview is written
+        print(f"{line}; wall {wall:.1f} s ({rep.wall_time_s:.1f} s before the preview)")
     print(f"report: {result.report_path}")
     if result.preview_path is not None:
         print(f"preview: {result.preview_path}")

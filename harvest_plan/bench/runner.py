@@ -211,9 +211,18 @@ def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
     if ns.peer_motion_step is not None:
         as_float("--peer-motion-step", ns.peer_motion_step, low=0.0, low_open=True, high=1.0)
     for src in ns.problems or ():
+        if src.startswith("moveit:"):
+            if not Path(src[len("moveit:") :]).is_dir():
+                raise InvalidInputError(
+                    f"--problems {src!r}: {src[len('moveit:') :]!r} is no folder"
+                )
+            if getattr(ns, "urdf", None) is None:
+                raise InvalidInputError(f"--problems {src!r} needs the robot: --urdf (and --srdf)")
+            continue
         if src not in ("reference", "standard") and not Path(src).is_file():
             raise InvalidInputError(
-                f"--problems {src!r} is neither 'reference', 'standard' nor an existing JSON file"
+                f"--problems {src!r} is neither 'reference', 'standard', 'moveit:DIR' nor an "
+                "existing JSON file"
             )
     try:
         params = json.loads(ns.params)

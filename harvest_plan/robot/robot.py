@@ -24,6 +24,7 @@ import pinocchio as pin
 from harvest_plan._validation import as_array
 from harvest_plan.exceptions import InvalidInputError, JointLimitError, RobotModelError
 from harvest_plan.paths import default_package_dirs
+from harvest_plan.robot.mimic import lock_mimic_joints
 from harvest_plan.robot.urdf_check import MAX_URDF_BYTES, check_urdf, decode_urdf
 
 __all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "read_srdf_disabled_pairs"]
@@ -175,7 +176,10 @@ class Robot:
                 f"({str(package_dirs)!r}); pass [{str(package_dirs)!r}]"
             )
         self.urdf_path = urdf_path
-        self.urdf_xml = urdf_xml
+        urdf_xml, followers = lock_mimic_joints(urdf_xml)
+        self.urdf_xml = urdf_xml  # mimic followers fixed: the text every model is built from
+        #: Mimic follower joint → its driver; drivers stay at their neutral value (not planned).
+        self.mimic_followers: dict[str, str] = followers
         self.package_dirs = (
             tuple(str(d) for d in package_dirs) if package_dirs else tuple(default_package_dirs())
         )
@@ -211,7 +215,11 @@ class Robot:
         self._geom_data = pin.GeometryData(self.collision_model)
         disable_cached_gjk_guess(self._geom_data)
         self.groups: dict[str, JointGroup] = {}
-        all_joints = [self.model.names[j] for j in range(1, self.model.njoints)]
+        drivers = set(followers.values())
+        all_joints = [
+            self.model.names[j] for j in range(1, self.model.njoints)
+            if self.model.names[j] not in drivers
+        ]  # fmt: skip
         self.groups["all"] = self._make_group("all", all_joints)
         for name, joints in (groups or {}).items():
             self.groups[name] = self._make_group(name, joints)
@@ -262,6 +270,12 @@ class Robot:
             if not self.model.existJointName(jn):
                 valid = [self.model.names[j] for j in range(1, self.model.njoints)]
                 raise RobotModelError(f"group {name!r}: no joint {jn!r}; joints are {valid}")
+            if jn in self.mimic_followers.values():
+                held = sorted(f for f, d in self.mimic_followers.items() if d == jn)
+                raise RobotModelError(
+                    f"group {name!r}: joint {jn!r} drives mimic joint(s) {held}, which are "
+                    "locked at its neutral value; it cannot be planned"
+                )
             j = self.model.getJointId(jn)
             iq = self.model.idx_qs[j]
             idx.append(iq)

@@ -13,8 +13,8 @@ link or joint and the attribute for:
   parent joint, a joint from a link to itself, a loop, more than one root link;
 - size: more than :data:`MAX_URDF_LINKS` links (or :data:`MAX_URDF_JOINTS` joints), or more
   than :data:`MAX_URDF_COLLISIONS` collision elements;
-- joints: a type URDF knows; ``<mimic>`` (not modelled: the planner would move the joint
-  independently); revolute/prismatic joints need a ``<limit>`` with ``velocity`` and ``effort``;
+- joints: a type URDF knows (``<mimic>`` followers are locked, see :mod:`harvest_plan.robot.mimic`);
+  revolute/prismatic joints need a ``<limit>`` with ``velocity`` and ``effort``;
 - numbers: every ``origin`` ``xyz``/``rpy``, joint ``axis`` (finite, not zero), ``limit``
   (finite; ``lower <= upper``; ``velocity > 0`` and ``effort >= 0`` on moving joints),
   inertial ``mass`` (finite, >= 0) and ``inertia`` (finite);
@@ -179,11 +179,6 @@ def _check_joint(joint: ET.Element, name: str, links: set[str]) -> tuple[str, st
     if ends[0] == ends[1]:
         raise RobotModelError(f"joint {name!r} joins link {ends[0]!r} to itself")
     _check_origin(joint, f"joint {name!r}")
-    if joint.find("mimic") is not None:
-        raise RobotModelError(
-            f"joint {name!r} has <mimic>: mimic joints are not supported (the planner would "
-            "move it independently); make it a fixed joint or an independent one"
-        )
     axis = joint.find("axis")
     if axis is not None and axis.get("xyz") is not None:
         xyz = _numbers(axis.get("xyz"), 3, f"joint {name!r} <axis> xyz")

@@ -57,7 +57,8 @@ def test_a_demo_that_dies_leaves_no_report_of_its_own(
 
     import harvest_plan.app.demo as demo
 
-    monkeypatch.setattr(demo, "run_demo", dies)
+    monkeypatch.setattr(demo, "run_demo", dies)  # the single-stop run
+    monkeypatch.setattr(demo, "run_row_demo", dies)  # the default, a row
     assert cli.main(["demo", "--out", str(out), "--no-progress"]) == 2
     assert "the planning core failed" in capsys.readouterr().err
     assert not (out / "report.json").exists()

@@ -17,7 +17,7 @@ from harvest_plan.robot.robot import Robot
 from harvest_plan.robot.urdf_check import MAX_URDF_COLLISIONS, MAX_URDF_LINKS
 from harvest_plan.scene.scene import Box, Scene
 
-from ._urdf import LIMIT, chain, joint, link
+from ._urdf import chain, joint, link
 
 BAD_GEOMETRY = [
     ('<box size="nan 0.1 0.1"/>', "size"),
@@ -64,7 +64,6 @@ def test_empty_or_two_shape_geometry_is_refused() -> None:
         ("", "limit"),
         ('<limit lower="-1" upper="1" effort="1"/>', "velocity"),
         ('<limit lower="-1" upper="1" velocity="1"/>', "effort"),
-        (LIMIT + '<mimic joint="j1"/>', "mimic"),
     ],
 )
 def test_bad_limits_are_refused_naming_joint_and_attribute(limit: str, attr: str) -> None:

@@ -1,0 +1,68 @@
+"""Mimic joints: followers locked at their relation's value, drivers never planned."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from harvest_plan.exceptions import RobotModelError
+from harvest_plan.robot.mimic import lock_mimic_joints
+from harvest_plan.robot.robot import Robot
+
+LIMIT = '<limit lower="-1" upper="1" velocity="1" effort="1"/>'
+
+
+def _link(name: str) -> str:
+    shape = '<origin xyz="0 0 0.05"/><geometry><box size="0.05 0.05 0.05"/></geometry>'
+    return f'<link name="{name}"><collision>{shape}</collision></link>'
+
+
+def _gripper(jtype: str, mimic: str) -> str:
+    """j0 drives j1 (a mimic) on a 3-link chain; j1's child carries the tip frame."""
+    return (
+        '<robot name="g">' + "".join(_link(n) for n in ("base", "a", "b")) +
+        '<joint name="j0" type="revolute"><parent link="base"/><child link="a"/>'
+        f'<origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>{LIMIT}</joint>'
+        f'<joint name="j1" type="{jtype}"><parent link="a"/><child link="b"/>'
+        f'<origin xyz="0.1 0 0" rpy="0 0 0.2"/><axis xyz="0 1 0"/>{LIMIT}{mimic}</joint>'
+        "</robot>"
+    )  # fmt: skip
+
+
+def _pose_of_b(urdf: str, q1: float) -> pin.SE3:
+    """FK of link b with j1 free at q1 (the model without the mimic), j0 at 0."""
+    model = pin.buildModelFromXML(urdf.replace("<mimic", "<ignored"))
+    data = model.createData()
+    q = pin.neutral(model)
+    q[1] = q1
+    pin.framesForwardKinematics(model, data, q)
+    return data.oMf[model.getFrameId("b")]
+
+
+@pytest.mark.parametrize("jtype", ["revolute", "prismatic"])
+def test_a_follower_is_fixed_where_its_relation_puts_it(jtype: str) -> None:
+    urdf = _gripper(jtype, '<mimic joint="j0" multiplier="2" offset="0.3"/>')
+    robot = Robot(urdf)
+    assert robot.mimic_followers == {"j1": "j0"}
+    assert not robot.model.existJointName("j1")
+    expected = _pose_of_b(urdf, 2 * 0.0 + 0.3)  # driver j0 at its neutral value, 0
+    got = robot.frame_pose("b", pin.neutral(robot.model))
+    np.testing.assert_allclose(got, expected.homogeneous, atol=1e-12)
+
+
+def test_the_driver_is_held_out_of_planning() -> None:
+    robot = Robot(_gripper("revolute", '<mimic joint="j0"/>'))
+    assert "j0" not in robot.groups["all"].joint_names
+    with pytest.raises(RobotModelError, match=r"'j0' drives mimic joint\(s\) \['j1'\]"):
+        robot._make_group("arm", ["j0"])
+
+
+def test_a_mimic_of_no_joint_is_refused() -> None:
+    with pytest.raises(RobotModelError, match="names no joint"):
+        lock_mimic_joints(_gripper("revolute", '<mimic joint="nope"/>'))
+
+
+def test_a_urdf_without_mimic_is_returned_unchanged() -> None:
+    text = _gripper("revolute", "")
+    assert lock_mimic_joints(text) == (text, {})
