@@ -14,7 +14,7 @@ PACKAGE = ROOT / "harvest_plan"
 
 #: Layers from the bottom; a module may import its own layer and the ones below it.
 LAYERS = (
-    ("exceptions", "paths", "_validation", "_io", "_core"),
+    ("exceptions", "paths", "_validation", "_io", "_argparse", "_core"),
     ("robot",),
     ("scene",),
     ("collision",),

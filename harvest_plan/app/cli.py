@@ -28,8 +28,9 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
+from harvest_plan._argparse import HelpFormatter, OneLineErrorParser
 from harvest_plan._io import write_json_atomic
 from harvest_plan._validation import (
     MAX_TIME_LIMIT_S,
@@ -47,33 +48,16 @@ __all__ = ["main"]
 logger = logging.getLogger(__name__)
 
 
-class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows each option's default, unless its help already says it ("(default: ...)")."""
-
-    def _get_help_string(self, action: argparse.Action) -> str | None:
-        if "(default" in (action.help or ""):
-            return action.help
-        return super()._get_help_string(action)
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr (and exit status 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        """Print ``<prog>: error: <message>`` and exit 2 (argparse's status for bad usage)."""
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(
+    p = OneLineErrorParser(
         prog="harvest-plan",
         description="harvest-plan command line: demo (simulated harvest), plan (one problem), "
         "bench (the planner benchmark).",
-        formatter_class=_HelpFormatter,
+        formatter_class=HelpFormatter,
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    fmt = _HelpFormatter
+    sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineErrorParser)
+    fmt = HelpFormatter
 
     d = sub.add_parser(
         "demo",

@@ -44,8 +44,9 @@ import pickle
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
+from harvest_plan._argparse import HelpFormatter, OneLineErrorParser
 from harvest_plan._io import write_bytes_atomic
 from harvest_plan._validation import as_float, as_int, as_time_limit, ensure_output_dir, short
 from harvest_plan.bench.config import SweepConfig
@@ -104,30 +105,13 @@ def _split(text: str) -> tuple[str, ...]:
     return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
-class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows each option's default, unless its help already says it ("(default: ...)")."""
-
-    def _get_help_string(self, action: argparse.Action) -> str | None:
-        if "(default" in (action.help or ""):
-            return action.help
-        return super()._get_help_string(action)
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr (and exit status 2)."""
-
-    def error(self, message: str) -> NoReturn:
-        """Print ``<prog>: error: <message>`` and exit 2 (argparse's status for bad usage)."""
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``harvest-plan bench`` / ``python -m harvest_plan.bench.runner`` argument parser."""
-    ap = _Parser(
+    ap = OneLineErrorParser(
         prog="harvest-plan bench",
         description="Benchmark planners on harvest problems: seeded runs with time limits, "
         "OMPL logs + Planner Arena database, the reference's Table 3, box plots.",
-        formatter_class=_HelpFormatter,
+        formatter_class=HelpFormatter,
     )
     ap.add_argument(
         "--problems", action="append", default=None, metavar="SOURCE",

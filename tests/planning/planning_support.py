@@ -70,3 +70,14 @@ def crude_capsules(robot: Robot) -> CrudeCapsules:
         Tc[:3, 3] = c + 0.5 * (t0 + t1) * ax
         out.append(Capsule(str(fr.name), Tc, float(d.max() + 1e-4), float(t1 - t0)))
     return CrudeCapsules(tuple(out))
+
+
+# UR5 configurations with the arm reaching out at shoulder height (ee ~0.6 m from the base).
+REACH = np.array([0.0, -0.6, 0.6, 0.0, 0.0, 0.0])
+
+
+def at_pan(pan: float) -> np.ndarray:
+    """``REACH`` with the shoulder pan at ``pan`` rad."""
+    q = REACH.copy()
+    q[0] = pan
+    return q

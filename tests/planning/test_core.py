@@ -4,23 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from planning_support import crude_capsules, ur5_robot
 
 from harvest_plan import _core
 from harvest_plan.exceptions import SceneError
 from harvest_plan.planning.options import REQUIRED_PLANNERS, available_planners, planner_parameters
 from harvest_plan.planning.planner import Planner
 from harvest_plan.scene.scene import Box, Scene, Sphere
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return ur5_robot()
-
-
-@pytest.fixture(scope="module")
-def ur5_planner(ur5):
-    return Planner(ur5, capsules=crude_capsules(ur5))
 
 
 def _ball_scene(n: int = 20, seed: int = 0) -> Scene:

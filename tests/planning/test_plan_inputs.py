@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from planning_support import crude_capsules, ur5_robot
+from planning_support import REACH, at_pan
 
 from harvest_plan import _core
 from harvest_plan._validation import MAX_TIME_LIMIT_S
@@ -25,33 +25,7 @@ from harvest_plan.planning.options import (
     PlanOptions,
     check_planner_params,
 )
-from harvest_plan.planning.planner import Planner, PlanStatus, plan
-from harvest_plan.scene.scene import Box, Scene
-
-REACH = np.array([0.0, -0.6, 0.6, 0.0, 0.0, 0.0])
-
-
-def at_pan(pan: float) -> np.ndarray:
-    q = REACH.copy()
-    q[0] = pan
-    return q
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return ur5_robot()
-
-
-@pytest.fixture(scope="module")
-def ur5_planner(ur5):
-    return Planner(ur5, capsules=crude_capsules(ur5))
-
-
-@pytest.fixture(scope="module")
-def wall() -> Scene:
-    T = np.eye(4)
-    T[:3, 3] = (0.75, 0.0, 0.15)
-    return Scene((Box("wall", (0.9, 0.04, 0.9), T),))
+from harvest_plan.planning.planner import PlanStatus, plan
 
 
 # ------------------------------------------------------------------ planner parameters

@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 import pytest
-from planning_support import crude_capsules, ur5_robot
+from planning_support import at_pan, crude_capsules
 
 from harvest_plan.exceptions import (
     InvalidGoalError,
@@ -17,34 +17,7 @@ from harvest_plan.exceptions import (
 )
 from harvest_plan.planning.options import REQUIRED_PLANNERS, PlanOptions
 from harvest_plan.planning.planner import Planner, PlanStatus, plan
-from harvest_plan.scene.scene import Box, Scene
-
-# UR5 configurations with the arm reaching out at shoulder height (ee ~0.6 m from the base).
-REACH = np.array([0.0, -0.6, 0.6, 0.0, 0.0, 0.0])
-
-
-def at_pan(pan: float) -> np.ndarray:
-    q = REACH.copy()
-    q[0] = pan
-    return q
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return ur5_robot()
-
-
-@pytest.fixture(scope="module")
-def ur5_planner(ur5):
-    return Planner(ur5, capsules=crude_capsules(ur5))
-
-
-@pytest.fixture(scope="module")
-def wall() -> Scene:
-    """A wall in the x-z half plane x > 0.3 m: between pan = -1 and pan = +1 (not behind)."""
-    T = np.eye(4)
-    T[:3, 3] = (0.75, 0.0, 0.15)
-    return Scene((Box("wall", (0.9, 0.04, 0.9), T),))
+from harvest_plan.scene.scene import Scene
 
 
 def _assert_valid_path(planner: Planner, joints, res, start, goal, scene=None):
