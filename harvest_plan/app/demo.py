@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from harvest_plan._validation import as_choice
 from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.executive.executive import (
     ExecutiveParams,
@@ -47,6 +48,9 @@ from harvest_plan.scene.row import Row, generate_row
 from harvest_plan.scene.scene import Scene, Sphere
 
 logger = logging.getLogger(__name__)
+
+TARGET_SOURCES = ("perception", "ground-truth")
+"""Where a demo's targets come from: the simulated cameras, or the generator's fruit."""
 
 __all__ = [
     "DEFAULT_STOP_X_RANGE_M",
@@ -332,10 +336,7 @@ def run_demo(
         InvalidInputError: On an unknown targets mode.
     """
     cfg = config or DemoConfig()
-    if cfg.targets not in ("perception", "ground-truth"):
-        raise InvalidInputError(
-            f"targets must be 'perception' or 'ground-truth', got {cfg.targets!r}"
-        )
+    as_choice("targets", cfg.targets, TARGET_SOURCES)
     robot = robot or DualArmRobot.default()
     orchard = generate_orchard(
         seed=cfg.seed,
@@ -539,10 +540,7 @@ def run_row_demo(
         InvalidInputError: On an unknown targets mode.
     """
     cfg = config or RowDemoConfig()
-    if cfg.targets not in ("perception", "ground-truth"):
-        raise InvalidInputError(
-            f"targets must be 'perception' or 'ground-truth', got {cfg.targets!r}"
-        )
+    as_choice("targets", cfg.targets, TARGET_SOURCES)
     robot = robot or DualArmRobot.default()
     row = generate_row(seed=cfg.seed, length_m=cfg.row_length_m, kind=cfg.kind)
     source = cfg.targets
