@@ -553,8 +553,9 @@ def run_row_demo(
     params = replace(cfg.executive, seed=cfg.seed)
     harvester = RowHarvester(robot, row, PlannerBackend(robot), params, harvest)
     run = harvester.run(row_perceiver(row, robot, cfg, source), progress=progress)
+    attempted = len(run.attempts)  # map fruit the executive tried (the bar's count)
     if progress is not None:
-        progress("audit", len(run.picked), len(run.picked))
+        progress("audit", attempted, attempted)
     report = harvester.report(run, source)
     result = RowDemoResult(run, report, source)
     if out_dir is not None:
@@ -562,7 +563,7 @@ def run_row_demo(
         result.report_path = report.to_json(out / "report.json")
         if write_preview:
             if progress is not None:
-                progress("preview", len(run.picked), len(run.picked))
+                progress("preview", attempted, attempted)
             result.preview_path = write_row_preview(
                 out / "preview.html", run, cfg.preview_fps, cfg.preview_speed
             )
