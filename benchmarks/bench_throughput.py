@@ -1,0 +1,196 @@
+"""Collision-check throughput, side by side in one run, per scene kind; planner-side throughput.
+
+Checks/s of the core's collision models on the same configurations, in one C++ loop each
+(``World.time_checks``), interleaved ``--reps`` times (fastest kept):
+
+* UR5 + generated mesh gripper (``benchmarks.throughput_scenes``) in cage-like scenes, on
+  configurations near the goals (goal + N(0, ``--sigma``) rad: the tool among the bars) and on
+  uniform random ones;
+* the dual-arm robot in one orchard stop (30 fruit spheres, trellis), whole-robot checks.
+
+Models: ``fast`` (capsules; conservative), ``hybrid`` (fast, exact meshes where fast collides),
+``exact`` (meshes, broad phase). Every record carries the false-free count of each model
+against ``exact`` (must be 0) and its free-rate gap (points).
+
+Planner side: seeded cage and shelf problems, RRTConnect and TRRT (``--time-limit``), the ratio
+Σ n_checks / Σ planning_time_s and the success rate. Run::
+
+    .venv/bin/python -m benchmarks.bench_throughput --n 20000 --problems 6 --seed 0
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import numpy as np
+
+from benchmarks.throughput_scenes import cage_scene, make_problems, ur5_gripper_robot
+from harvest_plan.bench.output import append_jsonl
+from harvest_plan.collision.capsules import fit_capsules
+from harvest_plan.planning.planner import Planner
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.scene.orchard import generate_orchard
+
+VARIANTS: tuple[tuple[str, str, str], ...] = (
+    ("fast", "fast", "culled"),
+    ("hybrid", "hybrid", ""),
+    ("exact", "exact", "broad"),
+)
+
+
+def time_variants(planner: Planner, Q: np.ndarray, handle: object, reps: int) -> dict:
+    """µs per check, free-rate and false-free count of every variant on the rows of Q."""
+    best = {k: np.inf for k, _, _ in VARIANTS}
+    verdicts: dict[str, np.ndarray] = {}
+    for _ in range(reps):
+        for key, model, method in VARIANTS:
+            free, secs = planner.world.time_checks(Q, model, method, handle)
+            best[key] = min(best[key], secs)
+            verdicts[key] = np.asarray(free, dtype=bool)
+    exact = verdicts["exact"]
+    return {
+        "n": len(Q),
+        "checks_per_s": {k: len(Q) / best[k] for k in best},
+        "us_per_check": {k: 1e6 * best[k] / len(Q) for k in best},
+        "free_rate": {k: float(v.mean()) for k, v in verdicts.items()},
+        "false_free": {k: int(np.sum(v & ~exact)) for k, v in verdicts.items()},
+        "gap_points": {k: 100 * float(exact.mean() - v.mean()) for k, v in verdicts.items()},
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=20000, help="configurations per check set")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--sigma", type=float, default=0.25, help="noise around the goals, rad")
+    ap.add_argument("--reps", type=int, default=2)
+    ap.add_argument("--problems", type=int, default=6, help="planning problems per kind")
+    ap.add_argument("--time-limit", type=float, default=2.0)
+    ap.add_argument("--planners", default="RRTConnect,TRRT")
+    ap.add_argument("--skip-planning", action="store_true")
+    ap.add_argument("--out", default="", help="append JSON lines here")
+    args = ap.parse_args(argv)
+    machine = {"node": platform.node(), "cpu_count": os.cpu_count()}
+    records = []
+    rng = np.random.default_rng(args.seed)
+
+    # --- UR5 + gripper in cages -------------------------------------------------------------
+    ur5 = ur5_gripper_robot()
+    p5 = Planner(ur5, capsules=fit_capsules(ur5))
+    grp = ur5.groups["arm"]
+    cages = make_problems(ur5, "cage", 4, args.seed)
+    Qn = []
+    for k in range(args.n):
+        pb = cages[k % len(cages)]
+        Qn.append(np.clip(pb.goal + rng.normal(0, args.sigma, 6), grp.lower, grp.upper))
+    Qn = np.ascontiguousarray(Qn)
+    Qu = np.ascontiguousarray(rng.uniform(grp.lower, grp.upper, size=(args.n, 6)))
+    for name, Q in (("near goals", Qn), ("uniform", Qu)):
+        # one cage scene per quarter of the rows, as in the problems
+        per = []
+        for i, pb in enumerate(cages):
+            rows = Q[i :: len(cages)]
+            per.append(
+                time_variants(p5, np.ascontiguousarray(rows), p5._make_handle(pb.scene), args.reps)
+            )
+        rec = {
+            "bench": "throughput",
+            "robot": "ur5+gripper",
+            "scene": "cage",
+            "set": name,
+            "parts": per,
+            "machine": machine,
+            "seed": args.seed,
+        }
+        rec["checks_per_s"] = {
+            k: sum(p["n"] for p in per) / sum(p["n"] / p["checks_per_s"][k] for p in per)
+            for k in per[0]["checks_per_s"]
+        }
+        rec["false_free"] = {k: sum(p["false_free"][k] for p in per) for k in per[0]["false_free"]}
+        rec["gap_points"] = {
+            k: float(np.mean([p["gap_points"][k] for p in per])) for k in per[0]["gap_points"]
+        }
+        records.append(rec)
+
+    # --- dual-arm orchard, whole robot -------------------------------------------------------
+    robot = DualArmRobot.default()
+    pd = Planner(robot)
+    scene = generate_orchard(n_fruits=30, seed=args.seed).to_scene()
+    lo, hi = pd._limits()
+    Q = np.ascontiguousarray(rng.uniform(lo, hi, size=(args.n, robot.model.nq)))
+    rec = {
+        "bench": "throughput",
+        "robot": "dual_arm",
+        "scene": "orchard",
+        "set": "uniform",
+        "machine": machine,
+        "seed": args.seed,
+        **time_variants(pd, Q, pd._make_handle(scene), args.reps),
+    }
+    records.append(rec)
+
+    # --- planner side -------------------------------------------------------------------------
+    if not args.skip_planning:
+        for kind in ("cage", "shelf"):
+            probs = make_problems(ur5, kind, args.problems, args.seed + 1)
+            for name in args.planners.split(","):
+                rows = []
+                for pb in probs:
+                    t0 = time.perf_counter()
+                    r = p5.plan(
+                        "arm",
+                        pb.start,
+                        pb.goal,
+                        planner=name,
+                        time_limit_s=args.time_limit,
+                        seed=pb.seed,
+                        scene=pb.scene,
+                    )
+                    rows.append(
+                        (r.success, r.planning_time_s, r.n_checks, time.perf_counter() - t0)
+                    )
+                ok = [x[0] for x in rows]
+                pt = [x[1] for x in rows]
+                rec = {
+                    "bench": "throughput",
+                    "robot": "ur5+gripper",
+                    "scene": kind,
+                    "planner": name,
+                    "problems": len(rows),
+                    "success": float(np.mean(ok)),
+                    "median_planning_time_s": float(np.median(pt)),
+                    "median_solved_time_s": float(np.median([t for s, t, _, _ in rows if s]))
+                    if any(ok)
+                    else None,
+                    "checks": int(sum(x[2] for x in rows)),
+                    "planner_checks_per_s": sum(x[2] for x in rows) / sum(pt),
+                    "machine": machine,
+                    "seed": args.seed,
+                }
+                records.append(rec)
+    for rec in records:
+        print(json.dumps({k: v for k, v in rec.items() if k != "parts"}))
+    print()
+    for rec in records:
+        if "checks_per_s" in rec:
+            cps = "  ".join(f"{k} {v / 1e3:7.1f}k/s" for k, v in rec["checks_per_s"].items())
+            print(
+                f"{rec['robot']:12s} {rec['scene']:8s} {rec['set']:11s} {cps}  "
+                f"false-free {rec['false_free']}"
+            )
+        else:
+            print(
+                f"{rec['robot']:12s} {rec['scene']:8s} {rec['planner']:11s} "
+                f"success {100 * rec['success']:5.1f}%  median {rec['median_planning_time_s']:.3f}"
+                f" s  planner-side {rec['planner_checks_per_s'] / 1e3:7.1f}k checks/s"
+            )
+    append_jsonl(args.out, records)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
