@@ -31,27 +31,32 @@ import numpy as np
 from benchmarks.throughput_scenes import cage_scene, make_problems, ur5_gripper_robot
 from harvest_plan.bench.output import append_jsonl
 from harvest_plan.collision.capsules import fit_capsules
+from harvest_plan.planning.options import PlanOptions
 from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.orchard import generate_orchard
 
-VARIANTS: tuple[tuple[str, str, str], ...] = (
-    ("fast", "fast", "culled"),
-    ("hybrid", "hybrid", ""),
-    ("exact", "exact", "broad"),
+# (key, model, pair method, online pair ordering); "old" = the fixed pair order of before.
+VARIANTS: tuple[tuple[str, str, str, bool], ...] = (
+    ("fast old", "fast", "culled", False),
+    ("fast", "fast", "culled", True),
+    ("hybrid old", "hybrid", "", False),
+    ("hybrid", "hybrid", "", True),
+    ("exact old", "exact", "broad", False),
+    ("exact", "exact", "broad", True),
 )
 
 
 def time_variants(planner: Planner, Q: np.ndarray, handle: object, reps: int) -> dict:
     """µs per check, free-rate and false-free count of every variant on the rows of Q."""
-    best = {k: np.inf for k, _, _ in VARIANTS}
+    best = {k: np.inf for k, _, _, _ in VARIANTS}
     verdicts: dict[str, np.ndarray] = {}
     for _ in range(reps):
-        for key, model, method in VARIANTS:
-            free, secs = planner.world.time_checks(Q, model, method, handle)
+        for key, model, method, ordering in VARIANTS:
+            free, secs = planner.world.time_checks(Q, model, method, handle, ordering=ordering)
             best[key] = min(best[key], secs)
             verdicts[key] = np.asarray(free, dtype=bool)
-    exact = verdicts["exact"]
+    exact = verdicts["exact old"]
     return {
         "n": len(Q),
         "checks_per_s": {k: len(Q) / best[k] for k in best},
@@ -59,6 +64,9 @@ def time_variants(planner: Planner, Q: np.ndarray, handle: object, reps: int) ->
         "free_rate": {k: float(v.mean()) for k, v in verdicts.items()},
         "false_free": {k: int(np.sum(v & ~exact)) for k, v in verdicts.items()},
         "gap_points": {k: 100 * float(exact.mean() - v.mean()) for k, v in verdicts.items()},
+        "mismatch_vs_old": {
+            k: int(np.sum(verdicts[k] != verdicts[f"{k} old"])) for k in verdicts if "old" not in k
+        },
     }
 
 
@@ -111,6 +119,9 @@ def main(argv: list[str] | None = None) -> int:
             for k in per[0]["checks_per_s"]
         }
         rec["false_free"] = {k: sum(p["false_free"][k] for p in per) for k in per[0]["false_free"]}
+        rec["mismatch_vs_old"] = {
+            k: sum(p["mismatch_vs_old"][k] for p in per) for k in per[0]["mismatch_vs_old"]
+        }
         rec["gap_points"] = {
             k: float(np.mean([p["gap_points"][k] for p in per])) for k in per[0]["gap_points"]
         }
@@ -137,7 +148,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_planning:
         for kind in ("cage", "shelf"):
             probs = make_problems(ur5, kind, args.problems, args.seed + 1)
-            for name in args.planners.split(","):
+            runs = [(p, o) for p in args.planners.split(",") for o in (False, True)]
+            for name, ordering in runs:
                 rows = []
                 for pb in probs:
                     t0 = time.perf_counter()
@@ -149,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
                         time_limit_s=args.time_limit,
                         seed=pb.seed,
                         scene=pb.scene,
+                        options=PlanOptions(pair_ordering=ordering),
                     )
                     rows.append(
                         (r.success, r.planning_time_s, r.n_checks, time.perf_counter() - t0)
@@ -159,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
                     "bench": "throughput",
                     "robot": "ur5+gripper",
                     "scene": kind,
-                    "planner": name,
+                    "planner": name if ordering else f"{name} old",
                     "problems": len(rows),
                     "success": float(np.mean(ok)),
                     "median_planning_time_s": float(np.median(pt)),
@@ -177,14 +190,15 @@ def main(argv: list[str] | None = None) -> int:
     print()
     for rec in records:
         if "checks_per_s" in rec:
-            cps = "  ".join(f"{k} {v / 1e3:7.1f}k/s" for k, v in rec["checks_per_s"].items())
+            cps = " ".join(f"{k} {v / 1e3:.1f}k/s" for k, v in rec["checks_per_s"].items())
             print(
-                f"{rec['robot']:12s} {rec['scene']:8s} {rec['set']:11s} {cps}  "
-                f"false-free {rec['false_free']}"
+                f"{rec['robot']:12s} {rec['scene']:8s} {rec['set']:11s} {cps}; false-free "
+                f"{sum(rec['false_free'].values())}, mismatches vs old "
+                f"{sum(rec['mismatch_vs_old'].values())}"
             )
         else:
             print(
-                f"{rec['robot']:12s} {rec['scene']:8s} {rec['planner']:11s} "
+                f"{rec['robot']:12s} {rec['scene']:8s} {rec['planner']:15s} "
                 f"success {100 * rec['success']:5.1f}%  median {rec['median_planning_time_s']:.3f}"
                 f" s  planner-side {rec['planner_checks_per_s'] / 1e3:7.1f}k checks/s"
             )

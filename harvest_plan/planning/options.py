@@ -172,6 +172,11 @@ class PlanOptions:
             constrained end: a tree grown out of that pocket reaches the open start easily,
             while a tree grown from the start must hit the pocket exactly. Bidirectional
             planners are indifferent. ``"start"`` plans as given.
+        pair_ordering: The planning checker tests first the pairs (robot-robot or
+            robot-scene) that collided in its earlier checks, most frequent first, placing only
+            the objects they need; a state that collides where its neighbours along a motion
+            did then costs the kinematics and one pair test. The tests are the same, so are
+            the verdicts (and the seeded paths); False keeps the fixed order (for benchmarks).
     """
 
     objective: str = _CORE.objective
@@ -189,6 +194,7 @@ class PlanOptions:
     joint_window_rad: float | None = 1.0
     grow_from: str = "goal"
     max_checks: int | None = None  # the core's 0: no budget
+    pair_ordering: bool = _CORE.pair_ordering
 
     def __post_init__(self) -> None:
         # Each field is checked and stored as the type the core takes (numpy scalars become
@@ -218,6 +224,7 @@ class PlanOptions:
         put("grow_from", as_choice("grow_from", self.grow_from, GROW_FROM))
         put("objective", as_choice("objective", self.objective, OBJECTIVES))
         put("repair", as_bool("repair", self.repair))
+        put("pair_ordering", as_bool("pair_ordering", self.pair_ordering))
         for name in ("clearance_safe_m", "motion_step_rad"):
             put(name, as_float(name, getattr(self, name), low=0.0, low_open=True))
         put(
@@ -287,6 +294,7 @@ class PlanOptions:
         s.clearance_weight = self.clearance_weight
         s.path_length_weight = self.path_length_weight
         s.collision = collision
+        s.pair_ordering = self.pair_ordering
         return s
 
 

@@ -226,7 +226,8 @@ class PyWorld {
 
   std::pair<std::vector<bool>, double> time_checks(Mat q, const std::string& model,
                                                    const std::string& method, const PyScene* scene,
-                                                   const std::vector<int>& moving, bool shortcuts) {
+                                                   const std::vector<int>& moving, bool shortcuts,
+                                                   bool ordering) {
     need_q(q);
     const auto m = parse_model(model);
     need_moving_rows(q, moving);
@@ -237,6 +238,7 @@ class PyWorld {
       hp::Checker c(*w_, m, method_or_default(method, m), sd_of(scene));
       if (!moving.empty()) c.restrict_to_joints(moving);
       c.set_shortcuts(shortcuts);
+      c.set_ordering(ordering);
       const auto t0 = std::chrono::steady_clock::now();
       for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
       secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -319,6 +321,7 @@ class PyWorld {
     {
       nb::gil_scoped_release rel;
       hp::Checker c(*w_, m, pm, sd_of(scene));
+      c.set_ordering(settings.pair_ordering);
       const auto cm = w_->has_fast() ? hp::GeomModel::Fast : hp::GeomModel::Exact;
       hp::Checker cl(*w_, cm, default_method(cm), sd_of(scene));
       // The caller checked the start (hence the fixed joints) with the exact model.
@@ -396,7 +399,9 @@ NB_MODULE(_ext, m) {
       .def_rw("path_length_weight", &hp::PlanSettings::path_length_weight)
       .def_rw("collision", &hp::PlanSettings::collision, "'fast', 'hybrid' or 'exact'.")
       .def_rw("pair_method", &hp::PlanSettings::pair_method,
-              "'brute', 'broad', 'culled' or '' (the model's default).");
+              "'brute', 'broad', 'culled' or '' (the model's default).")
+      .def_rw("pair_ordering", &hp::PlanSettings::pair_ordering,
+              "Test the pairs that collided in earlier checks first (same verdicts).");
 
   nb::class_<hp::PlanOutcome>(m, "PlanOutcome", "Result of World.plan.")
       .def_ro("status", &hp::PlanOutcome::status, "ompl::base::PlannerStatus::StatusType value.")
@@ -466,9 +471,11 @@ NB_MODULE(_ext, m) {
            "share the other joints' values.")
       .def("time_checks", &PyWorld::time_checks, "q"_a, "model"_a, "method"_a,
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{}, "shortcuts"_a = true,
+           "ordering"_a = true,
            "Verdicts and total wall time (s) of checking every row of q in one C++ loop "
            "(`moving` as for check; `shortcuts=False` turns the verdict-preserving "
-           "narrow-phase shortcuts off, to measure what they save).")
+           "narrow-phase shortcuts off, to measure what they save; `ordering=False` tests "
+           "the pairs in the fixed order instead of the learned pairs first).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
            "scene"_a = nb::none())
       .def("first_collision", &PyWorld::first_collision, "q"_a, "model"_a = "exact",

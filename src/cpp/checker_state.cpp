@@ -48,6 +48,11 @@ void Checker::set_shortcuts(bool on) {
     if (s != nullptr) s->shortcuts = on;
 }
 
+void Checker::set_ordering(bool on) {
+  for (CheckerState* s : {st_.get(), exact_.get()})
+    if (s != nullptr) s->ordering = on;
+}
+
 bool Checker::valid(const double* q) {
   ++n_checks_;
   if (!st_->in_collision(q)) return true;
@@ -76,7 +81,12 @@ double Checker::clearance(const double* q, double cap_m) {
 
 std::optional<Contact> Checker::first_collision(const double* q) {
   auto& s = exact_ ? *exact_ : *st_;
-  if (!s.in_collision(q)) return std::nullopt;
+  // The fixed order, so that the reported pair does not depend on earlier checks.
+  const bool ordering = s.ordering;
+  s.ordering = false;
+  const bool hit = s.in_collision(q);
+  s.ordering = ordering;
+  if (!hit) return std::nullopt;
   const auto& a = s.gs->objs[s.hit_a];
   Contact c;
   c.link = s.w->links[a.link];

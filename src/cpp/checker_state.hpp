@@ -72,6 +72,24 @@ struct CheckerState {
   std::vector<std::unique_ptr<NarrowTest>> hull_cc;  // parallel to gs->guards; null: no hull
   bool placed_still = false;  // objects that do not move were placed (restricted checkers)
   bool shortcuts = true;      // the verdict-preserving shortcuts (off: for benchmarks only)
+  // Online pair ordering (on by default; off: the fixed order, for benchmarks): the pairs
+  // that collided in earlier checks are tested first, most frequent first, placing only the
+  // objects they need (robot objects are placed lazily, on first use in a check). A state
+  // that collides where the previous ones did (the samples along one motion, a planner's
+  // samples near one obstacle) then costs the kinematics and one or two pair tests. The tests
+  // are the same as in the fixed order, so the verdicts are too.
+  bool ordering = true;
+  struct HotPair {
+    int a, b;  // robot object; robot object or kSceneTag + scene index
+    std::uint32_t hits;
+  };
+  static constexpr size_t kHot = 8;
+  std::vector<HotPair> hot;
+  std::uint32_t gen = 1;                    // check counter (placement and test stamps)
+  std::vector<std::uint32_t> placed_gen;    // per robot object: placed in check `gen`
+  std::vector<char> placed_once;            // per robot object: placed at least once
+  std::vector<std::uint32_t> tested_self;   // n*n: pair tested in check `gen`
+  std::vector<std::uint32_t> tested_scene;  // n_robot * n_scene
   // Objects that move with the planned joints; pairs of two still objects (and still objects
   // against the scene) are skipped when the checker is restricted to a joint group.
   std::vector<char> moving;
@@ -128,6 +146,10 @@ struct CheckerState {
                             : nullptr);
     }
     moving.assign(n, 1);
+    placed_gen.assign(n, 0);
+    placed_once.assign(n, 0);
+    tested_self.assign(n * n, 0);
+    tested_scene.assign(n * sc.size(), 0);
     split_pairs();
     if (pm == PairMethod::Broad) {
       robot_mgr = std::make_unique<coal::DynamicAABBTreeCollisionManager>();
@@ -141,6 +163,7 @@ struct CheckerState {
 
   /// Sort the active pairs by what moves (see `pairs`, `mesh_pairs`, `still_pairs`).
   void split_pairs() {
+    hot.clear();  // learned under other moving flags
     pairs.clear();
     mesh_pairs.clear();
     still_pairs.clear();
@@ -157,17 +180,83 @@ struct CheckerState {
     still_pairs.assign(by_still.begin(), by_still.end());
   }
 
-  void place(const double* q) {
+  /// Joint placements of q; robot objects are placed on demand (ensure) or all (place_all).
+  void kinematics(const double* q) {
     Eigen::Map<const Eigen::VectorXd> qm(q, w->model.nq);
     pinocchio::forwardKinematics(w->model, data, qm);
-    // Objects that the planned joints do not move keep their placement from the first call.
-    for (size_t i = 0; i < robot.size(); ++i) {
-      if (shortcuts && placed_still && !moving[i]) continue;
-      const auto& o = gs->objs[i];
-      robot[i]->setTransform(tf_from_se3(data.oMi[o.joint] * o.placement));
-      robot[i]->computeAABB();
+    if (++gen == 0) {  // stamps wrapped: forget them all
+      std::fill(placed_gen.begin(), placed_gen.end(), 0);
+      std::fill(tested_self.begin(), tested_self.end(), 0);
+      std::fill(tested_scene.begin(), tested_scene.end(), 0);
+      gen = 1;
     }
+    if (!placed_still) std::fill(placed_once.begin(), placed_once.end(), 0);
     placed_still = true;
+  }
+
+  /// Place robot object i for the current check (once per check).
+  void ensure(int i) {
+    if (placed_gen[i] == gen) return;
+    placed_gen[i] = gen;
+    // Objects that the planned joints do not move keep their placement from the first call.
+    if (shortcuts && !moving[i] && placed_once[i]) return;
+    const auto& o = gs->objs[i];
+    robot[i]->setTransform(tf_from_se3(data.oMi[o.joint] * o.placement));
+    robot[i]->computeAABB();
+    placed_once[i] = 1;
+  }
+
+  void place_all() {
+    for (int i = 0; i < static_cast<int>(robot.size()); ++i) ensure(i);
+  }
+
+  void place(const double* q) {
+    kinematics(q);
+    place_all();
+  }
+
+  /// Test the learned pairs first; true (hit_a, hit_b set) when one collides.
+  bool hot_hit() {
+    const size_t n = robot.size();
+    for (size_t h = 0; h < hot.size(); ++h) {
+      const int a = hot[h].a, b = hot[h].b;
+      ensure(a);
+      bool c;
+      if (b >= kSceneTag) {
+        const int k = static_cast<int>(b - kSceneTag);
+        tested_scene[a * sc.size() + k] = gen;
+        c = robot[a]->getAABB().overlap(sc[k]->getAABB()) && scene_collides(a, k);
+      } else {
+        ensure(b);
+        tested_self[a * n + b] = tested_self[b * n + a] = gen;
+        c = robot[a]->getAABB().overlap(robot[b]->getAABB()) && self_collides(a, b);
+      }
+      if (c) {
+        hit_a = a;
+        hit_b = b;
+        if (++hot[h].hits >= (1u << 20))
+          for (auto& e : hot) e.hits /= 2;
+        for (; h > 0 && hot[h - 1].hits < hot[h].hits; --h) std::swap(hot[h - 1], hot[h]);
+        return true;
+      }
+    }
+    return false;
+  }
+
+  /// Remember the pair the fixed order found (evicting the least frequent learned pair).
+  void learn(int a, int b) {
+    // Pairs with mesh geometry of the fast model stay last (a mesh traversal costs more than
+    // all the cheap pairs together): only cheap pairs are learned.
+    if (b < kSceneTag && (gs->objs[a].aux || gs->objs[b].aux)) return;
+    for (auto& e : hot)
+      if (e.a == a && e.b == b) {
+        ++e.hits;
+        return;
+      }
+    if (hot.size() < kHot)
+      hot.push_back({a, b, 1});
+    else
+      hot.back() = {a, b, 1};
   }
 
   /// Scene objects whose boxes come within `margin` of the box around all moving objects.
@@ -209,6 +298,8 @@ struct CheckerState {
     bool hit = false;
     for (size_t k = 0; k < gp.size() && !hit; ++k) {
       const auto [a, b] = gp[k];
+      ensure(a);  // placed lazily: a learned pair may be tested before the rest is placed
+      ensure(b);
       if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
       hit = guard_cc[g][k]->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
     }
@@ -240,6 +331,7 @@ struct CheckerState {
     const int n = static_cast<int>(robot.size());
     const auto any_pair_collides = [&](const std::vector<std::pair<int, int>>& list) {
       for (const auto& [a, b] : list) {
+        if (tested_self[a * n + b] == gen) continue;  // a learned pair, already tested
         if (cull && !robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
         if (self_collides(a, b)) {
           hit_a = a;
@@ -257,6 +349,7 @@ struct CheckerState {
         const auto& box = robot[still]->getAABB();
         if (cull && shortcuts && !moved.overlap(box)) continue;
         for (int m : partners) {
+          if (tested_self[m * n + still] == gen) continue;
           if (cull && !robot[m]->getAABB().overlap(box)) continue;
           if (self_collides(m, still)) {
             hit_a = m;
@@ -273,6 +366,7 @@ struct CheckerState {
         const size_t k = cull ? static_cast<size_t>(near_buf[kk]) : kk;
         if (!moving[i] || gs->objs[i].aux || scene->is_allowed(static_cast<int>(k), robot_link[i]))
           continue;
+        if (tested_scene[i * sc.size() + k] == gen) continue;
         if (cull && !robot[i]->getAABB().overlap(sc[k]->getAABB())) continue;
         if (scene_collides(i, static_cast<int>(k))) {
           hit_a = i;
@@ -295,8 +389,11 @@ struct CheckerState {
       if (b >= kSceneTag) {
         if (a >= kSceneTag || !s->moving[a] || s->gs->objs[a].aux) return false;
         if (s->scene->is_allowed(static_cast<int>(b - kSceneTag), s->robot_link[a])) return false;
+        if (s->tested_scene[a * s->sc.size() + (b - kSceneTag)] == s->gen) return false;
       } else if (!s->gs->active[a * n + b] || !(s->moving[a] || s->moving[b])) {
         return false;
+      } else if (s->tested_self[a * n + b] == s->gen) {
+        return false;  // a learned pair, already tested in this check
       }
       const bool c = b >= kSceneTag
                          ? s->scene_collides(static_cast<int>(a), static_cast<int>(b - kSceneTag))
@@ -322,13 +419,19 @@ struct CheckerState {
 
   bool in_collision(const double* q) {
     hit_a = hit_b = -1;
-    place(q);
+    kinematics(q);
+    if (ordering && method != PairMethod::Broad && hot_hit()) return true;
+    place_all();
+    // The broad phase needs every box: its learned pairs are tested after placing all.
+    if (ordering && method == PairMethod::Broad && hot_hit()) return true;
+    bool c = true;
     switch (method) {
-      case PairMethod::Brute: return self_and_scene(false);
-      case PairMethod::Culled: return self_and_scene(true);
-      case PairMethod::Broad: return broad();
+      case PairMethod::Brute: c = self_and_scene(false); break;
+      case PairMethod::Culled: c = self_and_scene(true); break;
+      case PairMethod::Broad: c = broad(); break;
     }
-    return true;
+    if (c && ordering && hit_a >= 0) learn(hit_a, hit_b);
+    return c;
   }
 };
 

@@ -43,6 +43,7 @@ struct PlanSettings {
   double path_length_weight = 1e-5;  // clearance objective: weight of joint-space length (per rad)
   std::string collision = "fast";    // checker model: fast | hybrid | exact (read by the bindings)
   std::string pair_method;           // brute | broad | culled; empty: the model's default
+  bool pair_ordering = true;         // learned pairs first (false: the fixed order; same verdicts)
 };
 
 /// One query of a joint group: bounds and end states (rad) plus its settings.

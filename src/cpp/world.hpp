@@ -153,6 +153,10 @@ class Checker {
   /// once and culling their pairs as a group. Verdicts are the same either way; off is for
   /// benchmarks that measure what the shortcuts save, side by side.
   void set_shortcuts(bool on);
+  /// Online pair ordering (default on): pairs that collided in earlier checks are tested
+  /// first, placing only the objects they need. Same verdicts either way; off is the fixed
+  /// order, for benchmarks. Collision reports (first_collision) always use the fixed order.
+  void set_ordering(bool on);
 
   std::uint64_t n_checks() const { return n_checks_; }
   GeomModel model() const;

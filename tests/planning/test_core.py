@@ -311,3 +311,54 @@ def test_core_simplifier_never_lengthens_and_passes_the_check(ur5, ur5_planner):
             assert check.ok, (seed, model, check.message)
         assert np.isfinite(simp.cost) and simp.n_checks > raw.n_checks
     assert shortened >= 3  # the simplifier does work on these paths
+
+
+def _walks(planner: Planner, n: int, seed: int, moving: list[int] | None = None) -> np.ndarray:
+    """``n`` states along random joint-space walks (50 steps of ~0.05 rad), as along motions."""
+    rng = np.random.default_rng(seed)
+    lo = np.asarray(planner.robot.model.lowerPositionLimit)
+    hi = np.asarray(planner.robot.model.upperPositionLimit)
+    idx = np.arange(len(lo)) if moving is None else np.asarray(moving)
+    q0 = planner.robot.neutral()
+    out = []
+    while len(out) < n:
+        q = q0.copy()
+        q[idx] = rng.uniform(lo[idx], hi[idx])
+        for _ in range(50):
+            q[idx] = np.clip(q[idx] + rng.normal(0.0, 0.05, len(idx)), lo[idx], hi[idx])
+            out.append(q.copy())
+    return np.ascontiguousarray(out[:n])
+
+
+@pytest.mark.parametrize("robot_kind", ["ur5", "dual_arm"])
+def test_learned_pair_order_keeps_every_verdict(ur5_planner, dual_arm, robot_kind):
+    # The online pair ordering (learned pairs first, objects placed lazily) must give the
+    # verdicts of the fixed order, model by model, on states along motions (where it engages),
+    # and the fast model stays conservative.
+    if robot_kind == "ur5":
+        planner = ur5_planner
+        handle = planner._make_handle(_ball_scene(30, seed=4))
+        moving: list[int] = []
+    else:
+        from harvest_plan.scene.orchard import generate_orchard
+
+        planner = Planner(dual_arm)
+        handle = planner._make_handle(generate_orchard(n_fruits=30, seed=0).to_scene())
+        moving = [int(i) for i in dual_arm.groups["upper"].q_indices]
+    Q = _walks(planner, 2000, seed=5, moving=moving or None)
+    w = planner.world
+    verdict = {}
+    for model, method in (("fast", "culled"), ("hybrid", ""), ("exact", "broad")):
+        for ordering in (False, True):
+            for mv in ([], moving) if moving else ([],):
+                free, _ = w.time_checks(Q, model, method, handle, moving=mv, ordering=ordering)
+                verdict[model, ordering, bool(mv)] = np.asarray(free, dtype=bool)
+    exact = verdict["exact", False, False]
+    assert 0.05 < exact.mean() < 0.95  # both verdicts present
+    for key, v in verdict.items():
+        model = key[0]
+        if model == "fast":
+            assert not np.any(v & ~exact), key  # conservative
+            np.testing.assert_array_equal(v, verdict["fast", False, False], err_msg=str(key))
+        else:
+            np.testing.assert_array_equal(v, exact, err_msg=str(key))
