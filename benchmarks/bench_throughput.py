@@ -28,7 +28,7 @@ import time
 
 import numpy as np
 
-from benchmarks.throughput_scenes import cage_scene, make_problems, ur5_gripper_robot
+from benchmarks.throughput_scenes import make_problems, ur5_gripper_robot
 from harvest_plan.bench.output import append_jsonl
 from harvest_plan.collision.capsules import fit_capsules
 from harvest_plan.planning.options import PlanOptions

@@ -123,6 +123,8 @@ def ur5_gripper_robot(directory: str | Path | None = None) -> Robot:
 
 @dataclass(frozen=True)
 class Problem:
+    """One planning problem: scene, start and goal (rad) of group ``arm``, planner seed."""
+
     kind: str
     scene: Scene
     start: np.ndarray

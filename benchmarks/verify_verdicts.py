@@ -1,0 +1,99 @@
+"""Same verdicts on many states: fast (learned pair order and fixed order) against exact.
+
+Per scene kind, ``--n`` states (half near the cage goals, half uniform for the UR5 + gripper;
+uniform whole-robot states for the dual arm in an orchard stop) are checked with ``fast`` with
+and without the online pair ordering, ``hybrid`` and ``exact``. Reports the false-free count
+(states fast calls free that the exact meshes call colliding; must be 0), the mismatches
+between the two orders (must be 0) and the free-rate gap to exact (points). Run::
+
+    .venv/bin/python -m benchmarks.verify_verdicts --n 100000 --seed 0
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from benchmarks.throughput_scenes import make_problems, ur5_gripper_robot
+from harvest_plan.bench.output import append_jsonl
+from harvest_plan.collision.capsules import fit_capsules
+from harvest_plan.planning.planner import Planner
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.scene.orchard import generate_orchard
+
+
+def verdicts(planner: Planner, Q: np.ndarray, handle: object) -> dict[str, np.ndarray]:
+    w = planner.world
+    out = {}
+    for key, model, method, ordering in (
+        ("fast fixed order", "fast", "culled", False),
+        ("fast learned order", "fast", "culled", True),
+        ("hybrid", "hybrid", "", True),
+        ("exact", "exact", "broad", False),
+    ):
+        free, _ = w.time_checks(Q, model, method, handle, ordering=ordering)
+        out[key] = np.asarray(free, dtype=bool)
+    return out
+
+
+def summary(kind: str, parts: list[dict[str, np.ndarray]]) -> dict:
+    v = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    exact = v["exact"]
+    return {
+        "bench": "verdicts",
+        "kind": kind,
+        "n": int(len(exact)),
+        "free_rate": {k: float(x.mean()) for k, x in v.items()},
+        "false_free": {k: int(np.sum(x & ~exact)) for k, x in v.items()},
+        "gap_points": {k: 100 * float(exact.mean() - x.mean()) for k, x in v.items()},
+        "order_mismatches": int(np.sum(v["fast fixed order"] != v["fast learned order"])),
+        "hybrid_mismatches": int(np.sum(v["hybrid"] != exact)),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=100000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="")
+    args = ap.parse_args(argv)
+    rng = np.random.default_rng(args.seed + 100)
+    records = []
+
+    ur5 = ur5_gripper_robot()
+    p5 = Planner(ur5, capsules=fit_capsules(ur5))
+    grp = ur5.groups["arm"]
+    parts = []
+    for kind in ("cage", "shelf"):
+        probs = make_problems(ur5, kind, 4, args.seed + 7)
+        per = args.n // (2 * len(probs))
+        for pb in probs:
+            near = pb.goal + rng.normal(0.0, 0.25, size=(per, 6))
+            Q = np.vstack(
+                [
+                    np.clip(near, grp.lower, grp.upper),
+                    rng.uniform(grp.lower, grp.upper, size=(per, 6)),
+                ]
+            )
+            parts.append(verdicts(p5, np.ascontiguousarray(Q), p5._make_handle(pb.scene)))
+        records.append(summary(f"ur5+gripper {kind}", parts))
+        parts = []
+
+    robot = DualArmRobot.default()
+    pd = Planner(robot)
+    lo, hi = pd._limits()
+    for seed in range(2):
+        scene = generate_orchard(n_fruits=30, seed=args.seed + seed).to_scene()
+        Q = np.ascontiguousarray(rng.uniform(lo, hi, size=(args.n // 2, robot.model.nq)))
+        parts.append(verdicts(pd, Q, pd._make_handle(scene)))
+    records.append(summary("dual_arm orchard", parts))
+    for r in records:
+        print(json.dumps(r))
+    append_jsonl(args.out, records)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
