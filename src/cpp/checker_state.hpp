@@ -20,34 +20,73 @@ namespace hp {
 /// cylinder's bounding capsule runs first: the capsule of the cylinder's radius and length
 /// contains it, so a free capsule proves the cylinder free, and Coal solves capsule-capsule and
 /// capsule-sphere in closed form where capsule-cylinder needs GJK.
+///
+/// Coal 3.0.3's GJK-based tests can miss a deep contact (seen here: a convex hull against a
+/// capsule reported free at 60 mm penetration and found with the arguments swapped; two convex
+/// hulls 15 mm deep reported free in both orders whenever the request asks for no contacts,
+/// found when it asks for them; the library's issue #308 reports misses of the same kind). A
+/// pair without a closed form (anything but spheres and capsules; meshes excepted) is
+/// therefore called free only when coal::collide, with the arguments swapped and contacts
+/// requested, calls it free too. Found 1 in 100k states per scene kind before (the fast
+/// model's hull shortcut), 0 after (benchmarks/verify_verdicts.py).
 struct NarrowTest {
   std::shared_ptr<coal::CollisionGeometry> bound_a, bound_b;  // owned by this test
   std::unique_ptr<coal::ComputeCollision> pre, exact;
+  // The geometries of pre and exact, for the confirming coal::collide (null: not needed).
+  const coal::CollisionGeometry *pre_a = nullptr, *pre_b = nullptr;
+  const coal::CollisionGeometry *ex_a = nullptr, *ex_b = nullptr;
 
   static std::shared_ptr<coal::CollisionGeometry> capsule_around(const coal::CollisionGeometry* g) {
     if (g->getNodeType() != coal::GEOM_CYLINDER) return nullptr;
     const auto* c = static_cast<const coal::Cylinder*>(g);
     return std::make_shared<coal::Capsule>(c->radius, 2 * c->halfLength);
   }
+  static bool closed_form(const coal::CollisionGeometry* g) {
+    return g->getNodeType() == coal::GEOM_SPHERE || g->getNodeType() == coal::GEOM_CAPSULE;
+  }
+  static bool is_bvh(const coal::CollisionGeometry* g) {
+    return g->getObjectType() == coal::OT_BVH;
+  }
+  static bool needs_confirm(const coal::CollisionGeometry* a, const coal::CollisionGeometry* b) {
+    return !(is_bvh(a) || is_bvh(b) || (closed_form(a) && closed_form(b)));
+  }
 
   NarrowTest(const coal::CollisionGeometry* a, const coal::CollisionGeometry* b)
       : exact(std::make_unique<coal::ComputeCollision>(a, b)) {
-    if (a->getObjectType() == coal::OT_BVH || b->getObjectType() == coal::OT_BVH) return;
+    if (needs_confirm(a, b)) {
+      ex_a = a;
+      ex_b = b;
+    }
+    if (is_bvh(a) || is_bvh(b)) return;
     bound_a = capsule_around(a);
     bound_b = capsule_around(b);
     if (!bound_a && !bound_b) return;
-    pre = std::make_unique<coal::ComputeCollision>(bound_a ? bound_a.get() : a,
-                                                   bound_b ? bound_b.get() : b);
+    const auto* pa = bound_a ? bound_a.get() : a;
+    const auto* pb = bound_b ? bound_b.get() : b;
+    pre = std::make_unique<coal::ComputeCollision>(pa, pb);
+    if (needs_confirm(pa, pb)) {
+      pre_a = pa;
+      pre_b = pb;
+    }
+  }
+
+  static bool hit(const coal::ComputeCollision& f, const coal::CollisionGeometry* ga,
+                  const coal::CollisionGeometry* gb, const coal::Transform3s& ta,
+                  const coal::Transform3s& tb, const coal::CollisionRequest& req) {
+    coal::CollisionResult r;
+    if (f(ta, tb, req, r) > 0) return true;
+    if (ga == nullptr) return false;
+    // With contacts requested: without them Coal's GJK stops early and can miss the contact.
+    coal::CollisionRequest confirm = req;
+    confirm.enable_contact = true;
+    coal::CollisionResult r2;
+    return coal::collide(gb, tb, ga, ta, confirm, r2) > 0;
   }
 
   bool collides(const coal::Transform3s& ta, const coal::Transform3s& tb,
                 const coal::CollisionRequest& req, bool use_pre = true) const {
-    if (pre && use_pre) {
-      coal::CollisionResult r0;
-      if ((*pre)(ta, tb, req, r0) == 0) return false;
-    }
-    coal::CollisionResult res;
-    return (*exact)(ta, tb, req, res) > 0;
+    if (pre && use_pre && !hit(*pre, pre_a, pre_b, ta, tb, req)) return false;
+    return hit(*exact, ex_a, ex_b, ta, tb, req);
   }
 };
 

@@ -362,3 +362,18 @@ def test_learned_pair_order_keeps_every_verdict(ur5_planner, dual_arm, robot_kin
             np.testing.assert_array_equal(v, verdict["fast", False, False], err_msg=str(key))
         else:
             np.testing.assert_array_equal(v, exact, err_msg=str(key))
+
+
+def test_fast_model_catches_a_contact_coal_misses_in_one_argument_order(dual_arm):
+    # Found on 100k random orchard states (benchmarks/verify_verdicts.py): the upper tool's
+    # cylinder sits 31 mm deep in the forearm mesh; Coal 3.0.3 reports the forearm's convex
+    # hull free of the cylinder's bounding capsule in that argument order (and finds the contact
+    # in the other). The fast model must not call this state free.
+    planner = Planner(dual_arm)
+    q = np.array(
+        [0.837142607365, 0.847196371078, -1.750780920573, -4.548908280893, -5.034084832313,
+         -3.983559980144, -1.080569676074, -1.680863515001, -2.399375694107, 2.490988826023,
+         1.800401947095, -5.353025262204]
+    )  # fmt: skip
+    assert not planner.is_free(q, "exact", scene=Scene(()))
+    assert not planner.is_free(q, "fast", scene=Scene(()))
