@@ -91,20 +91,18 @@ def main(argv: list[str] | None = None) -> int:
     p5 = Planner(ur5, capsules=fit_capsules(ur5))
     grp = ur5.groups["arm"]
     cages = make_problems(ur5, "cage", 4, args.seed)
-    Qn = []
+    near = []
     for k in range(args.n):
         pb = cages[k % len(cages)]
-        Qn.append(np.clip(pb.goal + rng.normal(0, args.sigma, 6), grp.lower, grp.upper))
-    Qn = np.ascontiguousarray(Qn)
+        near.append(np.clip(pb.goal + rng.normal(0, args.sigma, 6), grp.lower, grp.upper))
+    Qn = np.ascontiguousarray(near)
     Qu = np.ascontiguousarray(rng.uniform(grp.lower, grp.upper, size=(args.n, 6)))
     for name, Q in (("near goals", Qn), ("uniform", Qu)):
         # one cage scene per quarter of the rows, as in the problems
         per = []
         for i, pb in enumerate(cages):
-            rows = Q[i :: len(cages)]
-            per.append(
-                time_variants(p5, np.ascontiguousarray(rows), p5._make_handle(pb.scene), args.reps)
-            )
+            part = np.ascontiguousarray(Q[i :: len(cages)])
+            per.append(time_variants(p5, part, p5._make_handle(pb.scene), args.reps))
         rec = {
             "bench": "throughput",
             "robot": "ur5+gripper",
@@ -150,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             probs = make_problems(ur5, kind, args.problems, args.seed + 1)
             runs = [(p, o) for p in args.planners.split(",") for o in (False, True)]
             for name, ordering in runs:
-                rows = []
+                rows: list[tuple[bool, float, int, float]] = []
                 for pb in probs:
                     t0 = time.perf_counter()
                     r = p5.plan(

@@ -26,7 +26,7 @@ from harvest_plan.paths import example_robot_data_share
 from harvest_plan.robot.collision_matrix import adjacent_link_pairs
 from harvest_plan.robot.dual_arm import ARM_JOINTS
 from harvest_plan.robot.robot import Robot
-from harvest_plan.scene.scene import Box, Cylinder, Scene
+from harvest_plan.scene.scene import Box, Cylinder, Primitive, Scene
 
 UR5_URDF = (
     example_robot_data_share() / "example-robot-data/robots/ur_description/urdf/ur5_robot.urdf"
@@ -136,7 +136,7 @@ def cage_scene(rng: np.random.Generator) -> tuple[Scene, np.ndarray, float]:
     """Bars around a 0.36 m box in front of the robot; returns (scene, centre, half size)."""
     c = np.array([rng.uniform(0.45, 0.6), rng.uniform(-0.25, 0.25), rng.uniform(0.2, 0.45)])
     h, r = 0.18, 0.006
-    objs = []
+    objs: list[Primitive] = []
     corners = [(-h, -h), (-h, h), (h, -h), (h, h)]
     for i, (x, y) in enumerate(corners):
         objs.append(Cylinder.between(f"post{i}", c + [x, y, -h], c + [x, y, h], r))
