@@ -174,17 +174,15 @@ class PlanOptions:
             constrained end: a tree grown out of that pocket reaches the open start easily,
             while a tree grown from the start must hit the pocket exactly. Bidirectional
             planners are indifferent. ``"start"`` plans as given. Default ``"goal"``.
+        pair_ordering: The planning checker tests first the pairs (robot-robot or
+            robot-scene) that collided in its earlier checks, most frequent first, placing only
+            the objects they need; a state that collides where its neighbours along a motion
+            did then costs the kinematics and one pair test. The tests are the same, so are
+            the verdicts (and the seeded paths); False keeps the fixed order (for benchmarks).
 
-    General defaults. ``grow_from="goal"`` and ``joint_window_rad=1.0`` were first chosen on
-    harvest problems; they were re-measured on general problems, the MotionBenchMaker-like
-    sets of :mod:`harvest_plan.bench.moveit_problem_sets` (shelves, cage, box, table picks;
-    seed 0, 5 problems per scenario, 2 seeds, 1 s, solved and exact-validated), against
-    planning over the full joint limits. T-RRT, UR5 + gripper (70 runs): start/full limits
-    26, goal/full 39, start/±1 rad 51, goal/±1 rad **68**; dual arm, upper arm (62 runs):
-    20, 18, 37, **40**. RRT-Connect, UR5 + gripper: 66, 66, 68, 68. So the defaults stay
-    the measured best. The harvest code does not rely on them: the executive, the ``plan``
-    problem-file form and the harvest benchmark backend pass the named harvest profile
-    :data:`HARVEST_PLAN_OPTIONS` (:meth:`harvest`) explicitly.
+    General defaults: ``grow_from="goal"`` with a ±1 rad ``joint_window_rad`` measured best on
+    general problems too (grid in ``docs/tuning.md``); the harvest code still passes the named
+    harvest profile :data:`HARVEST_PLAN_OPTIONS` (:meth:`harvest`) explicitly.
     """
 
     objective: str = _CORE.objective
@@ -202,6 +200,7 @@ class PlanOptions:
     joint_window_rad: float | None = 1.0
     grow_from: str = "goal"
     max_checks: int | None = None  # the core's 0: no budget
+    pair_ordering: bool = _CORE.pair_ordering
 
     @classmethod
     def harvest(cls, **overrides: Any) -> PlanOptions:
@@ -240,6 +239,7 @@ class PlanOptions:
         put("grow_from", as_choice("grow_from", self.grow_from, GROW_FROM))
         put("objective", as_choice("objective", self.objective, OBJECTIVES))
         put("repair", as_bool("repair", self.repair))
+        put("pair_ordering", as_bool("pair_ordering", self.pair_ordering))
         for name in ("clearance_safe_m", "motion_step_rad"):
             put(name, as_float(name, getattr(self, name), low=0.0, low_open=True))
         put(
@@ -309,6 +309,7 @@ class PlanOptions:
         s.clearance_weight = self.clearance_weight
         s.path_length_weight = self.path_length_weight
         s.collision = collision
+        s.pair_ordering = self.pair_ordering
         return s
 
 
