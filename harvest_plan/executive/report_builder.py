@@ -18,9 +18,9 @@ from harvest_plan.executive.report import ArmSummary, Contact, FruitRecord, Harv
 from harvest_plan.executive.timeline import ArmTimeline
 from harvest_plan.scene.scene import Scene, Sphere
 
-__all__ = ["FruitRecorder", "RunStats", "build_report"]
+__all__ = ["BREAKDOWN_FIELDS", "FruitRecorder", "RunStats", "build_report"]
 
-_BREAKDOWN_FIELDS = {
+BREAKDOWN_FIELDS = {
     "planning": "planning_booked_s",
     "motion": "approach_s",
     "insertion": "insertion_s",
@@ -144,9 +144,9 @@ class FruitRecorder:
 def _breakdown(harvested: Sequence[FruitRecord]) -> dict[str, float]:
     """Mean time per phase of the harvested fruits, s (zeros if none)."""
     if not harvested:
-        return dict.fromkeys(_BREAKDOWN_FIELDS, 0.0)
-    vals = np.array([[getattr(f, a) for a in _BREAKDOWN_FIELDS.values()] for f in harvested])
-    return {k: float(v) for k, v in zip(_BREAKDOWN_FIELDS, vals.mean(axis=0), strict=True)}
+        return dict.fromkeys(BREAKDOWN_FIELDS, 0.0)
+    vals = np.array([[getattr(f, a) for a in BREAKDOWN_FIELDS.values()] for f in harvested])
+    return {k: float(v) for k, v in zip(BREAKDOWN_FIELDS, vals.mean(axis=0), strict=True)}
 
 
 def build_report(

@@ -29,6 +29,7 @@ import numpy as np
 from harvest_plan._io import write_json_atomic
 from harvest_plan.exceptions import HarvestPlanError
 from harvest_plan.executive.report import Contact
+from harvest_plan.executive.report_builder import BREAKDOWN_FIELDS
 
 __all__ = [
     "ROW_OUTCOMES",
@@ -271,15 +272,7 @@ def arm_time_in(segments: Any, t0: float, t1: float) -> float:
 
 def mean_breakdown(records: list[Any], platform_s: float, n_harvested: int) -> dict[str, float]:
     """Mean per harvested fruit of each phase (executive records) and the platform time, s."""
-    keys = {
-        "planning": "planning_booked_s",
-        "motion": "approach_s",
-        "insertion": "insertion_s",
-        "twist": "twist_s",
-        "retreat": "retreat_s",
-        "drop": "drop_s",
-        "wait": "wait_s",
-    }
+    keys = BREAKDOWN_FIELDS
     out = dict.fromkeys([*keys, "platform"], 0.0)
     if not records or n_harvested == 0:
         return out

@@ -25,6 +25,8 @@ _ROOT = Path(__file__).resolve().parents[2]
 if importlib.util.find_spec("benchmarks") is None:  # benchmarks/ lives beside the package
     sys.path.insert(0, str(_ROOT))
 
+from records_support import make_record  # noqa: E402
+
 from harvest_plan.bench.config import SweepConfig  # noqa: E402
 from harvest_plan.bench.ompl_log import run_benchmark_statistics, write_ompl_logs  # noqa: E402
 from harvest_plan.bench.peer_python_ompl import PeerProblem, run_peer  # noqa: E402
@@ -137,15 +139,7 @@ def _config(**kw: Any) -> SweepConfig:
 
 
 def _rec(**kw: Any) -> RunRecord:
-    base: dict[str, Any] = dict(
-        problem="p0", target="t", planner="A", backend="x", seed=0, status="solved",
-        planner_status="Exact solution", time_limit_s=1.0, planning_time_s=0.01,
-        first_solution_time_s=math.nan, simplify_time_s=0.002, path_plan_s=0.012,
-        execution_time_s=2.0, sum_s=2.012, path_length_rad=1.5, cost=0.3, n_waypoints=3,
-        n_checks=42, validated=True,
-    )  # fmt: skip
-    base.update(kw)
-    return RunRecord(**base)
+    return make_record(**kw)
 
 
 def test_records_round_trip_and_truncated_tail(tmp_path):

@@ -1,6 +1,5 @@
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import pytest
@@ -8,21 +7,14 @@ import pytest
 pytest.importorskip("matplotlib")
 
 from matplotlib.axes import Axes  # noqa: E402
+from records_support import make_record
 
 from harvest_plan.bench.plots import box_plots  # noqa: E402
 from harvest_plan.bench.records import RunRecord  # noqa: E402
 
 
 def _rec(**kw: Any) -> RunRecord:
-    base: dict[str, Any] = dict(
-        problem="p0", target="t", planner="A", backend="x", seed=0, status="solved",
-        planner_status="Exact solution", time_limit_s=1.0, planning_time_s=0.01,
-        first_solution_time_s=math.nan, simplify_time_s=0.002, path_plan_s=0.012,
-        execution_time_s=2.0, sum_s=2.012, path_length_rad=1.5, cost=0.3, n_waypoints=3,
-        n_checks=42, validated=True,
-    )  # fmt: skip
-    base.update(kw)
-    return RunRecord(**base)
+    return make_record(**kw)
 
 
 def test_one_box_per_target_and_planner_with_the_peer_hatched(tmp_path, monkeypatch) -> None:

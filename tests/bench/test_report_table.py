@@ -1,22 +1,15 @@
 from __future__ import annotations
 
-import math
 from typing import Any
+
+from records_support import make_record
 
 from harvest_plan.bench.records import RunRecord
 from harvest_plan.bench.report_table import TABLE_FOOTER, format_table
 
 
 def _rec(**kw: Any) -> RunRecord:
-    base: dict[str, Any] = dict(
-        problem="p0", target="t", planner="A", backend="x", seed=0, status="solved",
-        planner_status="Exact solution", time_limit_s=1.0, planning_time_s=0.01,
-        first_solution_time_s=math.nan, simplify_time_s=0.002, path_plan_s=0.012,
-        execution_time_s=2.0, sum_s=2.012, path_length_rad=1.5, cost=0.3, n_waypoints=3,
-        n_checks=42, validated=True, min_clearance_m=0.02,
-    )  # fmt: skip
-    base.update(kw)
-    return RunRecord(**base)
+    return make_record(**{"min_clearance_m": 0.02, **kw})
 
 
 def test_row_labels_name_the_statistics_and_the_footer_explains_pathplan() -> None:
