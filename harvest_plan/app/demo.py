@@ -157,6 +157,18 @@ def perception_available() -> bool:
     return True
 
 
+def _target_source(targets: str) -> str:
+    """Where a demo's targets really come from (the report states it).
+
+    ``"perception"`` without an importable perception package becomes ground truth, with a
+    warning in the log and the reason in the source name.
+    """
+    if targets == "perception" and not perception_available():
+        logger.warning("perception is not importable; using ground-truth targets")
+        return "ground-truth (perception package not importable)"
+    return targets
+
+
 def targets_from_ground_truth(orchard: Orchard) -> list[Target]:
     """Every fruit of the orchard, ordered by x (approach side first), lower first in ties.
 
@@ -345,10 +357,7 @@ def run_demo(
         x_range_m=cfg.x_range_m,
     )
     truth = orchard.to_scene()
-    source = cfg.targets
-    if cfg.targets == "perception" and not perception_available():
-        source = "ground-truth (perception package not importable)"
-        logger.warning("perception is not importable; using ground-truth targets")
+    source = _target_source(cfg.targets)
     if source == "perception":
         targets, uncertain = perceive_stop(orchard, robot, cfg.seed, cfg.uncertain_score_threshold)
         trellis = orchard.to_scene(include=("posts", "wires", "branches"))
@@ -543,10 +552,7 @@ def run_row_demo(
     as_choice("targets", cfg.targets, TARGET_SOURCES)
     robot = robot or DualArmRobot.default()
     row = generate_row(seed=cfg.seed, length_m=cfg.row_length_m, kind=cfg.kind)
-    source = cfg.targets
-    if cfg.targets == "perception" and not perception_available():
-        source = "ground-truth (perception package not importable)"
-        logger.warning("perception is not importable; using ground-truth targets")
+    source = _target_source(cfg.targets)
     harvest = cfg.harvest
     if cfg.max_stops is not None:
         harvest = replace(harvest, max_stops=int(cfg.max_stops))
