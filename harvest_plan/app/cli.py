@@ -85,9 +85,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     d.add_argument(
         "--occupancy",
-        action="store_true",
-        help="row mode: an occupancy layer from the depth images (voxel boxes of what the map "
-        "does not explain become obstacles; off by default: leaves become obstacles too)",
+        choices=("fruit-coloured", "all", "off"),
+        default="fruit-coloured",
+        help="row mode: the occupancy layer from the depth images, voxel boxes of what the "
+        "map does not explain (default: fruit-coloured pixels only, so a fruit the detector "
+        "missed is an obstacle and foliage is not; all: every pixel, leaves too)",
     )
     d.add_argument(
         "--n-fruits",
@@ -298,10 +300,13 @@ def _demo_row(args: argparse.Namespace, params: Any, config_cls: Any, run: Any, 
         executive=params,
         max_stops=args.stops,
     )
-    if args.occupancy:
+    if args.occupancy == "off":
+        cfg = replace(cfg, harvest=replace(cfg.harvest, occupancy=None))
+    else:
         from harvest_plan.executive.occupancy import OccupancyParams
 
-        cfg = replace(cfg, harvest=replace(cfg.harvest, occupancy=OccupancyParams()))
+        occupancy = OccupancyParams(points=args.occupancy)
+        cfg = replace(cfg, harvest=replace(cfg.harvest, occupancy=occupancy))
     if args.uncertain_threshold is not None:
         cfg = replace(cfg, uncertain_score_threshold=args.uncertain_threshold)
     bar: Any = None

@@ -245,6 +245,7 @@ def perceive_observations(
     drop_fruit: np.ndarray | None = None,
     points_out: list[np.ndarray] | None = None,
     point_stride: int = 2,
+    fruit_coloured_points: bool = False,
 ) -> tuple[list[Any], list[Any]]:
     """Render the four cameras, detect, localise and merge: perception's own observations.
 
@@ -257,6 +258,8 @@ def perceive_observations(
         points_out: If given, each camera's depth pixels (every ``point_stride``-th row and
             column, valid depth only) are appended as (n, 3) points in ``world``.
         point_stride: Pixel subsampling of ``points_out``.
+        fruit_coloured_points: Pass on only the pixels that the colour segmentation
+            (``perception.ColorDetector.mask``) marks as fruit.
 
     Returns:
         ``(targets in harvest order, uncertain)`` as ``perception.FruitObservation`` (centre,
@@ -282,7 +285,10 @@ def perceive_observations(
         frames.append((frame.rgb, frame.depth_m, cam))
         if points_out is not None:
             z = np.asarray(frame.depth_m, dtype=float)[::point_stride, ::point_stride]
-            v, u = np.nonzero(np.isfinite(z) & (z > 0))
+            keep = np.isfinite(z) & (z > 0)
+            if fruit_coloured_points:
+                keep &= ColorDetector().mask(frame.rgb)[::point_stride, ::point_stride] > 0
+            v, u = np.nonzero(keep)
             pts = cam.intrinsics.back_project(u * point_stride, v * point_stride, z[v, u])
             points_out.append(cam.cam_to_arm(pts))
     detector: SSDDetector | ColorDetector
@@ -515,6 +521,10 @@ def row_perceiver(
             cfg.uncertain_score_threshold,
             gone,
             points_out=clouds if cfg.harvest.occupancy is not None else None,
+            fruit_coloured_points=(
+                cfg.harvest.occupancy is not None
+                and cfg.harvest.occupancy.points == "fruit-coloured"
+            ),
         )
         to_obs = [Observation(f.centre_m, float(f.radius_m), float(f.score)) for f in fruits]
         un_obs = [Observation(f.centre_m, float(f.radius_m), float(f.score)) for f in unsure]

@@ -1,7 +1,8 @@
 """Ground-truth audit: the whole run replayed in time against the real scene.
 
 Both arms' timelines are sampled (full ``(nq,)`` configurations, at most
-``validation_step_rad`` of joint motion apart, ``twist_audit_step_rad`` during twists) and
+``validation_step_rad`` of joint motion and ``max_sweep_m`` of motion of any point of an arm
+apart, ``twist_audit_step_rad`` during twists) and
 checked with the exact meshes against every fruit not yet picked; the target fruit may touch
 its arm's end-effector from insertion start to twist end and is gone afterwards. Times in s.
 """
@@ -19,6 +20,7 @@ from harvest_plan.executive.report import Contact
 from harvest_plan.executive.scene_switch import SceneSwitch
 from harvest_plan.executive.timeline import ArmTimeline
 from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.robot.sweep import joint_sweep_radii
 from harvest_plan.scene.scene import Scene
 
 __all__ = ["audit_run", "contact_kind"]
@@ -68,8 +70,15 @@ def audit_run(
     end = max(tl.end_s for tl in timelines.values())
     t = np.union1d(
         *(
-            tl.sample_times(0.0, end, p.validation_step_rad, p.twist_audit_step_rad)
-            for tl in timelines.values()
+            tl.sample_times(
+                0.0,
+                end,
+                p.validation_step_rad,
+                p.twist_audit_step_rad,
+                joint_sweep_radii(robot, robot.groups[arm]),
+                p.max_sweep_m,
+            )
+            for arm, tl in timelines.items()
         )
     )
     q = configurations_at(robot, timelines, t)

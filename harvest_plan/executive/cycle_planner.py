@@ -29,6 +29,7 @@ from harvest_plan.planning.timing import (
     time_parameterize,
 )
 from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.robot.sweep import joint_sweep_radii, sweep_samples
 from harvest_plan.scene.scene import Scene
 
 __all__ = ["CyclePlanner"]
@@ -67,6 +68,18 @@ class CyclePlanner:
         self.switch = switch
         self.backend = switch.backend
         self.q_drop = q_drop
+        self.sweep_radii = {a: joint_sweep_radii(robot, robot.groups[a]) for a in q_drop}
+
+    def validate(self, arm: str, path: np.ndarray, q_fixed: np.ndarray) -> tuple[bool, str]:
+        """Exact check of the polyline ``path`` ((n, 6), rad) of ``arm``; (free, why).
+
+        Against the backend's current scene, at samples no joint ``validation_step_rad`` and
+        no point of the arm ``max_sweep_m`` apart (:mod:`harvest_plan.robot.sweep`): a
+        contact between two free samples is at most ``max_sweep_m / 2`` deep.
+        """
+        p = self.params
+        path = sweep_samples(path, self.sweep_radii[arm], p.max_sweep_m)
+        return self.backend.validate(self.robot.groups[arm], path, q_fixed, p.validation_step_rad)
 
     def time_path(self, arm: str, path: np.ndarray, q_fixed: np.ndarray) -> tuple[Trajectory, bool]:
         """Time a ``(n, 6)`` path (spline if valid, else linear); return it and its validity."""
@@ -75,7 +88,7 @@ class CyclePlanner:
         step = self.params.validation_step_rad
 
         def free(qs: np.ndarray) -> bool:
-            return bool(self.backend.validate(group, qs, q_fixed, step)[0])
+            return bool(self.validate(arm, qs, q_fixed)[0])
 
         if not self.params.spline_timing:
             traj = time_parameterize(path, lim, "linear")
@@ -95,11 +108,9 @@ class CyclePlanner:
 
     def shortcut(self, arm: str, path: np.ndarray, q_fixed: np.ndarray, seed: int) -> np.ndarray:
         """``path`` shortened by ``shortcut_iterations`` exact-checked random shortcuts."""
-        group = self.robot.groups[arm]
-        step = self.params.validation_step_rad
 
         def ok(a: np.ndarray, b: np.ndarray) -> bool:
-            return self.backend.validate(group, np.stack([a, b]), q_fixed, step)[0]
+            return self.validate(arm, np.stack([a, b]), q_fixed)[0]
 
         return shortcut_path(path, ok, self.params.shortcut_iterations, seed)
 
@@ -227,7 +238,6 @@ class CyclePlanner:
         reproducible = self.params.planning_time_s is not None
         deadline = math.inf if reproducible else t_start + self.params.give_up_s
         info = self.robot.arm(arm)
-        group = self.robot.groups[arm]
         q_drop = self.q_drop[arm]
         q_fixed = full_configuration(self.robot, arm, q_drop, q_other)
         in_scene = target.name in set(self.scene.names)
@@ -235,7 +245,7 @@ class CyclePlanner:
 
         def validate(path: np.ndarray, target_allowed: bool) -> tuple[bool, str]:
             self.switch.use(self.scene, removed, allowed if target_allowed else ())
-            return self.backend.validate(group, path, q_fixed, self.params.validation_step_rad)
+            return self.validate(arm, path, q_fixed)
 
         def motion_for(q_ref: np.ndarray, exclude: list[int]) -> tuple[HarvestMotion | None, str]:
             return plan_harvest_motion(
@@ -276,8 +286,10 @@ class CyclePlanner:
         if np.max(np.abs(motion.q_retreat - motion.q_pregrasp)) < 1e-9:
             # Back the way it came (the same curve; validated again all the same).
             rev = self.reverse(arm, approach)
-            _, qs = rev.dense_samples(self.params.validation_step_rad)
-            if self.backend.validate(group, qs, q_fixed, self.params.validation_step_rad)[0]:
+            _, qs = rev.dense_samples(
+                self.params.validation_step_rad, self.sweep_radii[arm], self.params.max_sweep_m
+            )
+            if self.validate(arm, qs, q_fixed)[0]:
                 drop, pl2 = rev, "reverse"
         if drop is None:
             drop, n2, st2, pl2 = self.plan_motion(

@@ -20,10 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from harvest_plan._validation import as_float, as_int
+from harvest_plan._validation import as_choice, as_float, as_int
 from harvest_plan.scene.scene import Box
 
-__all__ = ["OccupancyParams", "occupancy_boxes"]
+__all__ = ["OCCUPANCY_POINTS", "OccupancyParams", "occupancy_boxes"]
+
+OCCUPANCY_POINTS = ("fruit-coloured", "all")
 
 
 @dataclass(frozen=True)
@@ -38,6 +40,11 @@ class OccupancyParams:
             explained by the model and dropped, m.
         max_range_m: Points farther than this from the platform origin are ignored, m.
         z_min_m: Points below this height are ignored (the ground), m.
+        points: Which depth pixels the perceiver passes on (:data:`OCCUPANCY_POINTS`):
+            ``"fruit-coloured"`` (default) keeps the pixels the colour segmentation marks as
+            fruit, so a fruit the detector missed is in the way while foliage, which the
+            end-effector pushes aside as harvesters' do, is not; ``"all"`` keeps every pixel
+            (leaves become obstacles too and block much of the canopy).
     """
 
     voxel_m: float = 0.03
@@ -45,6 +52,7 @@ class OccupancyParams:
     margin_m: float = 0.01
     max_range_m: float = 2.5
     z_min_m: float = 0.3
+    points: str = "fruit-coloured"
 
     def __post_init__(self) -> None:
         as_float("voxel_m", self.voxel_m, low=0.005, high=0.5)
@@ -52,6 +60,7 @@ class OccupancyParams:
         as_float("margin_m", self.margin_m, low=0.0)
         as_float("max_range_m", self.max_range_m, low=0.0, low_open=True)
         as_float("z_min_m", self.z_min_m)
+        as_choice("points", self.points, OCCUPANCY_POINTS)
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

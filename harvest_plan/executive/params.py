@@ -78,6 +78,11 @@ class ExecutiveParams:
             front of the lower band's middle (fruit y ≈ 0.75–0.9 m, z 0.6–1.1 m). Closer
             lower tips (y 0.55, z 0.75) fold the UR3 over its pedestal on some seeds.
         validation_step_rad: Largest joint step between exact checks, rad.
+        max_sweep_m: Largest motion of any point of an arm between two exact checks of a
+            motion (the executive's validation and the audit; twists excepted), m, on top of
+            ``validation_step_rad``: a contact between two free samples can then be at most
+            half of it deep (:mod:`harvest_plan.robot.sweep`). A joint step alone lets the
+            UR5's tool move ~4 cm between checks and step over a branch's edge.
         twist_audit_step_rad: Largest wrist_3 step between audit samples of a twist, rad (the
             twist only spins the end-effector about its own axis).
         swept_margin_m: Inflation of the link boxes of the swept-volume test, m.
@@ -122,6 +127,7 @@ class ExecutiveParams:
         default_factory=lambda: {"upper": (0.0, 0.45, 1.20), "lower": (0.0, 0.45, 0.90)}
     )
     validation_step_rad: float = 0.01
+    max_sweep_m: float = 0.002
     twist_audit_step_rad: float = 0.1
     swept_margin_m: float = 0.1
     max_lower_delays: int = 8

@@ -107,12 +107,12 @@ class RowHarvestParams:
             0.5``): 0 mm 50/52 harvested with 4 contacts (3 arm-fruit), 5 mm 50/52 with 1
             (an end-effector–branch graze, the executive's, not the map's).
         occupancy: The occupancy layer from the depth clouds
-            (:mod:`~harvest_plan.executive.occupancy`); ``None`` (the default) turns it off.
-            Off by default because the layer cannot tell a leaf from a missed fruit, and
-            every leaf voxel is then an obstacle: seed 0, a 1.8 m row, perception,
-            ``--planning-time 0.5``, 30 fruit/m: 400–470 boxes per stop (0.3–0.9 s to build),
-            33 of 44 reachable fruit harvested with 2 contacts and a makespan 1.51× the
-            bound, 147 s wall.
+            (:mod:`~harvest_plan.executive.occupancy`); ``None`` turns it off. The default
+            takes the fruit-coloured pixels only: on seed 2 (2.7 m, perception) a fruit the
+            detector missed (751 depth points on it from one camera) was hit without it;
+            with it, 1–22 boxes per stop. With every pixel (``points="all"``) each leaf
+            voxel is an obstacle too: 477–624 boxes per stop, and on seed 0 (1.8 m) 33 of
+            44 reachable fruit harvested with 2 contacts.
     """
 
     platform: PlatformParams = field(default_factory=PlatformParams)
@@ -124,7 +124,7 @@ class RowHarvestParams:
     max_stops: int = 50
     same_fruit_m: float = 0.05
     match_m: float = 0.05
-    occupancy: OccupancyParams | None = None
+    occupancy: OccupancyParams | None = field(default_factory=OccupancyParams)
     fruit_padding_m: float = 0.005
 
 
@@ -703,6 +703,8 @@ class RowHarvester:
                     busy_s=busy,
                     idle_s={a: work - busy[a] for a in ARMS},
                     wall_s=st.wall_s,
+                    n_occupied=st.n_occupied,
+                    occupancy_wall_s=st.occupancy_wall_s,
                 )
             )
         arms = []

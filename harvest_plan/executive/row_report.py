@@ -101,6 +101,8 @@ class RowStopSummary:
         busy_s: Per arm, motion time there, s.
         idle_s: Per arm, ``work_s − busy``, s.
         wall_s: Wall time spent there, s.
+        n_occupied: Occupancy boxes of the last pass there (0: layer off).
+        occupancy_wall_s: Wall time building the occupancy layer there, s.
     """
 
     index: int
@@ -116,6 +118,8 @@ class RowStopSummary:
     busy_s: dict[str, float]
     idle_s: dict[str, float]
     wall_s: float
+    n_occupied: int = 0
+    occupancy_wall_s: float = 0.0
 
 
 @dataclass(frozen=True)

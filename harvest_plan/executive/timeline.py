@@ -81,17 +81,30 @@ class ArmTimeline:
         return out
 
     def sample_times(
-        self, t0_s: float, t1_s: float, step_rad: float, twist_step_rad: float
+        self,
+        t0_s: float,
+        t1_s: float,
+        step_rad: float,
+        twist_step_rad: float,
+        sweep_radii: np.ndarray | None = None,
+        max_sweep_m: float | None = None,
     ) -> np.ndarray:
-        """Times in ``[t0_s, t1_s]`` at which this arm moves at most ``step_rad`` between."""
+        """Times in ``[t0_s, t1_s]`` at which this arm moves at most ``step_rad`` between.
+
+        With ``sweep_radii`` ((6,), m/rad) and ``max_sweep_m`` (m), no point of the arm moves
+        more than ``max_sweep_m`` between them either (:mod:`harvest_plan.robot.sweep`).
+        Twists (the tool spinning about its own axis) use ``twist_step_rad`` only.
+        """
         out = [np.array([t0_s, t1_s])]
         for seg in self.segments:
             if seg.t1_s < t0_s or seg.t0_s > t1_s or seg.trajectory.duration_s <= 0:
                 continue
             if seg.kind == "wait":
                 continue
-            step = twist_step_rad if seg.kind == "twist" else step_rad
-            ts, _ = seg.trajectory.dense_samples(step)
+            if seg.kind == "twist":
+                ts, _ = seg.trajectory.dense_samples(twist_step_rad)
+            else:
+                ts, _ = seg.trajectory.dense_samples(step_rad, sweep_radii, max_sweep_m)
             ts = ts + seg.t0_s
             out.append(ts[(ts >= t0_s) & (ts <= t1_s)])
         return np.unique(np.concatenate(out))

@@ -185,11 +185,20 @@ class Trajectory:
         """Joint accelerations at times ``t_s``, ``(m, dof)`` rad/s²."""
         return self._evaluate(t_s, 2)
 
-    def dense_samples(self, max_step_rad: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    def dense_samples(
+        self,
+        max_step_rad: float = 0.01,
+        sweep_radii: np.ndarray | None = None,
+        max_sweep_m: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Samples so that no joint moves more than ``max_step_rad`` between neighbours.
 
         Args:
             max_step_rad: Largest joint change between consecutive samples, rad.
+            sweep_radii: ``(dof,)`` bounds of :func:`harvest_plan.robot.sweep.joint_sweep_radii`,
+                m/rad; with ``max_sweep_m``, the sweep ``Σ r_i |Δq_i|`` between neighbours is
+                kept at most ``max_sweep_m`` too (m, > 0).
+            max_sweep_m: See ``sweep_radii``.
 
         Returns:
             ``(t, q)``: ``(m,)`` times in s (first 0, last ``duration_s``) and ``(m, dof)``
@@ -197,21 +206,34 @@ class Trajectory:
         """
         if max_step_rad <= 0.0:
             raise InvalidInputError(f"max_step_rad must be > 0, got {max_step_rad}")
+        if sweep_radii is None or max_sweep_m is None:
+            limit = max_step_rad
+
+            def metric(dq: np.ndarray) -> np.ndarray:
+                return np.max(np.abs(dq), axis=1)
+        else:
+            if max_sweep_m <= 0.0:
+                raise InvalidInputError(f"max_sweep_m must be > 0, got {max_sweep_m}")
+            limit, w = 1.0, np.asarray(sweep_radii, dtype=float) / max_sweep_m
+
+            def metric(dq: np.ndarray) -> np.ndarray:  # the larger of both, in allowed steps
+                return np.maximum(np.max(np.abs(dq), axis=1) / max_step_rad, np.abs(dq) @ w)
+
         if self.duration_s <= 0.0:
             return np.zeros(1), self.waypoints[:1].copy()
         # Start from a grid fine enough for the fastest joint, then refine where needed.
-        vmax = float(np.max(np.abs(self.velocities(np.linspace(0, self.duration_s, 64)))))
-        n = max(2, int(np.ceil(self.duration_s * max(vmax, 1e-6) / max_step_rad)) + 1)
+        vmax = float(np.max(metric(self.velocities(np.linspace(0, self.duration_s, 64)))))
+        n = max(2, int(np.ceil(self.duration_s * max(vmax, 1e-6) / limit)) + 1)
         t = np.linspace(0.0, self.duration_s, n)
         q = self.positions(t)
         for _ in range(8):
-            step = np.max(np.abs(np.diff(q, axis=0)), axis=1)
-            bad = np.nonzero(step > max_step_rad)[0]
+            step = metric(np.diff(q, axis=0))
+            bad = np.nonzero(step > limit)[0]
             if bad.size == 0:
                 break
             extra = []
             for i in bad:
-                k = int(np.ceil(step[i] / max_step_rad))
+                k = int(np.ceil(step[i] / limit))
                 extra.append(np.linspace(t[i], t[i + 1], k + 1)[1:-1])
             t = np.unique(np.concatenate([t, *extra]))
             q = self.positions(t)

@@ -76,3 +76,32 @@ def test_the_row_demo_writes_one_record_per_fruit(tmp_path) -> None:
     assert rep["n_stops"] == 1 and rep["targets_source"] == "ground-truth"
     assert stages[-1] == "preview" and "audit" in stages
     assert (tmp_path / "preview.html").stat().st_size > 0
+
+
+def test_fruit_coloured_occupancy_marks_fruit_not_foliage(stop) -> None:
+    from harvest_plan.app.demo import perceive_observations
+    from harvest_plan.executive.occupancy import OccupancyParams, occupancy_boxes
+
+    orchard, robot = stop
+    segs = (
+        np.vstack([orchard.post_p0, orchard.wire_p0, orchard.branch_p0]),
+        np.vstack([orchard.post_p1, orchard.wire_p1, orchard.branch_p1]),
+        np.concatenate([orchard.post_radius, orchard.wire_radius, orchard.branch_radius]),
+    )
+    on_fruit = {}
+    for coloured in (False, True):
+        pts: list[np.ndarray] = []
+        perceive_observations(orchard, robot, 0, points_out=pts, fruit_coloured_points=coloured)
+        # No fruit known: every fruit pixel is unexplained, as if the detector saw none.
+        boxes = occupancy_boxes(
+            np.vstack(pts), OccupancyParams(), np.zeros((0, 3)), np.zeros(0), *segs
+        )
+        c = np.array([b.pose[:3, 3] for b in boxes])
+        d = np.linalg.norm(c[:, None] - orchard.fruit_centre[None], axis=2)
+        on_fruit[coloured] = (
+            len(c),
+            float(np.mean(np.any(d <= orchard.fruit_radius + 0.03, axis=1))),
+        )
+    (n_all, frac_all), (n_col, frac_col) = on_fruit[False], on_fruit[True]
+    assert frac_col >= 0.95 and frac_all < frac_col - 0.2  # leaves, background: not fruit
+    assert 0 < n_col < n_all

@@ -60,3 +60,34 @@ def test_windings_are_the_same_pose_one_joint_two_pi_away(dual_arm) -> None:
     assert [g.ik_branch for g in goals[: len(alts)]] == [first.ik_branch] * len(alts)
     later = {g.ik_branch for g in goals[len(alts) :]}
     assert later and first.ik_branch not in later
+
+
+def test_validation_bounds_the_sweep_so_a_thin_wire_is_not_stepped_over(dual_arm) -> None:
+    from harvest_plan.scene.scene import Capsule
+
+    limits = {a: JointLimits.from_group(dual_arm.groups[a]) for a in ("upper", "lower")}
+    q_drop = {a: dual_arm.home()[dual_arm.groups[a].q_indices] for a in ("upper", "lower")}
+    q_fixed = dual_arm.home()
+    group = dual_arm.groups["upper"]
+    a = q_drop["upper"].copy()
+    b = a.copy()
+    b[0] += 0.5  # the tool moves ~22 cm, more than its own width
+    tip = "upper_ee"
+    qa, qb = q_fixed.copy(), q_fixed.copy()
+    qa[group.q_indices], qb[group.q_indices] = a, b
+    pa, pb = dual_arm.frame_pose(tip, qa)[:3, 3], dual_arm.frame_pose(tip, qb)[:3, 3]
+    # A 1 mm vertical wire halfway between the two positions of the tool: clear of the arm
+    # at both ends but on the way.
+    mid = 0.5 * (pa + pb)
+    wire = Capsule.between("wire", mid - [0, 0, 0.02], mid + [0, 0, 0.02], 0.001)
+    backend = PlannerBackend(dual_arm)
+    switch = SceneSwitch(backend)
+    switch.use(Scene((wire,)), frozenset(), ())
+    assert bool(np.all(backend.is_free(np.stack([qa, qb]))))  # both ends clear the wire
+    assert not bool(np.all(backend.is_free(np.linspace(qa, qb, 200))))  # the way does not
+    coarse = ExecutiveParams(validation_step_rad=0.5, max_sweep_m=10.0)  # ends only
+    fine = ExecutiveParams(validation_step_rad=0.5)  # the same joint step, 2 mm of sweep
+    path = np.stack([a, b])
+    for params, free in ((coarse, True), (fine, False)):
+        planner = CyclePlanner(dual_arm, Scene((wire,)), params, limits, switch, q_drop)
+        assert planner.validate("upper", path, q_fixed)[0] is free

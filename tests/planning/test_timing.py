@@ -161,3 +161,18 @@ def test_execution_timing_keeps_the_spline_only_where_its_samples_are_free() -> 
     seen.clear()
     assert time_for_execution(path[:2], lim, free, lo, hi).interpolation == "linear"
     assert seen == []
+
+
+def test_dense_samples_also_bound_the_sweep() -> None:
+    lim = JointLimits(np.full(3, 2.0), np.full(3, 5.0))
+    traj = time_parameterize(np.array([[0.0, 0.0, 0.0], [1.0, 0.2, -0.5]]), lim, "linear")
+    r = np.array([1.0, 0.5, 0.1])
+    t0, q0 = traj.dense_samples(0.05)
+    t1, q1 = traj.dense_samples(0.05, r, 0.004)
+    for t, q in ((t0, q0), (t1, q1)):
+        assert t[0] == 0.0 and t[-1] == pytest.approx(traj.duration_s)
+        assert np.max(np.abs(np.diff(q, axis=0))) <= 0.05 + 1e-12
+    assert np.max(np.abs(np.diff(q1, axis=0)) @ r) <= 0.004 + 1e-12
+    assert len(t1) > 5 * len(t0)  # 1.07 m of sweep at 4 mm vs 1 rad at 0.05 rad
+    with pytest.raises(InvalidInputError, match="max_sweep_m"):
+        traj.dense_samples(0.05, r, 0.0)
