@@ -184,6 +184,10 @@ class HarvestExecutive:
         )
         self._fitter = LowerArmFitter(robot, self.params, self.q_drop, self._switch, robot_backend)
 
+    def forget_scene(self) -> None:
+        """Treat the backend's scene as unknown (someone else has set another)."""
+        self._switch.forget()
+
     def ee_reachable_by(
         self, centre: np.ndarray, radius: float, name: str | None, scene: Scene
     ) -> tuple[str, ...]:

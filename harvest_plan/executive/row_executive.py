@@ -36,6 +36,7 @@ from harvest_plan.executive.executive import HarvestExecutive, HarvestRun
 from harvest_plan.executive.fruit_map import FruitMap, MapRecord, Observation
 from harvest_plan.executive.occupancy import OccupancyParams, occupancy_boxes
 from harvest_plan.executive.params import ExecutiveParams, Target
+from harvest_plan.executive.platform_audit import audit_platform_move
 from harvest_plan.executive.report import Contact
 from harvest_plan.executive.row_report import (
     ROW_OUTCOMES,
@@ -429,9 +430,38 @@ class RowHarvester:
             run.platform.append((clock, clock + travel_in, x, nxt))
             clock += travel_in
             x = nxt
+        self._audit_platform(run)
         run.wall_s = time.perf_counter() - wall0
         tick("audit")
         return run
+
+    def _audit_platform(self, run: RowRun) -> None:
+        """Add the contacts of the parked robot during every platform move to ``run``."""
+        pp = self.rp.platform
+        for t0, t1, x0, x1 in run.platform:
+            gone = frozenset(i for i, v in run.picked.items() if v[2] <= t0)
+            truth = self.row.stop_scene(
+                x0, exclude_fruit=gone, half_width_m=self.rp.view_half_width_m
+            )
+            q = configurations_at(self.robot, run.timelines, np.array([t0]))[0]
+            ts = np.linspace(t0, t1, 256)
+            xs = pp.position_at(x0, x1, ts - t0) - x0
+
+            def time_of(d: float, ts: np.ndarray = ts, xs: np.ndarray = xs) -> float:
+                return float(np.interp(d, xs, ts))
+
+            run.contacts.extend(
+                audit_platform_move(
+                    self.robot,
+                    self.backend,
+                    truth,
+                    q,
+                    x1 - x0,
+                    time_of,
+                    self.params.max_sweep_m,
+                )
+            )
+        self._probe.forget_scene()
 
     def _execute(
         self,

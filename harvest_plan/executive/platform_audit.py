@@ -1,0 +1,102 @@
+"""Audit of the platform's travel: the parked robot moving along the row, against the truth.
+
+While the platform moves from one stop to the next, the arms stay where they are (at their
+drop poses) and the whole robot translates along the row's x. Relative to the robot the
+scene translates the other way, so the move is checked as one static configuration against
+a scene holding every nearby object once per position, no more than ``max_sweep_m`` apart
+(a pure translation moves every robot point by exactly that much): a contact between two
+positions is then at most ``max_sweep_m / 2`` deep. Exact meshes, the core's checker. Frames:
+the robot's ``world`` at the stop the move starts from; times on the row clock, s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from harvest_plan.executive.audit import contact_kind
+from harvest_plan.executive.backend import PlanningBackend
+from harvest_plan.executive.report import Contact
+from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.scene.scene import Box, Capsule, Cylinder, Primitive, Scene, Sphere
+
+__all__ = ["audit_platform_move", "shifted"]
+
+_SEP = "@"
+
+
+def _reach_m(obj: Primitive) -> float:
+    """Radius of a ball around the object's centre that contains it, m."""
+    if isinstance(obj, Sphere):
+        return obj.radius_m
+    if isinstance(obj, Box):
+        return 0.5 * float(np.linalg.norm(obj.size_m))
+    return 0.5 * obj.length_m + obj.radius_m
+
+
+def shifted(obj: Primitive, dx_m: float, name: str) -> Primitive:
+    """``obj`` renamed ``name`` and translated by ``dx_m`` along ``world`` x."""
+    T = obj.pose.copy()
+    T[0, 3] += dx_m
+    if isinstance(obj, Sphere):
+        return Sphere(name, obj.radius_m, T)
+    if isinstance(obj, Box):
+        return Box(name, obj.size_m, T)
+    if isinstance(obj, Cylinder):
+        return Cylinder(name, obj.radius_m, obj.length_m, T)
+    return Capsule(name, obj.radius_m, obj.length_m, T)
+
+
+def audit_platform_move(
+    robot: DualArmRobot,
+    backend: PlanningBackend,
+    scene: Scene,
+    q: np.ndarray,
+    distance_m: float,
+    time_of: Callable[[float], float],
+    max_sweep_m: float,
+) -> list[Contact]:
+    """Contacts of the parked robot ``q`` while the platform moves ``distance_m`` along +x.
+
+    Args:
+        robot: The robot.
+        backend: A checker; its scene is replaced (callers must forget what it held).
+        scene: The real scene at the start of the move, ``world``.
+        q: ``(nq,)`` configuration during the move, rad.
+        distance_m: Travel, m (>= 0).
+        time_of: Row-clock time at which the platform has travelled a given distance, s.
+        max_sweep_m: Largest travel between two checked positions, m (> 0).
+
+    Returns:
+        One contact per colliding object, at the first position where it touches.
+    """
+    n = max(1, int(np.ceil(distance_m / max_sweep_m)))
+    shifts = np.linspace(0.0, distance_m, n + 1)
+    # Only objects that come near the robot on the way matter (those ahead come closer): the
+    # box around every frame, grown by more than any link reaches from its frame.
+    frames = np.array([robot.frame_pose(f.name, q)[:3, 3] for f in robot.model.frames])
+    lo, hi = frames.min(axis=0) - 0.5, frames.max(axis=0) + 0.5
+    hi[0] += distance_m
+    near = [
+        o
+        for o in scene.objects
+        if np.all(o.pose[:3, 3] + _reach_m(o) >= lo) and np.all(o.pose[:3, 3] - _reach_m(o) <= hi)
+    ]
+    if not near:
+        return []
+    copies = [shifted(o, -s, f"{o.name}{_SEP}{k}") for o in near for k, s in enumerate(shifts)]
+    backend.set_scene(Scene(tuple(copies)))
+    if bool(backend.is_free(q[None])[0]):
+        return []
+    first: dict[str, tuple[int, tuple[str, str]]] = {}
+    for a, b in backend.contacts(q):
+        obj, k = (a, b) if _SEP in a else (b, a)
+        base, idx = obj.rsplit(_SEP, 1)
+        pair = (k, base)
+        if base not in first or int(idx) < first[base][0]:
+            first[base] = (int(idx), pair)
+    return [
+        Contact(time_of(float(shifts[k])), contact_kind(pair), pair)
+        for k, pair in sorted(first.values())
+    ]
