@@ -690,7 +690,7 @@ class RowHarvester:
                     outcome=outcome,
                     stop=stop_i,
                     arm=arm_i,
-                    reachable=bool(reach[i]),
+                    reachable=bool(reach[i]) or outcome == "harvested",
                     centre_row=(
                         float(g.fruit_centre[i, 0]),
                         float(g.fruit_centre[i, 1]),

@@ -8,6 +8,9 @@ the row clock unless named ``wall``.
 Outcomes (:data:`ROW_OUTCOMES`, each real fruit gets exactly one, first match wins):
 
 * ``harvested``: a map fruit matched to it (nearest real centre within 5 cm) was picked;
+  such a record is ``reachable`` whatever the analysis below says (the run reached it, e.g.
+  from the map's estimate of its centre, a few mm off, where the true centre's grasp from
+  below touches a neighbour), so ``n_harvested <= n_reachable`` record by record;
 * ``unreachable``: no arm has an IK grasp from below with a collision-free end-effector
   (the real scene, all fruit present) from any candidate stop of the row;
 * ``not_detected``: reachable, but no map fruit lies within 5 cm of it (every look missed it);
@@ -236,6 +239,8 @@ class RowReport:
             raise HarvestPlanError("the arms' n_harvested do not add up to n_harvested")
         if any(r.outcome not in ROW_OUTCOMES for r in recs):
             raise HarvestPlanError("an outcome is outside ROW_OUTCOMES")
+        if any(r.outcome == "harvested" and not r.reachable for r in recs):
+            raise HarvestPlanError("a harvested record is not reachable")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready mapping."""

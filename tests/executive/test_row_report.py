@@ -61,6 +61,12 @@ def test_one_record_per_real_fruit_and_every_counter_is_a_count(done) -> None:
         replace(rep, n_harvested=rep.n_harvested + 1).check()
     with pytest.raises(HarvestPlanError, match="n_reachable"):
         replace(rep, n_reachable=rep.n_reachable - 1).check()
+    # Every harvested record is reachable: one that is not is caught.
+    k = next(i for i, f in enumerate(rep.fruits) if f.outcome == "harvested")
+    bad = list(rep.fruits)
+    bad[k] = replace(bad[k], reachable=False)
+    with pytest.raises(HarvestPlanError, match="harvested record is not reachable"):
+        replace(rep, fruits=tuple(bad), n_reachable=rep.n_reachable - 1).check()
 
 
 def test_the_makespan_adds_up_and_is_above_its_bound(done) -> None:
