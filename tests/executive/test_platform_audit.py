@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from harvest_plan.executive.backend import PlannerBackend
@@ -29,6 +28,7 @@ def test_a_fruit_on_the_way_is_hit_and_timed(dual_arm, backend) -> None:
     assert [(c.kind, c.pair[1]) for c in hits] == [("arm-fruit", "fruit_7")]
     assert hits[0].pair[0].startswith("upper_")
     assert 10.0 < hits[0].t_s < 10.5  # on the way, not at the start
+
 
 def test_a_move_that_stops_short_is_free(dual_arm, backend) -> None:
     q = dual_arm.home()
