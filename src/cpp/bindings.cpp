@@ -227,7 +227,7 @@ class PyWorld {
   std::pair<std::vector<bool>, double> time_checks(Mat q, const std::string& model,
                                                    const std::string& method, const PyScene* scene,
                                                    const std::vector<int>& moving, bool shortcuts,
-                                                   bool ordering) {
+                                                   bool ordering, bool prefilter) {
     need_q(q);
     const auto m = parse_model(model);
     need_moving_rows(q, moving);
@@ -239,6 +239,7 @@ class PyWorld {
       if (!moving.empty()) c.restrict_to_joints(moving);
       c.set_shortcuts(shortcuts);
       c.set_ordering(ordering);
+      c.set_prefilter(prefilter);
       const auto t0 = std::chrono::steady_clock::now();
       for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
       secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -322,6 +323,7 @@ class PyWorld {
       nb::gil_scoped_release rel;
       hp::Checker c(*w_, m, pm, sd_of(scene));
       c.set_ordering(settings.pair_ordering);
+      c.set_prefilter(settings.capsule_prefilter);
       const auto cm = w_->has_fast() ? hp::GeomModel::Fast : hp::GeomModel::Exact;
       hp::Checker cl(*w_, cm, default_method(cm), sd_of(scene));
       // The caller checked the start (hence the fixed joints) with the exact model.
@@ -401,7 +403,10 @@ NB_MODULE(_ext, m) {
       .def_rw("pair_method", &hp::PlanSettings::pair_method,
               "'brute', 'broad', 'culled' or '' (the model's default).")
       .def_rw("pair_ordering", &hp::PlanSettings::pair_ordering,
-              "Test the pairs that collided in earlier checks first (same verdicts).");
+              "Test the pairs that collided in earlier checks first (same verdicts).")
+      .def_rw("capsule_prefilter", &hp::PlanSettings::capsule_prefilter,
+              "Fast model: prove pairs free with the vectorised capsule layer first (same "
+              "verdicts).");
 
   nb::class_<hp::PlanOutcome>(m, "PlanOutcome", "Result of World.plan.")
       .def_ro("status", &hp::PlanOutcome::status, "ompl::base::PlannerStatus::StatusType value.")
@@ -471,11 +476,12 @@ NB_MODULE(_ext, m) {
            "share the other joints' values.")
       .def("time_checks", &PyWorld::time_checks, "q"_a, "model"_a, "method"_a,
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{}, "shortcuts"_a = true,
-           "ordering"_a = true,
+           "ordering"_a = true, "prefilter"_a = true,
            "Verdicts and total wall time (s) of checking every row of q in one C++ loop "
            "(`moving` as for check; `shortcuts=False` turns the verdict-preserving "
            "narrow-phase shortcuts off, to measure what they save; `ordering=False` tests "
-           "the pairs in the fixed order instead of the learned pairs first).")
+           "the pairs in the fixed order instead of the learned pairs first; "
+           "`prefilter=False` skips the fast model's capsule layer).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
            "scene"_a = nb::none())
       .def("first_collision", &PyWorld::first_collision, "q"_a, "model"_a = "exact",

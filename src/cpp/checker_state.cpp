@@ -53,6 +53,11 @@ void Checker::set_ordering(bool on) {
     if (s != nullptr) s->ordering = on;
 }
 
+void Checker::set_prefilter(bool on) {
+  for (CheckerState* s : {st_.get(), exact_.get()})
+    if (s != nullptr) s->prefilter = on;
+}
+
 bool Checker::valid(const double* q) {
   ++n_checks_;
   if (!st_->in_collision(q)) return true;

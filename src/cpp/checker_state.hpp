@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "capsule_layer.hpp"
 #include "world_impl.hpp"
 
 namespace hp {
@@ -141,6 +142,64 @@ struct CheckerState {
   // group is skipped. Empty unless the checker is restricted to a joint group.
   std::vector<std::pair<int, std::vector<int>>> still_pairs;
 
+  // --- Capsule layer (fast model, culled pairs; see capsule_layer.hpp) ---------------------
+  // After the kinematics, every closed-form robot object (capsules; spheres; cylinders and
+  // boxes through their bounding capsules) is a world segment, and each pair with a closed-form
+  // scene object (spheres, capsules, cylinders through their bounding capsules, boxes) or an
+  // active self pair is tested in vectorised loops. Pairs apart there are proven free; only
+  // the pairs in doubt reach the Coal narrow phase, in the fixed order (or the learned order
+  // first), so the first colliding pair, hence the verdict and the learned pairs, are the same
+  // as without the layer. Robot objects are placed (Coal transforms and boxes) only when a pair
+  // in doubt needs them. Off (`prefilter` false): the culled loops of before, for benchmarks.
+  bool prefilter = true;
+  bool layer_ok = false;    // the fast model, culled pairs, some robot object in the layer
+  std::vector<int> obj_li;  // robot object -> layer segment (-1: not in the layer)
+  std::vector<int> li_obj;  // layer segment -> robot object
+  std::vector<Eigen::Vector3d> la, lb;  // segment end points in the parent joint frame
+  layer::Segs segs;                     // world segments of the current check
+  struct Group {                        // layer segments on one joint, inside one sphere
+    pinocchio::JointIndex joint;
+    std::vector<int> lis;
+    Eigen::Vector3d c;  // sphere centre in the joint frame
+    double R;
+  };
+  std::vector<Group> groups;
+  std::vector<int> li_group;
+  std::vector<char> group_moving;      // some segment of the group moves with the planned joints
+  std::vector<double> gx, gy, gz, gr;  // group spheres of the current check (world)
+  std::vector<double> grp_lo, grp_hi;  // group boxes of the current check (3 per group)
+  // Scene objects in the layer: segments (spheres, capsules, cylinders) and boxes, with their
+  // axis-aligned boxes, ordered in leaves of at most kLeaf objects (leaf_box: their union).
+  static constexpr size_t kLeaf = 8;
+  layer::Segs sc_segs;
+  layer::Boxes sc_boxes;
+  layer::Aabbs sc_seg_box, sc_box_box, leaf_box;
+  std::vector<int> sc_seg_k, sc_box_k;  // layer index -> scene index
+  std::vector<int> sc_li;               // scene index -> seg index, -2 - box index, -1: none
+  struct Leaf {
+    bool box;
+    size_t begin, end;
+  };
+  std::vector<Leaf> leaves;
+  std::vector<double> seg_lo, seg_hi;  // per check: 3 per layer segment (its axis-aligned box)
+  std::vector<int> sc_off;             // scene objects not in the layer (checked as before)
+  std::vector<int> robot_off;          // moving robot objects (not auxiliary) not in the layer
+  // Self pairs of the ordered loops: slots [0, n_pair_slots) are `pairs`, then the still pairs
+  // in still_pairs order. Layer slots are grouped by their two groups.
+  std::vector<std::pair<int, int>> slots;
+  size_t n_pair_slots = 0;
+  struct GroupPair {
+    int ga, gb;
+    std::vector<int> slots;
+  };
+  std::vector<GroupPair> gpairs;
+  std::vector<int> slot_gpair;        // slot -> group pair (-1: not in the layer)
+  std::vector<std::uint32_t> gp_gen;  // group pair tested in check `gen`
+  std::vector<char> gp_far;           // ... and its spheres were apart
+  // Per check: the (scene index, robot object) pairs in doubt, sorted (the fixed order).
+  std::vector<std::pair<int, int>> scene_doubt;
+  std::vector<unsigned char> near_buf8;
+
   CheckerState(const World& world, GeomModel m, PairMethod pm, std::shared_ptr<const SceneData> sd)
       : w(world.impl()),
         scene(sd ? std::move(sd) : world.scene()),
@@ -189,6 +248,7 @@ struct CheckerState {
     placed_once.assign(n, 0);
     tested_self.assign(n * n, 0);
     tested_scene.assign(n * sc.size(), 0);
+    build_layer();
     split_pairs();
     if (pm == PairMethod::Broad) {
       robot_mgr = std::make_unique<coal::DynamicAABBTreeCollisionManager>();
@@ -217,7 +277,345 @@ struct CheckerState {
         by_still[a].push_back(b);
     }
     still_pairs.assign(by_still.begin(), by_still.end());
+    if (layer_ok) build_layer_pairs();
   }
+
+  /// Closed-form bound of a geometry as a segment (end points in `T`'s parent frame) and a
+  /// radius; false when it has none (meshes, hulls).
+  static bool bound_segment(const coal::CollisionGeometry* g, const Eigen::Matrix3d& R,
+                            const Eigen::Vector3d& t, Eigen::Vector3d& a, Eigen::Vector3d& b,
+                            double& r) {
+    Eigen::Vector3d h = Eigen::Vector3d::Zero();
+    switch (g->getNodeType()) {
+      case coal::GEOM_SPHERE: r = static_cast<const coal::Sphere*>(g)->radius; break;
+      case coal::GEOM_CAPSULE: {
+        const auto* c = static_cast<const coal::Capsule*>(g);
+        r = c->radius;
+        h.z() = c->halfLength;
+        break;
+      }
+      case coal::GEOM_CYLINDER: {  // the capsule of its radius and length contains it
+        const auto* c = static_cast<const coal::Cylinder*>(g);
+        r = c->radius;
+        h.z() = c->halfLength;
+        break;
+      }
+      case coal::GEOM_BOX: {  // along its longest side, radius = the other half sides' diagonal
+        const Eigen::Vector3d hs = static_cast<const coal::Box*>(g)->halfSide;
+        int k = 0;
+        hs.maxCoeff(&k);
+        h[k] = hs[k];
+        r = std::sqrt(hs.squaredNorm() - hs[k] * hs[k]);
+        break;
+      }
+      default: return false;
+    }
+    a = t - R * h;
+    b = t + R * h;
+    return true;
+  }
+
+  /// The layer's static part: robot segments in joint frames, their groups, scene leaves.
+  void build_layer() {
+    layer_ok = false;
+    if (model != GeomModel::Fast || method != PairMethod::Culled) return;
+    const size_t n = robot.size();
+    obj_li.assign(n, -1);
+    std::map<pinocchio::JointIndex, int> by_joint;
+    for (size_t i = 0; i < n; ++i) {
+      const auto& o = gs->objs[i];
+      if (o.aux) continue;
+      Eigen::Vector3d a, b;
+      double r;
+      if (!bound_segment(o.geom.get(), o.placement.rotation(), o.placement.translation(), a, b, r))
+        continue;
+      obj_li[i] = static_cast<int>(li_obj.size());
+      li_obj.push_back(static_cast<int>(i));
+      la.push_back(a);
+      lb.push_back(b);
+      segs.r.push_back(r);
+      auto it = by_joint.find(o.joint);
+      if (it == by_joint.end()) {
+        it = by_joint.emplace(o.joint, static_cast<int>(groups.size())).first;
+        groups.push_back({o.joint, {}, Eigen::Vector3d::Zero(), 0.0});
+      }
+      groups[it->second].lis.push_back(obj_li[i]);
+      li_group.push_back(it->second);
+    }
+    if (li_obj.empty()) return;
+    const std::vector<double> radii = segs.r;
+    segs.resize(li_obj.size());
+    segs.r = radii;
+    for (auto& g : groups) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      for (int li : g.lis) c += 0.5 * (la[li] + lb[li]);
+      c /= static_cast<double>(g.lis.size());
+      double R = 0;
+      for (int li : g.lis)
+        R = std::max(R, std::max((la[li] - c).norm(), (lb[li] - c).norm()) + radii[li]);
+      g.c = c;
+      g.R = R;
+    }
+    gx.assign(groups.size(), 0.0);
+    gy = gz = gx;
+    gr.resize(groups.size());
+    for (size_t g = 0; g < groups.size(); ++g) gr[g] = groups[g].R;
+    // Scene: bounds, then leaves by median splits along the widest spread of the centres.
+    sc_li.assign(sc.size(), -1);
+    struct Prim {
+      int k;
+      Eigen::Vector3d c, lo, hi;
+    };
+    std::vector<Prim> seg_prims, box_prims;
+    std::vector<Eigen::Vector3d> pa(sc.size()), pb(sc.size());
+    std::vector<double> pr(sc.size(), 0.0);
+    for (size_t k = 0; k < sc.size(); ++k) {
+      const auto* g = scene->geoms[k].get();
+      const auto& T = scene->tfs[k];
+      if (g->getNodeType() == coal::GEOM_BOX) {
+        const Eigen::Vector3d hs = static_cast<const coal::Box*>(g)->halfSide;
+        const Eigen::Vector3d ext = T.getRotation().cwiseAbs() * hs;
+        box_prims.push_back({static_cast<int>(k), T.getTranslation(), T.getTranslation() - ext,
+                             T.getTranslation() + ext});
+        continue;
+      }
+      double r;
+      if (!bound_segment(g, T.getRotation(), T.getTranslation(), pa[k], pb[k], r)) {
+        sc_off.push_back(static_cast<int>(k));
+        continue;
+      }
+      pr[k] = r;
+      const Eigen::Vector3d rv = Eigen::Vector3d::Constant(r);
+      seg_prims.push_back({static_cast<int>(k), 0.5 * (pa[k] + pb[k]), pa[k].cwiseMin(pb[k]) - rv,
+                           pa[k].cwiseMax(pb[k]) + rv});
+    }
+    std::vector<Prim> order;
+    const auto split = [&](auto&& self, std::vector<Prim> v, bool box) -> void {
+      if (v.empty()) return;
+      if (v.size() <= kLeaf) {
+        Eigen::Vector3d lo = v[0].lo, hi = v[0].hi;
+        const size_t begin = box ? sc_box_k.size() : sc_seg_k.size();
+        for (const auto& p : v) {
+          (box ? sc_box_k : sc_seg_k).push_back(p.k);
+          (box ? sc_box_box : sc_seg_box).push(p.lo.data(), p.hi.data());
+          lo = lo.cwiseMin(p.lo);
+          hi = hi.cwiseMax(p.hi);
+        }
+        leaves.push_back({box, begin, begin + v.size()});
+        leaf_box.push(lo.data(), hi.data());
+        return;
+      }
+      Eigen::Vector3d lo = v[0].c, hi = v[0].c;
+      for (const auto& p : v) {
+        lo = lo.cwiseMin(p.c);
+        hi = hi.cwiseMax(p.c);
+      }
+      int ax = 0;
+      (hi - lo).maxCoeff(&ax);
+      const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+      std::nth_element(v.begin(), mid, v.end(),
+                       [ax](const Prim& x, const Prim& y) { return x.c[ax] < y.c[ax]; });
+      self(self, std::vector<Prim>(v.begin(), mid), box);
+      self(self, std::vector<Prim>(mid, v.end()), box);
+    };
+    split(split, seg_prims, false);
+    split(split, box_prims, true);
+    sc_segs.resize(sc_seg_k.size());
+    for (size_t j = 0; j < sc_seg_k.size(); ++j) {
+      const int k = sc_seg_k[j];
+      sc_segs.set(j, pa[k].data(), pb[k].data(), pr[k]);
+      sc_li[k] = static_cast<int>(j);
+    }
+    for (size_t j = 0; j < sc_box_k.size(); ++j) {
+      const int k = sc_box_k[j];
+      const auto* bx = static_cast<const coal::Box*>(scene->geoms[k].get());
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = scene->tfs[k].getRotation();
+      const Eigen::Vector3d c = scene->tfs[k].getTranslation(), h = bx->halfSide;
+      sc_boxes.push(c.data(), R.data(), h.data());
+      sc_li[k] = -2 - static_cast<int>(j);
+    }
+    size_t longest = kLeaf;
+    for (const auto& l : leaves) longest = std::max(longest, l.end - l.begin);
+    near_buf8.assign(leaves.size() + 2 * longest, 0);
+    seg_lo.assign(3 * li_obj.size(), 0.0);
+    seg_hi = seg_lo;
+    grp_lo.assign(3 * groups.size(), 0.0);
+    grp_hi = grp_lo;
+    layer_ok = true;
+  }
+
+  /// The layer's self slots (after split_pairs): `pairs`, then the still pairs, by groups.
+  void build_layer_pairs() {
+    slots.assign(pairs.begin(), pairs.end());
+    n_pair_slots = slots.size();
+    for (const auto& [still, partners] : still_pairs)
+      for (int m : partners) slots.emplace_back(m, still);
+    gpairs.clear();
+    slot_gpair.assign(slots.size(), -1);
+    std::map<std::pair<int, int>, int> gp_index;
+    for (size_t s = 0; s < slots.size(); ++s) {
+      const int la_ = obj_li[slots[s].first], lb_ = obj_li[slots[s].second];
+      if (la_ < 0 || lb_ < 0) continue;  // not in the layer: always in doubt
+      const int ga = li_group[la_], gb = li_group[lb_];
+      const auto key = std::minmax(ga, gb);
+      auto it = gp_index.find(key);
+      if (it == gp_index.end()) {
+        it = gp_index.emplace(key, static_cast<int>(gpairs.size())).first;
+        gpairs.push_back({key.first, key.second, {}});
+      }
+      gpairs[it->second].slots.push_back(static_cast<int>(s));
+      slot_gpair[s] = it->second;
+    }
+    gp_gen.assign(gpairs.size(), 0);
+    gp_far.assign(gpairs.size(), 0);
+    group_moving.assign(groups.size(), 0);
+    for (size_t li = 0; li < li_obj.size(); ++li)
+      if (moving[li_obj[li]]) group_moving[li_group[li]] = 1;
+    robot_off.clear();
+    for (size_t i = 0; i < robot.size(); ++i)
+      if (moving[i] && !gs->objs[i].aux && obj_li[i] < 0) robot_off.push_back(static_cast<int>(i));
+  }
+
+  /// World segments and group spheres of the current kinematics.
+  void layer_segments() {
+    for (size_t li = 0; li < li_obj.size(); ++li) {
+      const auto& M = data.oMi[gs->objs[li_obj[li]].joint];
+      const Eigen::Vector3d a = M.rotation() * la[li] + M.translation();
+      const Eigen::Vector3d b = M.rotation() * lb[li] + M.translation();
+      segs.set(li, a.data(), b.data(), segs.r[li]);
+      const Eigen::Vector3d rv = Eigen::Vector3d::Constant(segs.r[li]);
+      Eigen::Map<Eigen::Vector3d> lo(&seg_lo[3 * li]), hi(&seg_hi[3 * li]);
+      lo = a.cwiseMin(b) - rv;
+      hi = a.cwiseMax(b) + rv;
+    }
+    for (size_t g = 0; g < groups.size(); ++g) {
+      const auto& M = data.oMi[groups[g].joint];
+      const Eigen::Vector3d c = M.rotation() * groups[g].c + M.translation();
+      gx[g] = c.x();
+      gy[g] = c.y();
+      gz[g] = c.z();
+      Eigen::Map<Eigen::Vector3d> lo(&grp_lo[3 * g]), hi(&grp_hi[3 * g]);
+      lo = Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * groups[g].lis[0]]);
+      hi = Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * groups[g].lis[0]]);
+      for (int li : groups[g].lis) {
+        lo = lo.cwiseMin(Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * li]));
+        hi = hi.cwiseMax(Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * li]));
+      }
+    }
+  }
+
+  /// True when the layer proves robot objects i and j apart (both must be in the layer).
+  bool self_apart(int i, int j) const {
+    const int a = obj_li[i], b = obj_li[j];
+    return a >= 0 && b >= 0 && layer::apart(segs, a, segs, b);
+  }
+  /// True when the layer proves robot object i and scene object k apart.
+  bool scene_apart(int i, int k) {
+    const int a = obj_li[i], j = sc_li[k];
+    if (a < 0 || j == -1) return false;
+    if (j >= 0) return layer::apart(segs, a, sc_segs, j);
+    unsigned char nb;
+    layer::boxes_near(segs, a, sc_boxes, -2 - j, -1 - j, &nb);
+    return nb == 0;
+  }
+
+  /// True when the layer proves self slot s free (its groups' spheres apart, or the two
+  /// capsules); the group test is computed once per check.
+  bool slot_apart(int s) {
+    const int g = slot_gpair[s];
+    if (g < 0) return false;
+    if (gp_gen[g] != gen) {
+      gp_gen[g] = gen;
+      const auto& gp = gpairs[g];
+      const double ex = gx[gp.ga] - gx[gp.gb], ey = gy[gp.ga] - gy[gp.gb],
+                   ez = gz[gp.ga] - gz[gp.gb];
+      const double R = gr[gp.ga] + gr[gp.gb] + layer::kLayerMargin;
+      gp_far[g] = gp.ga != gp.gb && ex * ex + ey * ey + ez * ez > R * R;
+    }
+    return gp_far[g] || layer::apart(segs, obj_li[slots[s].first], segs, obj_li[slots[s].second]);
+  }
+
+  /// The scene pairs in doubt of the current check (scene_doubt, in the fixed order).
+  void layer_pass() {
+    scene_doubt.clear();
+    unsigned char* near = near_buf8.data();
+    for (size_t g = 0; g < groups.size() && !leaves.empty(); ++g) {
+      if (!group_moving[g]) continue;
+      layer::aabbs_near(&grp_lo[3 * g], &grp_hi[3 * g], leaf_box, 0, leaves.size(), near);
+      for (size_t l = 0; l < leaves.size(); ++l) {
+        if (!near[l]) continue;
+        const auto& lf = leaves[l];
+        const size_t m = lf.end - lf.begin;
+        unsigned char* nb = near + leaves.size();  // box overlaps
+        unsigned char* nk = nb + m;                // closed-form tests
+        for (int li : groups[g].lis) {
+          const int i = li_obj[li];
+          if (!moving[i]) continue;
+          layer::aabbs_near(&seg_lo[3 * li], &seg_hi[3 * li], lf.box ? sc_box_box : sc_seg_box,
+                            lf.begin, lf.end, nb);
+          unsigned any = 0;
+          for (size_t j = 0; j < m; ++j) any |= nb[j];
+          if (!any) continue;
+          if (lf.box)
+            layer::boxes_near(segs, li, sc_boxes, lf.begin, lf.end, nk);
+          else
+            layer::segs_near(segs, li, sc_segs, lf.begin, lf.end, nk);
+          for (size_t j = 0; j < m; ++j)
+            if (nb[j] & nk[j])
+              scene_doubt.emplace_back(lf.box ? sc_box_k[lf.begin + j] : sc_seg_k[lf.begin + j], i);
+        }
+      }
+    }
+    for (int k : sc_off)
+      for (int li = 0; li < static_cast<int>(li_obj.size()); ++li)
+        if (moving[li_obj[li]]) scene_doubt.emplace_back(k, li_obj[li]);
+    for (int i : robot_off)
+      for (int k = 0; k < static_cast<int>(sc.size()); ++k) scene_doubt.emplace_back(k, i);
+    std::sort(scene_doubt.begin(), scene_doubt.end());
+  }
+
+  /// The check with the layer after the learned pairs: the pairs in doubt in the fixed order.
+  bool layered_collides() {
+    const int n = static_cast<int>(robot.size());
+    for (int s = 0; s < static_cast<int>(slots.size()); ++s) {
+      const auto [a, b] = slots[s];
+      if (tested_self[a * n + b] == gen || slot_apart(s)) continue;
+      ensure(a);
+      ensure(b);
+      if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
+      if (self_collides(a, b)) {
+        hit_a = a;
+        hit_b = b;
+        return true;
+      }
+    }
+    layer_pass();
+    for (const auto& [k, i] : scene_doubt) {
+      if (!moving[i] || gs->objs[i].aux || scene->is_allowed(k, robot_link[i])) continue;
+      if (tested_scene[i * sc.size() + k] == gen) continue;
+      ensure(i);
+      if (!robot[i]->getAABB().overlap(sc[k]->getAABB())) continue;
+      if (scene_collides(i, k)) {
+        hit_a = i;
+        hit_b = static_cast<int>(kSceneTag + k);
+        return true;
+      }
+    }
+    for (const auto& [a, b] : mesh_pairs) {
+      if (tested_self[a * n + b] == gen) continue;
+      ensure(a);
+      ensure(b);
+      if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
+      if (self_collides(a, b)) {
+        hit_a = a;
+        hit_b = b;
+        return true;
+      }
+    }
+    return false;
+  }
+
+  bool use_layer() const { return layer_ok && prefilter; }
 
   /// Joint placements of q; robot objects are placed on demand (ensure) or all (place_all).
   void kinematics(const double* q) {
@@ -227,6 +625,7 @@ struct CheckerState {
       std::fill(placed_gen.begin(), placed_gen.end(), 0);
       std::fill(tested_self.begin(), tested_self.end(), 0);
       std::fill(tested_scene.begin(), tested_scene.end(), 0);
+      std::fill(gp_gen.begin(), gp_gen.end(), 0);
       gen = 1;
     }
     if (!placed_still) std::fill(placed_once.begin(), placed_once.end(), 0);
@@ -257,18 +656,20 @@ struct CheckerState {
   /// Test the learned pairs first; true (hit_a, hit_b set) when one collides.
   bool hot_hit() {
     const size_t n = robot.size();
+    const bool layer = use_layer();
     for (size_t h = 0; h < hot.size(); ++h) {
       const int a = hot[h].a, b = hot[h].b;
-      ensure(a);
+      if (!layer) ensure(a);
       bool c;
       if (b >= kSceneTag) {
         const int k = static_cast<int>(b - kSceneTag);
         tested_scene[a * sc.size() + k] = gen;
-        c = robot[a]->getAABB().overlap(sc[k]->getAABB()) && scene_collides(a, k);
+        c = !(layer && scene_apart(a, k)) && (ensure(a), true) &&
+            robot[a]->getAABB().overlap(sc[k]->getAABB()) && scene_collides(a, k);
       } else {
-        ensure(b);
         tested_self[a * n + b] = tested_self[b * n + a] = gen;
-        c = robot[a]->getAABB().overlap(robot[b]->getAABB()) && self_collides(a, b);
+        c = !(layer && self_apart(a, b)) && (ensure(a), ensure(b), true) &&
+            robot[a]->getAABB().overlap(robot[b]->getAABB()) && self_collides(a, b);
       }
       if (c) {
         hit_a = a;
@@ -337,6 +738,7 @@ struct CheckerState {
     bool hit = false;
     for (size_t k = 0; k < gp.size() && !hit; ++k) {
       const auto [a, b] = gp[k];
+      if (use_layer() && self_apart(a, b)) continue;
       ensure(a);  // placed lazily: a learned pair may be tested before the rest is placed
       ensure(b);
       if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
@@ -459,6 +861,13 @@ struct CheckerState {
   bool in_collision(const double* q) {
     hit_a = hit_b = -1;
     kinematics(q);
+    if (use_layer()) {
+      layer_segments();
+      if (ordering && hot_hit()) return true;
+      const bool c = layered_collides();
+      if (c && ordering && hit_a >= 0) learn(hit_a, hit_b);
+      return c;
+    }
     if (ordering && method != PairMethod::Broad && hot_hit()) return true;
     place_all();
     // The broad phase needs every box: its learned pairs are tested after placing all.

@@ -44,6 +44,7 @@ struct PlanSettings {
   std::string collision = "fast";    // checker model: fast | hybrid | exact (read by the bindings)
   std::string pair_method;           // brute | broad | culled; empty: the model's default
   bool pair_ordering = true;         // learned pairs first (false: the fixed order; same verdicts)
+  bool capsule_prefilter = true;     // fast model: the capsule layer first (same verdicts)
 };
 
 /// One query of a joint group: bounds and end states (rad) plus its settings.

@@ -157,6 +157,11 @@ class Checker {
   /// first, placing only the objects they need. Same verdicts either way; off is the fixed
   /// order, for benchmarks. Collision reports (first_collision) always use the fixed order.
   void set_ordering(bool on);
+  /// The capsule layer of the fast model (default on): after the kinematics, vectorised
+  /// closed-form tests of the capsules against the closed-form scene objects and each other
+  /// prove most pairs free; only the pairs in doubt reach Coal, in the same order. Same
+  /// verdicts either way; off is the culled loops of before, for benchmarks.
+  void set_prefilter(bool on);
 
   std::uint64_t n_checks() const { return n_checks_; }
   GeomModel model() const;
