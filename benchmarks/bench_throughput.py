@@ -9,8 +9,11 @@ Checks/s of the core's collision models on the same configurations, in one C++ l
 * the dual-arm robot in one orchard stop (30 fruit spheres, trellis), whole-robot checks.
 
 Models: ``fast`` (capsules; conservative), ``hybrid`` (fast, exact meshes where fast collides),
-``exact`` (meshes, broad phase). Every record carries the false-free count of each model
-against ``exact`` (must be 0) and its free-rate gap (points).
+``exact`` (meshes, broad phase). ``old``: the fixed pair order without the capsule layer (the
+path before both); ``fast no layer``: the learned order without the capsule layer (the
+previous default). Every record carries the false-free count of each model against
+``exact`` (must be 0), its free-rate gap (points) and its mismatches against the old path
+(must be 0).
 
 Planner side: seeded cage and shelf problems, RRTConnect and TRRT (``--time-limit``), the ratio
 Σ n_checks / Σ planning_time_s and the success rate. Run::
@@ -36,24 +39,28 @@ from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.orchard import generate_orchard
 
-# (key, model, pair method, online pair ordering); "old" = the fixed pair order of before.
-VARIANTS: tuple[tuple[str, str, str, bool], ...] = (
-    ("fast old", "fast", "culled", False),
-    ("fast", "fast", "culled", True),
-    ("hybrid old", "hybrid", "", False),
-    ("hybrid", "hybrid", "", True),
-    ("exact old", "exact", "broad", False),
-    ("exact", "exact", "broad", True),
+# (key, model, pair method, online pair ordering, capsule layer); "old" = the fixed pair order
+# without the capsule layer (the path before both).
+VARIANTS: tuple[tuple[str, str, str, bool, bool], ...] = (
+    ("fast old", "fast", "culled", False, False),
+    ("fast no layer", "fast", "culled", True, False),
+    ("fast", "fast", "culled", True, True),
+    ("hybrid old", "hybrid", "", False, False),
+    ("hybrid", "hybrid", "", True, True),
+    ("exact old", "exact", "broad", False, True),
+    ("exact", "exact", "broad", True, True),
 )
 
 
 def time_variants(planner: Planner, Q: np.ndarray, handle: object, reps: int) -> dict:
     """µs per check, free-rate and false-free count of every variant on the rows of Q."""
-    best = {k: np.inf for k, _, _, _ in VARIANTS}
+    best = {k: np.inf for k, _, _, _, _ in VARIANTS}
     verdicts: dict[str, np.ndarray] = {}
     for _ in range(reps):
-        for key, model, method, ordering in VARIANTS:
-            free, secs = planner.world.time_checks(Q, model, method, handle, ordering=ordering)
+        for key, model, method, ordering, prefilter in VARIANTS:
+            free, secs = planner.world.time_checks(
+                Q, model, method, handle, ordering=ordering, prefilter=prefilter
+            )
             best[key] = min(best[key], secs)
             verdicts[key] = np.asarray(free, dtype=bool)
     exact = verdicts["exact old"]
@@ -65,7 +72,9 @@ def time_variants(planner: Planner, Q: np.ndarray, handle: object, reps: int) ->
         "false_free": {k: int(np.sum(v & ~exact)) for k, v in verdicts.items()},
         "gap_points": {k: 100 * float(exact.mean() - v.mean()) for k, v in verdicts.items()},
         "mismatch_vs_old": {
-            k: int(np.sum(verdicts[k] != verdicts[f"{k} old"])) for k in verdicts if "old" not in k
+            k: int(np.sum(verdicts[k] != verdicts[f"{k.split()[0]} old"]))
+            for k in verdicts
+            if "old" not in k
         },
     }
 
@@ -146,8 +155,10 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_planning:
         for kind in ("cage", "shelf"):
             probs = make_problems(ur5, kind, args.problems, args.seed + 1)
-            runs = [(p, o) for p in args.planners.split(",") for o in (False, True)]
-            for name, ordering in runs:
+            # (suffix, online pair ordering, capsule layer)
+            configs = (("old", False, False), ("no layer", True, False), ("", True, True))
+            runs = [(p, c) for p in args.planners.split(",") for c in configs]
+            for name, (suffix, ordering, prefilter) in runs:
                 rows: list[tuple[bool, float, int, float]] = []
                 for pb in probs:
                     t0 = time.perf_counter()
@@ -159,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
                         time_limit_s=args.time_limit,
                         seed=pb.seed,
                         scene=pb.scene,
-                        options=PlanOptions(pair_ordering=ordering),
+                        options=PlanOptions(pair_ordering=ordering, capsule_prefilter=prefilter),
                     )
                     rows.append(
                         (r.success, r.planning_time_s, r.n_checks, time.perf_counter() - t0)
@@ -170,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
                     "bench": "throughput",
                     "robot": "ur5+gripper",
                     "scene": kind,
-                    "planner": name if ordering else f"{name} old",
+                    "planner": f"{name} {suffix}".strip(),
                     "problems": len(rows),
                     "success": float(np.mean(ok)),
                     "median_planning_time_s": float(np.median(pt)),

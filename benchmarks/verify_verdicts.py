@@ -1,10 +1,12 @@
-"""Same verdicts on many states: fast (learned pair order and fixed order) against exact.
+"""Same verdicts on many states: fast (capsule layer on/off, both pair orders) against exact.
 
 Per scene kind, ``--n`` states (half near the cage goals, half uniform for the UR5 + gripper;
 uniform whole-robot states for the dual arm in an orchard stop) are checked with ``fast`` with
-and without the online pair ordering, ``hybrid`` and ``exact``. Reports the false-free count
-(states fast calls free that the exact meshes call colliding; must be 0), the mismatches
-between the two orders (must be 0) and the free-rate gap to exact (points). Run::
+and without the online pair ordering, with and without the capsule layer
+(``prefilter``), ``hybrid`` and ``exact``. Reports the false-free count (states fast calls
+free that the exact meshes call colliding; must be 0), the mismatches between the two orders
+and between the layer and the culled loops of before (both must be 0) and the free-rate gap
+to exact (points). Run::
 
     .venv/bin/python -m benchmarks.verify_verdicts --n 100000 --seed 0
 """
@@ -27,13 +29,14 @@ from harvest_plan.scene.orchard import generate_orchard
 def verdicts(planner: Planner, Q: np.ndarray, handle: object) -> dict[str, np.ndarray]:
     w = planner.world
     out = {}
-    for key, model, method, ordering in (
-        ("fast fixed order", "fast", "culled", False),
-        ("fast learned order", "fast", "culled", True),
-        ("hybrid", "hybrid", "", True),
-        ("exact", "exact", "broad", False),
+    for key, model, method, ordering, prefilter in (
+        ("fast no layer", "fast", "culled", True, False),
+        ("fast fixed order", "fast", "culled", False, True),
+        ("fast learned order", "fast", "culled", True, True),
+        ("hybrid", "hybrid", "", True, True),
+        ("exact", "exact", "broad", False, True),
     ):
-        free, _ = w.time_checks(Q, model, method, handle, ordering=ordering)
+        free, _ = w.time_checks(Q, model, method, handle, ordering=ordering, prefilter=prefilter)
         out[key] = np.asarray(free, dtype=bool)
     return out
 
@@ -49,6 +52,7 @@ def summary(kind: str, parts: list[dict[str, np.ndarray]]) -> dict:
         "false_free": {k: int(np.sum(x & ~exact)) for k, x in v.items()},
         "gap_points": {k: 100 * float(exact.mean() - x.mean()) for k, x in v.items()},
         "order_mismatches": int(np.sum(v["fast fixed order"] != v["fast learned order"])),
+        "layer_mismatches": int(np.sum(v["fast no layer"] != v["fast learned order"])),
         "hybrid_mismatches": int(np.sum(v["hybrid"] != exact)),
     }
 

@@ -11,9 +11,11 @@ from harvest_plan._core._ext import (
     PlanSettings,
     SceneHandle,
     World,
+    capsule_box_apart,
     ompl_version,
     planner_names,
     planner_params,
+    segment_distance,
     set_ompl_log_level,
 )
 
@@ -24,8 +26,10 @@ __all__ = [
     "PlanSettings",
     "SceneHandle",
     "World",
+    "capsule_box_apart",
     "ompl_version",
     "planner_names",
     "planner_params",
+    "segment_distance",
     "set_ompl_log_level",
 ]

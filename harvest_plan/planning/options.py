@@ -179,6 +179,12 @@ class PlanOptions:
             the objects they need; a state that collides where its neighbours along a motion
             did then costs the kinematics and one pair test. The tests are the same, so are
             the verdicts (and the seeded paths); False keeps the fixed order (for benchmarks).
+        capsule_prefilter: With the ``fast`` model, the checker first tests the link
+            capsules against the closed-form scene objects (spheres, capsules, cylinders
+            through their bounding capsules, boxes) and against each other in vectorised
+            closed-form loops; pairs apart there are proven free, and only the pairs in doubt
+            reach Coal, in the same order. Same verdicts (and seeded paths); False keeps the
+            culled pair loops of before (for benchmarks).
 
     General defaults: ``grow_from="goal"`` with a ±1 rad ``joint_window_rad`` measured best on
     general problems too (grid in ``docs/tuning.md``); the harvest code still passes the named
@@ -201,6 +207,7 @@ class PlanOptions:
     grow_from: str = "goal"
     max_checks: int | None = None  # the core's 0: no budget
     pair_ordering: bool = _CORE.pair_ordering
+    capsule_prefilter: bool = _CORE.capsule_prefilter
 
     @classmethod
     def harvest(cls, **overrides: Any) -> PlanOptions:
@@ -240,6 +247,7 @@ class PlanOptions:
         put("objective", as_choice("objective", self.objective, OBJECTIVES))
         put("repair", as_bool("repair", self.repair))
         put("pair_ordering", as_bool("pair_ordering", self.pair_ordering))
+        put("capsule_prefilter", as_bool("capsule_prefilter", self.capsule_prefilter))
         for name in ("clearance_safe_m", "motion_step_rad"):
             put(name, as_float(name, getattr(self, name), low=0.0, low_open=True))
         put(
@@ -310,6 +318,7 @@ class PlanOptions:
         s.path_length_weight = self.path_length_weight
         s.collision = collision
         s.pair_ordering = self.pair_ordering
+        s.capsule_prefilter = self.capsule_prefilter
         return s
 
 

@@ -10,6 +10,7 @@
 #include <nanobind/stl/vector.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -18,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "capsule_layer.hpp"
 #include "planner.hpp"
 #include "world.hpp"
 
@@ -506,6 +508,47 @@ NB_MODULE(_ext, m) {
         return out;
       },
       "planner"_a, "dof"_a = 6);
+  // The capsule layer's closed forms, for tests.
+  const auto point3 = [](const Vec& v, const char* what) {
+    if (v.shape(0) != 3) throw std::invalid_argument(std::string(what) + " must have 3 values");
+    return std::array<double, 3>{v(0), v(1), v(2)};
+  };
+  m.def(
+      "segment_distance",
+      [point3](Vec a0, Vec a1, Vec b0, Vec b1) {
+        hp::layer::Segs s;
+        s.resize(2);
+        const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1");
+        const auto q0 = point3(b0, "b0"), q1 = point3(b1, "b1");
+        s.set(0, p0.data(), p1.data(), 0.0);
+        s.set(1, q0.data(), q1.data(), 0.0);
+        return std::sqrt(hp::layer::seg_seg_dist2(s.px[0], s.py[0], s.pz[0], s.dx[0], s.dy[0],
+                                                  s.dz[0], s.inv_dd[0], s.px[1], s.py[1], s.pz[1],
+                                                  s.dx[1], s.dy[1], s.dz[1], s.inv_dd[1]));
+      },
+      "a0"_a, "a1"_a, "b0"_a, "b1"_a,
+      "Distance (m) between the segments a0-a1 and b0-b1 by the capsule layer's closed form.");
+  m.def(
+      "capsule_box_apart",
+      [point3](Vec a0, Vec a1, double radius, Mat pose, Vec half) {
+        if (pose.shape(0) != 4 || pose.shape(1) != 4)
+          throw std::invalid_argument("pose must be 4x4");
+        hp::layer::Segs s;
+        s.resize(1);
+        const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1"), h = point3(half, "half");
+        s.set(0, p0.data(), p1.data(), radius);
+        const double c[3] = {pose(0, 3), pose(1, 3), pose(2, 3)};
+        const double R[9] = {pose(0, 0), pose(0, 1), pose(0, 2), pose(1, 0), pose(1, 1),
+                             pose(1, 2), pose(2, 0), pose(2, 1), pose(2, 2)};
+        hp::layer::Boxes b;
+        b.push(c, R, h.data());
+        unsigned char near = 1;
+        hp::layer::boxes_near(s, 0, b, 0, 1, &near);
+        return near == 0;
+      },
+      "a0"_a, "a1"_a, "radius"_a, "pose"_a, "half_extents"_a,
+      "True when the capsule layer proves the capsule (axis a0-a1, radius m) apart from the box "
+      "(pose T_world_box, half extents m).");
   m.def("set_ompl_log_level", &hp::set_ompl_log_level, "level"_a);
   m.def("ompl_version", &hp::ompl_version);
 }
