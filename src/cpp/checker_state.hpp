@@ -566,11 +566,20 @@ struct CheckerState {
         }
       }
     }
-    for (int k : sc_off)
-      for (int li = 0; li < static_cast<int>(li_obj.size()); ++li)
-        if (moving[li_obj[li]]) scene_doubt.emplace_back(k, li_obj[li]);
-    for (int i : robot_off)
-      for (int k = 0; k < static_cast<int>(sc.size()); ++k) scene_doubt.emplace_back(k, i);
+    // Objects outside the layer on either side: their boxes decide, as in the culled loops.
+    for (int k : sc_off) {
+      const auto& box = sc[k]->getAABB();
+      for (int li = 0; li < static_cast<int>(li_obj.size()); ++li) {
+        const coal::AABB seg_box(Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * li]),
+                                 Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * li]));
+        if (moving[li_obj[li]] && seg_box.overlap(box)) scene_doubt.emplace_back(k, li_obj[li]);
+      }
+    }
+    for (int i : robot_off) {
+      ensure(i);
+      for (int k = 0; k < static_cast<int>(sc.size()); ++k)
+        if (robot[i]->getAABB().overlap(sc[k]->getAABB())) scene_doubt.emplace_back(k, i);
+    }
     std::sort(scene_doubt.begin(), scene_doubt.end());
   }
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from planning_support import crude_capsules
 
 from harvest_plan import _core
 from harvest_plan.planning.options import PlanOptions
@@ -132,15 +133,23 @@ def _states(planner: Planner, n: int, seed: int, moving: list[int] | None) -> np
     return np.ascontiguousarray(out[:n])
 
 
-@pytest.mark.parametrize("robot_kind", ["ur5", "dual_arm"])
-def test_capsule_layer_keeps_every_fast_verdict(ur5_planner, dual_arm, robot_kind):
+@pytest.mark.parametrize("robot_kind", ["ur5", "ur5 partial", "dual_arm"])
+def test_capsule_layer_keeps_every_fast_verdict(ur5, ur5_planner, dual_arm, robot_kind):
     # The layer only proves pairs free that are free: the fast verdicts with it must equal
     # those of the culled loops without it, state by state, in both pair orders, whole-robot
-    # and restricted to a joint group, and stay conservative against the meshes.
+    # and restricted to a joint group, and stay conservative against the meshes. "partial":
+    # two links without capsules keep their meshes in the fast model, outside the layer.
+    moving: list[int] = []
     if robot_kind == "ur5":
         planner = ur5_planner
         handle = planner._make_handle(_mixed_scene(5))
-        moving: list[int] = []
+    elif robot_kind == "ur5 partial":
+        caps = crude_capsules(ur5)
+        drop = {"wrist_2_link", "forearm_link"}
+        kept = type(caps)(tuple(c for c in caps.capsules if c.link_name not in drop))
+        assert len(kept.capsules) < len(caps.capsules)
+        planner = Planner(ur5, capsules=kept)
+        handle = planner._make_handle(_mixed_scene(7))
     else:
         from harvest_plan.scene.orchard import generate_orchard
 
