@@ -1,9 +1,9 @@
-// Vectorised kernels of the capsule layer (see capsule_layer.hpp). GCC and Clang build each
-// kernel twice, for AVX2 + FMA and for the baseline x86-64 (SSE2), and pick one at load time;
-// other compilers or targets build the plain loop, which is the same code.
+// Vectorised kernels of the capsule layer (see capsule_layer.hpp). GCC on x86-64 Linux builds
+// each kernel twice, for x86-64-v3 (AVX2 + FMA) and for the baseline x86-64 (SSE2), and picks
+// one at load time (ifunc); other compilers or targets build the plain loop, the same code.
 #include "capsule_layer.hpp"
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(__APPLE__)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
 #define HP_LAYER_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 #else
 #define HP_LAYER_CLONES
