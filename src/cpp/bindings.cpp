@@ -10,6 +10,7 @@
 #include <nanobind/stl/vector.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -18,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "capsule_layer.hpp"
 #include "planner.hpp"
 #include "world.hpp"
 
@@ -227,7 +229,7 @@ class PyWorld {
   std::pair<std::vector<bool>, double> time_checks(Mat q, const std::string& model,
                                                    const std::string& method, const PyScene* scene,
                                                    const std::vector<int>& moving, bool shortcuts,
-                                                   bool ordering) {
+                                                   bool ordering, bool prefilter) {
     need_q(q);
     const auto m = parse_model(model);
     need_moving_rows(q, moving);
@@ -239,6 +241,7 @@ class PyWorld {
       if (!moving.empty()) c.restrict_to_joints(moving);
       c.set_shortcuts(shortcuts);
       c.set_ordering(ordering);
+      c.set_prefilter(prefilter);
       const auto t0 = std::chrono::steady_clock::now();
       for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
       secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -322,6 +325,7 @@ class PyWorld {
       nb::gil_scoped_release rel;
       hp::Checker c(*w_, m, pm, sd_of(scene));
       c.set_ordering(settings.pair_ordering);
+      c.set_prefilter(settings.capsule_prefilter);
       const auto cm = w_->has_fast() ? hp::GeomModel::Fast : hp::GeomModel::Exact;
       hp::Checker cl(*w_, cm, default_method(cm), sd_of(scene));
       // The caller checked the start (hence the fixed joints) with the exact model.
@@ -401,7 +405,10 @@ NB_MODULE(_ext, m) {
       .def_rw("pair_method", &hp::PlanSettings::pair_method,
               "'brute', 'broad', 'culled' or '' (the model's default).")
       .def_rw("pair_ordering", &hp::PlanSettings::pair_ordering,
-              "Test the pairs that collided in earlier checks first (same verdicts).");
+              "Test the pairs that collided in earlier checks first (same verdicts).")
+      .def_rw("capsule_prefilter", &hp::PlanSettings::capsule_prefilter,
+              "Fast model: prove pairs free with the vectorised capsule layer first (same "
+              "verdicts).");
 
   nb::class_<hp::PlanOutcome>(m, "PlanOutcome", "Result of World.plan.")
       .def_ro("status", &hp::PlanOutcome::status, "ompl::base::PlannerStatus::StatusType value.")
@@ -471,11 +478,12 @@ NB_MODULE(_ext, m) {
            "share the other joints' values.")
       .def("time_checks", &PyWorld::time_checks, "q"_a, "model"_a, "method"_a,
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{}, "shortcuts"_a = true,
-           "ordering"_a = true,
+           "ordering"_a = true, "prefilter"_a = true,
            "Verdicts and total wall time (s) of checking every row of q in one C++ loop "
            "(`moving` as for check; `shortcuts=False` turns the verdict-preserving "
            "narrow-phase shortcuts off, to measure what they save; `ordering=False` tests "
-           "the pairs in the fixed order instead of the learned pairs first).")
+           "the pairs in the fixed order instead of the learned pairs first; "
+           "`prefilter=False` skips the fast model's capsule layer).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
            "scene"_a = nb::none())
       .def("first_collision", &PyWorld::first_collision, "q"_a, "model"_a = "exact",
@@ -500,6 +508,47 @@ NB_MODULE(_ext, m) {
         return out;
       },
       "planner"_a, "dof"_a = 6);
+  // The capsule layer's closed forms, for tests.
+  const auto point3 = [](const Vec& v, const char* what) {
+    if (v.shape(0) != 3) throw std::invalid_argument(std::string(what) + " must have 3 values");
+    return std::array<double, 3>{v(0), v(1), v(2)};
+  };
+  m.def(
+      "segment_distance",
+      [point3](Vec a0, Vec a1, Vec b0, Vec b1) {
+        hp::layer::Segs s;
+        s.resize(2);
+        const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1");
+        const auto q0 = point3(b0, "b0"), q1 = point3(b1, "b1");
+        s.set(0, p0.data(), p1.data(), 0.0);
+        s.set(1, q0.data(), q1.data(), 0.0);
+        return std::sqrt(hp::layer::seg_seg_dist2(s.px[0], s.py[0], s.pz[0], s.dx[0], s.dy[0],
+                                                  s.dz[0], s.inv_dd[0], s.px[1], s.py[1], s.pz[1],
+                                                  s.dx[1], s.dy[1], s.dz[1], s.inv_dd[1]));
+      },
+      "a0"_a, "a1"_a, "b0"_a, "b1"_a,
+      "Distance (m) between the segments a0-a1 and b0-b1 by the capsule layer's closed form.");
+  m.def(
+      "capsule_box_apart",
+      [point3](Vec a0, Vec a1, double radius, Mat pose, Vec half) {
+        if (pose.shape(0) != 4 || pose.shape(1) != 4)
+          throw std::invalid_argument("pose must be 4x4");
+        hp::layer::Segs s;
+        s.resize(1);
+        const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1"), h = point3(half, "half");
+        s.set(0, p0.data(), p1.data(), radius);
+        const double c[3] = {pose(0, 3), pose(1, 3), pose(2, 3)};
+        const double R[9] = {pose(0, 0), pose(0, 1), pose(0, 2), pose(1, 0), pose(1, 1),
+                             pose(1, 2), pose(2, 0), pose(2, 1), pose(2, 2)};
+        hp::layer::Boxes b;
+        b.push(c, R, h.data());
+        unsigned char near = 1;
+        hp::layer::boxes_near(s, 0, b, 0, 1, &near);
+        return near == 0;
+      },
+      "a0"_a, "a1"_a, "radius"_a, "pose"_a, "half_extents"_a,
+      "True when the capsule layer proves the capsule (axis a0-a1, radius m) apart from the box "
+      "(pose T_world_box, half extents m).");
   m.def("set_ompl_log_level", &hp::set_ompl_log_level, "level"_a);
   m.def("ompl_version", &hp::ompl_version);
 }
