@@ -31,6 +31,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from harvest_plan.executive.arm_configuration import ARMS, configurations_at
+from harvest_plan.executive.arm_feasibility import ArmFeasibility
 from harvest_plan.executive.backend import PlanningBackend
 from harvest_plan.executive.executive import HarvestExecutive, HarvestRun
 from harvest_plan.executive.fruit_map import FruitMap, MapRecord, Observation
@@ -54,6 +55,7 @@ from harvest_plan.executive.stop_planner import (
     plan_stops,
 )
 from harvest_plan.executive.timeline import ArmTimeline
+from harvest_plan.harvest.motion import twist_duration_s
 from harvest_plan.planning.timing import JointLimits
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.row import PlatformParams, Row
@@ -252,6 +254,8 @@ class RowHarvester:
         probe = HarvestExecutive(robot, trellis, backend, self.params)
         self.q_drop = probe.q_drop
         self._probe = probe
+        self._feasibility = ArmFeasibility(robot)
+        self._static: dict[float, Scene] = {}
         self.cycle_estimate = {a: probe.cycle_estimate_s(a) for a in ARMS}
         self._cycles_done: dict[str, list[float]] = {a: [] for a in ARMS}
         L = row.length_m
@@ -529,34 +533,84 @@ class RowHarvester:
     # --- the bound ------------------------------------------------------------------------
 
     def lower_bound_s(self, run: RowRun) -> tuple[float, float, float]:
-        """``(makespan lower bound, non-overlap time, LP part)``, s (see stop_planner docs).
+        """``(makespan lower bound, non-overlap time, arms part)``, s (see stop_planner docs).
 
-        Fruit: those harvested; stops: those visited; options: every (stop, arm) where the
-        arm has an IK grasp of the real fruit, with the arm's shortest possible cycle
-        (:func:`~harvest_plan.executive.stop_planner.cycle_lower_bound_s`); one arm at a time
-        (single-arm mode) shares one time per stop. Non-overlap time: travel, settling and
-        captures (arms parked).
+        Fruit: those harvested, at the poses the executive picked them at
+        (:meth:`picked_targets`); stops: those visited; options: every (stop, arm) where
+        the arm has a candidate cycle of that target, with the arm's shortest possible cycle
+        (:func:`~harvest_plan.executive.stop_planner.cycle_lower_bound_s`). A candidate's
+        grasp and pre-grasp configurations must be free of the stop's static trellis
+        (posts, wires, branches) and of the still robot, the other arm and every fruit left
+        out (:class:`~harvest_plan.executive.arm_feasibility.ArmFeasibility`, exact
+        meshes): every cycle through them passes those configurations, and the executive
+        plans against that same trellis. One arm at a time (single-arm mode) shares one
+        time per stop. The arms part is the assignment's proven bound
+        (:func:`~harvest_plan.executive.stop_planner.assignment_lower_bound_s`).
+        Non-overlap time: travel, settling and captures (arms parked).
         """
-        g = self.row.geometry
+        options = self.bound_options(run)
+        lp = assignment_lower_bound_s(options, len(run.stops))
+        fixed = sum(st.travel_in_s + st.perceive_s for st in run.stops)
+        return fixed + lp, fixed, lp
+
+    def bound_options(self, run: RowRun) -> dict[str, list[Option]]:
+        """The bound's options: ``fruit_<i>`` → its (stop, arm, cycle bound) options."""
         mp = self.params.motion
+        twist = {a: twist_duration_s(self.robot.arm(a), self.limits[a], mp) for a in ARMS}
         options: dict[str, list[Option]] = {}
-        for i in run.picked:
+        for i, (centre_row, radius) in self.picked_targets(run).items():
             opts = []
             for s, st in enumerate(run.stops):
-                c = g.fruit_centre[i] - np.array([st.x_m, 0.0, 0.0])
+                c = centre_row - np.array([st.x_m, 0.0, 0.0])
+                static = self._static_scene(st.x_m)
                 for a in ARMS:
                     info = self.robot.arm(a)
-                    if grasp_ik_solutions(info, c, float(g.fruit_radius[i]), mp).size == 0:
+                    if grasp_ik_solutions(info, c, radius, mp).size == 0:
                         continue
+
+                    def free(q: np.ndarray, arm: str = a, scene: Scene = static) -> bool:
+                        return self._feasibility.is_free(arm, q, scene)
+
                     lb = cycle_lower_bound_s(
-                        info, c, float(g.fruit_radius[i]), self.q_drop[a], self.limits[a], mp
+                        info,
+                        c,
+                        radius,
+                        self.q_drop[a],
+                        self.limits[a],
+                        mp,
+                        free=free,
+                        twist_s=twist[a],
                     )
                     if math.isfinite(lb):
                         opts.append(Option(s, a if self.params.dual_arm else "one", lb))
             options[f"fruit_{i}"] = opts
-        lp = assignment_lower_bound_s(options, len(run.stops))
-        fixed = sum(st.travel_in_s + st.perceive_s for st in run.stops)
-        return fixed + lp, fixed, lp
+        return options
+
+    @staticmethod
+    def picked_targets(run: RowRun) -> dict[int, tuple[np.ndarray, float]]:
+        """Row fruit index → (centre ``row`` m, radius m) of the target it was picked as.
+
+        The pose the executive grasped it at (the map's estimate at that stop), which is the
+        task the bound is about; with perception it differs from the real pose by the
+        localisation error.
+        """
+        out: dict[int, tuple[np.ndarray, float]] = {}
+        for i, (k, _arm, _t, name) in run.picked.items():
+            st = run.stops[k]
+            for _, res in st.runs:
+                for f in res.report.fruits:
+                    if f.target == name and f.outcome == "harvested":
+                        centre = np.asarray(f.centre_world, dtype=float) + [st.x_m, 0.0, 0.0]
+                        out[i] = (centre, float(f.radius_m))
+        return out
+
+    def _static_scene(self, x: float) -> Scene:
+        """The trellis (posts, wires, branches) around a platform x, robot ``world``."""
+        if x not in self._static:
+            self._static[x] = self.row.stop_scene(
+                x, include=("posts", "wires", "branches"), half_width_m=self.rp.view_half_width_m
+            )
+        return self._static[x]
 
     # --- the report -----------------------------------------------------------------------
 

@@ -157,11 +157,13 @@ class RowReport:
         n_map_fruit: Fruit in the fused map (certain and uncertain).
         n_false_map_fruit: Map fruit matched to no real fruit.
         makespan_s: Row clock at the end of the last stop's work, s.
-        makespan_lower_bound_s: The LP bound (``stop_planner.assignment_lower_bound_s``)
-            over the harvested fruit and visited stops with each fruit's shortest possible
-            cycle, plus travel/settling/captures (the stop planner's module docs), s.
+        makespan_lower_bound_s: The assignment bound (``stop_planner.assignment_lower_bound_s``:
+            HiGHS's proven integer dual bound, at least the LP relaxation) over the harvested
+            fruit and visited stops with each fruit's shortest possible cycle, plus
+            travel/settling/captures (the stop planner's module docs), s.
         makespan_ratio: ``makespan_s / makespan_lower_bound_s``.
-        lower_bound_parts_s: ``{"platform": …, "arms_lp": …}``, s.
+        lower_bound_parts_s: ``{"platform": …, "arms_lp": …}``, s (``arms_lp``: the
+            assignment bound, named for the LP it once was).
         time_per_fruit_s: ``makespan_s / n_harvested`` (``None``: nothing picked), s.
         breakdown_mean_s: Mean per harvested fruit: planning, approach (motion), insertion,
             twist, retreat, drop, wait, and platform (travel + settle + capture time over

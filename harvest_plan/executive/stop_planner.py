@@ -21,22 +21,38 @@ greedy gives the fewest stops but ignores the balance of the arms, which the mak
 made of (a stop's time is its busier arm's). Instances are small (tens of fruit, tens of
 candidates) and HiGHS solves them to optimality in milliseconds.
 
-**Makespan lower bound** (:func:`makespan_lower_bound_s`): for the stops visited and the fruit
-harvested, the LP relaxation of the same assignment (``z`` continuous in [0, 1], stops fixed)
-with each fruit's *shortest possible cycle* per arm (:func:`cycle_lower_bound_s`), plus the
+**Makespan lower bound** (:func:`assignment_lower_bound_s`, assembled by
+:meth:`~harvest_plan.executive.row_executive.RowHarvester.lower_bound_s`): for the stops
+visited and the fruit harvested, the same assignment (stops fixed) with each fruit's
+*shortest possible cycle* per (stop, arm) (:func:`cycle_lower_bound_s`), solved as an integer
+program whose proven dual bound is taken (never below the LP relaxation's optimum), plus the
 time the arms cannot work (platform travel, settling and camera captures, during which both
-arms are parked). It is a lower bound on the makespan of any schedule that picks those fruit
-from those stops, because (1) every executed cycle lasts at least its lower bound, (2) at
-each stop the stop's time is at least each arm's total cycle time there, and (3) the executed
-assignment is one feasible point of the LP. ``tests/executive/test_stop_planner.py`` checks
-it against brute force on small instances.
+arms are parked). It is a lower bound on the makespan of any schedule of the executive's
+task (those fruit at the poses the executive picked them at, from those stops, with the
+executive's drop poses, joint limits, pick sequence and trellis), because
+
+1. every cycle lasts at least its bound: each rest-to-rest piece of it (approach, insertion,
+   twist, retreat, drop) lasts at least its own bound (:func:`cycle_lower_bound_s`), and
+   only (stop, arm, IK solution, pre-grasp gap) candidates whose grasp and pre-grasp
+   configurations are free of the static trellis and robot (exact meshes, the other arm
+   and every fruit left out) are kept — any executed cycle passes through those
+   configurations, and the executive validates them against that same trellis;
+2. at each stop the stop's time is at least each arm's total cycle time there (an arm does
+   one cycle at a time, and no arm works while the platform moves or the cameras capture);
+3. the executed assignment is one feasible point of the integer program, so its value is at
+   least the program's optimum, which is at least HiGHS's dual bound and the LP optimum.
+
+``tests/executive/test_stop_planner.py`` checks the assignment bound against brute force on
+small instances and the cycle bound against toppra-timed motions;
+``tests/executive/test_row_report.py`` checks that every executed cycle of a row run lasts at
+least its bound and that the run's assignment is among the bound's options.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,10 +61,15 @@ from scipy.sparse import lil_matrix
 
 from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.harvest.grasp import grasp_poses_from_below
-from harvest_plan.harvest.motion import HarvestMotionParams, twist_duration_s, with_twist_start
+from harvest_plan.harvest.motion import (
+    HarvestMotionParams,
+    twist_duration_s,
+    twist_waypoints,
+    with_twist_start,
+)
 from harvest_plan.planning.timing import JointLimits
 from harvest_plan.robot.dual_arm import ArmInfo
-from harvest_plan.robot.ik import nearest_equivalent, ur_ik
+from harvest_plan.robot.ik import nearest_equivalent, ur_fk, ur_ik
 
 __all__ = [
     "Option",
@@ -117,6 +138,16 @@ def grasp_ik_solutions(
     return sols[~np.isnan(sols).any(axis=1)]
 
 
+def _wrapped(d: np.ndarray) -> np.ndarray:
+    """Angle differences wrapped into [-π, π), rad."""
+    return (np.asarray(d, dtype=float) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _ik(info: ArmInfo, T_world_tool0: np.ndarray) -> np.ndarray:
+    """``(8, 6)`` closed-form IK solutions of a ``world`` tool0 pose (NaN rows: none), rad."""
+    return ur_ik(info.ur_model, np.linalg.solve(info.T_world_base, T_world_tool0))
+
+
 def cycle_lower_bound_s(
     info: ArmInfo,
     centre_world: np.ndarray,
@@ -124,35 +155,96 @@ def cycle_lower_bound_s(
     q_drop: np.ndarray,
     limits: JointLimits,
     params: HarvestMotionParams,
+    free: Callable[[np.ndarray], bool] | None = None,
+    twist_s: float | None = None,
 ) -> float:
-    """The shortest possible harvest cycle of one fruit by one arm, s (``inf``: no IK).
+    """The shortest possible harvest cycle of one fruit by one arm, s (``inf``: none).
 
-    A cycle is drop pose → pre-grasp → grasp (approach, insertion), the twist, then grasp →
-    pre-grasp → drop pose (retreat, drop), each piece rest to rest. The twist's duration is
-    exact (:func:`harvest_plan.harvest.motion.twist_duration_s`). Approach + insertion is a
-    motion from ``q_drop`` to a grasp configuration with a stop in between, so it lasts at
-    least the per-joint trapezoid time of the straight move (subadditivity,
-    :func:`trapezoid_time_s`), maximised over joints 1–5 (wrist_3 is left out, its angle is
-    set by the twist) and minimised over the grasp's IK solutions and each joint's 2π
-    equivalents within limits. Retreat + drop is the same move backwards (joints 1–5 are the
-    grasp's), so the same bound applies twice.
+    A cycle is drop pose → pre-grasp (approach), pre-grasp → grasp (insertion), the twist,
+    grasp → pre-grasp (retreat), pre-grasp → drop pose (drop), each piece rest to rest
+    (:mod:`harvest_plan.harvest.motion`, :mod:`~harvest_plan.executive.cycle_planner`). For
+    one IK solution of the grasp (wrist_3 at the twist start) and one pre-grasp gap
+    (``params.approach_m`` and its fallbacks), the insertion is the task's own straight
+    Cartesian line, solved exactly as the executive solves it
+    (:func:`~harvest_plan.harvest.motion.line_ik` from the grasp; a line that fails or
+    leaves the joint limits is no candidate, as there). Then, per joint ``j`` with the
+    rest-to-rest least time ``τ_j`` of :func:`trapezoid_time_s`:
+
+    * the approach lasts at least ``max_j τ_j(|q_pre − q_drop|)`` (each joint must cover
+      that distance, starting and ending at rest; the nearest 2π equivalent within limits);
+    * the insertion at least ``max_j τ_j(V_j)``, ``V_j`` the joint's total variation over
+      the line's waypoints (the executed spline passes through them in order, so the joint
+      travels at least ``V_j``); the retreat is the same line backwards (wrist_3 shifted by
+      a constant), the same bound;
+    * the twist exactly :func:`~harvest_plan.harvest.motion.twist_duration_s`;
+    * the drop at least ``max_j τ_j(|q_retreat − q_drop|)`` (``q_retreat``: the pre-grasp
+      with wrist_3 where the twist ends).
+
+    The bound is their sum, minimised over the IK solutions and gaps. With ``free`` (a
+    predicate on the arm's 6 joint values, e.g.
+    :meth:`~harvest_plan.executive.arm_feasibility.ArmFeasibility.is_free` against the
+    static trellis and robot), a grasp or pre-grasp configuration it rejects is no
+    candidate: every cycle through it passes that configuration, so only a predicate that
+    is exact (never rejects a free configuration) keeps the bound a bound.
+
+    Splitting the approach from the insertion is tighter than bounding the merged move
+    drop → grasp: ``τ`` is concave and increasing, so ``τ(a) + τ(b) ≥ τ(a + b)``; that
+    merged value (with the nearest equivalent of the grasp) is also what orders the IK
+    solutions here and prunes those that cannot beat the best found.
+
+    ``twist_s``: the arm's :func:`~harvest_plan.harvest.motion.twist_duration_s` with these
+    limits and parameters, when the caller has it (it costs a toppra call).
     """
     sols = grasp_ik_solutions(info, centre_world, radius_m, params)
     if sols.size == 0:
         return math.inf
-    lo, hi = info.group.lower, info.group.upper
-    best = math.inf
+    v, a = limits.velocity_rad_s, limits.acceleration_rad_s2
+    margin = params.twist_joint_margin_rad
+
+    def tau(d: np.ndarray) -> float:
+        if np.isnan(d).any():
+            return math.inf
+        return float(trapezoid_time_s(d, v, a).max())
+
+    start = with_twist_start(np.zeros(6), info, margin)
+    twist_path, _ = twist_waypoints(start, info, params.twist_turns, margin)
+    shift = float(twist_path[-1, 5] - start[5])
+    twist = twist_duration_s(info, limits, params) if twist_s is None else twist_s
+    end = np.zeros(6)
+    end[5] = shift
+    ranked = []
     for q in sols:
-        q = with_twist_start(q, info, params.twist_joint_margin_rad)
-        q = nearest_equivalent(q, q_drop, lo, hi)  # the nearest 2π equivalent per joint
-        if np.isnan(q).any():
+        qg = with_twist_start(q, info, margin)
+        # Unconstrained nearest 2π equivalents: no equivalent is nearer, within limits or not.
+        merged = tau(_wrapped(qg - q_drop)) + tau(_wrapped(qg + end - q_drop))
+        ranked.append((merged, qg))
+    ranked.sort(key=lambda r: r[0])
+    best = math.inf
+    for merged, qg in ranked:
+        if twist + merged >= best:
+            break
+        if free is not None and not free(qg):
             continue
-        t = trapezoid_time_s(
-            (q - q_drop)[:5], limits.velocity_rad_s[:5], limits.acceleration_rad_s2[:5]
+        T_grasp = info.T_world_base @ ur_fk(info.ur_model, qg)
+        # The line stays on the IK branch it starts on (line_ik): the grasp's own branch.
+        branch = int(
+            np.argmin(
+                np.nan_to_num(np.abs(_wrapped(_ik(info, T_grasp) - qg)).max(axis=1), nan=np.inf)
+            )
         )
-        best = min(best, float(t.max()))
-    twist = twist_duration_s(info, limits, params)
-    return twist + 2.0 * best
+        for gap in (params.approach_m, *params.approach_fallbacks_m):
+            T_pre = T_grasp.copy()
+            T_pre[2, 3] -= radius_m + gap + params.grasp_tip_offset_m
+            q_pre = _ik(info, T_pre)[branch]
+            if np.isnan(q_pre).any():
+                continue  # the line's last step has no solution on its branch: no line
+            if free is not None and not free(q_pre):
+                continue
+            ins = tau(_wrapped(q_pre - qg))
+            app = tau(_wrapped(q_pre - q_drop))
+            drop = tau(_wrapped(q_pre + end - q_drop))
+            best = min(best, twist + app + 2.0 * ins + drop)
+    return best
 
 
 def plan_stops(
@@ -223,12 +315,18 @@ def plan_stops(
     return StopPlan(open_stops, assignment, float(res.fun), str(res.message))
 
 
-def assignment_lower_bound_s(options: Mapping[str, Sequence[Option]], n_stops: int) -> float:
-    """LP relaxation of the per-stop arm-time assignment: ``min Σ_s T[s]``, s.
+def assignment_lower_bound_s(
+    options: Mapping[str, Sequence[Option]], n_stops: int, *, time_limit_s: float = 20.0
+) -> float:
+    """A proven lower bound on the per-stop arm-time assignment ``min Σ_s T[s]``, s.
 
-    Variables ``z[f, s, a] ∈ [0, 1]`` with ``Σ z[f, ·, ·] = 1`` for every fruit and
+    Binary ``z[f, s, a]`` with ``Σ z[f, ·, ·] = 1`` for every fruit and
     ``T[s] ≥ Σ_f cycle_s · z[f, s, a]`` for each arm ``a`` at each stop ``s`` (stops fixed).
-    Every fruit must have an option. 0 when there is no fruit.
+    HiGHS solves the integer program (``scipy.optimize.milp``); the value returned is the
+    larger of its proven dual bound (``mip_dual_bound``: no integral assignment is below
+    it, whether or not the search finished within ``time_limit_s``) and the LP relaxation's
+    optimum (``z ∈ [0, 1]``, also below every integral assignment), each shaved by HiGHS's
+    tolerances. Every fruit must have an option. 0 when there is no fruit.
     """
     keys = list(options)
     if not keys:
@@ -251,9 +349,10 @@ def assignment_lower_bound_s(options: Mapping[str, Sequence[Option]], n_stops: i
                     row[i] = o.cycle_s
             row[nz + s] = -1.0
             a_ub_rows.append(row)
+    a_ub = np.array(a_ub_rows)
     res = linprog(
         c,
-        A_ub=np.array(a_ub_rows),
+        A_ub=a_ub,
         b_ub=np.zeros(len(a_ub_rows)),
         A_eq=a_eq,
         b_eq=np.ones(len(keys)),
@@ -262,8 +361,24 @@ def assignment_lower_bound_s(options: Mapping[str, Sequence[Option]], n_stops: i
     )
     if res.status != 0:
         raise InvalidInputError(f"the bound's LP failed: {res.message}")
-    # HiGHS's optimum is exact to its tolerances; shave them so the bound stays below.
-    return max(0.0, float(res.fun) * (1.0 - 1e-9) - 1e-9)
+    best = float(res.fun)
+    mip = milp(
+        c,
+        constraints=[
+            LinearConstraint(a_eq, 1.0, 1.0),
+            LinearConstraint(a_ub, -np.inf, 0.0),
+        ],
+        integrality=np.concatenate([np.ones(nz), np.zeros(n_stops)]),
+        bounds=Bounds(
+            np.zeros(nz + n_stops), np.concatenate([np.ones(nz), np.full(n_stops, np.inf)])
+        ),
+        options={"time_limit": time_limit_s},
+    )
+    dual = getattr(mip, "mip_dual_bound", None)
+    if dual is not None and np.isfinite(dual):
+        best = max(best, float(dual))
+    # HiGHS's values are exact to its tolerances; shave them so the bound stays below.
+    return max(0.0, best * (1.0 - 1e-6) - 1e-6)
 
 
 def brute_force_assignment_s(options: Mapping[str, Sequence[Option]], n_stops: int) -> float:

@@ -77,8 +77,10 @@ def test_the_makespan_adds_up_and_is_above_its_bound(done) -> None:
 
 
 def test_every_executed_cycle_lasts_at_least_its_lower_bound(done) -> None:
-    h, run, _, _ = done
-    g = h.row.geometry
+    h, run, rep, _ = done
+    options = h.bound_options(run)
+    targets = h.picked_targets(run)
+    assert set(targets) == set(run.picked)
     n = 0
     for st in run.stops:
         for _, res in st.runs:
@@ -86,18 +88,32 @@ def test_every_executed_cycle_lasts_at_least_its_lower_bound(done) -> None:
                 if f.outcome != "harvested" or f.target not in run.truth_of:
                     continue
                 i = run.truth_of[f.target]
-                arm = str(f.arm)
+                # The executed (stop, arm) is one of the bound's options, and no faster.
+                mine = [o for o in options[f"fruit_{i}"] if o.stop == st.index and o.arm == f.arm]
+                assert len(mine) == 1, (f.target, options[f"fruit_{i}"])
+                assert f.cycle_s >= mine[0].cycle_s - 1e-6, (f.target, f.cycle_s, mine[0])
+                # The same bound from the function itself, at the picked target's pose.
+                c, r = targets[i]
                 lb = cycle_lower_bound_s(
-                    h.robot.arm(arm),
-                    g.fruit_centre[i] - np.array([st.x_m, 0.0, 0.0]),
-                    float(g.fruit_radius[i]),
-                    h.q_drop[arm],
-                    h.limits[arm],
+                    h.robot.arm(str(f.arm)),
+                    c - np.array([st.x_m, 0.0, 0.0]),
+                    r,
+                    h.q_drop[str(f.arm)],
+                    h.limits[str(f.arm)],
                     h.params.motion,
                 )
-                assert f.cycle_s >= lb - 1e-6, (f.target, f.cycle_s, lb)
+                assert lb <= mine[0].cycle_s + 1e-9  # the trellis only removes candidates
                 n += 1
     assert n >= 3
+    # The run's own assignment, at the bound's cycles, is above the assignment bound.
+    load: dict[tuple[int, str], float] = {}
+    for i, (k, arm, _, _) in run.picked.items():
+        o = next(o for o in options[f"fruit_{i}"] if o.stop == k and o.arm == arm)
+        load[(k, arm)] = load.get((k, arm), 0.0) + o.cycle_s
+    executed = sum(
+        max(load.get((k, a), 0.0) for a in ("upper", "lower")) for k in range(len(run.stops))
+    )
+    assert rep.lower_bound_parts_s["arms_lp"] <= executed + 1e-6
 
 
 def test_a_fruit_is_picked_at_most_once_and_the_map_keeps_its_history(done) -> None:

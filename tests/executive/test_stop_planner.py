@@ -12,12 +12,14 @@ from harvest_plan.executive.stop_planner import (
     assignment_lower_bound_s,
     brute_force_assignment_s,
     cycle_lower_bound_s,
+    grasp_ik_solutions,
     plan_stops,
     trapezoid_time_s,
 )
-from harvest_plan.harvest.motion import twist_duration_s
+from harvest_plan.harvest.motion import plan_harvest_motion, twist_duration_s, with_twist_start
 from harvest_plan.planning.timing import JointLimits, time_parameterize
 from harvest_plan.robot.dual_arm import DualArmRobot
+from harvest_plan.robot.ik import nearest_equivalent
 
 
 def _random_options(rng: np.random.Generator, n_fruit: int, n_stops: int):
@@ -33,14 +35,22 @@ def _random_options(rng: np.random.Generator, n_fruit: int, n_stops: int):
 
 
 @pytest.mark.parametrize("seed", range(25))
-def test_the_lp_bound_never_exceeds_the_brute_force_optimum(seed) -> None:
+def test_the_bound_is_the_integral_optimum_and_never_above_it(seed) -> None:
     rng = np.random.default_rng(seed)
     opts = _random_options(rng, int(rng.integers(1, 6)), int(rng.integers(1, 4)))
     n_stops = 1 + max(o.stop for v in opts.values() for o in v)
-    lp = assignment_lower_bound_s(opts, n_stops)
+    bound = assignment_lower_bound_s(opts, n_stops)
     best = brute_force_assignment_s(opts, n_stops)
-    assert lp <= best + 1e-9
-    assert lp >= 0.5 * best - 1e-9  # and it is not trivially weak (two arms)
+    assert bound <= best + 1e-9
+    # HiGHS proves the integral optimum on these (the LP relaxation alone is often lower).
+    assert bound >= best * (1.0 - 1e-4) - 1e-6
+
+
+def test_the_integral_bound_beats_the_lp_relaxation() -> None:
+    # Three equal fruit, both arms, one stop: the LP splits them 1.5/1.5 (15 s), the
+    # integral optimum puts two on one arm (20 s).
+    opts = {f"f{i}": [Option(0, "upper", 10.0), Option(0, "lower", 10.0)] for i in range(3)}
+    assert assignment_lower_bound_s(opts, 1) == pytest.approx(20.0, rel=1e-5)
 
 
 def test_the_milp_covers_every_fruit_and_balances_the_arms() -> None:
@@ -90,3 +100,71 @@ def test_a_cycle_bound_is_the_twist_plus_the_joint_moves() -> None:
     assert twist < lb < twist + 10.0
     far = cycle_lower_bound_s(info, np.array([0.0, 5.0, 1.5]), 0.045, q_drop, lim, p.motion)
     assert math.isinf(far)
+
+
+def _merged_bound(info, centre, radius, q_drop, lim, mp) -> float:
+    """The previous, looser bound: twist + 2 × the straight move drop → grasp (joints 1-5)."""
+    best = math.inf
+    for q in grasp_ik_solutions(info, centre, radius, mp):
+        q = nearest_equivalent(
+            with_twist_start(q, info, mp.twist_joint_margin_rad),
+            q_drop,
+            info.group.lower,
+            info.group.upper,
+        )
+        if np.isnan(q).any():
+            continue
+        d = (q - q_drop)[:5]
+        t = trapezoid_time_s(d, lim.velocity_rad_s[:5], lim.acceleration_rad_s2[:5])
+        best = min(best, float(t.max()))
+    return twist_duration_s(info, lim, mp) + 2.0 * best
+
+
+@pytest.mark.parametrize("arm", ["upper", "lower"])
+def test_the_cycle_bound_is_below_the_task_s_timed_cycle_and_tighter_than_merging(arm) -> None:
+    robot = DualArmRobot.default()
+    p = ExecutiveParams()
+    info = robot.arm(arm)
+    lim = JointLimits.from_group(robot.groups[arm], p.acceleration_rad_s2)
+    q_drop = with_twist_start(robot.home()[info.group.q_indices], info)
+    fruit = [(0.0, 0.6, 1.5), (0.2, 0.7, 1.4), (-0.2, 0.65, 1.3)]
+    if arm == "lower":
+        fruit = [(0.2, 0.75, 0.8), (-0.2, 0.75, 0.85), (0.0, 0.8, 0.7)]
+    n = 0
+    for c in fruit:
+        centre, r = np.array(c), 0.04
+        lb = cycle_lower_bound_s(info, centre, r, q_drop, lim, p.motion)
+        assert math.isfinite(lb)
+        # The cycle the executive would run with straight approach and drop moves (toppra).
+        motion, why = plan_harvest_motion(
+            info, centre, r, q_drop, lambda path, allowed: (True, ""), p.motion, lim
+        )
+        assert motion is not None, why
+        approach = time_parameterize(np.stack([q_drop, motion.q_pregrasp]), lim, "linear")
+        drop = time_parameterize(np.stack([motion.q_retreat, q_drop]), lim, "linear")
+        cycle = (
+            approach.duration_s
+            + motion.insertion.duration_s
+            + motion.twist.duration_s
+            + motion.retreat.duration_s
+            + drop.duration_s
+        )
+        assert lb <= cycle + 1e-3, (c, lb, cycle)
+        assert lb > _merged_bound(info, centre, r, q_drop, lim, p.motion) + 0.05
+        n += 1
+    assert n == 3
+
+
+def test_a_rejected_grasp_is_no_candidate() -> None:
+    robot = DualArmRobot.default()
+    p = ExecutiveParams()
+    info = robot.arm("upper")
+    lim = JointLimits.from_group(robot.groups["upper"], p.acceleration_rad_s2)
+    q_drop = with_twist_start(robot.home()[info.group.q_indices], info)
+    c = np.array([0.0, 0.6, 1.5])
+    free_lb = cycle_lower_bound_s(info, c, 0.04, q_drop, lim, p.motion)
+    assert math.isinf(cycle_lower_bound_s(info, c, 0.04, q_drop, lim, p.motion, lambda q: False))
+    assert cycle_lower_bound_s(info, c, 0.04, q_drop, lim, p.motion, lambda q: True) == free_lb
+    # Rejecting the grasps with a positive shoulder pan leaves only worse candidates.
+    some = cycle_lower_bound_s(info, c, 0.04, q_drop, lim, p.motion, lambda q: np.sin(q[0]) < 0)
+    assert some >= free_lb
