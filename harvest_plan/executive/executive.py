@@ -62,7 +62,7 @@ from harvest_plan.executive.backend import BackendPlan, PlannerBackend, Planning
 from harvest_plan.executive.cycle import Cycle
 from harvest_plan.executive.cycle_planner import CyclePlanner
 from harvest_plan.executive.drop_poses import drop_configurations
-from harvest_plan.executive.lower_arm_fit import LowerArmFitter
+from harvest_plan.executive.lower_arm_fit import LowerArmFit, LowerArmFitter
 from harvest_plan.executive.params import UR_MOVEIT_ACCELERATION_RAD_S2, ExecutiveParams, Target
 from harvest_plan.executive.reachability import Reachability
 from harvest_plan.executive.report import Contact, FruitRecord, HarvestReport
@@ -183,6 +183,7 @@ class HarvestExecutive:
             robot, scene, self.params, self.limits, self._switch, self.q_drop
         )
         self._fitter = LowerArmFitter(robot, self.params, self.q_drop, self._switch, robot_backend)
+        self._last_fit: LowerArmFit | None = None  # the last lower-arm fit of _schedule
 
     def ee_reachable_by(
         self, centre: np.ndarray, radius: float, name: str | None, scene: Scene
@@ -350,7 +351,17 @@ class HarvestExecutive:
         tl = state.timelines[arm]
         plan_clock = t_offset
         arm_free = t_offset
-        for k, target in enumerate(targets):
+        # A lower-arm cycle that would wait long for the upper arm is put back once, behind
+        # the first of the next few targets that waits less (solved cycles are kept: later
+        # picks only remove obstacles).
+        pending = list(enumerate(targets))
+        kept: dict[int, tuple[Cycle | None, str, float, int, float]] = {}
+        put_back: set[int] = set()
+
+        def solve(k: int, target: Target) -> tuple[Cycle | None, str, float, int, float]:
+            nonlocal plan_clock
+            if k in kept:
+                return kept.pop(k)
             seed = p.seed * 100_003 + (0 if arm == "upper" else 50_000) + 17 * k
             # Gone by the time this cycle runs: this arm's earlier fruits (it picks them
             # first) and the other arm's fruits picked before planning starts.
@@ -364,14 +375,41 @@ class HarvestExecutive:
             solved, reason, wall, calls = self._cycles.solve(
                 arm, target, self.q_drop[other_arm(arm)], removed, seed
             )
-            # Reproducible runs: each planner call (at least one per job) costs planning_time_s.
+            # Reproducible runs: each planner call (at least one per job) costs
+            # planning_time_s.
             booked = wall if p.planning_time_s is None else p.planning_time_s * max(1, calls)
             plan_clock += booked
+            return solved, reason, wall, calls, booked
+
+        while pending:
+            k, target = pending.pop(0)
+            solved, reason, wall, calls, booked = solve(k, target)
             cycle: Cycle | None = None
+            fit: LowerArmFit | None = None
             if solved is not None:
+                self._last_fit = None
                 cycle, reason, t0, wait_plan, wait_other = self._schedule(
                     state, arm, solved, arm_free, plan_clock
                 )
+                fit = self._last_fit
+                trial = arm == "lower" and k not in put_back and bool(pending)
+                if trial and cycle is not None and wait_other > p.lower_defer_wait_s:
+                    put_back.add(k)
+                    kept[k] = (solved, reason, wall, calls, booked)
+                    for j, (k2, t2) in enumerate(pending[: p.lower_defer_tries]):
+                        other = kept[k2] = solve(k2, t2)
+                        if other[0] is None:
+                            continue
+                        alt = self._schedule(state, arm, other[0], arm_free, plan_clock)
+                        if alt[0] is not None and alt[4] <= p.lower_defer_wait_s:
+                            pending.insert(0, pending.pop(j))
+                            pending.insert(1, (k, target))
+                            break
+                    else:
+                        pending.insert(0, (k, target))
+                    continue
+            if fit is not None:
+                state.stats.overlaps += int(fit.overlapped)
             if cycle is None:
                 skipped = state.recorder.record(
                     target,
@@ -384,6 +422,8 @@ class HarvestExecutive:
                 )
                 state.finish(skipped)
                 continue
+            if fit is not None:
+                state.stats.waits += int(fit.n_delays > 0)
             state.stats.wait_plan[arm] += wait_plan
             state.stats.wait_other[arm] += wait_other
             t_picked = cycle.append_to(tl, t0)
@@ -407,7 +447,12 @@ class HarvestExecutive:
             state.finish(harvested)
 
     def _schedule(
-        self, state: _RunState, arm: str, cycle: Cycle, arm_free: float, plan_clock: float
+        self,
+        state: _RunState,
+        arm: str,
+        cycle: Cycle,
+        arm_free: float,
+        plan_clock: float,
     ) -> tuple[Cycle | None, str, float, float, float]:
         """When a solved cycle starts: once the arm is free and its planning is done.
 
@@ -423,7 +468,5 @@ class HarvestExecutive:
         if arm != "lower" or not self.params.dual_arm:
             return cycle, "", t_ready, wait_plan, 0.0
         fit = self._fitter.fit(cycle, t_ready, state.timelines["upper"])
-        state.stats.overlaps += int(fit.overlapped)
-        if fit.cycle is not None:
-            state.stats.waits += int(fit.n_delays > 0)
+        self._last_fit = fit  # counted in the run's stats when its cycle is placed
         return fit.cycle, fit.reason, fit.t0_s, wait_plan, fit.t0_s - t_ready

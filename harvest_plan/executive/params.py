@@ -83,6 +83,14 @@ class ExecutiveParams:
         swept_margin_m: Inflation of the link boxes of the swept-volume test, m.
         max_lower_delays: Short delays (to the end of the upper arm's segment at the contact)
             a lower-arm cycle gets before it waits for the upper arm to finish.
+        lower_defer_wait_s: A lower-arm cycle that would wait longer than this for the upper
+            arm is put back once, behind the first of the lower arm's next
+            ``lower_defer_tries`` targets that waits no longer (solved cycles are kept and
+            fitted again when their turn comes), s; ``inf`` keeps the order. Seed 2 (2.7 m
+            row, perception, ``--planning-time 0.5``), stop 2: with the order kept, two of
+            the UR3's fruit waited 25.5 s and 26 s for the UR5.
+        lower_defer_tries: How many of the next lower-arm targets are solved and fitted
+            looking for one that waits less (each solve is booked planning time).
         cycle_overhead_estimate_s: Per arm, the estimated time of a cycle besides its twist
             (approach, insertion, retreat, drop), s; only used to split the fruits both arms
             reach so that the arms' estimated work (fruits × (twist + this)) is balanced. The
@@ -125,6 +133,8 @@ class ExecutiveParams:
     twist_audit_step_rad: float = 0.1
     swept_margin_m: float = 0.1
     max_lower_delays: int = 8
+    lower_defer_wait_s: float = 3.0
+    lower_defer_tries: int = 3
     cycle_overhead_estimate_s: Mapping[str, float] = field(
         default_factory=lambda: {"upper": 3.6, "lower": 6.0}
     )

@@ -193,3 +193,40 @@ def test_shared_fruit_are_split_by_estimated_work(dual_arm, backend, dual_run) -
     assert k < len(per_arm["lower"])  # the faster arm takes more
     highest = sorted(targets, key=lambda t: -t.centre_world[2])[:k]
     assert {t.name for t in per_arm["upper"]} == {t.name for t in highest}
+
+
+def test_a_lower_cycle_that_would_wait_long_is_put_back_once(dual_arm, backend) -> None:
+    params = ExecutiveParams(seed=1, planning_time_s=0.4, lower_defer_wait_s=3.0)
+    ex = HarvestExecutive(dual_arm, _scene(), backend, params)
+    lower = [Target(n, np.array(FRUIT[n][0]), FRUIT[n][1]) for n in ("fruit_2", "fruit_3")]
+    solves: list[str] = []
+    real_solve, real_schedule = ex._cycles.solve, ex._schedule
+
+    def solve(arm, target, *args):
+        solves.append(target.name)
+        return real_solve(arm, target, *args)
+
+    def schedule(state, arm, cycle, arm_free, plan_clock):
+        c, why, t0, w_plan, w_other = real_schedule(state, arm, cycle, arm_free, plan_clock)
+        if cycle.target.name == "fruit_2" and arm_free == 0.0:  # pretend the UR5 is in the way
+            return c, why, t0 + 10.0, w_plan, w_other + 10.0
+        return c, why, t0, w_plan, w_other
+
+    ex._cycles.solve = solve  # type: ignore[method-assign]
+    ex._schedule = schedule  # type: ignore[method-assign]
+    run = ex.run(lower, preferred_arm={"fruit_2": "lower", "fruit_3": "lower"})
+    picked = [f for f in run.report.fruits if f.outcome == "harvested"]
+    assert {f.target for f in picked} == {"fruit_2", "fruit_3"}
+    order = sorted(picked, key=lambda f: f.t_start_s)
+    assert [f.target for f in order] == ["fruit_3", "fruit_2"]  # fruit_2 went after fruit_3
+    assert solves.count("fruit_2") == 1  # its solved cycle was kept, not planned again
+    assert run.report.n_contacts == 0
+    # With the order kept, fruit_2 goes first and waits.
+    ex.params = replace(params, lower_defer_wait_s=float("inf"))
+    ex._fitter.params = ex.params
+    solves.clear()
+    run = ex.run(lower, preferred_arm={"fruit_2": "lower", "fruit_3": "lower"})
+    order = sorted(
+        (f for f in run.report.fruits if f.outcome == "harvested"), key=lambda f: f.t_start_s
+    )
+    assert [f.target for f in order] == ["fruit_2", "fruit_3"]
