@@ -115,10 +115,6 @@ class RowHarvestParams:
             ``--planning-time 0.5``, 30 fruit/m: 400–470 boxes per stop (0.3–0.9 s to build),
             33 of 44 reachable fruit harvested with 2 contacts and a makespan 1.51× the
             bound, 147 s wall.
-        later_stop_weight: The stop planner's tie-break towards work at the nearer stops
-            (:func:`~harvest_plan.executive.stop_planner.plan_stops` ``later_weight``, per
-            candidate stop ahead): 1e-3 shifts a 100 s stop's weight by 0.1 s per candidate,
-            far below one cycle, so it only decides between plans of about the same time.
     """
 
     platform: PlatformParams = field(default_factory=PlatformParams)
@@ -132,7 +128,6 @@ class RowHarvestParams:
     match_m: float = 0.05
     occupancy: OccupancyParams | None = None
     fruit_padding_m: float = 0.005
-    later_stop_weight: float = 1e-3
 
 
 @dataclass
@@ -397,9 +392,7 @@ class RowHarvester:
             ]
             options = self._options(live, ahead, known)
             stop_cost = pp.speed_m_s / pp.acceleration_m_s2 + pp.settle_s + pp.capture_s
-            plan = plan_stops(
-                options, len(ahead), stop_cost, forced_open=[0], later_weight=rp.later_stop_weight
-            )
+            plan = plan_stops(options, len(ahead), stop_cost, forced_open=[0])
             here = [r for r in live if plan.assignment.get(r.name, (-1, ""))[0] == 0]
             for r in live:
                 if not options[r.name]:

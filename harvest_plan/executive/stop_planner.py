@@ -8,14 +8,13 @@ from below with a collision-free end-effector in the known scene
 ``z[f, s, a]`` assigns fruit ``f`` to arm ``a`` at stop ``s``, binary ``y[s]`` opens stop ``s``
 and continuous ``T[s]`` is its arm time::
 
-    minimise   Σ_s (stop_cost_s · y[s] + (1 + w·s) · T[s])
+    minimise   Σ_s (stop_cost_s · y[s] + T[s])
     subject to Σ_{s,a} z[f, s, a] = 1                    every coverable fruit f
                z[f, s, a] ≤ y[s]
                T[s] ≥ Σ_f cycle_s[a] · z[f, s, a]         each arm a (the arms work in parallel)
 
 so it covers every fruit some stop can take (set cover), balances the two arms at each stop
-(``T[s]`` is the busier arm's time; ``w = later_weight`` ≥ 0 breaks ties towards the earlier
-stops) and pays a fixed ``stop_cost_s`` per stop (the platform's
+(``T[s]`` is the busier arm's time) and pays a fixed ``stop_cost_s`` per stop (the platform's
 extra acceleration/deceleration, settling and capture; the cruise part of the travel is the
 same for any set of stops along the row). Why an ILP rather than greedy interval stabbing:
 greedy gives the fewest stops but ignores the balance of the arms, which the makespan is
@@ -255,7 +254,6 @@ def plan_stops(
     *,
     forced_open: Sequence[int] = (),
     time_limit_s: float = 10.0,
-    later_weight: float = 0.0,
 ) -> StopPlan:
     """Choose stops and assign fruit to (stop, arm) by the MILP of the module docs.
 
@@ -265,12 +263,6 @@ def plan_stops(
         stop_cost_s: Fixed cost of opening each stop (one value or one per stop), s.
         forced_open: Stops that are open anyway (the platform is there).
         time_limit_s: HiGHS's time limit, s.
-        later_weight: Stop ``s``'s time counts ``1 + later_weight · s`` times (candidates in
-            driving order): among plans of (nearly) the same makespan, the one that does
-            more at the earlier stops wins. The caller plans again at every stop with what
-            its cameras found meanwhile, so work left for a later stop meets new fruit
-            there, and work the plan gave the current stop that turns out impossible can
-            still move on.
 
     Returns:
         The plan (stops open, assignment).
@@ -285,7 +277,7 @@ def plan_stops(
     var: list[tuple[str, Option]] = [(k, o) for k in keys for o in options[k]]
     nz, ny, nt = len(var), n_stops, n_stops
     n = nz + ny + nt
-    c = np.concatenate([np.zeros(nz), cost, 1.0 + later_weight * np.arange(nt)])
+    c = np.concatenate([np.zeros(nz), cost, np.ones(nt)])
     rows: list[tuple[dict[int, float], float, float]] = []
     for k in keys:
         rows.append(({i: 1.0 for i, (kk, _) in enumerate(var) if kk == k}, 1.0, 1.0))
