@@ -29,7 +29,10 @@ time window (boxes around the link frames, inflated by ``swept_margin_m``) overl
 arms are checked against each other in time (exact meshes, at every time sample of either
 arm), and on contact the lower arm waits until the upper arm's segment ends, or after
 ``max_lower_delays`` such waits until the upper arm has finished (it planned with the upper
-arm parked, so waiting is enough).
+arm parked, so waiting is enough). A lower-arm cycle that would wait longer than
+``lower_defer_wait_s`` is put back once behind the first of the lower arm's next
+``lower_defer_tries`` targets that waits less (its solved cycle is kept and fitted again when
+its turn comes: fruit picked meanwhile only remove obstacles).
 
 **Audit.** At the end the whole run is replayed in time against the ground-truth scene (12-D
 configurations, exact meshes, every fruit not yet picked, the target fruit allowed to touch

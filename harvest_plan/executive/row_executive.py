@@ -31,7 +31,6 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 
 from harvest_plan.executive.arm_configuration import ARMS, configurations_at
-from harvest_plan.executive.arm_feasibility import ArmFeasibility
 from harvest_plan.executive.backend import PlanningBackend
 from harvest_plan.executive.executive import HarvestExecutive, HarvestRun
 from harvest_plan.executive.fruit_map import FruitMap, MapRecord, Observation
@@ -51,7 +50,6 @@ from harvest_plan.executive.stop_planner import (
     Option,
     assignment_lower_bound_s,
     cycle_lower_bound_s,
-    grasp_ik_solutions,
     plan_stops,
 )
 from harvest_plan.executive.timeline import ArmTimeline
@@ -254,8 +252,6 @@ class RowHarvester:
         probe = HarvestExecutive(robot, trellis, backend, self.params)
         self.q_drop = probe.q_drop
         self._probe = probe
-        self._feasibility = ArmFeasibility(robot)
-        self._static: dict[float, Scene] = {}
         self.cycle_estimate = {a: probe.cycle_estimate_s(a) for a in ARMS}
         self._cycles_done: dict[str, list[float]] = {a: [] for a in ARMS}
         L = row.length_m
@@ -538,12 +534,10 @@ class RowHarvester:
         Fruit: those harvested, at the poses the executive picked them at
         (:meth:`picked_targets`); stops: those visited; options: every (stop, arm) where
         the arm has a candidate cycle of that target, with the arm's shortest possible cycle
-        (:func:`~harvest_plan.executive.stop_planner.cycle_lower_bound_s`). A candidate's
-        grasp and pre-grasp configurations must be free of the stop's static trellis
-        (posts, wires, branches) and of the still robot, the other arm and every fruit left
-        out (:class:`~harvest_plan.executive.arm_feasibility.ArmFeasibility`, exact
-        meshes): every cycle through them passes those configurations, and the executive
-        plans against that same trellis. One arm at a time (single-arm mode) shares one
+        (:func:`~harvest_plan.executive.stop_planner.cycle_lower_bound_s`; every IK
+        candidate is kept: also dropping those whose grasp or pre-grasp the static trellis
+        forbids, checked with the exact meshes, moved the bound by at most 0.2 s on seeds
+        0-2 for 3-10 s of wall time). One arm at a time (single-arm mode) shares one
         time per stop. The arms part is the assignment's proven bound
         (:func:`~harvest_plan.executive.stop_planner.assignment_lower_bound_s`).
         Non-overlap time: travel, settling and captures (arms parked).
@@ -562,24 +556,10 @@ class RowHarvester:
             opts = []
             for s, st in enumerate(run.stops):
                 c = centre_row - np.array([st.x_m, 0.0, 0.0])
-                static = self._static_scene(st.x_m)
                 for a in ARMS:
                     info = self.robot.arm(a)
-                    if grasp_ik_solutions(info, c, radius, mp).size == 0:
-                        continue
-
-                    def free(q: np.ndarray, arm: str = a, scene: Scene = static) -> bool:
-                        return self._feasibility.is_free(arm, q, scene)
-
                     lb = cycle_lower_bound_s(
-                        info,
-                        c,
-                        radius,
-                        self.q_drop[a],
-                        self.limits[a],
-                        mp,
-                        free=free,
-                        twist_s=twist[a],
+                        info, c, radius, self.q_drop[a], self.limits[a], mp, twist_s=twist[a]
                     )
                     if math.isfinite(lb):
                         opts.append(Option(s, a if self.params.dual_arm else "one", lb))
@@ -603,14 +583,6 @@ class RowHarvester:
                         centre = np.asarray(f.centre_world, dtype=float) + [st.x_m, 0.0, 0.0]
                         out[i] = (centre, float(f.radius_m))
         return out
-
-    def _static_scene(self, x: float) -> Scene:
-        """The trellis (posts, wires, branches) around a platform x, robot ``world``."""
-        if x not in self._static:
-            self._static[x] = self.row.stop_scene(
-                x, include=("posts", "wires", "branches"), half_width_m=self.rp.view_half_width_m
-            )
-        return self._static[x]
 
     # --- the report -----------------------------------------------------------------------
 

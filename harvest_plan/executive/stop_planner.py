@@ -32,11 +32,8 @@ task (those fruit at the poses the executive picked them at, from those stops, w
 executive's drop poses, joint limits, pick sequence and trellis), because
 
 1. every cycle lasts at least its bound: each rest-to-rest piece of it (approach, insertion,
-   twist, retreat, drop) lasts at least its own bound (:func:`cycle_lower_bound_s`), and
-   only (stop, arm, IK solution, pre-grasp gap) candidates whose grasp and pre-grasp
-   configurations are free of the static trellis and robot (exact meshes, the other arm
-   and every fruit left out) are kept — any executed cycle passes through those
-   configurations, and the executive validates them against that same trellis;
+   twist, retreat, drop) lasts at least its own bound, minimised over every (IK solution,
+   pre-grasp gap) the task allows (:func:`cycle_lower_bound_s`);
 2. at each stop the stop's time is at least each arm's total cycle time there (an arm does
    one cycle at a time, and no arm works while the platform moves or the cameras capture);
 3. the executed assignment is one feasible point of the integer program, so its value is at
@@ -164,28 +161,28 @@ def cycle_lower_bound_s(
     grasp → pre-grasp (retreat), pre-grasp → drop pose (drop), each piece rest to rest
     (:mod:`harvest_plan.harvest.motion`, :mod:`~harvest_plan.executive.cycle_planner`). For
     one IK solution of the grasp (wrist_3 at the twist start) and one pre-grasp gap
-    (``params.approach_m`` and its fallbacks), the insertion is the task's own straight
-    Cartesian line, solved exactly as the executive solves it
-    (:func:`~harvest_plan.harvest.motion.line_ik` from the grasp; a line that fails or
-    leaves the joint limits is no candidate, as there). Then, per joint ``j`` with the
-    rest-to-rest least time ``τ_j`` of :func:`trapezoid_time_s`:
+    (``params.approach_m`` and its fallbacks), the insertion is the task's straight
+    Cartesian line from the pre-grasp up to the grasp, which
+    :func:`~harvest_plan.harvest.motion.line_ik` solves on the grasp's own IK branch: so
+    the pre-grasp configuration ``q_pre`` is that branch's IK solution of the pre-grasp
+    pose (up to 2π per joint; none there: no line, no candidate). Then, per joint ``j``
+    with the rest-to-rest least time ``τ_j`` of :func:`trapezoid_time_s` and ``|·|`` the
+    angle difference wrapped into [-π, π) (no 2π equivalent is nearer):
 
     * the approach lasts at least ``max_j τ_j(|q_pre − q_drop|)`` (each joint must cover
-      that distance, starting and ending at rest; the nearest 2π equivalent within limits);
-    * the insertion at least ``max_j τ_j(V_j)``, ``V_j`` the joint's total variation over
-      the line's waypoints (the executed spline passes through them in order, so the joint
-      travels at least ``V_j``); the retreat is the same line backwards (wrist_3 shifted by
-      a constant), the same bound;
+      that distance, starting and ending at rest);
+    * the insertion at least ``max_j τ_j(|q_grasp − q_pre|)`` (each joint travels at least
+      from one end to the other); the retreat is the same line backwards (wrist_3 shifted
+      by a constant), the same bound;
     * the twist exactly :func:`~harvest_plan.harvest.motion.twist_duration_s`;
     * the drop at least ``max_j τ_j(|q_retreat − q_drop|)`` (``q_retreat``: the pre-grasp
       with wrist_3 where the twist ends).
 
     The bound is their sum, minimised over the IK solutions and gaps. With ``free`` (a
-    predicate on the arm's 6 joint values, e.g.
-    :meth:`~harvest_plan.executive.arm_feasibility.ArmFeasibility.is_free` against the
-    static trellis and robot), a grasp or pre-grasp configuration it rejects is no
-    candidate: every cycle through it passes that configuration, so only a predicate that
-    is exact (never rejects a free configuration) keeps the bound a bound.
+    predicate on the arm's 6 joint values, e.g. an exact check against what never moves:
+    the trellis and the robot's still parts), a grasp or pre-grasp configuration it
+    rejects is no candidate: every cycle through it passes that configuration, so only a
+    predicate that never rejects a free configuration keeps the bound a bound.
 
     Splitting the approach from the insertion is tighter than bounding the merged move
     drop → grasp: ``τ`` is concave and increasing, so ``τ(a) + τ(b) ≥ τ(a + b)``; that
