@@ -51,10 +51,10 @@ from harvest_plan.executive.stop_planner import (
     Option,
     assignment_lower_bound_s,
     cycle_lower_bound_s,
-    grasp_ik_solutions,
     plan_stops,
 )
 from harvest_plan.executive.timeline import ArmTimeline
+from harvest_plan.harvest.motion import twist_duration_s
 from harvest_plan.planning.timing import JointLimits
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.row import PlatformParams, Row
@@ -559,34 +559,60 @@ class RowHarvester:
     # --- the bound ------------------------------------------------------------------------
 
     def lower_bound_s(self, run: RowRun) -> tuple[float, float, float]:
-        """``(makespan lower bound, non-overlap time, LP part)``, s (see stop_planner docs).
+        """``(makespan lower bound, non-overlap time, arms part)``, s (see stop_planner docs).
 
-        Fruit: those harvested; stops: those visited; options: every (stop, arm) where the
-        arm has an IK grasp of the real fruit, with the arm's shortest possible cycle
-        (:func:`~harvest_plan.executive.stop_planner.cycle_lower_bound_s`); one arm at a time
-        (single-arm mode) shares one time per stop. Non-overlap time: travel, settling and
-        captures (arms parked).
+        Fruit: those harvested, at the poses the executive picked them at
+        (:meth:`picked_targets`); stops: those visited; options: every (stop, arm) where
+        the arm has a candidate cycle of that target, with the arm's shortest possible cycle
+        (:func:`~harvest_plan.executive.stop_planner.cycle_lower_bound_s`; every IK
+        candidate is kept: also dropping those whose grasp or pre-grasp the static trellis
+        forbids, checked with the exact meshes, moved the bound by at most 0.2 s on seeds
+        0-2 for 3-10 s of wall time). One arm at a time (single-arm mode) shares one
+        time per stop. The arms part is the assignment's proven bound
+        (:func:`~harvest_plan.executive.stop_planner.assignment_lower_bound_s`).
+        Non-overlap time: travel, settling and captures (arms parked).
         """
-        g = self.row.geometry
+        options = self.bound_options(run)
+        lp = assignment_lower_bound_s(options, len(run.stops))
+        fixed = sum(st.travel_in_s + st.perceive_s for st in run.stops)
+        return fixed + lp, fixed, lp
+
+    def bound_options(self, run: RowRun) -> dict[str, list[Option]]:
+        """The bound's options: ``fruit_<i>`` → its (stop, arm, cycle bound) options."""
         mp = self.params.motion
+        twist = {a: twist_duration_s(self.robot.arm(a), self.limits[a], mp) for a in ARMS}
         options: dict[str, list[Option]] = {}
-        for i in run.picked:
+        for i, (centre_row, radius) in self.picked_targets(run).items():
             opts = []
             for s, st in enumerate(run.stops):
-                c = g.fruit_centre[i] - np.array([st.x_m, 0.0, 0.0])
+                c = centre_row - np.array([st.x_m, 0.0, 0.0])
                 for a in ARMS:
                     info = self.robot.arm(a)
-                    if grasp_ik_solutions(info, c, float(g.fruit_radius[i]), mp).size == 0:
-                        continue
                     lb = cycle_lower_bound_s(
-                        info, c, float(g.fruit_radius[i]), self.q_drop[a], self.limits[a], mp
+                        info, c, radius, self.q_drop[a], self.limits[a], mp, twist_s=twist[a]
                     )
                     if math.isfinite(lb):
                         opts.append(Option(s, a if self.params.dual_arm else "one", lb))
             options[f"fruit_{i}"] = opts
-        lp = assignment_lower_bound_s(options, len(run.stops))
-        fixed = sum(st.travel_in_s + st.perceive_s for st in run.stops)
-        return fixed + lp, fixed, lp
+        return options
+
+    @staticmethod
+    def picked_targets(run: RowRun) -> dict[int, tuple[np.ndarray, float]]:
+        """Row fruit index → (centre ``row`` m, radius m) of the target it was picked as.
+
+        The pose the executive grasped it at (the map's estimate at that stop), which is the
+        task the bound is about; with perception it differs from the real pose by the
+        localisation error.
+        """
+        out: dict[int, tuple[np.ndarray, float]] = {}
+        for i, (k, _arm, _t, name) in run.picked.items():
+            st = run.stops[k]
+            for _, res in st.runs:
+                for f in res.report.fruits:
+                    if f.target == name and f.outcome == "harvested":
+                        centre = np.asarray(f.centre_world, dtype=float) + [st.x_m, 0.0, 0.0]
+                        out[i] = (centre, float(f.radius_m))
+        return out
 
     # --- the report -----------------------------------------------------------------------
 
