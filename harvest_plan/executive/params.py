@@ -135,7 +135,7 @@ class ExecutiveParams:
         default_factory=lambda: {"upper": (0.0, 0.45, 1.20), "lower": (0.0, 0.45, 0.90)}
     )
     validation_step_rad: float = 0.01
-    max_sweep_m: float = 0.002
+    max_sweep_m: float = 0.005
     twist_audit_step_rad: float = 0.1
     swept_margin_m: float = 0.1
     max_lower_delays: int = 8

@@ -97,6 +97,6 @@ def audit_platform_move(
         if base not in first or int(idx) < first[base][0]:
             first[base] = (int(idx), pair)
     return [
-        Contact(time_of(float(shifts[k])), contact_kind(pair), pair)
+        Contact(time_of(float(shifts[k])), contact_kind(pair), pair, phase="travel")
         for k, pair in sorted(first.values())
     ]

@@ -120,11 +120,14 @@ class Contact:
         t_s: Simulated time of the first sample in contact, s.
         kind: ``"arm-arm"``, ``"self"``, ``"arm-fruit"``, ``"arm-trellis"`` or ``"arm-body"``.
         pair: The two names in contact (link or object names).
+        phase: ``"work"`` (the arms' motions at a stop) or ``"travel"`` (the parked robot
+            while the platform moves between stops).
     """
 
     t_s: float
     kind: str
     pair: tuple[str, str]
+    phase: str = "work"
 
 
 @dataclass(frozen=True)

@@ -259,11 +259,13 @@ class RowReport:
         per = "-" if self.time_per_fruit_s is None else f"{self.time_per_fruit_s:.2f}"
         ratio = "-" if self.makespan_ratio is None else f"{self.makespan_ratio:.3f}"
         pct = 100.0 * self.harvest_rate_reachable
+        travel = sum(c.phase == "travel" for c in self.contacts)
+        where = f" ({travel} while the platform travelled)" if travel else ""
         return (
             f"{self.mode} row (seed {self.row_seed}, {self.row_length_m:.1f} m, "
             f"{self.n_stops} stops, {self.targets_source}): {self.n_harvested} of "
             f"{self.n_reachable} reachable fruit harvested ({pct:.1f}%), {self.n_fruits} in "
-            f"the row; {self.n_contacts} contacts; makespan {self.makespan_s:.1f} s, "
+            f"the row; {self.n_contacts} contacts{where}; makespan {self.makespan_s:.1f} s, "
             f"bound {self.makespan_lower_bound_s:.1f} s (ratio {ratio}), {per} s per fruit; "
             f"wall {self.wall_time_s:.1f} s"
         )

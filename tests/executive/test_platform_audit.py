@@ -25,7 +25,7 @@ def test_a_fruit_on_the_way_is_hit_and_timed(dual_arm, backend) -> None:
     hits = audit_platform_move(
         dual_arm, backend, _ahead(dual_arm, 0.3), q, 0.5, lambda d: 10.0 + d, 0.002
     )
-    assert [(c.kind, c.pair[1]) for c in hits] == [("arm-fruit", "fruit_7")]
+    assert [(c.kind, c.pair[1], c.phase) for c in hits] == [("arm-fruit", "fruit_7", "travel")]
     assert hits[0].pair[0].startswith("upper_")
     assert 10.0 < hits[0].t_s < 10.5  # on the way, not at the start
 
