@@ -81,3 +81,31 @@ def at_pan(pan: float) -> np.ndarray:
     q = REACH.copy()
     q[0] = pan
     return q
+
+
+def motion_like_states(
+    robot: Robot, n: int, seed: int, moving: list[int] | None = None, uniform: float = 0.0
+) -> np.ndarray:
+    """``(n, nq)`` states: a share ``uniform`` drawn uniformly, the rest along random walks.
+
+    A walk starts at a uniform state of the ``moving`` joints (all by default; the others at
+    the neutral configuration) and takes 50 steps of about 0.05 rad, as along a motion,
+    where a checker's learned pair order engages.
+    """
+    rng = np.random.default_rng(seed)
+    lo = np.asarray(robot.model.lowerPositionLimit)
+    hi = np.asarray(robot.model.upperPositionLimit)
+    idx = np.arange(len(lo)) if moving is None else np.asarray(moving)
+    q0 = robot.neutral()
+    out = []
+    for _ in range(int(n * uniform)):
+        q = q0.copy()
+        q[idx] = rng.uniform(lo[idx], hi[idx])
+        out.append(q)
+    while len(out) < n:
+        q = q0.copy()
+        q[idx] = rng.uniform(lo[idx], hi[idx])
+        for _ in range(50):
+            q[idx] = np.clip(q[idx] + rng.normal(0.0, 0.05, len(idx)), lo[idx], hi[idx])
+            out.append(q.copy())
+    return np.ascontiguousarray(out[:n])

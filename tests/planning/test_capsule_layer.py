@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from planning_support import crude_capsules
+from planning_support import crude_capsules, motion_like_states
 
 from harvest_plan import _core
 from harvest_plan.planning.options import PlanOptions
@@ -112,27 +112,6 @@ def _mixed_scene(seed: int) -> Scene:
     return Scene(tuple(objs))
 
 
-def _states(planner: Planner, n: int, seed: int, moving: list[int] | None) -> np.ndarray:
-    """Half uniform states, half along random walks (where the learned order engages)."""
-    rng = np.random.default_rng(seed)
-    lo = np.asarray(planner.robot.model.lowerPositionLimit)
-    hi = np.asarray(planner.robot.model.upperPositionLimit)
-    idx = np.arange(len(lo)) if moving is None else np.asarray(moving)
-    q0 = planner.robot.neutral()
-    out = []
-    for _ in range(n // 2):
-        q = q0.copy()
-        q[idx] = rng.uniform(lo[idx], hi[idx])
-        out.append(q)
-    while len(out) < n:
-        q = q0.copy()
-        q[idx] = rng.uniform(lo[idx], hi[idx])
-        for _ in range(50):
-            q[idx] = np.clip(q[idx] + rng.normal(0.0, 0.05, len(idx)), lo[idx], hi[idx])
-            out.append(q.copy())
-    return np.ascontiguousarray(out[:n])
-
-
 @pytest.mark.parametrize("robot_kind", ["ur5", "ur5 partial", "dual_arm"])
 def test_capsule_layer_keeps_every_fast_verdict(ur5, ur5_planner, dual_arm, robot_kind):
     # The layer only proves pairs free that are free: the fast verdicts with it must equal
@@ -158,7 +137,7 @@ def test_capsule_layer_keeps_every_fast_verdict(ur5, ur5_planner, dual_arm, robo
         moving = [int(i) for i in dual_arm.groups["upper"].q_indices]
     w = planner.world
     for mv in ([], moving) if moving else ([],):
-        Q = _states(planner, 3000, seed=6, moving=mv or None)
+        Q = motion_like_states(planner.robot, 3000, seed=6, moving=mv or None, uniform=0.5)
         exact = np.asarray(w.check(Q, "exact", "broad", handle), dtype=bool)
         assert 0.05 < exact.mean() < 0.95  # both verdicts present
         old, _ = w.time_checks(Q, "fast", "culled", handle, moving=mv, prefilter=False)

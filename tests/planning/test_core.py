@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from planning_support import motion_like_states
 
 from harvest_plan import _core
 from harvest_plan.exceptions import SceneError
@@ -302,23 +303,6 @@ def test_core_simplifier_never_lengthens_and_passes_the_check(ur5, ur5_planner):
     assert shortened >= 3  # the simplifier does work on these paths
 
 
-def _walks(planner: Planner, n: int, seed: int, moving: list[int] | None = None) -> np.ndarray:
-    """``n`` states along random joint-space walks (50 steps of ~0.05 rad), as along motions."""
-    rng = np.random.default_rng(seed)
-    lo = np.asarray(planner.robot.model.lowerPositionLimit)
-    hi = np.asarray(planner.robot.model.upperPositionLimit)
-    idx = np.arange(len(lo)) if moving is None else np.asarray(moving)
-    q0 = planner.robot.neutral()
-    out = []
-    while len(out) < n:
-        q = q0.copy()
-        q[idx] = rng.uniform(lo[idx], hi[idx])
-        for _ in range(50):
-            q[idx] = np.clip(q[idx] + rng.normal(0.0, 0.05, len(idx)), lo[idx], hi[idx])
-            out.append(q.copy())
-    return np.ascontiguousarray(out[:n])
-
-
 @pytest.mark.parametrize("robot_kind", ["ur5", "dual_arm"])
 def test_learned_pair_order_keeps_every_verdict(ur5_planner, dual_arm, robot_kind):
     # The online pair ordering (learned pairs first, objects placed lazily) must give the
@@ -334,7 +318,7 @@ def test_learned_pair_order_keeps_every_verdict(ur5_planner, dual_arm, robot_kin
         planner = Planner(dual_arm)
         handle = planner._make_handle(generate_orchard(n_fruits=30, seed=0).to_scene())
         moving = [int(i) for i in dual_arm.groups["upper"].q_indices]
-    Q = _walks(planner, 2000, seed=5, moving=moving or None)
+    Q = motion_like_states(planner.robot, 2000, seed=5, moving=moving or None)
     w = planner.world
     verdict = {}
     for model, method in (("fast", "culled"), ("hybrid", ""), ("exact", "broad")):
