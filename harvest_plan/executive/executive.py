@@ -213,6 +213,14 @@ class HarvestExecutive:
         """
         return self._reach.reachable_by(centre, radius, name, scene)
 
+    def robot_allows(self, arm: str, centre: np.ndarray, radius: float) -> bool:
+        """Whether ``arm``'s pick of a fruit is free of the robot itself.
+
+        See :meth:`harvest_plan.executive.reachability.Reachability.robot_allows` (``centre``
+        (3,) in ``world``, m; ``radius`` m).
+        """
+        return self._reach.robot_allows(arm, centre, radius)
+
     def cycle_estimate_s(self, arm: str) -> float:
         """Estimated duration of one of ``arm``'s cycles, s.
 

@@ -19,9 +19,9 @@ from harvest_plan.executive.audit import contact_kind
 from harvest_plan.executive.backend import PlanningBackend
 from harvest_plan.executive.report import Contact
 from harvest_plan.robot.dual_arm import DualArmRobot
-from harvest_plan.scene.scene import Box, Capsule, Cylinder, Primitive, Scene, Sphere
+from harvest_plan.scene.scene import Box, Primitive, Scene, Sphere
 
-__all__ = ["audit_platform_move", "shifted"]
+__all__ = ["audit_platform_move", "swept_scene"]
 
 _SEP = "@"
 
@@ -35,17 +35,33 @@ def _reach_m(obj: Primitive) -> float:
     return 0.5 * obj.length_m + obj.radius_m
 
 
-def shifted(obj: Primitive, dx_m: float, name: str) -> Primitive:
-    """``obj`` renamed ``name`` and translated by ``dx_m`` along ``world`` x."""
-    T = obj.pose.copy()
-    T[0, 3] += dx_m
-    if isinstance(obj, Sphere):
-        return Sphere(name, obj.radius_m, T)
-    if isinstance(obj, Box):
-        return Box(name, obj.size_m, T)
-    if isinstance(obj, Cylinder):
-        return Cylinder(name, obj.radius_m, obj.length_m, T)
-    return Capsule(name, obj.radius_m, obj.length_m, T)
+def swept_scene(
+    robot: DualArmRobot, scene: Scene, qs: np.ndarray, distance_m: float, max_sweep_m: float
+) -> tuple[Scene, np.ndarray]:
+    """``scene`` as the parked robot meets it while the platform moves ``distance_m`` along +x.
+
+    Every object that comes near the robot parked at any of ``qs`` ((m, nq) rad) once per
+    platform position, shifted by ``-shift`` and named ``<name>@<k>``; positions at most
+    ``max_sweep_m`` apart. Returns the scene and the ``(n + 1,)`` shifts, m.
+    """
+    n = max(1, int(np.ceil(distance_m / max_sweep_m)))
+    shifts = np.linspace(0.0, distance_m, n + 1)
+    # Only objects that come near the robot on the way matter (those ahead come closer): the
+    # box around every frame, grown by more than any link reaches from its frame.
+    frames = np.vstack([robot.frame_positions(q) for q in np.atleast_2d(qs)])
+    lo, hi = frames.min(axis=0) - 0.5, frames.max(axis=0) + 0.5
+    hi[0] += distance_m
+    near = [
+        o
+        for o in scene.objects
+        if np.all(o.pose[:3, 3] + _reach_m(o) >= lo) and np.all(o.pose[:3, 3] - _reach_m(o) <= hi)
+    ]
+    copies = [
+        o.translated((-s, 0.0, 0.0), f"{o.name}{_SEP}{k}")
+        for o in near
+        for k, s in enumerate(shifts)
+    ]
+    return Scene(tuple(copies)), shifts
 
 
 def audit_platform_move(
@@ -71,31 +87,25 @@ def audit_platform_move(
     Returns:
         One contact per colliding object, at the first position where it touches.
     """
-    n = max(1, int(np.ceil(distance_m / max_sweep_m)))
-    shifts = np.linspace(0.0, distance_m, n + 1)
-    # Only objects that come near the robot on the way matter (those ahead come closer): the
-    # box around every frame, grown by more than any link reaches from its frame.
-    frames = np.array([robot.frame_pose(f.name, q)[:3, 3] for f in robot.model.frames])
-    lo, hi = frames.min(axis=0) - 0.5, frames.max(axis=0) + 0.5
-    hi[0] += distance_m
-    near = [
-        o
-        for o in scene.objects
-        if np.all(o.pose[:3, 3] + _reach_m(o) >= lo) and np.all(o.pose[:3, 3] - _reach_m(o) <= hi)
-    ]
-    if not near:
+    swept, shifts = swept_scene(robot, scene, q[None], distance_m, max_sweep_m)
+    if not swept.objects:
         return []
-    copies = [shifted(o, -s, f"{o.name}{_SEP}{k}") for o in near for k, s in enumerate(shifts)]
-    backend.set_scene(Scene(tuple(copies)))
-    if bool(backend.is_free(q[None])[0]):
-        return []
+    backend.set_scene(swept)
     first: dict[str, tuple[int, tuple[str, str]]] = {}
-    for a, b in backend.contacts(q):
-        obj, k = (a, b) if _SEP in a else (b, a)
+    # The backend names the first contact only: take each colliding object out in turn.
+    while not bool(backend.is_free(q[None])[0]):
+        hits = backend.contacts(q)
+        if not hits:
+            break
+        a, b = hits[0]
+        obj, link = (a, b) if _SEP in a else (b, a)
+        if _SEP not in obj:  # the robot against itself: not the platform's doing
+            break
         base, idx = obj.rsplit(_SEP, 1)
-        pair = (k, base)
         if base not in first or int(idx) < first[base][0]:
-            first[base] = (int(idx), pair)
+            first[base] = (int(idx), (link, base))
+        swept = swept.without([o.name for o in swept.objects if o.name.startswith(base + _SEP)])
+        backend.set_scene(swept)
     return [
         Contact(time_of(float(shifts[k])), contact_kind(pair), pair, phase="travel")
         for k, pair in sorted(first.values())

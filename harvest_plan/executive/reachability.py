@@ -4,8 +4,9 @@ Two definitions, both for the grasp pose of
 :func:`harvest_plan.harvest.grasp.grasp_poses_from_below`
 (tool up, the tip ``grasp_tip_offset_m`` into the fruit) with an IK solution within the joint
 limits: :meth:`Reachability.ee_reachable_by` asks only the end-effector to be free,
-:meth:`Reachability.reachable_by` the whole robot (the other arm at its drop pose).
-Positions are in ``world``, m.
+:meth:`Reachability.reachable_by` the whole robot (the other arm at its drop pose). And one
+necessary condition of a pick from a platform pose, :meth:`Reachability.robot_allows`: the
+whole pick sequence free of the robot itself. Positions are in ``world``, m.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ class Reachability:
         self.q_drop = q_drop
         self._reach_cache: dict[object, tuple[Scene, tuple[str, ...]]] = {}
         self._coal_cache: dict[int, tuple[Scene, Any]] = {}
+        self._robot_cache: dict[tuple[str, tuple[float, ...], float], bool] = {}
 
     def _grasp_solutions(self, info: ArmInfo, centre: np.ndarray, radius: float) -> np.ndarray:
         """``(k, 6)`` IK solutions (rad, within limits) of the arm's grasp of a fruit."""
@@ -173,3 +175,57 @@ class Reachability:
                 out.append(arm)
         self._reach_cache[key] = (scene, tuple(out))
         return tuple(out)
+
+    def robot_allows(self, arm: str, centre: np.ndarray, radius: float) -> bool:
+        """Whether some IK branch of ``arm``'s pick of a fruit is free of the robot itself.
+
+        A branch passes when its grasp and its pre-grasp at one of the gaps the executive
+        tries (``approach_m``, then ``approach_fallbacks_m``), both with wrist_3 at the twist
+        start, are within the joint limits and collide with nothing of the robot (its links,
+        its body, the other arm at its drop pose); no scene. A necessary condition of every
+        pick of that fruit by that arm from this platform pose (the executive also needs the
+        insertion line, the twist and the scene): a low fruit just above the UR3's base, for
+        one, folds every pre-grasp into the arm's own pedestal there, yet a stop 0.2 m away
+        picks it. Cached per (arm, centre to 0.1 mm, radius); ``centre`` (3,) ``world`` m,
+        ``radius`` m.
+        """
+        from harvest_plan.robot.ik import nearest_equivalent, ur_ik
+
+        c = np.asarray(centre, dtype=float).reshape(3)
+        key = (arm, tuple(np.round(c, 4)), round(float(radius), 4))
+        hit = self._robot_cache.get(key)
+        if hit is not None:
+            return hit
+        info = self.robot.arm(arm)
+        mp = self.params.motion
+        T = grasp_poses_from_below(c, radius, info.ee_length_m, [0.0], mp.grasp_tip_offset_m)[0]
+        gaps = (mp.approach_m, *mp.approach_fallbacks_m)
+        poses = np.repeat(T[None], 1 + len(gaps), axis=0)
+        for k, gap in enumerate(gaps):
+            poses[k + 1, 2, 3] -= radius + gap + mp.grasp_tip_offset_m
+        sols = ur_ik(info.ur_model, np.linalg.solve(info.T_world_base, poses))
+        lo, hi = info.group.lower, info.group.upper
+        q_other = self.q_drop[other_arm(arm)]
+        margin = mp.twist_joint_margin_rad
+        qs: list[np.ndarray] = []
+        rows: list[tuple[int, int]] = []  # (branch, 0 grasp | k pre-grasp at gap k)
+        for j in range(sols.shape[1]):
+            q_g = nearest_equivalent(sols[0, j][None], np.zeros(6), lo, hi)[0]
+            if np.isnan(q_g).any():
+                continue
+            for k in range(len(poses)):
+                q = q_g if k == 0 else nearest_equivalent(sols[k, j][None], q_g, lo, hi)[0]
+                if np.isnan(q).any():
+                    continue
+                qs.append(
+                    full_configuration(self.robot, arm, with_twist_start(q, info, margin), q_other)
+                )
+                rows.append((j, k))
+        ok = False
+        if qs:
+            self.switch.use_robot_only()
+            free = self.switch.backend.is_free(np.array(qs))
+            grasp_ok = {j for (j, k), f in zip(rows, free, strict=True) if k == 0 and f}
+            ok = any(f and k > 0 and j in grasp_ok for (j, k), f in zip(rows, free, strict=True))
+        self._robot_cache[key] = ok
+        return ok

@@ -18,7 +18,11 @@ Per stop (platform at ``x`` in the row frame, :mod:`harvest_plan.scene.row`):
    cameras have not yet seen the rest of the row), or stop at the row's end.
 
 Times are simulated seconds on one row clock; both arms are parked at their drop poses
-while the platform travels, settles or captures.
+while the platform travels, settles or captures, unless the planning scene says a parked arm
+would sweep through something on the way: it then moves to a travel pose first
+(:mod:`~harvest_plan.executive.travel_pose`, segments ``stow``) and back to its drop pose
+before the next pass (segments ``unstow``). Both count as the arm's work at the stop; the
+makespan bound leaves them out (they are this executive's choice, not the task's).
 """
 
 from __future__ import annotations
@@ -30,8 +34,17 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from harvest_plan.executive.arm_configuration import ARMS, configurations_at
+from harvest_plan.exceptions import HarvestPlanError
+from harvest_plan.executive.arm_configuration import (
+    ARMS,
+    configurations_at,
+    full_configuration,
+    other_arm,
+)
+from harvest_plan.executive.audit import audit_run
 from harvest_plan.executive.backend import PlanningBackend
+from harvest_plan.executive.cycle_planner import CyclePlanner
+from harvest_plan.executive.drop_poses import drop_candidates
 from harvest_plan.executive.executive import HarvestExecutive, HarvestRun
 from harvest_plan.executive.fruit_map import FruitMap, MapRecord, Observation
 from harvest_plan.executive.occupancy import OccupancyParams, occupancy_boxes
@@ -47,6 +60,7 @@ from harvest_plan.executive.row_report import (
     arm_time_in,
     mean_breakdown,
 )
+from harvest_plan.executive.scene_switch import SceneSwitch
 from harvest_plan.executive.stop_planner import (
     Option,
     assignment_lower_bound_s,
@@ -54,8 +68,9 @@ from harvest_plan.executive.stop_planner import (
     plan_stops,
 )
 from harvest_plan.executive.timeline import ArmTimeline
+from harvest_plan.executive.travel_pose import travel_poses
 from harvest_plan.harvest.motion import twist_duration_s
-from harvest_plan.planning.timing import JointLimits
+from harvest_plan.planning.timing import JointLimits, Trajectory
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.row import PlatformParams, Row
 from harvest_plan.scene.scene import Scene, Sphere
@@ -114,6 +129,8 @@ class RowHarvestParams:
             with it, 1–22 boxes per stop. With every pixel (``points="all"``) each leaf
             voxel is an obstacle too: 477–624 boxes per stop, and on seed 0 (1.8 m) 33 of
             44 reachable fruit harvested with 2 contacts.
+        travel_pose_tries: Free travel poses tried, best first, until the arms' moves to
+            one plan (:mod:`~harvest_plan.executive.travel_pose`).
     """
 
     platform: PlatformParams = field(default_factory=PlatformParams)
@@ -127,6 +144,7 @@ class RowHarvestParams:
     match_m: float = 0.05
     occupancy: OccupancyParams | None = field(default_factory=OccupancyParams)
     fruit_padding_m: float = 0.005
+    travel_pose_tries: int = 3
 
 
 @dataclass
@@ -148,6 +166,11 @@ class RowStop:
         points: The latest depth cloud here (``world``), or ``None``.
         n_occupied: Occupancy boxes of the last pass here.
         occupancy_wall_s: Wall time building the occupancy layer here, s.
+        stow_s: Arm motion to a travel pose before leaving and back to the drop poses
+            after arriving (the ``stow`` and ``unstow`` segments here, one arm after the
+            other), s.
+        travel_note: Why the arms left this stop parked although the planning scene
+            expects a contact on the way (empty otherwise).
     """
 
     index: int
@@ -164,6 +187,8 @@ class RowStop:
     points: np.ndarray | None = None
     n_occupied: int = 0
     occupancy_wall_s: float = 0.0
+    stow_s: float = 0.0
+    travel_note: str = ""
 
 
 @dataclass
@@ -255,6 +280,7 @@ class RowHarvester:
         self._probe = probe
         self.cycle_estimate = {a: probe.cycle_estimate_s(a) for a in ARMS}
         self._cycles_done: dict[str, list[float]] = {a: [] for a in ARMS}
+        self._travel_candidates = {a: drop_candidates(robot, self.params, a) for a in ARMS}
         L = row.length_m
         self.candidates = np.round(np.arange(0.0, L + 1e-9, self.rp.grid_m), 9)
 
@@ -263,7 +289,14 @@ class RowHarvester:
     def _options(
         self, records: Sequence[MapRecord], cands: np.ndarray, known: Callable[[float], Scene]
     ) -> dict[str, list[Option]]:
-        """Map fruit → (candidate, arm) options with an IK grasp and a free end-effector."""
+        """Map fruit → (candidate, arm) options with an IK grasp and a free end-effector.
+
+        And a pick sequence free of the robot itself
+        (:meth:`~harvest_plan.executive.executive.HarvestExecutive.robot_allows`): on seed 0
+        (2.7 m, perception) the stop planner gave ``fruit_14`` (z 0.64 m) to the lower arm
+        at x 0.9, where every pre-grasp folds the UR3's forearm into its pedestal; x 0.3-0.6
+        and 1.0-1.3 pick it.
+        """
         out: dict[str, list[Option]] = {}
         for rec in records:
             opts: list[Option] = []
@@ -273,6 +306,8 @@ class RowHarvester:
                 c = rec.centre_row - np.array([x, 0.0, 0.0])
                 arms = self._probe.ee_reachable_by(c, rec.radius_m, rec.name, known(float(x)))
                 for a in arms:
+                    if not self._probe.robot_allows(a, c, rec.radius_m):
+                        continue
                     # One arm at a time: both arms' work adds up in one time per stop.
                     label = a if self.params.dual_arm else "one"
                     opts.append(Option(s, label, self.cycle_estimate[a]))
@@ -417,14 +452,19 @@ class RowHarvester:
                 if second:
                     clock = self._execute(run, stop, second, clock, known2, tick, stages)
                     attempted += len(second)
-            stop.leave_s = clock
-            stop.wall_s = time.perf_counter() - stop_wall
             later = [ahead[s] for s in plan.open_stops if s > 0]
+            nxt: float | None = None
             if later:
                 nxt = float(min(later))
             elif x + rp.max_step_m < L + 1e-9 and x < L - 1e-9:
                 nxt = float(min(x + rp.max_step_m, L))
-            else:
+            if nxt is not None:
+                w = time.perf_counter()
+                clock = self._stow(run, stop, nxt - x, clock)
+                stages["execute"] += time.perf_counter() - w
+            stop.leave_s = clock
+            stop.wall_s = time.perf_counter() - stop_wall
+            if nxt is None:
                 break
             travel_in = pp.travel_time_s(nxt - x)
             run.platform.append((clock, clock + travel_in, x, nxt))
@@ -463,6 +503,134 @@ class RowHarvester:
             )
         self._probe.forget_scene()
 
+    def _planning_scene(self, run: RowRun, stop: RowStop, known: Callable[[float], Scene]) -> Scene:
+        """The planning scene at ``stop`` now: :meth:`_known_scene` plus its occupied boxes."""
+        x, k = stop.x_m, stop.index
+        scene = known(x)
+        if self.rp.occupancy is None or stop.points is None:
+            return scene
+        wo = time.perf_counter()
+        trellis = self.row.view(x, self.rp.view_half_width_m)[0]
+        live = [r for r in run.fruit_map.live_records()]
+        boxes = occupancy_boxes(
+            stop.points,
+            self.rp.occupancy,
+            np.array([r.centre_row - [x, 0.0, 0.0] for r in live]).reshape(-1, 3),
+            np.array([r.radius_m for r in live]),
+            np.vstack([trellis.post_p0, trellis.wire_p0, trellis.branch_p0]),
+            np.vstack([trellis.post_p1, trellis.wire_p1, trellis.branch_p1]),
+            np.concatenate([trellis.post_radius, trellis.wire_radius, trellis.branch_radius]),
+            prefix=f"occupied_{k}_{len(stop.runs)}",
+        )
+        stop.n_occupied = len(boxes)
+        stop.occupancy_wall_s += time.perf_counter() - wo
+        return scene.with_objects(boxes)
+
+    def _truth_at(self, run: RowRun, x: float) -> Scene:
+        """The real scene at platform ``x``: the trellis and every real fruit not yet picked."""
+        return self.row.stop_scene(
+            x, exclude_fruit=frozenset(run.picked), half_width_m=self.rp.view_half_width_m
+        )
+
+    def _stow(self, run: RowRun, stop: RowStop, distance_m: float, clock: float) -> float:
+        """Move the arms to a travel pose if the planned move would hit; returns the clock, s.
+
+        Tries the free travel poses (:func:`~harvest_plan.executive.travel_pose.travel_poses`)
+        best first, until one whose moves out plan; if none does, the arms stay parked and
+        ``stop.travel_note`` says why.
+        """
+        scene = self._planning_scene(run, stop, self._known_scene(run.fruit_map))
+        park = {a: run.timelines[a].q_end for a in ARMS}
+        poses = travel_poses(
+            self.robot,
+            self.backend,
+            scene,
+            park,
+            distance_m,
+            self.params.max_sweep_m,
+            self._travel_candidates,
+            self.limits,
+        )
+        self._probe.forget_scene()
+        if poses and not poses[0].moved:
+            return clock
+        if not poses:
+            stop.travel_note = "no travel pose is free for the move"
+            return clock
+        for pose in poses[: self.rp.travel_pose_tries]:
+            moved = self._move_arms(run, stop, pose.q, pose.moved, clock, scene, "stow")
+            if moved > clock:
+                return moved
+        stop.travel_note = (
+            f"no planned motion reaches any of the {min(len(poses), self.rp.travel_pose_tries)} "
+            "best free travel poses"
+        )
+        return clock
+
+    def _move_arms(
+        self,
+        run: RowRun,
+        stop: RowStop,
+        goal: Mapping[str, np.ndarray],
+        order: Sequence[str],
+        clock: float,
+        scene: Scene,
+        kind: str,
+    ) -> float:
+        """Move the arms in ``order`` one after the other to ``goal``; returns the clock, s.
+
+        Each move is planned in ``scene`` with the other arm where it is
+        (:meth:`~harvest_plan.executive.cycle_planner.CyclePlanner.plan_motion`), appended to
+        the row timelines as ``kind`` segments, and audited against the real scene; arms
+        already at their goal stay. If a move of a ``stow`` finds no path, nothing moves and
+        the clock is returned unchanged; an ``unstow`` without a path raises.
+
+        Raises:
+            HarvestPlanError: If an arm cannot get back to its drop pose.
+        """
+        cur = {a: run.timelines[a].q_end for a in ARMS}
+        todo = [a for a in order if np.max(np.abs(np.asarray(goal[a]) - cur[a])) > 1e-9]
+        if not todo:
+            return clock
+        switch = SceneSwitch(self.backend)
+        switch.use(scene, frozenset(), ())
+        planner = CyclePlanner(self.robot, scene, self.params, self.limits, switch, self.q_drop)
+        moves: list[tuple[str, Trajectory]] = []
+        for a in todo:
+            q_fixed = full_configuration(self.robot, a, cur[a], cur[other_arm(a)])
+            target = np.asarray(goal[a], dtype=float)
+            seed = self.params.seed * 1000 + 500 + stop.index
+            deadline = time.perf_counter() + self.params.give_up_s
+            traj, _, status, _ = planner.plan_motion(a, cur[a], target, q_fixed, seed, deadline)
+            if traj is None:
+                self._probe.forget_scene()
+                if kind == "unstow":
+                    raise HarvestPlanError(
+                        f"stop {stop.index}: the {a} arm cannot get back from its travel pose "
+                        f"to its drop pose ({status})"
+                    )
+                return clock
+            moves.append((a, traj))
+            cur[a] = target
+        local = {a: ArmTimeline(a, run.timelines[a].q_end) for a in ARMS}
+        t = 0.0
+        for a, traj in moves:
+            local[a].append(traj, kind, None, t)
+            t += traj.duration_s
+        if self.params.audit:
+            contacts, n = audit_run(
+                self.robot, self._truth_at(run, stop.x_m), local, {}, self.params, switch
+            )
+            run.contacts.extend(replace(c, t_s=c.t_s + clock) for c in contacts)
+            run.n_audit_samples += n
+        self._probe.forget_scene()
+        for a, tl in local.items():
+            for seg in tl.segments:
+                if seg.kind != "wait":
+                    run.timelines[a].append(seg.trajectory, kind, None, clock + seg.t0_s)
+        stop.stow_s += t
+        return clock + t
+
     def _execute(
         self,
         run: RowRun,
@@ -476,36 +644,18 @@ class RowHarvester:
     ) -> float:
         """One executive pass at ``stop`` over ``records``; returns the new clock, s.
 
-        ``arm_of`` is the stop plan's arm per map fruit (the executive honours it where that
-        arm reaches the fruit). After the pass, each arm's cycle estimate for the stop
-        planner becomes the mean of its executed cycles so far in this row.
+        Arms away from the executive's drop poses (a travel pose) go back first. ``arm_of``
+        is the stop plan's arm per map fruit (the executive honours it where that arm
+        reaches the fruit). After the pass, each arm's cycle estimate for the stop planner
+        becomes the mean of its executed cycles so far in this row.
         """
         if not records:
             return clock
         w = time.perf_counter()
         x, k = stop.x_m, stop.index
         tick("execute")
-        scene = known(x)
-        if self.rp.occupancy is not None and stop.points is not None:
-            wo = time.perf_counter()
-            trellis = self.row.view(x, self.rp.view_half_width_m)[0]
-            live = [r for r in run.fruit_map.live_records()]
-            boxes = occupancy_boxes(
-                stop.points,
-                self.rp.occupancy,
-                np.array([r.centre_row - [x, 0.0, 0.0] for r in live]).reshape(-1, 3),
-                np.array([r.radius_m for r in live]),
-                np.vstack([trellis.post_p0, trellis.wire_p0, trellis.branch_p0]),
-                np.vstack([trellis.post_p1, trellis.wire_p1, trellis.branch_p1]),
-                np.concatenate([trellis.post_radius, trellis.wire_radius, trellis.branch_radius]),
-                prefix=f"occupied_{k}_{len(stop.runs)}",
-            )
-            scene = scene.with_objects(boxes)
-            stop.n_occupied = len(boxes)
-            stop.occupancy_wall_s += time.perf_counter() - wo
-        truth = self.row.stop_scene(
-            x, exclude_fruit=frozenset(run.picked), half_width_m=self.rp.view_half_width_m
-        )
+        scene = self._planning_scene(run, stop, known)
+        truth = self._truth_at(run, x)
         shift = np.array([x, 0.0, 0.0])
         targets = sorted(
             (Target(r.name, r.centre_row - shift, r.radius_m) for r in records),
@@ -520,6 +670,8 @@ class RowHarvester:
             stop.targets.append(r.name)
         params = replace(self.params, seed=self.params.seed * 1000 + k)
         ex = HarvestExecutive(self.robot, scene, self.backend, params, ground_truth_scene=truth)
+        clock = self._move_arms(run, stop, ex.q_drop, ("lower", "upper"), clock, scene, "unstow")
+        ex.forget_scene()
         res = ex.run(
             targets,
             ground_truth_of=gt,
@@ -538,7 +690,6 @@ class RowHarvester:
                 run.fruit_map.note(f.target, k, f"{f.outcome}: {f.reason}")
         for c in res.report.contacts:
             run.contacts.append(replace(c, t_s=c.t_s + clock))
-        run.contacts.extend([])
         run.n_audit_samples += res.report.n_audit_samples
         for a in ARMS:
             for seg in res.timelines[a].segments:
@@ -761,6 +912,8 @@ class RowHarvester:
                     wall_s=st.wall_s,
                     n_occupied=st.n_occupied,
                     occupancy_wall_s=st.occupancy_wall_s,
+                    stow_s=st.stow_s,
+                    travel_note=st.travel_note,
                 )
             )
         arms = []
@@ -807,7 +960,9 @@ class RowHarvester:
             makespan_ratio=makespan / lb if lb > 0 else None,
             lower_bound_parts_s={"platform": fixed, "arms_lp": lp},
             time_per_fruit_s=makespan / n_h if n_h else None,
-            breakdown_mean_s=mean_breakdown(picked_exec, parked, n_h),
+            breakdown_mean_s=mean_breakdown(
+                picked_exec, parked, n_h, sum(st.stow_s for st in run.stops)
+            ),
             harvest_rate_reachable=n_h / n_reach if n_reach else 0.0,
             stops=tuple(stops),
             arms=tuple(arms),

@@ -106,6 +106,10 @@ class RowStopSummary:
         wall_s: Wall time spent there, s.
         n_occupied: Occupancy boxes of the last pass there (0: layer off).
         occupancy_wall_s: Wall time building the occupancy layer there, s.
+        stow_s: Arm motion to a travel pose before leaving and back to the drop poses
+            after arriving there (in ``work_s`` and ``busy_s``), s.
+        travel_note: Why the arms left it parked although the planning scene expected a
+            contact on the way (empty otherwise).
     """
 
     index: int
@@ -123,6 +127,8 @@ class RowStopSummary:
     wall_s: float
     n_occupied: int = 0
     occupancy_wall_s: float = 0.0
+    stow_s: float = 0.0
+    travel_note: str = ""
 
 
 @dataclass(frozen=True)
@@ -173,8 +179,9 @@ class RowReport:
             assignment bound, named for the LP it once was).
         time_per_fruit_s: ``makespan_s / n_harvested`` (``None``: nothing picked), s.
         breakdown_mean_s: Mean per harvested fruit: planning, approach (motion), insertion,
-            twist, retreat, drop, wait, and platform (travel + settle + capture time over
-            the row / harvested), s.
+            twist, retreat, drop, wait, platform (travel + settle + capture time over the
+            row / harvested) and stow (both arms' motion to and from travel poses /
+            harvested), s.
         harvest_rate_reachable: ``n_harvested / n_reachable``.
         stops: Per-stop figures.
         arms: Per-arm figures.
@@ -283,13 +290,16 @@ def arm_time_in(segments: Any, t0: float, t1: float) -> float:
     return float(total)
 
 
-def mean_breakdown(records: list[Any], platform_s: float, n_harvested: int) -> dict[str, float]:
-    """Mean per harvested fruit of each phase (executive records) and the platform time, s."""
+def mean_breakdown(
+    records: list[Any], platform_s: float, n_harvested: int, stow_s: float = 0.0
+) -> dict[str, float]:
+    """Mean per harvested fruit of each phase (executive records), the platform and stow, s."""
     keys = BREAKDOWN_FIELDS
-    out = dict.fromkeys([*keys, "platform"], 0.0)
+    out = dict.fromkeys([*keys, "platform", "stow"], 0.0)
     if not records or n_harvested == 0:
         return out
     vals = np.array([[getattr(f, a) for a in keys.values()] for f in records])
     out.update({k: float(v) for k, v in zip(keys, vals.mean(axis=0), strict=True)})
     out["platform"] = platform_s / n_harvested
+    out["stow"] = stow_s / n_harvested
     return out

@@ -363,6 +363,11 @@ class Robot:
         pin.framesForwardKinematics(self.model, self._data, np.asarray(q, dtype=np.float64))
         return np.asarray(self._data.oMf[self.model.getFrameId(frame)].homogeneous).copy()
 
+    def frame_positions(self, q: npt.ArrayLike) -> np.ndarray:
+        """``(n_frames, 3)`` origins of every model frame in the URDF root frame, m, at ``q``."""
+        pin.framesForwardKinematics(self.model, self._data, np.asarray(q, dtype=np.float64))
+        return np.array([M.translation for M in self._data.oMf])
+
     def in_collision(self, q: npt.ArrayLike, stop_at_first: bool = True) -> bool:
         """Exact (mesh) self-collision check at a full configuration, Python side."""
         qa = np.asarray(q, dtype=np.float64)

@@ -13,6 +13,7 @@ target fruit and the end-effector during insertion). The link name ``"*"`` means
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self, TypeAlias
@@ -95,6 +96,27 @@ class _PrimitiveMixin:
     def position(self) -> np.ndarray:
         """(3,) object centre in ``world``, m."""
         return self.pose[:3, 3].copy()
+
+    def translated(self, offset_m: npt.ArrayLike, name: str | None = None) -> Self:
+        """This object moved by ``offset_m`` ((3,) in ``world``, m), renamed ``name`` if given.
+
+        Cheap (no re-validation of the pose: a translation keeps it rigid), for scenes of
+        many moved copies.
+
+        Raises:
+            SceneError: If the offset is not three finite numbers or the name is invalid.
+        """
+        off = np.asarray(offset_m, dtype=np.float64).reshape(-1)
+        if off.shape != (3,) or not np.all(np.isfinite(off)):
+            raise SceneError(f"object {self.name!r}: offset must be 3 finite numbers, got {off}")
+        out = copy.copy(self)
+        T = self.pose.copy()
+        T[:3, 3] += off
+        T.flags.writeable = False
+        object.__setattr__(out, "pose", T)
+        if name is not None:
+            object.__setattr__(out, "name", _check_name(name))
+        return out
 
     def __eq__(self, other: object) -> bool:
         return (

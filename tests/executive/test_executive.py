@@ -5,12 +5,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from harvest_plan.executive.arm_configuration import full_configuration
 from harvest_plan.executive.executive import (
     ExecutiveParams,
     HarvestExecutive,
     PlannerBackend,
     Target,
 )
+from harvest_plan.harvest.motion import plan_harvest_motion
 from harvest_plan.scene.scene import Box, Scene, Sphere
 
 # Free-space fruit each arm can reach from below, one out of reach, one inside a box.
@@ -150,6 +152,31 @@ def test_reachability_definitions(dual_arm, backend) -> None:
     assert "upper" not in ex.ee_reachable_by(centre, 0.045, "fruit_0", crowded)
     assert "upper" not in ex.reachable_by(centre, 0.045, "fruit_0", crowded)
     assert ex.ee_reachable_by(np.array(FRUIT["fruit_far"][0]), 0.04, None, alone) == ()
+
+
+def test_the_robot_alone_rules_out_only_picks_that_cannot_happen(dual_arm, backend) -> None:
+    # Low fruit just above and ahead of the UR3's base: where the pre-grasp folds the
+    # forearm into its own pedestal, no pick exists; a little further along x, one does.
+    empty = Scene(())
+    ex = HarvestExecutive(dual_arm, empty, backend, ExecutiveParams())
+    info = dual_arm.arm("lower")
+    q_fixed = full_configuration(dual_arm, "lower", ex.q_drop["lower"], ex.q_drop["upper"])
+
+    def validate(path: np.ndarray, _allowed: bool) -> tuple[bool, str]:
+        ex._switch.use(empty, frozenset(), ())
+        return ex._cycles.validate("lower", path, q_fixed)
+
+    allowed, picks = [], []
+    for dx in np.linspace(-0.3, 0.3, 13):
+        centre = np.array([dx, 0.765, 0.636])
+        allowed.append(ex.robot_allows("lower", centre, 0.04))
+        motion, _ = plan_harvest_motion(
+            info, centre, 0.04, ex.q_drop["lower"], validate, ex.params.motion, ex.limits["lower"]
+        )
+        picks.append(motion is not None)
+    assert all(a for a, p in zip(allowed, picks, strict=True) if p)  # necessary: no pick lost
+    assert allowed == picks  # and here exact: these picks fail on the robot alone
+    assert any(allowed) and not all(allowed)
 
 
 def test_a_reproducible_run_repeats_exactly(dual_arm, backend) -> None:

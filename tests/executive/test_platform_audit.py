@@ -38,3 +38,17 @@ def test_a_move_that_stops_short_is_free(dual_arm, backend) -> None:
     # Behind the robot: the platform moves away from it.
     behind = _ahead(dual_arm, -0.3)
     assert audit_platform_move(dual_arm, backend, behind, q, 0.5, float, 0.002) == []
+
+
+def test_every_object_on_the_way_is_reported_once(dual_arm, backend) -> None:
+    q = dual_arm.home()
+    p = dual_arm.frame_pose("upper_ee", q)[:3, 3]
+    scene = Scene(
+        (
+            Sphere.at("fruit_7", p + [0.3, 0.0, 0.0], 0.01),
+            Sphere.at("fruit_8", p + [0.2, 0.0, 0.0], 0.01),
+        )
+    )
+    hits = audit_platform_move(dual_arm, backend, scene, q, 0.5, float, 0.002)
+    assert [c.pair[1] for c in hits] == ["fruit_8", "fruit_7"]  # first met first
+    assert hits[1].t_s - hits[0].t_s == pytest.approx(0.1, abs=0.005)  # 10 cm apart

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 from harvest_plan.exceptions import HarvestPlanError
+from harvest_plan.executive.arm_configuration import configurations_at, full_configuration
 from harvest_plan.executive.executive import ExecutiveParams, PlannerBackend
 from harvest_plan.executive.fruit_map import Observation
+from harvest_plan.executive.platform_audit import audit_platform_move
 from harvest_plan.executive.row_executive import RowHarvester, RowHarvestParams, StopObservation
 from harvest_plan.executive.row_report import ROW_OUTCOMES
 from harvest_plan.executive.stop_planner import cycle_lower_bound_s
@@ -25,13 +27,20 @@ def done():
     h = RowHarvester(robot, row, PlannerBackend(robot), params, RowHarvestParams(max_stops=2))
     g = row.geometry
 
+    # A fruit only the map has (a false detection, say), uncertain, 20 cm ahead (+x) of the
+    # parked lower elbow at the first stop: the parked arm would sweep through it.
+    q = full_configuration(robot, "upper", h.q_drop["upper"], h.q_drop["lower"])
+    elbow = robot.frame_pose("lower_forearm_link", q)[:3, 3]
+    ghost = Observation(elbow + [0.2, 0.0, 0.0], 0.03, 0.1)
+
     def perceive(x: float, picked: frozenset[int]) -> StopObservation:
         return StopObservation(
             [
                 Observation(c - np.array([x, 0.0, 0.0]), float(r), 1.0)
                 for i, (c, r) in enumerate(zip(g.fruit_centre, g.fruit_radius, strict=True))
                 if i not in picked and abs(c[0] - x) <= 0.8
-            ]
+            ],
+            uncertain=[ghost] if x == 0.0 else [],
         )
 
     stages: list[str] = []
@@ -129,3 +138,27 @@ def test_a_fruit_is_picked_at_most_once_and_the_map_keeps_its_history(done) -> N
     harvested = [f for f in rep.fruits if f.outcome == "harvested"]
     assert all(any("picked" in h for h in f.history) for f in harvested)
     assert all(f.seen_at for f in harvested)
+
+
+def test_an_arm_that_would_sweep_through_a_map_fruit_travels_in_a_travel_pose(done) -> None:
+    h, run, rep, _ = done
+    first, second = run.stops[0], run.stops[1]
+    assert first.stow_s > 0.0 and rep.stops[0].stow_s == first.stow_s
+    stows = [s for s in run.timelines["lower"].segments if s.kind == "stow"]
+    assert stows and stows[-1].t1_s == pytest.approx(first.leave_s)
+    assert run.timelines["upper"].q_at(first.leave_s) == pytest.approx(h.q_drop["upper"][None])
+    # The pose it travels in is free for the whole move in the planning scene.
+    t0, _, x0, x1 = run.platform[0]
+    q = configurations_at(h.robot, run.timelines, np.array([t0]))[0]
+    known = h._known_scene(run.fruit_map)(x0)
+    assert audit_platform_move(h.robot, h.backend, known, q, x1 - x0, float, 0.005) == []
+    h._probe.forget_scene()
+    # Back to the drop pose before the next stop's work, counted as that stop's work.
+    if second.runs:
+        back = [s for s in run.timelines["lower"].segments if s.kind == "unstow"]
+        assert back and second.work_start_s <= back[0].t0_s <= second.runs[0][0]
+        assert back[0].trajectory.end == pytest.approx(h.q_drop["lower"])
+    assert rep.breakdown_mean_s["stow"] == pytest.approx(
+        sum(s.stow_s for s in run.stops) / rep.n_harvested
+    )
+    assert [c for c in rep.contacts if c.phase == "travel"] == []

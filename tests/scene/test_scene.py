@@ -137,6 +137,27 @@ def test_primitives_are_immutable():
         s.radius_m = 0.2  # type: ignore[misc]
 
 
+def test_a_translated_copy_moves_only_its_position():
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = [1.0, 2.0, 3.0]
+    box = Box("b", (0.1, 0.2, 0.3), T)
+    moved = box.translated((-0.5, 0.0, 0.25), "b@1")
+    assert moved.name == "b@1" and moved.size_m == box.size_m
+    assert np.array_equal(moved.pose[:3, :3], T[:3, :3])
+    assert np.allclose(moved.pose[:3, 3], [0.5, 2.0, 3.25])
+    assert np.allclose(box.pose[:3, 3], [1.0, 2.0, 3.0])  # the original is untouched
+    assert box.translated((0.0, 0.0, 0.0)) == box
+    with pytest.raises(ValueError):
+        moved.pose[0, 3] = 5.0
+    with pytest.raises(SceneError, match="offset"):
+        box.translated((np.nan, 0.0, 0.0))
+    with pytest.raises(SceneError, match="offset"):
+        box.translated((1.0, 0.0))
+    with pytest.raises(SceneError, match="names"):
+        box.translated((1.0, 0.0, 0.0), "")
+
+
 def test_moveit_yaml_fixture(caplog):
     with caplog.at_level(logging.WARNING):
         scene = load_moveit_scene(DATA / "moveit_scene.yaml")
