@@ -11,7 +11,7 @@ their own.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -58,6 +58,13 @@ class PlanningBackend(Protocol):
         self, group: JointGroup, path: np.ndarray, q_fixed: np.ndarray, step_rad: float
     ) -> tuple[bool, str]:
         """Dense exact check of a group path with the other joints at ``q_fixed``."""
+
+    def clearance(self, group: JointGroup, q: np.ndarray, cap_m: float) -> np.ndarray:
+        """``(m,)`` exact clearance of the links ``group`` moves to the scene, m.
+
+        To the nearest scene object they may not touch, capped at ``cap_m``, at full
+        configurations ``(m, nq)``.
+        """
 
     def plan(
         self,
@@ -112,6 +119,30 @@ class PlannerBackend:
         """The first contact at ``q`` (exact) as ``(link, link or object)`` names."""
         hit = self.planner.first_collision(np.asarray(q, dtype=float))  # type: ignore[attr-defined]
         return [] if hit is None else [(str(hit.link), str(hit.other))]
+
+    def clearance(self, group: JointGroup, q: np.ndarray, cap_m: float) -> np.ndarray:
+        """``(m,)`` exact-mesh clearance of the group's links to the scene, m (capped).
+
+        With a capsule model, its distances first: the capsules contain the meshes, so
+        where they are at least ``cap_m`` away the meshes are too; the meshes are measured
+        only at the other rows.
+        """
+        q2 = np.atleast_2d(np.asarray(q, dtype=float))
+        if q2.shape[0] == 0:
+            return np.zeros(0)
+        joints = list(group.joint_names)
+        planner: Any = self.planner
+
+        def measured(model: str, rows: np.ndarray) -> np.ndarray:
+            return np.asarray(planner.clearance(rows, model, cap_m, None, joints), dtype=np.float64)
+
+        if not getattr(planner, "has_fast", False):
+            return measured("exact", q2)
+        d = measured("fast", q2)
+        near = d < cap_m
+        if np.any(near):
+            d[near] = measured("exact", q2[near])
+        return d
 
     def validate(
         self, group: JointGroup, path: np.ndarray, q_fixed: np.ndarray, step_rad: float

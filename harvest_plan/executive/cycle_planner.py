@@ -29,7 +29,7 @@ from harvest_plan.planning.timing import (
     time_parameterize,
 )
 from harvest_plan.robot.dual_arm import DualArmRobot
-from harvest_plan.robot.sweep import joint_sweep_radii, sweep_samples
+from harvest_plan.robot.sweep import certify_polyline, joint_sweep_radii, sweep_samples
 from harvest_plan.scene.scene import Scene
 
 __all__ = ["CyclePlanner"]
@@ -74,12 +74,28 @@ class CyclePlanner:
         """Exact check of the polyline ``path`` ((n, 6), rad) of ``arm``; (free, why).
 
         Against the backend's current scene, at samples no joint ``validation_step_rad`` and
-        no point of the arm ``max_sweep_m`` apart (:mod:`harvest_plan.robot.sweep`): a
-        contact between two free samples is at most ``max_sweep_m / 2`` deep.
+        no point of the arm ``max_sweep_m`` apart (:mod:`harvest_plan.robot.sweep`); with
+        ``certify_clearance``, the arm's clearance to the scene at those samples (bisected
+        where it is small) then proves every straight piece between them free of the scene
+        (:func:`~harvest_plan.robot.sweep.certify_polyline`). Without it, a contact between
+        two free samples is at most ``max_sweep_m / 2`` deep.
         """
         p = self.params
+        group = self.robot.groups[arm]
         path = sweep_samples(path, self.sweep_radii[arm], p.max_sweep_m)
-        return self.backend.validate(self.robot.groups[arm], path, q_fixed, p.validation_step_rad)
+        ok, msg = self.backend.validate(group, path, q_fixed, p.validation_step_rad)
+        if not ok or not p.certify_clearance:
+            return ok, msg
+
+        def clearance_of(qs: np.ndarray) -> np.ndarray:
+            full = np.tile(q_fixed, (len(qs), 1))
+            full[:, group.q_indices] = qs
+            return self.backend.clearance(group, full, p.max_sweep_m)
+
+        proven, _ = certify_polyline(path, self.sweep_radii[arm], clearance_of)
+        if not proven:
+            return False, "passes within 0.1 mm of a scene object (clearance not proven)"
+        return True, ""
 
     def time_path(self, arm: str, path: np.ndarray, q_fixed: np.ndarray) -> tuple[Trajectory, bool]:
         """Time a ``(n, 6)`` path (spline if valid, else linear); return it and its validity."""

@@ -83,6 +83,11 @@ class ExecutiveParams:
             ``validation_step_rad``: a contact between two free samples can then be at most
             half of it deep (:mod:`harvest_plan.robot.sweep`). A joint step alone lets the
             UR5's tool move ~4 cm between checks and step over a branch's edge.
+        certify_clearance: Also prove every validated motion free of the planning scene
+            between its samples, from the arm's exact clearance there
+            (:func:`~harvest_plan.robot.sweep.certify_polyline`): a motion that the samples
+            call free but that passes within 0.1 mm of a scene object is refused. Self and
+            arm-arm contacts stay sampled.
         twist_audit_step_rad: Largest wrist_3 step between audit samples of a twist, rad (the
             twist only spins the end-effector about its own axis).
         swept_margin_m: Inflation of the link boxes of the swept-volume test, m.
@@ -136,6 +141,7 @@ class ExecutiveParams:
     )
     validation_step_rad: float = 0.01
     max_sweep_m: float = 0.005
+    certify_clearance: bool = True
     twist_audit_step_rad: float = 0.1
     swept_margin_m: float = 0.1
     max_lower_delays: int = 8

@@ -373,14 +373,19 @@ class Planner:
         collision: str = "fast",
         cap_m: float = 1.0,
         scene: Scene | None = None,
+        joints: str | Sequence[str] | None = None,
     ) -> np.ndarray:
         """(m,) distance from the robot to the nearest scene object it may not touch, m.
 
-        Capped at ``cap_m``; 0 in contact. Robot self-distance is not included.
+        Capped at ``cap_m``; 0 in contact. Robot self-distance is not included. With
+        ``joints`` (a group name or joint names), only the links those joints carry count.
         """
         Q = self._full(q)
+        moving = [] if joints is None else [int(i) for i in self.robot.group(joints).q_indices]
         return np.asarray(
-            self.world.clearance(Q, self._model(collision), float(cap_m), self._handle_for(scene))
+            self.world.clearance(
+                Q, self._model(collision), float(cap_m), self._handle_for(scene), moving
+            )
         )
 
     def _model(self, collision: str) -> str:

@@ -12,6 +12,8 @@ and that are at most ``2ρ`` of sweep apart prove the motion between them collis
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
@@ -19,7 +21,7 @@ from harvest_plan._validation import as_array, as_float
 from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.robot.robot import JointGroup, Robot
 
-__all__ = ["joint_sweep_radii", "sweep_samples"]
+__all__ = ["certify_polyline", "joint_sweep_radii", "sweep_samples"]
 
 
 def _geometry_extent_m(geometry_object: object) -> float:
@@ -98,3 +100,52 @@ def sweep_samples(path: npt.ArrayLike, radii: npt.ArrayLike, max_sweep_m: float)
         s = np.arange(1, k + 1)[:, None] / k
         out.append(a + s * (b - a))
     return np.vstack(out)
+
+
+def certify_polyline(
+    samples: npt.ArrayLike,
+    radii: npt.ArrayLike,
+    clearance_of: Callable[[np.ndarray], np.ndarray],
+    min_sweep_m: float = 1e-4,
+) -> tuple[bool, int]:
+    """Prove the straight segments between ``samples`` free of what ``clearance_of`` measures.
+
+    A segment whose sweep ``s`` (``Σ_i r_i |Δq_i|``) is at most the sum of the clearances at
+    its ends is free (see the module docs); any other is bisected, until every piece is
+    proven, a sample touches (clearance 0), or an unproven piece sweeps less than
+    ``min_sweep_m`` (the motion passes within about that distance of an obstacle).
+
+    Args:
+        samples: ``(n, dof)`` configurations (rad; m for prismatic joints), in order.
+        radii: ``(dof,)`` :func:`joint_sweep_radii`, m/rad.
+        clearance_of: ``(m, dof) → (m,)`` lower bounds of the distance to the obstacles, m
+            (capped values are fine: a cap at least the largest sweep proves those ends).
+        min_sweep_m: Smallest piece bisected further, m (> 0).
+
+    Returns:
+        ``(proven, configurations measured)``.
+    """
+    q = as_array("samples", samples, (None, None))
+    r = as_array("radii", radii, (q.shape[1],))
+    floor = as_float("min_sweep_m", min_sweep_m, low=0.0, low_open=True)
+    d = np.asarray(clearance_of(q), dtype=float).reshape(-1)
+    n_measured = len(q)
+    if np.any(d <= 0.0):
+        return False, n_measured
+    a, b, da, db = q[:-1], q[1:], d[:-1], d[1:]
+    while len(a):
+        sweep = np.abs(b - a) @ r
+        todo = sweep > da + db
+        if not np.any(todo):
+            return True, n_measured
+        if np.any(sweep[todo] < floor):
+            return False, n_measured
+        a, b, da, db = a[todo], b[todo], da[todo], db[todo]
+        mid = 0.5 * (a + b)
+        dm = np.asarray(clearance_of(mid), dtype=float).reshape(-1)
+        n_measured += len(mid)
+        if np.any(dm <= 0.0):
+            return False, n_measured
+        a, b = np.vstack([a, mid]), np.vstack([mid, b])
+        da, db = np.concatenate([da, dm]), np.concatenate([dm, db])
+    return True, n_measured

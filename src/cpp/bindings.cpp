@@ -249,12 +249,13 @@ class PyWorld {
     return {out, secs};
   }
 
-  std::vector<double> clearance(Mat q, const std::string& model, double cap_m,
-                                const PyScene* scene) {
+  std::vector<double> clearance(Mat q, const std::string& model, double cap_m, const PyScene* scene,
+                                const std::vector<int>& moving) {
     need_q(q);
     const auto m = parse_model(model);
     std::vector<double> out(q.shape(0));
     hp::Checker c(*w_, m, default_method(m), sd_of(scene));
+    if (!moving.empty()) c.restrict_to_joints(moving);
     for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.clearance(q.data() + i * q.shape(1), cap_m);
     return out;
   }
@@ -485,7 +486,10 @@ NB_MODULE(_ext, m) {
            "the pairs in the fixed order instead of the learned pairs first; "
            "`prefilter=False` skips the fast model's capsule layer).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
-           "scene"_a = nb::none())
+           "scene"_a = nb::none(), "moving"_a = std::vector<int>{},
+           "Per row of q, the distance (capped at cap_m, m) from the robot links to the "
+           "nearest scene object they may not touch; `moving` (q indices) keeps only the "
+           "links those joints carry.")
       .def("first_collision", &PyWorld::first_collision, "q"_a, "model"_a = "exact",
            "scene"_a = nb::none(), "The first colliding pair at full configuration q (None: free).")
       .def("pair_counts", &PyWorld::pair_counts, "q"_a, "model"_a,

@@ -59,3 +59,19 @@ def test_self_contacts_name_both_links(backend):
             assert tuple(sorted(pair)) in {tuple(sorted(p)) for p in robot.active_link_pairs()}
             return
     pytest.fail("no self-collision in 500 random configurations")
+
+
+def test_clearance_counts_only_the_links_the_group_moves(dual_arm) -> None:
+    be = PlannerBackend(dual_arm)
+    q = dual_arm.home()
+    elbow = dual_arm.frame_pose("lower_forearm_link", q)[:3, 3]
+    be.set_scene(Scene((Sphere.at("fruit_0", elbow + [0.0, 0.0, 0.2], 0.02),)))
+    lower, upper = dual_arm.groups["lower"], dual_arm.groups["upper"]
+    d_lower = float(be.clearance(lower, q[None], 1.0)[0])
+    d_upper = float(be.clearance(upper, q[None], 1.0)[0])
+    assert 0.0 < d_lower < 0.2  # the fruit is 20 cm from the lower elbow's frame
+    assert d_upper > d_lower  # the lower arm's nearness does not count for the upper arm
+    assert float(be.clearance(lower, q[None], 0.01)[0]) == pytest.approx(0.01)  # capped
+    touching = Scene((Sphere.at("fruit_0", elbow, 0.02),))
+    be.set_scene(touching)
+    assert float(be.clearance(lower, q[None], 1.0)[0]) == 0.0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -85,9 +86,12 @@ def test_validation_bounds_the_sweep_so_a_thin_wire_is_not_stepped_over(dual_arm
     switch.use(Scene((wire,)), frozenset(), ())
     assert bool(np.all(backend.is_free(np.stack([qa, qb]))))  # both ends clear the wire
     assert not bool(np.all(backend.is_free(np.linspace(qa, qb, 200))))  # the way does not
-    coarse = ExecutiveParams(validation_step_rad=0.5, max_sweep_m=10.0)  # ends only
-    fine = ExecutiveParams(validation_step_rad=0.5)  # the same joint step, 2 mm of sweep
+    # Ends only, sampled: the wire is stepped over.
+    coarse = ExecutiveParams(validation_step_rad=0.5, max_sweep_m=10.0, certify_clearance=False)
+    fine = replace(coarse, max_sweep_m=0.005)  # the same joint step, 5 mm of sweep
+    # Ends only, but the clearance there does not prove the way: bisected onto the wire.
+    proven = replace(coarse, certify_clearance=True)
     path = np.stack([a, b])
-    for params, free in ((coarse, True), (fine, False)):
+    for params, free in ((coarse, True), (fine, False), (proven, False)):
         planner = CyclePlanner(dual_arm, Scene((wire,)), params, limits, switch, q_drop)
         assert planner.validate("upper", path, q_fixed)[0] is free

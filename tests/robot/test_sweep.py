@@ -6,7 +6,7 @@ import pytest
 
 from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.robot.dual_arm import DualArmRobot
-from harvest_plan.robot.sweep import joint_sweep_radii, sweep_samples
+from harvest_plan.robot.sweep import certify_polyline, joint_sweep_radii, sweep_samples
 
 
 @pytest.fixture(scope="module")
@@ -71,3 +71,34 @@ def test_sweep_samples_refuse_bad_input():
         sweep_samples(np.zeros((2, 2)), np.ones(3), 0.1)
     with pytest.raises(InvalidInputError, match="path"):
         sweep_samples(np.array([[0.0, np.nan]]), np.ones(2), 0.1)
+
+
+def _disc_clearance(centre: tuple[float, float], radius: float):
+    """Distance of a point robot at q (2 joints, 1 m/rad) to a disc, m."""
+    c = np.asarray(centre)
+
+    def clearance_of(qs: np.ndarray) -> np.ndarray:
+        return np.maximum(0.0, np.linalg.norm(qs - c, axis=1) - radius)
+
+    return clearance_of
+
+
+def test_a_segment_that_passes_clear_of_an_obstacle_is_proven() -> None:
+    samples = np.array([[0.0, 0.0], [1.0, 0.0]])
+    ok, n = certify_polyline(samples, np.ones(2), _disc_clearance((0.5, 0.1), 0.05))
+    assert ok and n > 2  # the ends alone (0.46 m away) do not prove a 1 m sweep: bisected
+
+
+def test_a_segment_through_an_obstacle_between_free_ends_is_refused() -> None:
+    samples = np.array([[0.0, 0.1], [1.0, 0.1]])
+    clearance = _disc_clearance((0.5, 0.1), 0.05)
+    assert np.all(clearance(samples) > 0.0)  # both ends are free
+    assert certify_polyline(samples, np.ones(2), clearance)[0] is False
+
+
+def test_a_graze_below_the_floor_is_refused() -> None:
+    # The way passes 10 µm from the disc: nothing closer than the 0.1 mm floor is proven.
+    samples = np.array([[0.0, 0.0], [1.0, 0.0]])
+    clearance = _disc_clearance((0.5, 0.06001), 0.06)
+    assert certify_polyline(samples, np.ones(2), clearance)[0] is False
+    assert certify_polyline(samples, np.ones(2), clearance, min_sweep_m=1e-6)[0] is True
