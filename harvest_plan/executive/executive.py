@@ -221,6 +221,13 @@ class HarvestExecutive:
         """
         return self._reach.robot_allows(arm, centre, radius)
 
+    def scene_allows(self, arm: str, centre: np.ndarray, radius: float, scene: Scene) -> bool:
+        """Whether ``arm``'s pick of a fruit has a robot-free grasp and a pre-grasp free in a scene.
+
+        See :meth:`harvest_plan.executive.reachability.Reachability.scene_allows`.
+        """
+        return self._reach.scene_allows(arm, centre, radius, scene)
+
     def cycle_estimate_s(self, arm: str) -> float:
         """Estimated duration of one of ``arm``'s cycles, s.
 

@@ -87,7 +87,11 @@ class ExecutiveParams:
             between its samples, from the arm's exact clearance there
             (:func:`~harvest_plan.robot.sweep.certify_polyline`): a motion that the samples
             call free but that passes within 0.1 mm of a scene object is refused. Self and
-            arm-arm contacts stay sampled.
+            arm-arm contacts stay sampled. Off by default for its cost: ``make demo`` (seed
+            0, measured planning time) took 200.4 s wall with it (48/50 harvested, 0
+            contacts) against 122.9 s without (49/50, 1 end-effector graze of a branch that
+            the audit's samples found between the executive's); seed 0 with
+            ``--planning-time 0.5``: 157.6 s against 121.9 s side by side.
         twist_audit_step_rad: Largest wrist_3 step between audit samples of a twist, rad (the
             twist only spins the end-effector about its own axis).
         swept_margin_m: Inflation of the link boxes of the swept-volume test, m.
@@ -141,7 +145,7 @@ class ExecutiveParams:
     )
     validation_step_rad: float = 0.01
     max_sweep_m: float = 0.005
-    certify_clearance: bool = True
+    certify_clearance: bool = False
     twist_audit_step_rad: float = 0.1
     swept_margin_m: float = 0.1
     max_lower_delays: int = 8

@@ -51,7 +51,10 @@ class Reachability:
         self.q_drop = q_drop
         self._reach_cache: dict[object, tuple[Scene, tuple[str, ...]]] = {}
         self._coal_cache: dict[int, tuple[Scene, Any]] = {}
-        self._robot_cache: dict[tuple[str, tuple[float, ...], float], bool] = {}
+        self._robot_cache: dict[
+            tuple[str, tuple[float, ...], float],
+            tuple[np.ndarray, list[tuple[int, int]], np.ndarray],
+        ] = {}
 
     def _grasp_solutions(self, info: ArmInfo, centre: np.ndarray, radius: float) -> np.ndarray:
         """``(k, 6)`` IK solutions (rad, within limits) of the arm's grasp of a fruit."""
@@ -176,6 +179,69 @@ class Reachability:
         self._reach_cache[key] = (scene, tuple(out))
         return tuple(out)
 
+    def _pick_configurations(
+        self, arm: str, centre: np.ndarray, radius: float
+    ) -> tuple[np.ndarray, list[tuple[int, int]]]:
+        """Full configurations of every IK branch's grasp and pre-grasps, and their labels.
+
+        Labels ``(branch, k)``: ``k = 0`` the grasp, ``k >= 1`` the pre-grasp at the k-th gap
+        the executive tries (``approach_m``, then ``approach_fallbacks_m``); wrist_3 at the
+        twist start, the other arm at its drop pose, only rows within the joint limits.
+        """
+        from harvest_plan.robot.ik import nearest_equivalent, ur_ik
+
+        info = self.robot.arm(arm)
+        mp = self.params.motion
+        T = grasp_poses_from_below(centre, radius, info.ee_length_m, [0.0], mp.grasp_tip_offset_m)[
+            0
+        ]
+        gaps = (mp.approach_m, *mp.approach_fallbacks_m)
+        poses = np.repeat(T[None], 1 + len(gaps), axis=0)
+        for k, gap in enumerate(gaps):
+            poses[k + 1, 2, 3] -= radius + gap + mp.grasp_tip_offset_m
+        sols = ur_ik(info.ur_model, np.linalg.solve(info.T_world_base, poses))
+        lo, hi = info.group.lower, info.group.upper
+        q_other = self.q_drop[other_arm(arm)]
+        margin = mp.twist_joint_margin_rad
+        qs: list[np.ndarray] = []
+        rows: list[tuple[int, int]] = []
+        for j in range(sols.shape[1]):
+            q_g = nearest_equivalent(sols[0, j][None], np.zeros(6), lo, hi)[0]
+            if np.isnan(q_g).any():
+                continue
+            for k in range(len(poses)):
+                q = q_g if k == 0 else nearest_equivalent(sols[k, j][None], q_g, lo, hi)[0]
+                if np.isnan(q).any():
+                    continue
+                q_full = full_configuration(
+                    self.robot, arm, with_twist_start(q, info, margin), q_other
+                )
+                qs.append(q_full)
+                rows.append((j, k))
+        return np.array(qs).reshape(-1, self.robot.model.nq), rows
+
+    @staticmethod
+    def _some_branch(rows: list[tuple[int, int]], free: np.ndarray) -> bool:
+        """Whether some branch has a free grasp and a free pre-grasp at some gap."""
+        grasp_ok = {j for (j, k), f in zip(rows, free, strict=True) if k == 0 and f}
+        return any(f and k > 0 and j in grasp_ok for (j, k), f in zip(rows, free, strict=True))
+
+    def _robot_free(
+        self, arm: str, centre: np.ndarray, radius: float
+    ) -> tuple[np.ndarray, list[tuple[int, int]], np.ndarray]:
+        """:meth:`_pick_configurations` and which are free of the robot itself (cached)."""
+        c = np.asarray(centre, dtype=float).reshape(3)
+        key = (arm, tuple(np.round(c, 4)), round(float(radius), 4))
+        hit = self._robot_cache.get(key)
+        if hit is None:
+            qs, rows = self._pick_configurations(arm, c, float(radius))
+            free = np.zeros(len(rows), dtype=bool)
+            if len(qs):
+                self.switch.use_robot_only()
+                free = np.asarray(self.switch.backend.is_free(qs), dtype=bool)
+            hit = self._robot_cache[key] = (qs, rows, free)
+        return hit
+
     def robot_allows(self, arm: str, centre: np.ndarray, radius: float) -> bool:
         """Whether some IK branch of ``arm``'s pick of a fruit is free of the robot itself.
 
@@ -189,43 +255,21 @@ class Reachability:
         picks it. Cached per (arm, centre to 0.1 mm, radius); ``centre`` (3,) ``world`` m,
         ``radius`` m.
         """
-        from harvest_plan.robot.ik import nearest_equivalent, ur_ik
+        _, rows, free = self._robot_free(arm, centre, radius)
+        return self._some_branch(rows, free)
 
-        c = np.asarray(centre, dtype=float).reshape(3)
-        key = (arm, tuple(np.round(c, 4)), round(float(radius), 4))
-        hit = self._robot_cache.get(key)
-        if hit is not None:
-            return hit
-        info = self.robot.arm(arm)
-        mp = self.params.motion
-        T = grasp_poses_from_below(c, radius, info.ee_length_m, [0.0], mp.grasp_tip_offset_m)[0]
-        gaps = (mp.approach_m, *mp.approach_fallbacks_m)
-        poses = np.repeat(T[None], 1 + len(gaps), axis=0)
-        for k, gap in enumerate(gaps):
-            poses[k + 1, 2, 3] -= radius + gap + mp.grasp_tip_offset_m
-        sols = ur_ik(info.ur_model, np.linalg.solve(info.T_world_base, poses))
-        lo, hi = info.group.lower, info.group.upper
-        q_other = self.q_drop[other_arm(arm)]
-        margin = mp.twist_joint_margin_rad
-        qs: list[np.ndarray] = []
-        rows: list[tuple[int, int]] = []  # (branch, 0 grasp | k pre-grasp at gap k)
-        for j in range(sols.shape[1]):
-            q_g = nearest_equivalent(sols[0, j][None], np.zeros(6), lo, hi)[0]
-            if np.isnan(q_g).any():
-                continue
-            for k in range(len(poses)):
-                q = q_g if k == 0 else nearest_equivalent(sols[k, j][None], q_g, lo, hi)[0]
-                if np.isnan(q).any():
-                    continue
-                qs.append(
-                    full_configuration(self.robot, arm, with_twist_start(q, info, margin), q_other)
-                )
-                rows.append((j, k))
-        ok = False
-        if qs:
-            self.switch.use_robot_only()
-            free = self.switch.backend.is_free(np.array(qs))
-            grasp_ok = {j for (j, k), f in zip(rows, free, strict=True) if k == 0 and f}
-            ok = any(f and k > 0 and j in grasp_ok for (j, k), f in zip(rows, free, strict=True))
-        self._robot_cache[key] = ok
-        return ok
+    def scene_allows(self, arm: str, centre: np.ndarray, radius: float, scene: Scene) -> bool:
+        """:meth:`robot_allows`, with the pre-grasps free in ``scene`` too.
+
+        The fruit itself is an obstacle at the pre-grasp, as in the executive, which checks
+        the same configurations against the same planning scene: a neighbour of the fruit
+        in the map that blocks every pre-grasp from this platform pose makes the pick
+        impossible here. One scene variant, so the backend keeps its scene across fruit.
+        """
+        qs, rows, free = self._robot_free(arm, centre, radius)
+        grasp_ok = {j for (j, k), f in zip(rows, free, strict=True) if k == 0 and f}
+        todo = [i for i, (j, k) in enumerate(rows) if k > 0 and free[i] and j in grasp_ok]
+        if not todo:
+            return False
+        self.switch.use(scene, frozenset(), ())
+        return bool(np.any(self.switch.backend.is_free(qs[todo])))

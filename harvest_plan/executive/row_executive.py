@@ -131,6 +131,9 @@ class RowHarvestParams:
             44 reachable fruit harvested with 2 contacts.
         travel_pose_tries: Free travel poses tried, best first, until the arms' moves to
             one plan (:mod:`~harvest_plan.executive.travel_pose`).
+        scene_checked_options: A stop's option for a fruit also needs a grasp and pre-grasp
+            free in that stop's known scene (the map's neighbours of the fruit included;
+            :meth:`~harvest_plan.executive.executive.HarvestExecutive.scene_allows`).
     """
 
     platform: PlatformParams = field(default_factory=PlatformParams)
@@ -145,6 +148,7 @@ class RowHarvestParams:
     occupancy: OccupancyParams | None = field(default_factory=OccupancyParams)
     fruit_padding_m: float = 0.005
     travel_pose_tries: int = 3
+    scene_checked_options: bool = True
 
 
 @dataclass
@@ -297,21 +301,23 @@ class RowHarvester:
         at x 0.9, where every pre-grasp folds the UR3's forearm into its pedestal; x 0.3-0.6
         and 1.0-1.3 pick it.
         """
-        out: dict[str, list[Option]] = {}
-        for rec in records:
-            opts: list[Option] = []
-            for s, x in enumerate(cands):
+        out: dict[str, list[Option]] = {rec.name: [] for rec in records}
+        for s, x in enumerate(cands):  # one scene at a time: the backend keeps it
+            scene = known(float(x))
+            for rec in records:
                 if abs(rec.centre_row[0] - x) > 0.9:
                     continue
                 c = rec.centre_row - np.array([x, 0.0, 0.0])
-                arms = self._probe.ee_reachable_by(c, rec.radius_m, rec.name, known(float(x)))
-                for a in arms:
+                for a in self._probe.ee_reachable_by(c, rec.radius_m, rec.name, scene):
                     if not self._probe.robot_allows(a, c, rec.radius_m):
+                        continue
+                    if self.rp.scene_checked_options and not self._probe.scene_allows(
+                        a, c, rec.radius_m, scene
+                    ):
                         continue
                     # One arm at a time: both arms' work adds up in one time per stop.
                     label = a if self.params.dual_arm else "one"
-                    opts.append(Option(s, label, self.cycle_estimate[a]))
-            out[rec.name] = opts
+                    out[rec.name].append(Option(s, label, self.cycle_estimate[a]))
         return out
 
     def _known_scene(self, fmap: FruitMap) -> Callable[[float], Scene]:

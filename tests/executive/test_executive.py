@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from harvest_plan.executive.arm_configuration import full_configuration
+from harvest_plan.executive.cycle_planner import CyclePlanner
 from harvest_plan.executive.executive import (
     ExecutiveParams,
     HarvestExecutive,
@@ -177,6 +178,22 @@ def test_the_robot_alone_rules_out_only_picks_that_cannot_happen(dual_arm, backe
     assert all(a for a, p in zip(allowed, picks, strict=True) if p)  # necessary: no pick lost
     assert allowed == picks  # and here exact: these picks fail on the robot alone
     assert any(allowed) and not all(allowed)
+
+
+def test_a_neighbour_under_the_fruit_rules_out_its_picks_in_that_scene(dual_arm, backend) -> None:
+    centre = np.array(FRUIT["fruit_0"][0])
+    ex = HarvestExecutive(dual_arm, Scene(()), backend, ExecutiveParams())
+    assert ex.robot_allows("upper", centre, 0.045)
+    assert ex.scene_allows("upper", centre, 0.045, Scene(()))
+    # A large fruit right below: every pre-grasp gap puts the end-effector in it.
+    below = Scene((Sphere.at("fruit_n", centre - [0.0, 0.0, 0.16], 0.07),))
+    assert not ex.scene_allows("upper", centre, 0.045, below)
+    assert ex.robot_allows("upper", centre, 0.045)  # the robot alone still allows it
+    # The executive, in the same scene, finds no pick either.
+    planner = CyclePlanner(dual_arm, below, ex.params, ex.limits, ex._switch, ex.q_drop)
+    target = Target("fruit_0", centre, 0.045)
+    solved, why, _, _ = planner.solve("upper", target, ex.q_drop["lower"], frozenset(), 0)
+    assert solved is None and "pre-grasp" in why
 
 
 def test_a_reproducible_run_repeats_exactly(dual_arm, backend) -> None:
