@@ -87,11 +87,9 @@ class ExecutiveParams:
             between its samples, from the arm's exact clearance there
             (:func:`~harvest_plan.robot.sweep.certify_polyline`): a motion that the samples
             call free but that passes within 0.1 mm of a scene object is refused. Self and
-            arm-arm contacts stay sampled. Off by default for its cost: ``make demo`` (seed
-            0, measured planning time) took 200.4 s wall with it (48/50 harvested, 0
-            contacts) against 122.9 s without (49/50, 1 end-effector graze of a branch that
-            the audit's samples found between the executive's); seed 0 with
-            ``--planning-time 0.5``: 157.6 s against 121.9 s side by side.
+            arm-arm contacts stay sampled. Off by default for its cost (``make demo``: 1.6×
+            the wall time; ``docs/tuning.md``); without it, a graze of up to ``max_sweep_m /
+            2`` can hide between the executive's samples.
         twist_audit_step_rad: Largest wrist_3 step between audit samples of a twist, rad (the
             twist only spins the end-effector about its own axis).
         swept_margin_m: Inflation of the link boxes of the swept-volume test, m.
