@@ -33,7 +33,7 @@ from .executive.executive import Target as Target
 from .executive.report import FruitRecord as FruitRecord
 from .executive.report import HarvestReport as HarvestReport
 from .executive.row_executive import RowHarvester as RowHarvester
-from .executive.row_executive import RowHarvestParams as RowHarvestParams
+from .executive.row_params import RowHarvestParams as RowHarvestParams
 from .executive.row_report import RowReport as RowReport
 from .harvest.grasp import GraspPlan as GraspPlan
 from .harvest.grasp import solve_grasp as solve_grasp

@@ -34,13 +34,10 @@ from harvest_plan.executive.executive import (
     Target,
 )
 from harvest_plan.executive.fruit_map import Observation
-from harvest_plan.executive.row_executive import (
-    RowHarvester,
-    RowHarvestParams,
-    RowRun,
-    StopObservation,
-)
+from harvest_plan.executive.row_executive import RowHarvester
+from harvest_plan.executive.row_params import RowHarvestParams, StopObservation
 from harvest_plan.executive.row_report import RowReport
+from harvest_plan.executive.row_run import RowRun
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.robot.urdf_builder import DEFAULT_CAMERA_FRAMES
 from harvest_plan.scene.orchard import Orchard, generate_orchard

@@ -140,6 +140,10 @@ class _RunState:
             self.progress(self.done, self.total)
 
 
+_Solved = tuple[Cycle | None, str, float, int]
+"""A cycle solve: (cycle or None, reason, wall time s, planner calls)."""
+
+
 class HarvestExecutive:
     """Plans and simulates the harvest of one orchard stop."""
 
@@ -187,6 +191,8 @@ class HarvestExecutive:
         )
         self._fitter = LowerArmFitter(robot, self.params, self.q_drop, self._switch, robot_backend)
         self._last_fit: LowerArmFit | None = None  # the last lower-arm fit of _schedule
+        # (arm, target) → (removed objects, solve result) of this run (_solve)
+        self._solved: dict[tuple[str, str], tuple[frozenset[str], _Solved]] = {}
 
     def forget_scene(self) -> None:
         """Treat the backend's scene as unknown (someone else has set another)."""
@@ -227,6 +233,13 @@ class HarvestExecutive:
         See :meth:`harvest_plan.executive.reachability.Reachability.scene_allows`.
         """
         return self._reach.scene_allows(arm, centre, radius, scene)
+
+    def straight_approach(self, arm: str, centre: np.ndarray, radius: float, scene: Scene) -> bool:
+        """Whether a straight motion from the drop pose reaches a free pre-grasp in a scene.
+
+        See :meth:`harvest_plan.executive.reachability.Reachability.straight_approach`.
+        """
+        return self._reach.straight_approach(arm, centre, radius, scene)
 
     def cycle_estimate_s(self, arm: str) -> float:
         """Estimated duration of one of ``arm``'s cycles, s.
@@ -319,23 +332,10 @@ class HarvestExecutive:
                 ]
                 for arm in ARMS
             }
-        state = _RunState(
-            recorder=FruitRecorder(self.truth, gt, reach, p.planner),
-            timelines={arm: ArmTimeline(arm, self.q_drop[arm]) for arm in ARMS},
-            total=len(targets),
-            progress=progress,
-        )
-        for t in targets:
-            if not reach[t.name]:
-                reason = "no arm has a collision-free IK grasp"
-                state.finish(state.recorder.record(t, None, "unreachable", reason))
-
-        t_offset = 0.0
-        for arm in ARMS:
-            if not p.dual_arm and arm == "lower":  # one arm at a time: after the upper arm
-                t_offset = state.timelines["upper"].end_s
-                state.timelines[arm].append(hold(self.q_drop[arm], 0.0), "wait", None, 0.0)
-            self._harvest_arm(state, arm, per_arm[arm], t_offset)
+        self._solved = {}
+        state = self._simulate(targets, per_arm, reach, gt, progress)
+        if p.dual_arm:
+            state = self._rebalance(state, targets, per_arm, reach, gt)
 
         picked_truth = {gt[n]: tp for n, tp in state.picked_at.items() if n in gt}
         contacts: list[Contact] = []
@@ -360,6 +360,87 @@ class HarvestExecutive:
             orchard_seed,
         )
         return HarvestRun(report, state.timelines, picked_truth, self.robot)
+
+    def _simulate(
+        self,
+        targets: Sequence[Target],
+        per_arm: Mapping[str, Sequence[Target]],
+        reach: Mapping[str, tuple[str, ...]],
+        gt: Mapping[str, str],
+        progress: Callable[[int, int], None] | None,
+    ) -> _RunState:
+        """Solve and place every arm's targets (``per_arm``, each in harvest order)."""
+        p = self.params
+        state = _RunState(
+            recorder=FruitRecorder(self.truth, dict(gt), dict(reach), p.planner),
+            timelines={arm: ArmTimeline(arm, self.q_drop[arm]) for arm in ARMS},
+            total=len(targets),
+            progress=progress,
+        )
+        for t in targets:
+            if not reach[t.name]:
+                reason = "no arm has a collision-free IK grasp"
+                state.finish(state.recorder.record(t, None, "unreachable", reason))
+        t_offset = 0.0
+        for arm in ARMS:
+            if not p.dual_arm and arm == "lower":  # one arm at a time: after the upper arm
+                t_offset = state.timelines["upper"].end_s
+                state.timelines[arm].append(hold(self.q_drop[arm], 0.0), "wait", None, 0.0)
+            self._harvest_arm(state, arm, per_arm[arm], t_offset)
+        return state
+
+    def _rebalance(
+        self,
+        state: _RunState,
+        targets: Sequence[Target],
+        per_arm: Mapping[str, Sequence[Target]],
+        reach: Mapping[str, tuple[str, ...]],
+        gt: Mapping[str, str],
+    ) -> _RunState:
+        """Hand the busier arm's last fruit to the other arm while that shortens the run.
+
+        The split of :meth:`assign` (or the caller's plan) rests on estimated cycle times;
+        executed cycles differ by seconds (planned detours, waits for the upper arm). While
+        one arm ends more than ``params.rebalance_min_gap_s`` after the other, its last
+        harvested target that the other arm also reaches moves to the end of the other arm's
+        list and the stop is simulated again. Solved cycles are reused where still valid (a
+        cycle planned with a superset of the obstacles it now meets), so a move costs the
+        new cycle and the lower arm's fitting. A move is kept only if no fewer fruit are
+        harvested and the stop ends earlier; at most ``params.rebalance_moves`` are kept.
+        """
+        p = self.params
+        lists = {a: list(per_arm[a]) for a in ARMS}
+
+        def score(st: _RunState) -> tuple[int, float]:
+            n = sum(r.outcome == "harvested" for r in st.records.values())
+            return n, -max(tl.end_s for tl in st.timelines.values())
+
+        for _ in range(p.rebalance_moves):
+            ends = {a: state.timelines[a].end_s for a in ARMS}
+            busy = max(ARMS, key=lambda a: ends[a])
+            idle = other_arm(busy)
+            if ends[busy] - ends[idle] < p.rebalance_min_gap_s:
+                break
+            movable = [
+                t
+                for t in reversed(lists[busy])
+                if idle in reach[t.name]
+                and state.records[t.name].outcome == "harvested"
+                and state.records[t.name].arm == busy
+            ]
+            if not movable:
+                break
+            t = movable[0]
+            trial = {
+                busy: [x for x in lists[busy] if x.name != t.name],
+                idle: [*lists[idle], t],
+            }
+            moved = self._simulate(targets, trial, reach, gt, None)
+            if score(moved) <= score(state):
+                break
+            moved.stats.rebalanced = state.stats.rebalanced + 1
+            state, lists = moved, trial
+        return state
 
     def _harvest_arm(
         self, state: _RunState, arm: str, targets: Sequence[Target], t_offset: float
@@ -394,14 +475,42 @@ class HarvestExecutive:
             )
             # Each arm plans with the other parked at its drop pose; the lower arm's cycles
             # are then checked in time against the upper arm's motion (_schedule).
-            solved, reason, wall, calls = self._cycles.solve(
-                arm, target, self.q_drop[other_arm(arm)], removed, seed
-            )
+            solved, reason, wall, calls = self._solve(arm, target, removed, seed)
             # Reproducible runs: each planner call (at least one per job) costs
             # planning_time_s.
             booked = wall if p.planning_time_s is None else p.planning_time_s * max(1, calls)
             plan_clock += booked
             return solved, reason, wall, calls, booked
+
+        def replan_around_upper(
+            k: int, target: Target, cycle: Cycle, t_ready: float, end: float
+        ) -> tuple[tuple[Cycle | None, str, float, float, float] | None, tuple[float, int, float]]:
+            """Plan a long-waiting lower cycle again around the upper arm where it blocks it.
+
+            Returns ``(_schedule's result if the new cycle ends before ``end`` s, else None;
+            (wall s, planner calls, booked s) of the new solve)``.
+            """
+            nonlocal plan_clock
+            q_up = self._upper_in_the_way(state, cycle, t_ready)
+            if q_up is None:
+                return None, (0.0, 0, 0.0)
+            removed = frozenset(
+                n
+                for n, tp in state.picked_at.items()
+                if state.picked_by[n] == arm or tp <= plan_clock
+            )
+            seed = p.seed * 100_003 + 70_000 + 17 * k
+            res, _, wall2, calls2 = self._cycles.solve(arm, target, q_up, removed, seed)
+            booked2 = wall2 if p.planning_time_s is None else p.planning_time_s * max(1, calls2)
+            plan_clock += booked2
+            extra = (wall2, calls2, booked2)
+            if res is None:
+                return None, extra
+            self._last_fit = None
+            alt = self._schedule(state, arm, res, arm_free, plan_clock)
+            if alt[0] is None or alt[2] + alt[0].duration_s >= end - 1e-9:
+                return None, extra
+            return alt, extra
 
         while pending:
             k, target = pending.pop(0)
@@ -430,6 +539,20 @@ class HarvestExecutive:
                     else:
                         pending.insert(0, (k, target))
                     continue
+                long_wait = cycle is not None and wait_other > p.lower_defer_wait_s
+                if arm == "lower" and p.dual_arm and p.replan_around_upper and long_wait:
+                    assert cycle is not None
+                    fit_kept = self._last_fit
+                    around, extra = replan_around_upper(
+                        k, target, cycle, t0 - wait_other, t0 + cycle.duration_s
+                    )
+                    wall, calls, booked = wall + extra[0], calls + extra[1], booked + extra[2]
+                    if around is not None:
+                        cycle, reason, t0, wait_plan, wait_other = around
+                        fit = self._last_fit
+                        state.stats.replanned += 1
+                    else:
+                        self._last_fit = fit_kept
             if fit is not None:
                 state.stats.overlaps += int(fit.overlapped)
             if cycle is None:
@@ -467,6 +590,36 @@ class HarvestExecutive:
                 planning_booked_s=booked,
             )
             state.finish(harvested)
+
+    def _solve(
+        self, arm: str, target: Target, removed: frozenset[str], seed: int
+    ) -> tuple[Cycle | None, str, float, int]:
+        """:meth:`CyclePlanner.solve` with the other arm parked, reusing a valid earlier solve.
+
+        A cycle solved earlier in this run for the same arm and target is still valid when
+        it was planned with at least the obstacles it now meets (its ``removed`` set is a
+        subset); a failed solve is reused only for the same scene.
+        """
+        hit = self._solved.get((arm, target.name))
+        if hit is not None and (hit[0] == removed or (hit[0] <= removed and hit[1][0] is not None)):
+            return hit[1]
+        res = self._cycles.solve(arm, target, self.q_drop[other_arm(arm)], removed, seed)
+        self._solved[(arm, target.name)] = (removed, res)
+        return res
+
+    def _upper_in_the_way(
+        self, state: _RunState, cycle: Cycle, t_ready: float
+    ) -> np.ndarray | None:
+        """The upper arm's joints (6,), rad, where a lower cycle from ``t_ready`` s first meets it.
+
+        ``None`` when they never meet.
+        """
+        upper = state.timelines["upper"]
+        cand = self._fitter.cycle_timeline("lower", cycle, t_ready)
+        t_hit = self._fitter.first_arm_contact(cand, upper, t_ready, cand.end_s)
+        if t_hit is None:
+            return None
+        return upper.q_at(np.array([t_hit]))[0]
 
     def _schedule(
         self,

@@ -103,6 +103,18 @@ class ExecutiveParams:
             the UR3's fruit waited 25.5 s and 26 s for the UR5.
         lower_defer_tries: How many of the next lower-arm targets are solved and fitted
             looking for one that waits less (each solve is booked planning time).
+        replan_around_upper: A lower-arm cycle that would still wait longer than
+            ``lower_defer_wait_s`` for the upper arm is planned again with the upper arm at
+            the configuration where the two first meet (usually its twist, 8-9 s long), and
+            fitted again; the new cycle is kept if it ends earlier (its planning is booked
+            either way). The fitter still checks it in time against the upper arm's motion.
+            Measured in ``docs/tuning.md``.
+        rebalance_moves: Most fruit handed, one at a time, from the arm that ends a stop
+            later to the other arm (its last harvested fruit the other arm reaches, simulated
+            again and kept only if the stop ends earlier with no fewer fruit); 0 turns it off.
+            Measured in ``docs/tuning.md``.
+        rebalance_min_gap_s: Only an arm ending this much later than the other hands one
+            over, s.
         cycle_overhead_estimate_s: Per arm, the estimated time of a cycle besides its twist
             (approach, insertion, retreat, drop), s; only used to split the fruits both arms
             reach so that the arms' estimated work (fruits × (twist + this)) is balanced. The
@@ -149,6 +161,9 @@ class ExecutiveParams:
     max_lower_delays: int = 8
     lower_defer_wait_s: float = 3.0
     lower_defer_tries: int = 3
+    rebalance_moves: int = 3
+    replan_around_upper: bool = True
+    rebalance_min_gap_s: float = 2.0
     cycle_overhead_estimate_s: Mapping[str, float] = field(
         default_factory=lambda: {"upper": 3.6, "lower": 6.0}
     )

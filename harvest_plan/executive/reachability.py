@@ -266,10 +266,46 @@ class Reachability:
         in the map that blocks every pre-grasp from this platform pose makes the pick
         impossible here. One scene variant, so the backend keeps its scene across fruit.
         """
+        return len(self._free_pregrasps(arm, centre, radius, scene)) > 0
+
+    def straight_approach(
+        self, arm: str, centre: np.ndarray, radius: float, scene: Scene, n_samples: int = 24
+    ) -> bool:
+        """Whether a straight joint motion from the drop pose reaches a free pre-grasp.
+
+        The pre-grasps of :meth:`scene_allows`, each joint at its value nearest the drop
+        pose; the line is checked at ``n_samples`` evenly spaced configurations in
+        ``scene`` (a predictor of the executive's ``direct`` approach, not a proof: the
+        executive validates densely).
+        """
+        from harvest_plan.robot.ik import nearest_equivalent
+
+        pre = self._free_pregrasps(arm, centre, radius, scene)
+        if not len(pre):
+            return False
+        idx = self.robot.groups[arm].q_indices
+        info = self.robot.arm(arm)
+        q_drop = self.q_drop[arm]
+        s = np.linspace(0.0, 1.0, n_samples)[:, None]
+        for q in pre:
+            q_end = nearest_equivalent(q[idx][None], q_drop, info.group.lower, info.group.upper)[0]
+            if np.isnan(q_end).any():
+                continue
+            line = np.repeat(q[None], n_samples, axis=0)
+            line[:, idx] = q_drop + s * (q_end - q_drop)
+            if bool(np.all(self.switch.backend.is_free(line))):
+                return True
+        return False
+
+    def _free_pregrasps(
+        self, arm: str, centre: np.ndarray, radius: float, scene: Scene
+    ) -> np.ndarray:
+        """Full pre-grasp configurations free of the robot and of ``scene``, on good branches."""
         qs, rows, free = self._robot_free(arm, centre, radius)
         grasp_ok = {j for (j, k), f in zip(rows, free, strict=True) if k == 0 and f}
         todo = [i for i, (j, k) in enumerate(rows) if k > 0 and free[i] and j in grasp_ok]
         if not todo:
-            return False
+            return qs[:0]
         self.switch.use(scene, frozenset(), ())
-        return bool(np.any(self.switch.backend.is_free(qs[todo])))
+        ok = np.asarray(self.switch.backend.is_free(qs[todo]), dtype=bool)
+        return qs[np.array(todo)[ok]]

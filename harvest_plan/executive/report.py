@@ -168,6 +168,11 @@ class HarvestReport:
         n_swept_overlaps: Lower-arm cycles whose swept volume could meet the upper arm's
             (those were checked in time against the upper arm's motion).
         n_lower_waits: Lower-arm cycles delayed to let the upper arm pass.
+        n_rebalanced: Fruit handed from the busier arm to the other after the first
+            schedule, because that ended the stop earlier (``ExecutiveParams.rebalance_moves``).
+        n_replanned: Lower-arm cycles that would have waited long for the upper arm, planned
+            again with the upper arm where it was in the way
+            (``ExecutiveParams.replan_around_upper``).
         wall_time_s: Wall time of the run (planning, timing, audit), s.
         arms: Per-arm summaries.
         fruits: Per-target records, in harvest order.
@@ -195,6 +200,8 @@ class HarvestReport:
     n_audit_samples: int
     n_swept_overlaps: int
     n_lower_waits: int
+    n_rebalanced: int
+    n_replanned: int
     wall_time_s: float
     arms: tuple[ArmSummary, ...]
     fruits: tuple[FruitRecord, ...]

@@ -41,12 +41,16 @@ class RunStats:
         waits: Lower-arm cycles delayed for the upper arm.
         wait_other: Per arm, time waited for the other arm, s.
         wait_plan: Per arm, time waited for its planner, s.
+        rebalanced: Fruit handed from the busier arm to the other (``_rebalance``).
+        replanned: Lower-arm cycles planned again around the upper arm instead of waiting.
     """
 
     overlaps: int = 0
     waits: int = 0
     wait_other: dict[str, float] = field(default_factory=lambda: dict.fromkeys(ARMS, 0.0))
     wait_plan: dict[str, float] = field(default_factory=lambda: dict.fromkeys(ARMS, 0.0))
+    rebalanced: int = 0
+    replanned: int = 0
 
 
 @dataclass(frozen=True)
@@ -245,6 +249,8 @@ def build_report(
         n_audit_samples=n_samples,
         n_swept_overlaps=int(stats.overlaps),
         n_lower_waits=int(stats.waits),
+        n_rebalanced=int(stats.rebalanced),
+        n_replanned=int(stats.replanned),
         wall_time_s=float(wall),
         arms=arms,
         fruits=fruits,

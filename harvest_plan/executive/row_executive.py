@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -43,218 +43,34 @@ from harvest_plan.executive.arm_configuration import (
 )
 from harvest_plan.executive.audit import audit_run
 from harvest_plan.executive.backend import PlanningBackend
+from harvest_plan.executive.cycle_cost import CycleCostModel
 from harvest_plan.executive.cycle_planner import CyclePlanner
 from harvest_plan.executive.drop_poses import drop_candidates
-from harvest_plan.executive.executive import HarvestExecutive, HarvestRun
-from harvest_plan.executive.fruit_map import FruitMap, MapRecord, Observation
-from harvest_plan.executive.occupancy import OccupancyParams, occupancy_boxes
+from harvest_plan.executive.executive import HarvestExecutive
+from harvest_plan.executive.fruit_map import FruitMap, MapRecord
+from harvest_plan.executive.occupancy import occupancy_boxes
 from harvest_plan.executive.params import ExecutiveParams, Target
 from harvest_plan.executive.platform_audit import audit_platform_move
-from harvest_plan.executive.report import Contact
+from harvest_plan.executive.row_params import Perceiver, RowHarvestParams
 from harvest_plan.executive.row_report import (
-    ROW_OUTCOMES,
-    RowArmSummary,
-    RowFruitRecord,
     RowReport,
-    RowStopSummary,
-    arm_time_in,
-    mean_breakdown,
 )
+from harvest_plan.executive.row_report_builder import build_row_report
+from harvest_plan.executive.row_run import RowRun, RowStop
 from harvest_plan.executive.scene_switch import SceneSwitch
 from harvest_plan.executive.stop_planner import (
     Option,
     assignment_lower_bound_s,
-    cycle_lower_bound_s,
     plan_stops,
 )
 from harvest_plan.executive.timeline import ArmTimeline
 from harvest_plan.executive.travel_pose import travel_poses
-from harvest_plan.harvest.motion import twist_duration_s
 from harvest_plan.planning.timing import JointLimits, Trajectory
 from harvest_plan.robot.dual_arm import DualArmRobot
-from harvest_plan.scene.row import PlatformParams, Row
+from harvest_plan.scene.row import Row
 from harvest_plan.scene.scene import Scene, Sphere
 
-__all__ = ["RowHarvestParams", "RowRun", "RowStop", "StopObservation", "RowHarvester"]
-
-
-@dataclass(frozen=True)
-class StopObservation:
-    """What one capture at one stop found (robot ``world`` frame of that stop).
-
-    Attributes:
-        targets: Fruit the detector accepts.
-        uncertain: Fruit found only by low-scoring detections (avoided, not picked).
-        wall_s: Wall time of the perception, s.
-        points_world: (n, 3) depth points of the capture, ``world`` m (``None``: no cloud,
-            no occupancy layer at this stop).
-    """
-
-    targets: list[Observation]
-    uncertain: list[Observation] = field(default_factory=list)
-    wall_s: float = 0.0
-    points_world: np.ndarray | None = None
-
-
-Perceiver = Callable[[float, frozenset[int]], StopObservation]
-"""``perceive(x_platform_m, picked row fruit indices) → StopObservation``."""
-
-
-@dataclass(frozen=True)
-class RowHarvestParams:
-    """Parameters of a row harvest (lengths m, times s).
-
-    Attributes:
-        platform: The platform's motion and capture times.
-        grid_m: Spacing of the candidate stops, m.
-        horizon_m: Candidate stops reach this far ahead of the platform, m.
-        max_step_m: Largest move while the row's rest is unseen, m (the cameras see about
-            ±0.8 m along x; the arms reach about ±0.5 m, so a fruit first seen after a step
-            of 1 m is still within reach of a later stop).
-        view_half_width_m: Crop of each stop's scene along x, m.
-        reperceive: Look again after a stop's picks (step 4 of the module docs).
-        max_stops: Safety bound on the number of stops.
-        same_fruit_m: The map's same-fruit distance, m (perception's 0.05 m rule).
-        match_m: A map fruit is the real fruit whose centre is nearest within this, m.
-        fruit_padding_m: Map fruit are planning obstacles with their radius grown by
-            this, m (the target itself may touch its cup). 5 mm by default: across stops a
-            fruit's estimate comes from the best single look, and the arms graze neighbours
-            within the localisation error; seed 1 (2.7 m, perception, ``--planning-time
-            0.5``): 0 mm 50/52 harvested with 4 contacts (3 arm-fruit), 5 mm 50/52 with 1
-            (an end-effector–branch graze, the executive's, not the map's).
-        occupancy: The occupancy layer from the depth clouds
-            (:mod:`~harvest_plan.executive.occupancy`); ``None`` turns it off. The default
-            takes the fruit-coloured pixels only: on seed 2 (2.7 m, perception) a fruit the
-            detector missed (751 depth points on it from one camera) was hit without it;
-            with it, 1–22 boxes per stop. With every pixel (``points="all"``) each leaf
-            voxel is an obstacle too: 477–624 boxes per stop, and on seed 0 (1.8 m) 33 of
-            44 reachable fruit harvested with 2 contacts.
-        travel_pose_tries: Free travel poses tried, best first, until the arms' moves to
-            one plan (:mod:`~harvest_plan.executive.travel_pose`).
-        scene_checked_options: A stop's option for a fruit also needs a grasp and pre-grasp
-            free in that stop's known scene (the map's neighbours of the fruit included;
-            :meth:`~harvest_plan.executive.executive.HarvestExecutive.scene_allows`).
-    """
-
-    platform: PlatformParams = field(default_factory=PlatformParams)
-    grid_m: float = 0.1
-    horizon_m: float = 1.0
-    max_step_m: float = 1.0
-    view_half_width_m: float = 1.6
-    reperceive: bool = True
-    max_stops: int = 50
-    same_fruit_m: float = 0.05
-    match_m: float = 0.05
-    occupancy: OccupancyParams | None = field(default_factory=OccupancyParams)
-    fruit_padding_m: float = 0.005
-    travel_pose_tries: int = 3
-    scene_checked_options: bool = True
-
-
-@dataclass
-class RowStop:
-    """One stop of the run.
-
-    Attributes:
-        index: Stop number (0 first).
-        x_m: Platform position along the row, m.
-        arrive_s: When the platform stopped, s (row clock).
-        travel_in_s: Travel time to get here, s.
-        perceive_s: Settling and captures here, s (arms parked).
-        work_start_s: When the arms started here, s.
-        leave_s: When the last arm finished here, s.
-        runs: The executive runs here (first pass, and the pass after re-perception).
-        targets: Map fruit given to this stop.
-        n_new_after_look: New certain map fruit found by re-perception.
-        wall_s: Wall time spent at this stop (perception, planning, audit), s.
-        points: The latest depth cloud here (``world``), or ``None``.
-        n_occupied: Occupancy boxes of the last pass here.
-        occupancy_wall_s: Wall time building the occupancy layer here, s.
-        stow_s: Arm motion to a travel pose before leaving and back to the drop poses
-            after arriving (the ``stow`` and ``unstow`` segments here, one arm after the
-            other), s.
-        travel_note: Why the arms left this stop parked although the planning scene
-            expects a contact on the way (empty otherwise).
-    """
-
-    index: int
-    x_m: float
-    arrive_s: float
-    travel_in_s: float
-    perceive_s: float = 0.0
-    work_start_s: float = 0.0
-    leave_s: float = 0.0
-    runs: list[tuple[float, HarvestRun]] = field(default_factory=list)
-    targets: list[str] = field(default_factory=list)
-    n_new_after_look: int = 0
-    wall_s: float = 0.0
-    points: np.ndarray | None = None
-    n_occupied: int = 0
-    occupancy_wall_s: float = 0.0
-    stow_s: float = 0.0
-    travel_note: str = ""
-
-
-@dataclass
-class RowRun:
-    """The whole row harvest (simulated times on the row clock, s).
-
-    Attributes:
-        row: The row.
-        robot: The robot.
-        params: Executive parameters.
-        row_params: Row-harvest parameters.
-        stops: The stops in order.
-        fruit_map: The fused map.
-        timelines: Per arm, the row timeline (robot frame joint values).
-        platform: ``(t0_s, t1_s, x0_m, x1_m)`` moves of the platform.
-        picked: Row fruit index → ``(stop, arm, time s, map name)``.
-        contacts: Audit contacts (with the row clock's times).
-        n_audit_samples: Configurations the audits checked.
-        truth_of: Map name → row fruit index it was matched to.
-        attempts: Map name → ``(stop, outcome, reason)`` of every attempt.
-        wall_s: Wall time of the run, s.
-        stage_wall_s: Wall time per stage (perceive, plan, execute, audit), s.
-    """
-
-    row: Row
-    robot: DualArmRobot
-    params: ExecutiveParams
-    row_params: RowHarvestParams
-    stops: list[RowStop]
-    fruit_map: FruitMap
-    timelines: dict[str, ArmTimeline]
-    platform: list[tuple[float, float, float, float]]
-    picked: dict[int, tuple[int, str, float, str]]
-    contacts: list[Contact]
-    n_audit_samples: int
-    truth_of: dict[str, int]
-    attempts: dict[str, list[tuple[int, str, str]]]
-    wall_s: float = 0.0
-    stage_wall_s: dict[str, float] = field(default_factory=dict)
-
-    @property
-    def makespan_s(self) -> float:
-        """End of the last stop's work, s."""
-        return self.stops[-1].leave_s if self.stops else 0.0
-
-    def platform_x_at(self, t_s: np.ndarray) -> np.ndarray:
-        """Platform x at row-clock times, m."""
-        t = np.asarray(t_s, dtype=float)
-        x = np.full(t.shape, self.stops[0].x_m if self.stops else 0.0)
-        pp = self.row_params.platform
-        for t0, _t1, x0, x1 in self.platform:
-            x = np.where(t >= t0, pp.position_at(x0, x1, t - t0), x)
-        return x
-
-    def sample(self, dt_s: float = 0.05) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(t (m,), q (m, nq), T_row_world (m, 4, 4))`` every ``dt_s`` over the run."""
-        end = max(self.makespan_s, dt_s)
-        t = np.arange(0.0, end + dt_s, dt_s)
-        q = configurations_at(self.robot, self.timelines, t)
-        poses = np.tile(np.eye(4), (t.size, 1, 1))
-        poses[:, 0, 3] = self.platform_x_at(t)
-        return t, q, poses
+__all__ = ["RowHarvester"]
 
 
 class RowHarvester:
@@ -282,8 +98,9 @@ class RowHarvester:
         probe = HarvestExecutive(robot, trellis, backend, self.params)
         self.q_drop = probe.q_drop
         self._probe = probe
-        self.cycle_estimate = {a: probe.cycle_estimate_s(a) for a in ARMS}
-        self._cycles_done: dict[str, list[float]] = {a: [] for a in ARMS}
+        self.costs = CycleCostModel(
+            robot, self.q_drop, self.limits, self.params.motion, self.rp.costs
+        )
         self._travel_candidates = {a: drop_candidates(robot, self.params, a) for a in ARMS}
         L = row.length_m
         self.candidates = np.round(np.arange(0.0, L + 1e-9, self.rp.grid_m), 9)
@@ -315,9 +132,17 @@ class RowHarvester:
                         a, c, rec.radius_m, scene
                     ):
                         continue
+                    kind = (
+                        "direct"
+                        if self._probe.straight_approach(a, c, rec.radius_m, scene)
+                        else "planned"
+                    )
+                    cost = self.costs.estimate_s(a, c, rec.radius_m, kind)
+                    if not math.isfinite(cost):
+                        continue  # no cycle exists (the bound's floor): no option
                     # One arm at a time: both arms' work adds up in one time per stop.
                     label = a if self.params.dual_arm else "one"
-                    out[rec.name].append(Option(s, label, self.cycle_estimate[a]))
+                    out[rec.name].append(Option(s, label, cost))
         return out
 
     def _known_scene(self, fmap: FruitMap) -> Callable[[float], Scene]:
@@ -372,8 +197,7 @@ class RowHarvester:
         """
         wall0 = time.perf_counter()
         p, rp, pp = self.params, self.rp, self.rp.platform
-        self.cycle_estimate = {a: self._probe.cycle_estimate_s(a) for a in ARMS}
-        self._cycles_done = {a: [] for a in ARMS}
+        self.costs.reset()
         fmap = FruitMap(rp.same_fruit_m)
         timelines = {a: ArmTimeline(a, self.q_drop[a]) for a in ARMS}
         stages = dict.fromkeys(("perceive", "plan", "execute", "audit"), 0.0)
@@ -652,8 +476,8 @@ class RowHarvester:
 
         Arms away from the executive's drop poses (a travel pose) go back first. ``arm_of``
         is the stop plan's arm per map fruit (the executive honours it where that arm
-        reaches the fruit). After the pass, each arm's cycle estimate for the stop planner
-        becomes the mean of its executed cycles so far in this row.
+        reaches the fruit). After the pass, each harvested cycle teaches the stop planner's
+        cost model (:attr:`costs`) its arm's excess over the cycle's floor.
         """
         if not records:
             return clock
@@ -703,13 +527,12 @@ class RowHarvester:
                     continue
                 run.timelines[a].append(seg.trajectory, seg.kind, seg.target, clock + seg.t0_s)
         stop.runs.append((clock, res))
-        for a in ARMS:
-            cycles = [
-                f.cycle_s for f in res.report.fruits if f.outcome == "harvested" and f.arm == a
-            ]
-            self._cycles_done[a].extend(cycles)
-            if self._cycles_done[a]:
-                self.cycle_estimate[a] = float(np.mean(self._cycles_done[a]))
+        for f in res.report.fruits:
+            if f.outcome == "harvested" and f.arm in ARMS:
+                kind = "direct" if str(f.planner).startswith("direct") else "planned"
+                self.costs.learn(
+                    str(f.arm), np.asarray(f.centre_world), f.radius_m, f.cycle_s, kind
+                )
         stages["execute"] += time.perf_counter() - w
         return clock + res.report.makespan_s
 
@@ -736,18 +559,13 @@ class RowHarvester:
 
     def bound_options(self, run: RowRun) -> dict[str, list[Option]]:
         """The bound's options: ``fruit_<i>`` → its (stop, arm, cycle bound) options."""
-        mp = self.params.motion
-        twist = {a: twist_duration_s(self.robot.arm(a), self.limits[a], mp) for a in ARMS}
         options: dict[str, list[Option]] = {}
         for i, (centre_row, radius) in self.picked_targets(run).items():
             opts = []
             for s, st in enumerate(run.stops):
                 c = centre_row - np.array([st.x_m, 0.0, 0.0])
                 for a in ARMS:
-                    info = self.robot.arm(a)
-                    lb = cycle_lower_bound_s(
-                        info, c, radius, self.q_drop[a], self.limits[a], mp, twist_s=twist[a]
-                    )
+                    lb = self.costs.floor_s(a, c, radius)
                     if math.isfinite(lb):
                         opts.append(Option(s, a if self.params.dual_arm else "one", lb))
             options[f"fruit_{i}"] = opts
@@ -812,170 +630,10 @@ class RowHarvester:
         return {i: out.get(i, ()) for i in range(g.n_fruits)}
 
     def report(self, run: RowRun, targets_source: str) -> RowReport:
-        """The run's :class:`~harvest_plan.executive.row_report.RowReport` (checked)."""
+        """The run's :class:`~harvest_plan.executive.row_report.RowReport` (checked).
+
+        See :func:`~harvest_plan.executive.row_report_builder.build_row_report`.
+        """
         w_report = time.perf_counter()
-        g = self.row.geometry
-        fmap = run.fruit_map
         reach = self.reachable()
-        # Map records never matched during the run: nearest real fruit within match_m.
-        assoc: dict[int, list[MapRecord]] = {}
-        n_false = 0
-        for rec in fmap.records:
-            i = run.truth_of.get(rec.name)
-            if i is None:
-                d = np.linalg.norm(g.fruit_centre - rec.centre_row, axis=1)
-                j = int(np.argmin(d))
-                i = j if d[j] <= self.rp.match_m else None
-            if i is None:
-                n_false += 1
-                continue
-            assoc.setdefault(i, []).append(rec)
-        exec_records = {
-            (k, f.target): f
-            for st in run.stops
-            for _, res in st.runs
-            for f in res.report.fruits
-            for k in [st.index]
-        }
-        fruits: list[RowFruitRecord] = []
-        for i in range(g.n_fruits):
-            recs = assoc.get(i, [])
-            tries = [a for r in recs for a in run.attempts.get(r.name, [])]
-            stop_i: int | None = None
-            arm_i: str | None = None
-            t_i: float | None = None
-            if i in run.picked:
-                stop_i, arm_i, t_i, _ = run.picked[i]
-                outcome, why = "harvested", ""
-            elif not reach[i]:
-                outcome = "unreachable"
-                why = "no arm has a free-end-effector IK grasp from any stop"
-            elif not recs:
-                outcome, why = "not_detected", "never detected"
-            elif all(r.uncertain for r in recs):
-                outcome, why = "avoided_uncertain", "only low-scoring detections"
-            elif tries:
-                stop_i, _, why = tries[-1]
-                outcome = "given_up"
-                arm_i = next(
-                    (
-                        exec_records[(stop_i, r.name)].arm
-                        for r in recs
-                        if (stop_i, r.name) in exec_records
-                    ),
-                    None,
-                )
-            else:
-                outcome, why = "not_planned", "the map gave no stop a free grasp of it"
-            fruits.append(
-                RowFruitRecord(
-                    ground_truth=f"fruit_{i}",
-                    outcome=outcome,
-                    stop=stop_i,
-                    arm=arm_i,
-                    reachable=bool(reach[i]) or outcome == "harvested",
-                    centre_row=(
-                        float(g.fruit_centre[i, 0]),
-                        float(g.fruit_centre[i, 1]),
-                        float(g.fruit_centre[i, 2]),
-                    ),
-                    map_names=tuple(r.name for r in recs),
-                    seen_at=tuple(sorted({s for r in recs for s in r.seen_at})),
-                    picked_at_s=t_i,
-                    reason=why,
-                    history=tuple(f"stop {s}: {e}" for r in recs for s, e in r.history),
-                )
-            )
-        harvested = [f for f in fruits if f.outcome == "harvested"]
-        n_h = len(harvested)
-        makespan = run.makespan_s
-        lb, fixed, lp = self.lower_bound_s(run)
-        parked = sum(st.travel_in_s + st.perceive_s for st in run.stops)
-        stops = []
-        for st in run.stops:
-            busy = {
-                a: arm_time_in(run.timelines[a].segments, st.work_start_s, st.leave_s) for a in ARMS
-            }
-            work = (
-                st.leave_s
-                - st.work_start_s
-                - (st.perceive_s - self.rp.platform.settle_s - self.rp.platform.capture_s)
-            )
-            stops.append(
-                RowStopSummary(
-                    index=st.index,
-                    x_m=st.x_m,
-                    arrive_s=st.arrive_s,
-                    travel_in_s=st.travel_in_s,
-                    perceive_s=st.perceive_s,
-                    work_s=work,
-                    leave_s=st.leave_s,
-                    n_targets=len(st.targets),
-                    n_harvested=sum(1 for f in harvested if f.stop == st.index),
-                    n_new_after_look=st.n_new_after_look,
-                    busy_s=busy,
-                    idle_s={a: work - busy[a] for a in ARMS},
-                    wall_s=st.wall_s,
-                    n_occupied=st.n_occupied,
-                    occupancy_wall_s=st.occupancy_wall_s,
-                    stow_s=st.stow_s,
-                    travel_note=st.travel_note,
-                )
-            )
-        arms = []
-        for a in ARMS:
-            total_busy = arm_time_in(run.timelines[a].segments, 0.0, makespan)
-            arms.append(
-                RowArmSummary(
-                    arm=a,
-                    n_harvested=sum(1 for f in harvested if f.arm == a),
-                    busy_s=total_busy,
-                    parked_s=parked,
-                    idle_s=makespan - total_busy - parked,
-                )
-            )
-        picked_exec = [
-            f
-            for st in run.stops
-            for _, res in st.runs
-            for f in res.report.fruits
-            if f.outcome == "harvested" and run.truth_of.get(f.target) in run.picked
-        ]
-        n_reach = sum(f.reachable for f in fruits)
-        params = {
-            "executive": {k: v for k, v in asdict(self.params).items() if k != "drop_tip_world"},
-            "row": asdict(self.row.params),
-            "harvest": asdict(self.rp),
-        }
-        rep = RowReport(
-            row_seed=self.row.params.seed,
-            row_length_m=self.row.length_m,
-            targets_source=targets_source,
-            mode="dual-arm" if self.params.dual_arm else "single-arm",
-            n_fruits=len(fruits),
-            n_reachable=n_reach,
-            n_harvested=n_h,
-            n_by_outcome={o: sum(f.outcome == o for f in fruits) for o in ROW_OUTCOMES},
-            n_contacts=len(run.contacts),
-            contacts=tuple(run.contacts),
-            n_stops=len(run.stops),
-            n_map_fruit=len(fmap),
-            n_false_map_fruit=n_false,
-            makespan_s=makespan,
-            makespan_lower_bound_s=lb,
-            makespan_ratio=makespan / lb if lb > 0 else None,
-            lower_bound_parts_s={"platform": fixed, "arms_lp": lp},
-            time_per_fruit_s=makespan / n_h if n_h else None,
-            breakdown_mean_s=mean_breakdown(
-                picked_exec, parked, n_h, sum(st.stow_s for st in run.stops)
-            ),
-            harvest_rate_reachable=n_h / n_reach if n_reach else 0.0,
-            stops=tuple(stops),
-            arms=tuple(arms),
-            wall_time_s=run.wall_s + time.perf_counter() - w_report,
-            stage_wall_s={**run.stage_wall_s, "audit": time.perf_counter() - w_report},
-            fruits=tuple(fruits),
-            params=params,
-        )
-        rep.check()
-        return rep
+        return build_row_report(run, reach, self.lower_bound_s(run), targets_source, w_report)

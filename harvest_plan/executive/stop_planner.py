@@ -11,15 +11,16 @@ and continuous ``T[s]`` is its arm time::
     minimise   Σ_s (stop_cost_s · y[s] + T[s])
     subject to Σ_{s,a} z[f, s, a] = 1                    every coverable fruit f
                z[f, s, a] ≤ y[s]
-               T[s] ≥ Σ_f cycle_s[a] · z[f, s, a]         each arm a (the arms work in parallel)
+               T[s] ≥ Σ_f cycle_s[f, s, a] · z[f, s, a]   each arm a (the arms work in parallel)
 
 so it covers every fruit some stop can take (set cover), balances the two arms at each stop
-(``T[s]`` is the busier arm's time) and pays a fixed ``stop_cost_s`` per stop (the platform's
-extra acceleration/deceleration, settling and capture; the cruise part of the travel is the
-same for any set of stops along the row). Why an ILP rather than greedy interval stabbing:
-greedy gives the fewest stops but ignores the balance of the arms, which the makespan is
-made of (a stop's time is its busier arm's). Instances are small (tens of fruit, tens of
-candidates) and HiGHS solves them to optimality in milliseconds.
+(``T[s]`` is the busier arm's time, from each option's estimated cycle: the row executive
+prices them with :mod:`~harvest_plan.executive.cycle_cost`), pays a fixed ``stop_cost_s``
+per stop (the platform's extra acceleration/deceleration, settling and capture; the cruise
+part of the travel is the same for any set of stops along the row). Why an ILP rather than
+greedy interval stabbing: greedy gives the fewest stops but ignores the balance of the arms,
+which the makespan is made of (a stop's time is its busier arm's). Instances are small (tens
+of fruit, tens of candidates) and HiGHS solves them to optimality in milliseconds.
 
 **Makespan lower bound** (:func:`assignment_lower_bound_s`, assembled by
 :meth:`~harvest_plan.executive.row_executive.RowHarvester.lower_bound_s`): for the stops

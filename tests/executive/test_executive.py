@@ -274,3 +274,85 @@ def test_a_lower_cycle_that_would_wait_long_is_put_back_once(dual_arm, backend) 
         (f for f in run.report.fruits if f.outcome == "harvested"), key=lambda f: f.t_start_s
     )
     assert [f.target for f in order] == ["fruit_2", "fruit_3"]
+
+
+def test_the_busier_arm_hands_its_last_fruit_over_when_that_ends_the_stop_earlier(
+    dual_arm, backend
+) -> None:
+    # Four fruit both arms reach, all given to the UR3 by the caller's plan.
+    shared = [(-0.2, 0.75, 1.0), (0.0, 0.75, 1.0), (0.2, 0.75, 1.1), (-0.2, 0.65, 1.1)]
+    targets = [Target(f"fruit_{k}", np.array(c), 0.04) for k, c in enumerate(shared)]
+    scene = Scene(tuple(Sphere.at(t.name, t.centre_world, t.radius_m) for t in targets))
+    plan = {t.name: "lower" for t in targets}
+    params = ExecutiveParams(seed=2, planning_time_s=0.4, rebalance_moves=0)
+    kept = HarvestExecutive(dual_arm, scene, backend, params).run(targets, preferred_arm=plan)
+    ex = HarvestExecutive(dual_arm, scene, backend, replace(params, rebalance_moves=3))
+    moved = ex.run(targets, preferred_arm=plan)
+    a, b = kept.report, moved.report
+    assert a.n_rebalanced == 0 and {f.arm for f in a.fruits} == {"lower"}
+    assert b.n_rebalanced >= 1
+    assert sum(f.arm == "upper" for f in b.fruits) == b.n_rebalanced
+    assert b.n_harvested == a.n_harvested == 4
+    assert b.makespan_s < a.makespan_s - 1.0
+    assert b.n_contacts == 0 and b.all_paths_validated
+
+
+def test_a_straight_approach_is_predicted_only_where_the_line_is_free(dual_arm, backend) -> None:
+    ex = HarvestExecutive(dual_arm, Scene(()), backend, ExecutiveParams(seed=1))
+    centre, r = np.array([0.0, 0.7, 1.5]), 0.045
+    assert ex.straight_approach("upper", centre, r, Scene(()))
+    # A ball where the tool waits at its drop pose: every straight line starts in it, but
+    # the pre-grasp (under the fruit, 0.3 m away) stays free.
+    q = dual_arm.home()
+    q[dual_arm.groups["upper"].q_indices] = ex.q_drop["upper"]
+    tool = dual_arm.frame_pose("upper_ee", q)[:3, 3]
+    assert np.linalg.norm(tool - centre) > 0.25
+    ball = Scene((Sphere.at("ball", tool, 0.03),))
+    assert ex.scene_allows("upper", centre, r, ball)
+    assert not ex.straight_approach("upper", centre, r, ball)
+
+
+def test_a_lower_cycle_that_would_still_wait_long_is_planned_around_the_upper_arm(
+    dual_arm, backend
+) -> None:
+    params = ExecutiveParams(
+        seed=1,
+        planning_time_s=0.4,
+        lower_defer_wait_s=3.0,
+        replan_around_upper=True,
+        rebalance_moves=0,
+    )
+    ex = HarvestExecutive(dual_arm, _scene(), backend, params)
+    lower = [Target("fruit_2", np.array(FRUIT["fruit_2"][0]), FRUIT["fruit_2"][1])]
+    q_up = ex.q_drop["upper"].copy()
+    q_up[0] += 0.3  # where the UR5 "is in the way"
+    others: list[np.ndarray] = []
+    real_solve, real_schedule = ex._cycles.solve, ex._schedule
+
+    def solve(arm, target, q_other, *args):
+        others.append(np.asarray(q_other).copy())
+        return real_solve(arm, target, q_other, *args)
+
+    def schedule(state, arm, cycle, arm_free, plan_clock):
+        c, why, t0, w_plan, w_other = real_schedule(state, arm, cycle, arm_free, plan_clock)
+        if len(others) == 1:  # the first solve (UR5 parked) would wait 10 s for it
+            return c, why, t0 + 10.0, w_plan, w_other + 10.0
+        return c, why, t0, w_plan, w_other
+
+    ex._cycles.solve = solve  # type: ignore[method-assign]
+    ex._schedule = schedule  # type: ignore[method-assign]
+    ex._upper_in_the_way = lambda state, cycle, t_ready: q_up  # type: ignore[method-assign]
+    run = ex.run(lower, preferred_arm={"fruit_2": "lower"})
+    f = next(f for f in run.report.fruits if f.target == "fruit_2")
+    assert f.outcome == "harvested" and run.report.n_replanned == 1
+    assert len(others) == 2
+    np.testing.assert_allclose(others[0], ex.q_drop["upper"])  # planned with the UR5 parked
+    np.testing.assert_allclose(others[1], q_up)  # then around it
+    assert f.t_start_s < 10.0  # it did not wait
+    assert f.planning_booked_s >= 0.8 - 1e-9  # both planning jobs are booked
+    # Off: it waits.
+    ex.params = replace(params, replan_around_upper=False)
+    others.clear()
+    run = ex.run(lower, preferred_arm={"fruit_2": "lower"})
+    f = next(f for f in run.report.fruits if f.target == "fruit_2")
+    assert run.report.n_replanned == 0 and f.t_start_s >= 10.0

@@ -12,7 +12,8 @@ from harvest_plan.executive.arm_configuration import configurations_at, full_con
 from harvest_plan.executive.executive import ExecutiveParams, PlannerBackend
 from harvest_plan.executive.fruit_map import Observation
 from harvest_plan.executive.platform_audit import audit_platform_move
-from harvest_plan.executive.row_executive import RowHarvester, RowHarvestParams, StopObservation
+from harvest_plan.executive.row_executive import RowHarvester
+from harvest_plan.executive.row_params import RowHarvestParams, StopObservation
 from harvest_plan.executive.row_report import ROW_OUTCOMES
 from harvest_plan.executive.stop_planner import cycle_lower_bound_s
 from harvest_plan.robot.dual_arm import DualArmRobot

@@ -1,0 +1,92 @@
+"""What a row harvest is given: its parameters and what each stop's perception returns."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from harvest_plan.executive.cycle_cost import CycleCostParams
+from harvest_plan.executive.fruit_map import Observation
+from harvest_plan.executive.occupancy import OccupancyParams
+from harvest_plan.scene.row import PlatformParams
+
+__all__ = ["Perceiver", "RowHarvestParams", "StopObservation"]
+
+
+@dataclass(frozen=True)
+class StopObservation:
+    """What one capture at one stop found (robot ``world`` frame of that stop).
+
+    Attributes:
+        targets: Fruit the detector accepts.
+        uncertain: Fruit found only by low-scoring detections (avoided, not picked).
+        wall_s: Wall time of the perception, s.
+        points_world: (n, 3) depth points of the capture, ``world`` m (``None``: no cloud,
+            no occupancy layer at this stop).
+    """
+
+    targets: list[Observation]
+    uncertain: list[Observation] = field(default_factory=list)
+    wall_s: float = 0.0
+    points_world: np.ndarray | None = None
+
+
+Perceiver = Callable[[float, frozenset[int]], StopObservation]
+"""``perceive(x_platform_m, picked row fruit indices) → StopObservation``."""
+
+
+@dataclass(frozen=True)
+class RowHarvestParams:
+    """Parameters of a row harvest (lengths m, times s).
+
+    Attributes:
+        platform: The platform's motion and capture times.
+        grid_m: Spacing of the candidate stops, m.
+        horizon_m: Candidate stops reach this far ahead of the platform, m.
+        max_step_m: Largest move while the row's rest is unseen, m (the cameras see about
+            ±0.8 m along x; the arms reach about ±0.5 m, so a fruit first seen after a step
+            of 1 m is still within reach of a later stop).
+        view_half_width_m: Crop of each stop's scene along x, m.
+        reperceive: Look again after a stop's picks (step 4 of the module docs).
+        max_stops: Safety bound on the number of stops.
+        same_fruit_m: The map's same-fruit distance, m (perception's 0.05 m rule).
+        match_m: A map fruit is the real fruit whose centre is nearest within this, m.
+        fruit_padding_m: Map fruit are planning obstacles with their radius grown by
+            this, m (the target itself may touch its cup). 5 mm by default: across stops a
+            fruit's estimate comes from the best single look, and the arms graze neighbours
+            within the localisation error; seed 1 (2.7 m, perception, ``--planning-time
+            0.5``): 0 mm 50/52 harvested with 4 contacts (3 arm-fruit), 5 mm 50/52 with 1
+            (an end-effector–branch graze, the executive's, not the map's).
+        occupancy: The occupancy layer from the depth clouds
+            (:mod:`~harvest_plan.executive.occupancy`); ``None`` turns it off. The default
+            takes the fruit-coloured pixels only: on seed 2 (2.7 m, perception) a fruit the
+            detector missed (751 depth points on it from one camera) was hit without it;
+            with it, 1–22 boxes per stop. With every pixel (``points="all"``) each leaf
+            voxel is an obstacle too: 477–624 boxes per stop, and on seed 0 (1.8 m) 33 of
+            44 reachable fruit harvested with 2 contacts.
+        travel_pose_tries: Free travel poses tried, best first, until the arms' moves to
+            one plan (:mod:`~harvest_plan.executive.travel_pose`).
+        scene_checked_options: A stop's option for a fruit also needs a grasp and pre-grasp
+            free in that stop's known scene (the map's neighbours of the fruit included;
+            :meth:`~harvest_plan.executive.executive.HarvestExecutive.scene_allows`).
+        costs: How the stop planner prices each (fruit, stop, arm) option: the cycle's
+            proven floor plus the arm's learned excess
+            (:mod:`~harvest_plan.executive.cycle_cost`).
+    """
+
+    platform: PlatformParams = field(default_factory=PlatformParams)
+    grid_m: float = 0.1
+    horizon_m: float = 1.0
+    max_step_m: float = 1.0
+    view_half_width_m: float = 1.6
+    reperceive: bool = True
+    max_stops: int = 50
+    same_fruit_m: float = 0.05
+    match_m: float = 0.05
+    occupancy: OccupancyParams | None = field(default_factory=OccupancyParams)
+    fruit_padding_m: float = 0.005
+    travel_pose_tries: int = 3
+    scene_checked_options: bool = True
+    costs: CycleCostParams = field(default_factory=CycleCostParams)
