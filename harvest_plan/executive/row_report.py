@@ -110,6 +110,10 @@ class RowStopSummary:
             after arriving there (in ``work_s`` and ``busy_s``), s.
         travel_note: Why the arms left it parked although the planning scene expected a
             contact on the way (empty otherwise).
+        n_rebalanced: Fruit handed from the arm that would have ended later to the other
+            (``HarvestReport.n_rebalanced`` over its passes).
+        n_replanned: Lower-arm cycles planned again around the upper arm instead of
+            waiting for it (``HarvestReport.n_replanned`` over its passes).
     """
 
     index: int
@@ -129,6 +133,8 @@ class RowStopSummary:
     occupancy_wall_s: float = 0.0
     stow_s: float = 0.0
     travel_note: str = ""
+    n_rebalanced: int = 0
+    n_replanned: int = 0
 
 
 @dataclass(frozen=True)

@@ -210,6 +210,8 @@ def _stop_summaries(run: RowRun, harvested: list[RowFruitRecord]) -> list[RowSto
                 occupancy_wall_s=st.occupancy_wall_s,
                 stow_s=st.stow_s,
                 travel_note=st.travel_note,
+                n_rebalanced=sum(res.report.n_rebalanced for _, res in st.runs),
+                n_replanned=sum(res.report.n_replanned for _, res in st.runs),
             )
         )
     return stops
