@@ -20,7 +20,12 @@ per stop (the platform's extra acceleration/deceleration, settling and capture; 
 part of the travel is the same for any set of stops along the row). Why an ILP rather than
 greedy interval stabbing: greedy gives the fewest stops but ignores the balance of the arms,
 which the makespan is made of (a stop's time is its busier arm's). Instances are small (tens
-of fruit, tens of candidates) and HiGHS solves them to optimality in milliseconds.
+of fruit, tens of candidates) and HiGHS solves most of them to optimality in milliseconds.
+Both programs stop HiGHS's branch and bound after a node limit (``MIP_NODE_LIMIT``), not a
+time limit, so that a seeded run is reproducible on a loaded machine: the best assignment
+found within the limit is used (on a hard seed-1 stop: the optimum, found within the limit
+but proven only after ~4,400 nodes). A wall-clock limit (``MIP_SAFETY_TIME_S``) stays as a
+safety net only.
 
 **Makespan lower bound** (:func:`assignment_lower_bound_s`, assembled by
 :meth:`~harvest_plan.executive.row_executive.RowHarvester.lower_bound_s`): for the stops
@@ -245,13 +250,26 @@ def cycle_lower_bound_s(
     return best
 
 
+MIP_NODE_LIMIT = 1000
+"""Branch-and-bound nodes HiGHS explores per program (about 2-9 s on this project's rows)."""
+MIP_SAFETY_TIME_S = 120.0
+"""Wall-clock safety limit of one program, s (not reached on the rows measured)."""
+
+
+def _mip_options(node_limit: int | None) -> dict[str, float | int]:
+    n = MIP_NODE_LIMIT if node_limit is None else node_limit
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise InvalidInputError(f"node_limit must be a positive integer, got {n!r}")
+    return {"node_limit": n, "time_limit": MIP_SAFETY_TIME_S}
+
+
 def plan_stops(
     options: Mapping[str, Sequence[Option]],
     n_stops: int,
     stop_cost_s: float | Sequence[float],
     *,
     forced_open: Sequence[int] = (),
-    time_limit_s: float = 10.0,
+    node_limit: int | None = None,
 ) -> StopPlan:
     """Choose stops and assign fruit to (stop, arm) by the MILP of the module docs.
 
@@ -260,7 +278,7 @@ def plan_stops(
         n_stops: Number of candidate stops.
         stop_cost_s: Fixed cost of opening each stop (one value or one per stop), s.
         forced_open: Stops that are open anyway (the platform is there).
-        time_limit_s: HiGHS's time limit, s.
+        node_limit: HiGHS's branch-and-bound node limit (``None``: ``MIP_NODE_LIMIT``).
 
     Returns:
         The plan (stops open, assignment).
@@ -303,7 +321,7 @@ def plan_stops(
         constraints=[LinearConstraint(A.tocsr(), lb, ub)] if rows else [],
         integrality=integrality,
         bounds=Bounds(lower, upper),
-        options={"time_limit": time_limit_s},
+        options=_mip_options(node_limit),
     )
     if res.x is None:
         raise InvalidInputError(f"stop planning found no solution: {res.message}")
@@ -314,7 +332,7 @@ def plan_stops(
 
 
 def assignment_lower_bound_s(
-    options: Mapping[str, Sequence[Option]], n_stops: int, *, time_limit_s: float = 20.0
+    options: Mapping[str, Sequence[Option]], n_stops: int, *, node_limit: int | None = None
 ) -> float:
     """A proven lower bound on the per-stop arm-time assignment ``min Σ_s T[s]``, s.
 
@@ -322,7 +340,7 @@ def assignment_lower_bound_s(
     ``T[s] ≥ Σ_f cycle_s · z[f, s, a]`` for each arm ``a`` at each stop ``s`` (stops fixed).
     HiGHS solves the integer program (``scipy.optimize.milp``); the value returned is the
     larger of its proven dual bound (``mip_dual_bound``: no integral assignment is below
-    it, whether or not the search finished within ``time_limit_s``) and the LP relaxation's
+    it, whether or not the search finished within ``node_limit``) and the LP relaxation's
     optimum (``z ∈ [0, 1]``, also below every integral assignment), each shaved by HiGHS's
     tolerances. Every fruit must have an option. 0 when there is no fruit.
     """
@@ -370,7 +388,7 @@ def assignment_lower_bound_s(
         bounds=Bounds(
             np.zeros(nz + n_stops), np.concatenate([np.ones(nz), np.full(n_stops, np.inf)])
         ),
-        options={"time_limit": time_limit_s},
+        options=_mip_options(node_limit),
     )
     dual = getattr(mip, "mip_dual_bound", None)
     if dual is not None and np.isfinite(dual):

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.executive.params import ExecutiveParams
 from harvest_plan.executive.stop_planner import (
     Option,
@@ -168,3 +169,18 @@ def test_a_rejected_grasp_is_no_candidate() -> None:
     # Rejecting the grasps with a positive shoulder pan leaves only worse candidates.
     some = cycle_lower_bound_s(info, c, 0.04, q_drop, lim, p.motion, lambda q: np.sin(q[0]) < 0)
     assert some >= free_lb
+
+
+def test_a_node_limited_search_is_reproducible_and_its_bound_stays_below() -> None:
+    rng = np.random.default_rng(3)
+    opts = _random_options(rng, 14, 4)
+    plans = [plan_stops(opts, 4, 0.0, forced_open=range(4), node_limit=3) for _ in range(2)]
+    assert plans[0].assignment == plans[1].assignment
+    assert plans[0].objective_s == plans[1].objective_s
+    cut = assignment_lower_bound_s(opts, 4, node_limit=1)
+    full = assignment_lower_bound_s(opts, 4)
+    assert cut <= full + 1e-9
+    assert full <= plans[0].objective_s + 1e-6  # every assignment lasts at least the bound
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(InvalidInputError, match="node_limit"):
+            plan_stops(opts, 4, 0.0, node_limit=bad)
