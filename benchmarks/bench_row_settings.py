@@ -14,7 +14,11 @@ ratio, lowest harvest rate, total contacts). Settings:
 - ``no-rebalance``: ``ExecutiveParams.rebalance_moves=0``;
 - ``no-replan``: ``ExecutiveParams.replan_around_upper=False``;
 - ``kind-priors``: per-kind priors of the cycle cost (UR5 0.3/0.5 s, UR3 0.6/2.2 s);
-- ``fast-prior``: ``CycleCostParams.prior_weight=1``.
+- ``fast-prior``: ``CycleCostParams.prior_weight=1``;
+- ``stop-overhead-5``, ``stop-overhead-10``: ``RowHarvestParams.stop_overhead_s`` 5 s, 10 s;
+- ``horizon-1.5``: ``RowHarvestParams.horizon_m=1.5``;
+- ``defer-wait-1.5``: ``ExecutiveParams.lower_defer_wait_s=1.5``;
+- ``shortcuts-100``: ``ExecutiveParams.shortcut_iterations=100``.
 """
 
 from __future__ import annotations
@@ -26,7 +30,18 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 from typing import Any
 
-SETTINGS = ("default", "no-rebalance", "no-replan", "kind-priors", "fast-prior")
+SETTINGS = (
+    "default",
+    "no-rebalance",
+    "no-replan",
+    "kind-priors",
+    "fast-prior",
+    "stop-overhead-5",
+    "stop-overhead-10",
+    "horizon-1.5",
+    "defer-wait-1.5",
+    "shortcuts-100",
+)
 
 
 def run_one(setting: str, seed: int, planning_time_s: float) -> dict[str, Any]:
@@ -50,6 +65,14 @@ def run_one(setting: str, seed: int, planning_time_s: float) -> dict[str, Any]:
         rp = replace(rp, costs=CycleCostParams(prior_excess_s=priors))
     elif setting == "fast-prior":
         rp = replace(rp, costs=CycleCostParams(prior_weight=1.0))
+    elif setting.startswith("stop-overhead-"):
+        rp = replace(rp, stop_overhead_s=float(setting.rsplit("-", 1)[1]))
+    elif setting == "horizon-1.5":
+        rp = replace(rp, horizon_m=1.5)
+    elif setting == "defer-wait-1.5":
+        ex = replace(ex, lower_defer_wait_s=1.5)
+    elif setting == "shortcuts-100":
+        ex = replace(ex, shortcut_iterations=100)
     elif setting != "default":
         raise ValueError(f"unknown setting {setting!r}; choose from {', '.join(SETTINGS)}")
     res = run_row_demo(

@@ -253,7 +253,9 @@ class RowHarvester:
                 and r.centre_row[0] <= ahead[-1] + 0.9
             ]
             options = self._options(live, ahead, known)
-            stop_cost = pp.speed_m_s / pp.acceleration_m_s2 + pp.settle_s + pp.capture_s
+            stop_cost = (
+                pp.speed_m_s / pp.acceleration_m_s2 + pp.settle_s + pp.capture_s
+            ) + rp.stop_overhead_s
             plan = plan_stops(options, len(ahead), stop_cost, forced_open=[0])
             here = [r for r in live if plan.assignment.get(r.name, (-1, ""))[0] == 0]
             for r in live:

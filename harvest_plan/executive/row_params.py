@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from harvest_plan._validation import as_bool, as_float, as_int
 from harvest_plan.executive.cycle_cost import CycleCostParams
 from harvest_plan.executive.fruit_map import Observation
 from harvest_plan.executive.occupancy import OccupancyParams
@@ -74,6 +75,13 @@ class RowHarvestParams:
         costs: How the stop planner prices each (fruit, stop, arm) option: the cycle's
             proven floor plus the arm's learned excess
             (:mod:`~harvest_plan.executive.cycle_cost`).
+        stop_overhead_s: What opening a stop costs beyond the platform's extra braking and
+            accelerating, settling and captures, as the stop planner prices it, s: the time
+            a stop loses that the plan cannot see (its first cycle's planning, stowing
+            before the move, the arms ending apart because executed cycles differ from
+            their estimates, and the fruit that the cameras see only from later stops,
+            which crowd the later stops the plan puts fruit off to). Measured over seeds
+            in ``docs/tuning.md``.
     """
 
     platform: PlatformParams = field(default_factory=PlatformParams)
@@ -90,3 +98,14 @@ class RowHarvestParams:
     travel_pose_tries: int = 3
     scene_checked_options: bool = True
     costs: CycleCostParams = field(default_factory=CycleCostParams)
+    stop_overhead_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("grid_m", "max_step_m", "view_half_width_m", "same_fruit_m", "match_m"):
+            as_float(f"RowHarvestParams.{name}", getattr(self, name), low=0.0, low_open=True)
+        for name in ("horizon_m", "fruit_padding_m", "stop_overhead_s"):
+            as_float(f"RowHarvestParams.{name}", getattr(self, name), low=0.0)
+        as_int("RowHarvestParams.max_stops", self.max_stops, low=1)
+        as_int("RowHarvestParams.travel_pose_tries", self.travel_pose_tries, low=1)
+        as_bool("RowHarvestParams.reperceive", self.reperceive)
+        as_bool("RowHarvestParams.scene_checked_options", self.scene_checked_options)
