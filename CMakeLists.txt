@@ -43,14 +43,15 @@ execute_process(COMMAND "${Python_EXECUTABLE}" -m nanobind --cmake_dir
 find_package(nanobind CONFIG REQUIRED)
 
 # Collision world and its checkers (Pinocchio + Coal only).
-add_library(hp_world OBJECT src/cpp/world.cpp src/cpp/checker_state.cpp src/cpp/capsule_layer.cpp)
+add_library(hp_world OBJECT src/cpp/world.cpp src/cpp/checker_state.cpp src/cpp/capsule_layer.cpp
+                            src/cpp/sphere_tree.cpp)
 target_compile_features(hp_world PRIVATE cxx_std_17)
 target_link_libraries(hp_world PUBLIC pinocchio::pinocchio coal::coal)
 # The capsule layer's loops vectorise only when the compiler may evaluate both sides of a
 # select (no floating-point traps are relied on anywhere): check with -fopt-info-vec.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(src/cpp/capsule_layer.cpp PROPERTIES COMPILE_OPTIONS
-                              "-fno-trapping-math")
+  set_source_files_properties(src/cpp/capsule_layer.cpp src/cpp/sphere_tree.cpp PROPERTIES
+                              COMPILE_OPTIONS "-fno-trapping-math")
 endif()
 
 # OMPL planners (Debian headers only; no cmeel include directory may reach this target).

@@ -9,14 +9,17 @@ Checks/s of the core's collision models on the same configurations, in one C++ l
 * the dual-arm robot in one orchard stop (30 fruit spheres, trellis), whole-robot checks.
 
 Models: ``fast`` (capsules; conservative), ``hybrid`` (fast, exact meshes where fast collides),
-``exact`` (meshes, broad phase). ``old``: the fixed pair order without the capsule layer (the
-path before both); ``fast no layer``: the learned order without the capsule layer (the
-previous default). Every record carries the false-free count of each model against
-``exact`` (must be 0), its free-rate gap (points) and its mismatches against the old path
-(must be 0).
+``exact`` (meshes, broad phase). ``old``: the fixed pair order without the capsule layer and
+the sphere trees (the path before all three); ``fast no spheres``: the learned order and the
+capsule layer without the sphere trees of the mesh-checked pairs (the previous default).
+Every record carries the false-free count of each model against ``exact`` (must be 0), its
+free-rate gap (points) and its mismatches against the old path (must be 0).
 
 Planner side: seeded cage and shelf problems, RRTConnect and TRRT (``--time-limit``), the ratio
-Σ n_checks / Σ planning_time_s and the success rate. Run::
+Σ n_checks / Σ planning_time_s (as before: the checks include simplification's), the success
+rate and, with the checker timed inside the planner (``PlanOptions.time_checker``), the
+planner's own share of planning time and the floor: Σ solve_checks / Σ (planning time − time
+in checks and clearance calls), the checks/s that zero-cost checks would give. Run::
 
     .venv/bin/python -m benchmarks.bench_throughput --n 20000 --problems 6 --seed 0
 """
@@ -39,27 +42,27 @@ from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.orchard import generate_orchard
 
-# (key, model, pair method, online pair ordering, capsule layer); "old" = the fixed pair order
-# without the capsule layer (the path before both).
-VARIANTS: tuple[tuple[str, str, str, bool, bool], ...] = (
-    ("fast old", "fast", "culled", False, False),
-    ("fast no layer", "fast", "culled", True, False),
-    ("fast", "fast", "culled", True, True),
-    ("hybrid old", "hybrid", "", False, False),
-    ("hybrid", "hybrid", "", True, True),
-    ("exact old", "exact", "broad", False, True),
-    ("exact", "exact", "broad", True, True),
+# (key, model, pair method, online pair ordering, capsule layer, sphere trees); "old" = the
+# fixed pair order without the capsule layer and the sphere trees (the path before all three).
+VARIANTS: tuple[tuple[str, str, str, bool, bool, bool], ...] = (
+    ("fast old", "fast", "culled", False, False, False),
+    ("fast no spheres", "fast", "culled", True, True, False),
+    ("fast", "fast", "culled", True, True, True),
+    ("hybrid old", "hybrid", "", False, False, False),
+    ("hybrid", "hybrid", "", True, True, True),
+    ("exact old", "exact", "broad", False, True, True),
+    ("exact", "exact", "broad", True, True, True),
 )
 
 
 def time_variants(planner: Planner, Q: np.ndarray, handle: object, reps: int) -> dict:
     """µs per check, free-rate and false-free count of every variant on the rows of Q."""
-    best = {k: np.inf for k, _, _, _, _ in VARIANTS}
+    best = {v[0]: np.inf for v in VARIANTS}
     verdicts: dict[str, np.ndarray] = {}
     for _ in range(reps):
-        for key, model, method, ordering, prefilter in VARIANTS:
+        for key, model, method, ordering, prefilter, spheres in VARIANTS:
             free, secs = planner.world.time_checks(
-                Q, model, method, handle, ordering=ordering, prefilter=prefilter
+                Q, model, method, handle, ordering=ordering, prefilter=prefilter, spheres=spheres
             )
             best[key] = min(best[key], secs)
             verdicts[key] = np.asarray(free, dtype=bool)
@@ -155,45 +158,37 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_planning:
         for kind in ("cage", "shelf"):
             probs = make_problems(ur5, kind, args.problems, args.seed + 1)
-            # (suffix, online pair ordering, capsule layer)
-            configs = (("old", False, False), ("no layer", True, False), ("", True, True))
-            runs = [(p, c) for p in args.planners.split(",") for c in configs]
-            for name, (suffix, ordering, prefilter) in runs:
-                rows: list[tuple[bool, float, int, float]] = []
+            # (suffix, online pair ordering, capsule layer, sphere trees), interleaved per
+            # problem so that the machine's load falls on every configuration alike
+            configs = (
+                ("old", False, False, False),
+                ("no spheres", True, True, False),
+                ("", True, True, True),
+            )
+            for name in args.planners.split(","):
+                got: dict[str, list] = {c[0]: [] for c in configs}
                 for pb in probs:
-                    t0 = time.perf_counter()
-                    r = p5.plan(
-                        "arm",
-                        pb.start,
-                        pb.goal,
-                        planner=name,
-                        time_limit_s=args.time_limit,
-                        seed=pb.seed,
-                        scene=pb.scene,
-                        options=PlanOptions(pair_ordering=ordering, capsule_prefilter=prefilter),
-                    )
-                    rows.append(
-                        (r.success, r.planning_time_s, r.n_checks, time.perf_counter() - t0)
-                    )
-                ok = [x[0] for x in rows]
-                pt = [x[1] for x in rows]
-                rec = {
-                    "bench": "throughput",
-                    "robot": "ur5+gripper",
-                    "scene": kind,
-                    "planner": f"{name} {suffix}".strip(),
-                    "problems": len(rows),
-                    "success": float(np.mean(ok)),
-                    "median_planning_time_s": float(np.median(pt)),
-                    "median_solved_time_s": float(np.median([t for s, t, _, _ in rows if s]))
-                    if any(ok)
-                    else None,
-                    "checks": int(sum(x[2] for x in rows)),
-                    "planner_checks_per_s": sum(x[2] for x in rows) / sum(pt),
-                    "machine": machine,
-                    "seed": args.seed,
-                }
-                records.append(rec)
+                    for suffix, ordering, prefilter, spheres in configs:
+                        t0 = time.perf_counter()
+                        r = p5.plan(
+                            "arm",
+                            pb.start,
+                            pb.goal,
+                            planner=name,
+                            time_limit_s=args.time_limit,
+                            seed=pb.seed,
+                            scene=pb.scene,
+                            options=PlanOptions(
+                                pair_ordering=ordering,
+                                capsule_prefilter=prefilter,
+                                sphere_trees=spheres,
+                                time_checker=True,
+                            ),
+                        )
+                        got[suffix].append((r, time.perf_counter() - t0))
+                for suffix, res in got.items():
+                    records.append(_planner_record(kind, f"{name} {suffix}".strip(), res))
+                    records[-1].update(machine=machine, seed=args.seed)
     for rec in records:
         print(json.dumps({k: v for k, v in rec.items() if k != "parts"}))
     print()
@@ -207,12 +202,44 @@ def main(argv: list[str] | None = None) -> int:
             )
         else:
             print(
-                f"{rec['robot']:12s} {rec['scene']:8s} {rec['planner']:15s} "
+                f"{rec['robot']:12s} {rec['scene']:8s} {rec['planner']:20s} "
                 f"success {100 * rec['success']:5.1f}%  median {rec['median_planning_time_s']:.3f}"
-                f" s  planner-side {rec['planner_checks_per_s'] / 1e3:7.1f}k checks/s"
+                f" s  planner-side {rec['planner_checks_per_s'] / 1e3:6.1f}k (solve "
+                f"{rec['solve_checks_per_s'] / 1e3:6.1f}k) checks/s, checker "
+                f"{100 * rec['checker_share']:4.1f}% of planning, floor "
+                f"{rec['floor_checks_per_s'] / 1e3:6.1f}k checks/s"
             )
     append_jsonl(args.out, records)
     return 0
+
+
+def _planner_record(kind: str, planner: str, res: list) -> dict:
+    """Success, times and throughputs of one planner configuration over its problems."""
+    rs = [r for r, _ in res]
+    pt = [r.planning_time_s for r in rs]
+    own = sum(r.planning_time_s - r.solve_check_time_s - r.solve_clearance_time_s for r in rs)
+    solve_checks = sum(r.solve_checks for r in rs)
+    return {
+        "bench": "throughput",
+        "robot": "ur5+gripper",
+        "scene": kind,
+        "planner": planner,
+        "problems": len(rs),
+        "success": float(np.mean([r.success for r in rs])),
+        "median_planning_time_s": float(np.median(pt)),
+        "median_solved_time_s": float(np.median([r.planning_time_s for r in rs if r.success]))
+        if any(r.success for r in rs)
+        else None,
+        "checks": int(sum(r.n_checks for r in rs)),
+        "planner_checks_per_s": sum(r.n_checks for r in rs) / sum(pt),
+        "solve_checks": int(solve_checks),
+        "solve_checks_per_s": solve_checks / sum(pt),
+        "checker_share": sum(r.solve_check_time_s for r in rs) / sum(pt),
+        "clearance_share": sum(r.solve_clearance_time_s for r in rs) / sum(pt),
+        "planner_own_s": own,
+        "floor_checks_per_s": solve_checks / max(own, 1e-9),
+        "wall_s": float(sum(w for _, w in res)),
+    }
 
 
 if __name__ == "__main__":

@@ -1,12 +1,13 @@
-"""Same verdicts on many states: fast (capsule layer on/off, both pair orders) against exact.
+"""Same verdicts on many states: fast (capsule layer, sphere trees, pair orders) against exact.
 
 Per scene kind, ``--n`` states (half near the cage goals, half uniform for the UR5 + gripper;
 uniform whole-robot states for the dual arm in an orchard stop) are checked with ``fast`` with
-and without the online pair ordering, with and without the capsule layer
-(``prefilter``), ``hybrid`` and ``exact``. Reports the false-free count (states fast calls
-free that the exact meshes call colliding; must be 0), the mismatches between the two orders
-and between the layer and the culled loops of before (both must be 0) and the free-rate gap
-to exact (points). Run::
+and without the online pair ordering, with and without the capsule layer (``prefilter``),
+with and without the sphere trees of the mesh-checked pairs (``spheres``), ``hybrid`` and
+``exact``. Reports the false-free count (states fast calls free that the exact meshes call
+colliding; must be 0), the mismatches between the two orders, between the layer and the
+culled loops of before and between the sphere trees on and off (all must be 0) and the
+free-rate gap to exact (points). Run::
 
     .venv/bin/python -m benchmarks.verify_verdicts --n 100000 --seed 0
 """
@@ -29,14 +30,17 @@ from harvest_plan.scene.orchard import generate_orchard
 def verdicts(planner: Planner, Q: np.ndarray, handle: object) -> dict[str, np.ndarray]:
     w = planner.world
     out = {}
-    for key, model, method, ordering, prefilter in (
-        ("fast no layer", "fast", "culled", True, False),
-        ("fast fixed order", "fast", "culled", False, True),
-        ("fast learned order", "fast", "culled", True, True),
-        ("hybrid", "hybrid", "", True, True),
-        ("exact", "exact", "broad", False, True),
+    for key, model, method, ordering, prefilter, spheres in (
+        ("fast no layer", "fast", "culled", True, False, True),
+        ("fast no spheres", "fast", "culled", True, True, False),
+        ("fast fixed order", "fast", "culled", False, True, True),
+        ("fast learned order", "fast", "culled", True, True, True),
+        ("hybrid", "hybrid", "", True, True, True),
+        ("exact", "exact", "broad", False, True, True),
     ):
-        free, _ = w.time_checks(Q, model, method, handle, ordering=ordering, prefilter=prefilter)
+        free, _ = w.time_checks(
+            Q, model, method, handle, ordering=ordering, prefilter=prefilter, spheres=spheres
+        )
         out[key] = np.asarray(free, dtype=bool)
     return out
 
@@ -53,6 +57,7 @@ def summary(kind: str, parts: list[dict[str, np.ndarray]]) -> dict:
         "gap_points": {k: 100 * float(exact.mean() - x.mean()) for k, x in v.items()},
         "order_mismatches": int(np.sum(v["fast fixed order"] != v["fast learned order"])),
         "layer_mismatches": int(np.sum(v["fast no layer"] != v["fast learned order"])),
+        "sphere_mismatches": int(np.sum(v["fast no spheres"] != v["fast learned order"])),
         "hybrid_mismatches": int(np.sum(v["hybrid"] != exact)),
     }
 

@@ -185,6 +185,14 @@ class PlanOptions:
             closed-form loops; pairs apart there are proven free, and only the pairs in doubt
             reach Coal, in the same order. Same verdicts (and seeded paths); False keeps the
             culled pair loops of before (for benchmarks).
+        sphere_trees: With the ``fast`` model, a mesh-checked link pair whose capsules
+            touch is first tested on sphere trees built once around its meshes (every
+            triangle inside the leaves); apart there, it is proven free without Coal's hull
+            and mesh tests. Same verdicts (and seeded paths); False keeps the hull → mesh
+            chain alone (for benchmarks).
+        time_checker: Time every validity and clearance call inside the planner (a steady
+            clock pair per call; ``PlanResult.solve_check_time_s``), to measure the planner's
+            own share of ``planning_time_s``. Off by default.
 
     General defaults: ``grow_from="goal"`` with a ±1 rad ``joint_window_rad`` measured best on
     general problems too (grid in ``docs/tuning.md``); the harvest code still passes the named
@@ -208,6 +216,8 @@ class PlanOptions:
     max_checks: int | None = None  # the core's 0: no budget
     pair_ordering: bool = _CORE.pair_ordering
     capsule_prefilter: bool = _CORE.capsule_prefilter
+    sphere_trees: bool = _CORE.sphere_trees
+    time_checker: bool = _CORE.time_checker
 
     @classmethod
     def harvest(cls, **overrides: Any) -> PlanOptions:
@@ -248,6 +258,8 @@ class PlanOptions:
         put("repair", as_bool("repair", self.repair))
         put("pair_ordering", as_bool("pair_ordering", self.pair_ordering))
         put("capsule_prefilter", as_bool("capsule_prefilter", self.capsule_prefilter))
+        put("sphere_trees", as_bool("sphere_trees", self.sphere_trees))
+        put("time_checker", as_bool("time_checker", self.time_checker))
         for name in ("clearance_safe_m", "motion_step_rad"):
             put(name, as_float(name, getattr(self, name), low=0.0, low_open=True))
         put(
@@ -319,6 +331,8 @@ class PlanOptions:
         s.collision = collision
         s.pair_ordering = self.pair_ordering
         s.capsule_prefilter = self.capsule_prefilter
+        s.sphere_trees = self.sphere_trees
+        s.time_checker = self.time_checker
         return s
 
 

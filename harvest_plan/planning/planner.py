@@ -115,6 +115,12 @@ class PlanResult:
         validation_time_s: Wall time of the exact re-validation(s), s.
         n_validation_checks: Exact checks spent on re-validation.
         repaired: True when the first path failed validation and the query was replanned.
+        solve_checks: Validity checks inside the planner alone (``planning_time_s``; not
+            simplifying).
+        solve_check_time_s: Wall time of those checks, s (with ``PlanOptions.time_checker``;
+            else 0). ``planning_time_s`` minus it (and ``solve_clearance_time_s``) is the
+            planner's own work.
+        solve_clearance_time_s: Wall time of the planner's clearance calls, s (likewise).
     """
 
     status: PlanStatus
@@ -133,6 +139,9 @@ class PlanResult:
     validation_time_s: float = 0.0
     n_validation_checks: int = 0
     repaired: bool = False
+    solve_checks: int = 0
+    solve_check_time_s: float = 0.0
+    solve_clearance_time_s: float = 0.0
 
     @property
     def success(self) -> bool:
@@ -603,7 +612,7 @@ class Planner:
         """Exact re-validation of the core's path; one exact replan when it fails."""
         opts, s = query.options, query.settings
         model = s.collision
-        totals = [out.planning_time_s, out.simplify_time_s, out.n_checks]
+        totals = _costs(out)
         vtime, vchecks, repaired, validated = 0.0, 0, False, False
         status = _status(out.status)
         if out.message:
@@ -653,6 +662,9 @@ class Planner:
             validation_time_s=vtime,
             n_validation_checks=vchecks,
             repaired=repaired,
+            solve_checks=int(totals[3]),
+            solve_check_time_s=float(totals[4]),
+            solve_clearance_time_s=float(totals[5]),
         )
 
     def _validate(self, query: _Query, path: np.ndarray) -> tuple[bool, str, int, float]:
@@ -738,7 +750,14 @@ def _status(value: int) -> PlanStatus:
 
 
 def _costs(out: PlanOutcome) -> list[float]:
-    return [out.planning_time_s, out.simplify_time_s, out.n_checks]
+    return [
+        out.planning_time_s,
+        out.simplify_time_s,
+        out.n_checks,
+        out.solve_checks,
+        out.solve_check_time_s,
+        out.solve_clearance_time_s,
+    ]
 
 
 @dataclass(frozen=True)

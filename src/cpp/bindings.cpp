@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "capsule_layer.hpp"
+#include "sphere_tree.hpp"
 #include "planner.hpp"
 #include "world.hpp"
 
@@ -229,7 +230,7 @@ class PyWorld {
   std::pair<std::vector<bool>, double> time_checks(Mat q, const std::string& model,
                                                    const std::string& method, const PyScene* scene,
                                                    const std::vector<int>& moving, bool shortcuts,
-                                                   bool ordering, bool prefilter) {
+                                                   bool ordering, bool prefilter, bool spheres) {
     need_q(q);
     const auto m = parse_model(model);
     need_moving_rows(q, moving);
@@ -242,6 +243,7 @@ class PyWorld {
       c.set_shortcuts(shortcuts);
       c.set_ordering(ordering);
       c.set_prefilter(prefilter);
+      c.set_sphere_trees(spheres);
       const auto t0 = std::chrono::steady_clock::now();
       for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
       secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -327,6 +329,7 @@ class PyWorld {
       hp::Checker c(*w_, m, pm, sd_of(scene));
       c.set_ordering(settings.pair_ordering);
       c.set_prefilter(settings.capsule_prefilter);
+      c.set_sphere_trees(settings.sphere_trees);
       const auto cm = w_->has_fast() ? hp::GeomModel::Fast : hp::GeomModel::Exact;
       hp::Checker cl(*w_, cm, default_method(cm), sd_of(scene));
       // The caller checked the start (hence the fixed joints) with the exact model.
@@ -409,7 +412,12 @@ NB_MODULE(_ext, m) {
               "Test the pairs that collided in earlier checks first (same verdicts).")
       .def_rw("capsule_prefilter", &hp::PlanSettings::capsule_prefilter,
               "Fast model: prove pairs free with the vectorised capsule layer first (same "
-              "verdicts).");
+              "verdicts).")
+      .def_rw("sphere_trees", &hp::PlanSettings::sphere_trees,
+              "Fast model: prove mesh-checked pairs free with the meshes' sphere trees before "
+              "the hull and mesh tests (same verdicts).")
+      .def_rw("time_checker", &hp::PlanSettings::time_checker,
+              "Time every validity and clearance call of solve() (PlanOutcome.solve_*).");
 
   nb::class_<hp::PlanOutcome>(m, "PlanOutcome", "Result of World.plan.")
       .def_ro("status", &hp::PlanOutcome::status, "ompl::base::PlannerStatus::StatusType value.")
@@ -427,6 +435,12 @@ NB_MODULE(_ext, m) {
       .def_ro("objective", &hp::PlanOutcome::objective, "Objective used (resolved name).")
       .def_ro("n_checks", &hp::PlanOutcome::n_checks,
               "State-validity checks while planning and simplifying.")
+      .def_ro("solve_checks", &hp::PlanOutcome::solve_checks,
+              "State-validity checks of solve() alone (planning, not simplifying).")
+      .def_ro("solve_check_time_s", &hp::PlanOutcome::solve_check_time_s,
+              "Seconds of solve() spent in validity checks (PlanSettings.time_checker; else 0).")
+      .def_ro("solve_clearance_time_s", &hp::PlanOutcome::solve_clearance_time_s,
+              "Seconds of solve() spent in clearance calls (PlanSettings.time_checker; else 0).")
       .def_ro("message", &hp::PlanOutcome::message);
 
   nb::class_<PyScene>(m, "SceneHandle", "Immutable scene snapshot of one World.")
@@ -479,12 +493,13 @@ NB_MODULE(_ext, m) {
            "share the other joints' values.")
       .def("time_checks", &PyWorld::time_checks, "q"_a, "model"_a, "method"_a,
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{}, "shortcuts"_a = true,
-           "ordering"_a = true, "prefilter"_a = true,
+           "ordering"_a = true, "prefilter"_a = true, "spheres"_a = true,
            "Verdicts and total wall time (s) of checking every row of q in one C++ loop "
            "(`moving` as for check; `shortcuts=False` turns the verdict-preserving "
            "narrow-phase shortcuts off, to measure what they save; `ordering=False` tests "
            "the pairs in the fixed order instead of the learned pairs first; "
-           "`prefilter=False` skips the fast model's capsule layer).")
+           "`prefilter=False` skips the fast model's capsule layer; `spheres=False` the sphere "
+           "trees of its mesh-checked pairs).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{},
            "Per row of q, the distance (capped at cap_m, m) from the robot links to the "
@@ -553,6 +568,27 @@ NB_MODULE(_ext, m) {
       "a0"_a, "a1"_a, "radius"_a, "pose"_a, "half_extents"_a,
       "True when the capsule layer proves the capsule (axis a0-a1, radius m) apart from the box "
       "(pose T_world_box, half extents m).");
+  m.def(
+      "sphere_tree_check",
+      [](Mat V, nb::ndarray<const int, nb::ndim<2>, nb::c_contig, nb::device::cpu> F,
+         double leaf_radius) {
+        if (V.shape(1) != 3 || F.shape(1) != 3)
+          throw std::invalid_argument("V must be (n, 3) and F (m, 3)");
+        std::vector<double> v(V.data(), V.data() + V.size());
+        std::vector<int> f(F.data(), F.data() + F.size());
+        for (int i : f)
+          if (i < 0 || static_cast<size_t>(i) >= V.shape(0))
+            throw std::invalid_argument("F indexes a vertex out of range");
+        hp::layer::SphereTreeProof proof;
+        const auto t = hp::layer::build_sphere_tree(v, f, leaf_radius, &proof);
+        const auto [excess, gap] = hp::layer::sphere_tree_excess(t, proof, v, f);
+        return std::make_tuple(t.size(), t.n_leaves(), t.leaf_radius, proof.piece_tri.size(),
+                               excess, gap);
+      },
+      "V"_a, "F"_a, "leaf_radius"_a,
+      "Build the sphere tree of a mesh and check its containment: (nodes, leaves, leaf radius "
+      "used, pieces, largest excess of a piece vertex over its leaf's or an ancestor's radius "
+      "(m; <= 0: contained), largest relative area gap between a triangle and its pieces).");
   m.def("set_ompl_log_level", &hp::set_ompl_log_level, "level"_a);
   m.def("ompl_version", &hp::ompl_version);
 }

@@ -3,12 +3,6 @@
 // one at load time (ifunc); other compilers or targets build the plain loop, the same code.
 #include "capsule_layer.hpp"
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
-#define HP_LAYER_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
-#else
-#define HP_LAYER_CLONES
-#endif
-
 namespace hp::layer {
 
 HP_LAYER_CLONES void segs_near(const Segs& a, size_t i, const Segs& s, size_t begin, size_t end,

@@ -14,6 +14,14 @@
 #include <cstddef>
 #include <vector>
 
+// Kernels built twice on GCC x86-64 Linux (AVX2 + FMA and baseline x86-64, picked at load time
+// through an ifunc); elsewhere the plain loop, the same code.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
+#define HP_LAYER_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define HP_LAYER_CLONES
+#endif
+
 namespace hp::layer {
 
 /// Slack (m) added to every sum of radii: pairs closer than this are never proven free here,

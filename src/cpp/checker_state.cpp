@@ -58,6 +58,11 @@ void Checker::set_prefilter(bool on) {
     if (s != nullptr) s->prefilter = on;
 }
 
+void Checker::set_sphere_trees(bool on) {
+  for (CheckerState* s : {st_.get(), exact_.get()})
+    if (s != nullptr) s->aux_spheres = on;
+}
+
 bool Checker::valid(const double* q) {
   ++n_checks_;
   if (!st_->in_collision(q)) return true;

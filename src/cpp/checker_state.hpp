@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "capsule_layer.hpp"
+#include "sphere_tree.hpp"
 #include "world_impl.hpp"
 
 namespace hp {
@@ -200,6 +201,18 @@ struct CheckerState {
   std::vector<std::pair<int, int>> scene_doubt;
   std::vector<unsigned char> near_buf8;
 
+  // --- Sphere trees of the mesh-checked pairs (fast model; see sphere_tree.hpp) -------------
+  // A mesh-checked pair whose guard capsules touch is proven free when the sphere trees of its
+  // meshes (or a tree and an auxiliary primitive's bounding capsule, or two such capsules) are
+  // apart; only the others go on to the hull and mesh tests. A proven pair is one the mesh
+  // test calls free, so the verdicts, the first colliding pair and the learned pairs are those
+  // of the chain without it. Off (`aux_spheres` false): that chain, for benchmarks.
+  bool aux_spheres = true;
+  std::vector<char> aux_cap;                  // per robot object: aux_a, aux_b, aux_r set
+  std::vector<Eigen::Vector3d> aux_a, aux_b;  // auxiliary primitives: bounding segment (joint)
+  std::vector<double> aux_r;
+  std::vector<std::uint32_t> tree_stack;
+
   CheckerState(const World& world, GeomModel m, PairMethod pm, std::shared_ptr<const SceneData> sd)
       : w(world.impl()),
         scene(sd ? std::move(sd) : world.scene()),
@@ -248,6 +261,16 @@ struct CheckerState {
     placed_once.assign(n, 0);
     tested_self.assign(n * n, 0);
     tested_scene.assign(n * sc.size(), 0);
+    aux_cap.assign(n, 0);
+    aux_a.assign(n, Eigen::Vector3d::Zero());
+    aux_b = aux_a;
+    aux_r.assign(n, 0.0);
+    for (size_t i = 0; i < n; ++i) {
+      const auto& o = gs->objs[i];
+      if (o.aux && !o.tree)
+        aux_cap[i] = bound_segment(o.geom.get(), o.placement.rotation(), o.placement.translation(),
+                                   aux_a[i], aux_b[i], aux_r[i]);
+    }
     build_layer();
     split_pairs();
     if (pm == PairMethod::Broad) {
@@ -739,10 +762,42 @@ struct CheckerState {
     return coal::collide(a, b, req, res) > 0;
   }
 
-  /// True when some guard pair of the auxiliary pair (i, j) touches (or it has no guard).
+  /// True when the sphere trees prove the auxiliary objects i and j apart (see aux_spheres).
+  bool aux_apart(int i, int j) {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
+    if (!(oi.tree || aux_cap[i]) || !(oj.tree || aux_cap[j])) return false;
+    if (!oi.tree && oj.tree) return aux_apart(j, i);
+    const auto& Ji = data.oMi[oi.joint];
+    const auto& Jj = data.oMi[oj.joint];
+    if (oi.tree) {
+      const pinocchio::SE3 Mi = Ji * oi.placement;
+      if (oj.tree) {  // j's mesh frame in i's
+        const pinocchio::SE3 Mij = Mi.actInv(Jj * oj.placement);
+        const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mij.rotation();
+        const Eigen::Vector3d t = Mij.translation();
+        return layer::trees_apart(*oi.tree, *oj.tree, R.data(), t.data(), tree_stack);
+      }
+      const Eigen::Vector3d a = Mi.actInv(Jj.act(aux_a[j]));
+      const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
+      return layer::tree_segment_apart(*oi.tree, a.data(), d.data(), aux_r[j], tree_stack);
+    }
+    layer::Segs s2;
+    s2.resize(2);
+    const Eigen::Vector3d a0 = Ji.act(aux_a[i]), a1 = Ji.act(aux_b[i]);
+    const Eigen::Vector3d b0 = Jj.act(aux_a[j]), b1 = Jj.act(aux_b[j]);
+    s2.set(0, a0.data(), a1.data(), aux_r[i]);
+    s2.set(1, b0.data(), b1.data(), aux_r[j]);
+    return layer::apart(s2, 0, s2, 1);
+  }
+
+  /// True when some guard pair of the auxiliary pair (i, j) touches (or it has no guard), and
+  /// the sphere trees and the convex hulls leave the pair in doubt.
   bool guard_hit(int i, int j) {
     const int g = gs->guard_of[i * robot.size() + j];
-    if (g < 0 || !shortcuts) return true;
+    if (!shortcuts) return true;
+    const bool spheres = aux_spheres && gs->objs[i].aux && gs->objs[j].aux;
+    if (g < 0) return !(spheres && aux_apart(i, j));
     const auto& gp = gs->guards[g];
     bool hit = false;
     for (size_t k = 0; k < gp.size() && !hit; ++k) {
@@ -754,6 +809,7 @@ struct CheckerState {
       hit = guard_cc[g][k]->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
     }
     if (!hit) return false;
+    if (spheres && aux_apart(i, j)) return false;
     // The capsules touch: the convex hulls (which contain the meshes) may still be apart.
     const auto& h = hull_cc[g];
     const auto [a, b] = gs->guarded[g];  // the order hull_cc[g] was built in

@@ -196,20 +196,39 @@ class ValidityChecker : public ob::StateValidityChecker {
   }
   bool isValid(const ob::State* s) const override {
     calls_.fetch_add(1, std::memory_order_relaxed);
+    const auto t0 =
+        timing_ ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point();
     const auto* v = s->as<ob::RealVectorStateSpace::StateType>()->values;
-    if (!si_->satisfiesBounds(s)) return false;
-    return c_.valid(v);
+    const bool ok = si_->satisfiesBounds(s) && c_.valid(v);
+    if (timing_) add(check_ns_, t0);
+    return ok;
   }
   /// isValid() calls so far (atomic: PRM checks from two threads).
   std::uint64_t calls() const { return calls_.load(std::memory_order_relaxed); }
   double clearance(const ob::State* s) const override {
-    return c_.clearance(s->as<ob::RealVectorStateSpace::StateType>()->values);
+    const auto t0 =
+        timing_ ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point();
+    const double d = c_.clearance(s->as<ob::RealVectorStateSpace::StateType>()->values);
+    if (timing_) add(clear_ns_, t0);
+    return d;
   }
+  /// Time validity and clearance calls from now on (a steady-clock pair per call).
+  void set_timing(bool on) { timing_ = on; }
+  double check_s() const { return 1e-9 * static_cast<double>(check_ns_.load()); }
+  double clearance_s() const { return 1e-9 * static_cast<double>(clear_ns_.load()); }
 
  private:
+  static void add(std::atomic<std::int64_t>& acc, std::chrono::steady_clock::time_point t0) {
+    acc.fetch_add(
+        std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
+            .count(),
+        std::memory_order_relaxed);
+  }
   GroupChecker& c_;
   unsigned dof_;
+  bool timing_ = false;
   mutable std::atomic<std::uint64_t> calls_{0};
+  mutable std::atomic<std::int64_t> check_ns_{0}, clear_ns_{0};
 };
 
 /// Checks a straight joint-space motion at states spaced at most `step` rad apart on every
@@ -568,9 +587,15 @@ PlanOutcome plan_group(const PlanSpec& spec, GroupChecker& checker) {
   planner->setProblemDefinition(pdef);
   planner->setup();
 
+  validity->set_timing(o.time_checker);
+  const std::uint64_t calls0 = validity->calls();
   const auto t0 = Clock::now();
   ob::PlannerStatus st = planner->solve(termination(o, validity));
   out.planning_time_s = seconds_since(t0);
+  validity->set_timing(false);
+  out.solve_checks = validity->calls() - calls0;
+  out.solve_check_time_s = validity->check_s();
+  out.solve_clearance_time_s = validity->clearance_s();
   out.status = static_cast<int>(st.operator ob::PlannerStatus::StatusType());
   out.status_name = status_name(st);
   if (!pdef->hasSolution()) {

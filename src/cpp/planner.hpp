@@ -45,6 +45,8 @@ struct PlanSettings {
   std::string pair_method;           // brute | broad | culled; empty: the model's default
   bool pair_ordering = true;         // learned pairs first (false: the fixed order; same verdicts)
   bool capsule_prefilter = true;     // fast model: the capsule layer first (same verdicts)
+  bool sphere_trees = true;   // fast model: mesh-checked pairs tried on sphere trees first (same)
+  bool time_checker = false;  // time every validity and clearance call of solve() (steady clock)
 };
 
 /// One query of a joint group: bounds and end states (rad) plus its settings.
@@ -63,6 +65,10 @@ struct PlanOutcome {
   std::string objective;
   std::string message;
   std::uint64_t n_checks = 0;  // state-validity checks while planning and simplifying
+  // solve() alone: validity calls, and (time_checker) the seconds spent in them and in
+  // clearance calls; planning_time_s minus both is the planner's own work.
+  std::uint64_t solve_checks = 0;
+  double solve_check_time_s = 0, solve_clearance_time_s = 0;
 };
 
 struct ParamInfo {

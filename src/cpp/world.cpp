@@ -75,8 +75,28 @@ void build_pairs(GeomSet& gs, const std::vector<NamePair>& link_pairs, const Wor
   }
 }
 
+/// The sphere tree of a mesh (null for other geometry or a mesh without triangles).
+std::shared_ptr<const layer::SphereTree> tree_of(const coal::CollisionGeometry* g) {
+  const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g);
+  if (!bvh || !bvh->vertices || !bvh->tri_indices || bvh->num_tris == 0) return nullptr;
+  std::vector<double> V;
+  std::vector<int> T;
+  V.reserve(3 * bvh->num_vertices);
+  for (unsigned i = 0; i < bvh->num_vertices; ++i)
+    for (int c = 0; c < 3; ++c) V.push_back((*bvh->vertices)[i][c]);
+  T.reserve(3 * bvh->num_tris);
+  for (unsigned i = 0; i < bvh->num_tris; ++i)
+    for (int c = 0; c < 3; ++c) T.push_back(static_cast<int>((*bvh->tri_indices)[i][c]));
+  auto t = std::make_shared<layer::SphereTree>(layer::build_sphere_tree(V, T, kAuxLeafRadius));
+  return t->size() ? t : nullptr;
+}
+
 void rebuild_fast(WorldImpl& w) {
   auto& objs = w.fast.objs;
+  // Sphere trees depend on the mesh only: keep those of the auxiliary objects of before.
+  std::map<const coal::CollisionGeometry*, std::shared_ptr<const layer::SphereTree>> trees;
+  for (const auto& o : objs)
+    if (o.aux && o.tree) trees[o.geom.get()] = o.tree;
   objs.erase(std::remove_if(objs.begin(), objs.end(), [](const RobotObj& o) { return o.aux; }),
              objs.end());
   const auto mp = link_pair_matrix(w.fast_mesh_pairs, w, "fast mesh-checked");
@@ -88,6 +108,8 @@ void rebuild_fast(WorldImpl& w) {
     if (in_mesh_pair[o.link]) {
       RobotObj a = o;
       a.aux = true;
+      auto it = trees.find(o.geom.get());
+      a.tree = it != trees.end() ? it->second : tree_of(o.geom.get());
       if (auto* bvh = dynamic_cast<coal::BVHModelBase*>(o.geom.get())) {
         try {
           if (!bvh->convex) bvh->buildConvexHull(false, "Qt");

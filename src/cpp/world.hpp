@@ -162,6 +162,10 @@ class Checker {
   /// prove most pairs free; only the pairs in doubt reach Coal, in the same order. Same
   /// verdicts either way; off is the culled loops of before, for benchmarks.
   void set_prefilter(bool on);
+  /// The sphere trees of the fast model's mesh-checked pairs (default on): a pair whose guard
+  /// capsules touch is proven free when the sphere trees around its two meshes are apart,
+  /// before the convex-hull and mesh tests. Same verdicts either way; off is for benchmarks.
+  void set_sphere_trees(bool on);
 
   std::uint64_t n_checks() const { return n_checks_; }
   GeomModel model() const;

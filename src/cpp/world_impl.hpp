@@ -25,6 +25,7 @@
 #include <coal/distance.h>
 #include <coal/shape/geometric_shapes.h>
 
+#include "sphere_tree.hpp"
 #include "world.hpp"
 
 namespace hp {
@@ -56,7 +57,13 @@ struct RobotObj {
   // Fast model, auxiliary meshes only: the mesh's convex hull, which contains it (null when
   // Coal cannot build one).
   std::shared_ptr<coal::CollisionGeometry> hull;
+  // Fast model, auxiliary meshes only: the sphere tree that holds the mesh's triangles
+  // (sphere_tree.hpp; null when the mesh has no triangle).
+  std::shared_ptr<const layer::SphereTree> tree;
 };
+
+/// Leaf radius (m) of the auxiliary meshes' sphere trees.
+constexpr double kAuxLeafRadius = 0.004;
 
 struct GeomSet {
   std::vector<RobotObj> objs;

@@ -1,0 +1,72 @@
+// Sphere trees of the fast model's auxiliary meshes: a conservative test that proves a
+// mesh-checked pair free before Coal's hull and mesh tests (see CheckerState::aux_apart).
+// Plain C++ (no Coal, Pinocchio or Eigen), so the build and its containment proof can be
+// tested on their own.
+//
+// Containment: every triangle is cut into pieces by halving its longest edge until every
+// edge is at most the leaf radius; the pieces together are the triangle. Each piece belongs to
+// one leaf, and every node's sphere holds every vertex of every piece below it, hence (a
+// sphere is convex) the pieces themselves. So the leaves below a node hold every point of the
+// triangles cut into them, and two trees whose leaves are pairwise apart hold meshes whose
+// triangles are pairwise apart, which is what Coal's mesh test tests. Rounding (the cut's
+// midpoints, the transforms) is ~1e-15 m, far below layer::kLayerMargin.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <utility>
+#include <vector>
+
+namespace hp::layer {
+
+/// Node spheres in structure-of-arrays form (mesh frame); the children of node k are the
+/// nodes [first[k], first[k] + count[k]) (count 0: a leaf); node 0 is the root.
+struct SphereTree {
+  std::vector<double> x, y, z, r;
+  std::vector<std::uint32_t> first;
+  std::vector<std::uint8_t> count;
+  double leaf_radius = 0;  // the radius the leaves were built to (m)
+  size_t size() const { return x.size(); }
+  size_t n_leaves() const;
+};
+
+/// What a build assigned (for the containment check): the pieces (9 coordinates each), the
+/// triangle each was cut from, its leaf, and every node's parent (the root's is itself).
+struct SphereTreeProof {
+  std::vector<double> pieces;
+  std::vector<std::uint32_t> piece_tri, piece_leaf, parent;
+};
+
+/// Maximum pieces per mesh: a build that would cut more retries with a 1.5x leaf radius.
+constexpr size_t kMaxPieces = 200000;
+
+/// The tree of the triangles T (3 vertex indices each) over the vertices V (3 coordinates
+/// each), leaves of radius <= leaf_radius where a piece allows it (fan-out <= 8). Empty when
+/// there is no triangle.
+SphereTree build_sphere_tree(const std::vector<double>& V, const std::vector<int>& T,
+                             double leaf_radius, SphereTreeProof* proof = nullptr);
+
+/// Containment check of a build: the largest amount (m) by which a piece vertex lies outside
+/// its leaf or one of the leaf's ancestors (<= 0: contained), and the largest relative gap
+/// between a triangle's area and the sum of its pieces' areas (the cut covers the triangle).
+std::pair<double, double> sphere_tree_excess(const SphereTree& t, const SphereTreeProof& p,
+                                             const std::vector<double>& V,
+                                             const std::vector<int>& T);
+
+/// Tree b placed in a's frame by x_a = R x_b + t (R row-major): true when the two are apart
+/// (every leaf of a farther than the radii + kLayerMargin from every leaf of b). Depth first;
+/// returns false at the first pair of leaves in doubt. `stack` is scratch space.
+bool trees_apart(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                 std::vector<std::uint32_t>& stack);
+
+/// Tree a against the capsule p + s d (s in [0, 1]; a's frame) of radius rc: true when apart.
+bool tree_segment_apart(const SphereTree& a, const double* p, const double* d, double rc,
+                        std::vector<std::uint32_t>& stack);
+
+/// Spheres (x, y, z, r)[begin, end) against the capsule p + s d of radius rc: near[k - begin]
+/// = 1 unless apart (by more than the radii + kLayerMargin). Vectorised over k.
+void seg_spheres_near(const double* p, const double* d, double rc, const double* x, const double* y,
+                      const double* z, const double* r, size_t begin, size_t end,
+                      unsigned char* near);
+
+}  // namespace hp::layer
