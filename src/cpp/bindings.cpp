@@ -589,6 +589,16 @@ NB_MODULE(_ext, m) {
       "Build the sphere tree of a mesh and check its containment: (nodes, leaves, leaf radius "
       "used, pieces, largest excess of a piece vertex over its leaf's or an ancestor's radius "
       "(m; <= 0: contained), largest relative area gap between a triangle and its pieces).");
+  m.def(
+      "triangles_cross",
+      [](Mat p, Mat q) {
+        if (p.shape(0) != 3 || p.shape(1) != 3 || q.shape(0) != 3 || q.shape(1) != 3)
+          throw std::invalid_argument("p and q must be (3, 3) vertex rows");
+        return hp::layer::triangles_cross(p.data(), q.data());
+      },
+      "p"_a, "q"_a,
+      "True when the sphere trees' crossing test proves the triangles p and q (vertex rows) "
+      "intersect: an edge of one through the other's interior by more than 1 nm.");
   m.def("set_ompl_log_level", &hp::set_ompl_log_level, "level"_a);
   m.def("ompl_version", &hp::ompl_version);
 }

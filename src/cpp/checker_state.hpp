@@ -791,13 +791,78 @@ struct CheckerState {
     return layer::apart(s2, 0, s2, 1);
   }
 
-  /// True when some guard pair of the auxiliary pair (i, j) touches (or it has no guard), and
-  /// the sphere trees and the convex hulls leave the pair in doubt.
-  bool guard_hit(int i, int j) {
+  /// Two meshes with sphere trees: true when the trees find two crossing triangles (the
+  /// meshes then touch, which Coal's mesh test finds too).
+  bool aux_cross(int i, int j) {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
+    if (!oi.tree && oj.tree) return aux_cross(j, i);
+    if (oi.tree && !oj.tree) return aux_cap[j] && tree_solid_cross(i, j);
+    if (!oi.tree || !oj.tree) return false;
+    const pinocchio::SE3 Mij =
+        (data.oMi[oi.joint] * oi.placement).actInv(data.oMi[oj.joint] * oj.placement);
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mij.rotation();
+    const Eigen::Vector3d t = Mij.translation();
+    return layer::trees_cross(*oi.tree, *oj.tree, R.data(), t.data(), tree_stack, kCrossBudget);
+  }
+  static constexpr int kCrossBudget = 16;  // leaf pairs whose triangles aux_cross tests
+
+  /// Mesh i (with a tree) entering auxiliary primitive j (see layer::tree_solid_cross).
+  bool tree_solid_cross(int i, int j) {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
+    layer::Solid s{};
+    const auto* g = oj.geom.get();
+    switch (g->getNodeType()) {
+      case coal::GEOM_SPHERE:
+        s.kind = layer::Solid::kSphere;
+        s.r = static_cast<const coal::Sphere*>(g)->radius;
+        break;
+      case coal::GEOM_CAPSULE:
+        s.kind = layer::Solid::kCapsule;
+        s.r = static_cast<const coal::Capsule*>(g)->radius;
+        s.h = static_cast<const coal::Capsule*>(g)->halfLength;
+        break;
+      case coal::GEOM_CYLINDER:
+        s.kind = layer::Solid::kCylinder;
+        s.r = static_cast<const coal::Cylinder*>(g)->radius;
+        s.h = static_cast<const coal::Cylinder*>(g)->halfLength;
+        break;
+      case coal::GEOM_BOX: {
+        s.kind = layer::Solid::kBox;
+        const Eigen::Vector3d hs = static_cast<const coal::Box*>(g)->halfSide;
+        s.hx = hs.x();
+        s.hy = hs.y();
+        s.hz = hs.z();
+        break;
+      }
+      default: return false;
+    }
+    const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
+    const auto& Jj = data.oMi[oj.joint];
+    const pinocchio::SE3 Mji = (Jj * oj.placement).actInv(Mi);  // mesh frame -> solid frame
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mji.rotation();
+    std::copy(R.data(), R.data() + 9, s.R);
+    for (int c = 0; c < 3; ++c) s.t[c] = Mji.translation()[c];
+    const Eigen::Vector3d a = Mi.actInv(Jj.act(aux_a[j]));
+    const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
+    return layer::tree_solid_cross(*oi.tree, s, a.data(), d.data(), aux_r[j], tree_stack,
+                                   kCrossBudget);
+  }
+
+  /// Verdict of the shortcuts for the auxiliary pair (i, j): kFree when no guard pair touches
+  /// or the sphere trees or the convex hulls are apart, kHit when the trees find crossing
+  /// triangles, else kDoubt (also without a guard and without shortcuts).
+  enum { kFree = 0, kHit = 1, kDoubt = 2 };
+  int guard_hit(int i, int j) {
     const int g = gs->guard_of[i * robot.size() + j];
-    if (!shortcuts) return true;
+    if (!shortcuts) return kDoubt;
     const bool spheres = aux_spheres && gs->objs[i].aux && gs->objs[j].aux;
-    if (g < 0) return !(spheres && aux_apart(i, j));
+    if (g < 0) {
+      if (!spheres) return kDoubt;
+      if (aux_apart(i, j)) return kFree;
+      return aux_cross(i, j) ? kHit : kDoubt;
+    }
     const auto& gp = gs->guards[g];
     bool hit = false;
     for (size_t k = 0; k < gp.size() && !hit; ++k) {
@@ -808,16 +873,21 @@ struct CheckerState {
       if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
       hit = guard_cc[g][k]->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
     }
-    if (!hit) return false;
-    if (spheres && aux_apart(i, j)) return false;
+    if (!hit) return kFree;
+    if (spheres) {
+      if (aux_apart(i, j)) return kFree;
+      if (aux_cross(i, j)) return kHit;
+    }
     // The capsules touch: the convex hulls (which contain the meshes) may still be apart.
     const auto& h = hull_cc[g];
     const auto [a, b] = gs->guarded[g];  // the order hull_cc[g] was built in
-    return !h || h->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
+    return !h || h->collides(robot[a]->getTransform(), robot[b]->getTransform(), req) ? kDoubt
+                                                                                      : kFree;
   }
 
   bool self_collides(int i, int j) {
-    if (!guard_hit(i, j)) return false;
+    const int v = guard_hit(i, j);
+    if (v != kDoubt) return v == kHit;
     const auto* cc = self_cc_mat[i * robot.size() + j];
     const bool swap = i > j;  // functor was built for (first, second) of the pair
     if (cc == nullptr) return pair_collides(robot[i].get(), robot[j].get());

@@ -190,6 +190,18 @@ SphereTree build_sphere_tree(const std::vector<double>& V, const std::vector<int
   bd.add();
   bd.fill(0, 0, n);
   t.leaf_radius = rho;
+  // Leaf -> the triangles cut into it (each once).
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> lt(n);
+  for (size_t i = 0; i < n; ++i) lt[i] = {bd.piece_leaf[i], ptri[i]};
+  std::sort(lt.begin(), lt.end());
+  lt.erase(std::unique(lt.begin(), lt.end()), lt.end());
+  t.tri_off.assign(t.size() + 1, 0);
+  for (const auto& [leaf, tri] : lt) ++t.tri_off[leaf + 1];
+  for (size_t k = 0; k < t.size(); ++k) t.tri_off[k + 1] += t.tri_off[k];
+  t.tris.reserve(lt.size());
+  for (const auto& [leaf, tri] : lt) t.tris.push_back(tri);
+  t.V = V;
+  t.T = T;
   if (proof) {
     proof->pieces = std::move(P);
     proof->piece_tri = std::move(ptri);
@@ -296,6 +308,223 @@ HP_LAYER_CLONES bool trees_apart(const SphereTree& a, const SphereTree& b, const
     }
   }
   return true;
+}
+
+namespace {
+
+void sub(const double* a, const double* b, double* o) {
+  o[0] = a[0] - b[0];
+  o[1] = a[1] - b[1];
+  o[2] = a[2] - b[2];
+}
+void cross3(const double* a, const double* b, double* o) {
+  o[0] = a[1] * b[2] - a[2] * b[1];
+  o[1] = a[2] * b[0] - a[0] * b[2];
+  o[2] = a[0] * b[1] - a[1] * b[0];
+}
+double dot3(const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+/// An edge of p through the interior of q, by more than the margin.
+bool edge_through(const double* p, const double* q) {
+  double e1[3], e2[3], n[3];
+  sub(q + 3, q, e1);
+  sub(q + 6, q, e2);
+  cross3(e1, e2, n);
+  const double nn = std::sqrt(dot3(n, n));
+  if (!(nn > 1e-18)) return false;  // degenerate q
+  for (int a = 0; a < 3; ++a) n[a] /= nn;
+  double sd[3];
+  for (int v = 0; v < 3; ++v) {
+    double w[3];
+    sub(p + 3 * v, q, w);
+    sd[v] = dot3(n, w);  // signed distance of p's vertex v to q's plane
+  }
+  for (int e = 0; e < 3; ++e) {
+    const int u = e, v = (e + 1) % 3;
+    if (!((sd[u] > kCrossMargin && sd[v] < -kCrossMargin) ||
+          (sd[u] < -kCrossMargin && sd[v] > kCrossMargin)))
+      continue;
+    const double s = sd[u] / (sd[u] - sd[v]);
+    double x[3];
+    for (int a = 0; a < 3; ++a) x[a] = p[3 * u + a] + s * (p[3 * v + a] - p[3 * u + a]);
+    // Inside q by more than the margin from each edge line (in q's plane; x is in it up to
+    // rounding).
+    bool inside = true;
+    for (int k = 0; k < 3 && inside; ++k) {
+      const double* a0 = q + 3 * k;
+      const double* a1 = q + 3 * ((k + 1) % 3);
+      double d[3], w[3], c[3];
+      sub(a1, a0, d);
+      sub(x, a0, w);
+      cross3(d, w, c);
+      const double len = std::sqrt(dot3(d, d));
+      inside = dot3(c, n) > kCrossMargin * len;
+    }
+    if (inside) return true;
+  }
+  return false;
+}
+
+/// The point x (solid frame) inside the solid by more than the margin.
+bool inside(const Solid& s, const double* x) {
+  const double m = kCrossMargin;
+  switch (s.kind) {
+    case Solid::kSphere: return dot3(x, x) < (s.r - m) * (s.r - m) && s.r > m;
+    case Solid::kCapsule: {
+      const double z = std::max(-s.h, std::min(s.h, x[2]));
+      const double w[3] = {x[0], x[1], x[2] - z};
+      return s.r > m && dot3(w, w) < (s.r - m) * (s.r - m);
+    }
+    case Solid::kCylinder:
+      return s.r > m && x[0] * x[0] + x[1] * x[1] < (s.r - m) * (s.r - m) &&
+             std::fabs(x[2]) < s.h - m;
+    case Solid::kBox:
+      return std::fabs(x[0]) < s.hx - m && std::fabs(x[1]) < s.hy - m && std::fabs(x[2]) < s.hz - m;
+  }
+  return false;
+}
+
+/// The segment c0-c1 through the interior of triangle q at a point inside the solid.
+bool segment_through(const Solid& s, const double* c0, const double* c1, const double* q) {
+  double e1[3], e2[3], n[3];
+  sub(q + 3, q, e1);
+  sub(q + 6, q, e2);
+  cross3(e1, e2, n);
+  const double nn = std::sqrt(dot3(n, n));
+  if (!(nn > 1e-18)) return false;
+  for (int a = 0; a < 3; ++a) n[a] /= nn;
+  double w0[3], w1[3];
+  sub(c0, q, w0);
+  sub(c1, q, w1);
+  const double s0 = dot3(n, w0), s1 = dot3(n, w1);
+  if (!((s0 > kCrossMargin && s1 < -kCrossMargin) || (s0 < -kCrossMargin && s1 > kCrossMargin)))
+    return false;
+  const double f = s0 / (s0 - s1);
+  double x[3];
+  for (int a = 0; a < 3; ++a) x[a] = c0[a] + f * (c1[a] - c0[a]);
+  for (int k = 0; k < 3; ++k) {
+    const double* a0 = q + 3 * k;
+    const double* a1 = q + 3 * ((k + 1) % 3);
+    double d[3], w[3], c[3];
+    sub(a1, a0, d);
+    sub(x, a0, w);
+    cross3(d, w, c);
+    if (!(dot3(c, n) > kCrossMargin * std::sqrt(dot3(d, d)))) return false;
+  }
+  return inside(s, x);
+}
+
+}  // namespace
+
+bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, const double* d,
+                      double rc, std::vector<std::uint32_t>& stack, int budget) {
+  if (a.size() == 0 || a.tri_off.empty()) return false;
+  // The solid's axis (its points inside it, up to the margin), in its own frame.
+  double c0[3] = {0, 0, 0}, c1[3] = {0, 0, 0};
+  if (s.kind == Solid::kCapsule || s.kind == Solid::kCylinder) {
+    c0[2] = -s.h;
+    c1[2] = s.h;
+  } else if (s.kind == Solid::kBox) {
+    const double hs[3] = {s.hx, s.hy, s.hz};
+    const int k = static_cast<int>(std::max_element(hs, hs + 3) - hs);
+    c0[k] = -hs[k];
+    c1[k] = hs[k];
+  }
+  const bool axis = s.kind != Solid::kSphere;
+  unsigned char near[16];
+  seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), 0, 1, near);
+  if (!near[0]) return false;
+  stack.clear();
+  stack.push_back(0);
+  while (!stack.empty() && budget > 0) {
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    if (a.count[i] == 0) {
+      --budget;
+      for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
+        double q[9];
+        const size_t f = a.tris[u];
+        for (int v = 0; v < 3; ++v) {
+          const double* x = &a.V[3 * static_cast<size_t>(a.T[3 * f + v])];
+          for (int c = 0; c < 3; ++c)
+            q[3 * v + c] =
+                s.R[3 * c] * x[0] + s.R[3 * c + 1] * x[1] + s.R[3 * c + 2] * x[2] + s.t[c];
+          if (inside(s, q + 3 * v)) return true;
+        }
+        if (axis && segment_through(s, c0, c1, q)) return true;
+      }
+      continue;
+    }
+    const size_t f = a.first[i], n = a.count[i];
+    seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), f, f + n, near);
+    for (size_t k = 0; k < n; ++k)
+      if (near[k]) stack.push_back(static_cast<std::uint32_t>(f + k));
+  }
+  return false;
+}
+
+bool triangles_cross(const double* p, const double* q) {
+  return edge_through(p, q) || edge_through(q, p);
+}
+
+bool trees_cross(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                 std::vector<std::uint32_t>& stack, int budget) {
+  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return false;
+  const auto in_a = [&](const double* x, double* c) {
+    c[0] = R[0] * x[0] + R[1] * x[1] + R[2] * x[2] + t[0];
+    c[1] = R[3] * x[0] + R[4] * x[1] + R[5] * x[2] + t[1];
+    c[2] = R[6] * x[0] + R[7] * x[1] + R[8] * x[2] + t[2];
+  };
+  const auto near = [&](std::uint32_t i, std::uint32_t j) {
+    const double cb[3] = {b.x[j], b.y[j], b.z[j]};
+    double c[3];
+    in_a(cb, c);
+    const double ex = a.x[i] - c[0], ey = a.y[i] - c[1], ez = a.z[i] - c[2];
+    const double s = a.r[i] + b.r[j] + kLayerMargin;
+    return ex * ex + ey * ey + ez * ez <= s * s;
+  };
+  const auto tri = [](const SphereTree& m, std::uint32_t f, double* out) {
+    for (int v = 0; v < 3; ++v)
+      for (int c = 0; c < 3; ++c)
+        out[3 * v + c] = m.V[3 * static_cast<size_t>(m.T[3 * static_cast<size_t>(f) + v]) + c];
+  };
+  if (!near(0, 0)) return false;
+  stack.clear();
+  stack.push_back(0);
+  stack.push_back(0);
+  while (!stack.empty() && budget > 0) {
+    const std::uint32_t j = stack.back();
+    stack.pop_back();
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    const bool leaf_i = a.count[i] == 0, leaf_j = b.count[j] == 0;
+    if (leaf_i && leaf_j) {  // the triangles of both leaves
+      --budget;
+      for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
+        double p[9];
+        tri(a, a.tris[u], p);
+        for (std::uint32_t w = b.tri_off[j]; w < b.tri_off[j + 1]; ++w) {
+          double qb[9], q[9];
+          tri(b, b.tris[w], qb);
+          for (int v = 0; v < 3; ++v) in_a(qb + 3 * v, q + 3 * v);
+          if (triangles_cross(p, q)) return true;
+        }
+      }
+    } else if (!leaf_i && (leaf_j || a.r[i] >= b.r[j])) {
+      for (std::uint32_t k = a.first[i]; k < a.first[i] + a.count[i]; ++k)
+        if (near(k, j)) {
+          stack.push_back(k);
+          stack.push_back(j);
+        }
+    } else {
+      for (std::uint32_t k = b.first[j]; k < b.first[j] + b.count[j]; ++k)
+        if (near(i, k)) {
+          stack.push_back(i);
+          stack.push_back(k);
+        }
+    }
+  }
+  return false;
 }
 
 HP_LAYER_CLONES bool tree_segment_apart(const SphereTree& a, const double* p, const double* d,

@@ -26,6 +26,11 @@ struct SphereTree {
   std::vector<std::uint32_t> first;
   std::vector<std::uint8_t> count;
   double leaf_radius = 0;  // the radius the leaves were built to (m)
+  // The triangles cut into leaf k: tris[tri_off[k], tri_off[k + 1]) (empty for inner nodes),
+  // indices into T; the mesh itself (V: 3 coordinates per vertex, T: 3 indices per triangle).
+  std::vector<std::uint32_t> tri_off, tris;
+  std::vector<double> V;
+  std::vector<int> T;
   size_t size() const { return x.size(); }
   size_t n_leaves() const;
 };
@@ -58,6 +63,36 @@ std::pair<double, double> sphere_tree_excess(const SphereTree& t, const SphereTr
 /// returns false at the first pair of leaves in doubt. `stack` is scratch space.
 bool trees_apart(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
                  std::vector<std::uint32_t>& stack);
+
+/// Tree b placed in a's frame as for trees_apart: true when some triangle of a and some
+/// triangle of b provably cross (an edge of one passes through the other's interior, by more
+/// than kCrossMargin on every side), so that the meshes touch. Tests the triangles of at most
+/// `budget` pairs of overlapping leaves; false proves nothing.
+bool trees_cross(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                 std::vector<std::uint32_t>& stack, int budget);
+
+/// A solid primitive in its own frame (Coal's conventions: capsule and cylinder along z of
+/// half length h, box of half sides hx, hy, hz, sphere), placed so that x_solid = R x + t for
+/// a point x of a tree's frame (R row-major).
+struct Solid {
+  enum Kind { kSphere, kCapsule, kCylinder, kBox } kind;
+  double r = 0, h = 0, hx = 0, hy = 0, hz = 0;
+  double R[9], t[3];
+};
+
+/// Tree a against a solid whose bounding capsule is p + s d (a's frame), radius rc: true when
+/// some triangle of a provably enters the solid (a vertex, or the point where the solid's axis
+/// crosses the triangle, inside it by more than kCrossMargin), so that the mesh touches it.
+/// Tests the triangles of at most `budget` leaves near the capsule; false proves nothing.
+bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, const double* d,
+                      double rc, std::vector<std::uint32_t>& stack, int budget);
+
+/// Margin (m) of trees_cross: rounding in its tests is ~1e-15 m.
+constexpr double kCrossMargin = 1e-9;
+
+/// True when an edge of triangle p (9 coordinates) passes through triangle q's interior or an
+/// edge of q through p's, by more than kCrossMargin (the triangles then intersect).
+bool triangles_cross(const double* p, const double* q);
 
 /// Tree a against the capsule p + s d (s in [0, 1]; a's frame) of radius rc: true when apart.
 bool tree_segment_apart(const SphereTree& a, const double* p, const double* d, double rc,

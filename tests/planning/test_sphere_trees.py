@@ -1,4 +1,4 @@
-"""Sphere trees of the fast model's mesh-checked pairs: containment and unchanged verdicts."""
+"""Sphere trees of the fast model's mesh-checked pairs: containment, crossing, same verdicts."""
 
 from __future__ import annotations
 
@@ -43,6 +43,25 @@ def test_the_piece_cap_widens_the_leaves():
     _, _, used, pieces, excess, gap = _ext.sphere_tree_check(V, F, 0.001)
     assert used > 0.001 and pieces <= 200000
     assert excess <= 0.0 and gap < 1e-9
+
+
+def test_only_triangles_that_truly_cross_are_called_crossing():
+    p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=np.float64)
+    # An edge through the interior, either way round.
+    q = np.array([[0.2, 0.2, -0.5], [0.2, 0.2, 0.5], [0.9, 0.9, 0.5]])
+    assert _ext.triangles_cross(p, q) and _ext.triangles_cross(q, p)
+    # Apart by 1 mm; touching at a vertex; an edge ending on the plane; coplanar overlap (not
+    # provable by edges through interiors, so left to Coal).
+    for z in (1e-3, 0.0):
+        q2 = np.array([[0.2, 0.2, z], [0.2, 0.2, 0.5], [0.9, 0.9, 0.5]])
+        assert not _ext.triangles_cross(p, q2) and not _ext.triangles_cross(q2, p)
+    q3 = np.array([[1.0, 0, 0], [2, 0, 1], [2, 1, -1]])
+    assert not _ext.triangles_cross(p, q3)
+    q4 = p * 0.5 + 0.1
+    assert not _ext.triangles_cross(p, q4)
+    # Through the plane just outside the triangle (by 1 mm past the hypotenuse).
+    q5 = np.array([[0.5005, 0.5005, -0.5], [0.5005, 0.5005, 0.5], [2, 2, 0.5]])
+    assert not _ext.triangles_cross(p, q5)
 
 
 @pytest.fixture(scope="module")
