@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -87,8 +88,30 @@ std::shared_ptr<const layer::SphereTree> tree_of(const coal::CollisionGeometry* 
   T.reserve(3 * bvh->num_tris);
   for (unsigned i = 0; i < bvh->num_tris; ++i)
     for (int c = 0; c < 3; ++c) T.push_back(static_cast<int>((*bvh->tri_indices)[i][c]));
+  // Process-wide cache by content (every Planner of a robot loads the same meshes again; a
+  // build costs ~0.1 s per 1000 triangles): the hash picks the entry, equal vertices and
+  // triangles confirm it. At most kTreeCache trees are kept, the oldest dropped first.
+  std::uint64_t h = 1469598103934665603ull;
+  const auto mix = [&h](const void* p, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  };
+  mix(V.data(), V.size() * sizeof(double));
+  mix(T.data(), T.size() * sizeof(int));
+  static std::mutex mu;
+  static std::vector<std::pair<std::uint64_t, std::shared_ptr<const layer::SphereTree>>> cache;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    for (const auto& [k, t] : cache)
+      if (k == h && t->V == V && t->T == T) return t;
+  }
   auto t = std::make_shared<layer::SphereTree>(layer::build_sphere_tree(V, T, kAuxLeafRadius));
-  return t->size() ? t : nullptr;
+  if (!t->size()) return nullptr;
+  std::lock_guard<std::mutex> lock(mu);
+  constexpr size_t kTreeCache = 64;
+  if (cache.size() >= kTreeCache) cache.erase(cache.begin());
+  cache.emplace_back(h, t);
+  return t;
 }
 
 void rebuild_fast(WorldImpl& w) {
