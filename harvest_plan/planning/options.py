@@ -187,9 +187,10 @@ class PlanOptions:
             culled pair loops of before (for benchmarks).
         sphere_trees: With the ``fast`` model, a mesh-checked link pair whose capsules
             touch is first tested on sphere trees built once around its meshes (every
-            triangle inside the leaves); apart there, it is proven free without Coal's hull
-            and mesh tests. Same verdicts (and seeded paths); False keeps the hull → mesh
-            chain alone (for benchmarks).
+            triangle inside the leaves): apart there, it is proven free, and where two of
+            its triangles provably cross, colliding, without Coal's hull and mesh tests.
+            Same verdicts (and seeded paths); False keeps the hull → mesh chain alone (for
+            benchmarks).
         time_checker: Time every validity and clearance call inside the planner (a steady
             clock pair per call; ``PlanResult.solve_check_time_s``), to measure the planner's
             own share of ``planning_time_s``. Off by default.

@@ -204,9 +204,10 @@ struct CheckerState {
   // --- Sphere trees of the mesh-checked pairs (fast model; see sphere_tree.hpp) -------------
   // A mesh-checked pair whose guard capsules touch is proven free when the sphere trees of its
   // meshes (or a tree and an auxiliary primitive's bounding capsule, or two such capsules) are
-  // apart; only the others go on to the hull and mesh tests. A proven pair is one the mesh
-  // test calls free, so the verdicts, the first colliding pair and the learned pairs are those
-  // of the chain without it. Off (`aux_spheres` false): that chain, for benchmarks.
+  // apart, and colliding when two of their triangles cross (or a triangle enters the
+  // primitive); only the others go on to the hull and mesh tests. Both proofs are of what the
+  // mesh test decides, so the verdicts, the first colliding pair and the learned pairs are
+  // those of the chain without them. Off (`aux_spheres` false): that chain, for benchmarks.
   bool aux_spheres = true;
   std::vector<char> aux_cap;                  // per robot object: aux_a, aux_b, aux_r set
   std::vector<Eigen::Vector3d> aux_a, aux_b;  // auxiliary primitives: bounding segment (joint)
