@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <map>
 #include <mutex>
@@ -75,8 +76,50 @@ void build_pairs(GeomSet& gs, const std::vector<NamePair>& link_pairs, const Wor
   }
 }
 
+/// The sphere tree of a mesh (null for other geometry or a mesh without triangles).
+std::shared_ptr<const layer::SphereTree> tree_of(const coal::CollisionGeometry* g) {
+  const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g);
+  if (!bvh || !bvh->vertices || !bvh->tri_indices || bvh->num_tris == 0) return nullptr;
+  std::vector<double> V;
+  std::vector<int> T;
+  V.reserve(3 * bvh->num_vertices);
+  for (unsigned i = 0; i < bvh->num_vertices; ++i)
+    for (int c = 0; c < 3; ++c) V.push_back((*bvh->vertices)[i][c]);
+  T.reserve(3 * bvh->num_tris);
+  for (unsigned i = 0; i < bvh->num_tris; ++i)
+    for (int c = 0; c < 3; ++c) T.push_back(static_cast<int>((*bvh->tri_indices)[i][c]));
+  // Process-wide cache by content (every Planner of a robot loads the same meshes again; a
+  // build costs ~0.1 s per 1000 triangles): the hash picks the entry, equal vertices and
+  // triangles confirm it. At most kTreeCache trees are kept, the oldest dropped first.
+  std::uint64_t h = 1469598103934665603ull;
+  const auto mix = [&h](const void* p, size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  };
+  mix(V.data(), V.size() * sizeof(double));
+  mix(T.data(), T.size() * sizeof(int));
+  static std::mutex mu;
+  static std::vector<std::pair<std::uint64_t, std::shared_ptr<const layer::SphereTree>>> cache;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    for (const auto& [k, t] : cache)
+      if (k == h && t->V == V && t->T == T) return t;
+  }
+  auto t = std::make_shared<layer::SphereTree>(layer::build_sphere_tree(V, T, kAuxLeafRadius));
+  if (!t->size()) return nullptr;
+  std::lock_guard<std::mutex> lock(mu);
+  constexpr size_t kTreeCache = 64;
+  if (cache.size() >= kTreeCache) cache.erase(cache.begin());
+  cache.emplace_back(h, t);
+  return t;
+}
+
 void rebuild_fast(WorldImpl& w) {
   auto& objs = w.fast.objs;
+  // Sphere trees depend on the mesh only: keep those of the auxiliary objects of before.
+  std::map<const coal::CollisionGeometry*, std::shared_ptr<const layer::SphereTree>> trees;
+  for (const auto& o : objs)
+    if (o.aux && o.tree) trees[o.geom.get()] = o.tree;
   objs.erase(std::remove_if(objs.begin(), objs.end(), [](const RobotObj& o) { return o.aux; }),
              objs.end());
   const auto mp = link_pair_matrix(w.fast_mesh_pairs, w, "fast mesh-checked");
@@ -88,6 +131,8 @@ void rebuild_fast(WorldImpl& w) {
     if (in_mesh_pair[o.link]) {
       RobotObj a = o;
       a.aux = true;
+      auto it = trees.find(o.geom.get());
+      a.tree = it != trees.end() ? it->second : tree_of(o.geom.get());
       if (auto* bvh = dynamic_cast<coal::BVHModelBase*>(o.geom.get())) {
         try {
           if (!bvh->convex) bvh->buildConvexHull(false, "Qt");

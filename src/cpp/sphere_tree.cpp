@@ -1,0 +1,568 @@
+// Sphere trees of the auxiliary meshes (see sphere_tree.hpp): build, containment check and
+// the two traversals (cloned for AVX2 and the baseline, as the capsule layer's kernels).
+#include "sphere_tree.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "capsule_layer.hpp"
+
+namespace hp::layer {
+
+namespace {
+
+double dist2(const double* a, const double* b) {
+  const double x = a[0] - b[0], y = a[1] - b[1], z = a[2] - b[2];
+  return x * x + y * y + z * z;
+}
+
+/// Cut every triangle into pieces with edges <= rho (halving the longest edge); false when
+/// that makes more than kMaxPieces.
+bool cut(const std::vector<double>& V, const std::vector<int>& T, double rho,
+         std::vector<double>& P, std::vector<std::uint32_t>& ptri) {
+  P.clear();
+  ptri.clear();
+  const double rr = rho * rho;
+  std::vector<double> st;
+  for (size_t f = 0; 3 * f < T.size(); ++f) {
+    st.clear();
+    for (int v = 0; v < 3; ++v)
+      for (int c = 0; c < 3; ++c) st.push_back(V[3 * static_cast<size_t>(T[3 * f + v]) + c]);
+    while (!st.empty()) {
+      double t[9];
+      std::copy(st.end() - 9, st.end(), t);
+      st.resize(st.size() - 9);
+      const double e[3] = {dist2(t, t + 3), dist2(t + 3, t + 6), dist2(t + 6, t)};
+      const int k = static_cast<int>(std::max_element(e, e + 3) - e);
+      if (e[k] <= rr) {
+        P.insert(P.end(), t, t + 9);
+        ptri.push_back(static_cast<std::uint32_t>(f));
+        if (ptri.size() > kMaxPieces) return false;
+        continue;
+      }
+      // Edge (a, b) = vertices k, k+1; c the third: (a, m, c) and (m, b, c).
+      const double* a = t + 3 * k;
+      const double* b = t + 3 * ((k + 1) % 3);
+      const double* c = t + 3 * ((k + 2) % 3);
+      const double m[3] = {0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])};
+      for (const double* q : {a, m, c, m, b, c}) st.insert(st.end(), q, q + 3);
+    }
+  }
+  return true;
+}
+
+struct Builder {
+  const std::vector<double>& P;  // pieces, 9 each
+  double rho;
+  SphereTree& t;
+  std::vector<std::uint32_t> idx;  // piece order
+  std::vector<double> cen;         // piece centroids
+  std::vector<std::uint32_t> parent, piece_leaf;
+
+  /// Smallest of two enclosing spheres of the pieces idx[b, e): around the centre of their
+  /// box, around the mean of their vertices.
+  void sphere(size_t b, size_t e, double* c, double& r) const {
+    double lo[3], hi[3], mean[3] = {0, 0, 0};
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::numeric_limits<double>::infinity();
+      hi[a] = -lo[a];
+    }
+    for (size_t i = b; i < e; ++i)
+      for (int v = 0; v < 3; ++v)
+        for (int a = 0; a < 3; ++a) {
+          const double x = P[9 * idx[i] + 3 * v + a];
+          lo[a] = std::min(lo[a], x);
+          hi[a] = std::max(hi[a], x);
+          mean[a] += x;
+        }
+    double best = std::numeric_limits<double>::infinity();
+    const double nv = 3.0 * static_cast<double>(e - b);
+    const double box[3] = {0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), 0.5 * (lo[2] + hi[2])};
+    const double avg[3] = {mean[0] / nv, mean[1] / nv, mean[2] / nv};
+    for (const double* cc : {box, avg}) {
+      double m2 = 0;
+      for (size_t i = b; i < e; ++i)
+        for (int v = 0; v < 3; ++v) m2 = std::max(m2, dist2(&P[9 * idx[i] + 3 * v], cc));
+      if (m2 < best) {
+        best = m2;
+        std::copy(cc, cc + 3, c);
+      }
+    }
+    // Outward rounding: sqrt and the sums above are within a few ulp.
+    r = std::sqrt(best) * (1 + 1e-12) + 1e-12;
+  }
+
+  size_t add() {
+    for (auto* v : {&t.x, &t.y, &t.z, &t.r}) v->push_back(0.0);
+    t.first.push_back(0);
+    t.count.push_back(0);
+    parent.push_back(0);
+    return t.size() - 1;
+  }
+
+  void fill(size_t k, size_t b, size_t e) {
+    double c[3], r;
+    sphere(b, e, c, r);
+    t.x[k] = c[0];
+    t.y[k] = c[1];
+    t.z[k] = c[2];
+    t.r[k] = r;
+    if (r <= rho || e - b == 1) {
+      for (size_t i = b; i < e; ++i) piece_leaf[idx[i]] = static_cast<std::uint32_t>(k);
+      return;
+    }
+    // Up to 8 children: three rounds of median splits along the widest spread of centroids.
+    std::vector<std::pair<size_t, size_t>> parts{{b, e}}, next;
+    for (int round = 0; round < 3; ++round) {
+      next.clear();
+      for (const auto& [pb, pe] : parts) {
+        if (pe - pb < 2) {
+          next.emplace_back(pb, pe);
+          continue;
+        }
+        double lo[3], hi[3];
+        for (int a = 0; a < 3; ++a) lo[a] = hi[a] = cen[3 * idx[pb] + a];
+        for (size_t i = pb; i < pe; ++i)
+          for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], cen[3 * idx[i] + a]);
+            hi[a] = std::max(hi[a], cen[3 * idx[i] + a]);
+          }
+        int ax = 0;
+        for (int a = 1; a < 3; ++a)
+          if (hi[a] - lo[a] > hi[ax] - lo[ax]) ax = a;
+        const size_t mid = pb + (pe - pb) / 2;
+        std::nth_element(
+            idx.begin() + static_cast<std::ptrdiff_t>(pb),
+            idx.begin() + static_cast<std::ptrdiff_t>(mid),
+            idx.begin() + static_cast<std::ptrdiff_t>(pe),
+            [&](std::uint32_t u, std::uint32_t w) { return cen[3 * u + ax] < cen[3 * w + ax]; });
+        next.emplace_back(pb, mid);
+        next.emplace_back(mid, pe);
+      }
+      parts.swap(next);
+    }
+    const size_t f = t.size();
+    for (size_t i = 0; i < parts.size(); ++i) parent[add()] = static_cast<std::uint32_t>(k);
+    t.first[k] = static_cast<std::uint32_t>(f);
+    t.count[k] = static_cast<std::uint8_t>(parts.size());
+    for (size_t i = 0; i < parts.size(); ++i) fill(f + i, parts[i].first, parts[i].second);
+  }
+};
+
+/// Spheres [0, n) of (x, y, z, r) against the sphere c, rc: near[k] (inlined into each clone
+/// of the traversal, where it vectorises).
+inline void children_near(const double* __restrict x, const double* __restrict y,
+                          const double* __restrict z, const double* __restrict r, size_t n,
+                          const double* c, double rc, unsigned char* __restrict near) {
+  const double cx = c[0], cy = c[1], cz = c[2], r1 = rc + kLayerMargin;
+  for (size_t k = 0; k < n; ++k) {
+    const double ex = x[k] - cx, ey = y[k] - cy, ez = z[k] - cz;
+    const double s = r1 + r[k];
+    near[k] = ex * ex + ey * ey + ez * ez > s * s ? 0 : 1;
+  }
+}
+
+}  // namespace
+
+size_t SphereTree::n_leaves() const {
+  return static_cast<size_t>(std::count(count.begin(), count.end(), 0));
+}
+
+SphereTree build_sphere_tree(const std::vector<double>& V, const std::vector<int>& T,
+                             double leaf_radius, SphereTreeProof* proof) {
+  SphereTree t;
+  if (T.size() < 3 || !(leaf_radius > 0)) return t;
+  std::vector<double> P;
+  std::vector<std::uint32_t> ptri;
+  double rho = leaf_radius;
+  while (!cut(V, T, rho, P, ptri)) rho *= 1.5;
+  const size_t n = ptri.size();
+  Builder bd{P, rho, t, {}, {}, {}, {}};
+  bd.idx.resize(n);
+  bd.cen.resize(3 * n);
+  bd.piece_leaf.assign(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    bd.idx[i] = static_cast<std::uint32_t>(i);
+    for (int a = 0; a < 3; ++a)
+      bd.cen[3 * i + a] = (P[9 * i + a] + P[9 * i + 3 + a] + P[9 * i + 6 + a]) / 3.0;
+  }
+  bd.add();
+  bd.fill(0, 0, n);
+  t.leaf_radius = rho;
+  // Leaf -> the triangles cut into it (each once).
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> lt(n);
+  for (size_t i = 0; i < n; ++i) lt[i] = {bd.piece_leaf[i], ptri[i]};
+  std::sort(lt.begin(), lt.end());
+  lt.erase(std::unique(lt.begin(), lt.end()), lt.end());
+  t.tri_off.assign(t.size() + 1, 0);
+  for (const auto& [leaf, tri] : lt) ++t.tri_off[leaf + 1];
+  for (size_t k = 0; k < t.size(); ++k) t.tri_off[k + 1] += t.tri_off[k];
+  t.tris.reserve(lt.size());
+  for (const auto& [leaf, tri] : lt) t.tris.push_back(tri);
+  t.V = V;
+  t.T = T;
+  if (proof) {
+    proof->pieces = std::move(P);
+    proof->piece_tri = std::move(ptri);
+    proof->piece_leaf = std::move(bd.piece_leaf);
+    proof->parent = std::move(bd.parent);
+  }
+  return t;
+}
+
+std::pair<double, double> sphere_tree_excess(const SphereTree& t, const SphereTreeProof& p,
+                                             const std::vector<double>& V,
+                                             const std::vector<int>& T) {
+  double excess = -std::numeric_limits<double>::infinity();
+  const size_t n = p.piece_tri.size();
+  const auto area = [](const double* a, const double* b, const double* c) {
+    const double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    const double v[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    const double x = u[1] * v[2] - u[2] * v[1], y = u[2] * v[0] - u[0] * v[2],
+                 z = u[0] * v[1] - u[1] * v[0];
+    return 0.5 * std::sqrt(x * x + y * y + z * z);
+  };
+  std::vector<double> sum(T.size() / 3, 0.0);
+  std::vector<char> seen(T.size() / 3, 0);
+  for (size_t i = 0; i < n; ++i) {
+    const double* q = &p.pieces[9 * i];
+    sum[p.piece_tri[i]] += area(q, q + 3, q + 6);
+    seen[p.piece_tri[i]] = 1;
+    for (std::uint32_t k = p.piece_leaf[i];; k = p.parent[k]) {
+      const double c[3] = {t.x[k], t.y[k], t.z[k]};
+      for (int v = 0; v < 3; ++v)
+        excess = std::max(excess, std::sqrt(dist2(q + 3 * v, c)) - t.r[k]);
+      if (k == 0) break;
+    }
+  }
+  double gap = 0;
+  for (size_t f = 0; f < sum.size(); ++f) {
+    const double* a = &V[3 * static_cast<size_t>(T[3 * f])];
+    const double* b = &V[3 * static_cast<size_t>(T[3 * f + 1])];
+    const double* c = &V[3 * static_cast<size_t>(T[3 * f + 2])];
+    const double A = area(a, b, c);
+    if (!seen[f]) return {std::numeric_limits<double>::infinity(), 1.0};
+    gap = std::max(gap, std::fabs(sum[f] - A) / std::max(A, 1e-300));
+  }
+  return {excess, gap};
+}
+
+HP_LAYER_CLONES bool trees_apart(const SphereTree& a, const SphereTree& b, const double* R,
+                                 const double* t, std::vector<std::uint32_t>& stack) {
+  if (a.size() == 0 || b.size() == 0) return false;
+  const double* __restrict ax = a.x.data(), * __restrict ay = a.y.data(), * __restrict az = a.z.data(), * __restrict ar = a.r.data();
+  const double* __restrict bx = b.x.data(), * __restrict by = b.y.data(), * __restrict bz = b.z.data(), * __restrict br = b.r.data();
+  unsigned char near[16];  // <= 8 children (16: room for a vector store)
+  // Node j of b in a's frame, node i of a in b's frame.
+  const auto in_a = [&](std::uint32_t j, double* c) {
+    c[0] = R[0] * bx[j] + R[1] * by[j] + R[2] * bz[j] + t[0];
+    c[1] = R[3] * bx[j] + R[4] * by[j] + R[5] * bz[j] + t[1];
+    c[2] = R[6] * bx[j] + R[7] * by[j] + R[8] * bz[j] + t[2];
+  };
+  const auto in_b = [&](std::uint32_t i, double* c) {
+    const double u = ax[i] - t[0], v = ay[i] - t[1], w = az[i] - t[2];
+    c[0] = R[0] * u + R[3] * v + R[6] * w;
+    c[1] = R[1] * u + R[4] * v + R[7] * w;
+    c[2] = R[2] * u + R[5] * v + R[8] * w;
+  };
+  const auto test = [&](const double* x, const double* y, const double* z, const double* r,
+                        size_t f, size_t n, const double* c,
+                        double rc) { children_near(x + f, y + f, z + f, r + f, n, c, rc, near); };
+  double c[3];
+  in_a(0, c);
+  test(ax, ay, az, ar, 0, 1, c, br[0]);
+  if (!near[0]) return true;
+  if (a.count[0] == 0 && b.count[0] == 0) return false;
+  stack.clear();
+  stack.push_back(0);
+  stack.push_back(0);
+  while (!stack.empty()) {
+    const std::uint32_t j = stack.back();
+    stack.pop_back();
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    const bool leaf_i = a.count[i] == 0, leaf_j = b.count[j] == 0;
+    if (!leaf_i && (leaf_j || ar[i] >= br[j])) {  // open the node of a
+      in_a(j, c);
+      const size_t f = a.first[i], n = a.count[i];
+      test(ax, ay, az, ar, f, n, c, br[j]);
+      for (size_t k = 0; k < n; ++k) {
+        if (!near[k]) continue;
+        const auto ci = static_cast<std::uint32_t>(f + k);
+        if (leaf_j && a.count[ci] == 0) return false;
+        stack.push_back(ci);
+        stack.push_back(j);
+      }
+    } else {  // open the node of b
+      in_b(i, c);
+      const size_t f = b.first[j], n = b.count[j];
+      test(bx, by, bz, br, f, n, c, ar[i]);
+      for (size_t k = 0; k < n; ++k) {
+        if (!near[k]) continue;
+        const auto cj = static_cast<std::uint32_t>(f + k);
+        if (leaf_i && b.count[cj] == 0) return false;
+        stack.push_back(i);
+        stack.push_back(cj);
+      }
+    }
+  }
+  return true;
+}
+
+namespace {
+
+void sub(const double* a, const double* b, double* o) {
+  o[0] = a[0] - b[0];
+  o[1] = a[1] - b[1];
+  o[2] = a[2] - b[2];
+}
+void cross3(const double* a, const double* b, double* o) {
+  o[0] = a[1] * b[2] - a[2] * b[1];
+  o[1] = a[2] * b[0] - a[0] * b[2];
+  o[2] = a[0] * b[1] - a[1] * b[0];
+}
+double dot3(const double* a, const double* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+/// An edge of p through the interior of q, by more than the margin.
+bool edge_through(const double* p, const double* q) {
+  double e1[3], e2[3], n[3];
+  sub(q + 3, q, e1);
+  sub(q + 6, q, e2);
+  cross3(e1, e2, n);
+  const double nn = std::sqrt(dot3(n, n));
+  if (!(nn > 1e-18)) return false;  // degenerate q
+  for (int a = 0; a < 3; ++a) n[a] /= nn;
+  double sd[3];
+  for (int v = 0; v < 3; ++v) {
+    double w[3];
+    sub(p + 3 * v, q, w);
+    sd[v] = dot3(n, w);  // signed distance of p's vertex v to q's plane
+  }
+  for (int e = 0; e < 3; ++e) {
+    const int u = e, v = (e + 1) % 3;
+    if (!((sd[u] > kCrossMargin && sd[v] < -kCrossMargin) ||
+          (sd[u] < -kCrossMargin && sd[v] > kCrossMargin)))
+      continue;
+    const double s = sd[u] / (sd[u] - sd[v]);
+    double x[3];
+    for (int a = 0; a < 3; ++a) x[a] = p[3 * u + a] + s * (p[3 * v + a] - p[3 * u + a]);
+    // Inside q by more than the margin from each edge line (in q's plane; x is in it up to
+    // rounding).
+    bool inside = true;
+    for (int k = 0; k < 3 && inside; ++k) {
+      const double* a0 = q + 3 * k;
+      const double* a1 = q + 3 * ((k + 1) % 3);
+      double d[3], w[3], c[3];
+      sub(a1, a0, d);
+      sub(x, a0, w);
+      cross3(d, w, c);
+      const double len = std::sqrt(dot3(d, d));
+      inside = dot3(c, n) > kCrossMargin * len;
+    }
+    if (inside) return true;
+  }
+  return false;
+}
+
+/// The point x (solid frame) inside the solid by more than the margin.
+bool inside(const Solid& s, const double* x) {
+  const double m = kCrossMargin;
+  switch (s.kind) {
+    case Solid::kSphere: return dot3(x, x) < (s.r - m) * (s.r - m) && s.r > m;
+    case Solid::kCapsule: {
+      const double z = std::max(-s.h, std::min(s.h, x[2]));
+      const double w[3] = {x[0], x[1], x[2] - z};
+      return s.r > m && dot3(w, w) < (s.r - m) * (s.r - m);
+    }
+    case Solid::kCylinder:
+      return s.r > m && x[0] * x[0] + x[1] * x[1] < (s.r - m) * (s.r - m) &&
+             std::fabs(x[2]) < s.h - m;
+    case Solid::kBox:
+      return std::fabs(x[0]) < s.hx - m && std::fabs(x[1]) < s.hy - m && std::fabs(x[2]) < s.hz - m;
+  }
+  return false;
+}
+
+/// The segment c0-c1 through the interior of triangle q at a point inside the solid.
+bool segment_through(const Solid& s, const double* c0, const double* c1, const double* q) {
+  double e1[3], e2[3], n[3];
+  sub(q + 3, q, e1);
+  sub(q + 6, q, e2);
+  cross3(e1, e2, n);
+  const double nn = std::sqrt(dot3(n, n));
+  if (!(nn > 1e-18)) return false;
+  for (int a = 0; a < 3; ++a) n[a] /= nn;
+  double w0[3], w1[3];
+  sub(c0, q, w0);
+  sub(c1, q, w1);
+  const double s0 = dot3(n, w0), s1 = dot3(n, w1);
+  if (!((s0 > kCrossMargin && s1 < -kCrossMargin) || (s0 < -kCrossMargin && s1 > kCrossMargin)))
+    return false;
+  const double f = s0 / (s0 - s1);
+  double x[3];
+  for (int a = 0; a < 3; ++a) x[a] = c0[a] + f * (c1[a] - c0[a]);
+  for (int k = 0; k < 3; ++k) {
+    const double* a0 = q + 3 * k;
+    const double* a1 = q + 3 * ((k + 1) % 3);
+    double d[3], w[3], c[3];
+    sub(a1, a0, d);
+    sub(x, a0, w);
+    cross3(d, w, c);
+    if (!(dot3(c, n) > kCrossMargin * std::sqrt(dot3(d, d)))) return false;
+  }
+  return inside(s, x);
+}
+
+}  // namespace
+
+bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, const double* d,
+                      double rc, std::vector<std::uint32_t>& stack, int budget) {
+  if (a.size() == 0 || a.tri_off.empty()) return false;
+  // The solid's axis (its points inside it, up to the margin), in its own frame.
+  double c0[3] = {0, 0, 0}, c1[3] = {0, 0, 0};
+  if (s.kind == Solid::kCapsule || s.kind == Solid::kCylinder) {
+    c0[2] = -s.h;
+    c1[2] = s.h;
+  } else if (s.kind == Solid::kBox) {
+    const double hs[3] = {s.hx, s.hy, s.hz};
+    const int k = static_cast<int>(std::max_element(hs, hs + 3) - hs);
+    c0[k] = -hs[k];
+    c1[k] = hs[k];
+  }
+  const bool axis = s.kind != Solid::kSphere;
+  unsigned char near[16];
+  seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), 0, 1, near);
+  if (!near[0]) return false;
+  stack.clear();
+  stack.push_back(0);
+  while (!stack.empty() && budget > 0) {
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    if (a.count[i] == 0) {
+      --budget;
+      for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
+        double q[9];
+        const size_t f = a.tris[u];
+        for (int v = 0; v < 3; ++v) {
+          const double* x = &a.V[3 * static_cast<size_t>(a.T[3 * f + v])];
+          for (int c = 0; c < 3; ++c)
+            q[3 * v + c] =
+                s.R[3 * c] * x[0] + s.R[3 * c + 1] * x[1] + s.R[3 * c + 2] * x[2] + s.t[c];
+          if (inside(s, q + 3 * v)) return true;
+        }
+        if (axis && segment_through(s, c0, c1, q)) return true;
+      }
+      continue;
+    }
+    const size_t f = a.first[i], n = a.count[i];
+    seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), f, f + n, near);
+    for (size_t k = 0; k < n; ++k)
+      if (near[k]) stack.push_back(static_cast<std::uint32_t>(f + k));
+  }
+  return false;
+}
+
+bool triangles_cross(const double* p, const double* q) {
+  return edge_through(p, q) || edge_through(q, p);
+}
+
+bool trees_cross(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                 std::vector<std::uint32_t>& stack, int budget) {
+  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return false;
+  const auto in_a = [&](const double* x, double* c) {
+    c[0] = R[0] * x[0] + R[1] * x[1] + R[2] * x[2] + t[0];
+    c[1] = R[3] * x[0] + R[4] * x[1] + R[5] * x[2] + t[1];
+    c[2] = R[6] * x[0] + R[7] * x[1] + R[8] * x[2] + t[2];
+  };
+  const auto near = [&](std::uint32_t i, std::uint32_t j) {
+    const double cb[3] = {b.x[j], b.y[j], b.z[j]};
+    double c[3];
+    in_a(cb, c);
+    const double ex = a.x[i] - c[0], ey = a.y[i] - c[1], ez = a.z[i] - c[2];
+    const double s = a.r[i] + b.r[j] + kLayerMargin;
+    return ex * ex + ey * ey + ez * ez <= s * s;
+  };
+  const auto tri = [](const SphereTree& m, std::uint32_t f, double* out) {
+    for (int v = 0; v < 3; ++v)
+      for (int c = 0; c < 3; ++c)
+        out[3 * v + c] = m.V[3 * static_cast<size_t>(m.T[3 * static_cast<size_t>(f) + v]) + c];
+  };
+  if (!near(0, 0)) return false;
+  stack.clear();
+  stack.push_back(0);
+  stack.push_back(0);
+  while (!stack.empty() && budget > 0) {
+    const std::uint32_t j = stack.back();
+    stack.pop_back();
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    const bool leaf_i = a.count[i] == 0, leaf_j = b.count[j] == 0;
+    if (leaf_i && leaf_j) {  // the triangles of both leaves
+      --budget;
+      for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
+        double p[9];
+        tri(a, a.tris[u], p);
+        for (std::uint32_t w = b.tri_off[j]; w < b.tri_off[j + 1]; ++w) {
+          double qb[9], q[9];
+          tri(b, b.tris[w], qb);
+          for (int v = 0; v < 3; ++v) in_a(qb + 3 * v, q + 3 * v);
+          if (triangles_cross(p, q)) return true;
+        }
+      }
+    } else if (!leaf_i && (leaf_j || a.r[i] >= b.r[j])) {
+      for (std::uint32_t k = a.first[i]; k < a.first[i] + a.count[i]; ++k)
+        if (near(k, j)) {
+          stack.push_back(k);
+          stack.push_back(j);
+        }
+    } else {
+      for (std::uint32_t k = b.first[j]; k < b.first[j] + b.count[j]; ++k)
+        if (near(i, k)) {
+          stack.push_back(i);
+          stack.push_back(k);
+        }
+    }
+  }
+  return false;
+}
+
+HP_LAYER_CLONES bool tree_segment_apart(const SphereTree& a, const double* p, const double* d,
+                                        double rc, std::vector<std::uint32_t>& stack) {
+  if (a.size() == 0) return false;
+  unsigned char near[16];  // <= 8 children (16: room for a vector store)
+  seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), 0, 1, near);
+  if (!near[0]) return true;
+  if (a.count[0] == 0) return false;
+  stack.clear();
+  stack.push_back(0);
+  while (!stack.empty()) {
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    const size_t f = a.first[i], n = a.count[i];
+    seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), f, f + n, near);
+    for (size_t k = 0; k < n; ++k) {
+      if (!near[k]) continue;
+      if (a.count[f + k] == 0) return false;
+      stack.push_back(static_cast<std::uint32_t>(f + k));
+    }
+  }
+  return true;
+}
+
+HP_LAYER_CLONES void seg_spheres_near(const double* p, const double* d, double rc, const double* x,
+                                      const double* y, const double* z, const double* r,
+                                      size_t begin, size_t end, unsigned char* __restrict near) {
+  const double px = p[0], py = p[1], pz = p[2], dx = d[0], dy = d[1], dz = d[2];
+  const double dd = dx * dx + dy * dy + dz * dz;
+  const double inv = dd > 0 ? 1.0 / dd : 0.0, r1 = rc + kLayerMargin;
+  for (size_t k = begin; k < end; ++k) {
+    const double ex = x[k] - px, ey = y[k] - py, ez = z[k] - pz;
+    const double s = clamp01((ex * dx + ey * dy + ez * dz) * inv);
+    const double fx = ex - s * dx, fy = ey - s * dy, fz = ez - s * dz;
+    const double R = r1 + r[k];
+    near[k - begin] = fx * fx + fy * fy + fz * fz > R * R ? 0 : 1;
+  }
+}
+
+}  // namespace hp::layer
