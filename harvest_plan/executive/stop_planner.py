@@ -18,10 +18,11 @@ so it covers every fruit some stop can take (set cover), balances the two arms a
 prices them with :mod:`~harvest_plan.executive.cycle_cost`), pays a fixed ``stop_cost_s``
 per stop (the platform's extra acceleration/deceleration, settling and capture; the cruise
 part of the travel is the same for any set of stops along the row; the row executive adds
-``RowHarvestParams.stop_overhead_s`` for what a stop loses that the plan cannot see). Why an ILP rather than
-greedy interval stabbing: greedy gives the fewest stops but ignores the balance of the arms,
-which the makespan is made of (a stop's time is its busier arm's). Instances are small (tens
-of fruit, tens of candidates) and HiGHS solves most of them to optimality in milliseconds.
+``RowHarvestParams.stop_overhead_s`` for what a stop loses that the plan cannot see). Why an
+ILP rather than greedy interval stabbing: greedy gives the fewest stops but ignores the
+balance of the arms, which the makespan is made of (a stop's time is its busier arm's).
+Instances are small (tens of fruit, tens of candidates) and HiGHS solves most of them to
+optimality in milliseconds.
 Both programs stop HiGHS's branch and bound after a node limit (``MIP_NODE_LIMIT``), not a
 time limit, so that a seeded run is reproducible on a loaded machine: the best assignment
 found within the limit is used (on a hard seed-1 stop: the optimum, found within the limit
