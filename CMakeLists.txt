@@ -27,6 +27,7 @@ endif()
 list(PREPEND CMAKE_PREFIX_PATH "${HP_CMEEL_PREFIX}")
 find_package(pinocchio REQUIRED)
 find_package(coal REQUIRED)
+find_package(Threads REQUIRED)
 
 # --- Debian OMPL + Eigen --------------------------------------------------------------------------
 find_package(PkgConfig REQUIRED)
@@ -46,7 +47,7 @@ find_package(nanobind CONFIG REQUIRED)
 add_library(hp_world OBJECT src/cpp/world.cpp src/cpp/checker_state.cpp src/cpp/capsule_layer.cpp
                             src/cpp/sphere_tree.cpp)
 target_compile_features(hp_world PRIVATE cxx_std_17)
-target_link_libraries(hp_world PUBLIC pinocchio::pinocchio coal::coal)
+target_link_libraries(hp_world PUBLIC pinocchio::pinocchio coal::coal Threads::Threads)
 # The capsule layer's loops vectorise only when the compiler may evaluate both sides of a
 # select (no floating-point traps are relied on anywhere): check with -fopt-info-vec.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

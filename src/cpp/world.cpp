@@ -3,13 +3,16 @@
 #include "world.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <limits>
 #include <map>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "world_impl.hpp"
 
@@ -127,12 +130,37 @@ void rebuild_fast(WorldImpl& w) {
   for (size_t a = 0; a < w.links.size(); ++a)
     for (size_t b = 0; b < w.links.size(); ++b)
       if (mp[a * w.links.size() + b]) in_mesh_pair[a] = 1;
+  // The trees of meshes not seen before, built in parallel (independent, ~0.1 s per 1000
+  // triangles; the first Planner of the dual arm waits for all of them).
+  std::vector<const coal::CollisionGeometry*> todo;
+  for (const auto& o : w.exact.objs)
+    if (in_mesh_pair[o.link] && !trees.count(o.geom.get()) &&
+        std::find(todo.begin(), todo.end(), o.geom.get()) == todo.end())
+      todo.push_back(o.geom.get());
+  std::vector<std::shared_ptr<const layer::SphereTree>> built(todo.size());
+  std::vector<std::exception_ptr> failed(todo.size());
+  std::atomic<size_t> next{0};
+  const auto work = [&] {
+    for (size_t k; (k = next++) < todo.size();) try {
+        built[k] = tree_of(todo[k]);
+      } catch (...) {
+        failed[k] = std::current_exception();
+      }
+  };
+  const size_t n_threads =
+      std::min<size_t>(todo.size(), std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (size_t i = 1; i < n_threads; ++i) pool.emplace_back(work);
+  work();
+  for (auto& th : pool) th.join();
+  for (const auto& e : failed)
+    if (e) std::rethrow_exception(e);
+  for (size_t k = 0; k < todo.size(); ++k) trees[todo[k]] = built[k];
   for (const auto& o : w.exact.objs)
     if (in_mesh_pair[o.link]) {
       RobotObj a = o;
       a.aux = true;
-      auto it = trees.find(o.geom.get());
-      a.tree = it != trees.end() ? it->second : tree_of(o.geom.get());
+      a.tree = trees[o.geom.get()];
       if (auto* bvh = dynamic_cast<coal::BVHModelBase*>(o.geom.get())) {
         try {
           if (!bvh->convex) bvh->buildConvexHull(false, "Qt");
