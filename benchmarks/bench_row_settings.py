@@ -18,7 +18,11 @@ ratio, lowest harvest rate, total contacts). Settings:
 - ``stop-overhead-5``, ``stop-overhead-10``: ``RowHarvestParams.stop_overhead_s`` 5 s, 10 s;
 - ``horizon-1.5``: ``RowHarvestParams.horizon_m=1.5``;
 - ``defer-wait-1.5``: ``ExecutiveParams.lower_defer_wait_s=1.5``;
-- ``shortcuts-100``: ``ExecutiveParams.shortcut_iterations=100``.
+- ``shortcuts-100``: ``ExecutiveParams.shortcut_iterations=100``;
+- ``no-unseen``: ``RowHarvestParams.unseen_window_m=None`` (the map's fruit only);
+- ``unseen-0.3``, ``unseen-0.5``: ``RowHarvestParams.unseen_window_m`` 0.3 m, 0.5 m;
+- ``no-blob-spheres``: ``OccupancyParams.blob_spheres=False`` (the occupancy layer's boxes
+  only).
 """
 
 from __future__ import annotations
@@ -41,6 +45,10 @@ SETTINGS = (
     "horizon-1.5",
     "defer-wait-1.5",
     "shortcuts-100",
+    "no-unseen",
+    "unseen-0.3",
+    "unseen-0.5",
+    "no-blob-spheres",
 )
 
 
@@ -73,6 +81,13 @@ def run_one(setting: str, seed: int, planning_time_s: float) -> dict[str, Any]:
         ex = replace(ex, lower_defer_wait_s=1.5)
     elif setting == "shortcuts-100":
         ex = replace(ex, shortcut_iterations=100)
+    elif setting == "no-unseen":
+        rp = replace(rp, unseen_window_m=None)
+    elif setting.startswith("unseen-"):
+        rp = replace(rp, unseen_window_m=float(setting.rsplit("-", 1)[1]))
+    elif setting == "no-blob-spheres":
+        assert rp.occupancy is not None
+        rp = replace(rp, occupancy=replace(rp.occupancy, blob_spheres=False))
     elif setting != "default":
         raise ValueError(f"unknown setting {setting!r}; choose from {', '.join(SETTINGS)}")
     res = run_row_demo(

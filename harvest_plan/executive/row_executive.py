@@ -48,7 +48,7 @@ from harvest_plan.executive.cycle_planner import CyclePlanner
 from harvest_plan.executive.drop_poses import drop_candidates
 from harvest_plan.executive.executive import HarvestExecutive
 from harvest_plan.executive.fruit_map import FruitMap, MapRecord
-from harvest_plan.executive.occupancy import occupancy_boxes
+from harvest_plan.executive.occupancy import occupancy_obstacles
 from harvest_plan.executive.params import ExecutiveParams, Target
 from harvest_plan.executive.platform_audit import audit_platform_move
 from harvest_plan.executive.row_params import Perceiver, RowHarvestParams
@@ -65,6 +65,7 @@ from harvest_plan.executive.stop_planner import (
 )
 from harvest_plan.executive.timeline import ArmTimeline
 from harvest_plan.executive.travel_pose import travel_poses
+from harvest_plan.executive.unseen_load import frontier_m, reach_along_row_m, unseen_options
 from harvest_plan.planning.timing import JointLimits, Trajectory
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.row import Row
@@ -256,7 +257,23 @@ class RowHarvester:
             stop_cost = (
                 pp.speed_m_s / pp.acceleration_m_s2 + pp.settle_s + pp.capture_s
             ) + rp.stop_overhead_s
-            plan = plan_stops(options, len(ahead), stop_cost, forced_open=[0])
+            expected: dict[str, list[Option]] = {}
+            front = frontier_m(fmap.records)
+            # Only the row's last plan (its end within reach of the last candidate) prices
+            # them: earlier, a stop past the horizon can still take what is not seen yet.
+            last = ahead[-1] + reach_along_row_m(live, options, ahead) >= L - 1e-9
+            if rp.unseen_window_m is not None and front is not None and last:
+                expected = unseen_options(
+                    live,
+                    options,
+                    frontier=front,
+                    row_end_m=L,
+                    n_candidates=len(ahead),
+                    window_m=rp.unseen_window_m,
+                    grid_m=rp.grid_m,
+                )
+            stop.n_expected_unseen = len(expected)
+            plan = plan_stops({**options, **expected}, len(ahead), stop_cost, forced_open=[0])
             here = [r for r in live if plan.assignment.get(r.name, (-1, ""))[0] == 0]
             for r in live:
                 if not options[r.name]:
@@ -336,7 +353,7 @@ class RowHarvester:
         self._probe.forget_scene()
 
     def _planning_scene(self, run: RowRun, stop: RowStop, known: Callable[[float], Scene]) -> Scene:
-        """The planning scene at ``stop`` now: :meth:`_known_scene` plus its occupied boxes."""
+        """The planning scene at ``stop`` now: :meth:`_known_scene` plus its occupancy obstacles."""
         x, k = stop.x_m, stop.index
         scene = known(x)
         if self.rp.occupancy is None or stop.points is None:
@@ -344,7 +361,7 @@ class RowHarvester:
         wo = time.perf_counter()
         trellis = self.row.view(x, self.rp.view_half_width_m)[0]
         live = [r for r in run.fruit_map.live_records()]
-        boxes = occupancy_boxes(
+        obstacles = occupancy_obstacles(
             stop.points,
             self.rp.occupancy,
             np.array([r.centre_row - [x, 0.0, 0.0] for r in live]).reshape(-1, 3),
@@ -354,9 +371,9 @@ class RowHarvester:
             np.concatenate([trellis.post_radius, trellis.wire_radius, trellis.branch_radius]),
             prefix=f"occupied_{k}_{len(stop.runs)}",
         )
-        stop.n_occupied = len(boxes)
+        stop.n_occupied = len(obstacles)
         stop.occupancy_wall_s += time.perf_counter() - wo
-        return scene.with_objects(boxes)
+        return scene.with_objects(obstacles)
 
     def _truth_at(self, run: RowRun, x: float) -> Scene:
         """The real scene at platform ``x``: the trellis and every real fruit not yet picked."""

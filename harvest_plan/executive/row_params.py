@@ -82,6 +82,10 @@ class RowHarvestParams:
             their estimates, and the fruit that the cameras see only from later stops,
             which crowd the later stops the plan puts fruit off to). Measured over seeds
             in ``docs/tuning.md``.
+        unseen_window_m: The stop planner also prices the fruit expected beyond the
+            farthest fruit seen so far: copies of the live fruit seen within this distance
+            behind it, moved ahead by it until the row's end
+            (:mod:`~harvest_plan.executive.unseen_load`), m; ``None``: only the map's fruit.
     """
 
     platform: PlatformParams = field(default_factory=PlatformParams)
@@ -99,12 +103,19 @@ class RowHarvestParams:
     scene_checked_options: bool = True
     costs: CycleCostParams = field(default_factory=CycleCostParams)
     stop_overhead_s: float = 0.0
+    unseen_window_m: float | None = 0.4
 
     def __post_init__(self) -> None:
         for name in ("grid_m", "max_step_m", "view_half_width_m", "same_fruit_m", "match_m"):
             as_float(f"RowHarvestParams.{name}", getattr(self, name), low=0.0, low_open=True)
         for name in ("horizon_m", "fruit_padding_m", "stop_overhead_s"):
             as_float(f"RowHarvestParams.{name}", getattr(self, name), low=0.0)
+        if self.unseen_window_m is not None:
+            as_float(
+                "RowHarvestParams.unseen_window_m",
+                self.unseen_window_m,
+                low=self.grid_m / 2,
+            )
         as_int("RowHarvestParams.max_stops", self.max_stops, low=1)
         as_int("RowHarvestParams.travel_pose_tries", self.travel_pose_tries, low=1)
         as_bool("RowHarvestParams.reperceive", self.reperceive)

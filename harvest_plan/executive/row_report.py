@@ -104,7 +104,8 @@ class RowStopSummary:
         busy_s: Per arm, motion time there, s.
         idle_s: Per arm, ``work_s − busy``, s.
         wall_s: Wall time spent there, s.
-        n_occupied: Occupancy boxes of the last pass there (0: layer off).
+        n_occupied: Occupancy obstacles (boxes and blob spheres) of the last pass there
+            (0: layer off).
         occupancy_wall_s: Wall time building the occupancy layer there, s.
         stow_s: Arm motion to a travel pose before leaving and back to the drop poses
             after arriving there (in ``work_s`` and ``busy_s``), s.
@@ -114,6 +115,8 @@ class RowStopSummary:
             (``HarvestReport.n_rebalanced`` over its passes).
         n_replanned: Lower-arm cycles planned again around the upper arm instead of
             waiting for it (``HarvestReport.n_replanned`` over its passes).
+        n_expected_unseen: Expected fruit beyond the map's frontier that its plan priced
+            (:mod:`~harvest_plan.executive.unseen_load`; none are targets).
     """
 
     index: int
@@ -135,6 +138,7 @@ class RowStopSummary:
     travel_note: str = ""
     n_rebalanced: int = 0
     n_replanned: int = 0
+    n_expected_unseen: int = 0
 
 
 @dataclass(frozen=True)

@@ -212,6 +212,7 @@ def _stop_summaries(run: RowRun, harvested: list[RowFruitRecord]) -> list[RowSto
                 travel_note=st.travel_note,
                 n_rebalanced=sum(res.report.n_rebalanced for _, res in st.runs),
                 n_replanned=sum(res.report.n_replanned for _, res in st.runs),
+                n_expected_unseen=st.n_expected_unseen,
             )
         )
     return stops

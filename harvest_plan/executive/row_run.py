@@ -34,9 +34,11 @@ class RowStop:
         runs: The executive runs here (first pass, and the pass after re-perception).
         targets: Map fruit given to this stop.
         n_new_after_look: New certain map fruit found by re-perception.
+        n_expected_unseen: Expected fruit beyond the map's frontier that this stop's plan
+            priced (:mod:`~harvest_plan.executive.unseen_load`).
         wall_s: Wall time spent at this stop (perception, planning, audit), s.
         points: The latest depth cloud here (``world``), or ``None``.
-        n_occupied: Occupancy boxes of the last pass here.
+        n_occupied: Occupancy obstacles (boxes and blob spheres) of the last pass here.
         occupancy_wall_s: Wall time building the occupancy layer here, s.
         stow_s: Arm motion to a travel pose before leaving and back to the drop poses
             after arriving (the ``stow`` and ``unstow`` segments here, one arm after the
@@ -55,6 +57,7 @@ class RowStop:
     runs: list[tuple[float, HarvestRun]] = field(default_factory=list)
     targets: list[str] = field(default_factory=list)
     n_new_after_look: int = 0
+    n_expected_unseen: int = 0
     wall_s: float = 0.0
     points: np.ndarray | None = None
     n_occupied: int = 0

@@ -32,6 +32,8 @@ def test_the_defaults_are_valid_and_price_no_extra_stop_overhead() -> None:
         ("travel_pose_tries", 0),
         ("reperceive", 1),
         ("scene_checked_options", "yes"),
+        ("unseen_window_m", 0.0),
+        ("unseen_window_m", math.nan),
     ],
 )
 def test_a_bad_row_parameter_is_named_in_the_error(field: str, value: object) -> None:
