@@ -37,7 +37,6 @@ __all__ = [
     "OCCUPANCY_POINTS",
     "OccupancyParams",
     "blob_spheres",
-    "occupancy_boxes",
     "occupancy_obstacles",
 ]
 
@@ -147,35 +146,6 @@ def _unexplained(
     return p, point_keys, keys[keep]
 
 
-def occupancy_boxes(
-    points: np.ndarray,
-    params: OccupancyParams,
-    fruit_centres: np.ndarray,
-    fruit_radii: np.ndarray,
-    seg_p0: np.ndarray,
-    seg_p1: np.ndarray,
-    seg_radii: np.ndarray,
-    prefix: str = "occupied",
-) -> list[Box]:
-    """Box obstacles of the occupied voxels the model does not explain (module docs).
-
-    Args:
-        points: (n, 3) depth points, robot ``world``, m.
-        params: Voxel size and filters.
-        fruit_centres: (f, 3) known fruit (targets and obstacles), m.
-        fruit_radii: (f,) their radii, m.
-        seg_p0: (s, 3) modelled segment starts (posts, wires, branches), m.
-        seg_p1: (s, 3) their ends, m.
-        seg_radii: (s,) their radii, m.
-        prefix: Box name prefix (``<prefix>_<k>``).
-
-    Returns:
-        One axis-aligned box per kept voxel.
-    """
-    _, _, kept = _unexplained(points, params, fruit_centres, fruit_radii, seg_p0, seg_p1, seg_radii)
-    return _boxes(kept, params.voxel_m, prefix)
-
-
 def _boxes(kept: np.ndarray, v: float, prefix: str) -> list[Box]:
     out = []
     for k, c in enumerate((kept + 0.5) * v):
@@ -239,9 +209,20 @@ def occupancy_obstacles(
     seg_radii: np.ndarray,
     prefix: str = "occupied",
 ) -> list[Box | Sphere]:
-    """The occupancy layer's obstacles: :func:`occupancy_boxes`, then the blob spheres.
+    """The occupancy layer's obstacles: a box per unexplained voxel, then the blob spheres.
 
-    Same arguments as :func:`occupancy_boxes`; spheres are named ``<prefix>_blob_<k>``.
+    Args:
+        points: (n, 3) depth points, robot ``world``, m.
+        params: Voxel size and filters.
+        fruit_centres: (f, 3) known fruit (targets and obstacles), m.
+        fruit_radii: (f,) their radii, m.
+        seg_p0: (s, 3) modelled segment starts (posts, wires, branches), m.
+        seg_p1: (s, 3) their ends, m.
+        seg_radii: (s,) their radii, m.
+        prefix: Name prefix: boxes ``<prefix>_<k>``, spheres ``<prefix>_blob_<k>``.
+
+    Returns:
+        One axis-aligned box per kept voxel, then one sphere per kept blob fit.
     """
     p, keys, kept = _unexplained(
         points, params, fruit_centres, fruit_radii, seg_p0, seg_p1, seg_radii

@@ -80,7 +80,7 @@ def test_the_row_demo_writes_one_record_per_fruit(tmp_path) -> None:
 
 def test_fruit_coloured_occupancy_marks_fruit_not_foliage(stop) -> None:
     from harvest_plan.app.demo import perceive_observations
-    from harvest_plan.executive.occupancy import OccupancyParams, occupancy_boxes
+    from harvest_plan.executive.occupancy import OccupancyParams, occupancy_obstacles
 
     orchard, robot = stop
     segs = (
@@ -93,8 +93,12 @@ def test_fruit_coloured_occupancy_marks_fruit_not_foliage(stop) -> None:
         pts: list[np.ndarray] = []
         perceive_observations(orchard, robot, 0, points_out=pts, fruit_coloured_points=coloured)
         # No fruit known: every fruit pixel is unexplained, as if the detector saw none.
-        boxes = occupancy_boxes(
-            np.vstack(pts), OccupancyParams(), np.zeros((0, 3)), np.zeros(0), *segs
+        boxes = occupancy_obstacles(
+            np.vstack(pts),
+            OccupancyParams(blob_spheres=False),
+            np.zeros((0, 3)),
+            np.zeros(0),
+            *segs,
         )
         c = np.array([b.pose[:3, 3] for b in boxes])
         d = np.linalg.norm(c[:, None] - orchard.fruit_centre[None], axis=2)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from harvest_plan.exceptions import InvalidInputError
-from harvest_plan.executive.occupancy import OccupancyParams, occupancy_boxes, occupancy_obstacles
-from harvest_plan.scene.scene import Sphere
+from harvest_plan.executive.occupancy import OccupancyParams, occupancy_obstacles
+from harvest_plan.scene.scene import Box, Sphere
 
 
 def _blob(c, n=200, r=0.03, seed=0):
@@ -17,7 +17,7 @@ def _blob(c, n=200, r=0.03, seed=0):
 def test_an_unknown_blob_becomes_boxes_and_a_known_fruit_stays_free() -> None:
     p = OccupancyParams()
     missed, known = _blob([0.2, 0.6, 1.2]), _blob([-0.2, 0.6, 1.2], seed=1)
-    boxes = occupancy_boxes(
+    boxes = occupancy_obstacles(
         np.vstack([missed, known]),
         p,
         np.array([[-0.2, 0.6, 1.2]]),
@@ -26,6 +26,7 @@ def test_an_unknown_blob_becomes_boxes_and_a_known_fruit_stays_free() -> None:
         np.zeros((0, 3)),
         np.zeros(0),
     )
+    boxes = [b for b in boxes if isinstance(b, Box)]
     assert boxes
     centres = np.array([b.pose[:3, 3] for b in boxes])
     assert np.all(np.linalg.norm(centres - [0.2, 0.6, 1.2], axis=1) < 0.08)
@@ -43,7 +44,7 @@ def test_points_on_a_modelled_segment_or_the_ground_are_explained() -> None:
     xs = np.linspace(-0.3, 0.3, 400)
     wire = np.column_stack([xs, np.full_like(xs, 0.7), np.full_like(xs, 1.0)])
     ground = np.column_stack([xs, np.full_like(xs, 0.7), np.zeros_like(xs)])
-    boxes = occupancy_boxes(
+    boxes = occupancy_obstacles(
         np.vstack([wire, ground]),
         p,
         np.zeros((0, 3)),
