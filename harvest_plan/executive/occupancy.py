@@ -15,11 +15,11 @@ detector missed, a leaf, a branch not in the model. Frames: the robot's ``world`
 
 The boxes cover only what the cameras see of an object, the side facing them: a fruit the
 detector missed is a slab of voxels on its near side, and an arm passing behind it meets the
-far half (seed 4, 2.7 m row, ``stop_overhead_s`` 5 s: the UR3's forearm met such a fruit
-twice, 4 cm behind its boxes). So each connected group of unexplained voxels (26-neighbours)
-with enough points is also given the least-squares sphere through its points
-(:func:`blob_spheres`: ``numpy.linalg.lstsq`` on ``|p|² = 2c·p + r² − |c|²``), kept as an
-obstacle where its radius is that of a fruit (``blob_radius_m``); the boxes stay.
+far half (a case is measured in ``docs/tuning.md``). So each connected group of unexplained
+voxels (26-neighbours) with enough points is also given the least-squares sphere through its
+points (:func:`blob_spheres`: ``numpy.linalg.lstsq`` on ``|p|² = 2c·p + r² − |c|²``), kept as
+an obstacle where its radius is that of a fruit (``blob_radius_m``) and it fits well
+(``blob_max_rms_m``); the boxes stay.
 """
 
 from __future__ import annotations
@@ -67,8 +67,7 @@ class OccupancyParams:
             kept sphere is grown by ``margin_m``.
         blob_max_rms_m: Largest RMS distance of a group's points to its fitted sphere, m:
             a group of two touching fruit, or of a fruit and a leaf, fits no sphere well
-            (on seed 4's stops at 1.0, 1.8 and 2.5 m with no fruit known, single fruit fit
-            within 0.5–5 mm RMS, merged groups 8–22 mm).
+            (the RMS of single and merged groups is measured in ``docs/tuning.md``).
     """
 
     voxel_m: float = 0.03

@@ -16,9 +16,7 @@ picked: they only make the plan pay for the stops they need and the arm time the
 The row executive prices them only in the row's *last* plans, those whose last candidate
 stop reaches the row's end (:func:`reach_along_row_m`). Before that, a stop past the
 horizon can still take what is not seen yet, and copies forced onto the horizon's stops only
-overload them: priced at every stop, seeds 0–2 (2.7 m, perception, ``--planning-time 0.5``)
-gave ratios 1.094 / 1.128 / 1.150 against 1.067 / 1.117 / 1.094 without; priced in the last
-plans only, 1.065 / 1.061 / 1.094 (``docs/tuning.md``).
+overload them (both measured in ``docs/tuning.md``).
 """
 
 from __future__ import annotations
