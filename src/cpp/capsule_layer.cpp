@@ -3,6 +3,9 @@
 // one at load time (ifunc); other compilers or targets build the plain loop, the same code.
 #include "capsule_layer.hpp"
 
+#include <algorithm>
+#include <utility>
+
 namespace hp::layer {
 
 HP_LAYER_CLONES void segs_near(const Segs& a, size_t i, const Segs& s, size_t begin, size_t end,
@@ -84,6 +87,74 @@ HP_LAYER_CLONES void aabbs_near(const double* lo, const double* hi, const Aabbs&
         (lx[k] > u0) | (ly[k] > u1) | (lz[k] > u2) | (ux[k] < l0) | (uy[k] < l1) | (uz[k] < l2);
     near[k - begin] = apart ? 0 : 1;
   }
+}
+
+bool overlap_box(const Segs& a, size_t i, const Boxes& b, size_t j) {
+  // Into the box frame (columns of R are the box axes): start p, direction d.
+  const double C[3] = {b.cx[j], b.cy[j], b.cz[j]};
+  const double R[9] = {b.r00[j], b.r01[j], b.r02[j], b.r10[j], b.r11[j],
+                       b.r12[j], b.r20[j], b.r21[j], b.r22[j]};
+  const double h[3] = {b.hx[j], b.hy[j], b.hz[j]};
+  const double pw[3] = {a.px[i] - C[0], a.py[i] - C[1], a.pz[i] - C[2]};
+  const double dw[3] = {a.dx[i], a.dy[i], a.dz[i]};
+  double p[3], d[3];
+  for (int c = 0; c < 3; ++c) {
+    p[c] = R[c] * pw[0] + R[3 + c] * pw[1] + R[6 + c] * pw[2];
+    d[c] = R[c] * dw[0] + R[3 + c] * dw[1] + R[6 + c] * dw[2];
+  }
+  // 1. The segment crosses the box shrunk by the margin (Liang-Barsky clipping of [0, 1]).
+  double t0 = 0.0, t1 = 1.0;
+  bool inside = true;
+  for (int c = 0; c < 3 && inside; ++c) {
+    const double hs = h[c] - kLayerMargin;
+    if (!(hs > 0)) {
+      inside = false;
+    } else if (d[c] == 0.0) {
+      inside = std::fabs(p[c]) < hs;
+    } else {
+      double ta = (-hs - p[c]) / d[c], tb = (hs - p[c]) / d[c];
+      if (ta > tb) std::swap(ta, tb);
+      t0 = std::max(t0, ta);
+      t1 = std::min(t1, tb);
+      inside = t0 < t1;
+    }
+  }
+  if (inside) return true;
+  // 2. A point of the segment within the radius (minus the margin) of the box.
+  const double rr = a.r[i] - kLayerMargin;
+  if (!(rr > 0)) return false;
+  const auto dist2 = [&](double s) {
+    double e = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double x = p[c] + s * d[c];
+      const double q = std::fabs(x) - h[c];
+      e += q > 0 ? q * q : 0.0;
+    }
+    return e;
+  };
+  const double lim = rr * rr;
+  double lo = 0.0, hi = 1.0;
+  if (dist2(lo) < lim || dist2(hi) < lim) return true;
+  constexpr double g = 0.6180339887498949;
+  double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+  double f1 = dist2(x1), f2 = dist2(x2);
+  for (int it = 0; it < 24; ++it) {
+    if (f1 < lim || f2 < lim) return true;
+    if (f1 < f2) {
+      hi = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = hi - g * (hi - lo);
+      f1 = dist2(x1);
+    } else {
+      lo = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = lo + g * (hi - lo);
+      f2 = dist2(x2);
+    }
+  }
+  return f1 < lim || f2 < lim;
 }
 
 }  // namespace hp::layer

@@ -54,6 +54,29 @@ struct Segs {
 struct Boxes {
   std::vector<double> cx, cy, cz, r00, r01, r02, r10, r11, r12, r20, r21, r22, hx, hy, hz;
   size_t size() const { return cx.size(); }
+  void resize(size_t n) {
+    for (auto* v :
+         {&cx, &cy, &cz, &r00, &r01, &r02, &r10, &r11, &r12, &r20, &r21, &r22, &hx, &hy, &hz})
+      v->assign(n, 0.0);
+  }
+  /// Set box i: c (3), R row-major (9), half extents h (3).
+  void set(size_t i, const double* c, const double* R, const double* h) {
+    cx[i] = c[0];
+    cy[i] = c[1];
+    cz[i] = c[2];
+    r00[i] = R[0];
+    r01[i] = R[1];
+    r02[i] = R[2];
+    r10[i] = R[3];
+    r11[i] = R[4];
+    r12[i] = R[5];
+    r20[i] = R[6];
+    r21[i] = R[7];
+    r22[i] = R[8];
+    hx[i] = h[0];
+    hy[i] = h[1];
+    hz[i] = h[2];
+  }
   /// Append a box: c (3), R row-major (9), half extents h (3).
   void push(const double* c, const double* R, const double* h) {
     cx.push_back(c[0]);
@@ -130,6 +153,26 @@ inline bool apart(const Segs& a, size_t i, const Segs& b, size_t j) {
   const double rr = a.r[i] + b.r[j] + kLayerMargin;
   return d2 > rr * rr;
 }
+
+/// Segment i of `a` against segment j of `b`, both exact capsules (or spheres): true when they
+/// provably touch, i.e. the distance between the segments is below the sum of the radii minus
+/// kLayerMargin (so that rounding cannot call a pair that only grazes colliding).
+inline bool overlap(const Segs& a, size_t i, const Segs& b, size_t j) {
+  const double rr = a.r[i] + b.r[j] - kLayerMargin;
+  if (!(rr > 0)) return false;
+  const double d2 =
+      seg_seg_dist2(a.px[i], a.py[i], a.pz[i], a.dx[i], a.dy[i], a.dz[i], a.inv_dd[i], b.px[j],
+                    b.py[j], b.pz[j], b.dx[j], b.dy[j], b.dz[j], b.inv_dd[j]);
+  return d2 < rr * rr;
+}
+
+/// Capsule (segment i of `a`, an exact capsule or sphere) against box j of `b`: true when they
+/// provably touch: some point of the segment lies inside the box shrunk by kLayerMargin on
+/// every side, or within the radius minus kLayerMargin of the box. The points tried are the
+/// segment's stretch inside the shrunk box (slab clipping) and the minimiser of the distance to
+/// the box along the segment (golden-section search on that convex function; any point of the
+/// segment is a valid witness, so an inexact minimiser only weakens the proof).
+bool overlap_box(const Segs& a, size_t i, const Boxes& b, size_t j);
 
 /// Capsule (segment i of `a`) against segments [begin, end) of `s`: near[k - begin] = 1 when
 /// in doubt, 0 when apart. Vectorised over k.

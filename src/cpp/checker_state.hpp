@@ -15,6 +15,85 @@
 #include "sphere_tree.hpp"
 #include "world_impl.hpp"
 
+// Stage counters for profiling (rdtsc; compiled in only with -DHP_PROFILE, printed to stderr when
+// a checker state is destroyed). Never on in a release build.
+#ifdef HP_PROFILE
+#include <x86intrin.h>
+#include <cstdio>
+namespace hp::prof {
+enum Stage {
+  kKin,
+  kSegs,
+  kHot,
+  kSlots,
+  kPass,
+  kScene,
+  kMesh,
+  kGuard,
+  kTreeApart,
+  kTreeCross,
+  kHull,
+  kExact,
+  kExactMeshHit,
+  kExactMeshFree,
+  kExactPrimHit,
+  kExactPrimFree,
+  kHotTest,
+  kN
+};
+inline const char* name(int k) {
+  static const char* n[] = {"kinematics", "segments",   "hot",      "slots",      "layer_pass",
+                            "scene",      "mesh_pairs", "guard",    "tree_apart", "tree_cross",
+                            "hull",       "exact",      "mesh_hit", "mesh_free",  "prim_hit",
+                            "prim_free",  "hot_test"};
+  return n[k];
+}
+struct Counters {
+  std::uint64_t cyc[kN] = {}, cnt[kN] = {}, checks = 0, hits = 0;
+  ~Counters() {
+    if (!checks) return;
+    std::fprintf(stderr, "PROFILE checks %llu colliding %llu\n", (unsigned long long)checks,
+                 (unsigned long long)hits);
+    for (int k = 0; k < kN; ++k)
+      std::fprintf(stderr, "  %-12s %9.0f cyc/check %9.3f calls/check %9.0f cyc/call\n", name(k),
+                   double(cyc[k]) / checks, double(cnt[k]) / checks,
+                   cnt[k] ? double(cyc[k]) / cnt[k] : 0.0);
+  }
+};
+struct TypeCounters {
+  std::map<std::tuple<int, int, int, int>, std::pair<std::uint64_t, std::uint64_t>> m;
+  ~TypeCounters() {
+    for (const auto& [k, v] : m)
+      std::fprintf(stderr, "  narrow types %d/%d pre %d hit %d: %llu calls %.0f cyc/call\n",
+                   std::get<0>(k), std::get<1>(k), std::get<2>(k), std::get<3>(k),
+                   (unsigned long long)v.first, double(v.second) / v.first);
+  }
+};
+inline TypeCounters& type_counters() {
+  static thread_local TypeCounters c;
+  return c;
+}
+inline Counters& counters() {
+  static thread_local Counters c;
+  return c;
+}
+struct Scope {
+  int k;
+  std::uint64_t t0;
+  explicit Scope(int s) : k(s), t0(__rdtsc()) {}
+  ~Scope() {
+    counters().cyc[k] += __rdtsc() - t0;
+    ++counters().cnt[k];
+  }
+};
+}  // namespace hp::prof
+#define HP_PROF(stage) ::hp::prof::Scope hp_prof_scope_##stage(::hp::prof::stage)
+#else
+#define HP_PROF(stage) \
+  do {                 \
+  } while (0)
+#endif
+
 namespace hp {
 
 /// One pair's narrow phase: Coal's pre-dispatched functor (coal::collide looks the solver up on
@@ -53,8 +132,15 @@ struct NarrowTest {
     return !(is_bvh(a) || is_bvh(b) || (closed_form(a) && closed_form(b)));
   }
 
+#ifdef HP_PROFILE
+  int type_a = 0, type_b = 0;
+#endif
   NarrowTest(const coal::CollisionGeometry* a, const coal::CollisionGeometry* b)
       : exact(std::make_unique<coal::ComputeCollision>(a, b)) {
+#ifdef HP_PROFILE
+    type_a = a->getNodeType();
+    type_b = b->getNodeType();
+#endif
     if (needs_confirm(a, b)) {
       ex_a = a;
       ex_b = b;
@@ -87,6 +173,17 @@ struct NarrowTest {
 
   bool collides(const coal::Transform3s& ta, const coal::Transform3s& tb,
                 const coal::CollisionRequest& req, bool use_pre = true) const {
+#ifdef HP_PROFILE
+    const std::uint64_t t0 = __rdtsc();
+    bool r = collides_(ta, tb, req, use_pre);
+    auto& e = prof::type_counters().m[{type_a, type_b, pre ? 1 : 0, r ? 1 : 0}];
+    ++e.first;
+    e.second += __rdtsc() - t0;
+    return r;
+  }
+  bool collides_(const coal::Transform3s& ta, const coal::Transform3s& tb,
+                 const coal::CollisionRequest& req, bool use_pre = true) const {
+#endif
     if (pre && use_pre && !hit(*pre, pre_a, pre_b, ta, tb, req)) return false;
     return hit(*exact, ex_a, ex_b, ta, tb, req);
   }
@@ -158,7 +255,21 @@ struct CheckerState {
   std::vector<int> li_obj;  // layer segment -> robot object
   std::vector<Eigen::Vector3d> la, lb;  // segment end points in the parent joint frame
   layer::Segs segs;                     // world segments of the current check
-  struct Group {                        // layer segments on one joint, inside one sphere
+  // Which layer segments are their object exactly (capsules, spheres), not a bound: pairs of
+  // exact segments (and exact segments against boxes) can also be proven colliding here.
+  std::vector<char> li_exact;
+  // Robot boxes in the layer (their segments bound them): the box itself, per check in the
+  // world (rboxes), for separating axes against other segments and collision proofs.
+  std::vector<int> obj_box;  // robot object -> rboxes index (-1: not a box)
+  struct RobotBox {
+    int obj;
+    pinocchio::JointIndex joint;
+    Eigen::Matrix3d R;  // box axes in the joint frame
+    Eigen::Vector3d c, h;
+  };
+  std::vector<RobotBox> rbox;
+  layer::Boxes rboxes;
+  struct Group {  // layer segments on one joint, inside one sphere
     pinocchio::JointIndex joint;
     std::vector<int> lis;
     Eigen::Vector3d c;  // sphere centre in the joint frame
@@ -176,6 +287,7 @@ struct CheckerState {
   layer::Boxes sc_boxes;
   layer::Aabbs sc_seg_box, sc_box_box, leaf_box;
   std::vector<int> sc_seg_k, sc_box_k;  // layer index -> scene index
+  std::vector<char> sc_seg_exact;       // scene segment is its object (sphere, capsule)
   std::vector<int> sc_li;               // scene index -> seg index, -2 - box index, -1: none
   struct Leaf {
     bool box;
@@ -345,6 +457,7 @@ struct CheckerState {
     if (model != GeomModel::Fast || method != PairMethod::Culled) return;
     const size_t n = robot.size();
     obj_li.assign(n, -1);
+    obj_box.assign(n, -1);
     std::map<pinocchio::JointIndex, int> by_joint;
     for (size_t i = 0; i < n; ++i) {
       const auto& o = gs->objs[i];
@@ -355,6 +468,14 @@ struct CheckerState {
         continue;
       obj_li[i] = static_cast<int>(li_obj.size());
       li_obj.push_back(static_cast<int>(i));
+      const auto nt = o.geom->getNodeType();
+      li_exact.push_back(nt == coal::GEOM_CAPSULE || nt == coal::GEOM_SPHERE);
+      if (nt == coal::GEOM_BOX) {
+        obj_box[i] = static_cast<int>(rbox.size());
+        rbox.push_back({static_cast<int>(i), o.joint, o.placement.rotation(),
+                        o.placement.translation(),
+                        static_cast<const coal::Box*>(o.geom.get())->halfSide});
+      }
       la.push_back(a);
       lb.push_back(b);
       segs.r.push_back(r);
@@ -380,6 +501,7 @@ struct CheckerState {
       g.c = c;
       g.R = R;
     }
+    rboxes.resize(rbox.size());
     gx.assign(groups.size(), 0.0);
     gy = gz = gx;
     gr.resize(groups.size());
@@ -445,8 +567,11 @@ struct CheckerState {
     split(split, seg_prims, false);
     split(split, box_prims, true);
     sc_segs.resize(sc_seg_k.size());
+    sc_seg_exact.assign(sc_seg_k.size(), 0);
     for (size_t j = 0; j < sc_seg_k.size(); ++j) {
       const int k = sc_seg_k[j];
+      const auto nt = scene->geoms[k]->getNodeType();
+      sc_seg_exact[j] = nt == coal::GEOM_CAPSULE || nt == coal::GEOM_SPHERE;
       sc_segs.set(j, pa[k].data(), pb[k].data(), pr[k]);
       sc_li[k] = static_cast<int>(j);
     }
@@ -512,6 +637,12 @@ struct CheckerState {
       lo = a.cwiseMin(b) - rv;
       hi = a.cwiseMax(b) + rv;
     }
+    for (size_t b = 0; b < rbox.size(); ++b) {
+      const auto& M = data.oMi[rbox[b].joint];
+      const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = M.rotation() * rbox[b].R;
+      const Eigen::Vector3d c = M.act(rbox[b].c);
+      rboxes.set(b, c.data(), R.data(), rbox[b].h.data());
+    }
     for (size_t g = 0; g < groups.size(); ++g) {
       const auto& M = data.oMi[groups[g].joint];
       const Eigen::Vector3d c = M.rotation() * groups[g].c + M.translation();
@@ -531,7 +662,37 @@ struct CheckerState {
   /// True when the layer proves robot objects i and j apart (both must be in the layer).
   bool self_apart(int i, int j) const {
     const int a = obj_li[i], b = obj_li[j];
-    return a >= 0 && b >= 0 && layer::apart(segs, a, segs, b);
+    return a >= 0 && b >= 0 && (layer::apart(segs, a, segs, b) || box_apart(i, j));
+  }
+  /// One of robot objects i and j a box, the other not: true when a separating axis proves
+  /// the other's segment (exact or a bound) apart from the box.
+  bool box_apart(int i, int j) const {
+    const int bi = obj_box[i], bj = obj_box[j];
+    if ((bi >= 0) == (bj >= 0)) return false;
+    unsigned char nb = 1;
+    if (bj >= 0)
+      layer::boxes_near(segs, obj_li[i], rboxes, bj, bj + 1, &nb);
+    else
+      layer::boxes_near(segs, obj_li[j], rboxes, bi, bi + 1, &nb);
+    return nb == 0;
+  }
+  /// True when the layer proves robot objects i and j colliding (exact capsules or spheres
+  /// touching each other or a robot box); false proves nothing.
+  bool self_hit(int i, int j) const {
+    const int a = obj_li[i], b = obj_li[j];
+    if (a < 0 || b < 0) return false;
+    const bool ea = li_exact[a], eb = li_exact[b];
+    if (ea && eb) return layer::overlap(segs, a, segs, b);
+    if (ea && obj_box[j] >= 0) return layer::overlap_box(segs, a, rboxes, obj_box[j]);
+    if (eb && obj_box[i] >= 0) return layer::overlap_box(segs, b, rboxes, obj_box[i]);
+    return false;
+  }
+  /// True when the layer proves robot object i colliding with scene object k.
+  bool scene_hit(int i, int k) const {
+    const int a = obj_li[i], j = sc_li[k];
+    if (a < 0 || j == -1 || !li_exact[a]) return false;
+    if (j >= 0) return sc_seg_exact[j] && layer::overlap(segs, a, sc_segs, j);
+    return layer::overlap_box(segs, a, sc_boxes, -2 - j);
   }
   /// True when the layer proves robot object i and scene object k apart.
   bool scene_apart(int i, int k) {
@@ -556,7 +717,7 @@ struct CheckerState {
       const double R = gr[gp.ga] + gr[gp.gb] + layer::kLayerMargin;
       gp_far[g] = gp.ga != gp.gb && ex * ex + ey * ey + ez * ez > R * R;
     }
-    return gp_far[g] || layer::apart(segs, obj_li[slots[s].first], segs, obj_li[slots[s].second]);
+    return gp_far[g] || self_apart(slots[s].first, slots[s].second);
   }
 
   /// The scene pairs in doubt of the current check (scene_doubt, in the fixed order).
@@ -610,30 +771,46 @@ struct CheckerState {
   /// The check with the layer after the learned pairs: the pairs in doubt in the fixed order.
   bool layered_collides() {
     const int n = static_cast<int>(robot.size());
-    for (int s = 0; s < static_cast<int>(slots.size()); ++s) {
-      const auto [a, b] = slots[s];
-      if (tested_self[a * n + b] == gen || slot_apart(s)) continue;
-      ensure(a);
-      ensure(b);
-      if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
-      if (self_collides(a, b)) {
-        hit_a = a;
-        hit_b = b;
-        return true;
+    {
+      HP_PROF(kSlots);
+      for (int s = 0; s < static_cast<int>(slots.size()); ++s) {
+        const auto [a, b] = slots[s];
+        if (tested_self[a * n + b] == gen || slot_apart(s)) continue;
+        if (self_hit(a, b)) {
+          hit_a = a;
+          hit_b = b;
+          return true;
+        }
+        ensure(a);
+        ensure(b);
+        if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
+        if (self_collides(a, b)) {
+          hit_a = a;
+          hit_b = b;
+          return true;
+        }
       }
     }
-    layer_pass();
-    for (const auto& [k, i] : scene_doubt) {
-      if (!moving[i] || gs->objs[i].aux || scene->is_allowed(k, robot_link[i])) continue;
-      if (tested_scene[i * sc.size() + k] == gen) continue;
-      ensure(i);
-      if (!robot[i]->getAABB().overlap(sc[k]->getAABB())) continue;
-      if (scene_collides(i, k)) {
-        hit_a = i;
-        hit_b = static_cast<int>(kSceneTag + k);
-        return true;
+    {
+      HP_PROF(kPass);
+      layer_pass();
+    }
+    {
+      HP_PROF(kScene);
+      for (const auto& [k, i] : scene_doubt) {
+        if (!moving[i] || gs->objs[i].aux || scene->is_allowed(k, robot_link[i])) continue;
+        if (tested_scene[i * sc.size() + k] == gen) continue;
+        const bool proven = scene_hit(i, k);
+        if (!proven) ensure(i);
+        if (!proven && !robot[i]->getAABB().overlap(sc[k]->getAABB())) continue;
+        if (proven || scene_collides(i, k)) {
+          hit_a = i;
+          hit_b = static_cast<int>(kSceneTag + k);
+          return true;
+        }
       }
     }
+    HP_PROF(kMesh);
     for (const auto& [a, b] : mesh_pairs) {
       if (tested_self[a * n + b] == gen) continue;
       ensure(a);
@@ -653,7 +830,10 @@ struct CheckerState {
   /// Joint placements of q; robot objects are placed on demand (ensure) or all (place_all).
   void kinematics(const double* q) {
     Eigen::Map<const Eigen::VectorXd> qm(q, w->model.nq);
-    pinocchio::forwardKinematics(w->model, data, qm);
+    {
+      HP_PROF(kKin);
+      pinocchio::forwardKinematics(w->model, data, qm);
+    }
     if (++gen == 0) {  // stamps wrapped: forget them all
       std::fill(placed_gen.begin(), placed_gen.end(), 0);
       std::fill(tested_self.begin(), tested_self.end(), 0);
@@ -691,18 +871,25 @@ struct CheckerState {
     const size_t n = robot.size();
     const bool layer = use_layer();
     for (size_t h = 0; h < hot.size(); ++h) {
+#ifdef HP_PROFILE
+      ++prof::counters().cnt[prof::kHotTest];
+#endif
       const int a = hot[h].a, b = hot[h].b;
       if (!layer) ensure(a);
       bool c;
       if (b >= kSceneTag) {
         const int k = static_cast<int>(b - kSceneTag);
         tested_scene[a * sc.size() + k] = gen;
-        c = !(layer && scene_apart(a, k)) && (ensure(a), true) &&
-            robot[a]->getAABB().overlap(sc[k]->getAABB()) && scene_collides(a, k);
+        c = !(layer && scene_apart(a, k)) &&
+            ((layer && scene_hit(a, k)) ||
+             ((ensure(a), true) && robot[a]->getAABB().overlap(sc[k]->getAABB()) &&
+              scene_collides(a, k)));
       } else {
         tested_self[a * n + b] = tested_self[b * n + a] = gen;
-        c = !(layer && self_apart(a, b)) && (ensure(a), ensure(b), true) &&
-            robot[a]->getAABB().overlap(robot[b]->getAABB()) && self_collides(a, b);
+        c = !(layer && self_apart(a, b)) &&
+            ((layer && self_hit(a, b)) ||
+             ((ensure(a), ensure(b), true) && robot[a]->getAABB().overlap(robot[b]->getAABB()) &&
+              self_collides(a, b)));
       }
       if (c) {
         hit_a = a;
@@ -866,19 +1053,34 @@ struct CheckerState {
     }
     const auto& gp = gs->guards[g];
     bool hit = false;
+#ifdef HP_PROFILE
+    auto* gscope = new prof::Scope(prof::kGuard);
+#endif
     for (size_t k = 0; k < gp.size() && !hit; ++k) {
       const auto [a, b] = gp[k];
       if (use_layer() && self_apart(a, b)) continue;
+      if (use_layer() && self_hit(a, b)) {
+        hit = true;
+        break;
+      }
       ensure(a);  // placed lazily: a learned pair may be tested before the rest is placed
       ensure(b);
       if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
       hit = guard_cc[g][k]->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
     }
+#ifdef HP_PROFILE
+    delete gscope;
+#endif
     if (!hit) return kFree;
     if (spheres) {
-      if (aux_apart(i, j)) return kFree;
+      {
+        HP_PROF(kTreeApart);
+        if (aux_apart(i, j)) return kFree;
+      }
+      HP_PROF(kTreeCross);
       if (aux_cross(i, j)) return kHit;
     }
+    HP_PROF(kHull);
     // The capsules touch: the convex hulls (which contain the meshes) may still be apart.
     const auto& h = hull_cc[g];
     const auto [a, b] = gs->guarded[g];  // the order hull_cc[g] was built in
@@ -889,11 +1091,23 @@ struct CheckerState {
   bool self_collides(int i, int j) {
     const int v = guard_hit(i, j);
     if (v != kDoubt) return v == kHit;
+    HP_PROF(kExact);
     const auto* cc = self_cc_mat[i * robot.size() + j];
     const bool swap = i > j;  // functor was built for (first, second) of the pair
     if (cc == nullptr) return pair_collides(robot[i].get(), robot[j].get());
     // The functor of pair (a, b) takes the transforms in (a, b) order.
     const int a = swap ? j : i, b = swap ? i : j;
+#ifdef HP_PROFILE
+    const std::uint64_t t0 = __rdtsc();
+    const bool res =
+        cc->collides(robot[a]->getTransform(), robot[b]->getTransform(), req, shortcuts);
+    const bool mesh = gs->objs[a].aux;
+    const int st = mesh ? (res ? prof::kExactMeshHit : prof::kExactMeshFree)
+                        : (res ? prof::kExactPrimHit : prof::kExactPrimFree);
+    prof::counters().cyc[st] += __rdtsc() - t0;
+    ++prof::counters().cnt[st];
+    return res;
+#endif
     return cc->collides(robot[a]->getTransform(), robot[b]->getTransform(), req, shortcuts);
   }
 
@@ -998,10 +1212,25 @@ struct CheckerState {
     hit_a = hit_b = -1;
     kinematics(q);
     if (use_layer()) {
-      layer_segments();
-      if (ordering && hot_hit()) return true;
-      const bool c = layered_collides();
-      if (c && ordering && hit_a >= 0) learn(hit_a, hit_b);
+#ifdef HP_PROFILE
+      ++prof::counters().checks;
+#endif
+      {
+        HP_PROF(kSegs);
+        layer_segments();
+      }
+      bool c;
+      {
+        HP_PROF(kHot);
+        c = ordering && hot_hit();
+      }
+      if (!c) {
+        c = layered_collides();
+        if (c && ordering && hit_a >= 0) learn(hit_a, hit_b);
+      }
+#ifdef HP_PROFILE
+      prof::counters().hits += c;
+#endif
       return c;
     }
     if (ordering && method != PairMethod::Broad && hot_hit()) return true;
