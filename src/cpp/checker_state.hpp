@@ -997,9 +997,22 @@ struct CheckerState {
 
   /// Mesh i (with a tree) entering auxiliary primitive j (see layer::tree_solid_cross).
   bool tree_solid_cross(int i, int j) {
+    layer::Solid s{};
+    if (!solid_of(i, j, s)) return false;
     const auto& oi = gs->objs[i];
     const auto& oj = gs->objs[j];
-    layer::Solid s{};
+    const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
+    const auto& Jj = data.oMi[oj.joint];
+    const Eigen::Vector3d a = Mi.actInv(Jj.act(aux_a[j]));
+    const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
+    return layer::tree_solid_cross(*oi.tree, s, a.data(), d.data(), aux_r[j], tree_stack,
+                                   kCrossBudget);
+  }
+
+  /// Auxiliary primitive j as a solid placed in mesh i's frame; false for other geometry.
+  bool solid_of(int i, int j, layer::Solid& s) const {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
     const auto* g = oj.geom.get();
     switch (g->getNodeType()) {
       case coal::GEOM_SPHERE:
@@ -1027,16 +1040,32 @@ struct CheckerState {
       default: return false;
     }
     const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
-    const auto& Jj = data.oMi[oj.joint];
-    const pinocchio::SE3 Mji = (Jj * oj.placement).actInv(Mi);  // mesh frame -> solid frame
+    const pinocchio::SE3 Mji = (data.oMi[oj.joint] * oj.placement).actInv(Mi);  // mesh -> solid
     const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mji.rotation();
     std::copy(R.data(), R.data() + 9, s.R);
     for (int c = 0; c < 3; ++c) s.t[c] = Mji.translation()[c];
-    const Eigen::Vector3d a = Mi.actInv(Jj.act(aux_a[j]));
-    const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
-    return layer::tree_solid_cross(*oi.tree, s, a.data(), d.data(), aux_r[j], tree_stack,
-                                   kCrossBudget);
+    return true;
   }
+
+  /// Sphere-tree verdict of the auxiliary pair (i, j) (kFree, kHit or kDoubt): a mesh against
+  /// a primitive by the exact solid (layer::tree_solid_test), two meshes (or two primitives)
+  /// by aux_apart, then aux_cross.
+  int aux_verdict(int i, int j) {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
+    if (!oi.tree && oj.tree) return aux_verdict(j, i);
+    layer::Solid s{};
+    if (oi.tree && !oj.tree && solid_of(i, j, s)) {
+      switch (layer::tree_solid_test(*oi.tree, s, tree_stack, kSolidBudget)) {
+        case layer::kSolidApart: return kFree;
+        case layer::kSolidHit: return kHit;
+        default: return kDoubt;
+      }
+    }
+    if (aux_apart(i, j)) return kFree;
+    return aux_cross(i, j) ? kHit : kDoubt;
+  }
+  static constexpr int kSolidBudget = 64;  // leaves whose triangles tree_solid_test tests
 
   /// Verdict of the shortcuts for the auxiliary pair (i, j): kFree when no guard pair touches
   /// or the sphere trees or the convex hulls are apart, kHit when the trees find crossing
@@ -1046,11 +1075,7 @@ struct CheckerState {
     const int g = gs->guard_of[i * robot.size() + j];
     if (!shortcuts) return kDoubt;
     const bool spheres = aux_spheres && gs->objs[i].aux && gs->objs[j].aux;
-    if (g < 0) {
-      if (!spheres) return kDoubt;
-      if (aux_apart(i, j)) return kFree;
-      return aux_cross(i, j) ? kHit : kDoubt;
-    }
+    if (g < 0) return spheres ? aux_verdict(i, j) : kDoubt;
     const auto& gp = gs->guards[g];
     bool hit = false;
 #ifdef HP_PROFILE
@@ -1073,12 +1098,9 @@ struct CheckerState {
 #endif
     if (!hit) return kFree;
     if (spheres) {
-      {
-        HP_PROF(kTreeApart);
-        if (aux_apart(i, j)) return kFree;
-      }
-      HP_PROF(kTreeCross);
-      if (aux_cross(i, j)) return kHit;
+      HP_PROF(kTreeApart);
+      const int v = aux_verdict(i, j);
+      if (v != kDoubt) return v;
     }
     HP_PROF(kHull);
     // The capsules touch: the convex hulls (which contain the meshes) may still be apart.

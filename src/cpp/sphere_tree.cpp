@@ -463,6 +463,233 @@ bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, cons
   return false;
 }
 
+namespace {
+
+/// Distance (>= 0) from x (solid frame) to the solid, and the depth (>= 0) of x inside it:
+/// the distance from x to the solid's boundary when x is inside.
+void solid_dist(const Solid& s, const double* x, double& out, double& in) {
+  double d = 0;
+  switch (s.kind) {
+    case Solid::kSphere: d = std::sqrt(dot3(x, x)) - s.r; break;
+    case Solid::kCapsule: {
+      const double z = std::max(-s.h, std::min(s.h, x[2]));
+      const double w[3] = {x[0], x[1], x[2] - z};
+      d = std::sqrt(dot3(w, w)) - s.r;
+      break;
+    }
+    case Solid::kCylinder: {
+      const double a = std::sqrt(x[0] * x[0] + x[1] * x[1]) - s.r, b = std::fabs(x[2]) - s.h;
+      const double pa = std::max(a, 0.0), pb = std::max(b, 0.0);
+      d = pa > 0 || pb > 0 ? std::sqrt(pa * pa + pb * pb) : std::max(a, b);
+      break;
+    }
+    case Solid::kBox: {
+      const double q[3] = {std::fabs(x[0]) - s.hx, std::fabs(x[1]) - s.hy, std::fabs(x[2]) - s.hz};
+      const double p[3] = {std::max(q[0], 0.0), std::max(q[1], 0.0), std::max(q[2], 0.0)};
+      d = p[0] > 0 || p[1] > 0 || p[2] > 0 ? std::sqrt(dot3(p, p))
+                                           : std::max(q[0], std::max(q[1], q[2]));
+      break;
+    }
+  }
+  out = std::max(d, 0.0);
+  in = std::max(-d, 0.0);
+}
+
+/// The point of the solid closest to x (solid frame; x outside it).
+void solid_closest(const Solid& s, const double* x, double* p) {
+  switch (s.kind) {
+    case Solid::kSphere: {
+      const double n = std::sqrt(dot3(x, x));
+      for (int c = 0; c < 3; ++c) p[c] = n > 0 ? x[c] * s.r / n : 0.0;
+      return;
+    }
+    case Solid::kCapsule: {
+      const double z = std::max(-s.h, std::min(s.h, x[2]));
+      const double w[3] = {x[0], x[1], x[2] - z};
+      const double n = std::sqrt(dot3(w, w));
+      for (int c = 0; c < 3; ++c) p[c] = n > 0 ? w[c] * s.r / n : 0.0;
+      p[2] += z;
+      return;
+    }
+    case Solid::kCylinder: {
+      const double rho = std::sqrt(x[0] * x[0] + x[1] * x[1]);
+      const double f = rho > s.r ? s.r / rho : 1.0;
+      p[0] = x[0] * f;
+      p[1] = x[1] * f;
+      p[2] = std::max(-s.h, std::min(s.h, x[2]));
+      return;
+    }
+    case Solid::kBox:
+      p[0] = std::max(-s.hx, std::min(s.hx, x[0]));
+      p[1] = std::max(-s.hy, std::min(s.hy, x[1]));
+      p[2] = std::max(-s.hz, std::min(s.hz, x[2]));
+      return;
+  }
+}
+
+/// max over the solid of w . x (the solids are symmetric about their origin).
+double support(const Solid& s, const double* w) {
+  switch (s.kind) {
+    case Solid::kSphere: return s.r * std::sqrt(dot3(w, w));
+    case Solid::kCapsule: return s.h * std::fabs(w[2]) + s.r * std::sqrt(dot3(w, w));
+    case Solid::kCylinder:
+      return s.h * std::fabs(w[2]) + s.r * std::sqrt(w[0] * w[0] + w[1] * w[1]);
+    case Solid::kBox:
+      return s.hx * std::fabs(w[0]) + s.hy * std::fabs(w[1]) + s.hz * std::fabs(w[2]);
+  }
+  return 0;
+}
+
+/// The plane w . x = support(w) + margin separates the triangle q (solid frame) from the
+/// solid: every vertex beyond it (w need not be a unit vector).
+bool separates(const Solid& s, const double* w, const double* q) {
+  const double ww = dot3(w, w);
+  if (!(ww > 1e-30)) return false;
+  const double lo = std::min(dot3(w, q), std::min(dot3(w, q + 3), dot3(w, q + 6)));
+  return lo > support(s, w) + kLayerMargin * std::sqrt(ww);
+}
+
+/// The parameters (s, t) of the closest points of the segments p1 + s d1, p2 + t d2 (both in
+/// [0, 1]; Ericson 5.1.9). Any pair of points is a valid witness for the callers.
+void closest_params(const double* p1, const double* d1, const double* p2, const double* d2,
+                    double& s, double& t) {
+  double r[3];
+  sub(p1, p2, r);
+  const double a = dot3(d1, d1), e = dot3(d2, d2), f = dot3(d2, r);
+  if (a <= 1e-30 && e <= 1e-30) {
+    s = t = 0;
+    return;
+  }
+  if (a <= 1e-30) {
+    s = 0;
+    t = clamp01(f / e);
+    return;
+  }
+  const double c = dot3(d1, r);
+  if (e <= 1e-30) {
+    t = 0;
+    s = clamp01(-c / a);
+    return;
+  }
+  const double b = dot3(d1, d2), den = a * e - b * b;
+  s = den > 1e-12 * a * e ? clamp01((b * f - c * e) / den) : 0.0;
+  t = (b * s + f) / e;
+  if (t < 0) {
+    t = 0;
+    s = clamp01(-c / a);
+  } else if (t > 1) {
+    t = 1;
+    s = clamp01((b - c) / a);
+  }
+}
+
+/// Triangle q (solid frame) against the solid with axis c0-c1: kSolidHit when a point of it
+/// lies inside the solid by more than kCrossMargin, kSolidApart when a plane separates them by
+/// more than kLayerMargin, else kSolidDoubt.
+int triangle_solid(const Solid& s, const double* q, const double* c0, const double* c1) {
+  // Witness points: the vertices, the centroid, and the point of each edge closest to the axis.
+  double pts[7][3];
+  for (int v = 0; v < 3; ++v)
+    for (int c = 0; c < 3; ++c) pts[v][c] = q[3 * v + c];
+  for (int c = 0; c < 3; ++c) pts[3][c] = (q[c] + q[3 + c] + q[6 + c]) / 3.0;
+  double ax[3];
+  sub(c1, c0, ax);
+  for (int e = 0; e < 3; ++e) {
+    const double* u = q + 3 * e;
+    const double* w = q + 3 * ((e + 1) % 3);
+    double d[3];
+    sub(w, u, d);
+    double se, ta;
+    closest_params(u, d, c0, ax, se, ta);
+    for (int c = 0; c < 3; ++c) pts[4 + e][c] = u[c] + se * d[c];
+  }
+  double out[7];
+  for (int k = 0; k < 7; ++k) {
+    double in;
+    solid_dist(s, pts[k], out[k], in);
+    if (in > kCrossMargin) return kSolidHit;
+  }
+  if (s.kind != Solid::kSphere && segment_through(s, c0, c1, q)) return kSolidHit;
+  // Separating directions: the triangle's normal, the solid's axes, and from the solid's
+  // closest point to each witness point outside it.
+  double e1[3], e2[3], n[3];
+  sub(q + 3, q, e1);
+  sub(q + 6, q, e2);
+  cross3(e1, e2, n);
+  const double mn[3] = {-n[0], -n[1], -n[2]};
+  if (separates(s, n, q) || separates(s, mn, q)) return kSolidApart;
+  for (int c = 0; c < 3; ++c) {
+    double w[3] = {0, 0, 0};
+    w[c] = 1;
+    if (separates(s, w, q)) return kSolidApart;
+    w[c] = -1;
+    if (separates(s, w, q)) return kSolidApart;
+  }
+  for (int k = 0; k < 7; ++k) {
+    if (!(out[k] > 0)) continue;
+    double p[3], w[3];
+    solid_closest(s, pts[k], p);
+    sub(pts[k], p, w);
+    if (separates(s, w, q)) return kSolidApart;
+  }
+  return kSolidDoubt;
+}
+
+}  // namespace
+
+int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack,
+                    int budget) {
+  if (a.size() == 0 || a.tri_off.empty()) return kSolidDoubt;
+  double c0[3] = {0, 0, 0}, c1[3] = {0, 0, 0};
+  if (s.kind == Solid::kCapsule || s.kind == Solid::kCylinder) {
+    c0[2] = -s.h;
+    c1[2] = s.h;
+  } else if (s.kind == Solid::kBox) {
+    const double hs[3] = {s.hx, s.hy, s.hz};
+    const int k = static_cast<int>(std::max_element(hs, hs + 3) - hs);
+    c0[k] = -hs[k];
+    c1[k] = hs[k];
+  }
+  const auto to_solid = [&](const double* x, double* y) {
+    for (int c = 0; c < 3; ++c)
+      y[c] = s.R[3 * c] * x[0] + s.R[3 * c + 1] * x[1] + s.R[3 * c + 2] * x[2] + s.t[c];
+  };
+  // A node whose sphere lies inside the solid holds pieces of triangles there (every node has
+  // leaves below it, and every leaf pieces; the sphere holds them), so the mesh touches it.
+  const auto has_piece = [&](std::uint32_t i) {
+    while (a.count[i] > 0) i = a.first[i];
+    return a.tri_off[i] < a.tri_off[i + 1];
+  };
+  bool doubt = false;
+  stack.clear();
+  stack.push_back(0);
+  while (!stack.empty()) {
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    const double c[3] = {a.x[i], a.y[i], a.z[i]};
+    double y[3], out, in;
+    to_solid(c, y);
+    solid_dist(s, y, out, in);
+    if (out > a.r[i] + kLayerMargin) continue;  // apart
+    if (in > a.r[i] + kCrossMargin && has_piece(i)) return kSolidHit;
+    if (a.count[i] > 0) {
+      for (std::uint32_t k = a.first[i]; k < a.first[i] + a.count[i]; ++k) stack.push_back(k);
+      continue;
+    }
+    if (budget-- <= 0) return kSolidDoubt;
+    for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
+      double q[9];
+      const size_t f = a.tris[u];
+      for (int v = 0; v < 3; ++v)
+        to_solid(&a.V[3 * static_cast<size_t>(a.T[3 * f + v])], q + 3 * v);
+      const int r = triangle_solid(s, q, c0, c1);
+      if (r == kSolidHit) return kSolidHit;
+      if (r == kSolidDoubt) doubt = true;
+    }
+  }
+  return doubt ? kSolidDoubt : kSolidApart;
+}
+
 bool triangles_cross(const double* p, const double* q) {
   return edge_through(p, q) || edge_through(q, p);
 }

@@ -87,6 +87,21 @@ struct Solid {
 bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, const double* d,
                       double rc, std::vector<std::uint32_t>& stack, int budget);
 
+/// Verdicts of tree_solid_test.
+enum SolidVerdict { kSolidApart = 0, kSolidHit = 1, kSolidDoubt = 2 };
+
+/// Tree a against the solid s (exact, not its bounding capsule): kSolidHit when a node's
+/// sphere lies inside the solid (by more than kCrossMargin; the pieces below it are there) or
+/// a triangle provably enters it (a vertex, the centroid, an edge's point closest to the
+/// solid's axis, or the axis' crossing point inside it by more than kCrossMargin);
+/// kSolidApart when every node sphere is apart from the solid (exact distance, by more than
+/// the radius + kLayerMargin) or, at the leaves, every triangle cut into them is separated from
+/// the solid by a plane (normal: the triangle's, the solid's axes, or from the solid's closest
+/// point to a witness point) with kLayerMargin to spare; else kSolidDoubt (also after `budget`
+/// leaves). Both proofs are of what a mesh-against-primitive test decides (triangles touching).
+int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack,
+                    int budget);
+
 /// Margin (m) of trees_cross: rounding in its tests is ~1e-15 m.
 constexpr double kCrossMargin = 1e-9;
 
