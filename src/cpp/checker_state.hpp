@@ -298,7 +298,10 @@ struct CheckerState {
   std::vector<int> sc_off;             // scene objects not in the layer (checked as before)
   std::vector<int> robot_off;          // moving robot objects (not auxiliary) not in the layer
   // Self pairs of the ordered loops: slots [0, n_pair_slots) are `pairs`, then the still pairs
-  // in still_pairs order. Layer slots are grouped by their two groups.
+  // in still_pairs order. Layer slots are grouped by their two groups, and the fixed order of
+  // the self pairs is group-major (`runs`): the group pairs (and the slots outside the layer)
+  // in the order of their first slot, each group pair's slots in slot order, so that a group
+  // pair whose spheres are apart is skipped in one test.
   std::vector<std::pair<int, int>> slots;
   size_t n_pair_slots = 0;
   struct GroupPair {
@@ -306,9 +309,13 @@ struct CheckerState {
     std::vector<int> slots;
   };
   std::vector<GroupPair> gpairs;
-  std::vector<int> slot_gpair;        // slot -> group pair (-1: not in the layer)
-  std::vector<std::uint32_t> gp_gen;  // group pair tested in check `gen`
-  std::vector<char> gp_far;           // ... and its spheres were apart
+  std::vector<int> slot_gpair;  // slot -> group pair (-1: not in the layer)
+  struct Run {
+    int gp;          // group pair, or -1: the one slot `begin` (outside the layer)
+    int begin, end;  // group pair: its slots run_slots[begin, end)
+  };
+  std::vector<Run> runs;
+  std::vector<int> run_slots;
   // Per check: the (scene index, robot object) pairs in doubt, sorted (the fixed order).
   std::vector<std::pair<int, int>> scene_doubt;
   std::vector<unsigned char> near_buf8;
@@ -615,8 +622,20 @@ struct CheckerState {
       gpairs[it->second].slots.push_back(static_cast<int>(s));
       slot_gpair[s] = it->second;
     }
-    gp_gen.assign(gpairs.size(), 0);
-    gp_far.assign(gpairs.size(), 0);
+    runs.clear();
+    run_slots.clear();
+    std::vector<char> seen(gpairs.size(), 0);
+    for (size_t s = 0; s < slots.size(); ++s) {
+      const int g = slot_gpair[s];
+      if (g < 0) {
+        runs.push_back({-1, static_cast<int>(s), static_cast<int>(s) + 1});
+      } else if (!seen[g]) {
+        seen[g] = 1;
+        const int b = static_cast<int>(run_slots.size());
+        run_slots.insert(run_slots.end(), gpairs[g].slots.begin(), gpairs[g].slots.end());
+        runs.push_back({g, b, static_cast<int>(run_slots.size())});
+      }
+    }
     group_moving.assign(groups.size(), 0);
     for (size_t li = 0; li < li_obj.size(); ++li)
       if (moving[li_obj[li]]) group_moving[li_group[li]] = 1;
@@ -662,7 +681,19 @@ struct CheckerState {
   /// True when the layer proves robot objects i and j apart (both must be in the layer).
   bool self_apart(int i, int j) const {
     const int a = obj_li[i], b = obj_li[j];
-    return a >= 0 && b >= 0 && (layer::apart(segs, a, segs, b) || box_apart(i, j));
+    return a >= 0 && b >= 0 &&
+           (aabbs_apart(a, b) || layer::apart(segs, a, segs, b) || box_apart(i, j));
+  }
+  /// The axis-aligned boxes of layer segments a and b (their capsules inside) apart by more
+  /// than the margin: a cheap first test before the segment distance.
+  bool aabbs_apart(int a, int b) const {
+    const double* la_ = &seg_lo[3 * a];
+    const double* ha = &seg_hi[3 * a];
+    const double* lb_ = &seg_lo[3 * b];
+    const double* hb = &seg_hi[3 * b];
+    const double m = layer::kLayerMargin;
+    return (la_[0] > hb[0] + m) | (la_[1] > hb[1] + m) | (la_[2] > hb[2] + m) |
+           (lb_[0] > ha[0] + m) | (lb_[1] > ha[1] + m) | (lb_[2] > ha[2] + m);
   }
   /// One of robot objects i and j a box, the other not: true when a separating axis proves
   /// the other's segment (exact or a bound) apart from the box.
@@ -704,20 +735,35 @@ struct CheckerState {
     return nb == 0;
   }
 
-  /// True when the layer proves self slot s free (its groups' spheres apart, or the two
-  /// capsules); the group test is computed once per check.
-  bool slot_apart(int s) {
-    const int g = slot_gpair[s];
-    if (g < 0) return false;
-    if (gp_gen[g] != gen) {
-      gp_gen[g] = gen;
-      const auto& gp = gpairs[g];
-      const double ex = gx[gp.ga] - gx[gp.gb], ey = gy[gp.ga] - gy[gp.gb],
-                   ez = gz[gp.ga] - gz[gp.gb];
-      const double R = gr[gp.ga] + gr[gp.gb] + layer::kLayerMargin;
-      gp_far[g] = gp.ga != gp.gb && ex * ex + ey * ey + ez * ez > R * R;
+  /// True when the spheres of group pair g are apart (all its slots then are).
+  bool gpair_apart(int g) const {
+    const auto& gp = gpairs[g];
+    const double ex = gx[gp.ga] - gx[gp.gb], ey = gy[gp.ga] - gy[gp.gb], ez = gz[gp.ga] - gz[gp.gb];
+    const double R = gr[gp.ga] + gr[gp.gb] + layer::kLayerMargin;
+    return gp.ga != gp.gb && ex * ex + ey * ey + ez * ez > R * R;
+  }
+
+  /// Self slot s of the ordered loop (its group pair not apart): true (hit_a, hit_b set) when
+  /// it collides.
+  bool slot_collides(int s) {
+    const int n = static_cast<int>(robot.size());
+    const auto [a, b] = slots[s];
+    if (tested_self[a * n + b] == gen) return false;
+    if (slot_gpair[s] >= 0) {
+      if (self_apart(a, b)) return false;
+      if (self_hit(a, b)) {
+        hit_a = a;
+        hit_b = b;
+        return true;
+      }
     }
-    return gp_far[g] || self_apart(slots[s].first, slots[s].second);
+    ensure(a);
+    ensure(b);
+    if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) return false;
+    if (!self_collides(a, b)) return false;
+    hit_a = a;
+    hit_b = b;
+    return true;
   }
 
   /// The scene pairs in doubt of the current check (scene_doubt, in the fixed order).
@@ -773,22 +819,14 @@ struct CheckerState {
     const int n = static_cast<int>(robot.size());
     {
       HP_PROF(kSlots);
-      for (int s = 0; s < static_cast<int>(slots.size()); ++s) {
-        const auto [a, b] = slots[s];
-        if (tested_self[a * n + b] == gen || slot_apart(s)) continue;
-        if (self_hit(a, b)) {
-          hit_a = a;
-          hit_b = b;
-          return true;
+      for (const auto& r : runs) {
+        if (r.gp < 0) {
+          if (slot_collides(r.begin)) return true;
+          continue;
         }
-        ensure(a);
-        ensure(b);
-        if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
-        if (self_collides(a, b)) {
-          hit_a = a;
-          hit_b = b;
-          return true;
-        }
+        if (gpair_apart(r.gp)) continue;
+        for (int k = r.begin; k < r.end; ++k)
+          if (slot_collides(run_slots[k])) return true;
       }
     }
     {
@@ -838,7 +876,6 @@ struct CheckerState {
       std::fill(placed_gen.begin(), placed_gen.end(), 0);
       std::fill(tested_self.begin(), tested_self.end(), 0);
       std::fill(tested_scene.begin(), tested_scene.end(), 0);
-      std::fill(gp_gen.begin(), gp_gen.end(), 0);
       gen = 1;
     }
     if (!placed_still) std::fill(placed_once.begin(), placed_once.end(), 0);
