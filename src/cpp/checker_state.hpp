@@ -269,7 +269,8 @@ struct CheckerState {
   };
   std::vector<RobotBox> rbox;
   layer::Boxes rboxes;
-  struct Group {  // layer segments on one joint, inside one sphere
+  std::vector<std::uint32_t> seg_gen, rbox_gen;  // segment / robot box placed in check `gen`
+  struct Group {                                 // layer segments on one joint, inside one sphere
     pinocchio::JointIndex joint;
     std::vector<int> lis;
     Eigen::Vector3d c;  // sphere centre in the joint frame
@@ -509,6 +510,7 @@ struct CheckerState {
       g.R = R;
     }
     rboxes.resize(rbox.size());
+    rbox_gen.assign(rbox.size(), 0);
     gx.assign(groups.size(), 0.0);
     gy = gz = gx;
     gr.resize(groups.size());
@@ -594,6 +596,7 @@ struct CheckerState {
     for (const auto& l : leaves) longest = std::max(longest, l.end - l.begin);
     near_buf8.assign(leaves.size() + 2 * longest, 0);
     seg_lo.assign(3 * li_obj.size(), 0.0);
+    seg_gen.assign(li_obj.size(), 0);
     seg_hi = seg_lo;
     grp_lo.assign(3 * groups.size(), 0.0);
     grp_hi = grp_lo;
@@ -645,29 +648,46 @@ struct CheckerState {
   }
 
   /// World segments and group spheres of the current kinematics.
+  /// World segment li (and its axis-aligned box) of the current kinematics, once per check:
+  /// segments are placed on first use (a state that collides in a learned pair needs few).
+  void seg(int li) {
+    if (seg_gen[li] == gen) return;
+    seg_gen[li] = gen;
+    const auto& M = data.oMi[gs->objs[li_obj[li]].joint];
+    const Eigen::Vector3d a = M.rotation() * la[li] + M.translation();
+    const Eigen::Vector3d b = M.rotation() * lb[li] + M.translation();
+    segs.set(li, a.data(), b.data(), segs.r[li]);
+    const Eigen::Vector3d rv = Eigen::Vector3d::Constant(segs.r[li]);
+    Eigen::Map<Eigen::Vector3d> lo(&seg_lo[3 * li]), hi(&seg_hi[3 * li]);
+    lo = a.cwiseMin(b) - rv;
+    hi = a.cwiseMax(b) + rv;
+  }
+  /// World box b of the robot boxes, once per check.
+  void rbox_at(int b) {
+    if (rbox_gen[b] == gen) return;
+    rbox_gen[b] = gen;
+    const auto& M = data.oMi[rbox[b].joint];
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = M.rotation() * rbox[b].R;
+    const Eigen::Vector3d c = M.act(rbox[b].c);
+    rboxes.set(b, c.data(), R.data(), rbox[b].h.data());
+  }
+
+  /// Group spheres of the current kinematics (segments and boxes follow on demand).
   void layer_segments() {
-    for (size_t li = 0; li < li_obj.size(); ++li) {
-      const auto& M = data.oMi[gs->objs[li_obj[li]].joint];
-      const Eigen::Vector3d a = M.rotation() * la[li] + M.translation();
-      const Eigen::Vector3d b = M.rotation() * lb[li] + M.translation();
-      segs.set(li, a.data(), b.data(), segs.r[li]);
-      const Eigen::Vector3d rv = Eigen::Vector3d::Constant(segs.r[li]);
-      Eigen::Map<Eigen::Vector3d> lo(&seg_lo[3 * li]), hi(&seg_hi[3 * li]);
-      lo = a.cwiseMin(b) - rv;
-      hi = a.cwiseMax(b) + rv;
-    }
-    for (size_t b = 0; b < rbox.size(); ++b) {
-      const auto& M = data.oMi[rbox[b].joint];
-      const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = M.rotation() * rbox[b].R;
-      const Eigen::Vector3d c = M.act(rbox[b].c);
-      rboxes.set(b, c.data(), R.data(), rbox[b].h.data());
-    }
     for (size_t g = 0; g < groups.size(); ++g) {
       const auto& M = data.oMi[groups[g].joint];
       const Eigen::Vector3d c = M.rotation() * groups[g].c + M.translation();
       gx[g] = c.x();
       gy[g] = c.y();
       gz[g] = c.z();
+    }
+  }
+
+  /// Every segment and robot box, and the group boxes (for the vectorised scene pass).
+  void all_segments() {
+    for (int li = 0; li < static_cast<int>(li_obj.size()); ++li) seg(li);
+    for (int b = 0; b < static_cast<int>(rbox.size()); ++b) rbox_at(b);
+    for (size_t g = 0; g < groups.size(); ++g) {
       Eigen::Map<Eigen::Vector3d> lo(&grp_lo[3 * g]), hi(&grp_hi[3 * g]);
       lo = Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * groups[g].lis[0]]);
       hi = Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * groups[g].lis[0]]);
@@ -679,10 +699,12 @@ struct CheckerState {
   }
 
   /// True when the layer proves robot objects i and j apart (both must be in the layer).
-  bool self_apart(int i, int j) const {
+  bool self_apart(int i, int j) {
     const int a = obj_li[i], b = obj_li[j];
-    return a >= 0 && b >= 0 &&
-           (aabbs_apart(a, b) || layer::apart(segs, a, segs, b) || box_apart(i, j));
+    if (a < 0 || b < 0) return false;
+    seg(a);
+    seg(b);
+    return (aabbs_apart(a, b) || layer::apart(segs, a, segs, b) || box_apart(i, j));
   }
   /// The axis-aligned boxes of layer segments a and b (their capsules inside) apart by more
   /// than the margin: a cheap first test before the segment distance.
@@ -697,9 +719,12 @@ struct CheckerState {
   }
   /// One of robot objects i and j a box, the other not: true when a separating axis proves
   /// the other's segment (exact or a bound) apart from the box.
-  bool box_apart(int i, int j) const {
+  bool box_apart(int i, int j) {
     const int bi = obj_box[i], bj = obj_box[j];
     if ((bi >= 0) == (bj >= 0)) return false;
+    seg(obj_li[i]);
+    seg(obj_li[j]);
+    rbox_at(bi >= 0 ? bi : bj);
     unsigned char nb = 1;
     if (bj >= 0)
       layer::boxes_near(segs, obj_li[i], rboxes, bj, bj + 1, &nb);
@@ -709,9 +734,13 @@ struct CheckerState {
   }
   /// True when the layer proves robot objects i and j colliding (exact capsules or spheres
   /// touching each other or a robot box); false proves nothing.
-  bool self_hit(int i, int j) const {
+  bool self_hit(int i, int j) {
     const int a = obj_li[i], b = obj_li[j];
     if (a < 0 || b < 0) return false;
+    seg(a);
+    seg(b);
+    if (obj_box[i] >= 0) rbox_at(obj_box[i]);
+    if (obj_box[j] >= 0) rbox_at(obj_box[j]);
     const bool ea = li_exact[a], eb = li_exact[b];
     if (ea && eb) return layer::overlap(segs, a, segs, b);
     if (ea && obj_box[j] >= 0) return layer::overlap_box(segs, a, rboxes, obj_box[j]);
@@ -719,9 +748,10 @@ struct CheckerState {
     return false;
   }
   /// True when the layer proves robot object i colliding with scene object k.
-  bool scene_hit(int i, int k) const {
+  bool scene_hit(int i, int k) {
     const int a = obj_li[i], j = sc_li[k];
     if (a < 0 || j == -1 || !li_exact[a]) return false;
+    seg(a);
     if (j >= 0) return sc_seg_exact[j] && layer::overlap(segs, a, sc_segs, j);
     return layer::overlap_box(segs, a, sc_boxes, -2 - j);
   }
@@ -729,6 +759,7 @@ struct CheckerState {
   bool scene_apart(int i, int k) {
     const int a = obj_li[i], j = sc_li[k];
     if (a < 0 || j == -1) return false;
+    seg(a);
     if (j >= 0) return layer::apart(segs, a, sc_segs, j);
     unsigned char nb;
     layer::boxes_near(segs, a, sc_boxes, -2 - j, -1 - j, &nb);
@@ -768,6 +799,7 @@ struct CheckerState {
 
   /// The scene pairs in doubt of the current check (scene_doubt, in the fixed order).
   void layer_pass() {
+    all_segments();
     scene_doubt.clear();
     unsigned char* near = near_buf8.data();
     for (size_t g = 0; g < groups.size() && !leaves.empty(); ++g) {
@@ -876,6 +908,8 @@ struct CheckerState {
       std::fill(placed_gen.begin(), placed_gen.end(), 0);
       std::fill(tested_self.begin(), tested_self.end(), 0);
       std::fill(tested_scene.begin(), tested_scene.end(), 0);
+      std::fill(seg_gen.begin(), seg_gen.end(), 0);
+      std::fill(rbox_gen.begin(), rbox_gen.end(), 0);
       gen = 1;
     }
     if (!placed_still) std::fill(placed_once.begin(), placed_once.end(), 0);
@@ -1007,13 +1041,14 @@ struct CheckerState {
       const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
       return layer::tree_segment_apart(*oi.tree, a.data(), d.data(), aux_r[j], tree_stack);
     }
-    layer::Segs s2;
-    s2.resize(2);
-    const Eigen::Vector3d a0 = Ji.act(aux_a[i]), a1 = Ji.act(aux_b[i]);
-    const Eigen::Vector3d b0 = Jj.act(aux_a[j]), b1 = Jj.act(aux_b[j]);
-    s2.set(0, a0.data(), a1.data(), aux_r[i]);
-    s2.set(1, b0.data(), b1.data(), aux_r[j]);
-    return layer::apart(s2, 0, s2, 1);
+    const Eigen::Vector3d a0 = Ji.act(aux_a[i]), da = Ji.act(aux_b[i]) - a0;
+    const Eigen::Vector3d b0 = Jj.act(aux_a[j]), db = Jj.act(aux_b[j]) - b0;
+    const double ia = da.squaredNorm() > 0 ? 1.0 / da.squaredNorm() : 0.0;
+    const double ib = db.squaredNorm() > 0 ? 1.0 / db.squaredNorm() : 0.0;
+    const double d2 = layer::seg_seg_dist2(a0.x(), a0.y(), a0.z(), da.x(), da.y(), da.z(), ia,
+                                           b0.x(), b0.y(), b0.z(), db.x(), db.y(), db.z(), ib);
+    const double rr = aux_r[i] + aux_r[j] + layer::kLayerMargin;
+    return d2 > rr * rr;
   }
 
   /// Two meshes with sphere trees: true when the trees find two crossing triangles (the
