@@ -583,10 +583,77 @@ void closest_params(const double* p1, const double* d1, const double* p2, const 
   }
 }
 
+/// Subdivision levels of a triangle in doubt (subdivided).
+constexpr int kMaxSplit = 6;
+
+/// The part of triangle q (solid frame) inside the leaf sphere leaf = (x, y, z, r) against the
+/// solid, by subdividing q (midpoints, 4 children) down to kMaxSplit levels: a piece whose
+/// bounding sphere (centroid, farthest vertex) misses the leaf sphere holds none of the leaf's
+/// pieces of q (they lie in the leaf sphere) and is skipped; a piece whose bounding sphere is
+/// apart from the solid (by the margin), or below the top level beyond the plane through the
+/// solid's point closest to its centroid (normal: their offset), is apart; a piece vertex, its
+/// centroid or its bounding sphere inside the solid (by kCrossMargin) proves a hit; a piece
+/// left at the last level leaves the doubt.
+int subdivided(const Solid& s, const double* q, const double* leaf) {
+  struct Piece {
+    double v[9];
+    int level;
+  };
+  Piece st[4 * kMaxSplit + 4];
+  int n = 0;
+  std::copy(q, q + 9, st[n].v);
+  st[n++].level = 0;
+  bool doubt = false;
+  while (n > 0) {
+    const Piece p = st[--n];
+    double c[3], rr = 0;
+    for (int k = 0; k < 3; ++k) c[k] = (p.v[k] + p.v[3 + k] + p.v[6 + k]) / 3.0;
+    for (int v = 0; v < 3; ++v) rr = std::max(rr, dist2(c, p.v + 3 * v));
+    const double R = std::sqrt(rr) * (1 + 1e-12) + 1e-15;
+    if (std::sqrt(dist2(c, leaf)) > R + leaf[3] + kLayerMargin) continue;
+    double out, in;
+    solid_dist(s, c, out, in);
+    if (out > R + kLayerMargin) continue;
+    if (in > R + kCrossMargin) return kSolidHit;
+    if (in > kCrossMargin) return kSolidHit;  // the centroid
+    if (p.level > 0) {
+      // The plane through the solid's point closest to the centroid, normal to their offset.
+      double x[3], w[3];
+      solid_closest(s, c, x);
+      sub(c, x, w);
+      if (out > 0 && separates(s, w, p.v)) continue;
+      for (int v = 0; v < 3; ++v) {
+        solid_dist(s, p.v + 3 * v, out, in);
+        if (in > kCrossMargin) return kSolidHit;
+      }
+    }
+    if (p.level >= kMaxSplit) {
+      doubt = true;
+      continue;
+    }
+    double m[9];  // edge midpoints: 01, 12, 20
+    for (int e = 0; e < 3; ++e)
+      for (int k = 0; k < 3; ++k)
+        m[3 * e + k] = 0.5 * (p.v[3 * e + k] + p.v[3 * ((e + 1) % 3) + k]);
+    const double* a = p.v;
+    const double* b = p.v + 3;
+    const double* cc = p.v + 6;
+    const double* kids[4][3] = {
+        {a, m, m + 6}, {m, b, m + 3}, {m + 6, m + 3, cc}, {m, m + 3, m + 6}};
+    for (const auto& kid : kids) {
+      for (int v = 0; v < 3; ++v) std::copy(kid[v], kid[v] + 3, st[n].v + 3 * v);
+      st[n++].level = p.level + 1;
+    }
+  }
+  return doubt ? kSolidDoubt : kSolidApart;
+}
+
 /// Triangle q (solid frame) against the solid with axis c0-c1: kSolidHit when a point of it
 /// lies inside the solid by more than kCrossMargin, kSolidApart when a plane separates them by
-/// more than kLayerMargin, else kSolidDoubt.
-int triangle_solid(const Solid& s, const double* q, const double* c0, const double* c1) {
+/// more than kLayerMargin, else the part of it inside the leaf sphere `leaf` decides
+/// (subdivided).
+int triangle_solid(const Solid& s, const double* q, const double* c0, const double* c1,
+                   const double* leaf) {
   // Witness points: the vertices, the centroid, and the point of each edge closest to the axis.
   double pts[7][3];
   for (int v = 0; v < 3; ++v)
@@ -604,10 +671,12 @@ int triangle_solid(const Solid& s, const double* q, const double* c0, const doub
     for (int c = 0; c < 3; ++c) pts[4 + e][c] = u[c] + se * d[c];
   }
   double out[7];
+  int best = 0;
   for (int k = 0; k < 7; ++k) {
     double in;
     solid_dist(s, pts[k], out[k], in);
     if (in > kCrossMargin) return kSolidHit;
+    if (out[k] < out[best]) best = k;
   }
   if (s.kind != Solid::kSphere && segment_through(s, c0, c1, q)) return kSolidHit;
   // Separating directions: the triangle's normal, the solid's axes, and from the solid's
@@ -632,7 +701,7 @@ int triangle_solid(const Solid& s, const double* q, const double* c0, const doub
     sub(pts[k], p, w);
     if (separates(s, w, q)) return kSolidApart;
   }
-  return kSolidDoubt;
+  return subdivided(s, q, leaf);
 }
 
 }  // namespace
@@ -682,7 +751,8 @@ int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32
       const size_t f = a.tris[u];
       for (int v = 0; v < 3; ++v)
         to_solid(&a.V[3 * static_cast<size_t>(a.T[3 * f + v])], q + 3 * v);
-      const int r = triangle_solid(s, q, c0, c1);
+      const double leaf[4] = {y[0], y[1], y[2], a.r[i]};
+      const int r = triangle_solid(s, q, c0, c1, leaf);
       if (r == kSolidHit) return kSolidHit;
       if (r == kSolidDoubt) doubt = true;
     }
