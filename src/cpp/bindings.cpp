@@ -569,6 +569,76 @@ NB_MODULE(_ext, m) {
       "True when the capsule layer proves the capsule (axis a0-a1, radius m) apart from the box "
       "(pose T_world_box, half extents m).");
   m.def(
+      "capsule_box_overlap",
+      [point3](Vec a0, Vec a1, double radius, Mat pose, Vec half) {
+        if (pose.shape(0) != 4 || pose.shape(1) != 4)
+          throw std::invalid_argument("pose must be 4x4");
+        hp::layer::Segs s;
+        s.resize(1);
+        const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1"), h = point3(half, "half");
+        s.set(0, p0.data(), p1.data(), radius);
+        const double c[3] = {pose(0, 3), pose(1, 3), pose(2, 3)};
+        const double R[9] = {pose(0, 0), pose(0, 1), pose(0, 2), pose(1, 0), pose(1, 1),
+                             pose(1, 2), pose(2, 0), pose(2, 1), pose(2, 2)};
+        hp::layer::Boxes b;
+        b.push(c, R, h.data());
+        return hp::layer::overlap_box(s, 0, b, 0);
+      },
+      "a0"_a, "a1"_a, "radius"_a, "pose"_a, "half_extents"_a,
+      "True when the capsule layer proves the capsule (axis a0-a1, radius m) and the box (pose "
+      "T_world_box, half extents m) colliding.");
+  m.def(
+      "capsules_overlap",
+      [point3](Vec a0, Vec a1, double ra, Vec b0, Vec b1, double rb) {
+        hp::layer::Segs s;
+        s.resize(2);
+        const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1");
+        const auto q0 = point3(b0, "b0"), q1 = point3(b1, "b1");
+        s.set(0, p0.data(), p1.data(), ra);
+        s.set(1, q0.data(), q1.data(), rb);
+        return hp::layer::overlap(s, 0, s, 1);
+      },
+      "a0"_a, "a1"_a, "ra"_a, "b0"_a, "b1"_a, "rb"_a,
+      "True when the capsule layer proves the two capsules (axes, radii m) colliding.");
+  m.def(
+      "tree_solid_test",
+      [](Mat V, nb::ndarray<const int, nb::ndim<2>, nb::c_contig, nb::device::cpu> F,
+         double leaf_radius, int kind, Vec dims, Mat pose, int budget) {
+        if (V.shape(1) != 3 || F.shape(1) != 3)
+          throw std::invalid_argument("V must be (n, 3) and F (m, 3)");
+        if (pose.shape(0) != 4 || pose.shape(1) != 4)
+          throw std::invalid_argument("pose must be 4x4");
+        if (kind < 0 || kind > 3 || dims.shape(0) != 3)
+          throw std::invalid_argument("kind must be 0..3 and dims 3 values");
+        std::vector<double> v(V.data(), V.data() + V.size());
+        std::vector<int> f(F.data(), F.data() + F.size());
+        for (int i : f)
+          if (i < 0 || static_cast<size_t>(i) >= V.shape(0))
+            throw std::invalid_argument("F indexes a vertex out of range");
+        const auto t = hp::layer::build_sphere_tree(v, f, leaf_radius);
+        hp::layer::Solid s{};
+        s.kind = static_cast<hp::layer::Solid::Kind>(kind);
+        s.r = dims(0);
+        s.h = dims(1);
+        s.hx = dims(0);
+        s.hy = dims(1);
+        s.hz = dims(2);
+        // x_solid = R^T (x - c) for the pose T_mesh_solid = (R, c).
+        for (int r = 0; r < 3; ++r) {
+          s.t[r] = 0;
+          for (int c = 0; c < 3; ++c) {
+            s.R[3 * r + c] = pose(c, r);
+            s.t[r] -= pose(c, r) * pose(c, 3);
+          }
+        }
+        std::vector<std::uint32_t> stack;
+        return hp::layer::tree_solid_test(t, s, stack, budget);
+      },
+      "V"_a, "F"_a, "leaf_radius"_a, "kind"_a, "dims"_a, "pose"_a, "budget"_a = 64,
+      "The sphere tree of a mesh against a solid (kind 0 sphere (r), 1 capsule (r, half "
+      "length), 2 cylinder (r, half length), 3 box (half sides); pose T_mesh_solid): 0 proven "
+      "apart, 1 proven touching, 2 in doubt.");
+  m.def(
       "sphere_tree_check",
       [](Mat V, nb::ndarray<const int, nb::ndim<2>, nb::c_contig, nb::device::cpu> F,
          double leaf_radius) {
