@@ -181,14 +181,16 @@ class PlanOptions:
             the verdicts (and the seeded paths); False keeps the fixed order (for benchmarks).
         capsule_prefilter: With the ``fast`` model, the checker first tests the link
             capsules against the closed-form scene objects (spheres, capsules, cylinders
-            through their bounding capsules, boxes) and against each other in vectorised
-            closed-form loops; pairs apart there are proven free, and only the pairs in doubt
-            reach Coal, in the same order. Same verdicts (and seeded paths); False keeps the
-            culled pair loops of before (for benchmarks).
+            through their bounding capsules, boxes) and against each other (robot boxes as
+            boxes) in closed-form loops; pairs apart there are proven free, exact capsules
+            overlapping each other or a box are proven colliding, and only the pairs in doubt
+            reach Coal (self pairs group pair by group pair). Same verdicts (and seeded
+            paths); False keeps the culled pair loops of before (for benchmarks).
         sphere_trees: With the ``fast`` model, a mesh-checked link pair whose capsules
             touch is first tested on sphere trees built once around its meshes (every
             triangle inside the leaves): apart there, it is proven free, and where two of
-            its triangles provably cross, colliding, without Coal's hull and mesh tests.
+            its triangles provably cross, colliding, without Coal's hull and mesh tests; a
+            mesh against a primitive (a tool cylinder) is decided against the exact solid.
             Same verdicts (and seeded paths); False keeps the hull → mesh chain alone (for
             benchmarks).
         time_checker: Time every validity and clearance call inside the planner (a steady

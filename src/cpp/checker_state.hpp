@@ -258,6 +258,13 @@ struct CheckerState {
   // Which layer segments are their object exactly (capsules, spheres), not a bound: pairs of
   // exact segments (and exact segments against boxes) can also be proven colliding here.
   std::vector<char> li_exact;
+  // Cylinders: the capsule inscribed in each (its axis shortened by the radius at both ends;
+  // a centred sphere of the half length when shorter), which proves collisions as an exact
+  // capsule does: inner_segs, per check, for the layer segments with li_inner set.
+  std::vector<char> li_inner;
+  std::vector<Eigen::Vector3d> ia, ib;  // inner capsule end points in the joint frame
+  std::vector<double> ir;
+  layer::Segs inner_segs;
   // Robot boxes in the layer (their segments bound them): the box itself, per check in the
   // world (rboxes), for separating axes against other segments and collision proofs.
   std::vector<int> obj_box;  // robot object -> rboxes index (-1: not a box)
@@ -289,7 +296,9 @@ struct CheckerState {
   layer::Aabbs sc_seg_box, sc_box_box, leaf_box;
   std::vector<int> sc_seg_k, sc_box_k;  // layer index -> scene index
   std::vector<char> sc_seg_exact;       // scene segment is its object (sphere, capsule)
-  std::vector<int> sc_li;               // scene index -> seg index, -2 - box index, -1: none
+  std::vector<char> sc_seg_inner;       // ... a cylinder: sc_inner holds its inner capsule
+  layer::Segs sc_inner;
+  std::vector<int> sc_li;  // scene index -> seg index, -2 - box index, -1: none
   struct Leaf {
     bool box;
     size_t begin, end;
@@ -459,6 +468,22 @@ struct CheckerState {
     return true;
   }
 
+  /// The capsule inscribed in the cylinder whose bounding capsule is a-b, radius r (in place):
+  /// the axis shortened by r at both ends, or, for a cylinder shorter than its diameter, the
+  /// sphere of its half length at its centre. Every point of it is in the cylinder.
+  static void inner_capsule(Eigen::Vector3d& a, Eigen::Vector3d& b, double& r) {
+    const Eigen::Vector3d d = b - a;
+    const double len = d.norm();  // the cylinder's length
+    if (len > 2 * r) {
+      const Eigen::Vector3d u = d / len;
+      a += r * u;
+      b -= r * u;
+    } else {
+      a = b = 0.5 * (a + b);
+      r = 0.5 * len;
+    }
+  }
+
   /// The layer's static part: robot segments in joint frames, their groups, scene leaves.
   void build_layer() {
     layer_ok = false;
@@ -478,6 +503,13 @@ struct CheckerState {
       li_obj.push_back(static_cast<int>(i));
       const auto nt = o.geom->getNodeType();
       li_exact.push_back(nt == coal::GEOM_CAPSULE || nt == coal::GEOM_SPHERE);
+      li_inner.push_back(nt == coal::GEOM_CYLINDER);
+      Eigen::Vector3d a2 = a, b2 = b;
+      double r2 = r;
+      inner_capsule(a2, b2, r2);
+      ia.push_back(a2);
+      ib.push_back(b2);
+      ir.push_back(r2);
       if (nt == coal::GEOM_BOX) {
         obj_box[i] = static_cast<int>(rbox.size());
         rbox.push_back({static_cast<int>(i), o.joint, o.placement.rotation(),
@@ -499,6 +531,7 @@ struct CheckerState {
     const std::vector<double> radii = segs.r;
     segs.resize(li_obj.size());
     segs.r = radii;
+    inner_segs.resize(li_obj.size());
     for (auto& g : groups) {
       Eigen::Vector3d c = Eigen::Vector3d::Zero();
       for (int li : g.lis) c += 0.5 * (la[li] + lb[li]);
@@ -577,10 +610,17 @@ struct CheckerState {
     split(split, box_prims, true);
     sc_segs.resize(sc_seg_k.size());
     sc_seg_exact.assign(sc_seg_k.size(), 0);
+    sc_seg_inner.assign(sc_seg_k.size(), 0);
+    sc_inner.resize(sc_seg_k.size());
     for (size_t j = 0; j < sc_seg_k.size(); ++j) {
       const int k = sc_seg_k[j];
       const auto nt = scene->geoms[k]->getNodeType();
       sc_seg_exact[j] = nt == coal::GEOM_CAPSULE || nt == coal::GEOM_SPHERE;
+      sc_seg_inner[j] = nt == coal::GEOM_CYLINDER;
+      Eigen::Vector3d a2 = pa[k], b2 = pb[k];
+      double r2 = pr[k];
+      inner_capsule(a2, b2, r2);
+      sc_inner.set(j, a2.data(), b2.data(), r2);
       sc_segs.set(j, pa[k].data(), pb[k].data(), pr[k]);
       sc_li[k] = static_cast<int>(j);
     }
@@ -661,6 +701,11 @@ struct CheckerState {
     Eigen::Map<Eigen::Vector3d> lo(&seg_lo[3 * li]), hi(&seg_hi[3 * li]);
     lo = a.cwiseMin(b) - rv;
     hi = a.cwiseMax(b) + rv;
+    if (li_inner[li]) {
+      const Eigen::Vector3d a2 = M.rotation() * ia[li] + M.translation();
+      const Eigen::Vector3d b2 = M.rotation() * ib[li] + M.translation();
+      inner_segs.set(li, a2.data(), b2.data(), ir[li]);
+    }
   }
   /// World box b of the robot boxes, once per check.
   void rbox_at(int b) {
@@ -732,8 +777,9 @@ struct CheckerState {
       layer::boxes_near(segs, obj_li[j], rboxes, bi, bi + 1, &nb);
     return nb == 0;
   }
-  /// True when the layer proves robot objects i and j colliding (exact capsules or spheres
-  /// touching each other or a robot box); false proves nothing.
+  /// True when the layer proves robot objects i and j colliding (exact capsules or spheres,
+  /// or the capsules inscribed in cylinders, touching each other or a robot box); false proves
+  /// nothing.
   bool self_hit(int i, int j) {
     const int a = obj_li[i], b = obj_li[j];
     if (a < 0 || b < 0) return false;
@@ -741,19 +787,25 @@ struct CheckerState {
     seg(b);
     if (obj_box[i] >= 0) rbox_at(obj_box[i]);
     if (obj_box[j] >= 0) rbox_at(obj_box[j]);
-    const bool ea = li_exact[a], eb = li_exact[b];
-    if (ea && eb) return layer::overlap(segs, a, segs, b);
-    if (ea && obj_box[j] >= 0) return layer::overlap_box(segs, a, rboxes, obj_box[j]);
-    if (eb && obj_box[i] >= 0) return layer::overlap_box(segs, b, rboxes, obj_box[i]);
+    // Each side by a capsule inside it: itself (capsules, spheres) or a cylinder's inner one.
+    const layer::Segs* sa = li_exact[a] ? &segs : li_inner[a] ? &inner_segs : nullptr;
+    const layer::Segs* sb = li_exact[b] ? &segs : li_inner[b] ? &inner_segs : nullptr;
+    if (sa && sb) return layer::overlap(*sa, a, *sb, b);
+    if (sa && obj_box[j] >= 0) return layer::overlap_box(*sa, a, rboxes, obj_box[j]);
+    if (sb && obj_box[i] >= 0) return layer::overlap_box(*sb, b, rboxes, obj_box[i]);
     return false;
   }
   /// True when the layer proves robot object i colliding with scene object k.
   bool scene_hit(int i, int k) {
     const int a = obj_li[i], j = sc_li[k];
-    if (a < 0 || j == -1 || !li_exact[a]) return false;
+    if (a < 0 || j == -1 || !(li_exact[a] || li_inner[a])) return false;
     seg(a);
-    if (j >= 0) return sc_seg_exact[j] && layer::overlap(segs, a, sc_segs, j);
-    return layer::overlap_box(segs, a, sc_boxes, -2 - j);
+    const layer::Segs& sa = li_exact[a] ? segs : inner_segs;
+    if (j >= 0) {
+      if (sc_seg_exact[j]) return layer::overlap(sa, a, sc_segs, j);
+      return sc_seg_inner[j] && layer::overlap(sa, a, sc_inner, j);
+    }
+    return layer::overlap_box(sa, a, sc_boxes, -2 - j);
   }
   /// True when the layer proves robot object i and scene object k apart.
   bool scene_apart(int i, int k) {

@@ -159,12 +159,16 @@ class Checker {
   void set_ordering(bool on);
   /// The capsule layer of the fast model (default on): after the kinematics, vectorised
   /// closed-form tests of the capsules against the closed-form scene objects and each other
-  /// prove most pairs free; only the pairs in doubt reach Coal, in the same order. Same
-  /// verdicts either way; off is the culled loops of before, for benchmarks.
+  /// (robot boxes as boxes) prove most pairs free, and pairs of exact capsules (or a capsule
+  /// and a box) that overlap colliding; only the pairs in doubt reach Coal (the self pairs
+  /// group pair by group pair). Same verdicts either way; off is the culled loops of before,
+  /// for benchmarks.
   void set_prefilter(bool on);
   /// The sphere trees of the fast model's mesh-checked pairs (default on): a pair whose guard
-  /// capsules touch is proven free when the sphere trees around its two meshes are apart,
-  /// before the convex-hull and mesh tests. Same verdicts either way; off is for benchmarks.
+  /// capsules touch is proven free when the sphere trees around its two meshes are apart
+  /// (colliding when two triangles cross), a mesh against a primitive by the exact solid
+  /// (layer::tree_solid_test), before the convex-hull and mesh tests. Same verdicts either
+  /// way; off is for benchmarks.
   void set_sphere_trees(bool on);
 
   std::uint64_t n_checks() const { return n_checks_; }
