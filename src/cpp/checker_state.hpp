@@ -15,6 +15,85 @@
 #include "sphere_tree.hpp"
 #include "world_impl.hpp"
 
+// Stage counters for profiling (rdtsc; compiled in only with -DHP_PROFILE, printed to stderr when
+// a checker state is destroyed). Never on in a release build.
+#ifdef HP_PROFILE
+#include <x86intrin.h>
+#include <cstdio>
+namespace hp::prof {
+enum Stage {
+  kKin,
+  kSegs,
+  kHot,
+  kSlots,
+  kPass,
+  kScene,
+  kMesh,
+  kGuard,
+  kTreeApart,
+  kTreeCross,
+  kHull,
+  kExact,
+  kExactMeshHit,
+  kExactMeshFree,
+  kExactPrimHit,
+  kExactPrimFree,
+  kHotTest,
+  kN
+};
+inline const char* name(int k) {
+  static const char* n[] = {"kinematics", "segments",   "hot",      "slots",      "layer_pass",
+                            "scene",      "mesh_pairs", "guard",    "tree_apart", "tree_cross",
+                            "hull",       "exact",      "mesh_hit", "mesh_free",  "prim_hit",
+                            "prim_free",  "hot_test"};
+  return n[k];
+}
+struct Counters {
+  std::uint64_t cyc[kN] = {}, cnt[kN] = {}, checks = 0, hits = 0;
+  ~Counters() {
+    if (!checks) return;
+    std::fprintf(stderr, "PROFILE checks %llu colliding %llu\n", (unsigned long long)checks,
+                 (unsigned long long)hits);
+    for (int k = 0; k < kN; ++k)
+      std::fprintf(stderr, "  %-12s %9.0f cyc/check %9.3f calls/check %9.0f cyc/call\n", name(k),
+                   double(cyc[k]) / checks, double(cnt[k]) / checks,
+                   cnt[k] ? double(cyc[k]) / cnt[k] : 0.0);
+  }
+};
+struct TypeCounters {
+  std::map<std::tuple<int, int, int, int>, std::pair<std::uint64_t, std::uint64_t>> m;
+  ~TypeCounters() {
+    for (const auto& [k, v] : m)
+      std::fprintf(stderr, "  narrow types %d/%d pre %d hit %d: %llu calls %.0f cyc/call\n",
+                   std::get<0>(k), std::get<1>(k), std::get<2>(k), std::get<3>(k),
+                   (unsigned long long)v.first, double(v.second) / v.first);
+  }
+};
+inline TypeCounters& type_counters() {
+  static thread_local TypeCounters c;
+  return c;
+}
+inline Counters& counters() {
+  static thread_local Counters c;
+  return c;
+}
+struct Scope {
+  int k;
+  std::uint64_t t0;
+  explicit Scope(int s) : k(s), t0(__rdtsc()) {}
+  ~Scope() {
+    counters().cyc[k] += __rdtsc() - t0;
+    ++counters().cnt[k];
+  }
+};
+}  // namespace hp::prof
+#define HP_PROF(stage) ::hp::prof::Scope hp_prof_scope_##stage(::hp::prof::stage)
+#else
+#define HP_PROF(stage) \
+  do {                 \
+  } while (0)
+#endif
+
 namespace hp {
 
 /// One pair's narrow phase: Coal's pre-dispatched functor (coal::collide looks the solver up on
@@ -53,8 +132,15 @@ struct NarrowTest {
     return !(is_bvh(a) || is_bvh(b) || (closed_form(a) && closed_form(b)));
   }
 
+#ifdef HP_PROFILE
+  int type_a = 0, type_b = 0;
+#endif
   NarrowTest(const coal::CollisionGeometry* a, const coal::CollisionGeometry* b)
       : exact(std::make_unique<coal::ComputeCollision>(a, b)) {
+#ifdef HP_PROFILE
+    type_a = a->getNodeType();
+    type_b = b->getNodeType();
+#endif
     if (needs_confirm(a, b)) {
       ex_a = a;
       ex_b = b;
@@ -87,6 +173,17 @@ struct NarrowTest {
 
   bool collides(const coal::Transform3s& ta, const coal::Transform3s& tb,
                 const coal::CollisionRequest& req, bool use_pre = true) const {
+#ifdef HP_PROFILE
+    const std::uint64_t t0 = __rdtsc();
+    bool r = collides_(ta, tb, req, use_pre);
+    auto& e = prof::type_counters().m[{type_a, type_b, pre ? 1 : 0, r ? 1 : 0}];
+    ++e.first;
+    e.second += __rdtsc() - t0;
+    return r;
+  }
+  bool collides_(const coal::Transform3s& ta, const coal::Transform3s& tb,
+                 const coal::CollisionRequest& req, bool use_pre = true) const {
+#endif
     if (pre && use_pre && !hit(*pre, pre_a, pre_b, ta, tb, req)) return false;
     return hit(*exact, ex_a, ex_b, ta, tb, req);
   }
@@ -158,7 +255,29 @@ struct CheckerState {
   std::vector<int> li_obj;  // layer segment -> robot object
   std::vector<Eigen::Vector3d> la, lb;  // segment end points in the parent joint frame
   layer::Segs segs;                     // world segments of the current check
-  struct Group {                        // layer segments on one joint, inside one sphere
+  // Which layer segments are their object exactly (capsules, spheres), not a bound: pairs of
+  // exact segments (and exact segments against boxes) can also be proven colliding here.
+  std::vector<char> li_exact;
+  // Cylinders: the capsule inscribed in each (its axis shortened by the radius at both ends;
+  // a centred sphere of the half length when shorter), which proves collisions as an exact
+  // capsule does: inner_segs, per check, for the layer segments with li_inner set.
+  std::vector<char> li_inner;
+  std::vector<Eigen::Vector3d> ia, ib;  // inner capsule end points in the joint frame
+  std::vector<double> ir;
+  layer::Segs inner_segs;
+  // Robot boxes in the layer (their segments bound them): the box itself, per check in the
+  // world (rboxes), for separating axes against other segments and collision proofs.
+  std::vector<int> obj_box;  // robot object -> rboxes index (-1: not a box)
+  struct RobotBox {
+    int obj;
+    pinocchio::JointIndex joint;
+    Eigen::Matrix3d R;  // box axes in the joint frame
+    Eigen::Vector3d c, h;
+  };
+  std::vector<RobotBox> rbox;
+  layer::Boxes rboxes;
+  std::vector<std::uint32_t> seg_gen, rbox_gen;  // segment / robot box placed in check `gen`
+  struct Group {                                 // layer segments on one joint, inside one sphere
     pinocchio::JointIndex joint;
     std::vector<int> lis;
     Eigen::Vector3d c;  // sphere centre in the joint frame
@@ -176,7 +295,10 @@ struct CheckerState {
   layer::Boxes sc_boxes;
   layer::Aabbs sc_seg_box, sc_box_box, leaf_box;
   std::vector<int> sc_seg_k, sc_box_k;  // layer index -> scene index
-  std::vector<int> sc_li;               // scene index -> seg index, -2 - box index, -1: none
+  std::vector<char> sc_seg_exact;       // scene segment is its object (sphere, capsule)
+  std::vector<char> sc_seg_inner;       // ... a cylinder: sc_inner holds its inner capsule
+  layer::Segs sc_inner;
+  std::vector<int> sc_li;  // scene index -> seg index, -2 - box index, -1: none
   struct Leaf {
     bool box;
     size_t begin, end;
@@ -186,7 +308,10 @@ struct CheckerState {
   std::vector<int> sc_off;             // scene objects not in the layer (checked as before)
   std::vector<int> robot_off;          // moving robot objects (not auxiliary) not in the layer
   // Self pairs of the ordered loops: slots [0, n_pair_slots) are `pairs`, then the still pairs
-  // in still_pairs order. Layer slots are grouped by their two groups.
+  // in still_pairs order. Layer slots are grouped by their two groups, and the fixed order of
+  // the self pairs is group-major (`runs`): the group pairs (and the slots outside the layer)
+  // in the order of their first slot, each group pair's slots in slot order, so that a group
+  // pair whose spheres are apart is skipped in one test.
   std::vector<std::pair<int, int>> slots;
   size_t n_pair_slots = 0;
   struct GroupPair {
@@ -194,9 +319,13 @@ struct CheckerState {
     std::vector<int> slots;
   };
   std::vector<GroupPair> gpairs;
-  std::vector<int> slot_gpair;        // slot -> group pair (-1: not in the layer)
-  std::vector<std::uint32_t> gp_gen;  // group pair tested in check `gen`
-  std::vector<char> gp_far;           // ... and its spheres were apart
+  std::vector<int> slot_gpair;  // slot -> group pair (-1: not in the layer)
+  struct Run {
+    int gp;          // group pair, or -1: the one slot `begin` (outside the layer)
+    int begin, end;  // group pair: its slots run_slots[begin, end)
+  };
+  std::vector<Run> runs;
+  std::vector<int> run_slots;
   // Per check: the (scene index, robot object) pairs in doubt, sorted (the fixed order).
   std::vector<std::pair<int, int>> scene_doubt;
   std::vector<unsigned char> near_buf8;
@@ -339,12 +468,29 @@ struct CheckerState {
     return true;
   }
 
+  /// The capsule inscribed in the cylinder whose bounding capsule is a-b, radius r (in place):
+  /// the axis shortened by r at both ends, or, for a cylinder shorter than its diameter, the
+  /// sphere of its half length at its centre. Every point of it is in the cylinder.
+  static void inner_capsule(Eigen::Vector3d& a, Eigen::Vector3d& b, double& r) {
+    const Eigen::Vector3d d = b - a;
+    const double len = d.norm();  // the cylinder's length
+    if (len > 2 * r) {
+      const Eigen::Vector3d u = d / len;
+      a += r * u;
+      b -= r * u;
+    } else {
+      a = b = 0.5 * (a + b);
+      r = 0.5 * len;
+    }
+  }
+
   /// The layer's static part: robot segments in joint frames, their groups, scene leaves.
   void build_layer() {
     layer_ok = false;
     if (model != GeomModel::Fast || method != PairMethod::Culled) return;
     const size_t n = robot.size();
     obj_li.assign(n, -1);
+    obj_box.assign(n, -1);
     std::map<pinocchio::JointIndex, int> by_joint;
     for (size_t i = 0; i < n; ++i) {
       const auto& o = gs->objs[i];
@@ -355,6 +501,21 @@ struct CheckerState {
         continue;
       obj_li[i] = static_cast<int>(li_obj.size());
       li_obj.push_back(static_cast<int>(i));
+      const auto nt = o.geom->getNodeType();
+      li_exact.push_back(nt == coal::GEOM_CAPSULE || nt == coal::GEOM_SPHERE);
+      li_inner.push_back(nt == coal::GEOM_CYLINDER);
+      Eigen::Vector3d a2 = a, b2 = b;
+      double r2 = r;
+      inner_capsule(a2, b2, r2);
+      ia.push_back(a2);
+      ib.push_back(b2);
+      ir.push_back(r2);
+      if (nt == coal::GEOM_BOX) {
+        obj_box[i] = static_cast<int>(rbox.size());
+        rbox.push_back({static_cast<int>(i), o.joint, o.placement.rotation(),
+                        o.placement.translation(),
+                        static_cast<const coal::Box*>(o.geom.get())->halfSide});
+      }
       la.push_back(a);
       lb.push_back(b);
       segs.r.push_back(r);
@@ -370,6 +531,7 @@ struct CheckerState {
     const std::vector<double> radii = segs.r;
     segs.resize(li_obj.size());
     segs.r = radii;
+    inner_segs.resize(li_obj.size());
     for (auto& g : groups) {
       Eigen::Vector3d c = Eigen::Vector3d::Zero();
       for (int li : g.lis) c += 0.5 * (la[li] + lb[li]);
@@ -380,6 +542,8 @@ struct CheckerState {
       g.c = c;
       g.R = R;
     }
+    rboxes.resize(rbox.size());
+    rbox_gen.assign(rbox.size(), 0);
     gx.assign(groups.size(), 0.0);
     gy = gz = gx;
     gr.resize(groups.size());
@@ -445,8 +609,18 @@ struct CheckerState {
     split(split, seg_prims, false);
     split(split, box_prims, true);
     sc_segs.resize(sc_seg_k.size());
+    sc_seg_exact.assign(sc_seg_k.size(), 0);
+    sc_seg_inner.assign(sc_seg_k.size(), 0);
+    sc_inner.resize(sc_seg_k.size());
     for (size_t j = 0; j < sc_seg_k.size(); ++j) {
       const int k = sc_seg_k[j];
+      const auto nt = scene->geoms[k]->getNodeType();
+      sc_seg_exact[j] = nt == coal::GEOM_CAPSULE || nt == coal::GEOM_SPHERE;
+      sc_seg_inner[j] = nt == coal::GEOM_CYLINDER;
+      Eigen::Vector3d a2 = pa[k], b2 = pb[k];
+      double r2 = pr[k];
+      inner_capsule(a2, b2, r2);
+      sc_inner.set(j, a2.data(), b2.data(), r2);
       sc_segs.set(j, pa[k].data(), pb[k].data(), pr[k]);
       sc_li[k] = static_cast<int>(j);
     }
@@ -462,6 +636,7 @@ struct CheckerState {
     for (const auto& l : leaves) longest = std::max(longest, l.end - l.begin);
     near_buf8.assign(leaves.size() + 2 * longest, 0);
     seg_lo.assign(3 * li_obj.size(), 0.0);
+    seg_gen.assign(li_obj.size(), 0);
     seg_hi = seg_lo;
     grp_lo.assign(3 * groups.size(), 0.0);
     grp_hi = grp_lo;
@@ -490,8 +665,20 @@ struct CheckerState {
       gpairs[it->second].slots.push_back(static_cast<int>(s));
       slot_gpair[s] = it->second;
     }
-    gp_gen.assign(gpairs.size(), 0);
-    gp_far.assign(gpairs.size(), 0);
+    runs.clear();
+    run_slots.clear();
+    std::vector<char> seen(gpairs.size(), 0);
+    for (size_t s = 0; s < slots.size(); ++s) {
+      const int g = slot_gpair[s];
+      if (g < 0) {
+        runs.push_back({-1, static_cast<int>(s), static_cast<int>(s) + 1});
+      } else if (!seen[g]) {
+        seen[g] = 1;
+        const int b = static_cast<int>(run_slots.size());
+        run_slots.insert(run_slots.end(), gpairs[g].slots.begin(), gpairs[g].slots.end());
+        runs.push_back({g, b, static_cast<int>(run_slots.size())});
+      }
+    }
     group_moving.assign(groups.size(), 0);
     for (size_t li = 0; li < li_obj.size(); ++li)
       if (moving[li_obj[li]]) group_moving[li_group[li]] = 1;
@@ -501,23 +688,51 @@ struct CheckerState {
   }
 
   /// World segments and group spheres of the current kinematics.
-  void layer_segments() {
-    for (size_t li = 0; li < li_obj.size(); ++li) {
-      const auto& M = data.oMi[gs->objs[li_obj[li]].joint];
-      const Eigen::Vector3d a = M.rotation() * la[li] + M.translation();
-      const Eigen::Vector3d b = M.rotation() * lb[li] + M.translation();
-      segs.set(li, a.data(), b.data(), segs.r[li]);
-      const Eigen::Vector3d rv = Eigen::Vector3d::Constant(segs.r[li]);
-      Eigen::Map<Eigen::Vector3d> lo(&seg_lo[3 * li]), hi(&seg_hi[3 * li]);
-      lo = a.cwiseMin(b) - rv;
-      hi = a.cwiseMax(b) + rv;
+  /// World segment li (and its axis-aligned box) of the current kinematics, once per check:
+  /// segments are placed on first use (a state that collides in a learned pair needs few).
+  void seg(int li) {
+    if (seg_gen[li] == gen) return;
+    seg_gen[li] = gen;
+    const auto& M = data.oMi[gs->objs[li_obj[li]].joint];
+    const Eigen::Vector3d a = M.rotation() * la[li] + M.translation();
+    const Eigen::Vector3d b = M.rotation() * lb[li] + M.translation();
+    segs.set(li, a.data(), b.data(), segs.r[li]);
+    const Eigen::Vector3d rv = Eigen::Vector3d::Constant(segs.r[li]);
+    Eigen::Map<Eigen::Vector3d> lo(&seg_lo[3 * li]), hi(&seg_hi[3 * li]);
+    lo = a.cwiseMin(b) - rv;
+    hi = a.cwiseMax(b) + rv;
+    if (li_inner[li]) {
+      const Eigen::Vector3d a2 = M.rotation() * ia[li] + M.translation();
+      const Eigen::Vector3d b2 = M.rotation() * ib[li] + M.translation();
+      inner_segs.set(li, a2.data(), b2.data(), ir[li]);
     }
+  }
+  /// World box b of the robot boxes, once per check.
+  void rbox_at(int b) {
+    if (rbox_gen[b] == gen) return;
+    rbox_gen[b] = gen;
+    const auto& M = data.oMi[rbox[b].joint];
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = M.rotation() * rbox[b].R;
+    const Eigen::Vector3d c = M.act(rbox[b].c);
+    rboxes.set(b, c.data(), R.data(), rbox[b].h.data());
+  }
+
+  /// Group spheres of the current kinematics (segments and boxes follow on demand).
+  void layer_segments() {
     for (size_t g = 0; g < groups.size(); ++g) {
       const auto& M = data.oMi[groups[g].joint];
       const Eigen::Vector3d c = M.rotation() * groups[g].c + M.translation();
       gx[g] = c.x();
       gy[g] = c.y();
       gz[g] = c.z();
+    }
+  }
+
+  /// Every segment and robot box, and the group boxes (for the vectorised scene pass).
+  void all_segments() {
+    for (int li = 0; li < static_cast<int>(li_obj.size()); ++li) seg(li);
+    for (int b = 0; b < static_cast<int>(rbox.size()); ++b) rbox_at(b);
+    for (size_t g = 0; g < groups.size(); ++g) {
       Eigen::Map<Eigen::Vector3d> lo(&grp_lo[3 * g]), hi(&grp_hi[3 * g]);
       lo = Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * groups[g].lis[0]]);
       hi = Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * groups[g].lis[0]]);
@@ -529,38 +744,114 @@ struct CheckerState {
   }
 
   /// True when the layer proves robot objects i and j apart (both must be in the layer).
-  bool self_apart(int i, int j) const {
+  bool self_apart(int i, int j) {
     const int a = obj_li[i], b = obj_li[j];
-    return a >= 0 && b >= 0 && layer::apart(segs, a, segs, b);
+    if (a < 0 || b < 0) return false;
+    seg(a);
+    seg(b);
+    return (aabbs_apart(a, b) || layer::apart(segs, a, segs, b) || box_apart(i, j));
+  }
+  /// The axis-aligned boxes of layer segments a and b (their capsules inside) apart by more
+  /// than the margin: a cheap first test before the segment distance.
+  bool aabbs_apart(int a, int b) const {
+    const double* la_ = &seg_lo[3 * a];
+    const double* ha = &seg_hi[3 * a];
+    const double* lb_ = &seg_lo[3 * b];
+    const double* hb = &seg_hi[3 * b];
+    const double m = layer::kLayerMargin;
+    return (la_[0] > hb[0] + m) | (la_[1] > hb[1] + m) | (la_[2] > hb[2] + m) |
+           (lb_[0] > ha[0] + m) | (lb_[1] > ha[1] + m) | (lb_[2] > ha[2] + m);
+  }
+  /// One of robot objects i and j a box, the other not: true when a separating axis proves
+  /// the other's segment (exact or a bound) apart from the box.
+  bool box_apart(int i, int j) {
+    const int bi = obj_box[i], bj = obj_box[j];
+    if ((bi >= 0) == (bj >= 0)) return false;
+    seg(obj_li[i]);
+    seg(obj_li[j]);
+    rbox_at(bi >= 0 ? bi : bj);
+    unsigned char nb = 1;
+    if (bj >= 0)
+      layer::boxes_near(segs, obj_li[i], rboxes, bj, bj + 1, &nb);
+    else
+      layer::boxes_near(segs, obj_li[j], rboxes, bi, bi + 1, &nb);
+    return nb == 0;
+  }
+  /// True when the layer proves robot objects i and j colliding (exact capsules or spheres,
+  /// or the capsules inscribed in cylinders, touching each other or a robot box); false proves
+  /// nothing.
+  bool self_hit(int i, int j) {
+    const int a = obj_li[i], b = obj_li[j];
+    if (a < 0 || b < 0) return false;
+    seg(a);
+    seg(b);
+    if (obj_box[i] >= 0) rbox_at(obj_box[i]);
+    if (obj_box[j] >= 0) rbox_at(obj_box[j]);
+    // Each side by a capsule inside it: itself (capsules, spheres) or a cylinder's inner one.
+    const layer::Segs* sa = li_exact[a] ? &segs : li_inner[a] ? &inner_segs : nullptr;
+    const layer::Segs* sb = li_exact[b] ? &segs : li_inner[b] ? &inner_segs : nullptr;
+    if (sa && sb) return layer::overlap(*sa, a, *sb, b);
+    if (sa && obj_box[j] >= 0) return layer::overlap_box(*sa, a, rboxes, obj_box[j]);
+    if (sb && obj_box[i] >= 0) return layer::overlap_box(*sb, b, rboxes, obj_box[i]);
+    return false;
+  }
+  /// True when the layer proves robot object i colliding with scene object k.
+  bool scene_hit(int i, int k) {
+    const int a = obj_li[i], j = sc_li[k];
+    if (a < 0 || j == -1 || !(li_exact[a] || li_inner[a])) return false;
+    seg(a);
+    const layer::Segs& sa = li_exact[a] ? segs : inner_segs;
+    if (j >= 0) {
+      if (sc_seg_exact[j]) return layer::overlap(sa, a, sc_segs, j);
+      return sc_seg_inner[j] && layer::overlap(sa, a, sc_inner, j);
+    }
+    return layer::overlap_box(sa, a, sc_boxes, -2 - j);
   }
   /// True when the layer proves robot object i and scene object k apart.
   bool scene_apart(int i, int k) {
     const int a = obj_li[i], j = sc_li[k];
     if (a < 0 || j == -1) return false;
+    seg(a);
     if (j >= 0) return layer::apart(segs, a, sc_segs, j);
     unsigned char nb;
     layer::boxes_near(segs, a, sc_boxes, -2 - j, -1 - j, &nb);
     return nb == 0;
   }
 
-  /// True when the layer proves self slot s free (its groups' spheres apart, or the two
-  /// capsules); the group test is computed once per check.
-  bool slot_apart(int s) {
-    const int g = slot_gpair[s];
-    if (g < 0) return false;
-    if (gp_gen[g] != gen) {
-      gp_gen[g] = gen;
-      const auto& gp = gpairs[g];
-      const double ex = gx[gp.ga] - gx[gp.gb], ey = gy[gp.ga] - gy[gp.gb],
-                   ez = gz[gp.ga] - gz[gp.gb];
-      const double R = gr[gp.ga] + gr[gp.gb] + layer::kLayerMargin;
-      gp_far[g] = gp.ga != gp.gb && ex * ex + ey * ey + ez * ez > R * R;
+  /// True when the spheres of group pair g are apart (all its slots then are).
+  bool gpair_apart(int g) const {
+    const auto& gp = gpairs[g];
+    const double ex = gx[gp.ga] - gx[gp.gb], ey = gy[gp.ga] - gy[gp.gb], ez = gz[gp.ga] - gz[gp.gb];
+    const double R = gr[gp.ga] + gr[gp.gb] + layer::kLayerMargin;
+    return gp.ga != gp.gb && ex * ex + ey * ey + ez * ez > R * R;
+  }
+
+  /// Self slot s of the ordered loop (its group pair not apart): true (hit_a, hit_b set) when
+  /// it collides.
+  bool slot_collides(int s) {
+    const int n = static_cast<int>(robot.size());
+    const auto [a, b] = slots[s];
+    if (tested_self[a * n + b] == gen) return false;
+    if (slot_gpair[s] >= 0) {
+      if (self_apart(a, b)) return false;
+      if (self_hit(a, b)) {
+        hit_a = a;
+        hit_b = b;
+        return true;
+      }
     }
-    return gp_far[g] || layer::apart(segs, obj_li[slots[s].first], segs, obj_li[slots[s].second]);
+    ensure(a);
+    ensure(b);
+    if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) return false;
+    if (!self_collides(a, b)) return false;
+    hit_a = a;
+    hit_b = b;
+    return true;
   }
 
   /// The scene pairs in doubt of the current check (scene_doubt, in the fixed order).
   void layer_pass() {
+    all_segments();
     scene_doubt.clear();
     unsigned char* near = near_buf8.data();
     for (size_t g = 0; g < groups.size() && !leaves.empty(); ++g) {
@@ -610,30 +901,38 @@ struct CheckerState {
   /// The check with the layer after the learned pairs: the pairs in doubt in the fixed order.
   bool layered_collides() {
     const int n = static_cast<int>(robot.size());
-    for (int s = 0; s < static_cast<int>(slots.size()); ++s) {
-      const auto [a, b] = slots[s];
-      if (tested_self[a * n + b] == gen || slot_apart(s)) continue;
-      ensure(a);
-      ensure(b);
-      if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
-      if (self_collides(a, b)) {
-        hit_a = a;
-        hit_b = b;
-        return true;
+    {
+      HP_PROF(kSlots);
+      for (const auto& r : runs) {
+        if (r.gp < 0) {
+          if (slot_collides(r.begin)) return true;
+          continue;
+        }
+        if (gpair_apart(r.gp)) continue;
+        for (int k = r.begin; k < r.end; ++k)
+          if (slot_collides(run_slots[k])) return true;
       }
     }
-    layer_pass();
-    for (const auto& [k, i] : scene_doubt) {
-      if (!moving[i] || gs->objs[i].aux || scene->is_allowed(k, robot_link[i])) continue;
-      if (tested_scene[i * sc.size() + k] == gen) continue;
-      ensure(i);
-      if (!robot[i]->getAABB().overlap(sc[k]->getAABB())) continue;
-      if (scene_collides(i, k)) {
-        hit_a = i;
-        hit_b = static_cast<int>(kSceneTag + k);
-        return true;
+    {
+      HP_PROF(kPass);
+      layer_pass();
+    }
+    {
+      HP_PROF(kScene);
+      for (const auto& [k, i] : scene_doubt) {
+        if (!moving[i] || gs->objs[i].aux || scene->is_allowed(k, robot_link[i])) continue;
+        if (tested_scene[i * sc.size() + k] == gen) continue;
+        const bool proven = scene_hit(i, k);
+        if (!proven) ensure(i);
+        if (!proven && !robot[i]->getAABB().overlap(sc[k]->getAABB())) continue;
+        if (proven || scene_collides(i, k)) {
+          hit_a = i;
+          hit_b = static_cast<int>(kSceneTag + k);
+          return true;
+        }
       }
     }
+    HP_PROF(kMesh);
     for (const auto& [a, b] : mesh_pairs) {
       if (tested_self[a * n + b] == gen) continue;
       ensure(a);
@@ -653,12 +952,16 @@ struct CheckerState {
   /// Joint placements of q; robot objects are placed on demand (ensure) or all (place_all).
   void kinematics(const double* q) {
     Eigen::Map<const Eigen::VectorXd> qm(q, w->model.nq);
-    pinocchio::forwardKinematics(w->model, data, qm);
+    {
+      HP_PROF(kKin);
+      pinocchio::forwardKinematics(w->model, data, qm);
+    }
     if (++gen == 0) {  // stamps wrapped: forget them all
       std::fill(placed_gen.begin(), placed_gen.end(), 0);
       std::fill(tested_self.begin(), tested_self.end(), 0);
       std::fill(tested_scene.begin(), tested_scene.end(), 0);
-      std::fill(gp_gen.begin(), gp_gen.end(), 0);
+      std::fill(seg_gen.begin(), seg_gen.end(), 0);
+      std::fill(rbox_gen.begin(), rbox_gen.end(), 0);
       gen = 1;
     }
     if (!placed_still) std::fill(placed_once.begin(), placed_once.end(), 0);
@@ -691,18 +994,25 @@ struct CheckerState {
     const size_t n = robot.size();
     const bool layer = use_layer();
     for (size_t h = 0; h < hot.size(); ++h) {
+#ifdef HP_PROFILE
+      ++prof::counters().cnt[prof::kHotTest];
+#endif
       const int a = hot[h].a, b = hot[h].b;
       if (!layer) ensure(a);
       bool c;
       if (b >= kSceneTag) {
         const int k = static_cast<int>(b - kSceneTag);
         tested_scene[a * sc.size() + k] = gen;
-        c = !(layer && scene_apart(a, k)) && (ensure(a), true) &&
-            robot[a]->getAABB().overlap(sc[k]->getAABB()) && scene_collides(a, k);
+        c = !(layer && scene_apart(a, k)) &&
+            ((layer && scene_hit(a, k)) ||
+             ((ensure(a), true) && robot[a]->getAABB().overlap(sc[k]->getAABB()) &&
+              scene_collides(a, k)));
       } else {
         tested_self[a * n + b] = tested_self[b * n + a] = gen;
-        c = !(layer && self_apart(a, b)) && (ensure(a), ensure(b), true) &&
-            robot[a]->getAABB().overlap(robot[b]->getAABB()) && self_collides(a, b);
+        c = !(layer && self_apart(a, b)) &&
+            ((layer && self_hit(a, b)) ||
+             ((ensure(a), ensure(b), true) && robot[a]->getAABB().overlap(robot[b]->getAABB()) &&
+              self_collides(a, b)));
       }
       if (c) {
         hit_a = a;
@@ -783,13 +1093,14 @@ struct CheckerState {
       const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
       return layer::tree_segment_apart(*oi.tree, a.data(), d.data(), aux_r[j], tree_stack);
     }
-    layer::Segs s2;
-    s2.resize(2);
-    const Eigen::Vector3d a0 = Ji.act(aux_a[i]), a1 = Ji.act(aux_b[i]);
-    const Eigen::Vector3d b0 = Jj.act(aux_a[j]), b1 = Jj.act(aux_b[j]);
-    s2.set(0, a0.data(), a1.data(), aux_r[i]);
-    s2.set(1, b0.data(), b1.data(), aux_r[j]);
-    return layer::apart(s2, 0, s2, 1);
+    const Eigen::Vector3d a0 = Ji.act(aux_a[i]), da = Ji.act(aux_b[i]) - a0;
+    const Eigen::Vector3d b0 = Jj.act(aux_a[j]), db = Jj.act(aux_b[j]) - b0;
+    const double ia = da.squaredNorm() > 0 ? 1.0 / da.squaredNorm() : 0.0;
+    const double ib = db.squaredNorm() > 0 ? 1.0 / db.squaredNorm() : 0.0;
+    const double d2 = layer::seg_seg_dist2(a0.x(), a0.y(), a0.z(), da.x(), da.y(), da.z(), ia,
+                                           b0.x(), b0.y(), b0.z(), db.x(), db.y(), db.z(), ib);
+    const double rr = aux_r[i] + aux_r[j] + layer::kLayerMargin;
+    return d2 > rr * rr;
   }
 
   /// Two meshes with sphere trees: true when the trees find two crossing triangles (the
@@ -810,9 +1121,22 @@ struct CheckerState {
 
   /// Mesh i (with a tree) entering auxiliary primitive j (see layer::tree_solid_cross).
   bool tree_solid_cross(int i, int j) {
+    layer::Solid s{};
+    if (!solid_of(i, j, s)) return false;
     const auto& oi = gs->objs[i];
     const auto& oj = gs->objs[j];
-    layer::Solid s{};
+    const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
+    const auto& Jj = data.oMi[oj.joint];
+    const Eigen::Vector3d a = Mi.actInv(Jj.act(aux_a[j]));
+    const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
+    return layer::tree_solid_cross(*oi.tree, s, a.data(), d.data(), aux_r[j], tree_stack,
+                                   kCrossBudget);
+  }
+
+  /// Auxiliary primitive j as a solid placed in mesh i's frame; false for other geometry.
+  bool solid_of(int i, int j, layer::Solid& s) const {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
     const auto* g = oj.geom.get();
     switch (g->getNodeType()) {
       case coal::GEOM_SPHERE:
@@ -840,16 +1164,32 @@ struct CheckerState {
       default: return false;
     }
     const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
-    const auto& Jj = data.oMi[oj.joint];
-    const pinocchio::SE3 Mji = (Jj * oj.placement).actInv(Mi);  // mesh frame -> solid frame
+    const pinocchio::SE3 Mji = (data.oMi[oj.joint] * oj.placement).actInv(Mi);  // mesh -> solid
     const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mji.rotation();
     std::copy(R.data(), R.data() + 9, s.R);
     for (int c = 0; c < 3; ++c) s.t[c] = Mji.translation()[c];
-    const Eigen::Vector3d a = Mi.actInv(Jj.act(aux_a[j]));
-    const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
-    return layer::tree_solid_cross(*oi.tree, s, a.data(), d.data(), aux_r[j], tree_stack,
-                                   kCrossBudget);
+    return true;
   }
+
+  /// Sphere-tree verdict of the auxiliary pair (i, j) (kFree, kHit or kDoubt): a mesh against
+  /// a primitive by the exact solid (layer::tree_solid_test), two meshes (or two primitives)
+  /// by aux_apart, then aux_cross.
+  int aux_verdict(int i, int j) {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
+    if (!oi.tree && oj.tree) return aux_verdict(j, i);
+    layer::Solid s{};
+    if (oi.tree && !oj.tree && solid_of(i, j, s)) {
+      switch (layer::tree_solid_test(*oi.tree, s, tree_stack, kSolidBudget)) {
+        case layer::kSolidApart: return kFree;
+        case layer::kSolidHit: return kHit;
+        default: return kDoubt;
+      }
+    }
+    if (aux_apart(i, j)) return kFree;
+    return aux_cross(i, j) ? kHit : kDoubt;
+  }
+  static constexpr int kSolidBudget = 64;  // leaves whose triangles tree_solid_test tests
 
   /// Verdict of the shortcuts for the auxiliary pair (i, j): kFree when no guard pair touches
   /// or the sphere trees or the convex hulls are apart, kHit when the trees find crossing
@@ -859,26 +1199,34 @@ struct CheckerState {
     const int g = gs->guard_of[i * robot.size() + j];
     if (!shortcuts) return kDoubt;
     const bool spheres = aux_spheres && gs->objs[i].aux && gs->objs[j].aux;
-    if (g < 0) {
-      if (!spheres) return kDoubt;
-      if (aux_apart(i, j)) return kFree;
-      return aux_cross(i, j) ? kHit : kDoubt;
-    }
+    if (g < 0) return spheres ? aux_verdict(i, j) : kDoubt;
     const auto& gp = gs->guards[g];
     bool hit = false;
+#ifdef HP_PROFILE
+    auto* gscope = new prof::Scope(prof::kGuard);
+#endif
     for (size_t k = 0; k < gp.size() && !hit; ++k) {
       const auto [a, b] = gp[k];
       if (use_layer() && self_apart(a, b)) continue;
+      if (use_layer() && self_hit(a, b)) {
+        hit = true;
+        break;
+      }
       ensure(a);  // placed lazily: a learned pair may be tested before the rest is placed
       ensure(b);
       if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
       hit = guard_cc[g][k]->collides(robot[a]->getTransform(), robot[b]->getTransform(), req);
     }
+#ifdef HP_PROFILE
+    delete gscope;
+#endif
     if (!hit) return kFree;
     if (spheres) {
-      if (aux_apart(i, j)) return kFree;
-      if (aux_cross(i, j)) return kHit;
+      HP_PROF(kTreeApart);
+      const int v = aux_verdict(i, j);
+      if (v != kDoubt) return v;
     }
+    HP_PROF(kHull);
     // The capsules touch: the convex hulls (which contain the meshes) may still be apart.
     const auto& h = hull_cc[g];
     const auto [a, b] = gs->guarded[g];  // the order hull_cc[g] was built in
@@ -889,11 +1237,23 @@ struct CheckerState {
   bool self_collides(int i, int j) {
     const int v = guard_hit(i, j);
     if (v != kDoubt) return v == kHit;
+    HP_PROF(kExact);
     const auto* cc = self_cc_mat[i * robot.size() + j];
     const bool swap = i > j;  // functor was built for (first, second) of the pair
     if (cc == nullptr) return pair_collides(robot[i].get(), robot[j].get());
     // The functor of pair (a, b) takes the transforms in (a, b) order.
     const int a = swap ? j : i, b = swap ? i : j;
+#ifdef HP_PROFILE
+    const std::uint64_t t0 = __rdtsc();
+    const bool res =
+        cc->collides(robot[a]->getTransform(), robot[b]->getTransform(), req, shortcuts);
+    const bool mesh = gs->objs[a].aux;
+    const int st = mesh ? (res ? prof::kExactMeshHit : prof::kExactMeshFree)
+                        : (res ? prof::kExactPrimHit : prof::kExactPrimFree);
+    prof::counters().cyc[st] += __rdtsc() - t0;
+    ++prof::counters().cnt[st];
+    return res;
+#endif
     return cc->collides(robot[a]->getTransform(), robot[b]->getTransform(), req, shortcuts);
   }
 
@@ -998,10 +1358,25 @@ struct CheckerState {
     hit_a = hit_b = -1;
     kinematics(q);
     if (use_layer()) {
-      layer_segments();
-      if (ordering && hot_hit()) return true;
-      const bool c = layered_collides();
-      if (c && ordering && hit_a >= 0) learn(hit_a, hit_b);
+#ifdef HP_PROFILE
+      ++prof::counters().checks;
+#endif
+      {
+        HP_PROF(kSegs);
+        layer_segments();
+      }
+      bool c;
+      {
+        HP_PROF(kHot);
+        c = ordering && hot_hit();
+      }
+      if (!c) {
+        c = layered_collides();
+        if (c && ordering && hit_a >= 0) learn(hit_a, hit_b);
+      }
+#ifdef HP_PROFILE
+      prof::counters().hits += c;
+#endif
       return c;
     }
     if (ordering && method != PairMethod::Broad && hot_hit()) return true;
