@@ -9,11 +9,12 @@ Checks/s of the core's collision models on the same configurations, in one C++ l
 * the dual-arm robot in one orchard stop (30 fruit spheres, trellis), whole-robot checks.
 
 Models: ``fast`` (capsules; conservative), ``hybrid`` (fast, exact meshes where fast collides),
-``exact`` (meshes, broad phase). ``old``: the fixed pair order without the capsule layer and
-the sphere trees (the path before all three); ``fast no spheres``: the learned order and the
-capsule layer without the sphere trees of the mesh-checked pairs (the previous default).
-Every record carries the false-free count of each model against ``exact`` (must be 0), its
-free-rate gap (points) and its mismatches against the old path (must be 0).
+``exact`` (meshes, broad phase; its mesh pairs decided on the meshes' sphere trees first).
+``old``: the fixed pair order without the capsule layer and the sphere trees (the path before
+all three; ``exact old``: Coal's mesh tests alone); ``fast no spheres``: the learned order and
+the capsule layer without the sphere trees of the mesh-checked pairs. Every record carries
+the false-free count of each model against ``exact old`` (must be 0), its free-rate gap
+(points) and its mismatches against the old path (must be 0).
 
 Planner side: seeded cage and shelf problems, RRTConnect and TRRT (``--time-limit``), the ratio
 Σ n_checks / Σ planning_time_s (as before: the checks include simplification's), the success
@@ -50,7 +51,7 @@ VARIANTS: tuple[tuple[str, str, str, bool, bool, bool], ...] = (
     ("fast", "fast", "culled", True, True, True),
     ("hybrid old", "hybrid", "", False, False, False),
     ("hybrid", "hybrid", "", True, True, True),
-    ("exact old", "exact", "broad", False, True, True),
+    ("exact old", "exact", "broad", False, True, False),
     ("exact", "exact", "broad", True, True, True),
 )
 

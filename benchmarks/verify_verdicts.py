@@ -3,11 +3,12 @@
 Per scene kind, ``--n`` states (half near the cage goals, half uniform for the UR5 + gripper;
 uniform whole-robot states for the dual arm in an orchard stop) are checked with ``fast`` with
 and without the online pair ordering, with and without the capsule layer (``prefilter``),
-with and without the sphere trees of the mesh-checked pairs (``spheres``), ``hybrid`` and
-``exact``. Reports the false-free count (states fast calls free that the exact meshes call
-colliding; must be 0), the mismatches between the two orders, between the layer and the
-culled loops of before and between the sphere trees on and off (all must be 0) and the
-free-rate gap to exact (points). Run::
+with and without the sphere trees of the mesh-checked pairs (``spheres``), ``hybrid``, and
+``exact`` with and without the sphere trees of its meshes (the reference is ``exact`` without
+them: Coal's mesh tests alone). Reports the false-free count (states fast calls free that the
+exact meshes call colliding; must be 0), the mismatches between the two orders, between the
+layer and the culled loops of before, between the sphere trees on and off and between exact
+with and without its trees (all must be 0) and the free-rate gap to exact (points). Run::
 
     .venv/bin/python -m benchmarks.verify_verdicts --n 100000 --seed 0
 """
@@ -36,7 +37,9 @@ def verdicts(planner: Planner, Q: np.ndarray, handle: object) -> dict[str, np.nd
         ("fast fixed order", "fast", "culled", False, True, True),
         ("fast learned order", "fast", "culled", True, True, True),
         ("hybrid", "hybrid", "", True, True, True),
-        ("exact", "exact", "broad", False, True, True),
+        ("exact", "exact", "broad", False, True, False),
+        ("exact trees", "exact", "broad", True, True, True),
+        ("exact trees culled", "exact", "culled", True, True, True),
     ):
         free, _ = w.time_checks(
             Q, model, method, handle, ordering=ordering, prefilter=prefilter, spheres=spheres
@@ -59,6 +62,9 @@ def summary(kind: str, parts: list[dict[str, np.ndarray]]) -> dict:
         "layer_mismatches": int(np.sum(v["fast no layer"] != v["fast learned order"])),
         "sphere_mismatches": int(np.sum(v["fast no spheres"] != v["fast learned order"])),
         "hybrid_mismatches": int(np.sum(v["hybrid"] != exact)),
+        "exact_tree_mismatches": int(
+            np.sum(v["exact trees"] != exact) + np.sum(v["exact trees culled"] != exact)
+        ),
     }
 
 

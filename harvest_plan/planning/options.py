@@ -191,8 +191,11 @@ class PlanOptions:
             triangle inside the leaves): apart there, it is proven free, and where two of
             its triangles provably cross, colliding, without Coal's hull and mesh tests; a
             mesh against a primitive (a tool cylinder) is decided against the exact solid.
-            Same verdicts (and seeded paths); False keeps the hull → mesh chain alone (for
-            benchmarks).
+            The ``exact`` model (and ``hybrid``'s exact part, and the exact re-validation of
+            every returned path) decides its mesh pairs the same way first: two robot meshes
+            on their trees, a robot mesh against a scene sphere, capsule, cylinder or box by
+            the exact solid; Coal's mesh test decides the pairs left in doubt. Same verdicts
+            (and seeded paths); False keeps Coal's tests alone (for benchmarks).
         time_checker: Time every validity and clearance call inside the planner (a steady
             clock pair per call; ``PlanResult.solve_check_time_s``), to measure the planner's
             own share of ``planning_time_s``. Off by default.

@@ -415,7 +415,8 @@ NB_MODULE(_ext, m) {
               "verdicts).")
       .def_rw("sphere_trees", &hp::PlanSettings::sphere_trees,
               "Fast model: prove mesh-checked pairs free with the meshes' sphere trees before "
-              "the hull and mesh tests (same verdicts).")
+              "the hull and mesh tests; exact model: decide mesh pairs (and a mesh against a "
+              "scene primitive) on the trees before Coal's mesh test (same verdicts).")
       .def_rw("time_checker", &hp::PlanSettings::time_checker,
               "Time every validity and clearance call of solve() (PlanOutcome.solve_*).");
 

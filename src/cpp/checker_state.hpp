@@ -330,13 +330,16 @@ struct CheckerState {
   std::vector<std::pair<int, int>> scene_doubt;
   std::vector<unsigned char> near_buf8;
 
-  // --- Sphere trees of the mesh-checked pairs (fast model; see sphere_tree.hpp) -------------
-  // A mesh-checked pair whose guard capsules touch is proven free when the sphere trees of its
-  // meshes (or a tree and an auxiliary primitive's bounding capsule, or two such capsules) are
-  // apart, and colliding when two of their triangles cross (or a triangle enters the
-  // primitive); only the others go on to the hull and mesh tests. Both proofs are of what the
-  // mesh test decides, so the verdicts, the first colliding pair and the learned pairs are
-  // those of the chain without them. Off (`aux_spheres` false): that chain, for benchmarks.
+  // --- Sphere trees of the meshes (see sphere_tree.hpp) ---------------------------------------
+  // Fast model: a mesh-checked pair whose guard capsules touch is proven free when the sphere
+  // trees of its meshes (or a tree and an auxiliary primitive's bounding capsule, or two such
+  // capsules) are apart, and colliding when two of their triangles cross (or a triangle enters
+  // the primitive); only the others go on to the hull and mesh tests. Exact model: every mesh
+  // has its tree, and a pair of robot objects with a mesh among them (tree_pair) or a robot
+  // mesh against a scene primitive (tree_scene_verdict) is decided on it in the same way
+  // before Coal's test. Both proofs are of what the mesh test decides, so the verdicts, the
+  // first colliding pair and the learned pairs are those of the chain without them. Off
+  // (`aux_spheres` false): that chain, for benchmarks.
   bool aux_spheres = true;
   std::vector<char> aux_cap;                  // per robot object: aux_a, aux_b, aux_r set
   std::vector<Eigen::Vector3d> aux_a, aux_b;  // auxiliary primitives: bounding segment (joint)
@@ -1198,7 +1201,7 @@ struct CheckerState {
   int guard_hit(int i, int j) {
     const int g = gs->guard_of[i * robot.size() + j];
     if (!shortcuts) return kDoubt;
-    const bool spheres = aux_spheres && gs->objs[i].aux && gs->objs[j].aux;
+    const bool spheres = aux_spheres && (gs->objs[i].aux ? gs->objs[j].aux : tree_pair(i, j));
     if (g < 0) return spheres ? aux_verdict(i, j) : kDoubt;
     const auto& gp = gs->guards[g];
     bool hit = false;
@@ -1257,7 +1260,63 @@ struct CheckerState {
     return cc->collides(robot[a]->getTransform(), robot[b]->getTransform(), req, shortcuts);
   }
 
+  /// Two ordinary objects (the exact model's), one of them a mesh with its sphere tree: the
+  /// pair is decided on the tree first (aux_verdict), as the fast model's mesh-checked pairs.
+  bool tree_pair(int i, int j) const {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
+    return !oi.aux && !oj.aux && (oi.tree || oj.tree);
+  }
+
+  /// A robot mesh with its sphere tree against a scene primitive: kFree, kHit or kDoubt by the
+  /// exact solid (layer::tree_solid_test), as a mesh-checked pair against a primitive.
+  int tree_scene_verdict(int i, int k) {
+    const auto& o = gs->objs[i];
+    const auto* g = scene->geoms[k].get();
+    layer::Solid s{};
+    switch (g->getNodeType()) {
+      case coal::GEOM_SPHERE:
+        s.kind = layer::Solid::kSphere;
+        s.r = static_cast<const coal::Sphere*>(g)->radius;
+        break;
+      case coal::GEOM_CAPSULE:
+        s.kind = layer::Solid::kCapsule;
+        s.r = static_cast<const coal::Capsule*>(g)->radius;
+        s.h = static_cast<const coal::Capsule*>(g)->halfLength;
+        break;
+      case coal::GEOM_CYLINDER:
+        s.kind = layer::Solid::kCylinder;
+        s.r = static_cast<const coal::Cylinder*>(g)->radius;
+        s.h = static_cast<const coal::Cylinder*>(g)->halfLength;
+        break;
+      case coal::GEOM_BOX: {
+        s.kind = layer::Solid::kBox;
+        const Eigen::Vector3d hs = static_cast<const coal::Box*>(g)->halfSide;
+        s.hx = hs.x();
+        s.hy = hs.y();
+        s.hz = hs.z();
+        break;
+      }
+      default: return kDoubt;
+    }
+    const auto& T = sc[k]->getTransform();
+    const pinocchio::SE3 Ms(T.getRotation(), T.getTranslation());
+    const pinocchio::SE3 M = Ms.actInv(data.oMi[o.joint] * o.placement);  // mesh -> solid
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = M.rotation();
+    std::copy(R.data(), R.data() + 9, s.R);
+    for (int c = 0; c < 3; ++c) s.t[c] = M.translation()[c];
+    switch (layer::tree_solid_test(*o.tree, s, tree_stack, kSolidBudget)) {
+      case layer::kSolidApart: return kFree;
+      case layer::kSolidHit: return kHit;
+      default: return kDoubt;
+    }
+  }
+
   bool scene_collides(int i, int k) {
+    if (shortcuts && aux_spheres && gs->objs[i].tree && !gs->objs[i].aux) {
+      const int v = tree_scene_verdict(i, k);
+      if (v != kDoubt) return v == kHit;
+    }
     auto& cc = scene_cc[static_cast<size_t>(i) * sc.size() + k];
     if (!cc) cc = std::make_unique<NarrowTest>(gs->objs[i].geom.get(), scene->geoms[k].get());
     return cc->collides(robot[i]->getTransform(), sc[k]->getTransform(), req, shortcuts);

@@ -45,7 +45,7 @@ struct PlanSettings {
   std::string pair_method;           // brute | broad | culled; empty: the model's default
   bool pair_ordering = true;         // learned pairs first (false: the fixed order; same verdicts)
   bool capsule_prefilter = true;     // fast model: the capsule layer first (same verdicts)
-  bool sphere_trees = true;   // fast model: mesh-checked pairs tried on sphere trees first (same)
+  bool sphere_trees = true;   // mesh pairs tried on the meshes' sphere trees first (same verdicts)
   bool time_checker = false;  // time every validity and clearance call of solve() (steady clock)
 };
 

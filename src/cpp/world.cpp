@@ -130,11 +130,14 @@ void rebuild_fast(WorldImpl& w) {
   for (size_t a = 0; a < w.links.size(); ++a)
     for (size_t b = 0; b < w.links.size(); ++b)
       if (mp[a * w.links.size() + b]) in_mesh_pair[a] = 1;
+  for (const auto& o : w.exact.objs)
+    if (o.tree) trees[o.geom.get()] = o.tree;
   // The trees of meshes not seen before, built in parallel (independent, ~0.1 s per 1000
-  // triangles; the first Planner of the dual arm waits for all of them).
+  // triangles; the first Planner of the dual arm waits for all of them). Every mesh of the
+  // exact model gets one: its mesh pairs use them too (CheckerState::tree_pair).
   std::vector<const coal::CollisionGeometry*> todo;
   for (const auto& o : w.exact.objs)
-    if (in_mesh_pair[o.link] && !trees.count(o.geom.get()) &&
+    if (o.geom->getObjectType() == coal::OT_BVH && !trees.count(o.geom.get()) &&
         std::find(todo.begin(), todo.end(), o.geom.get()) == todo.end())
       todo.push_back(o.geom.get());
   std::vector<std::shared_ptr<const layer::SphereTree>> built(todo.size());
@@ -156,6 +159,8 @@ void rebuild_fast(WorldImpl& w) {
   for (const auto& e : failed)
     if (e) std::rethrow_exception(e);
   for (size_t k = 0; k < todo.size(); ++k) trees[todo[k]] = built[k];
+  for (auto& o : w.exact.objs)
+    if (o.geom->getObjectType() == coal::OT_BVH) o.tree = trees[o.geom.get()];
   for (const auto& o : w.exact.objs)
     if (in_mesh_pair[o.link]) {
       RobotObj a = o;

@@ -167,8 +167,10 @@ class Checker {
   /// The sphere trees of the fast model's mesh-checked pairs (default on): a pair whose guard
   /// capsules touch is proven free when the sphere trees around its two meshes are apart
   /// (colliding when two triangles cross), a mesh against a primitive by the exact solid
-  /// (layer::tree_solid_test), before the convex-hull and mesh tests. Same verdicts either
-  /// way; off is for benchmarks.
+  /// (layer::tree_solid_test), before the convex-hull and mesh tests. The exact model decides
+  /// its mesh pairs the same way (two robot meshes on their trees; a robot mesh against a
+  /// scene primitive by the exact solid) before Coal's mesh test. Same verdicts either way;
+  /// off is for benchmarks.
   void set_sphere_trees(bool on);
 
   std::uint64_t n_checks() const { return n_checks_; }

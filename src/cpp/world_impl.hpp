@@ -57,8 +57,8 @@ struct RobotObj {
   // Fast model, auxiliary meshes only: the mesh's convex hull, which contains it (null when
   // Coal cannot build one).
   std::shared_ptr<coal::CollisionGeometry> hull;
-  // Fast model, auxiliary meshes only: the sphere tree that holds the mesh's triangles
-  // (sphere_tree.hpp; null when the mesh has no triangle).
+  // Auxiliary meshes of the fast model and every mesh of the exact model: the sphere tree
+  // that holds the mesh's triangles (sphere_tree.hpp; null when the mesh has no triangle).
   std::shared_ptr<const layer::SphereTree> tree;
 };
 

@@ -87,7 +87,8 @@ def test_sphere_trees_keep_every_fast_verdict(gripper_planner, dual_arm, robot_k
     handle = planner._make_handle(scene)
     w = planner.world
     Q = motion_like_states(planner.robot, 4000, seed=8, uniform=0.5)
-    exact = np.asarray(w.check(Q, "exact", "broad", handle), dtype=bool)
+    exact, _ = w.time_checks(Q, "exact", "broad", handle, spheres=False)  # Coal's tests alone
+    exact = np.asarray(exact, dtype=bool)
     assert 0.02 < exact.mean() < 0.98
     old, _ = w.time_checks(Q, "fast", "culled", handle, spheres=False)
     old = np.asarray(old, dtype=bool)
@@ -98,6 +99,35 @@ def test_sphere_trees_keep_every_fast_verdict(gripper_planner, dual_arm, robot_k
             ref = old if model == "fast" else exact
             np.testing.assert_array_equal(
                 np.asarray(new, dtype=bool), ref, err_msg=f"{model} ordering={ordering}"
+            )
+
+
+@pytest.mark.parametrize("robot_kind", ["ur5 gripper", "dual_arm"])
+def test_exact_model_trees_keep_every_exact_verdict(gripper_planner, dual_arm, robot_kind):
+    # The exact model decides its mesh pairs on the meshes' sphere trees first (a robot mesh
+    # against another, and against a scene sphere, capsule, cylinder or box by the exact
+    # solid); its verdicts equal those of Coal's mesh tests alone, state by state, with both
+    # pair methods. The cage has cylinder bars and a box floor, the orchard fruit spheres
+    # and trellis segments.
+    from harvest_plan.scene.orchard import generate_orchard
+
+    if robot_kind == "ur5 gripper":
+        planner = gripper_planner
+        scene, _, _ = cage_scene(np.random.default_rng(5))
+    else:
+        planner = Planner(dual_arm)
+        scene = generate_orchard(n_fruits=30, seed=2).to_scene()
+    handle = planner._make_handle(scene)
+    w = planner.world
+    Q = motion_like_states(planner.robot, 4000, seed=9, uniform=0.5)
+    coal_only, _ = w.time_checks(Q, "exact", "broad", handle, spheres=False)
+    coal_only = np.asarray(coal_only, dtype=bool)
+    assert 0.02 < coal_only.mean() < 0.98
+    for method in ("broad", "culled"):
+        for ordering in (False, True):
+            trees, _ = w.time_checks(Q, "exact", method, handle, ordering=ordering, spheres=True)
+            np.testing.assert_array_equal(
+                np.asarray(trees, dtype=bool), coal_only, err_msg=f"{method} {ordering}"
             )
 
 
