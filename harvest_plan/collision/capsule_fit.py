@@ -25,8 +25,6 @@ import itertools
 
 import coal
 import numpy as np
-from scipy.optimize import minimize
-from scipy.spatial import ConvexHull, QhullError
 
 from harvest_plan.exceptions import RobotModelError
 from harvest_plan.robot.robot import Robot
@@ -117,6 +115,10 @@ def _capsule_for_line(
 
 
 def _hull(points: np.ndarray) -> np.ndarray:
+    # scipy is imported where it is used: a robot whose fit is cached never pays its ~0.4 s
+    # import (every CLI call would).
+    from scipy.spatial import ConvexHull, QhullError
+
     if len(points) < 5:
         return points
     try:
@@ -145,6 +147,8 @@ def fit_capsule(points: np.ndarray, refine: bool = True) -> tuple[float, np.ndar
 
     x = np.zeros(4)
     if refine:
+        from scipy.optimize import minimize
+
         scale = float(np.ptp(pts, axis=0).max())
         simplex = np.vstack([x, np.diag([0.2, 0.2, 0.1 * scale, 0.1 * scale])])
         res = minimize(

@@ -9,6 +9,7 @@ Frames: configurations and poses are in the URDF root frame (``world`` for our r
 
 from __future__ import annotations
 
+import functools
 import logging
 import warnings
 import xml.etree.ElementTree as ET
@@ -148,7 +149,8 @@ class Robot:
         package_dirs: Directories resolving ``package://`` mesh URIs.
         model: Pinocchio kinematic model.
         collision_model: Coal collision geometry (exact meshes) with active pairs set.
-        visual_model: Visual geometry.
+        visual_model: Visual geometry, loaded on first use (only previews need it; the UR
+            meshes take ~0.5 s, which a planning call would otherwise pay every time).
         groups: Joint groups by name; always holds ``"all"`` (every 1-DoF joint).
         disabled_link_pairs: Sorted link-name pairs never checked for collision.
     """
@@ -191,9 +193,6 @@ class Robot:
                 pin.GeometryType.COLLISION,
                 package_dirs=list(self.package_dirs),
             )
-            self.visual_model = pin.buildGeomFromUrdfString(
-                self.model, urdf_xml, pin.GeometryType.VISUAL, package_dirs=list(self.package_dirs)
-            )
         except (RuntimeError, ValueError) as e:
             where = urdf_path or "URDF string"
             raise RobotModelError(f"cannot build a model from {where}: {e}") from e
@@ -223,6 +222,20 @@ class Robot:
         self.groups["all"] = self._make_group("all", all_joints)
         for name, joints in (groups or {}).items():
             self.groups[name] = self._make_group(name, joints)
+
+    @functools.cached_property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry of the URDF (built on first use)."""
+        try:
+            return pin.buildGeomFromUrdfString(
+                self.model,
+                self.urdf_xml,
+                pin.GeometryType.VISUAL,
+                package_dirs=list(self.package_dirs),
+            )
+        except (RuntimeError, ValueError) as e:
+            where = self.urdf_path or "URDF string"
+            raise RobotModelError(f"cannot build the visual model of {where}: {e}") from e
 
     @classmethod
     def from_urdf(

@@ -81,3 +81,23 @@ def test_collision_check_detects_arm_arm_contact(dual_arm: DualArmRobot) -> None
     pairs = dual_arm.colliding_link_pairs(q)
     assert dual_arm.in_collision(q)
     assert any({a.split("_")[0], b.split("_")[0]} == {"upper", "lower"} for a, b in pairs), pairs
+
+
+def test_visual_model_is_built_on_first_use_and_names_a_missing_mesh() -> None:
+    # Planning needs only the collision geometry; the visual meshes are loaded when a
+    # preview asks for them, and a missing one is named then.
+    xml = (
+        '<robot name="r"><link name="base"><collision><geometry><box size="0.1 0.1 0.1"/>'
+        '</geometry></collision><visual><geometry><mesh filename="/nonexistent/arm.dae"/>'
+        '</geometry></visual></link><joint name="j" type="revolute"><parent link="base"/>'
+        '<child link="tip"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" '
+        'velocity="1"/></joint><link name="tip"><collision><geometry><sphere radius="0.05"/>'
+        "</geometry></collision></link></robot>"
+    )
+    robot = Robot(xml)
+    assert robot.model.nq == 1 and "visual_model" not in vars(robot)
+    with pytest.raises(RobotModelError, match=r"(?s)visual model.*nonexistent/arm\.dae"):
+        _ = robot.visual_model
+    ur5 = Robot.from_urdf(ur_urdf_path("ur5"))
+    assert len(ur5.visual_model.geometryObjects) > 0
+    assert ur5.visual_model is ur5.visual_model  # built once
