@@ -1136,11 +1136,9 @@ struct CheckerState {
                                    kCrossBudget);
   }
 
-  /// Auxiliary primitive j as a solid placed in mesh i's frame; false for other geometry.
-  bool solid_of(int i, int j, layer::Solid& s) const {
-    const auto& oi = gs->objs[i];
-    const auto& oj = gs->objs[j];
-    const auto* g = oj.geom.get();
+  /// The kind and dimensions of a Coal sphere, capsule, cylinder or box as a layer::Solid
+  /// (false for any other geometry); the caller sets its pose.
+  static bool solid_shape(const coal::CollisionGeometry* g, layer::Solid& s) {
     switch (g->getNodeType()) {
       case coal::GEOM_SPHERE:
         s.kind = layer::Solid::kSphere;
@@ -1166,6 +1164,14 @@ struct CheckerState {
       }
       default: return false;
     }
+    return true;
+  }
+
+  /// Auxiliary primitive j as a solid placed in mesh i's frame; false for other geometry.
+  bool solid_of(int i, int j, layer::Solid& s) const {
+    const auto& oi = gs->objs[i];
+    const auto& oj = gs->objs[j];
+    if (!solid_shape(oj.geom.get(), s)) return false;
     const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
     const pinocchio::SE3 Mji = (data.oMi[oj.joint] * oj.placement).actInv(Mi);  // mesh -> solid
     const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mji.rotation();
@@ -1272,33 +1278,8 @@ struct CheckerState {
   /// exact solid (layer::tree_solid_test), as a mesh-checked pair against a primitive.
   int tree_scene_verdict(int i, int k) {
     const auto& o = gs->objs[i];
-    const auto* g = scene->geoms[k].get();
     layer::Solid s{};
-    switch (g->getNodeType()) {
-      case coal::GEOM_SPHERE:
-        s.kind = layer::Solid::kSphere;
-        s.r = static_cast<const coal::Sphere*>(g)->radius;
-        break;
-      case coal::GEOM_CAPSULE:
-        s.kind = layer::Solid::kCapsule;
-        s.r = static_cast<const coal::Capsule*>(g)->radius;
-        s.h = static_cast<const coal::Capsule*>(g)->halfLength;
-        break;
-      case coal::GEOM_CYLINDER:
-        s.kind = layer::Solid::kCylinder;
-        s.r = static_cast<const coal::Cylinder*>(g)->radius;
-        s.h = static_cast<const coal::Cylinder*>(g)->halfLength;
-        break;
-      case coal::GEOM_BOX: {
-        s.kind = layer::Solid::kBox;
-        const Eigen::Vector3d hs = static_cast<const coal::Box*>(g)->halfSide;
-        s.hx = hs.x();
-        s.hy = hs.y();
-        s.hz = hs.z();
-        break;
-      }
-      default: return kDoubt;
-    }
+    if (!solid_shape(scene->geoms[k].get(), s)) return kDoubt;
     const auto& T = sc[k]->getTransform();
     const pinocchio::SE3 Ms(T.getRotation(), T.getTranslation());
     const pinocchio::SE3 M = Ms.actInv(data.oMi[o.joint] * o.placement);  // mesh -> solid
