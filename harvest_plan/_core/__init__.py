@@ -12,11 +12,14 @@ from harvest_plan._core._ext import (
     SceneHandle,
     World,
     capsule_box_apart,
+    clear_sphere_tree_memory,
     ompl_version,
     planner_names,
     planner_params,
     segment_distance,
     set_ompl_log_level,
+    set_sphere_tree_cache_dir,
+    sphere_tree_cache_dir,
 )
 
 __all__ = [
@@ -27,9 +30,12 @@ __all__ = [
     "SceneHandle",
     "World",
     "capsule_box_apart",
+    "clear_sphere_tree_memory",
     "ompl_version",
     "planner_names",
     "planner_params",
     "segment_distance",
     "set_ompl_log_level",
+    "set_sphere_tree_cache_dir",
+    "sphere_tree_cache_dir",
 ]

@@ -1,4 +1,6 @@
-"""On-disk cache of what depends only on the robot (capsule fits, mesh-checked pair choices).
+"""On-disk cache of what depends only on the robot (capsule fits, pair choices, sphere trees).
+
+The compiled core keeps the meshes' sphere trees in :func:`sphere_tree_dir` (binary files).
 
 Entries are small JSON files keyed by a SHA-256 over everything they depend on (the URDF text,
 the mesh vertices, the SRDF's disabled pairs through the active pair list, the settings and a
@@ -18,7 +20,7 @@ from typing import Any
 
 from harvest_plan._io import write_json_atomic
 
-__all__ = ["CACHE_ENV", "cache_dir", "load_entry", "store_entry"]
+__all__ = ["CACHE_ENV", "cache_dir", "load_entry", "sphere_tree_dir", "store_entry"]
 
 logger = logging.getLogger(__name__)
 
@@ -33,6 +35,11 @@ def cache_dir() -> Path:
         return Path(env)
     xdg = os.environ.get("XDG_CACHE_HOME")
     return (Path(xdg) if xdg else Path.home() / ".cache") / "harvest_plan"
+
+
+def sphere_tree_dir() -> Path:
+    """Folder of the core's sphere-tree files (one per mesh; ``src/cpp/tree_cache.hpp``)."""
+    return cache_dir() / "sphere_trees"
 
 
 def _path(kind: str, key: str, folder: Path | None) -> Path:

@@ -37,8 +37,16 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from harvest_plan._core import Contact, PlanOutcome, PlanSettings, SceneHandle, World
+from harvest_plan._core import (
+    Contact,
+    PlanOutcome,
+    PlanSettings,
+    SceneHandle,
+    World,
+    set_sphere_tree_cache_dir,
+)
 from harvest_plan._validation import as_array, as_bool, as_int, as_time_limit, short
+from harvest_plan.collision.robot_cache import sphere_tree_dir
 from harvest_plan.exceptions import (
     InvalidGoalError,
     InvalidInputError,
@@ -223,6 +231,8 @@ class Planner:
         )
         radius = np.array([c.radius_m for c in caps], dtype=np.float64)
         length = np.array([c.length_m for c in caps], dtype=np.float64)
+        # The meshes' sphere trees are read from (and new ones written to) the disk cache.
+        set_sphere_tree_cache_dir(str(sphere_tree_dir()))
         try:
             self.world = World(
                 robot.urdf_xml,

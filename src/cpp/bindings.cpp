@@ -21,6 +21,7 @@
 
 #include "capsule_layer.hpp"
 #include "sphere_tree.hpp"
+#include "tree_cache.hpp"
 #include "planner.hpp"
 #include "world.hpp"
 
@@ -660,6 +661,12 @@ NB_MODULE(_ext, m) {
       "Build the sphere tree of a mesh and check its containment: (nodes, leaves, leaf radius "
       "used, pieces, largest excess of a piece vertex over its leaf's or an ancestor's radius "
       "(m; <= 0: contained), largest relative area gap between a triangle and its pieces).");
+  m.def("set_sphere_tree_cache_dir", &hp::layer::set_tree_cache_dir, "path"_a,
+        "Folder of the sphere trees' disk cache (\"\": off). A valid file is used instead of a "
+        "build; a new build is written there (src/cpp/tree_cache.hpp).");
+  m.def("sphere_tree_cache_dir", &hp::layer::tree_cache_dir);
+  m.def("clear_sphere_tree_memory", &hp::clear_sphere_tree_memory,
+        "Forget the trees built or loaded in this process (the disk cache stays).");
   m.def(
       "triangles_cross",
       [](Mat p, Mat q) {

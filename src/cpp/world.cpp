@@ -14,6 +14,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "tree_cache.hpp"
 #include "world_impl.hpp"
 
 namespace hp {
@@ -79,6 +80,16 @@ void build_pairs(GeomSet& gs, const std::vector<NamePair>& link_pairs, const Wor
   }
 }
 
+std::mutex& tree_memory_mutex() {
+  static std::mutex m;
+  return m;
+}
+/// Trees built or loaded in this process, by mesh content hash (at most kTreeCache).
+std::vector<std::pair<std::uint64_t, std::shared_ptr<const layer::SphereTree>>>& tree_memory() {
+  static std::vector<std::pair<std::uint64_t, std::shared_ptr<const layer::SphereTree>>> c;
+  return c;
+}
+
 /// The sphere tree of a mesh (null for other geometry or a mesh without triangles).
 std::shared_ptr<const layer::SphereTree> tree_of(const coal::CollisionGeometry* g) {
   const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g);
@@ -101,16 +112,22 @@ std::shared_ptr<const layer::SphereTree> tree_of(const coal::CollisionGeometry* 
   };
   mix(V.data(), V.size() * sizeof(double));
   mix(T.data(), T.size() * sizeof(int));
-  static std::mutex mu;
-  static std::vector<std::pair<std::uint64_t, std::shared_ptr<const layer::SphereTree>>> cache;
   {
-    std::lock_guard<std::mutex> lock(mu);
-    for (const auto& [k, t] : cache)
+    std::lock_guard<std::mutex> lock(tree_memory_mutex());
+    for (const auto& [k, t] : tree_memory())
       if (k == h && t->V == V && t->T == T) return t;
   }
-  auto t = std::make_shared<layer::SphereTree>(layer::build_sphere_tree(V, T, kAuxLeafRadius));
-  if (!t->size()) return nullptr;
-  std::lock_guard<std::mutex> lock(mu);
+  // Not in this process yet: the disk cache (tree_cache.hpp), else a build (then written there).
+  std::shared_ptr<const layer::SphereTree> t = layer::load_tree(h, V, T, kAuxLeafRadius);
+  if (!t) {
+    auto built =
+        std::make_shared<layer::SphereTree>(layer::build_sphere_tree(V, T, kAuxLeafRadius));
+    if (!built->size()) return nullptr;
+    layer::save_tree(h, *built, kAuxLeafRadius);
+    t = built;
+  }
+  std::lock_guard<std::mutex> lock(tree_memory_mutex());
+  auto& cache = tree_memory();
   constexpr size_t kTreeCache = 64;
   if (cache.size() >= kTreeCache) cache.erase(cache.begin());
   cache.emplace_back(h, t);
@@ -183,6 +200,11 @@ void rebuild_fast(WorldImpl& w) {
 }
 
 }  // namespace
+
+void clear_sphere_tree_memory() {
+  std::lock_guard<std::mutex> lock(tree_memory_mutex());
+  tree_memory().clear();
+}
 
 World::World(const WorldSpec& spec)
     : impl_(std::make_shared<WorldImpl>()), mutex_(std::make_shared<std::mutex>()) {

@@ -15,6 +15,9 @@
 
 namespace hp {
 
+/// Forget the sphere trees built or loaded in this process (the disk cache stays; for tests).
+void clear_sphere_tree_memory();
+
 /// Which robot geometry a check uses.
 /// Hybrid: the fast model first; where it reports a collision the exact model decides, so the
 /// verdict is the exact one (the fast model is conservative) at the fast model's cost in free
