@@ -549,20 +549,25 @@ NB_MODULE(_ext, m) {
       },
       "a0"_a, "a1"_a, "b0"_a, "b1"_a,
       "Distance (m) between the segments a0-a1 and b0-b1 by the capsule layer's closed form.");
+  // One capsule (axis a0-a1, radius) and one box (pose T_world_box, half extents) in the
+  // capsule layer's form.
+  const auto capsule_box = [point3](Vec a0, Vec a1, double radius, Mat pose, Vec half) {
+    if (pose.shape(0) != 4 || pose.shape(1) != 4) throw std::invalid_argument("pose must be 4x4");
+    hp::layer::Segs s;
+    s.resize(1);
+    const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1"), h = point3(half, "half");
+    s.set(0, p0.data(), p1.data(), radius);
+    const double c[3] = {pose(0, 3), pose(1, 3), pose(2, 3)};
+    const double R[9] = {pose(0, 0), pose(0, 1), pose(0, 2), pose(1, 0), pose(1, 1),
+                         pose(1, 2), pose(2, 0), pose(2, 1), pose(2, 2)};
+    hp::layer::Boxes b;
+    b.push(c, R, h.data());
+    return std::make_pair(std::move(s), std::move(b));
+  };
   m.def(
       "capsule_box_apart",
-      [point3](Vec a0, Vec a1, double radius, Mat pose, Vec half) {
-        if (pose.shape(0) != 4 || pose.shape(1) != 4)
-          throw std::invalid_argument("pose must be 4x4");
-        hp::layer::Segs s;
-        s.resize(1);
-        const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1"), h = point3(half, "half");
-        s.set(0, p0.data(), p1.data(), radius);
-        const double c[3] = {pose(0, 3), pose(1, 3), pose(2, 3)};
-        const double R[9] = {pose(0, 0), pose(0, 1), pose(0, 2), pose(1, 0), pose(1, 1),
-                             pose(1, 2), pose(2, 0), pose(2, 1), pose(2, 2)};
-        hp::layer::Boxes b;
-        b.push(c, R, h.data());
+      [capsule_box](Vec a0, Vec a1, double radius, Mat pose, Vec half) {
+        const auto [s, b] = capsule_box(a0, a1, radius, pose, half);
         unsigned char near = 1;
         hp::layer::boxes_near(s, 0, b, 0, 1, &near);
         return near == 0;
@@ -572,18 +577,8 @@ NB_MODULE(_ext, m) {
       "(pose T_world_box, half extents m).");
   m.def(
       "capsule_box_overlap",
-      [point3](Vec a0, Vec a1, double radius, Mat pose, Vec half) {
-        if (pose.shape(0) != 4 || pose.shape(1) != 4)
-          throw std::invalid_argument("pose must be 4x4");
-        hp::layer::Segs s;
-        s.resize(1);
-        const auto p0 = point3(a0, "a0"), p1 = point3(a1, "a1"), h = point3(half, "half");
-        s.set(0, p0.data(), p1.data(), radius);
-        const double c[3] = {pose(0, 3), pose(1, 3), pose(2, 3)};
-        const double R[9] = {pose(0, 0), pose(0, 1), pose(0, 2), pose(1, 0), pose(1, 1),
-                             pose(1, 2), pose(2, 0), pose(2, 1), pose(2, 2)};
-        hp::layer::Boxes b;
-        b.push(c, R, h.data());
+      [capsule_box](Vec a0, Vec a1, double radius, Mat pose, Vec half) {
+        const auto [s, b] = capsule_box(a0, a1, radius, pose, half);
         return hp::layer::overlap_box(s, 0, b, 0);
       },
       "a0"_a, "a1"_a, "radius"_a, "pose"_a, "half_extents"_a,

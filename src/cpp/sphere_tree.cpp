@@ -414,13 +414,10 @@ bool segment_through(const Solid& s, const double* c0, const double* c1, const d
   return inside(s, x);
 }
 
-}  // namespace
-
-bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, const double* d,
-                      double rc, std::vector<std::uint32_t>& stack, int budget) {
-  if (a.size() == 0 || a.tri_off.empty()) return false;
-  // The solid's axis (its points inside it, up to the margin), in its own frame.
-  double c0[3] = {0, 0, 0}, c1[3] = {0, 0, 0};
+/// The solid's axis c0-c1 in its own frame: a capsule's or cylinder's, a box's longest
+/// middle line, a sphere's centre (c0 = c1); its points lie inside the solid.
+void solid_axis(const Solid& s, double* c0, double* c1) {
+  for (int c = 0; c < 3; ++c) c0[c] = c1[c] = 0;
   if (s.kind == Solid::kCapsule || s.kind == Solid::kCylinder) {
     c0[2] = -s.h;
     c1[2] = s.h;
@@ -430,6 +427,16 @@ bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, cons
     c0[k] = -hs[k];
     c1[k] = hs[k];
   }
+}
+
+}  // namespace
+
+bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, const double* d,
+                      double rc, std::vector<std::uint32_t>& stack, int budget) {
+  if (a.size() == 0 || a.tri_off.empty()) return false;
+  // The solid's axis (its points inside it, up to the margin), in its own frame.
+  double c0[3], c1[3];
+  solid_axis(s, c0, c1);
   const bool axis = s.kind != Solid::kSphere;
   unsigned char near[16];
   seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), 0, 1, near);
@@ -709,16 +716,8 @@ int triangle_solid(const Solid& s, const double* q, const double* c0, const doub
 int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack,
                     int budget) {
   if (a.size() == 0 || a.tri_off.empty()) return kSolidDoubt;
-  double c0[3] = {0, 0, 0}, c1[3] = {0, 0, 0};
-  if (s.kind == Solid::kCapsule || s.kind == Solid::kCylinder) {
-    c0[2] = -s.h;
-    c1[2] = s.h;
-  } else if (s.kind == Solid::kBox) {
-    const double hs[3] = {s.hx, s.hy, s.hz};
-    const int k = static_cast<int>(std::max_element(hs, hs + 3) - hs);
-    c0[k] = -hs[k];
-    c1[k] = hs[k];
-  }
+  double c0[3], c1[3];
+  solid_axis(s, c0, c1);
   const auto to_solid = [&](const double* x, double* y) {
     for (int c = 0; c < 3; ++c)
       y[c] = s.R[3 * c] * x[0] + s.R[3 * c + 1] * x[1] + s.R[3 * c + 2] * x[2] + s.t[c];
