@@ -10,8 +10,10 @@ Checks/s of the core's collision models on the same configurations, in one C++ l
 
 Models: ``fast`` (capsules; conservative), ``hybrid`` (fast, exact meshes where fast collides),
 ``exact`` (meshes, broad phase; its mesh pairs decided on the meshes' sphere trees first).
-``old``: the fixed pair order without the capsule layer and the sphere trees (the path before
-all three; ``exact old``: Coal's mesh tests alone); ``fast no spheres``: the learned order and
+``old``: the fixed pair order without the capsule layer, the sphere trees and the compiled
+kinematics (the path before all four; ``exact old``: Coal's mesh tests alone, Pinocchio's
+kinematics); ``fast pinocchio fk``: today's fast model with Pinocchio's forward kinematics;
+``fast no spheres``: the learned order and
 the capsule layer without the sphere trees of the mesh-checked pairs. Every record carries
 the false-free count of each model against ``exact old`` (must be 0), its free-rate gap
 (points) and its mismatches against the old path (must be 0).
@@ -43,16 +45,18 @@ from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.orchard import generate_orchard
 
-# (key, model, pair method, online pair ordering, capsule layer, sphere trees); "old" = the
-# fixed pair order without the capsule layer and the sphere trees (the path before all three).
-VARIANTS: tuple[tuple[str, str, str, bool, bool, bool], ...] = (
-    ("fast old", "fast", "culled", False, False, False),
-    ("fast no spheres", "fast", "culled", True, True, False),
-    ("fast", "fast", "culled", True, True, True),
-    ("hybrid old", "hybrid", "", False, False, False),
-    ("hybrid", "hybrid", "", True, True, True),
-    ("exact old", "exact", "broad", False, True, False),
-    ("exact", "exact", "broad", True, True, True),
+# (key, model, pair method, online pair ordering, capsule layer, sphere trees, compiled
+# kinematics); "old" = the fixed pair order without the capsule layer, the sphere trees and the
+# compiled kinematics (the path before all four).
+VARIANTS: tuple[tuple[str, str, str, bool, bool, bool, bool], ...] = (
+    ("fast old", "fast", "culled", False, False, False, False),
+    ("fast no spheres", "fast", "culled", True, True, False, True),
+    ("fast pinocchio fk", "fast", "culled", True, True, True, False),
+    ("fast", "fast", "culled", True, True, True, True),
+    ("hybrid old", "hybrid", "", False, False, False, False),
+    ("hybrid", "hybrid", "", True, True, True, True),
+    ("exact old", "exact", "broad", False, True, False, False),
+    ("exact", "exact", "broad", True, True, True, True),
 )
 
 
@@ -61,9 +65,16 @@ def time_variants(planner: Planner, Q: np.ndarray, handle: object, reps: int) ->
     best = {v[0]: np.inf for v in VARIANTS}
     verdicts: dict[str, np.ndarray] = {}
     for _ in range(reps):
-        for key, model, method, ordering, prefilter, spheres in VARIANTS:
+        for key, model, method, ordering, prefilter, spheres, compiled in VARIANTS:
             free, secs = planner.world.time_checks(
-                Q, model, method, handle, ordering=ordering, prefilter=prefilter, spheres=spheres
+                Q,
+                model,
+                method,
+                handle,
+                ordering=ordering,
+                prefilter=prefilter,
+                spheres=spheres,
+                compiled_kinematics=compiled,
             )
             best[key] = min(best[key], secs)
             verdicts[key] = np.asarray(free, dtype=bool)
@@ -159,17 +170,18 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_planning:
         for kind in ("cage", "shelf"):
             probs = make_problems(ur5, kind, args.problems, args.seed + 1)
-            # (suffix, online pair ordering, capsule layer, sphere trees), interleaved per
-            # problem so that the machine's load falls on every configuration alike
+            # (suffix, online pair ordering, capsule layer, sphere trees, compiled kinematics),
+            # interleaved per problem so that the machine's load falls on every configuration
+            # alike
             configs = (
-                ("old", False, False, False),
-                ("no spheres", True, True, False),
-                ("", True, True, True),
+                ("old", False, False, False, False),
+                ("no spheres", True, True, False, True),
+                ("", True, True, True, True),
             )
             for name in args.planners.split(","):
                 got: dict[str, list] = {c[0]: [] for c in configs}
                 for pb in probs:
-                    for suffix, ordering, prefilter, spheres in configs:
+                    for suffix, ordering, prefilter, spheres, compiled in configs:
                         t0 = time.perf_counter()
                         r = p5.plan(
                             "arm",
@@ -183,6 +195,7 @@ def main(argv: list[str] | None = None) -> int:
                                 pair_ordering=ordering,
                                 capsule_prefilter=prefilter,
                                 sphere_trees=spheres,
+                                compiled_kinematics=compiled,
                                 time_checker=True,
                             ),
                         )

@@ -3,11 +3,12 @@
 Per scene kind, ``--n`` states (half near the cage goals, half uniform for the UR5 + gripper;
 uniform whole-robot states for the dual arm in an orchard stop) are checked with ``fast`` with
 and without the online pair ordering, with and without the capsule layer (``prefilter``),
-with and without the sphere trees of the mesh-checked pairs (``spheres``), ``hybrid``, and
-``exact`` with and without the sphere trees of its meshes (the reference is ``exact`` without
-them: Coal's mesh tests alone). Reports the false-free count (states fast calls free that the
-exact meshes call colliding; must be 0), the mismatches between the two orders, between the
-layer and the culled loops of before, between the sphere trees on and off and between exact
+with and without the sphere trees of the mesh-checked pairs (``spheres``), with Pinocchio's
+forward kinematics instead of the compiled one, ``hybrid``, and ``exact`` with and without the
+sphere trees of its meshes (the reference is ``exact`` without them: Coal's mesh tests alone).
+Reports the false-free count (states fast calls free that the exact meshes call colliding;
+must be 0), the mismatches between the two orders, between the layer and the culled loops of
+before, between the sphere trees on and off, between the two kinematics and between exact
 with and without its trees (all must be 0) and the free-rate gap to exact (points). Run::
 
     .venv/bin/python -m benchmarks.verify_verdicts --n 100000 --seed 0
@@ -31,18 +32,27 @@ from harvest_plan.scene.orchard import generate_orchard
 def verdicts(planner: Planner, Q: np.ndarray, handle: object) -> dict[str, np.ndarray]:
     w = planner.world
     out = {}
-    for key, model, method, ordering, prefilter, spheres in (
-        ("fast no layer", "fast", "culled", True, False, True),
-        ("fast no spheres", "fast", "culled", True, True, False),
-        ("fast fixed order", "fast", "culled", False, True, True),
-        ("fast learned order", "fast", "culled", True, True, True),
-        ("hybrid", "hybrid", "", True, True, True),
-        ("exact", "exact", "broad", False, True, False),
-        ("exact trees", "exact", "broad", True, True, True),
-        ("exact trees culled", "exact", "culled", True, True, True),
+    # (key, model, pair method, ordering, capsule layer, sphere trees, compiled kinematics)
+    for key, model, method, ordering, prefilter, spheres, compiled in (
+        ("fast no layer", "fast", "culled", True, False, True, True),
+        ("fast no spheres", "fast", "culled", True, True, False, True),
+        ("fast fixed order", "fast", "culled", False, True, True, True),
+        ("fast pinocchio fk", "fast", "culled", True, True, True, False),
+        ("fast learned order", "fast", "culled", True, True, True, True),
+        ("hybrid", "hybrid", "", True, True, True, True),
+        ("exact", "exact", "broad", False, True, False, False),
+        ("exact trees", "exact", "broad", True, True, True, True),
+        ("exact trees culled", "exact", "culled", True, True, True, True),
     ):
         free, _ = w.time_checks(
-            Q, model, method, handle, ordering=ordering, prefilter=prefilter, spheres=spheres
+            Q,
+            model,
+            method,
+            handle,
+            ordering=ordering,
+            prefilter=prefilter,
+            spheres=spheres,
+            compiled_kinematics=compiled,
         )
         out[key] = np.asarray(free, dtype=bool)
     return out
@@ -61,6 +71,7 @@ def summary(kind: str, parts: list[dict[str, np.ndarray]]) -> dict:
         "order_mismatches": int(np.sum(v["fast fixed order"] != v["fast learned order"])),
         "layer_mismatches": int(np.sum(v["fast no layer"] != v["fast learned order"])),
         "sphere_mismatches": int(np.sum(v["fast no spheres"] != v["fast learned order"])),
+        "kinematics_mismatches": int(np.sum(v["fast pinocchio fk"] != v["fast learned order"])),
         "hybrid_mismatches": int(np.sum(v["hybrid"] != exact)),
         "exact_tree_mismatches": int(
             np.sum(v["exact trees"] != exact) + np.sum(v["exact trees culled"] != exact)

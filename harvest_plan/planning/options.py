@@ -196,6 +196,12 @@ class PlanOptions:
             on their trees, a robot mesh against a scene sphere, capsule, cylinder or box by
             the exact solid; Coal's mesh test decides the pairs left in doubt. Same verdicts
             (and seeded paths); False keeps Coal's tests alone (for benchmarks).
+        compiled_kinematics: The checkers place the links with forward kinematics compiled
+            per robot (a table of each joint's parent, placement and axis, all sines and
+            cosines in one SIMD call) instead of Pinocchio's ``forwardKinematics``: the same
+            placements to rounding (1e-15), so the same verdicts and seeded paths. Robots
+            with joints other than one-axis revolute or prismatic ones always use
+            Pinocchio's. False is for benchmarks.
         time_checker: Time every validity and clearance call inside the planner (a steady
             clock pair per call; ``PlanResult.solve_check_time_s``), to measure the planner's
             own share of ``planning_time_s``. Off by default.
@@ -223,6 +229,7 @@ class PlanOptions:
     pair_ordering: bool = _CORE.pair_ordering
     capsule_prefilter: bool = _CORE.capsule_prefilter
     sphere_trees: bool = _CORE.sphere_trees
+    compiled_kinematics: bool = _CORE.compiled_kinematics
     time_checker: bool = _CORE.time_checker
 
     @classmethod
@@ -265,6 +272,7 @@ class PlanOptions:
         put("pair_ordering", as_bool("pair_ordering", self.pair_ordering))
         put("capsule_prefilter", as_bool("capsule_prefilter", self.capsule_prefilter))
         put("sphere_trees", as_bool("sphere_trees", self.sphere_trees))
+        put("compiled_kinematics", as_bool("compiled_kinematics", self.compiled_kinematics))
         put("time_checker", as_bool("time_checker", self.time_checker))
         for name in ("clearance_safe_m", "motion_step_rad"):
             put(name, as_float(name, getattr(self, name), low=0.0, low_open=True))
@@ -338,6 +346,7 @@ class PlanOptions:
         s.pair_ordering = self.pair_ordering
         s.capsule_prefilter = self.capsule_prefilter
         s.sphere_trees = self.sphere_trees
+        s.compiled_kinematics = self.compiled_kinematics
         s.time_checker = self.time_checker
         return s
 

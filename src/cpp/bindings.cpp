@@ -231,7 +231,8 @@ class PyWorld {
   std::pair<std::vector<bool>, double> time_checks(Mat q, const std::string& model,
                                                    const std::string& method, const PyScene* scene,
                                                    const std::vector<int>& moving, bool shortcuts,
-                                                   bool ordering, bool prefilter, bool spheres) {
+                                                   bool ordering, bool prefilter, bool spheres,
+                                                   bool compiled_kinematics) {
     need_q(q);
     const auto m = parse_model(model);
     need_moving_rows(q, moving);
@@ -245,6 +246,7 @@ class PyWorld {
       c.set_ordering(ordering);
       c.set_prefilter(prefilter);
       c.set_sphere_trees(spheres);
+      c.set_compiled_kinematics(compiled_kinematics);
       const auto t0 = std::chrono::steady_clock::now();
       for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
       secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -331,6 +333,7 @@ class PyWorld {
       c.set_ordering(settings.pair_ordering);
       c.set_prefilter(settings.capsule_prefilter);
       c.set_sphere_trees(settings.sphere_trees);
+      c.set_compiled_kinematics(settings.compiled_kinematics);
       const auto cm = w_->has_fast() ? hp::GeomModel::Fast : hp::GeomModel::Exact;
       hp::Checker cl(*w_, cm, default_method(cm), sd_of(scene));
       // The caller checked the start (hence the fixed joints) with the exact model.
@@ -418,6 +421,9 @@ NB_MODULE(_ext, m) {
               "Fast model: prove mesh-checked pairs free with the meshes' sphere trees before "
               "the hull and mesh tests; exact model: decide mesh pairs (and a mesh against a "
               "scene primitive) on the trees before Coal's mesh test (same verdicts).")
+      .def_rw("compiled_kinematics", &hp::PlanSettings::compiled_kinematics,
+              "Forward kinematics compiled per robot instead of Pinocchio's (same placements "
+              "to rounding; robots with other joint kinds use Pinocchio's).")
       .def_rw("time_checker", &hp::PlanSettings::time_checker,
               "Time every validity and clearance call of solve() (PlanOutcome.solve_*).");
 
@@ -470,6 +476,22 @@ NB_MODULE(_ext, m) {
       .def_prop_ro("n_fast_objects", [](PyWorld& s) { return s.w().n_fast_objects(); })
       .def_prop_ro("has_fast", [](PyWorld& s) { return s.w().has_fast(); })
       .def_prop_ro("n_scene_objects", [](PyWorld& s) { return s.w().n_scene_objects(); })
+      .def_prop_ro(
+          "compiled_kinematics", [](PyWorld& s) { return s.w().compiled_kinematics(); },
+          "True when the checkers use the forward kinematics compiled for this robot (every "
+          "joint revolute or prismatic about one axis); false: Pinocchio's.")
+      .def(
+          "joint_placements",
+          [](PyWorld& s, Vec q, bool compiled) {
+            if (q.shape(0) != static_cast<size_t>(s.w().nq()))
+              throw std::invalid_argument("q must have nq = " + std::to_string(s.w().nq()) +
+                                          " values");
+            const auto v = s.w().joint_placements(q.data(), compiled);
+            return rows(v, v.size() / 16, 16);
+          },
+          "q"_a, "compiled"_a = true,
+          "World placement of every joint (Pinocchio order, universe excluded) of q: rows of "
+          "16 (row-major 4x4, m), from the compiled kinematics or from Pinocchio's.")
       .def(
           "n_self_pairs",
           [](PyWorld& s, const std::string& model) {
@@ -496,12 +518,14 @@ NB_MODULE(_ext, m) {
       .def("time_checks", &PyWorld::time_checks, "q"_a, "model"_a, "method"_a,
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{}, "shortcuts"_a = true,
            "ordering"_a = true, "prefilter"_a = true, "spheres"_a = true,
+           "compiled_kinematics"_a = true,
            "Verdicts and total wall time (s) of checking every row of q in one C++ loop "
            "(`moving` as for check; `shortcuts=False` turns the verdict-preserving "
            "narrow-phase shortcuts off, to measure what they save; `ordering=False` tests "
            "the pairs in the fixed order instead of the learned pairs first; "
            "`prefilter=False` skips the fast model's capsule layer; `spheres=False` the sphere "
-           "trees of its mesh-checked pairs).")
+           "trees of its mesh-checked pairs; `compiled_kinematics=False` uses Pinocchio's "
+           "forward kinematics).")
       .def("clearance", &PyWorld::clearance, "q"_a, "model"_a = "fast", "cap_m"_a = 1.0,
            "scene"_a = nb::none(), "moving"_a = std::vector<int>{},
            "Per row of q, the distance (capped at cap_m, m) from the robot links to the "

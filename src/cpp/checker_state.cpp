@@ -37,6 +37,11 @@ void Checker::restrict_to_joints(const std::vector<int>& q_indices) {
       for (auto j : model.supports[s->gs->objs[i].joint]) m |= planned[j];
       s->moving[i] = m;
     }
+    for (pinocchio::JointIndex j = 1; j < model.joints.size(); ++j) {
+      char m = 0;
+      for (auto k : model.supports[j]) m |= planned[k];
+      s->joint_moving[j] = m;
+    }
     s->placed_still = false;
     s->split_pairs();
   }
@@ -56,6 +61,11 @@ void Checker::set_ordering(bool on) {
 void Checker::set_prefilter(bool on) {
   for (CheckerState* s : {st_.get(), exact_.get()})
     if (s != nullptr) s->prefilter = on;
+}
+
+void Checker::set_compiled_kinematics(bool on) {
+  for (CheckerState* s : {st_.get(), exact_.get()})
+    if (s != nullptr) s->compiled_kinematics = on;
 }
 
 void Checker::set_sphere_trees(bool on) {

@@ -210,6 +210,12 @@ struct CheckerState {
   std::vector<std::unique_ptr<NarrowTest>> hull_cc;  // parallel to gs->guards; null: no hull
   bool placed_still = false;  // objects that do not move were placed (restricted checkers)
   bool shortcuts = true;      // the verdict-preserving shortcuts (off: for benchmarks only)
+  // Forward kinematics compiled per robot (chain_kinematics.hpp; off: Pinocchio's
+  // forwardKinematics, the path before it, for benchmarks). Same placements to rounding.
+  bool compiled_kinematics = true;
+  // Per joint: moved by the planned joints (all when the checker is not restricted). With the
+  // shortcuts, the other joints keep their placements from the first check.
+  std::vector<char> joint_moving;
   // Online pair ordering (on by default; off: the fixed order, for benchmarks): the pairs
   // that collided in earlier checks are tested first, most frequent first, placing only the
   // objects they need (robot objects are placed lazily, on first use in a check). A state
@@ -352,7 +358,8 @@ struct CheckerState {
         gs(&w->set(m)),
         model(m),
         method(pm),
-        data(w->model) {
+        data(w->model),
+        joint_moving(w->model.njoints, 1) {
     req.num_max_contacts = 1;
     req.enable_contact = false;
     for (size_t i = 0; i < gs->objs.size(); ++i) {
@@ -954,10 +961,14 @@ struct CheckerState {
 
   /// Joint placements of q; robot objects are placed on demand (ensure) or all (place_all).
   void kinematics(const double* q) {
-    Eigen::Map<const Eigen::VectorXd> qm(q, w->model.nq);
     {
       HP_PROF(kKin);
-      pinocchio::forwardKinematics(w->model, data, qm);
+      if (compiled_kinematics && w->chain->ok()) {
+        w->chain->compute(q, data, &joint_moving, shortcuts && placed_still);
+      } else {
+        Eigen::Map<const Eigen::VectorXd> qm(q, w->model.nq);
+        pinocchio::forwardKinematics(w->model, data, qm);
+      }
     }
     if (++gen == 0) {  // stamps wrapped: forget them all
       std::fill(placed_gen.begin(), placed_gen.end(), 0);

@@ -45,7 +45,8 @@ struct PlanSettings {
   std::string pair_method;           // brute | broad | culled; empty: the model's default
   bool pair_ordering = true;         // learned pairs first (false: the fixed order; same verdicts)
   bool capsule_prefilter = true;     // fast model: the capsule layer first (same verdicts)
-  bool sphere_trees = true;   // mesh pairs tried on the meshes' sphere trees first (same verdicts)
+  bool sphere_trees = true;  // mesh pairs tried on the meshes' sphere trees first (same verdicts)
+  bool compiled_kinematics = true;  // forward kinematics compiled per robot (false: Pinocchio's)
   bool time_checker = false;  // time every validity and clearance call of solve() (steady clock)
 };
 

@@ -214,6 +214,7 @@ World::World(const WorldSpec& spec)
   } catch (const std::exception& e) {
     throw std::invalid_argument(std::string("cannot parse URDF: ") + e.what());
   }
+  w.chain = std::make_shared<const ChainKinematics>(w.model);
   for (pinocchio::FrameIndex f = 0; f < w.model.frames.size(); ++f) {
     const auto& fr = w.model.frames[f];
     if (fr.type == pinocchio::BODY && !w.link_id.count(fr.name)) {
@@ -287,6 +288,28 @@ bool World::has_fast() const { return impl_->has_fast; }
 int World::n_exact_objects() const { return static_cast<int>(impl_->exact.objs.size()); }
 int World::n_fast_objects() const { return static_cast<int>(impl_->fast.objs.size()); }
 int World::n_self_pairs(GeomModel m) const { return static_cast<int>(impl_->set(m).pairs.size()); }
+bool World::compiled_kinematics() const { return impl_->chain->ok(); }
+
+std::vector<double> World::joint_placements(const double* q, bool compiled) const {
+  const auto& model = impl_->model;
+  if (compiled && !impl_->chain->ok())
+    throw std::invalid_argument(
+        "this robot's kinematics is not compiled (a joint is neither "
+        "a one-axis revolute nor a prismatic joint)");
+  pinocchio::Data data(model);
+  if (compiled)
+    impl_->chain->compute(q, data);
+  else
+    pinocchio::forwardKinematics(model, data, Eigen::Map<const Eigen::VectorXd>(q, model.nq));
+  std::vector<double> out;
+  out.reserve(16 * (model.njoints - 1));
+  for (pinocchio::JointIndex j = 1; j < model.joints.size(); ++j) {
+    const Eigen::Matrix4d T = data.oMi[j].toHomogeneousMatrix();
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) out.push_back(T(r, c));
+  }
+  return out;
+}
 
 static std::vector<std::string> links_of(const WorldImpl& w, const GeomSet& gs) {
   std::vector<std::string> out;

@@ -25,6 +25,7 @@
 #include <coal/distance.h>
 #include <coal/shape/geometric_shapes.h>
 
+#include "chain_kinematics.hpp"
 #include "sphere_tree.hpp"
 #include "world.hpp"
 
@@ -80,6 +81,8 @@ struct GeomSet {
 
 struct WorldImpl {
   pinocchio::Model model;
+  // The model's compiled forward kinematics (its ok() false: Pinocchio's is used).
+  std::shared_ptr<const ChainKinematics> chain;
   std::vector<std::string> links;  // all BODY frame names
   std::map<std::string, int> link_id;
   std::vector<JointInfo> joints;
