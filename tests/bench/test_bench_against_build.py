@@ -83,7 +83,7 @@ def test_compare_robots_names_each_difference() -> None:
 
 
 def _scene_fp(seed: int) -> dict:
-    return bab.fingerprint_scene(generate_orchard(n_fruits=30, seed=seed).to_scene(), [])
+    return bab.fingerprint_scene(generate_orchard(n_fruits=30, seed=seed).to_scene())
 
 
 def test_compare_scenes_accepts_the_same_orchard_and_refuses_another() -> None:
@@ -189,3 +189,27 @@ def test_editable_finders_are_found_by_their_build_folder(monkeypatch: pytest.Mo
 
     monkeypatch.setattr(sys, "meta_path", [ScikitBuildRedirectingFinder(), *sys.meta_path])
     assert "/some/build/cp311" in bab.editable_finder_paths()
+
+
+def test_a_scene_is_rebuilt_from_its_fingerprint() -> None:
+    from harvest_plan.scene.scene import Box, Capsule, Cylinder, Scene, Sphere
+
+    T = np.eye(4)
+    T[:3, 3] = (0.1, -0.2, 0.3)
+    R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    T2 = T.copy()
+    T2[:3, :3] = R
+    scene = Scene(
+        (
+            Sphere("s", 0.05, T),
+            Box("b", (0.1, 0.2, 0.3), T2),
+            Cylinder("c", 0.01, 0.4, T2),
+            Capsule("k", 0.02, 0.5, T),
+        ),
+        frozenset({("s", "*"), ("b", "tool0")}),
+    )
+    fp = bab.fingerprint_scene(scene)
+    back = bab.scene_from_fingerprint(json.loads(json.dumps(fp)))
+    assert back == scene
+    assert bab.compare_scenes(bab.fingerprint_scene(back), fp) == []
+    assert fp["allowed"] == [["b", "tool0"], ["s", "*"]]
