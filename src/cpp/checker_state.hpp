@@ -828,6 +828,17 @@ struct CheckerState {
     return nb == 0;
   }
 
+  /// True when the box of layer segment li and the box of scene leaf l are apart by more than
+  /// the margin: the test of layer::aabbs_near, so it holds for every object box of the leaf.
+  bool leaf_apart(int li, size_t l) const {
+    const double* lo = &seg_lo[3 * li];
+    const double* hi = &seg_hi[3 * li];
+    const double m = layer::kLayerMargin;
+    const layer::Aabbs& b = leaf_box;
+    return (b.lx[l] > hi[0] + m) | (b.ly[l] > hi[1] + m) | (b.lz[l] > hi[2] + m) |
+           (b.ux[l] < lo[0] - m) | (b.uy[l] < lo[1] - m) | (b.uz[l] < lo[2] - m);
+  }
+
   /// True when the spheres of group pair g are apart (all its slots then are).
   bool gpair_apart(int g) const {
     const auto& gp = gpairs[g];
@@ -876,6 +887,9 @@ struct CheckerState {
         for (int li : groups[g].lis) {
           const int i = li_obj[li];
           if (!moving[i]) continue;
+          // The segment's box against the leaf's (the union of its objects' boxes) first: most
+          // segments of a near group miss the leaf, and then miss each of its objects.
+          if (leaf_apart(li, l)) continue;
           layer::aabbs_near(&seg_lo[3 * li], &seg_hi[3 * li], lf.box ? sc_box_box : sc_seg_box,
                             lf.begin, lf.end, nb);
           unsigned any = 0;
