@@ -3,15 +3,15 @@
 What it measures: checks/s, µs per check and the free rate of the ``fast`` model on the same
 configurations and scenes, for three checkers side by side:
 
-* ``filing build``: the core and Python package of git revision ``--rev`` (default 87ce4e4, the
+* ``rev build``: the core and Python package of git revision ``--rev`` (default 87ce4e4, the
   commit that filed issue 17's "≥ 6× faster" bar), built once from ``git archive`` into a cache
   folder outside the checkout with this Python environment (``pip install --no-build-isolation
   --no-deps --target``) and imported through ``PYTHONPATH`` (the checkout's editable finder is
   told to step aside with scikit-build-core's ``SKBUILD_EDITABLE_SKIP``; each child checks that
   ``harvest_plan`` and its ``_core`` really come from the build it was meant to run);
-* ``today old path``: today's core with the option that turns off the pair ordering, the capsule
-  layer and the sphere trees (``ordering=False, prefilter=False, spheres=False``; it shares the
-  kinematics and the other later speed-ups);
+* ``today old path``: today's core with the options that turn off the pair ordering, the capsule
+  layer, the sphere trees and the compiled kinematics (``ordering=False, prefilter=False,
+  spheres=False, compiled_kinematics=False``; it shares the other later changes);
 * ``today fast``: today's core as it ships.
 
 Cases (``--kinds``): ``dual_arm``, the dual-arm robot in one orchard stop
@@ -30,8 +30,9 @@ builds must agree on the robot (URDF text, nq, joint order, joint limits) and on
 record says whether their capsule models and mesh-checked link pairs agree too. Verdicts: the states
 where each checker differs from today's ``fast``, and each one's false-free count against
 today's ``exact`` model with the sphere trees off (Coal's mesh tests; the reference of
-``bench_throughput``). The filing build had a known conservativeness hole (fixed in 0a56d1a),
-so a few false-free states of that build are possible: they are reported, not hidden. Run::
+``bench_throughput``). The filing build (87ce4e4) had a known conservativeness hole (fixed
+in 0a56d1a), so a few false-free states of that build are possible: they are reported, not
+hidden. Run::
 
     .venv/bin/python -m benchmarks.bench_against_build --rev 87ce4e4 --n 10000 --reps 3 --seed 0
 
@@ -65,21 +66,21 @@ STAMP = "build.json"
 REPO = Path(__file__).resolve().parents[1]
 
 #: Checkers: key -> (build role, model, pair method, keyword options of today's time_checks).
-#: The filing build runs its own ``fast`` with that build's defaults (no options).
+#: The rev build runs its own ``fast`` with that build's defaults (no options).
 CHECKERS: dict[str, tuple[str, str, str, dict[str, bool]]] = {
-    "filing build fast": ("old", "fast", "culled", {}),
+    "rev build fast": ("old", "fast", "culled", {}),
     "today old path": (
         "current",
         "fast",
         "culled",
-        {"ordering": False, "prefilter": False, "spheres": False},
+        {"ordering": False, "prefilter": False, "spheres": False, "compiled_kinematics": False},
     ),
     "today fast": ("current", "fast", "culled", {}),
     "today exact (Coal)": (
         "current",
         "exact",
         "broad",
-        {"ordering": False, "prefilter": True, "spheres": False},
+        {"ordering": False, "prefilter": True, "spheres": False, "compiled_kinematics": False},
     ),
 }
 REFERENCE = "today exact (Coal)"
@@ -212,9 +213,9 @@ def ratios(checks_per_s: Mapping[str, float]) -> dict[str, float]:
     """Speed ratios (checks/s over checks/s) between the three ``fast`` checkers."""
     c = checks_per_s
     return {
-        "today fast / filing build fast": c["today fast"] / c["filing build fast"],
+        "today fast / rev build fast": c["today fast"] / c["rev build fast"],
         "today fast / today old path": c["today fast"] / c["today old path"],
-        "today old path / filing build fast": c["today old path"] / c["filing build fast"],
+        "today old path / rev build fast": c["today old path"] / c["rev build fast"],
     }
 
 
@@ -679,7 +680,7 @@ def parent(args: argparse.Namespace) -> int:
                 {**r, **common} for r in compare_case(case, roots, sites, args.reps, args.n)
             ]
     print(
-        f"\nfiling build {sha[:12]} ({args.rev}) vs today {common['current_sha'][:12]}"
+        f"\nbuild {sha[:12]} ({args.rev}) vs today {common['current_sha'][:12]}"
         f"{' (dirty)' if common['current_dirty'] else ''}; {args.n} configurations per set, "
         f"fastest of {args.reps} alternating reps, seed {args.seed}"
     )

@@ -119,7 +119,7 @@ def _verdicts() -> dict[str, np.ndarray]:
         bab.REFERENCE: ref,
         bab.TODAY: np.array([1, 0, 0, 0, 1, 0, 0, 0], dtype=bool),
         "today old path": np.array([1, 0, 0, 0, 1, 0, 0, 0], dtype=bool),
-        "filing build fast": np.array([1, 0, 1, 0, 1, 0, 0, 1], dtype=bool),  # 2 false-free
+        "rev build fast": np.array([1, 0, 1, 0, 1, 0, 0, 1], dtype=bool),  # 2 false-free
     }
 
 
@@ -128,27 +128,27 @@ def test_summarise_keeps_the_fastest_rep_and_counts_verdicts() -> None:
         bab.REFERENCE: [0.8, 0.4],
         bab.TODAY: [0.2, 0.1, 0.3],
         "today old path": [0.4],
-        "filing build fast": [0.9, 0.8],
+        "rev build fast": [0.9, 0.8],
     }
     s = bab.summarise(secs, _verdicts())
     assert s["checks_per_s"][bab.TODAY] == pytest.approx(80.0)
-    assert s["us_per_check"]["filing build fast"] == pytest.approx(1e5)
+    assert s["us_per_check"]["rev build fast"] == pytest.approx(1e5)
     assert s["free_rate"][bab.REFERENCE] == pytest.approx(0.5)
     assert s["false_free"] == {
         bab.REFERENCE: 0,
         bab.TODAY: 0,
         "today old path": 0,
-        "filing build fast": 2,
+        "rev build fast": 2,
     }
-    assert s["differ_vs_today"]["filing build fast"] == 2
+    assert s["differ_vs_today"]["rev build fast"] == 2
     assert s["differ_vs_today"][bab.REFERENCE] == 2
     r = bab.ratios(s["checks_per_s"])
-    assert r["today fast / filing build fast"] == pytest.approx(8.0)
+    assert r["today fast / rev build fast"] == pytest.approx(8.0)
     assert r["today fast / today old path"] == pytest.approx(4.0)
-    assert r["today old path / filing build fast"] == pytest.approx(2.0)
+    assert r["today old path / rev build fast"] == pytest.approx(2.0)
     table = bab.format_table(s, r)
-    assert "today fast / filing build fast: 8.00x" in table
-    row = next(line for line in table.splitlines() if line.startswith("filing build fast"))
+    assert "today fast / rev build fast: 8.00x" in table
+    row = next(line for line in table.splitlines() if line.startswith("rev build fast"))
     assert row.split()[-5:] == ["10", "100000.00", "50.00", "2", "2"]
 
 
