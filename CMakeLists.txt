@@ -46,21 +46,9 @@ find_package(nanobind CONFIG REQUIRED)
 # Collision world and its checkers (Pinocchio + Coal only).
 add_library(hp_world OBJECT src/cpp/world.cpp src/cpp/checker_state.cpp src/cpp/capsule_layer.cpp
                             src/cpp/sphere_tree.cpp src/cpp/tree_cache.cpp
-                            src/cpp/chain_kinematics.cpp src/cpp/sincos_batch.cpp
-                            src/cpp/sincos_sse2.cpp src/cpp/sincos_avx2.cpp)
+                            src/cpp/chain_kinematics.cpp)
 target_compile_features(hp_world PRIVATE cxx_std_17)
 target_link_libraries(hp_world PUBLIC pinocchio::pinocchio coal::coal Threads::Threads)
-# xsimd (Debian's libxsimd-dev, header-only): the batched sines and cosines of the compiled
-# kinematics. The AVX2 kernel's file alone is built with -mavx2 and runs only where the CPU
-# has AVX2 (sincos_batch.cpp).
-find_path(HP_XSIMD_INCLUDE xsimd/xsimd.hpp)
-if(NOT HP_XSIMD_INCLUDE)
-  message(FATAL_ERROR "xsimd headers not found: apt-get install libxsimd-dev (scripts/setup.sh)")
-endif()
-target_include_directories(hp_world SYSTEM PRIVATE ${HP_XSIMD_INCLUDE})
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  set_source_files_properties(src/cpp/sincos_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2")
-endif()
 # The capsule layer's loops vectorise only when the compiler may evaluate both sides of a
 # select (no floating-point traps are relied on anywhere): check with -fopt-info-vec.
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

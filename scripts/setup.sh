@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-APT_PACKAGES=(libompl-dev libeigen3-dev libxsimd-dev pkg-config cmake g++ chromium clang-format)
+APT_PACKAGES=(libompl-dev libeigen3-dev pkg-config cmake g++ chromium clang-format)
 missing=()
 for p in "${APT_PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -197,11 +197,11 @@ class PlanOptions:
             the exact solid; Coal's mesh test decides the pairs left in doubt. Same verdicts
             (and seeded paths); False keeps Coal's tests alone (for benchmarks).
         compiled_kinematics: The checkers place the links with forward kinematics compiled
-            per robot (a table of each joint's parent, placement and axis, all sines and
-            cosines in one SIMD call) instead of Pinocchio's ``forwardKinematics``: the same
-            placements to rounding (1e-15), so the same verdicts and seeded paths. Robots
-            with joints other than one-axis revolute or prismatic ones always use
-            Pinocchio's. False is for benchmarks.
+            per robot (a table of each joint's parent, placement and axis, each joint run
+            with Pinocchio's own arithmetic) instead of Pinocchio's ``forwardKinematics``:
+            the same placements bit for bit, so the same verdicts and seeded paths, without
+            the per-joint dispatch. Robots with joints other than revolute or prismatic ones
+            about a frame axis always use Pinocchio's. False is for benchmarks.
         time_checker: Time every validity and clearance call inside the planner (a steady
             clock pair per call; ``PlanResult.solve_check_time_s``), to measure the planner's
             own share of ``planning_time_s``. Off by default.

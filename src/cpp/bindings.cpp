@@ -422,8 +422,8 @@ NB_MODULE(_ext, m) {
               "the hull and mesh tests; exact model: decide mesh pairs (and a mesh against a "
               "scene primitive) on the trees before Coal's mesh test (same verdicts).")
       .def_rw("compiled_kinematics", &hp::PlanSettings::compiled_kinematics,
-              "Forward kinematics compiled per robot instead of Pinocchio's (same placements "
-              "to rounding; robots with other joint kinds use Pinocchio's).")
+              "Forward kinematics compiled per robot instead of Pinocchio's (the same "
+              "placements bit for bit; robots with other joint kinds use Pinocchio's).")
       .def_rw("time_checker", &hp::PlanSettings::time_checker,
               "Time every validity and clearance call of solve() (PlanOutcome.solve_*).");
 
@@ -479,7 +479,7 @@ NB_MODULE(_ext, m) {
       .def_prop_ro(
           "compiled_kinematics", [](PyWorld& s) { return s.w().compiled_kinematics(); },
           "True when the checkers use the forward kinematics compiled for this robot (every "
-          "joint revolute or prismatic about one axis); false: Pinocchio's.")
+          "joint revolute or prismatic about a frame axis); false: Pinocchio's.")
       .def(
           "joint_placements",
           [](PyWorld& s, Vec q, bool compiled) {

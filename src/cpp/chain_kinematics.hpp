@@ -1,8 +1,9 @@
 // Forward kinematics compiled per robot: the joint placements (world frame) of a configuration,
 // from a table built once from the Pinocchio model (each joint's parent, fixed placement and
-// axis). Faster than pinocchio::forwardKinematics because it does no per-joint dispatch, keeps
-// no local placements, and takes all sines and cosines in one SIMD call. The results are
-// checked against Pinocchio's (tests/planning/test_compiled_kinematics.py).
+// axis). Each joint runs Pinocchio's own arithmetic (its sincos, joint transform and SE3
+// products, in the same order), so the placements are Pinocchio's bit for bit; what it saves
+// is the per-joint dispatch over Pinocchio's joint variant and the local placements it keeps.
+// Checked against pinocchio::forwardKinematics in tests/planning/test_compiled_kinematics.py.
 #pragma once
 
 #include <pinocchio/multibody/data.hpp>
@@ -14,8 +15,8 @@ namespace hp {
 
 class ChainKinematics {
  public:
-  /// The table of `model`; ok() is false when a joint is neither revolute (about one axis,
-  /// bounded or unbounded) nor prismatic (along one axis): callers then use Pinocchio.
+  /// The table of `model`; ok() is false when a joint is not revolute or prismatic about one
+  /// of its frame's axes (Pinocchio's RX, RY, RZ, PX, PY, PZ): callers then use Pinocchio's.
   explicit ChainKinematics(const pinocchio::Model& model);
 
   bool ok() const { return ok_; }
@@ -27,20 +28,15 @@ class ChainKinematics {
                bool keep_still = false) const;
 
  private:
-  enum class Kind : unsigned char { Revolute, RevoluteUnbounded, Prismatic };
   struct Joint {
     int parent;
     int iq;
-    Kind kind;
-    Eigen::Matrix3d R;  // fixed placement in the parent joint's frame
-    Eigen::Vector3d t;
-    Eigen::Matrix3d K1;  // R [a]x and R [a]x² (revolute: R exp(q [a]x) = R + sin K1 + (1-cos) K2)
-    Eigen::Matrix3d K2;
-    Eigen::Vector3d Ra;  // R a (prismatic: t + q R a)
+    bool revolute;             // else prismatic
+    int axis;                  // 0, 1, 2: x, y, z of the joint frame
+    pinocchio::SE3 placement;  // in the parent joint's frame (model.jointPlacements)
   };
-  std::vector<Joint> joints_;    // index j - 1 for Pinocchio joint j
-  std::vector<int> angle_slot_;  // per joint: index into the angle buffer, or -1
-  int n_angles_ = 0;
+  // Index j - 1 for Pinocchio joint j (a copy: the table outlives no model it points into).
+  std::vector<Joint, Eigen::aligned_allocator<Joint>> joints_;
   bool ok_ = false;
 };
 

@@ -294,8 +294,8 @@ std::vector<double> World::joint_placements(const double* q, bool compiled) cons
   const auto& model = impl_->model;
   if (compiled && !impl_->chain->ok())
     throw std::invalid_argument(
-        "this robot's kinematics is not compiled (a joint is neither "
-        "a one-axis revolute nor a prismatic joint)");
+        "this robot's kinematics is not compiled (a joint is not revolute or prismatic about "
+        "a frame axis)");
   pinocchio::Data data(model);
   if (compiled)
     impl_->chain->compute(q, data);

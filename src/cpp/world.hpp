@@ -100,7 +100,7 @@ class World {
   /// Number of active robot-robot object pairs of one model.
   int n_self_pairs(GeomModel m) const;
   /// True when the robot's forward kinematics is compiled (chain_kinematics.hpp: every joint
-  /// a one-axis revolute or prismatic joint); false: the checkers use Pinocchio's.
+  /// revolute or prismatic about a frame axis); false: the checkers use Pinocchio's.
   bool compiled_kinematics() const;
   /// The world placement of every joint 1..njoints-1 of q (nq values), row-major 4x4 each
   /// (m), from the compiled kinematics (`compiled`) or from Pinocchio's.
@@ -182,9 +182,9 @@ class Checker {
   /// off is for benchmarks.
   void set_sphere_trees(bool on);
   /// Forward kinematics compiled per robot (chain_kinematics.hpp; default on) instead of
-  /// pinocchio::forwardKinematics: the same placements to rounding, without Pinocchio's
-  /// per-joint dispatch. Robots with joints other than one-axis revolute or prismatic ones
-  /// always use Pinocchio's. Off is for benchmarks.
+  /// pinocchio::forwardKinematics: the same placements bit for bit, without Pinocchio's
+  /// per-joint dispatch. Robots with joints other than revolute or prismatic ones about a
+  /// frame axis always use Pinocchio's. Off is for benchmarks.
   void set_compiled_kinematics(bool on);
 
   std::uint64_t n_checks() const { return n_checks_; }
