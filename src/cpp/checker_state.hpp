@@ -294,10 +294,6 @@ struct CheckerState {
   std::vector<char> group_moving;      // some segment of the group moves with the planned joints
   std::vector<double> gx, gy, gz, gr;  // group spheres of the current check (world)
   std::vector<double> grp_lo, grp_hi;  // group boxes of the current check (3 per group)
-  // Per layer segment: stamp of the last group pair (near_stamp) in which its box met the
-  // other group's box (gpair_near_segments).
-  std::vector<std::uint32_t> li_near;
-  std::uint32_t near_stamp = 0;
   // Scene objects in the layer: segments (spheres, capsules, cylinders) and boxes, with their
   // axis-aligned boxes, ordered in leaves of at most kLeaf objects (leaf_box: their union).
   static constexpr size_t kLeaf = 8;
@@ -654,8 +650,6 @@ struct CheckerState {
     seg_hi = seg_lo;
     grp_lo.assign(3 * groups.size(), 0.0);
     grp_hi = grp_lo;
-    li_near.assign(li_obj.size(), 0);
-    near_stamp = 0;
     layer_ok = true;
   }
 
@@ -748,7 +742,15 @@ struct CheckerState {
   void all_segments() {
     for (int li = 0; li < static_cast<int>(li_obj.size()); ++li) seg(li);
     for (int b = 0; b < static_cast<int>(rbox.size()); ++b) rbox_at(b);
-    for (size_t g = 0; g < groups.size(); ++g) group_box(static_cast<int>(g));
+    for (size_t g = 0; g < groups.size(); ++g) {
+      Eigen::Map<Eigen::Vector3d> lo(&grp_lo[3 * g]), hi(&grp_hi[3 * g]);
+      lo = Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * groups[g].lis[0]]);
+      hi = Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * groups[g].lis[0]]);
+      for (int li : groups[g].lis) {
+        lo = lo.cwiseMin(Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * li]));
+        hi = hi.cwiseMax(Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * li]));
+      }
+    }
   }
 
   /// True when the layer proves robot objects i and j apart (both must be in the layer).
@@ -835,53 +837,6 @@ struct CheckerState {
     const layer::Aabbs& b = leaf_box;
     return (b.lx[l] > hi[0] + m) | (b.ly[l] > hi[1] + m) | (b.lz[l] > hi[2] + m) |
            (b.ux[l] < lo[0] - m) | (b.uy[l] < lo[1] - m) | (b.uz[l] < lo[2] - m);
-  }
-
-  /// Group g's box (the union of its segments' boxes) into grp_lo/grp_hi, placing them.
-  void group_box(int g) {
-    const auto& lis = groups[g].lis;
-    for (int li : lis) seg(li);
-    Eigen::Map<Eigen::Vector3d> lo(&grp_lo[3 * g]), hi(&grp_hi[3 * g]);
-    lo = Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * lis[0]]);
-    hi = Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * lis[0]]);
-    for (int li : lis) {
-      lo = lo.cwiseMin(Eigen::Map<const Eigen::Vector3d>(&seg_lo[3 * li]));
-      hi = hi.cwiseMax(Eigen::Map<const Eigen::Vector3d>(&seg_hi[3 * li]));
-    }
-  }
-
-  /// Stamp (li_near = near_stamp) the segments of group pair g's two groups whose boxes come
-  /// within the margin of the other group's box. A slot with an unstamped segment is proven
-  /// apart: its box misses the union of the other side's boxes, so it misses the other
-  /// segment's box (aabbs_apart, the same comparisons against a larger box).
-  void gpair_near_segments(int g) {
-    const auto& gp = gpairs[g];
-    if (++near_stamp == 0) {  // stamps wrapped: forget them
-      std::fill(li_near.begin(), li_near.end(), 0);
-      near_stamp = 1;
-    }
-    group_box(gp.ga);
-    group_box(gp.gb);
-    const double m = layer::kLayerMargin;
-    const auto mark = [&](int g_own, int g_other) {
-      const double* lo = &grp_lo[3 * g_other];
-      const double* hi = &grp_hi[3 * g_other];
-      for (int li : groups[g_own].lis) {
-        const double* la_ = &seg_lo[3 * li];
-        const double* ha = &seg_hi[3 * li];
-        const bool apart = (la_[0] > hi[0] + m) | (la_[1] > hi[1] + m) | (la_[2] > hi[2] + m) |
-                           (ha[0] < lo[0] - m) | (ha[1] < lo[1] - m) | (ha[2] < lo[2] - m);
-        if (!apart) li_near[li] = near_stamp;
-      }
-    };
-    mark(gp.ga, gp.gb);
-    mark(gp.gb, gp.ga);
-  }
-
-  /// True when both segments of slot s were stamped by the last gpair_near_segments.
-  bool slot_near(int s) const {
-    const auto [a, b] = slots[s];
-    return li_near[obj_li[a]] == near_stamp && li_near[obj_li[b]] == near_stamp;
   }
 
   /// True when the spheres of group pair g are apart (all its slots then are).
@@ -978,14 +933,8 @@ struct CheckerState {
           continue;
         }
         if (gpair_apart(r.gp)) continue;
-        // Two groups (not one with itself): their segment boxes against each other's group
-        // box first; a slot with a segment that misses the other group's box is apart.
-        const bool two = gpairs[r.gp].ga != gpairs[r.gp].gb;
-        if (two) gpair_near_segments(r.gp);
-        for (int k = r.begin; k < r.end; ++k) {
-          if (two && !slot_near(run_slots[k])) continue;
+        for (int k = r.begin; k < r.end; ++k)
           if (slot_collides(run_slots[k])) return true;
-        }
       }
     }
     {
