@@ -170,6 +170,11 @@ class Row:
     params: RowParams
     geometry: Orchard
     bay_x_m: np.ndarray
+    _stop_parts: dict[tuple[Any, ...], tuple[Scene, tuple[tuple[int, Sphere], ...]]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    """:meth:`stop_scene`'s trellis scene and fruit spheres per (x, parts, crop, shape): the
+    geometry's arrays are read-only and the row is frozen, so they never go stale."""
 
     @property
     def n_fruits(self) -> int:
@@ -250,15 +255,19 @@ class Row:
         Returns:
             Posts/wires/branches named by their index in the view, fruit ``fruit_<row index>``.
         """
-        view, idx = self.view(x_platform_m, half_width_m)
-        scene = view.to_scene(segment_shape, tuple(p for p in include if p != "fruits"))
-        if "fruits" not in include:
-            return scene
-        fruit: list[Primitive] = [
-            Sphere.at(self.fruit_name(i), c, r)
-            for i, c, r in zip(idx, view.fruit_centre, view.fruit_radius, strict=True)
-            if int(i) not in exclude_fruit
-        ]
+        parts = tuple(p for p in include if p != "fruits")
+        key = (float(x_platform_m), parts, float(half_width_m), segment_shape)
+        if key not in self._stop_parts:
+            view, idx = self.view(x_platform_m, half_width_m)
+            spheres = tuple(
+                (int(i), Sphere.at(self.fruit_name(i), c, r))
+                for i, c, r in zip(idx, view.fruit_centre, view.fruit_radius, strict=True)
+            )
+            self._stop_parts[key] = (view.to_scene(segment_shape, parts), spheres)
+        scene, spheres = self._stop_parts[key]
+        fruit: list[Primitive] = (
+            [s for i, s in spheres if i not in exclude_fruit] if "fruits" in include else []
+        )
         return scene.with_objects(fruit)
 
 

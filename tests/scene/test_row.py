@@ -76,3 +76,31 @@ def test_bad_row_parameters_are_refused(kwargs) -> None:
             RowParams(**kwargs) if "orchard" in kwargs else None,
             **({} if "orchard" in kwargs else kwargs),
         )
+
+
+def test_stop_scenes_kept_by_the_row_match_freshly_built_ones(row) -> None:
+    """Each (x, parts, crop, shape, picked) asked for again or after another: its own scene."""
+    from dataclasses import replace
+
+    asks = [
+        (1.0, ("posts", "wires", "branches", "fruits"), frozenset(), 1.6, "capsule"),
+        (1.3, ("posts", "wires", "branches", "fruits"), frozenset(), 1.6, "capsule"),
+        (1.0, ("posts", "wires", "branches"), frozenset(), 1.6, "capsule"),
+        (1.0, ("posts", "wires", "branches", "fruits"), frozenset({3, 4, 40}), 1.6, "capsule"),
+        (1.0, ("posts", "wires", "branches", "fruits"), frozenset(), 0.5, "capsule"),
+        (1.0, ("posts", "wires", "branches", "fruits"), frozenset(), 1.6, "cylinder"),
+        (1.0, ("wires",), frozenset(), 1.6, "capsule"),
+    ]
+    seen = []
+    for x, include, gone, half, shape in asks * 2:
+        got = row.stop_scene(
+            x, include=include, exclude_fruit=gone, half_width_m=half, segment_shape=shape
+        )
+        fresh = replace(row).stop_scene(  # a copy starts with nothing kept
+            x, include=include, exclude_fruit=gone, half_width_m=half, segment_shape=shape
+        )
+        assert got == fresh
+        assert all(got is not s for s in seen)  # a new Scene object every time
+        seen.append(got)
+    first = seen[: len(asks)]
+    assert all(a != b for i, a in enumerate(first) for b in first[i + 1 :])  # each its own
