@@ -13,7 +13,6 @@ target fruit and the end-effector during insertion). The link name ``"*"`` means
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self, TypeAlias
@@ -107,15 +106,18 @@ class _PrimitiveMixin:
             SceneError: If the offset is not three finite numbers or the name is invalid.
         """
         off = np.asarray(offset_m, dtype=np.float64).reshape(-1)
-        if off.shape != (3,) or not np.all(np.isfinite(off)):
+        if off.shape != (3,) or not np.isfinite(off).all():
             raise SceneError(f"object {self.name!r}: offset must be 3 finite numbers, got {off}")
-        out = copy.copy(self)
+        # What copy.copy does for these (frozen, no slots), without its generic protocol.
+        out = object.__new__(type(self))
+        fields = out.__dict__
+        fields.update(self.__dict__)
         T = self.pose.copy()
         T[:3, 3] += off
         T.flags.writeable = False
-        object.__setattr__(out, "pose", T)
+        fields["pose"] = T
         if name is not None:
-            object.__setattr__(out, "name", _check_name(name))
+            fields["name"] = _check_name(name)
         return out
 
     def __eq__(self, other: object) -> bool:

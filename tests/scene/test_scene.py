@@ -147,6 +147,7 @@ def test_a_translated_copy_moves_only_its_position():
     assert np.array_equal(moved.pose[:3, :3], T[:3, :3])
     assert np.allclose(moved.pose[:3, 3], [0.5, 2.0, 3.25])
     assert np.allclose(box.pose[:3, 3], [1.0, 2.0, 3.0])  # the original is untouched
+    assert box.name == "b" and type(moved) is Box
     assert box.translated((0.0, 0.0, 0.0)) == box
     with pytest.raises(ValueError):
         moved.pose[0, 3] = 5.0
