@@ -293,7 +293,14 @@ class Reachability:
                 continue
             line = np.repeat(q[None], n_samples, axis=0)
             line[:, idx] = q_drop + s * (q_end - q_drop)
-            if bool(np.all(self.switch.backend.is_free(line))):
+            # Every 4th sample first: a blocked line is mostly told by those alone; the
+            # verdict is still "all samples free".
+            coarse = np.zeros(n_samples, dtype=bool)
+            coarse[::4] = True
+            if not bool(np.all(self.switch.backend.is_free(line[coarse]))):
+                continue
+            rest = line[~coarse]
+            if not len(rest) or bool(np.all(self.switch.backend.is_free(rest))):
                 return True
         return False
 

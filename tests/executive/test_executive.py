@@ -312,6 +312,32 @@ def test_a_straight_approach_is_predicted_only_where_the_line_is_free(dual_arm, 
     assert not ex.straight_approach("upper", centre, r, ball)
 
 
+def test_a_straight_approach_is_free_only_after_all_its_samples_are_checked(
+    dual_arm, backend, monkeypatch
+) -> None:
+    """The coarse samples first, then the others: a free verdict has seen every sample."""
+    ex = HarvestExecutive(dual_arm, Scene(()), backend, ExecutiveParams(seed=1))
+    checked: list[np.ndarray] = []
+    real = backend.is_free
+
+    def recording(q: np.ndarray) -> np.ndarray:
+        checked.append(np.atleast_2d(q).copy())
+        return real(q)
+
+    monkeypatch.setattr(backend, "is_free", recording)
+    centre, r = np.array([0.0, 0.7, 1.5]), 0.045
+    ex.forget_scene()
+    checked.clear()
+    assert ex.straight_approach("upper", centre, r, Scene(()))  # 24 samples by default
+    rows = np.vstack(checked)
+    idx = dual_arm.groups["upper"].q_indices
+    drop = np.all(np.abs(rows[:, idx] - ex.q_drop["upper"]) < 1e-12, axis=1)
+    # The pre-grasp rows of the scene check, then one line: its 24 samples (one at the drop).
+    assert drop.sum() == 1
+    line = rows[np.flatnonzero(drop)[0] :]
+    assert len(np.unique(line, axis=0)) == 24
+
+
 def test_a_lower_cycle_that_would_still_wait_long_is_planned_around_the_upper_arm(
     dual_arm, backend
 ) -> None:
