@@ -51,6 +51,8 @@ class Reachability:
         self.q_drop = q_drop
         self._reach_cache: dict[object, tuple[Scene, tuple[str, ...]]] = {}
         self._coal_cache: dict[int, tuple[Scene, Any]] = {}
+        self._pin_data: tuple[Any, Any] | None = None
+        self._ee_gids: dict[str, list[int]] = {}
         self._robot_cache: dict[
             tuple[str, tuple[float, ...], float],
             tuple[np.ndarray, list[tuple[int, int]], np.ndarray],
@@ -89,7 +91,9 @@ class Reachability:
 
         shapes, centres, radii = self._coal_scene(scene)
         model, gmodel = self.robot.model, self.robot.collision_model
-        data, gdata = model.createData(), pin.GeometryData(gmodel)
+        if self._pin_data is None:  # every placement is recomputed from q below
+            self._pin_data = (model.createData(), pin.GeometryData(gmodel))
+        data, gdata = self._pin_data
         out = []
         for arm in ARMS:
             info = self.robot.arm(arm)
@@ -100,9 +104,8 @@ class Reachability:
             q[info.group.q_indices] = sols[0]
             pin.updateGeometryPlacements(model, data, gmodel, gdata, q)
             free = True
-            for gid, go in enumerate(gmodel.geometryObjects):
-                if self.robot.link_of_geometry(gid) != f"{arm}_ee":
-                    continue
+            for gid in self._ee_geometries(arm):
+                go = gmodel.geometryObjects[gid]
                 T_ee = coal.Transform3s(gdata.oMg[gid].rotation, gdata.oMg[gid].translation)
                 go.geometry.computeLocalAABB()
                 c_ee = gdata.oMg[gid].act(np.asarray(go.geometry.aabb_center, dtype=float))
@@ -121,6 +124,14 @@ class Reachability:
             if free:
                 out.append(arm)
         return tuple(out)
+
+    def _ee_geometries(self, arm: str) -> list[int]:
+        """Indices of the collision geometries of ``arm``'s end-effector link (cached)."""
+        if arm not in self._ee_gids:
+            n = len(self.robot.collision_model.geometryObjects)
+            link = f"{arm}_ee"
+            self._ee_gids[arm] = [g for g in range(n) if self.robot.link_of_geometry(g) == link]
+        return self._ee_gids[arm]
 
     def _coal_scene(
         self, scene: Scene
