@@ -370,18 +370,21 @@ class Scene:
             ``pose`` (n, 4, 4) float64 ``T_world_object``; ``names`` list[str].
         """
         n = len(self.objects)
-        kind = np.zeros(n, dtype=np.int32)
-        size = np.zeros((n, 3), dtype=np.float64)
-        pose = np.zeros((n, 4, 4), dtype=np.float64)
-        for i, obj in enumerate(self.objects):
-            pose[i] = obj.pose
+        kinds: list[int] = []
+        sizes: list[tuple[float, float, float]] = []
+        for obj in self.objects:
             if isinstance(obj, Sphere):
-                kind[i], size[i, 0] = KIND_SPHERE, obj.radius_m
+                kinds.append(KIND_SPHERE)
+                sizes.append((obj.radius_m, 0.0, 0.0))
             elif isinstance(obj, Box):
-                kind[i], size[i] = KIND_BOX, obj.size_m
+                kinds.append(KIND_BOX)
+                sizes.append(obj.size_m)
             else:
-                kind[i] = KIND_CYLINDER if isinstance(obj, Cylinder) else KIND_CAPSULE
-                size[i, :2] = (obj.radius_m, obj.length_m)
+                kinds.append(KIND_CYLINDER if isinstance(obj, Cylinder) else KIND_CAPSULE)
+                sizes.append((obj.radius_m, obj.length_m, 0.0))
+        kind = np.array(kinds, dtype=np.int32).reshape(n)
+        size = np.array(sizes, dtype=np.float64).reshape(n, 3)
+        pose = np.array([obj.pose for obj in self.objects], dtype=np.float64).reshape(n, 4, 4)
         return {"kind": kind, "size": size, "pose": pose, "names": self.names}
 
     def to_geometry_objects(self) -> list[Any]:
