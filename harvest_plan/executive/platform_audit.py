@@ -56,10 +56,12 @@ def swept_scene(
         for o in scene.objects
         if np.all(o.pose[:3, 3] + _reach_m(o) >= lo) and np.all(o.pose[:3, 3] - _reach_m(o) <= hi)
     ]
+    offsets = np.zeros((len(shifts), 3))
+    offsets[:, 0] = -shifts
     copies = [
-        o.translated((-s, 0.0, 0.0), f"{o.name}{_SEP}{k}")
+        c
         for o in near
-        for k, s in enumerate(shifts)
+        for c in o.translated_copies(offsets, [f"{o.name}{_SEP}{k}" for k in range(len(shifts))])
     ]
     return Scene(tuple(copies)), shifts
 

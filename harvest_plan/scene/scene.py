@@ -120,6 +120,38 @@ class _PrimitiveMixin:
             fields["name"] = _check_name(name)
         return out
 
+    def translated_copies(self, offsets_m: npt.ArrayLike, names: Iterable[str]) -> list[Self]:
+        """Copies moved by each row of ``offsets_m`` ((k, 3) in ``world``, m), named ``names``.
+
+        What :meth:`translated` gives per row (same poses bit for bit), the offsets checked
+        once for all.
+
+        Raises:
+            SceneError: If the offsets are not (k, 3) finite numbers, ``names`` does not
+                give one valid name per row.
+        """
+        offs = np.asarray(offsets_m, dtype=np.float64)
+        if offs.ndim != 2 or offs.shape[1] != 3 or not np.isfinite(offs).all():
+            raise SceneError(
+                f"object {self.name!r}: offsets must be (k, 3) finite numbers, got shape "
+                f"{offs.shape}"
+            )
+        labels = [_check_name(n) for n in names]
+        if len(labels) != len(offs):
+            raise SceneError(f"object {self.name!r}: {len(offs)} offsets but {len(labels)} names")
+        poses = np.repeat(self.pose[None], len(offs), axis=0)
+        poses[:, :3, 3] += offs
+        out = []
+        for T, label in zip(poses, labels, strict=True):
+            T = T.copy()  # its own array (a view into poses would share one base)
+            T.flags.writeable = False
+            copy = object.__new__(type(self))
+            copy.__dict__.update(self.__dict__)
+            copy.__dict__["pose"] = T
+            copy.__dict__["name"] = label
+            out.append(copy)
+        return out
+
     def __eq__(self, other: object) -> bool:
         return (
             type(self) is type(other)

@@ -284,3 +284,34 @@ def test_not_yaml_raises(tmp_path):
 def test_fixture_is_a_plain_planning_scene_message():
     data = yaml.safe_load((DATA / "moveit_scene.yaml").read_text())
     assert {"world", "allowed_collision_matrix", "fixed_frame_transforms"} <= set(data)
+
+
+def test_translated_copies_are_translated_per_row():
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = [1.0, 2.0, 3.0]
+    offsets = np.array([[-0.1, 0.0, 0.0], [0.3, -0.7, 1e-9], [0.0, 0.0, 0.0]])
+    for obj in (
+        Box("b", (0.1, 0.2, 0.3), T),
+        Capsule("c", 0.02, 0.4, T),
+        Sphere.at("s", T[:3, 3], 0.1),
+    ):
+        names = [f"{obj.name}@{k}" for k in range(len(offsets))]
+        copies = obj.translated_copies(offsets, names)
+        for copy, off, name in zip(copies, offsets, names, strict=True):
+            one = obj.translated(off, name)
+            assert copy == one and type(copy) is type(obj) and np.array_equal(copy.pose, one.pose)
+            assert vars(copy).keys() == vars(one).keys()
+            with pytest.raises(ValueError):
+                copy.pose[0, 3] = 5.0
+        assert copies[0].pose is not copies[1].pose and obj.name == names[0].split("@")[0]
+        assert np.array_equal(obj.pose[:3, 3], T[:3, 3])  # the original is untouched
+    box = Box("b", (0.1, 0.2, 0.3), T)
+    with pytest.raises(SceneError, match="offsets"):
+        box.translated_copies([[np.inf, 0.0, 0.0]], ["x"])
+    with pytest.raises(SceneError, match="offsets"):
+        box.translated_copies([1.0, 0.0, 0.0], ["x"])
+    with pytest.raises(SceneError, match="names"):
+        box.translated_copies(offsets, ["a", "b"])
+    with pytest.raises(SceneError, match="names"):
+        box.translated_copies(offsets[:1], [""])
