@@ -52,6 +52,7 @@ class Reachability:
         self._reach_cache: dict[object, tuple[Scene, tuple[str, ...]]] = {}
         self._coal_cache: dict[int, tuple[Scene, Any]] = {}
         self._pin_data: tuple[Any, Any] | None = None
+        self._ik_cache: dict[tuple[str, bytes, float], np.ndarray] = {}
         self._ee_gids: dict[str, list[int]] = {}
         self._robot_cache: dict[
             tuple[str, tuple[float, ...], float],
@@ -59,15 +60,27 @@ class Reachability:
         ] = {}
 
     def _grasp_solutions(self, info: ArmInfo, centre: np.ndarray, radius: float) -> np.ndarray:
-        """``(k, 6)`` IK solutions (rad, within limits) of the arm's grasp of a fruit."""
+        """``(k, 6)`` IK solutions (rad, within limits) of the arm's grasp of a fruit.
+
+        Read-only, cached per (arm, exact centre, radius): the same fruit is asked for again
+        from stop to stop and in every round of :meth:`ee_reachable_by`'s callers.
+        """
         from harvest_plan.robot.ik import nearest_equivalent, ur_ik
 
+        c = np.asarray(centre, dtype=float).reshape(3)
+        key = (info.name, c.tobytes(), float(radius))
+        hit = self._ik_cache.get(key)
+        if hit is not None:
+            return hit
         T = grasp_poses_from_below(
-            centre, radius, info.ee_length_m, [0.0], self.params.motion.grasp_tip_offset_m
+            c, radius, info.ee_length_m, [0.0], self.params.motion.grasp_tip_offset_m
         )[0]
         sols = ur_ik(info.ur_model, np.linalg.solve(info.T_world_base, T))
         sols = nearest_equivalent(sols, np.zeros(6), info.group.lower, info.group.upper)
-        return sols[~np.isnan(sols).any(axis=1)]
+        out = sols[~np.isnan(sols).any(axis=1)]
+        out.flags.writeable = False
+        self._ik_cache[key] = out
+        return out
 
     def ee_reachable_by(
         self, centre: np.ndarray, radius: float, name: str | None, scene: Scene
