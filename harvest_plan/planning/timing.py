@@ -28,6 +28,7 @@ own.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from collections.abc import Callable
@@ -359,15 +360,27 @@ class _TOPPRA(toppra.algorithm.TOPPRA):
         return self.solver_wrapper.solve_stagewise_optim(i, None, g, x, x, K_next[0], K_next[1])
 
 
+@functools.lru_cache(maxsize=64)
+def _constraints(velocity: bytes, acceleration: bytes) -> tuple[Any, Any]:
+    """The toppra joint velocity and acceleration constraints of limits given as float64 bytes.
+
+    Kept per limits (their constructors format their limits as text, ~1 ms each): toppra
+    only reads them when it computes a problem's parameters.
+    """
+    vel = np.frombuffer(velocity, dtype=np.float64) * _LIMIT_MARGIN
+    acc = np.frombuffer(acceleration, dtype=np.float64) * _LIMIT_MARGIN
+    return (
+        toppra.constraint.JointVelocityConstraint(np.stack([-vel, vel], axis=1)),
+        toppra.constraint.JointAccelerationConstraint(np.stack([-acc, acc], axis=1)),
+    )
+
+
 def _toppra_piece(waypoints: np.ndarray, limits: JointLimits, bc_type: str) -> Any:
     ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))])
     path = toppra.SplineInterpolator(ss, waypoints, bc_type=bc_type)
-    vel = limits.velocity_rad_s * _LIMIT_MARGIN
-    acc = limits.acceleration_rad_s2 * _LIMIT_MARGIN
-    constraints = [
-        toppra.constraint.JointVelocityConstraint(np.stack([-vel, vel], axis=1)),
-        toppra.constraint.JointAccelerationConstraint(np.stack([-acc, acc], axis=1)),
-    ]
+    constraints = list(
+        _constraints(limits.velocity_rad_s.tobytes(), limits.acceleration_rad_s2.tobytes())
+    )
     # A straight piece has constant joint directions, so the joint limits map to constant
     # path limits and a coarse grid is exact up to where the switch falls: 50 points time a
     # segment within 1e-4 (relative) of 200 points, at 40 % of the cost. Splines get 100

@@ -234,3 +234,20 @@ def test_vectorised_const_accel_evaluation_is_toppras() -> None:
     )
     for a, b in zip(mine._eval_params(t), ref._eval_params(t), strict=True):
         assert np.array_equal(a, b)
+
+
+def test_constraints_kept_per_limits_time_each_limits_as_new_ones() -> None:
+    """Limits that differ in one joint's velocity or acceleration get their own constraints."""
+    from harvest_plan.planning import timing
+
+    path = _random_paths(1, 11)[0]
+    vel2 = VEL.copy()
+    vel2[2] *= 0.5
+    limits = [JointLimits(VEL, ACC), JointLimits(VEL, 2.0 * ACC), JointLimits(vel2, ACC)]
+    kept = [time_parameterize(path, lim, "linear").duration_s for lim in limits * 2]
+    fresh = []
+    for lim in limits * 2:
+        timing._constraints.cache_clear()
+        fresh.append(time_parameterize(path, lim, "linear").duration_s)
+    assert kept == fresh
+    assert len(set(kept)) == 3
