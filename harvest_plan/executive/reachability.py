@@ -311,8 +311,8 @@ class Reachability:
         info = self.robot.arm(arm)
         q_drop = self.q_drop[arm]
         s = np.linspace(0.0, 1.0, n_samples)[:, None]
-        for q in pre:
-            q_end = nearest_equivalent(q[idx][None], q_drop, info.group.lower, info.group.upper)[0]
+        ends = nearest_equivalent(pre[:, idx], q_drop, info.group.lower, info.group.upper)
+        for q, q_end in zip(pre, ends, strict=True):
             if np.isnan(q_end).any():
                 continue
             line = np.repeat(q[None], n_samples, axis=0)
