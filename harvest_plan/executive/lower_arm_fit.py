@@ -124,8 +124,9 @@ class LowerArmFitter:
         frames = [f for f in range(model.nframes) if model.frames[f].name.startswith(f"{tl.arm}_")]
         for qk in q:
             pin.framesForwardKinematics(model, data, qk)
-            pts.extend(data.oMf[f].translation.copy() for f in frames)
-        arr = np.array(pts)
+            oMf = data.oMf
+            pts.append(np.array([oMf[f].translation for f in frames]))  # copied before the next q
+        arr = np.vstack(pts)
         return arr.min(axis=0), arr.max(axis=0)
 
     def swept_overlap(self, a: ArmTimeline, b: ArmTimeline, t0: float, t1: float) -> bool:
