@@ -229,12 +229,14 @@ class Reachability:
         margin = mp.twist_joint_margin_rad
         qs: list[np.ndarray] = []
         rows: list[tuple[int, int]] = []
+        grasps = nearest_equivalent(sols[0], np.zeros(6), lo, hi)
         for j in range(sols.shape[1]):
-            q_g = nearest_equivalent(sols[0, j][None], np.zeros(6), lo, hi)[0]
+            q_g = grasps[j]
             if np.isnan(q_g).any():
                 continue
+            pre = nearest_equivalent(sols[1:, j], q_g, lo, hi)  # elementwise: one call
             for k in range(len(poses)):
-                q = q_g if k == 0 else nearest_equivalent(sols[k, j][None], q_g, lo, hi)[0]
+                q = q_g if k == 0 else pre[k - 1]
                 if np.isnan(q).any():
                     continue
                 q_full = full_configuration(
