@@ -315,3 +315,26 @@ def test_translated_copies_are_translated_per_row():
         box.translated_copies(offsets, ["a", "b"])
     with pytest.raises(SceneError, match="names"):
         box.translated_copies(offsets[:1], [""])
+
+
+def test_pure_translations_are_checked_as_any_pose():
+    """The shortcut for identity rotations gives what as_rigid_transform gives, or its error."""
+    from harvest_plan._validation import as_rigid_transform
+    from harvest_plan.scene.scene import _check_pose
+
+    T = np.eye(4)
+    T[:3, 3] = [0.1, -2.0, 3.5]
+    for pose in (T, T.astype(np.float32), T.tolist()):
+        got = _check_pose("s", pose)
+        assert got.dtype == np.float64 and not got.flags.writeable
+        assert np.array_equal(got, as_rigid_transform("p", pose))
+        assert got is not pose
+    assert np.array_equal(Sphere.at("s", T[:3, 3], 0.1).pose, T)
+    for bad in ([np.nan, 0.0, 0.0], [np.inf, 0.0, 0.0]):
+        with pytest.raises(SceneError, match="NaN or inf"):
+            Sphere.at("s", bad, 0.1)
+    for k in ((3, 3), (3, 0), (0, 1)):
+        skewed = T.copy()
+        skewed[k] += 0.5  # not rigid (a scaled or sheared rotation, or a wrong last row)
+        with pytest.raises(SceneError, match="rigid"):
+            Sphere("s", 0.1, skewed)
