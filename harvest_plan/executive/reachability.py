@@ -51,21 +51,36 @@ class Reachability:
         self.q_drop = q_drop
         self._reach_cache: dict[object, tuple[Scene, tuple[str, ...]]] = {}
         self._coal_cache: dict[int, tuple[Scene, Any]] = {}
+        self._pin_data: tuple[Any, Any] | None = None
+        self._ik_cache: dict[tuple[str, bytes, float], np.ndarray] = {}
+        self._ee_gids: dict[str, list[int]] = {}
         self._robot_cache: dict[
             tuple[str, tuple[float, ...], float],
             tuple[np.ndarray, list[tuple[int, int]], np.ndarray],
         ] = {}
 
     def _grasp_solutions(self, info: ArmInfo, centre: np.ndarray, radius: float) -> np.ndarray:
-        """``(k, 6)`` IK solutions (rad, within limits) of the arm's grasp of a fruit."""
+        """``(k, 6)`` IK solutions (rad, within limits) of the arm's grasp of a fruit.
+
+        Read-only, cached per (arm, exact centre, radius): the same fruit is asked for again
+        from stop to stop and in every round of :meth:`ee_reachable_by`'s callers.
+        """
         from harvest_plan.robot.ik import nearest_equivalent, ur_ik
 
+        c = np.asarray(centre, dtype=float).reshape(3)
+        key = (info.name, c.tobytes(), float(radius))
+        hit = self._ik_cache.get(key)
+        if hit is not None:
+            return hit
         T = grasp_poses_from_below(
-            centre, radius, info.ee_length_m, [0.0], self.params.motion.grasp_tip_offset_m
+            c, radius, info.ee_length_m, [0.0], self.params.motion.grasp_tip_offset_m
         )[0]
         sols = ur_ik(info.ur_model, np.linalg.solve(info.T_world_base, T))
         sols = nearest_equivalent(sols, np.zeros(6), info.group.lower, info.group.upper)
-        return sols[~np.isnan(sols).any(axis=1)]
+        out = sols[~np.isnan(sols).any(axis=1)]
+        out.flags.writeable = False
+        self._ik_cache[key] = out
+        return out
 
     def ee_reachable_by(
         self, centre: np.ndarray, radius: float, name: str | None, scene: Scene
@@ -89,7 +104,9 @@ class Reachability:
 
         shapes, centres, radii = self._coal_scene(scene)
         model, gmodel = self.robot.model, self.robot.collision_model
-        data, gdata = model.createData(), pin.GeometryData(gmodel)
+        if self._pin_data is None:  # every placement is recomputed from q below
+            self._pin_data = (model.createData(), pin.GeometryData(gmodel))
+        data, gdata = self._pin_data
         out = []
         for arm in ARMS:
             info = self.robot.arm(arm)
@@ -100,9 +117,8 @@ class Reachability:
             q[info.group.q_indices] = sols[0]
             pin.updateGeometryPlacements(model, data, gmodel, gdata, q)
             free = True
-            for gid, go in enumerate(gmodel.geometryObjects):
-                if self.robot.link_of_geometry(gid) != f"{arm}_ee":
-                    continue
+            for gid in self._ee_geometries(arm):
+                go = gmodel.geometryObjects[gid]
                 T_ee = coal.Transform3s(gdata.oMg[gid].rotation, gdata.oMg[gid].translation)
                 go.geometry.computeLocalAABB()
                 c_ee = gdata.oMg[gid].act(np.asarray(go.geometry.aabb_center, dtype=float))
@@ -121,6 +137,14 @@ class Reachability:
             if free:
                 out.append(arm)
         return tuple(out)
+
+    def _ee_geometries(self, arm: str) -> list[int]:
+        """Indices of the collision geometries of ``arm``'s end-effector link (cached)."""
+        if arm not in self._ee_gids:
+            n = len(self.robot.collision_model.geometryObjects)
+            link = f"{arm}_ee"
+            self._ee_gids[arm] = [g for g in range(n) if self.robot.link_of_geometry(g) == link]
+        return self._ee_gids[arm]
 
     def _coal_scene(
         self, scene: Scene
@@ -205,12 +229,14 @@ class Reachability:
         margin = mp.twist_joint_margin_rad
         qs: list[np.ndarray] = []
         rows: list[tuple[int, int]] = []
+        grasps = nearest_equivalent(sols[0], np.zeros(6), lo, hi)
         for j in range(sols.shape[1]):
-            q_g = nearest_equivalent(sols[0, j][None], np.zeros(6), lo, hi)[0]
+            q_g = grasps[j]
             if np.isnan(q_g).any():
                 continue
+            pre = nearest_equivalent(sols[1:, j], q_g, lo, hi)  # elementwise: one call
             for k in range(len(poses)):
-                q = q_g if k == 0 else nearest_equivalent(sols[k, j][None], q_g, lo, hi)[0]
+                q = q_g if k == 0 else pre[k - 1]
                 if np.isnan(q).any():
                     continue
                 q_full = full_configuration(
@@ -287,13 +313,20 @@ class Reachability:
         info = self.robot.arm(arm)
         q_drop = self.q_drop[arm]
         s = np.linspace(0.0, 1.0, n_samples)[:, None]
-        for q in pre:
-            q_end = nearest_equivalent(q[idx][None], q_drop, info.group.lower, info.group.upper)[0]
+        ends = nearest_equivalent(pre[:, idx], q_drop, info.group.lower, info.group.upper)
+        for q, q_end in zip(pre, ends, strict=True):
             if np.isnan(q_end).any():
                 continue
             line = np.repeat(q[None], n_samples, axis=0)
             line[:, idx] = q_drop + s * (q_end - q_drop)
-            if bool(np.all(self.switch.backend.is_free(line))):
+            # Every 4th sample first: a blocked line is mostly told by those alone; the
+            # verdict is still "all samples free".
+            coarse = np.zeros(n_samples, dtype=bool)
+            coarse[::4] = True
+            if not bool(np.all(self.switch.backend.is_free(line[coarse]))):
+                continue
+            rest = line[~coarse]
+            if not len(rest) or bool(np.all(self.switch.backend.is_free(rest))):
                 return True
         return False
 

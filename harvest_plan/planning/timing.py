@@ -28,7 +28,9 @@ own.
 
 from __future__ import annotations
 
+import functools
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -38,10 +40,15 @@ import numpy.typing as npt
 import toppra
 import toppra.algorithm
 import toppra.constraint
+import toppra.exceptions
+from toppra.algorithm.algorithm import ParameterizationReturnCode
+from toppra.constants import MAX_TRIES, SMALL, TINY
+from toppra.parametrizer import ParametrizeConstAccel
 
 from harvest_plan.exceptions import InvalidInputError
 
 logger = logging.getLogger(__name__)
+_toppra_logger = logging.getLogger("toppra.algorithm.reachabilitybased.reachability_algorithm")
 
 _MIN_SEGMENT_RAD = 1e-9
 """Waypoints closer than this (joint-space norm, rad) are merged before timing."""
@@ -267,24 +274,201 @@ can exceed a limit by about half a percent between them (measured with 100 grid 
 waypoint); the limits given to toppra are scaled by this factor so the result stays inside."""
 
 
+class _ConstAccel(ParametrizeConstAccel):
+    """toppra's ``ParametrizeConstAccel`` with its per-gridpoint Python loops vectorised.
+
+    The same floating-point operations in the same order, so the same numbers bit for bit
+    (``tests/planning/test_timing.py`` compares both): the times and path accelerations
+    per grid interval, and at query times the path position ``s + dt v + 0.5 dt² u``
+    with ``dt²`` taken by ``pow`` as toppra's scalar loop does (a product ``dt * dt``
+    differs from it in the last bit for some ``dt``).
+    """
+
+    def _process_parametrization(self) -> None:
+        ds = self._ss[1:] - self._ss[:-1]
+        self._us = 0.5 * (self._xs[1:] - self._xs[:-1]) / ds
+        steps = 2 * ds / (self._velocities[:-1] + self._velocities[1:])
+        self._ts = np.concatenate([[0.0], np.cumsum(steps)])
+
+    def _eval_params(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        assert self._us is not None
+        assert self._ts is not None
+        t = np.asarray(ts, dtype=float).reshape(-1)
+        idx = np.searchsorted(self._ts, t, side="right") - 1
+        idx[idx == len(self._us)] -= 1
+        dt = t - self._ts[idx]
+        us = self._us[idx]
+        v0 = self._velocities[idx]
+        dt2 = np.array([d**2 for d in dt.tolist()], dtype=float)  # pow, as toppra's loop
+        return self._ss[idx] + dt * v0 + 0.5 * dt2 * us, v0 + dt * us, us
+
+
+_NAN = float("nan")
+
+
+class _TOPPRA(toppra.algorithm.TOPPRA):
+    """toppra's TOPPRA with leaner per-stage Python around the same solver calls.
+
+    The backward pass (controllable sets) and the forward pass (with toppra's retries)
+    call the solver wrapper with the same arguments in the same order as toppra's own
+    methods and do the same arithmetic and clamps, without the per-stage array
+    allocations and checks. Same results bit for bit (tested against toppra).
+    """
+
+    def compute_controllable_sets(self, sdmin: float, sdmax: float) -> np.ndarray:
+        assert sdmin <= sdmax and 0 <= sdmin
+        n = self._N
+        K = np.zeros((n + 1, 2))
+        K[n] = [sdmin**2, sdmax**2]
+        sw = self.solver_wrapper
+        sw.setup_solver()
+        g_upper = np.zeros(sw.get_no_vars())
+        g_upper[0] = 1e-9
+        g_upper[1] = -1
+        g_lower = -g_upper
+        solve = sw.solve_stagewise_optim
+        lo, hi = float(K[n, 0]), float(K[n, 1])
+        for i in range(n - 1, -1, -1):
+            x_upper = float(solve(i, None, g_upper, _NAN, _NAN, lo, hi)[1])
+            x_lower = float(solve(i, None, g_lower, _NAN, _NAN, lo, hi)[1])
+            if x_lower < 0:
+                x_lower = 0.0
+            K[i, 0], K[i, 1] = x_lower, x_upper
+            if math.isnan(x_lower) or math.isnan(x_upper):
+                _toppra_logger.warning(
+                    "A numerical error occurs: The controllable set at step "
+                    "[%d / %d] can't be computed.",
+                    i,
+                    n + 1,
+                )
+                return K
+            lo, hi = x_lower, x_upper
+        sw.close_solver()
+        return K
+
+    def compute_parameterization(
+        self, sd_start: float, sd_end: float, return_data: bool = False
+    ) -> Any:
+        # toppra's ReachabilityAlgorithm.compute_parameterization, its forward step inlined.
+        data = self._problem_data
+        if sd_end < 0 or sd_start < 0:
+            raise toppra.exceptions.BadInputVelocities(
+                f"Negative path velocities: path velocities must be positive: "
+                f"({sd_start}, {sd_end})"
+            )
+        K = self.compute_controllable_sets(sd_end, sd_end)
+        if np.isnan(K).any():
+            _toppra_logger.warning(
+                "An error occurred when computing controllable velocities. "
+                "The path is not controllable, or is badly conditioned."
+            )
+            data.return_code = ParameterizationReturnCode.FailUncontrollable
+            return (None, None, None, K) if return_data else (None, None, None)
+        data.K = K
+        x_start = sd_start**2
+        if x_start + SMALL < K[0, 0] or K[0, 1] + SMALL < x_start:
+            _toppra_logger.warning(
+                "The initial velocity is not controllable. %f not in (%f, %f)",
+                x_start,
+                K[0, 0],
+                K[0, 1],
+            )
+            data.return_code = ParameterizationReturnCode.FailUncontrollable
+            return (None, None, None, K) if return_data else (None, None, None)
+        sw = self.solver_wrapper
+        n = sw.get_no_stages()
+        n_vars = sw.get_no_vars()
+        deltas = sw.get_deltas().tolist()
+        bounds = K.tolist()
+        xs = np.zeros(n + 1)
+        xs[0] = x_start
+        us = np.zeros(n)
+        v_vec = np.zeros((n, n_vars - 2))
+        g = np.zeros(n_vars)
+        g[1] = -1
+        solve = sw.solve_stagewise_optim
+        tries = 0
+        sw.setup_solver()
+        i = 0
+        x = float(xs[0])
+        while i < self._N:
+            lo, hi = bounds[i + 1]
+            if math.isnan(x):
+                optim: Any = (_NAN, _NAN)
+            else:
+                g[0] = -2 * deltas[i]
+                optim = solve(i, None, g, x, x, lo, hi)
+            u = float(optim[0])
+            if math.isnan(u):
+                if tries < MAX_TRIES:
+                    x = max(x - TINY, 0.999 * x)  # toppra's retry with x slightly reduced
+                    xs[i] = x
+                    tries += 1
+                    _toppra_logger.warning(
+                        "A numerical error occurs: the instance is controllable but forward "
+                        "pass fails. Attempt to try again with x[%d] slightly reduced.",
+                        i,
+                    )
+                else:
+                    _toppra_logger.warning(
+                        "Number of trials (to reduce xs[i]) reaches limits. "
+                        "Compute parametrization fails!"
+                    )
+                    xs[i + 1 :] = np.nan
+                    break
+            else:
+                tries = 0
+                us[i] = u
+                x_next = x + 2 * deltas[i] * u
+                x_next = max(x_next - TINY, 0.9999 * x_next)
+                x = min(hi, max(lo, x_next))
+                xs[i + 1] = x
+                if n_vars > 2:
+                    v_vec[i] = optim[2:]
+                i += 1
+        sw.close_solver()
+        sd_vec = np.sqrt(xs)
+        sdd_vec = np.copy(us)
+        data.sd_vec = sd_vec
+        data.sdd_vec = sdd_vec
+        if np.isnan(sd_vec).any():
+            data.return_code = ParameterizationReturnCode.ErrUnknown
+        else:
+            data.return_code = ParameterizationReturnCode.Ok
+        return (sdd_vec, sd_vec, v_vec, K) if return_data else (sdd_vec, sd_vec, v_vec)
+
+
+@functools.lru_cache(maxsize=64)
+def _constraints(velocity: bytes, acceleration: bytes) -> tuple[Any, Any]:
+    """The toppra joint velocity and acceleration constraints of limits given as float64 bytes.
+
+    Kept per limits (their constructors format their limits as text, ~1 ms each): toppra
+    only reads them when it computes a problem's parameters.
+    """
+    vel = np.frombuffer(velocity, dtype=np.float64) * _LIMIT_MARGIN
+    acc = np.frombuffer(acceleration, dtype=np.float64) * _LIMIT_MARGIN
+    return (
+        toppra.constraint.JointVelocityConstraint(np.stack([-vel, vel], axis=1)),
+        toppra.constraint.JointAccelerationConstraint(np.stack([-acc, acc], axis=1)),
+    )
+
+
 def _toppra_piece(waypoints: np.ndarray, limits: JointLimits, bc_type: str) -> Any:
     ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(waypoints, axis=0), axis=1))])
     path = toppra.SplineInterpolator(ss, waypoints, bc_type=bc_type)
-    vel = limits.velocity_rad_s * _LIMIT_MARGIN
-    acc = limits.acceleration_rad_s2 * _LIMIT_MARGIN
-    constraints = [
-        toppra.constraint.JointVelocityConstraint(np.stack([-vel, vel], axis=1)),
-        toppra.constraint.JointAccelerationConstraint(np.stack([-acc, acc], axis=1)),
-    ]
+    constraints = list(
+        _constraints(limits.velocity_rad_s.tobytes(), limits.acceleration_rad_s2.tobytes())
+    )
     # A straight piece has constant joint directions, so the joint limits map to constant
     # path limits and a coarse grid is exact up to where the switch falls: 50 points time a
     # segment within 1e-4 (relative) of 200 points, at 40 % of the cost. Splines get 100
     # points per waypoint (their curvature is what the limit margin above is for).
     n_grid = 50 if len(waypoints) == 2 else int(np.clip(100 * len(waypoints), 100, 1500))
     gridpoints = np.linspace(0.0, ss[-1], n_grid)
-    instance = toppra.algorithm.TOPPRA(
+    instance = _TOPPRA(
         constraints, path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel"
     )
+    instance.parametrizer = _ConstAccel
     traj = instance.compute_trajectory(sd_start=0.0, sd_end=0.0)
     if traj is None:
         raise InvalidInputError(

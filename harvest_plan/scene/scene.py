@@ -13,7 +13,6 @@ target fruit and the end-effector during insertion). The link name ``"*"`` means
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self, TypeAlias
@@ -47,8 +46,23 @@ KIND_CYLINDER = 2
 KIND_CAPSULE = 3
 
 
+_IDENTITY_ROTATION = np.eye(3)
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
 def _check_pose(name: str, pose: npt.ArrayLike) -> np.ndarray:
-    T = as_rigid_transform(f"object {name!r}: pose", pose, error=SceneError)
+    if (
+        isinstance(pose, np.ndarray)
+        and pose.shape == (4, 4)
+        and pose.dtype == np.float64
+        and np.isfinite(pose).all()
+        and np.array_equal(pose[:3, :3], _IDENTITY_ROTATION)
+        and np.array_equal(pose[3], _LAST_ROW)
+    ):
+        # A finite pure translation: rigid exactly, as as_rigid_transform would find.
+        T = pose.copy()
+    else:
+        T = as_rigid_transform(f"object {name!r}: pose", pose, error=SceneError)
     T.flags.writeable = False
     return T
 
@@ -107,15 +121,50 @@ class _PrimitiveMixin:
             SceneError: If the offset is not three finite numbers or the name is invalid.
         """
         off = np.asarray(offset_m, dtype=np.float64).reshape(-1)
-        if off.shape != (3,) or not np.all(np.isfinite(off)):
+        if off.shape != (3,) or not np.isfinite(off).all():
             raise SceneError(f"object {self.name!r}: offset must be 3 finite numbers, got {off}")
-        out = copy.copy(self)
+        # What copy.copy does for these (frozen, no slots), without its generic protocol.
+        out = object.__new__(type(self))
+        fields = out.__dict__
+        fields.update(self.__dict__)
         T = self.pose.copy()
         T[:3, 3] += off
         T.flags.writeable = False
-        object.__setattr__(out, "pose", T)
+        fields["pose"] = T
         if name is not None:
-            object.__setattr__(out, "name", _check_name(name))
+            fields["name"] = _check_name(name)
+        return out
+
+    def translated_copies(self, offsets_m: npt.ArrayLike, names: Iterable[str]) -> list[Self]:
+        """Copies moved by each row of ``offsets_m`` ((k, 3) in ``world``, m), named ``names``.
+
+        What :meth:`translated` gives per row (same poses bit for bit), the offsets checked
+        once for all.
+
+        Raises:
+            SceneError: If the offsets are not (k, 3) finite numbers, ``names`` does not
+                give one valid name per row.
+        """
+        offs = np.asarray(offsets_m, dtype=np.float64)
+        if offs.ndim != 2 or offs.shape[1] != 3 or not np.isfinite(offs).all():
+            raise SceneError(
+                f"object {self.name!r}: offsets must be (k, 3) finite numbers, got shape "
+                f"{offs.shape}"
+            )
+        labels = [_check_name(n) for n in names]
+        if len(labels) != len(offs):
+            raise SceneError(f"object {self.name!r}: {len(offs)} offsets but {len(labels)} names")
+        poses = np.repeat(self.pose[None], len(offs), axis=0)
+        poses[:, :3, 3] += offs
+        out = []
+        for T, label in zip(poses, labels, strict=True):
+            T = T.copy()  # its own array (a view into poses would share one base)
+            T.flags.writeable = False
+            copy = object.__new__(type(self))
+            copy.__dict__.update(self.__dict__)
+            copy.__dict__["pose"] = T
+            copy.__dict__["name"] = label
+            out.append(copy)
         return out
 
     def __eq__(self, other: object) -> bool:
@@ -368,18 +417,21 @@ class Scene:
             ``pose`` (n, 4, 4) float64 ``T_world_object``; ``names`` list[str].
         """
         n = len(self.objects)
-        kind = np.zeros(n, dtype=np.int32)
-        size = np.zeros((n, 3), dtype=np.float64)
-        pose = np.zeros((n, 4, 4), dtype=np.float64)
-        for i, obj in enumerate(self.objects):
-            pose[i] = obj.pose
+        kinds: list[int] = []
+        sizes: list[tuple[float, float, float]] = []
+        for obj in self.objects:
             if isinstance(obj, Sphere):
-                kind[i], size[i, 0] = KIND_SPHERE, obj.radius_m
+                kinds.append(KIND_SPHERE)
+                sizes.append((obj.radius_m, 0.0, 0.0))
             elif isinstance(obj, Box):
-                kind[i], size[i] = KIND_BOX, obj.size_m
+                kinds.append(KIND_BOX)
+                sizes.append(obj.size_m)
             else:
-                kind[i] = KIND_CYLINDER if isinstance(obj, Cylinder) else KIND_CAPSULE
-                size[i, :2] = (obj.radius_m, obj.length_m)
+                kinds.append(KIND_CYLINDER if isinstance(obj, Cylinder) else KIND_CAPSULE)
+                sizes.append((obj.radius_m, obj.length_m, 0.0))
+        kind = np.array(kinds, dtype=np.int32).reshape(n)
+        size = np.array(sizes, dtype=np.float64).reshape(n, 3)
+        pose = np.array([obj.pose for obj in self.objects], dtype=np.float64).reshape(n, 4, 4)
         return {"kind": kind, "size": size, "pose": pose, "names": self.names}
 
     def to_geometry_objects(self) -> list[Any]:
