@@ -40,9 +40,6 @@ import numpy.typing as npt
 import toppra
 import toppra.algorithm
 import toppra.constraint
-import toppra.exceptions
-from toppra.algorithm.algorithm import ParameterizationReturnCode
-from toppra.constants import MAX_TRIES, SMALL, TINY
 from toppra.parametrizer import ParametrizeConstAccel
 
 from harvest_plan.exceptions import InvalidInputError
@@ -309,10 +306,10 @@ _NAN = float("nan")
 class _TOPPRA(toppra.algorithm.TOPPRA):
     """toppra's TOPPRA with leaner per-stage Python around the same solver calls.
 
-    The backward pass (controllable sets) and the forward pass (with toppra's retries)
-    call the solver wrapper with the same arguments in the same order as toppra's own
-    methods and do the same arithmetic and clamps, without the per-stage array
-    allocations and checks. Same results bit for bit (tested against toppra).
+    The backward pass (controllable sets) and the forward step call the solver wrapper
+    with the same arguments in the same order as toppra's own methods and apply the
+    same clamps, without the per-stage array allocations and checks; toppra's forward
+    loop (with its retries) is kept. Same results bit for bit (tested against toppra).
     """
 
     def compute_controllable_sets(self, sdmin: float, sdmax: float) -> np.ndarray:
@@ -349,93 +346,18 @@ class _TOPPRA(toppra.algorithm.TOPPRA):
     def compute_parameterization(
         self, sd_start: float, sd_end: float, return_data: bool = False
     ) -> Any:
-        # toppra's ReachabilityAlgorithm.compute_parameterization, its forward step inlined.
-        data = self._problem_data
-        if sd_end < 0 or sd_start < 0:
-            raise toppra.exceptions.BadInputVelocities(
-                f"Negative path velocities: path velocities must be positive: "
-                f"({sd_start}, {sd_end})"
-            )
-        K = self.compute_controllable_sets(sd_end, sd_end)
-        if np.isnan(K).any():
-            _toppra_logger.warning(
-                "An error occurred when computing controllable velocities. "
-                "The path is not controllable, or is badly conditioned."
-            )
-            data.return_code = ParameterizationReturnCode.FailUncontrollable
-            return (None, None, None, K) if return_data else (None, None, None)
-        data.K = K
-        x_start = sd_start**2
-        if x_start + SMALL < K[0, 0] or K[0, 1] + SMALL < x_start:
-            _toppra_logger.warning(
-                "The initial velocity is not controllable. %f not in (%f, %f)",
-                x_start,
-                K[0, 0],
-                K[0, 1],
-            )
-            data.return_code = ParameterizationReturnCode.FailUncontrollable
-            return (None, None, None, K) if return_data else (None, None, None)
         sw = self.solver_wrapper
-        n = sw.get_no_stages()
-        n_vars = sw.get_no_vars()
-        deltas = sw.get_deltas().tolist()
-        bounds = K.tolist()
-        xs = np.zeros(n + 1)
-        xs[0] = x_start
-        us = np.zeros(n)
-        v_vec = np.zeros((n, n_vars - 2))
-        g = np.zeros(n_vars)
-        g[1] = -1
-        solve = sw.solve_stagewise_optim
-        tries = 0
-        sw.setup_solver()
-        i = 0
-        x = float(xs[0])
-        while i < self._N:
-            lo, hi = bounds[i + 1]
-            if math.isnan(x):
-                optim: Any = (_NAN, _NAN)
-            else:
-                g[0] = -2 * deltas[i]
-                optim = solve(i, None, g, x, x, lo, hi)
-            u = float(optim[0])
-            if math.isnan(u):
-                if tries < MAX_TRIES:
-                    x = max(x - TINY, 0.999 * x)  # toppra's retry with x slightly reduced
-                    xs[i] = x
-                    tries += 1
-                    _toppra_logger.warning(
-                        "A numerical error occurs: the instance is controllable but forward "
-                        "pass fails. Attempt to try again with x[%d] slightly reduced.",
-                        i,
-                    )
-                else:
-                    _toppra_logger.warning(
-                        "Number of trials (to reduce xs[i]) reaches limits. "
-                        "Compute parametrization fails!"
-                    )
-                    xs[i + 1 :] = np.nan
-                    break
-            else:
-                tries = 0
-                us[i] = u
-                x_next = x + 2 * deltas[i] * u
-                x_next = max(x_next - TINY, 0.9999 * x_next)
-                x = min(hi, max(lo, x_next))
-                xs[i + 1] = x
-                if n_vars > 2:
-                    v_vec[i] = optim[2:]
-                i += 1
-        sw.close_solver()
-        sd_vec = np.sqrt(xs)
-        sdd_vec = np.copy(us)
-        data.sd_vec = sd_vec
-        data.sdd_vec = sdd_vec
-        if np.isnan(sd_vec).any():
-            data.return_code = ParameterizationReturnCode.ErrUnknown
-        else:
-            data.return_code = ParameterizationReturnCode.Ok
-        return (sdd_vec, sd_vec, v_vec, K) if return_data else (sdd_vec, sd_vec, v_vec)
+        self._deltas = sw.get_deltas()
+        self._g_forward = np.zeros(sw.get_no_vars())
+        self._g_forward[1] = -1
+        return super().compute_parameterization(sd_start, sd_end, return_data)
+
+    def _forward_step(self, i: int, x: float, K_next: np.ndarray) -> np.ndarray:
+        if i < 0 or i > self._N or math.isnan(x):
+            return np.array([np.nan, np.nan])
+        g = self._g_forward
+        g[0] = -2 * self._deltas[i]
+        return self.solver_wrapper.solve_stagewise_optim(i, None, g, x, x, K_next[0], K_next[1])
 
 
 @functools.lru_cache(maxsize=64)
