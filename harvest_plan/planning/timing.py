@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import functools
 import logging
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -40,12 +39,10 @@ import numpy.typing as npt
 import toppra
 import toppra.algorithm
 import toppra.constraint
-from toppra.parametrizer import ParametrizeConstAccel
 
 from harvest_plan.exceptions import InvalidInputError
 
 logger = logging.getLogger(__name__)
-_toppra_logger = logging.getLogger("toppra.algorithm.reachabilitybased.reachability_algorithm")
 
 _MIN_SEGMENT_RAD = 1e-9
 """Waypoints closer than this (joint-space norm, rad) are merged before timing."""
@@ -271,95 +268,6 @@ can exceed a limit by about half a percent between them (measured with 100 grid 
 waypoint); the limits given to toppra are scaled by this factor so the result stays inside."""
 
 
-class _ConstAccel(ParametrizeConstAccel):
-    """toppra's ``ParametrizeConstAccel`` with its per-gridpoint Python loops vectorised.
-
-    The same floating-point operations in the same order, so the same numbers bit for bit
-    (``tests/planning/test_timing.py`` compares both): the times and path accelerations
-    per grid interval, and at query times the path position ``s + dt v + 0.5 dt² u``
-    with ``dt²`` taken by ``pow`` as toppra's scalar loop does (a product ``dt * dt``
-    differs from it in the last bit for some ``dt``).
-    """
-
-    def _process_parametrization(self) -> None:
-        ds = self._ss[1:] - self._ss[:-1]
-        self._us = 0.5 * (self._xs[1:] - self._xs[:-1]) / ds
-        steps = 2 * ds / (self._velocities[:-1] + self._velocities[1:])
-        self._ts = np.concatenate([[0.0], np.cumsum(steps)])
-
-    def _eval_params(self, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        assert self._us is not None
-        assert self._ts is not None
-        t = np.asarray(ts, dtype=float).reshape(-1)
-        idx = np.searchsorted(self._ts, t, side="right") - 1
-        idx[idx == len(self._us)] -= 1
-        dt = t - self._ts[idx]
-        us = self._us[idx]
-        v0 = self._velocities[idx]
-        dt2 = np.array([d**2 for d in dt.tolist()], dtype=float)  # pow, as toppra's loop
-        return self._ss[idx] + dt * v0 + 0.5 * dt2 * us, v0 + dt * us, us
-
-
-_NAN = float("nan")
-
-
-class _TOPPRA(toppra.algorithm.TOPPRA):
-    """toppra's TOPPRA with leaner per-stage Python around the same solver calls.
-
-    The backward pass (controllable sets) and the forward step call the solver wrapper
-    with the same arguments in the same order as toppra's own methods and apply the
-    same clamps, without the per-stage array allocations and checks; toppra's forward
-    loop (with its retries) is kept. Same results bit for bit (tested against toppra).
-    """
-
-    def compute_controllable_sets(self, sdmin: float, sdmax: float) -> np.ndarray:
-        assert sdmin <= sdmax and 0 <= sdmin
-        n = self._N
-        K = np.zeros((n + 1, 2))
-        K[n] = [sdmin**2, sdmax**2]
-        sw = self.solver_wrapper
-        sw.setup_solver()
-        g_upper = np.zeros(sw.get_no_vars())
-        g_upper[0] = 1e-9
-        g_upper[1] = -1
-        g_lower = -g_upper
-        solve = sw.solve_stagewise_optim
-        lo, hi = float(K[n, 0]), float(K[n, 1])
-        for i in range(n - 1, -1, -1):
-            x_upper = float(solve(i, None, g_upper, _NAN, _NAN, lo, hi)[1])
-            x_lower = float(solve(i, None, g_lower, _NAN, _NAN, lo, hi)[1])
-            if x_lower < 0:
-                x_lower = 0.0
-            K[i, 0], K[i, 1] = x_lower, x_upper
-            if math.isnan(x_lower) or math.isnan(x_upper):
-                _toppra_logger.warning(
-                    "A numerical error occurs: The controllable set at step "
-                    "[%d / %d] can't be computed.",
-                    i,
-                    n + 1,
-                )
-                return K
-            lo, hi = x_lower, x_upper
-        sw.close_solver()
-        return K
-
-    def compute_parameterization(
-        self, sd_start: float, sd_end: float, return_data: bool = False
-    ) -> Any:
-        sw = self.solver_wrapper
-        self._deltas = sw.get_deltas()
-        self._g_forward = np.zeros(sw.get_no_vars())
-        self._g_forward[1] = -1
-        return super().compute_parameterization(sd_start, sd_end, return_data)
-
-    def _forward_step(self, i: int, x: float, K_next: np.ndarray) -> np.ndarray:
-        if i < 0 or i > self._N or math.isnan(x):
-            return np.array([np.nan, np.nan])
-        g = self._g_forward
-        g[0] = -2 * self._deltas[i]
-        return self.solver_wrapper.solve_stagewise_optim(i, None, g, x, x, K_next[0], K_next[1])
-
-
 @functools.lru_cache(maxsize=64)
 def _constraints(velocity: bytes, acceleration: bytes) -> tuple[Any, Any]:
     """The toppra joint velocity and acceleration constraints of limits given as float64 bytes.
@@ -387,10 +295,9 @@ def _toppra_piece(waypoints: np.ndarray, limits: JointLimits, bc_type: str) -> A
     # points per waypoint (their curvature is what the limit margin above is for).
     n_grid = 50 if len(waypoints) == 2 else int(np.clip(100 * len(waypoints), 100, 1500))
     gridpoints = np.linspace(0.0, ss[-1], n_grid)
-    instance = _TOPPRA(
+    instance = toppra.algorithm.TOPPRA(
         constraints, path, gridpoints=gridpoints, parametrizer="ParametrizeConstAccel"
     )
-    instance.parametrizer = _ConstAccel
     traj = instance.compute_trajectory(sd_start=0.0, sd_end=0.0)
     if traj is None:
         raise InvalidInputError(

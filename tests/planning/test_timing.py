@@ -178,64 +178,6 @@ def test_dense_samples_also_bound_the_sweep() -> None:
         traj.dense_samples(0.05, r, 0.0)
 
 
-@pytest.mark.parametrize("interpolation", ["linear", "spline"])
-def test_lean_toppra_matches_toppra_bit_for_bit(
-    interpolation: str, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """The vectorised/leaner toppra classes give toppra's own numbers, to the last bit."""
-    import toppra.algorithm
-    from toppra.parametrizer import ParametrizeConstAccel
-
-    from harvest_plan.planning import timing
-
-    rng = np.random.default_rng(3)
-    paths = [np.cumsum(rng.normal(0.0, 0.05, size=(12, 6)), axis=0)] + _random_paths(4, 5)
-    lims = [JointLimits(VEL, ACC), JointLimits(VEL * rng.uniform(0.3, 1.0, 6), 7.0)]
-
-    def timed() -> list[tuple[float, np.ndarray, np.ndarray]]:
-        out = []
-        for path in paths:
-            for lim in lims:
-                traj = time_parameterize(path, lim, interpolation)  # type: ignore[arg-type]
-                t = np.concatenate([rng.uniform(0.0, traj.duration_s, 3000), traj.segment_times_s])
-                values = np.stack([traj.positions(t), traj.velocities(t), traj.accelerations(t)])
-                out.append((traj.duration_s, traj.segment_times_s, values))
-        return out
-
-    state = rng.bit_generator.state
-    mine = timed()
-    monkeypatch.setattr(timing, "_TOPPRA", toppra.algorithm.TOPPRA)
-    monkeypatch.setattr(timing, "_ConstAccel", ParametrizeConstAccel)
-    rng.bit_generator.state = state
-    ref = timed()
-    for (d, st, v), (d_ref, st_ref, v_ref) in zip(mine, ref, strict=True):
-        assert d == d_ref
-        assert np.array_equal(st, st_ref)
-        assert np.array_equal(v, v_ref)
-
-
-def test_vectorised_const_accel_evaluation_is_toppras() -> None:
-    """Per grid interval and at query times: toppra's loop's numbers, bit for bit."""
-    import toppra
-    from toppra.parametrizer import ParametrizeConstAccel
-
-    from harvest_plan.planning.timing import _ConstAccel
-
-    rng = np.random.default_rng(7)
-    grid = np.concatenate([[0.0], np.cumsum(rng.uniform(1e-3, 0.05, 400))])
-    path = toppra.SplineInterpolator(grid, rng.normal(size=(grid.size, 6)), bc_type="natural")
-    sd = np.concatenate([[0.0], rng.uniform(0.01, 3.0, grid.size - 2), [0.0]])
-    ref, mine = ParametrizeConstAccel(path, grid, sd), _ConstAccel(path, grid, sd)
-    assert np.array_equal(mine._ts, ref._ts) and np.array_equal(mine._us, ref._us)
-    # From rest (s = 0, velocity 0) the first interval's position is 0.5 dt² u alone: there
-    # a dt² rounded another way than toppra's shows.
-    t = np.concatenate(
-        [rng.uniform(0.0, ref.duration, 20000), rng.uniform(0.0, ref._ts[1], 5000), ref._ts]
-    )
-    for a, b in zip(mine._eval_params(t), ref._eval_params(t), strict=True):
-        assert np.array_equal(a, b)
-
-
 def test_constraints_kept_per_limits_time_each_limits_as_new_ones() -> None:
     """Limits that differ in one joint's velocity or acceleration get their own constraints."""
     from harvest_plan.planning import timing
