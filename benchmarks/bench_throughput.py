@@ -37,47 +37,36 @@ import time
 
 import numpy as np
 
+from benchmarks.check_paths import CheckPath, old_path, time_path
 from benchmarks.throughput_scenes import make_problems, ur5_gripper_robot
 from harvest_plan.bench.output import append_jsonl
 from harvest_plan.collision.capsules import fit_capsules
-from harvest_plan.planning.options import PlanOptions
 from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.orchard import generate_orchard
 
-# (key, model, pair method, online pair ordering, capsule layer, sphere trees, compiled
-# kinematics); "old" = the fixed pair order without the capsule layer, the sphere trees and the
-# compiled kinematics (the path before all four).
-VARIANTS: tuple[tuple[str, str, str, bool, bool, bool, bool], ...] = (
-    ("fast old", "fast", "culled", False, False, False, False),
-    ("fast no spheres", "fast", "culled", True, True, False, True),
-    ("fast pinocchio fk", "fast", "culled", True, True, True, False),
-    ("fast", "fast", "culled", True, True, True, True),
-    ("hybrid old", "hybrid", "", False, False, False, False),
-    ("hybrid", "hybrid", "", True, True, True, True),
-    ("exact old", "exact", "broad", False, True, False, False),
-    ("exact", "exact", "broad", True, True, True, True),
+# "old": the path before the learned order, the capsule layer, the sphere trees and the
+# compiled kinematics (all four off).
+VARIANTS: tuple[CheckPath, ...] = (
+    old_path("fast old", "fast", "culled"),
+    CheckPath("fast no spheres", "fast", "culled", spheres=False),
+    CheckPath("fast pinocchio fk", "fast", "culled", compiled=False),
+    CheckPath("fast", "fast", "culled"),
+    old_path("hybrid old", "hybrid", ""),
+    CheckPath("hybrid", "hybrid", ""),
+    CheckPath("exact old", "exact", "broad", ordering=False, spheres=False, compiled=False),
+    CheckPath("exact", "exact", "broad"),
 )
 
 
 def time_variants(planner: Planner, Q: np.ndarray, handle: object, reps: int) -> dict:
     """µs per check, free-rate and false-free count of every variant on the rows of Q."""
-    best = {v[0]: np.inf for v in VARIANTS}
+    best = {v.key: np.inf for v in VARIANTS}
     verdicts: dict[str, np.ndarray] = {}
     for _ in range(reps):
-        for key, model, method, ordering, prefilter, spheres, compiled in VARIANTS:
-            free, secs = planner.world.time_checks(
-                Q,
-                model,
-                method,
-                handle,
-                ordering=ordering,
-                prefilter=prefilter,
-                spheres=spheres,
-                compiled_kinematics=compiled,
-            )
-            best[key] = min(best[key], secs)
-            verdicts[key] = np.asarray(free, dtype=bool)
+        for path in VARIANTS:
+            verdicts[path.key], secs = time_path(planner, Q, handle, path)
+            best[path.key] = min(best[path.key], secs)
     exact = verdicts["exact old"]
     return {
         "n": len(Q),
@@ -170,18 +159,16 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_planning:
         for kind in ("cage", "shelf"):
             probs = make_problems(ur5, kind, args.problems, args.seed + 1)
-            # (suffix, online pair ordering, capsule layer, sphere trees, compiled kinematics),
-            # interleaved per problem so that the machine's load falls on every configuration
-            # alike
+            # interleaved per problem so that the machine's load falls on every path alike
             configs = (
-                ("old", False, False, False, False),
-                ("no spheres", True, True, False, True),
-                ("", True, True, True, True),
+                old_path("old", "fast", "culled"),
+                CheckPath("no spheres", "fast", "culled", spheres=False),
+                CheckPath("", "fast", "culled"),
             )
             for name in args.planners.split(","):
-                got: dict[str, list] = {c[0]: [] for c in configs}
+                got: dict[str, list] = {c.key: [] for c in configs}
                 for pb in probs:
-                    for suffix, ordering, prefilter, spheres, compiled in configs:
+                    for path in configs:
                         t0 = time.perf_counter()
                         r = p5.plan(
                             "arm",
@@ -191,15 +178,9 @@ def main(argv: list[str] | None = None) -> int:
                             time_limit_s=args.time_limit,
                             seed=pb.seed,
                             scene=pb.scene,
-                            options=PlanOptions(
-                                pair_ordering=ordering,
-                                capsule_prefilter=prefilter,
-                                sphere_trees=spheres,
-                                compiled_kinematics=compiled,
-                                time_checker=True,
-                            ),
+                            options=path.plan_options(time_checker=True),
                         )
-                        got[suffix].append((r, time.perf_counter() - t0))
+                        got[path.key].append((r, time.perf_counter() - t0))
                 for suffix, res in got.items():
                     records.append(_planner_record(kind, f"{name} {suffix}".strip(), res))
                     records[-1].update(machine=machine, seed=args.seed)

@@ -21,6 +21,7 @@ import json
 
 import numpy as np
 
+from benchmarks.check_paths import CheckPath, time_path
 from benchmarks.throughput_scenes import make_problems, ur5_gripper_robot
 from harvest_plan.bench.output import append_jsonl
 from harvest_plan.collision.capsules import fit_capsules
@@ -28,34 +29,23 @@ from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.orchard import generate_orchard
 
+PATHS: tuple[CheckPath, ...] = (
+    CheckPath("fast no layer", "fast", "culled", prefilter=False),
+    CheckPath("fast no spheres", "fast", "culled", spheres=False),
+    CheckPath("fast fixed order", "fast", "culled", ordering=False),
+    CheckPath("fast pinocchio fk", "fast", "culled", compiled=False),
+    CheckPath("fast learned order", "fast", "culled"),
+    CheckPath("hybrid", "hybrid", ""),
+    # the reference: Coal's mesh tests alone, Pinocchio's kinematics
+    CheckPath("exact", "exact", "broad", ordering=False, spheres=False, compiled=False),
+    CheckPath("exact trees", "exact", "broad"),
+    CheckPath("exact trees culled", "exact", "culled"),
+)
+
 
 def verdicts(planner: Planner, Q: np.ndarray, handle: object) -> dict[str, np.ndarray]:
-    w = planner.world
-    out = {}
-    # (key, model, pair method, ordering, capsule layer, sphere trees, compiled kinematics)
-    for key, model, method, ordering, prefilter, spheres, compiled in (
-        ("fast no layer", "fast", "culled", True, False, True, True),
-        ("fast no spheres", "fast", "culled", True, True, False, True),
-        ("fast fixed order", "fast", "culled", False, True, True, True),
-        ("fast pinocchio fk", "fast", "culled", True, True, True, False),
-        ("fast learned order", "fast", "culled", True, True, True, True),
-        ("hybrid", "hybrid", "", True, True, True, True),
-        ("exact", "exact", "broad", False, True, False, False),
-        ("exact trees", "exact", "broad", True, True, True, True),
-        ("exact trees culled", "exact", "culled", True, True, True, True),
-    ):
-        free, _ = w.time_checks(
-            Q,
-            model,
-            method,
-            handle,
-            ordering=ordering,
-            prefilter=prefilter,
-            spheres=spheres,
-            compiled_kinematics=compiled,
-        )
-        out[key] = np.asarray(free, dtype=bool)
-    return out
+    """Every path's verdicts (True: free) on the rows of Q."""
+    return {path.key: time_path(planner, Q, handle, path)[0] for path in PATHS}
 
 
 def summary(kind: str, parts: list[dict[str, np.ndarray]]) -> dict:
