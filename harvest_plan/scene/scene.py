@@ -123,16 +123,20 @@ class _PrimitiveMixin:
         off = np.asarray(offset_m, dtype=np.float64).reshape(-1)
         if off.shape != (3,) or not np.isfinite(off).all():
             raise SceneError(f"object {self.name!r}: offset must be 3 finite numbers, got {off}")
-        # What copy.copy does for these (frozen, no slots), without its generic protocol.
-        out = object.__new__(type(self))
-        fields = out.__dict__
-        fields.update(self.__dict__)
         T = self.pose.copy()
         T[:3, 3] += off
+        return self._with_pose(T, self.name if name is None else _check_name(name))
+
+    def _with_pose(self, T: np.ndarray, name: str) -> Self:
+        """A copy at rigid pose ``T`` (made read-only) named ``name``, as ``copy.copy`` would.
+
+        Without copy's generic protocol: these classes are frozen and have no slots.
+        """
         T.flags.writeable = False
-        fields["pose"] = T
-        if name is not None:
-            fields["name"] = _check_name(name)
+        out = object.__new__(type(self))
+        out.__dict__.update(self.__dict__)
+        out.__dict__["pose"] = T
+        out.__dict__["name"] = name
         return out
 
     def translated_copies(self, offsets_m: npt.ArrayLike, names: Iterable[str]) -> list[Self]:
@@ -156,16 +160,8 @@ class _PrimitiveMixin:
             raise SceneError(f"object {self.name!r}: {len(offs)} offsets but {len(labels)} names")
         poses = np.repeat(self.pose[None], len(offs), axis=0)
         poses[:, :3, 3] += offs
-        out = []
-        for T, label in zip(poses, labels, strict=True):
-            T = T.copy()  # its own array (a view into poses would share one base)
-            T.flags.writeable = False
-            copy = object.__new__(type(self))
-            copy.__dict__.update(self.__dict__)
-            copy.__dict__["pose"] = T
-            copy.__dict__["name"] = label
-            out.append(copy)
-        return out
+        # each copy its own array (a view into poses would share one base)
+        return [self._with_pose(T.copy(), label) for T, label in zip(poses, labels, strict=True)]
 
     def __eq__(self, other: object) -> bool:
         return (
