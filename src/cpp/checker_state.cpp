@@ -32,16 +32,14 @@ void Checker::restrict_to_joints(const std::vector<int>& q_indices) {
       for (int iq : q_indices)
         if (model.joints[j].idx_q() <= iq && iq < model.joints[j].idx_q() + model.joints[j].nq())
           planned[j] = 1;
-    for (size_t i = 0; i < s->robot.size(); ++i) {
-      char m = 0;
-      for (auto j : model.supports[s->gs->objs[i].joint]) m |= planned[j];
-      s->moving[i] = m;
-    }
-    for (pinocchio::JointIndex j = 1; j < model.joints.size(); ++j) {
+    for (pinocchio::JointIndex j = 0; j < model.joints.size(); ++j) {  // 0: the world, still
       char m = 0;
       for (auto k : model.supports[j]) m |= planned[k];
       s->joint_moving[j] = m;
     }
+    // An object moves with its joint.
+    for (size_t i = 0; i < s->robot.size(); ++i)
+      s->moving[i] = s->joint_moving[s->gs->objs[i].joint];
     s->placed_still = false;
     s->split_pairs();
   }

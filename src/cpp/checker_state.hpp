@@ -1198,11 +1198,25 @@ struct CheckerState {
     const auto& oj = gs->objs[j];
     if (!solid_shape(oj.geom.get(), s)) return false;
     const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
-    const pinocchio::SE3 Mji = (data.oMi[oj.joint] * oj.placement).actInv(Mi);  // mesh -> solid
-    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mji.rotation();
-    std::copy(R.data(), R.data() + 9, s.R);
-    for (int c = 0; c < 3; ++c) s.t[c] = Mji.translation()[c];
+    set_solid_pose(s, (data.oMi[oj.joint] * oj.placement).actInv(Mi));  // mesh -> solid
     return true;
+  }
+
+  /// The solid's pose: the mesh frame in the solid's (mesh -> solid).
+  static void set_solid_pose(layer::Solid& s, const pinocchio::SE3& M) {
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = M.rotation();
+    std::copy(R.data(), R.data() + 9, s.R);
+    for (int c = 0; c < 3; ++c) s.t[c] = M.translation()[c];
+  }
+
+  /// layer::tree_solid_test of a mesh's tree against a solid placed by set_solid_pose, as
+  /// kFree, kHit or kDoubt.
+  int tree_solid_verdict(const layer::SphereTree& tree, const layer::Solid& s) {
+    switch (layer::tree_solid_test(tree, s, tree_stack, kSolidBudget)) {
+      case layer::kSolidApart: return kFree;
+      case layer::kSolidHit: return kHit;
+      default: return kDoubt;
+    }
   }
 
   /// Sphere-tree verdict of the auxiliary pair (i, j) (kFree, kHit or kDoubt): a mesh against
@@ -1213,13 +1227,7 @@ struct CheckerState {
     const auto& oj = gs->objs[j];
     if (!oi.tree && oj.tree) return aux_verdict(j, i);
     layer::Solid s{};
-    if (oi.tree && !oj.tree && solid_of(i, j, s)) {
-      switch (layer::tree_solid_test(*oi.tree, s, tree_stack, kSolidBudget)) {
-        case layer::kSolidApart: return kFree;
-        case layer::kSolidHit: return kHit;
-        default: return kDoubt;
-      }
-    }
+    if (oi.tree && !oj.tree && solid_of(i, j, s)) return tree_solid_verdict(*oi.tree, s);
     if (aux_apart(i, j)) return kFree;
     return aux_cross(i, j) ? kHit : kDoubt;
   }
@@ -1307,15 +1315,8 @@ struct CheckerState {
     if (!solid_shape(scene->geoms[k].get(), s)) return kDoubt;
     const auto& T = sc[k]->getTransform();
     const pinocchio::SE3 Ms(T.getRotation(), T.getTranslation());
-    const pinocchio::SE3 M = Ms.actInv(data.oMi[o.joint] * o.placement);  // mesh -> solid
-    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = M.rotation();
-    std::copy(R.data(), R.data() + 9, s.R);
-    for (int c = 0; c < 3; ++c) s.t[c] = M.translation()[c];
-    switch (layer::tree_solid_test(*o.tree, s, tree_stack, kSolidBudget)) {
-      case layer::kSolidApart: return kFree;
-      case layer::kSolidHit: return kHit;
-      default: return kDoubt;
-    }
+    set_solid_pose(s, Ms.actInv(data.oMi[o.joint] * o.placement));  // mesh -> solid
+    return tree_solid_verdict(*o.tree, s);
   }
 
   bool scene_collides(int i, int k) {
