@@ -177,6 +177,10 @@ def as_array(
     return arr
 
 
+_IDENTITY_3 = np.eye(3)
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+
+
 def as_rigid_transform(
     name: str, value: Any, *, tol: float = 1e-6, error: type[Exception] = InvalidInputError
 ) -> np.ndarray:
@@ -187,8 +191,10 @@ def as_rigid_transform(
     """
     T = as_array(name, value, (4, 4), error=error)
     R = T[:3, :3]
+    if np.array_equal(R, _IDENTITY_3) and np.array_equal(T[3], _LAST_ROW):
+        return T  # a pure translation (finite, checked above): rigid exactly
     if (
-        not np.allclose(T[3], (0.0, 0.0, 0.0, 1.0), atol=tol)
+        not np.allclose(T[3], _LAST_ROW, atol=tol)
         or not np.allclose(R.T @ R, np.eye(3), atol=tol)
         or np.linalg.det(R) < 0.0
     ):

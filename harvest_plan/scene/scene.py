@@ -46,23 +46,8 @@ KIND_CYLINDER = 2
 KIND_CAPSULE = 3
 
 
-_IDENTITY_ROTATION = np.eye(3)
-_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
-
-
 def _check_pose(name: str, pose: npt.ArrayLike) -> np.ndarray:
-    if (
-        isinstance(pose, np.ndarray)
-        and pose.shape == (4, 4)
-        and pose.dtype == np.float64
-        and np.isfinite(pose).all()
-        and np.array_equal(pose[:3, :3], _IDENTITY_ROTATION)
-        and np.array_equal(pose[3], _LAST_ROW)
-    ):
-        # A finite pure translation: rigid exactly, as as_rigid_transform would find.
-        T = pose.copy()
-    else:
-        T = as_rigid_transform(f"object {name!r}: pose", pose, error=SceneError)
+    T = as_rigid_transform(f"object {name!r}: pose", pose, error=SceneError)
     T.flags.writeable = False
     return T
 

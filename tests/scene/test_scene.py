@@ -318,7 +318,7 @@ def test_translated_copies_are_translated_per_row():
 
 
 def test_pure_translations_are_checked_as_any_pose():
-    """The shortcut for identity rotations gives what as_rigid_transform gives, or its error."""
+    """Pure translations (as_rigid_transform checks them exactly) and poses that are not rigid."""
     from harvest_plan._validation import as_rigid_transform
     from harvest_plan.scene.scene import _check_pose
 
