@@ -71,7 +71,7 @@ from harvest_plan.executive.reachability import Reachability
 from harvest_plan.executive.report import Contact, FruitRecord, HarvestReport
 from harvest_plan.executive.report_builder import FruitRecorder, RunStats, build_report
 from harvest_plan.executive.scene_switch import SceneSwitch
-from harvest_plan.executive.timeline import ArmTimeline, Segment
+from harvest_plan.executive.timeline import ArmTimeline, Segment, playback_times
 from harvest_plan.harvest.motion import twist_duration_s
 from harvest_plan.planning.timing import JointLimits, hold
 from harvest_plan.robot.dual_arm import DualArmRobot
@@ -113,8 +113,7 @@ class HarvestRun:
         Returns:
             ``(t (m,), q (m, nq))``, s and rad.
         """
-        end = max([tl.end_s for tl in self.timelines.values()] + [dt_s])
-        t = np.arange(0.0, end + dt_s, dt_s)
+        t = playback_times(max([tl.end_s for tl in self.timelines.values()] + [dt_s]), dt_s)
         return t, configurations_at(self.robot, self.timelines, t)
 
 

@@ -12,7 +12,7 @@ from harvest_plan.executive.fruit_map import FruitMap
 from harvest_plan.executive.params import ExecutiveParams
 from harvest_plan.executive.report import Contact
 from harvest_plan.executive.row_params import RowHarvestParams
-from harvest_plan.executive.timeline import ArmTimeline
+from harvest_plan.executive.timeline import ArmTimeline, playback_times
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.row import Row
 
@@ -120,8 +120,7 @@ class RowRun:
 
     def sample(self, dt_s: float = 0.05) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(t (m,), q (m, nq), T_row_world (m, 4, 4))`` every ``dt_s`` over the run."""
-        end = max(self.makespan_s, dt_s)
-        t = np.arange(0.0, end + dt_s, dt_s)
+        t = playback_times(max(self.makespan_s, dt_s), dt_s)
         q = configurations_at(self.robot, self.timelines, t)
         poses = np.tile(np.eye(4), (t.size, 1, 1))
         poses[:, 0, 3] = self.platform_x_at(t)

@@ -108,3 +108,13 @@ class ArmTimeline:
             ts = ts + seg.t0_s
             out.append(ts[(ts >= t0_s) & (ts <= t1_s)])
         return np.unique(np.concatenate(out))
+
+
+def playback_times(end_s: float, dt_s: float) -> np.ndarray:
+    """Times every ``dt_s`` from 0 to ``end_s``, the last one ``end_s`` itself (s).
+
+    A preview then ends where the run does, not up to one step after it.
+    """
+    t = np.arange(0.0, end_s, dt_s)
+    t = t[t < end_s - 1e-9]
+    return np.append(t, end_s)
