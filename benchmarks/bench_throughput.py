@@ -18,11 +18,12 @@ the capsule layer without the sphere trees of the mesh-checked pairs. Every reco
 the false-free count of each model against ``exact old`` (must be 0), its free-rate gap
 (points) and its mismatches against the old path (must be 0).
 
-Planner side: seeded cage and shelf problems, RRTConnect and TRRT (``--time-limit``), the ratio
-Σ n_checks / Σ planning_time_s (as before: the checks include simplification's), the success
-rate and, with the checker timed inside the planner (``PlanOptions.time_checker``), the
-planner's own share of planning time and the floor: Σ solve_checks / Σ (planning time − time
-in checks and clearance calls), the checks/s that zero-cost checks would give. Run::
+Planner side: seeded cage and shelf problems, RRTConnect and TRRT (``--time-limit``): the
+success rate, Σ n_checks / Σ (solve + simplification time) and Σ solve checks / Σ solve time
+(:mod:`benchmarks.planner_side`) and, with the checker timed inside the planner
+(``PlanOptions.time_checker``), the checker's share of the solve and the floor: Σ solve_checks
+/ Σ (solve time − time in checks and clearance calls), the checks/s that zero-cost checks
+would give. Run::
 
     .venv/bin/python -m benchmarks.bench_throughput --n 20000 --problems 6 --seed 0
 """
@@ -38,6 +39,7 @@ import time
 import numpy as np
 
 from benchmarks.check_paths import CheckPath, old_path, time_path
+from benchmarks.planner_side import describe, planner_record
 from benchmarks.throughput_scenes import make_problems, ur5_gripper_robot
 from harvest_plan.bench.output import append_jsonl
 from harvest_plan.collision.capsules import fit_capsules
@@ -196,43 +198,20 @@ def main(argv: list[str] | None = None) -> int:
                 f"{sum(rec['mismatch_vs_old'].values())}"
             )
         else:
-            print(
-                f"{rec['robot']:12s} {rec['scene']:8s} {rec['planner']:20s} "
-                f"success {100 * rec['success']:5.1f}%  median {rec['median_planning_time_s']:.3f}"
-                f" s  planner-side {rec['planner_checks_per_s'] / 1e3:6.1f}k (solve "
-                f"{rec['solve_checks_per_s'] / 1e3:6.1f}k) checks/s, checker "
-                f"{100 * rec['checker_share']:4.1f}% of planning, floor "
-                f"{rec['floor_checks_per_s'] / 1e3:6.1f}k checks/s"
-            )
+            print(f"{rec['robot']:12s} {rec['scene']:8s} {rec['planner']:20s} {describe(rec)}")
     append_jsonl(args.out, records)
     return 0
 
 
 def _planner_record(kind: str, planner: str, res: list) -> dict:
-    """Success, times and throughputs of one planner configuration over its problems."""
-    rs = [r for r, _ in res]
-    pt = [r.planning_time_s for r in rs]
-    own = sum(r.planning_time_s - r.solve_check_time_s - r.solve_clearance_time_s for r in rs)
-    solve_checks = sum(r.solve_checks for r in rs)
+    """One planner configuration over its problems (``planner_side.planner_record``)."""
     return {
         "bench": "throughput",
         "robot": "ur5+gripper",
         "scene": kind,
         "planner": planner,
-        "problems": len(rs),
-        "success": float(np.mean([r.success for r in rs])),
-        "median_planning_time_s": float(np.median(pt)),
-        "median_solved_time_s": float(np.median([r.planning_time_s for r in rs if r.success]))
-        if any(r.success for r in rs)
-        else None,
-        "checks": int(sum(r.n_checks for r in rs)),
-        "planner_checks_per_s": sum(r.n_checks for r in rs) / sum(pt),
-        "solve_checks": int(solve_checks),
-        "solve_checks_per_s": solve_checks / sum(pt),
-        "checker_share": sum(r.solve_check_time_s for r in rs) / sum(pt),
-        "clearance_share": sum(r.solve_clearance_time_s for r in rs) / sum(pt),
-        "planner_own_s": own,
-        "floor_checks_per_s": solve_checks / max(own, 1e-9),
+        "problems": len(res),
+        **planner_record([r for r, _ in res]),
         "wall_s": float(sum(w for _, w in res)),
     }
 
