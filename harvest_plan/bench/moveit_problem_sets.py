@@ -10,10 +10,11 @@ Scenarios (every obstacle a box; sizes and placements jittered per problem, seed
 * ``table_pick``: a table with legs; the tool comes down onto its top;
 * ``table_under_pick``: the tool reaches under a table top, horizontally.
 
-Robots: ``ur5_gripper`` (example-robot-data's UR5 with a generated two-finger gripper on
-``tool0``; :func:`ur5_gripper_urdf`) and ``dual_arm`` (the package's robot, its ``upper``
-arm). Scenes are laid out in a frame at the arm's base, z up, x pointing where the arm
-reaches at its home configuration.
+Robots: ``ur5_gripper`` (example-robot-data's UR5 with a generated two-finger gripper of
+boxes on ``tool0``; :func:`ur5_gripper_urdf`), ``ur5_mesh_gripper`` (the same gripper as
+meshes, written beside the URDF: mesh checks, as with a vendor gripper) and
+``dual_arm`` (the package's robot, its ``upper`` arm). Scenes are laid out in a frame at
+the arm's base, z up, x pointing where the arm reaches at its home configuration.
 
 Each problem: goal = the collision-free IK solution (closed form or numerical,
 :func:`harvest_plan.planning.pose_goal.goal_from_pose`) nearest to the start for a target
@@ -22,7 +23,8 @@ pose sampled in the scenario's goal region; start = the home configuration jitte
 redrawn (at most 50 per problem); with ``verify_time_s`` a problem is also redrawn unless
 RRT-Connect solves it in that time (start and goal in one free region). Output:
 ``DIR/<scenario>/sceneNNNN.yaml`` and ``requestNNNN.yaml`` (joint goals), readable by
-``bench --problems moveit:DIR``, plus ``robot.urdf``/``robot.srdf`` for the generated UR5.
+``bench --problems moveit:DIR``, plus ``robot.urdf``/``robot.srdf`` (and ``meshes/``) for
+the generated UR5.
 
 Command line::
 
@@ -62,6 +64,7 @@ _Box = tuple[str, tuple[float, float, float], tuple[float, float, float]]  # nam
 UR5_HOME = (0.0, -1.9, 1.9, -1.57, -1.57, 0.0)
 
 _BOX = '<geometry><box size="{}"/></geometry>'
+_MESH = '<geometry><mesh filename="meshes/{}.stl"/></geometry>'
 _GRIPPER_PARTS = (  # link, parent, xyz of the link in its parent, box size (none: a frame)
     ("gripper_palm", "tool0", "0 0 0.02", "0.09 0.04 0.04"),
     ("gripper_finger_left", "gripper_palm", "0.035 0 0.05", "0.012 0.02 0.06"),
@@ -70,10 +73,11 @@ _GRIPPER_PARTS = (  # link, parent, xyz of the link in its parent, box size (non
 )
 
 
-def _gripper_xml() -> str:
+def _gripper_xml(meshes: bool = False) -> str:
     out = []
     for link, parent, xyz, size in _GRIPPER_PARTS:
-        geom = f"<collision>{_BOX.format(size)}</collision>" if size else ""
+        shape = _MESH.format(link.removeprefix("gripper_")) if meshes else _BOX.format(size)
+        geom = f"<collision>{shape}</collision>" if size else ""
         out.append(f'  <link name="{link}">{geom}</link>')
         out.append(
             f'  <joint name="{parent}-{link}" type="fixed"><parent link="{parent}"/>'
@@ -82,19 +86,41 @@ def _gripper_xml() -> str:
     return "\n".join(out) + "\n"
 
 
-def ur5_gripper_urdf() -> tuple[str, str]:
+def _write_gripper_meshes(folder: Path) -> None:
+    """Write the mesh gripper's STL files (trimesh), each in its link's frame.
+
+    A 64-sided palm cylinder as wide as the box palm and two ellipsoid fingers (3-times
+    subdivided icosahedra) within the box fingers: 2.8k triangles, a vendor gripper's order.
+    """
+    import trimesh  # a yourdfpy dependency
+
+    folder.mkdir(parents=True, exist_ok=True)
+    palm = trimesh.creation.cylinder(radius=0.045, height=0.04, sections=64)
+    finger = trimesh.creation.icosphere(subdivisions=3)
+    finger.apply_scale((0.006, 0.01, 0.03))
+    palm.export(folder / "palm.stl")
+    for side in ("left", "right"):
+        finger.export(folder / f"finger_{side}.stl")
+
+
+def ur5_gripper_urdf(meshes: bool = False) -> tuple[str, str]:
     """(URDF text, SRDF text) of example-robot-data's UR5 with a two-finger gripper on tool0.
 
-    The gripper (a palm and two fingers, boxes; 10 cm from ``tool0`` to ``gripper_tip``)
-    is rigidly attached, so it is never checked against ``wrist_3_link``; the SRDF is
-    example-robot-data's ``ur5.srdf``.
+    The gripper (a palm and two fingers, 10 cm from ``tool0`` to ``gripper_tip``) is rigidly
+    attached, so it is never checked against ``wrist_3_link``; the SRDF is
+    example-robot-data's ``ur5.srdf``. Its parts are boxes, or with ``meshes`` the STL
+    files ``meshes/{palm,finger_left,finger_right}.stl`` beside the URDF
+    (:func:`_write_gripper_meshes`; mesh-against-mesh tests, as a vendor gripper's).
     """
     from harvest_plan.paths import example_robot_data_share
 
     d = Path(example_robot_data_share()) / "example-robot-data" / "robots" / "ur_description"
     urdf = (d / "urdf" / "ur5_robot.urdf").read_text()
     end = urdf.rindex("</robot>")
-    return urdf[:end] + _gripper_xml() + urdf[end:], (d / "srdf" / "ur5.srdf").read_text()
+    return (
+        urdf[:end] + _gripper_xml(meshes) + urdf[end:],
+        (d / "srdf" / "ur5.srdf").read_text(),
+    )
 
 
 @dataclass(frozen=True)
@@ -120,6 +146,9 @@ class ProblemSetRobot:
 
 ROBOTS = {
     "ur5_gripper": ProblemSetRobot("ur5_gripper", None, "gripper_tip", "base_link", UR5_HOME, 0.85),
+    "ur5_mesh_gripper": ProblemSetRobot(
+        "ur5_mesh_gripper", None, "gripper_tip", "base_link", UR5_HOME, 0.85
+    ),
     "dual_arm": ProblemSetRobot("dual_arm", "upper", "upper_ee_tip", "upper_base_link", (), 0.85),
 }
 
@@ -284,8 +313,11 @@ def _load_robot(name: str, out: Path) -> tuple[Any, Path, Path | None]:
     if name == "dual_arm":
         d = urdf_dir()
         return DualArmRobot.default(), d / "dual_arm.urdf", d / "dual_arm.srdf"
-    urdf, srdf = ur5_gripper_urdf()
+    meshes = name == "ur5_mesh_gripper"
+    urdf, srdf = ur5_gripper_urdf(meshes)
     out.mkdir(parents=True, exist_ok=True)
+    if meshes:
+        _write_gripper_meshes(out / "meshes")
     write_text_atomic(out / "robot.urdf", urdf)
     write_text_atomic(out / "robot.srdf", srdf)
     return (
@@ -335,7 +367,8 @@ def generate_problem_set(
     """Write a problem set (layout: module docstring).
 
     Args:
-        robot_name: ``"ur5_gripper"`` or ``"dual_arm"``.
+        robot_name: A key of :data:`ROBOTS` (``"ur5_gripper"``, ``"ur5_mesh_gripper"``,
+            ``"dual_arm"``).
         out_dir: Output folder (one sub-folder per scenario).
         n_per_scenario: Problems per scenario.
         seed: Seed of the whole set (same seed: same files).
@@ -458,7 +491,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{k}: {v} problems")
     robot_args = (
         f"--urdf {ns.out / 'robot.urdf'} --srdf {ns.out / 'robot.srdf'}"
-        if ns.robot == "ur5_gripper"
+        if ns.robot != "dual_arm"
         else "--urdf urdf/dual_arm.urdf --srdf urdf/dual_arm.srdf"
     )
     print(f"bench: harvest-plan bench --problems moveit:{ns.out} {robot_args}")

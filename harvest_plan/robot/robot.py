@@ -250,7 +250,9 @@ class Robot:
         Args:
             urdf_path: URDF file.
             package_dirs: Directories resolving ``package://`` URIs; defaults to the
-                example-robot-data share folder.
+                example-robot-data share folder. The URDF's own folder is searched after
+                them, so a mesh ``filename`` relative to the URDF file (as exporters such as
+                onshape-to-robot write them) resolves there, wherever the process runs.
             srdf_path: Optional SRDF; its ``disable_collisions`` pairs are not checked.
                 Without it only pairs of geometries on the same joint are skipped.
             groups: Optional joint groups, name → joint names.
@@ -270,7 +272,12 @@ class Robot:
         except OSError as e:
             raise RobotModelError(f"cannot read URDF {path}: {e}") from e
         disabled = read_srdf_disabled_pairs(srdf_path) if srdf_path is not None else frozenset()
-        return cls(xml, package_dirs, disabled, groups, urdf_path=path)
+        dirs = package_dirs
+        if not isinstance(package_dirs, str | Path):  # (one folder is refused by __init__)
+            dirs = [str(d) for d in package_dirs] if package_dirs else default_package_dirs()
+            if (here := str(path.resolve().parent)) not in dirs:
+                dirs.append(here)
+        return cls(xml, dirs, disabled, groups, urdf_path=path)
 
     # ------------------------------------------------------------------ groups
     def _make_group(self, name: str, joint_names: Sequence[str]) -> JointGroup:

@@ -56,3 +56,28 @@ def test_same_seed_same_files(tmp_path, ur5_set):
 def test_moveit_folder_needs_a_robot(ur5_set):
     with pytest.raises(InvalidInputError, match="--urdf"):
         load_moveit_folder(ur5_set[0], urdf=None)
+
+
+def test_the_mesh_gripper_set_is_relocatable_and_its_gripper_is_meshes(tmp_path, monkeypatch):
+    import shutil
+
+    import coal
+
+    made = tmp_path / "made"
+    counts = generate_problem_set(
+        "ur5_mesh_gripper", made, n_per_scenario=1, seed=3, scenarios=["cage"]
+    )
+    assert counts == {"cage": 1}
+    moved = tmp_path / "moved"
+    shutil.move(made, moved)  # the URDF names its meshes relative to itself
+    monkeypatch.chdir(tmp_path)
+    robot = Robot.from_urdf(moved / "robot.urdf", srdf_path=moved / "robot.srdf")
+    geoms = {g.name.rsplit("_", 1)[0]: g for g in robot.collision_model.geometryObjects}
+    for link in ("gripper_palm", "gripper_finger_left", "gripper_finger_right"):
+        g = geoms[link]
+        assert isinstance(g.geometry, coal.BVHModelBase), link
+        assert g.geometry.num_tris >= 256 and str(moved / "meshes") in g.meshPath
+    (p,) = load_moveit_folder(moved, urdf=moved / "robot.urdf", srdf=moved / "robot.srdf")
+    full = p.q_fixed.copy()
+    full[robot.group(list(p.joints)).q_indices] = p.goal
+    assert Planner(robot, fast=False).is_free(full, "exact", scene=p.scene)

@@ -101,3 +101,31 @@ def test_visual_model_is_built_on_first_use_and_names_a_missing_mesh() -> None:
     ur5 = Robot.from_urdf(ur_urdf_path("ur5"))
     assert len(ur5.visual_model.geometryObjects) > 0
     assert ur5.visual_model is ur5.visual_model  # built once
+
+
+def test_a_mesh_path_relative_to_the_urdf_resolves_from_any_working_folder(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import trimesh
+
+    (tmp_path / "meshes").mkdir()
+    trimesh.creation.box(extents=(0.1, 0.1, 0.2)).export(tmp_path / "meshes" / "body.stl")
+    urdf = tmp_path / "robot.urdf"
+    urdf.write_text(
+        '<robot name="r"><link name="base"/><link name="arm"><collision><geometry>'
+        '<mesh filename="meshes/body.stl"/></geometry></collision></link>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+        "</robot>"
+    )
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    robot = Robot.from_urdf(urdf)
+    (geom,) = robot.collision_model.geometryObjects
+    assert Path(geom.meshPath) == tmp_path / "meshes" / "body.stl"
+    assert robot.package_dirs[-1] == str(tmp_path)
+    # the caller's folders come first; a missing mesh is still named
+    (tmp_path / "meshes" / "body.stl").unlink()
+    with pytest.raises(RobotModelError, match="meshes/body.stl"):
+        Robot.from_urdf(urdf)
