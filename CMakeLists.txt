@@ -61,6 +61,12 @@ add_library(hp_ompl OBJECT src/cpp/planner.cpp)
 target_compile_features(hp_ompl PRIVATE cxx_std_20)
 target_include_directories(hp_ompl SYSTEM PRIVATE ${HP_OMPL_INCLUDE_DIRS} ${HP_EIGEN_INCLUDE_DIRS})
 
+# The module exports only its init function: the core's own symbols are hidden, so calls
+# between them bind locally (no PLT stub, and the compiler may inline them; -fPIC code with
+# default visibility must assume any of them can be interposed at load time).
+set_target_properties(hp_world hp_ompl PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                                  VISIBILITY_INLINES_HIDDEN ON)
+
 nanobind_add_module(_ext NB_STATIC src/cpp/bindings.cpp)
 target_compile_features(_ext PRIVATE cxx_std_17)
 target_link_libraries(_ext PRIVATE hp_world hp_ompl ${HP_OMPL_LIBRARY})
