@@ -188,6 +188,11 @@ void boxes_near(const Segs& a, size_t i, const Boxes& b, size_t begin, size_t en
 /// (or come within the margin). Vectorised over k.
 void aabbs_near(const double* lo, const double* hi, const Aabbs& b, size_t begin, size_t end,
                 unsigned char* near);
+/// Pairs of axis-aligned boxes, box b being lo[3b .. 3b+2], hi[3b .. 3b+2]: near[k] = 1 unless
+/// boxes la[k] and lb[k] are apart by more than the margin on some axis (k in [0, n)).
+/// Vectorised over k (gathered loads).
+void box_pairs_near(const double* lo, const double* hi, const int* la, const int* lb, size_t n,
+                    unsigned char* near);
 /// Spheres (x, y, z, r)[begin, end) against one sphere c, rc: near[k - begin] = 1 unless the
 /// centres are farther apart than the radii (plus the margin). Vectorised over k.
 void spheres_near(const double* c, double rc, const double* x, const double* y, const double* z,

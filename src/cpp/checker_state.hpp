@@ -229,6 +229,14 @@ struct CheckerState {
   };
   static constexpr size_t kHot = 8;
   std::vector<HotPair> hot;
+  // The learned pairs are tried first only while they pay: while at least one check in eight
+  // (kHotOn) collides at one of them, in a moving average over ~1 / kHotStep checks. Trying
+  // them costs about a seventh of a free check and a hit saves about a whole check, so below
+  // that rate a planner's mostly free checks pay more than the hits save. While they are not
+  // tried, a collision that the fixed order finds at a learned pair still counts, so the rate
+  // comes back with the collisions. The verdicts do not depend on it.
+  static constexpr double kHotOn = 0.125, kHotStep = 1.0 / 32;
+  double hot_rate = 1.0;
   std::uint32_t gen = 1;                    // check counter (placement and test stamps)
   std::vector<std::uint32_t> placed_gen;    // per robot object: placed in check `gen`
   std::vector<char> placed_once;            // per robot object: placed at least once
@@ -332,6 +340,8 @@ struct CheckerState {
   };
   std::vector<Run> runs;
   std::vector<int> run_slots;
+  std::vector<int> run_la, run_lb;      // layer segments of run_slots' two objects
+  std::vector<unsigned char> run_near;  // per check: the slots of a run whose boxes touch
   // Per check: the (scene index, robot object) pairs in doubt, sorted (the fixed order).
   std::vector<std::pair<int, int>> scene_doubt;
   std::vector<unsigned char> near_buf8;
@@ -689,6 +699,15 @@ struct CheckerState {
         runs.push_back({g, b, static_cast<int>(run_slots.size())});
       }
     }
+    run_la.clear();
+    run_lb.clear();
+    for (int s : run_slots) {
+      run_la.push_back(obj_li[slots[s].first]);
+      run_lb.push_back(obj_li[slots[s].second]);
+    }
+    size_t longest = 0;
+    for (const auto& r : runs) longest = std::max(longest, static_cast<size_t>(r.end - r.begin));
+    run_near.assign(longest, 0);
     group_moving.assign(groups.size(), 0);
     for (size_t li = 0; li < li_obj.size(); ++li)
       if (moving[li_obj[li]]) group_moving[li_group[li]] = 1;
@@ -884,14 +903,21 @@ struct CheckerState {
         const size_t m = lf.end - lf.begin;
         unsigned char* nb = near + leaves.size();  // box overlaps
         unsigned char* nk = nb + m;                // closed-form tests
+        // The group's box against the leaf's objects first: every segment's box lies in it,
+        // so no segment of the group reaches an object the group's box misses (a leaf is the
+        // union of its objects, and a group near the union is often near none of them).
+        const layer::Aabbs& obj_box = lf.box ? sc_box_box : sc_seg_box;
+        layer::aabbs_near(&grp_lo[3 * g], &grp_hi[3 * g], obj_box, lf.begin, lf.end, nk);
+        unsigned near_group = 0;
+        for (size_t j = 0; j < m; ++j) near_group |= nk[j];
+        if (!near_group) continue;
         for (int li : groups[g].lis) {
           const int i = li_obj[li];
           if (!moving[i]) continue;
           // The segment's box against the leaf's (the union of its objects' boxes) first: most
           // segments of a near group miss the leaf, and then miss each of its objects.
           if (leaf_apart(li, l)) continue;
-          layer::aabbs_near(&seg_lo[3 * li], &seg_hi[3 * li], lf.box ? sc_box_box : sc_seg_box,
-                            lf.begin, lf.end, nb);
+          layer::aabbs_near(&seg_lo[3 * li], &seg_hi[3 * li], obj_box, lf.begin, lf.end, nb);
           unsigned any = 0;
           for (size_t j = 0; j < m; ++j) any |= nb[j];
           if (!any) continue;
@@ -927,14 +953,23 @@ struct CheckerState {
     const int n = static_cast<int>(robot.size());
     {
       HP_PROF(kSlots);
+      bool placed = false;
       for (const auto& r : runs) {
         if (r.gp < 0) {
           if (slot_collides(r.begin)) return true;
           continue;
         }
         if (gpair_apart(r.gp)) continue;
+        if (!placed) {  // every segment's box, once: most slots are apart by their boxes alone
+          for (int li = 0; li < static_cast<int>(li_obj.size()); ++li) seg(li);
+          placed = true;
+        }
+        // The boxes of the run's slots in one vectorised pass (aabbs_apart's test: a slot
+        // whose boxes are apart is one self_apart proves free), then the rest in order.
+        layer::box_pairs_near(seg_lo.data(), seg_hi.data(), &run_la[r.begin], &run_lb[r.begin],
+                              static_cast<size_t>(r.end - r.begin), run_near.data());
         for (int k = r.begin; k < r.end; ++k)
-          if (slot_collides(run_slots[k])) return true;
+          if (run_near[k - r.begin] && slot_collides(run_slots[k])) return true;
       }
     }
     {
@@ -1054,6 +1089,14 @@ struct CheckerState {
     return false;
   }
 
+  /// Whether (a, b) is a learned pair.
+  bool is_hot(int a, int b) const {
+    for (const auto& e : hot)
+      if (e.a == a && e.b == b) return true;
+    return false;
+  }
+  /// Count one check in the moving average of collisions at a learned pair.
+  void note_hot(bool at_hot) { hot_rate += ((at_hot ? 1.0 : 0.0) - hot_rate) * kHotStep; }
   /// Remember the pair the fixed order found (evicting the least frequent learned pair).
   void learn(int a, int b) {
     // Pairs with mesh geometry of the fast model stay last (a mesh traversal costs more than
@@ -1423,6 +1466,7 @@ struct CheckerState {
   bool in_collision(const double* q) {
     hit_a = hit_b = -1;
     kinematics(q);
+    const bool try_hot = ordering && hot_rate >= kHotOn;
     if (use_layer()) {
 #ifdef HP_PROFILE
       ++prof::counters().checks;
@@ -1434,29 +1478,44 @@ struct CheckerState {
       bool c;
       {
         HP_PROF(kHot);
-        c = ordering && hot_hit();
+        c = try_hot && hot_hit();
       }
-      if (!c) {
+      if (c) {
+        note_hot(true);
+      } else {
         c = layered_collides();
-        if (c && ordering && hit_a >= 0) learn(hit_a, hit_b);
+        if (ordering) after_fixed_order(c);
       }
 #ifdef HP_PROFILE
       prof::counters().hits += c;
 #endif
       return c;
     }
-    if (ordering && method != PairMethod::Broad && hot_hit()) return true;
-    place_all();
-    // The broad phase needs every box: its learned pairs are tested after placing all.
-    if (ordering && method == PairMethod::Broad && hot_hit()) return true;
+    bool hot_first = try_hot && method != PairMethod::Broad && hot_hit();
+    if (!hot_first) {
+      place_all();
+      // The broad phase needs every box: its learned pairs are tested after placing all.
+      hot_first = try_hot && method == PairMethod::Broad && hot_hit();
+    }
+    if (hot_first) {
+      note_hot(true);
+      return true;
+    }
     bool c = true;
     switch (method) {
       case PairMethod::Brute: c = self_and_scene(false); break;
       case PairMethod::Culled: c = self_and_scene(true); break;
       case PairMethod::Broad: c = broad(); break;
     }
-    if (c && ordering && hit_a >= 0) learn(hit_a, hit_b);
+    if (ordering) after_fixed_order(c);
     return c;
+  }
+  /// After the fixed order decided a check: count it (a free one or one colliding elsewhere
+  /// lowers the rate) and learn the pair it collided at.
+  void after_fixed_order(bool collided) {
+    const bool at = collided && hit_a >= 0;
+    note_hot(at && is_hot(hit_a, hit_b));
+    if (at) learn(hit_a, hit_b);
   }
 };
 
