@@ -6,9 +6,10 @@ loop per method, with:
 
 * ``exact brute``: every active pair of the exact meshes (no culling);
 * ``exact broad``: the exact meshes with Coal dynamic AABB trees (robot vs robot, robot vs scene);
+* ``exact culled``: the exact meshes, each pair behind an AABB test (the exact model's default);
 * ``fast``: the conservative capsule model (plus exact primitives and mesh-checked loose pairs),
   each pair behind an AABB test;
-* ``hybrid``: fast first, exact broad phase where fast reports a collision;
+* ``hybrid``: fast first, the exact meshes where fast reports a collision;
 * ``fast restricted``: the fast model as planning uses it, restricted to the arm's joints
   (the other arm's objects placed once, their pairs culled as a group).
 
@@ -16,6 +17,10 @@ Every fast variant also runs with the core's verdict-preserving shortcuts off (c
 convex-hull guards of mesh-checked pairs, bounding capsules of cylinders, still objects
 placed once and culled as a group), interleaved with the shortcuts on, ``--reps`` times each
 (the fastest kept): the ratio is measured side by side in one run, and the verdicts must agree.
+
+Then, per arm, the exact model's two pair methods (broad and culled, ``--reps`` times
+interleaved) on every ``validation_step_rad`` state of ``--paths`` planned paths, the load of
+the exact re-validation of a returned path.
 
 Scene: one orchard stop (``--fruits`` fruit spheres; ``--trellis`` adds posts, wires, branches).
 Prints one JSON record per arm (seed, machine, µs per check, free rates, false-free count) and a
@@ -42,7 +47,7 @@ from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.scene.orchard import generate_orchard
 
 # The fast model is timed apart, with and without the core's shortcuts (below).
-METHODS = (("exact", "brute"), ("exact", "broad"), ("hybrid", ""))
+METHODS = (("exact", "brute"), ("exact", "broad"), ("exact", "culled"), ("hybrid", ""))
 
 
 def home_configuration(robot: DualArmRobot) -> np.ndarray:
@@ -56,6 +61,40 @@ def home_configuration(robot: DualArmRobot) -> np.ndarray:
     return q
 
 
+def validation_states(
+    planner: Planner, arm: str, q_home: np.ndarray, rng: np.random.Generator, n_paths: int
+) -> np.ndarray:
+    """(m, nq) states of planned arm paths, every validation_step_rad: the re-validation's load.
+
+    Goals: the home configuration plus U(-1, 1) rad per joint, kept when exact-free; paths
+    from home, RRTConnect (seeded), the default planning options.
+    """
+    from harvest_plan.planning.options import PlanOptions
+
+    grp = planner.robot.groups[arm]
+    step = PlanOptions().validation_step_rad
+    rows: list[np.ndarray] = []
+    found = 0
+    for k in range(50 * n_paths):  # (at most 50 goals drawn per path)
+        if found == n_paths:
+            break
+        goal = np.clip(q_home[grp.q_indices] + rng.uniform(-1, 1, grp.dof), grp.lower, grp.upper)
+        full = q_home.copy()
+        full[grp.q_indices] = goal
+        if not planner.is_free(full, "exact"):
+            continue
+        res = planner.plan(arm, q_home[grp.q_indices], goal, planner="RRTConnect", seed=k)
+        if not res.success:
+            continue
+        found += 1
+        for a, b in zip(res.path[:-1], res.path[1:], strict=True):
+            for t in np.linspace(0.0, 1.0, int(np.ceil(np.max(np.abs(b - a)) / step)) + 1):
+                q = q_home.copy()
+                q[grp.q_indices] = a + t * (b - a)
+                rows.append(q)
+    return np.ascontiguousarray(rows)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=20000, help="random configurations per arm")
@@ -65,6 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--per-link", type=int, default=3, help="capsules per mesh link")
     ap.add_argument("--mesh-pair-excess", type=float, default=0.05)
     ap.add_argument("--reps", type=int, default=3, help="interleaved repetitions (min kept)")
+    ap.add_argument("--paths", type=int, default=8, help="planned paths per arm (validation)")
     ap.add_argument("--out", default="", help="append JSON lines here")
     args = ap.parse_args(argv)
 
@@ -77,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     orchard = generate_orchard(n_fruits=args.fruits, seed=args.seed)
     scene = orchard.to_scene(include=include)
     handle = planner._make_handle(scene)
+    planner.set_scene(scene)
     q_home = home_configuration(robot)
     rng = np.random.default_rng(args.seed)
     records = []
@@ -119,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
             "fast_false_free": int(np.sum(verdicts["fast culled"] & ~exact)),
             "hybrid_mismatch": int(np.sum(verdicts["hybrid"] != exact)),
             "brute_vs_broad_mismatch": int(np.sum(verdicts["exact brute"] != exact)),
+            "culled_vs_broad_mismatch": int(np.sum(verdicts["exact culled"] != exact)),
+            "speedup_exact_culled_vs_broad": us["exact broad"] / us["exact culled"],
             "fast_variants_mismatch": int(
                 sum(np.sum(verdicts[k] != verdicts["fast culled"]) for k in verdicts if "fast" in k)
             ),
@@ -135,6 +178,21 @@ def main(argv: list[str] | None = None) -> int:
                 "python": platform.python_version(),
             },
         }
+        # The exact re-validation's load: every state of planned paths (free), whole robot.
+        V = validation_states(planner, arm, q_home, rng, args.paths)
+        vbest, vfree = {"broad": np.inf, "culled": np.inf}, {}
+        for _ in range(args.reps):
+            for m in vbest:
+                free, secs = planner.world.time_checks(V, "exact", m, handle)
+                vbest[m] = min(vbest[m], secs)
+                vfree[m] = np.asarray(free, dtype=bool)
+        rec.update(
+            validation_states=len(V),
+            validation_free_rate=float(vfree["culled"].mean()),
+            validation_us_per_check={f"exact {m}": 1e6 * t / len(V) for m, t in vbest.items()},
+            validation_culled_vs_broad=vbest["broad"] / vbest["culled"],
+            validation_mismatch=int(np.sum(vfree["broad"] != vfree["culled"])),
+        )
         records.append(rec)
         print(json.dumps(rec))
     print()
@@ -149,6 +207,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{rec['arm']:6s} fast: {rec['speedup_fast_vs_brute']:.1f}x vs brute, "
             f"{rec['speedup_fast_vs_broad']:.1f}x vs broad, false-free "
             f"{rec['fast_false_free']}, gap {rec['free_rate_gap_points']:.2f} points"
+        )
+        print(
+            f"{rec['arm']:6s} exact culled: {rec['speedup_exact_culled_vs_broad']:.2f}x vs broad, "
+            f"verdict mismatches {rec['culled_vs_broad_mismatch']}; on {rec['validation_states']} "
+            f"path states ({100 * rec['validation_free_rate']:.0f}% free) "
+            f"{rec['validation_culled_vs_broad']:.2f}x, mismatches {rec['validation_mismatch']}"
         )
         print(
             f"{rec['arm']:6s} shortcuts save {rec['shortcut_speedup']:.2f}x (unrestricted), "

@@ -27,8 +27,9 @@ def planner_record(results: Sequence[PlanResult]) -> dict[str, Any]:
     """Success, times and throughputs of one planner configuration over its plans.
 
     A plan counts as solved only when it is an exact solution that passed the exact
-    re-validation. Times in s; with ``PlanOptions.time_checker`` the checker's share of the
-    solve and the floor (Σ solve checks / Σ the planner's own time) are filled in, else 0.
+    re-validation (whose time, ``validation_time_s``, is outside both ratios). Times in s;
+    with ``PlanOptions.time_checker`` the checker's share of the solve and the floor (Σ solve
+    checks / Σ the planner's own time) are filled in, else 0.
     """
     rs = list(results)
     solve = np.array([r.planning_time_s for r in rs])
@@ -46,6 +47,7 @@ def planner_record(results: Sequence[PlanResult]) -> dict[str, Any]:
         "median_planning_time_s": float(np.median(solve)),
         "median_plan_s": float(np.median(plan_s)),
         "median_solved_plan_s": float(np.median(plan_s[solved])) if any(solved) else None,
+        "median_validation_s": float(np.median([r.validation_time_s for r in rs])),
         "checks": checks,
         "solve_checks": solve_checks,
         "planning_time_s": float(solve.sum()),
@@ -63,6 +65,7 @@ def describe(rec: dict[str, Any]) -> str:
     line = (
         f"solved {rec['solved']}/{rec['plans']} ({100 * rec['success']:5.1f}%)  median solve "
         f"{1e3 * rec['median_planning_time_s']:6.1f} ms, plan {1e3 * rec['median_plan_s']:6.1f} ms"
+        f" (+ exact validation {1e3 * rec['median_validation_s']:5.1f} ms)"
         f"  checks/s {rec['planner_checks_per_s'] / 1e3:6.1f}k (solve alone "
         f"{rec['solve_checks_per_s'] / 1e3:6.1f}k)"
     )

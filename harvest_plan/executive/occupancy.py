@@ -6,8 +6,9 @@ model does not explain stays an obstacle. The installed Coal (3.0.3) has ``coal.
 its scene from primitives only (sphere, box, cylinder, capsule: ``src/cpp/world.cpp``), so
 the smallest honest equivalent is used: the cloud is binned into cubic voxels of
 ``voxel_m``, each voxel holding at least ``min_points`` points becomes one box obstacle (the
-voxel itself, a conservative cover of its points), and the core's broad phase (a dynamic AABB
-tree) keeps the cost per check logarithmic in the number of boxes. Voxels that the world
+voxel itself, a conservative cover of its points); the core culls them per check by their
+boxes (the fast model tests the boxes of leaves of 8 objects first), so a thousand voxels
+cost a check little. Voxels that the world
 model already explains are dropped: those within ``margin_m`` of a known fruit sphere (every
 map fruit is an obstacle or a target already, and the target's free space must stay free)
 or of a modelled trellis segment. What is left is what the map does not know: a fruit the

@@ -9,7 +9,7 @@ How a query runs:
    raised with the offending joint or colliding pair;
 2. an OMPL planner plans in the joint group's space (the other joints fixed at ``q_fixed``),
    with validity and motion checks in C++ against the ``fast`` capsule model or the ``exact``
-   meshes (broad phase), motions checked every ``motion_step_rad``; by default the query is
+   meshes, motions checked every ``motion_step_rad``; by default the query is
    solved goal → start and reversed (``PlanOptions.grow_from``) inside a window of ±1 rad
    around the start-goal span (``PlanOptions.joint_window_rad``), with
    :data:`~harvest_plan.planning.options.PLANNER_DEFAULTS` for TRRT/RRT;
@@ -73,7 +73,8 @@ log = logging.getLogger(__name__)
 
 #: ``fast``: conservative capsules (+ exact primitives, mesh-checked loose pairs);
 #: ``hybrid``: capsules first, exact meshes where the capsules report a collision (the exact
-#: verdict at near-capsule cost in free space); ``exact``: meshes with a broad phase.
+#: verdict at near-capsule cost in free space); ``exact``: the meshes (pairs culled by their
+#: boxes, decided on the meshes' sphere trees first).
 COLLISION_MODELS = ("fast", "hybrid", "exact")
 
 
@@ -355,7 +356,7 @@ class Planner:
 
         Args:
             q: (nq,) or (m, nq) full configurations, rad.
-            collision: ``"exact"`` (meshes, broad phase) or ``"fast"`` (capsules).
+            collision: ``"exact"`` (meshes) or ``"fast"`` (capsules).
             scene: Scene to check against (default: the current one).
 
         Returns:

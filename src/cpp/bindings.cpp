@@ -50,9 +50,10 @@ hp::PairMethod parse_method(const std::string& m) {
   throw std::invalid_argument("pair method must be 'brute', 'broad' or 'culled', got '" + m + "'");
 }
 
-hp::PairMethod default_method(hp::GeomModel m) {
-  return m == hp::GeomModel::Exact ? hp::PairMethod::Broad : hp::PairMethod::Culled;
-}
+/// Every model culls its pairs by their boxes (Coal's dynamic-tree broad phase, "broad", is
+/// 1.1-2.8x slower for the exact model up to a few thousand scene objects, most on the free
+/// states of a path's validation: docs/tuning.md).
+hp::PairMethod default_method(hp::GeomModel) { return hp::PairMethod::Culled; }
 
 hp::PairMethod method_or_default(const std::string& method, hp::GeomModel m) {
   return method.empty() ? default_method(m) : parse_method(method);

@@ -39,13 +39,19 @@ def _result(solve_s: float, simplify_s: float, solve_checks: int, checks: int, *
 
 def test_each_ratio_divides_the_checks_by_the_time_of_the_same_calls() -> None:
     # a short plan whose simplification checks most: 100 solve checks in 1 ms, 300 more in 2 ms
-    rec = planner_record([_result(1e-3, 2e-3, 100, 400), _result(3e-3, 1e-3, 500, 700)])
+    rec = planner_record(
+        [
+            _result(1e-3, 2e-3, 100, 400, validation_time_s=0.4e-3),
+            _result(3e-3, 1e-3, 500, 700, validation_time_s=0.6e-3),
+        ]
+    )
     assert rec["planner_checks_per_s"] == pytest.approx(1100 / 7e-3)
     assert rec["solve_checks_per_s"] == pytest.approx(600 / 4e-3)
     # the ratio (every check over the solve's time) is kept apart, and is larger
     assert rec["n_checks_per_planning_s"] == pytest.approx(1100 / 4e-3)
     assert rec["n_checks_per_planning_s"] > rec["planner_checks_per_s"]
     assert rec["median_plan_s"] == pytest.approx(3.5e-3)
+    assert rec["median_validation_s"] == pytest.approx(0.5e-3)
     assert rec["median_planning_time_s"] == pytest.approx(2e-3)
 
 
