@@ -12,7 +12,8 @@ the machine's load falls on both alike:
 Per scenario, over the shelves and over shelves and cage together, it prints the success
 (exact solutions that passed the exact re-validation), median solve and plan (solve +
 simplification) times, and the two ratios of :mod:`benchmarks.planner_side`: every check over
-solve + simplification time, and the solve's checks over its time. Run::
+solve + simplification time, and the solve's checks over its time (``--time-checker``: also
+the checker's share of the solve, whose timer costs a little). Run::
 
     .venv/bin/python -m benchmarks.bench_planner_side --seed 7 --n 10 --runs 2 --time-limit 5
 """
@@ -51,6 +52,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--planners", default="RRTConnect,TRRT")
     ap.add_argument("--runs", type=int, default=2, help="seeded runs per problem and planner")
     ap.add_argument("--time-limit", type=float, default=5.0, help="s per plan")
+    ap.add_argument(
+        "--time-checker",
+        action="store_true",
+        help="time the checker inside the solve (its share and the planner's own floor)",
+    )
     ap.add_argument("--out", default="", help="append JSON lines here")
     args = ap.parse_args(argv)
     scenarios = [s for s in args.scenarios.split(",") if s]
@@ -79,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
                         time_limit_s=args.time_limit,
                         seed=run,
                         q_fixed=pb.q_fixed,
-                        options=path.plan_options(),
+                        options=path.plan_options(time_checker=args.time_checker),
                     )
                     results.setdefault((pb.target, name, path.key), []).append(r)
     groups = {s: [s] for s in scenarios}
