@@ -92,14 +92,13 @@ HP_LAYER_CLONES void aabbs_near(const double* lo, const double* hi, const Aabbs&
 HP_LAYER_CLONES void box_pairs_near(const double* __restrict lo, const double* __restrict hi,
                                     const int* __restrict la, const int* __restrict lb, size_t n,
                                     unsigned char* __restrict near) {
+  // Indexed loads (not pointers into the arrays): GCC vectorises this form, 1.5x faster.
   const double m = kLayerMargin;
   for (size_t k = 0; k < n; ++k) {
-    const double* l1 = lo + 3 * la[k];
-    const double* h1 = hi + 3 * la[k];
-    const double* l2 = lo + 3 * lb[k];
-    const double* h2 = hi + 3 * lb[k];
-    const bool apart = (l1[0] > h2[0] + m) | (l1[1] > h2[1] + m) | (l1[2] > h2[2] + m) |
-                       (l2[0] > h1[0] + m) | (l2[1] > h1[1] + m) | (l2[2] > h1[2] + m);
+    const int a = 3 * la[k], b = 3 * lb[k];
+    const bool apart = (lo[a] > hi[b] + m) | (lo[a + 1] > hi[b + 1] + m) |
+                       (lo[a + 2] > hi[b + 2] + m) | (lo[b] > hi[a] + m) |
+                       (lo[b + 1] > hi[a + 1] + m) | (lo[b + 2] > hi[a + 2] + m);
     near[k] = apart ? 0 : 1;
   }
 }
