@@ -6,7 +6,8 @@ loop per method, with:
 
 * ``exact brute``: every active pair of the exact meshes (no culling);
 * ``exact broad``: the exact meshes with Coal dynamic AABB trees (robot vs robot, robot vs scene);
-* ``exact culled``: the exact meshes, each pair behind an AABB test (the exact model's default);
+* ``exact culled``: the exact meshes, each pair behind an AABB test (the exact model's default
+  for up to 200 active pairs: ``benchmarks.bench_pair_methods``);
 * ``fast``: the conservative capsule model (plus exact primitives and mesh-checked loose pairs),
   each pair behind an AABB test;
 * ``hybrid``: fast first, the exact meshes where fast reports a collision;

@@ -74,7 +74,8 @@ log = logging.getLogger(__name__)
 #: ``fast``: conservative capsules (+ exact primitives, mesh-checked loose pairs);
 #: ``hybrid``: capsules first, exact meshes where the capsules report a collision (the exact
 #: verdict at near-capsule cost in free space); ``exact``: the meshes (pairs culled by their
-#: boxes, decided on the meshes' sphere trees first).
+#: boxes, or Coal's broad phase beyond 200 active pairs; decided on the meshes' sphere trees
+#: first).
 COLLISION_MODELS = ("fast", "hybrid", "exact")
 
 

@@ -50,13 +50,21 @@ hp::PairMethod parse_method(const std::string& m) {
   throw std::invalid_argument("pair method must be 'brute', 'broad' or 'culled', got '" + m + "'");
 }
 
-/// Every model culls its pairs by their boxes (Coal's dynamic-tree broad phase, "broad", is
-/// 1.1-2.8x slower for the exact model up to a few thousand scene objects, most on the free
-/// states of a path's validation: docs/tuning.md).
-hp::PairMethod default_method(hp::GeomModel) { return hp::PairMethod::Culled; }
+/// Most active robot pairs for which the exact model culls its pairs by their boxes by
+/// default; above, Coal's dynamic-tree broad phase is faster (measured by
+/// benchmarks/bench_pair_methods.py; docs/tuning.md).
+constexpr int kCulledExactPairs = 200;
 
-hp::PairMethod method_or_default(const std::string& method, hp::GeomModel m) {
-  return method.empty() ? default_method(m) : parse_method(method);
+/// The model's default pair method: culled, but the broad phase for the exact model of a
+/// robot with more than kCulledExactPairs active pairs.
+hp::PairMethod default_method(const hp::World& w, hp::GeomModel m) {
+  if (m == hp::GeomModel::Exact && w.n_self_pairs(m) > kCulledExactPairs)
+    return hp::PairMethod::Broad;
+  return hp::PairMethod::Culled;
+}
+
+hp::PairMethod method_or_default(const hp::World& w, const std::string& method, hp::GeomModel m) {
+  return method.empty() ? default_method(w, m) : parse_method(method);
 }
 
 void need_cols(const Mat& a, size_t n, const char* what) {
@@ -107,7 +115,7 @@ struct PathCheck {
 PathCheck validate(const hp::World& w, const std::vector<double>& path, size_t n, size_t dof,
                    const std::vector<std::int64_t>& idx, std::vector<double> q, double step,
                    hp::GeomModel model, std::shared_ptr<const hp::SceneData> scene) {
-  hp::Checker c(w, model, default_method(model), std::move(scene));
+  hp::Checker c(w, model, default_method(w, model), std::move(scene));
   std::vector<double> g(dof);
   auto check = [&](const double* gq) {
     for (size_t i = 0; i < dof; ++i) q[idx[i]] = gq[i];
@@ -222,7 +230,7 @@ class PyWorld {
     std::vector<bool> out(q.shape(0));
     {
       nb::gil_scoped_release rel;
-      hp::Checker c(*w_, m, method_or_default(method, m), sd_of(scene));
+      hp::Checker c(*w_, m, method_or_default(*w_, method, m), sd_of(scene));
       if (!moving.empty()) c.restrict_to_joints(moving);
       for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.valid(q.data() + i * q.shape(1));
     }
@@ -241,7 +249,7 @@ class PyWorld {
     double secs;
     {
       nb::gil_scoped_release rel;
-      hp::Checker c(*w_, m, method_or_default(method, m), sd_of(scene));
+      hp::Checker c(*w_, m, method_or_default(*w_, method, m), sd_of(scene));
       if (!moving.empty()) c.restrict_to_joints(moving);
       c.set_shortcuts(shortcuts);
       c.set_ordering(ordering);
@@ -260,7 +268,7 @@ class PyWorld {
     need_q(q);
     const auto m = parse_model(model);
     std::vector<double> out(q.shape(0));
-    hp::Checker c(*w_, m, default_method(m), sd_of(scene));
+    hp::Checker c(*w_, m, default_method(*w_, m), sd_of(scene));
     if (!moving.empty()) c.restrict_to_joints(moving);
     for (size_t i = 0; i < q.shape(0); ++i) out[i] = c.clearance(q.data() + i * q.shape(1), cap_m);
     return out;
@@ -271,7 +279,7 @@ class PyWorld {
     if (q.shape(0) != static_cast<size_t>(w_->nq()))
       throw std::invalid_argument("q must have nq = " + std::to_string(w_->nq()) + " values");
     const auto m = parse_model(model);
-    hp::Checker c(*w_, m, default_method(m), sd_of(scene));
+    hp::Checker c(*w_, m, default_method(*w_, m), sd_of(scene));
     return c.first_collision(q.data());
   }
 
@@ -324,7 +332,7 @@ class PyWorld {
     spec.goal.assign(goal.data(), goal.data() + dof);
     spec.settings = settings;
     const auto m = parse_model(settings.collision);
-    const auto pm = method_or_default(settings.pair_method, m);
+    const auto pm = method_or_default(*w_, settings.pair_method, m);
     std::vector<std::int64_t> idx(q_indices.data(), q_indices.data() + dof);
     std::vector<double> q(q_fixed.data(), q_fixed.data() + q_fixed.shape(0));
     hp::PlanOutcome out;
@@ -336,7 +344,7 @@ class PyWorld {
       c.set_sphere_trees(settings.sphere_trees);
       c.set_compiled_kinematics(settings.compiled_kinematics);
       const auto cm = w_->has_fast() ? hp::GeomModel::Fast : hp::GeomModel::Exact;
-      hp::Checker cl(*w_, cm, default_method(cm), sd_of(scene));
+      hp::Checker cl(*w_, cm, default_method(*w_, cm), sd_of(scene));
       // The caller checked the start (hence the fixed joints) with the exact model.
       std::vector<int> moved(idx.begin(), idx.end());
       c.restrict_to_joints(moved);
