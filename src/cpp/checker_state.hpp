@@ -757,9 +757,13 @@ struct CheckerState {
     }
   }
 
+  /// Every world segment (and its box) of the current kinematics.
+  void place_segments() {
+    for (int li = 0; li < static_cast<int>(li_obj.size()); ++li) seg(li);
+  }
   /// Every segment and robot box, and the group boxes (for the vectorised scene pass).
   void all_segments() {
-    for (int li = 0; li < static_cast<int>(li_obj.size()); ++li) seg(li);
+    place_segments();
     for (int b = 0; b < static_cast<int>(rbox.size()); ++b) rbox_at(b);
     for (size_t g = 0; g < groups.size(); ++g) {
       Eigen::Map<Eigen::Vector3d> lo(&grp_lo[3 * g]), hi(&grp_hi[3 * g]);
@@ -961,7 +965,7 @@ struct CheckerState {
         }
         if (gpair_apart(r.gp)) continue;
         if (!placed) {  // every segment's box, once: most slots are apart by their boxes alone
-          for (int li = 0; li < static_cast<int>(li_obj.size()); ++li) seg(li);
+          place_segments();
           placed = true;
         }
         // The boxes of the run's slots in one vectorised pass (aabbs_apart's test: a slot
@@ -1089,28 +1093,24 @@ struct CheckerState {
     return false;
   }
 
-  /// Whether (a, b) is a learned pair.
-  bool is_hot(int a, int b) const {
-    for (const auto& e : hot)
-      if (e.a == a && e.b == b) return true;
-    return false;
-  }
   /// Count one check in the moving average of collisions at a learned pair.
   void note_hot(bool at_hot) { hot_rate += ((at_hot ? 1.0 : 0.0) - hot_rate) * kHotStep; }
-  /// Remember the pair the fixed order found (evicting the least frequent learned pair).
-  void learn(int a, int b) {
+  /// Remember the pair the fixed order found (evicting the least frequent learned pair);
+  /// true when it was a learned pair already.
+  bool learn(int a, int b) {
     // Pairs with mesh geometry of the fast model stay last (a mesh traversal costs more than
     // all the cheap pairs together): only cheap pairs are learned.
-    if (b < kSceneTag && (gs->objs[a].aux || gs->objs[b].aux)) return;
+    if (b < kSceneTag && (gs->objs[a].aux || gs->objs[b].aux)) return false;
     for (auto& e : hot)
       if (e.a == a && e.b == b) {
         ++e.hits;
-        return;
+        return true;
       }
     if (hot.size() < kHot)
       hot.push_back({a, b, 1});
     else
       hot.back() = {a, b, 1};
+    return false;
   }
 
   /// Scene objects whose boxes come within `margin` of the box around all moving objects.
@@ -1512,11 +1512,7 @@ struct CheckerState {
   }
   /// After the fixed order decided a check: count it (a free one or one colliding elsewhere
   /// lowers the rate) and learn the pair it collided at.
-  void after_fixed_order(bool collided) {
-    const bool at = collided && hit_a >= 0;
-    note_hot(at && is_hot(hit_a, hit_b));
-    if (at) learn(hit_a, hit_b);
-  }
+  void after_fixed_order(bool collided) { note_hot(collided && hit_a >= 0 && learn(hit_a, hit_b)); }
 };
 
 }  // namespace hp
