@@ -40,6 +40,7 @@ import time
 
 import numpy as np
 
+from benchmarks.check_paths import time_pair_methods
 from harvest_plan.bench.output import append_jsonl
 from harvest_plan.collision.capsules import fit_capsules
 from harvest_plan.harvest.problems import arm_configuration_tool_up
@@ -181,18 +182,15 @@ def main(argv: list[str] | None = None) -> int:
         }
         # The exact re-validation's load: every state of planned paths (free), whole robot.
         V = validation_states(planner, arm, q_home, rng, args.paths)
-        vbest, vfree = {"broad": np.inf, "culled": np.inf}, {}
-        for _ in range(args.reps):
-            for m in vbest:
-                free, secs = planner.world.time_checks(V, "exact", m, handle)
-                vbest[m] = min(vbest[m], secs)
-                vfree[m] = np.asarray(free, dtype=bool)
+        methods = time_pair_methods(planner, V, handle, args.reps)
         rec.update(
             validation_states=len(V),
-            validation_free_rate=float(vfree["culled"].mean()),
-            validation_us_per_check={f"exact {m}": 1e6 * t / len(V) for m, t in vbest.items()},
-            validation_culled_vs_broad=vbest["broad"] / vbest["culled"],
-            validation_mismatch=int(np.sum(vfree["broad"] != vfree["culled"])),
+            validation_free_rate=methods["free_rate"],
+            validation_us_per_check={
+                f"exact {m}": 1e6 / c for m, c in methods["checks_per_s"].items()
+            },
+            validation_culled_vs_broad=methods["culled_vs_broad"],
+            validation_mismatch=methods["mismatch"],
         )
         records.append(rec)
         print(json.dumps(rec))

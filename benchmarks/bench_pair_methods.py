@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.check_paths import time_pair_methods
 from harvest_plan.bench.output import append_jsonl
 from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.robot import Robot
@@ -61,25 +62,6 @@ def random_scene(rng: np.random.Generator) -> Scene:
     return Scene(tuple(objs))
 
 
-def compare(planner: Planner, Q: np.ndarray, scene: Scene, reps: int) -> dict:
-    """Checks/s of both methods (fastest of reps), free rate, verdict mismatches."""
-    handle = planner._make_handle(scene)
-    best = {"broad": np.inf, "culled": np.inf}
-    free: dict[str, np.ndarray] = {}
-    for _ in range(reps):
-        for m in best:
-            f, secs = planner.world.time_checks(Q, "exact", m, handle)
-            best[m] = min(best[m], secs)
-            free[m] = np.asarray(f, dtype=bool)
-    return {
-        "pairs": planner.world.n_self_pairs("exact"),
-        "checks_per_s": {m: len(Q) / t for m, t in best.items()},
-        "culled_vs_broad": best["broad"] / best["culled"],
-        "free_rate": float(free["culled"].mean()),
-        "mismatch": int(np.sum(free["broad"] != free["culled"])),
-    }
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--links", type=int, nargs="+", default=[6, 8, 10, 12, 15, 20, 30])
@@ -97,7 +79,14 @@ def main(argv: list[str] | None = None) -> int:
             path.write_text(chain_urdf(n))
             planner = Planner(Robot.from_urdf(path), fast=False)
             Q = np.ascontiguousarray(rng.uniform(-0.1, 0.1, size=(args.n, n)))
-            records.append({"robot": f"chain of {n}", **compare(planner, Q, scene, args.reps)})
+            handle = planner._make_handle(scene)
+            records.append(
+                {
+                    "robot": f"chain of {n}",
+                    "pairs": planner.world.n_self_pairs("exact"),
+                    **time_pair_methods(planner, Q, handle, args.reps),
+                }
+            )
     for rec in records:
         rec["seed"] = args.seed
         cps = rec["checks_per_s"]

@@ -3,7 +3,9 @@
 A path is a collision model with the verdict-preserving parts of the fast checker switched on
 or off: the online pair ordering, the capsule layer, the sphere trees of the mesh-checked pairs
 and the compiled forward kinematics. Shared by ``benchmarks.bench_throughput`` and
-``benchmarks.verify_verdicts`` so both name and run the same paths.
+``benchmarks.verify_verdicts`` so both name and run the same paths; the exact model's two pair
+methods are timed side by side for ``benchmarks.bench_collision`` and
+``benchmarks.bench_pair_methods``.
 """
 
 from __future__ import annotations
@@ -58,3 +60,24 @@ def time_path(
         compiled_kinematics=path.compiled,
     )
     return np.asarray(free, dtype=bool), secs
+
+
+def time_pair_methods(planner: Planner, Q: np.ndarray, handle: object, reps: int) -> dict:
+    """The exact model's two pair methods on the rows of Q, interleaved ``reps`` times.
+
+    Returns checks/s of each (fastest run), culled's speed-up over broad, culled's free rate
+    and the verdict mismatches between the two (must be 0).
+    """
+    best = {"broad": np.inf, "culled": np.inf}
+    free: dict[str, np.ndarray] = {}
+    for _ in range(reps):
+        for m in best:
+            f, secs = planner.world.time_checks(Q, "exact", m, handle)
+            best[m] = min(best[m], secs)
+            free[m] = np.asarray(f, dtype=bool)
+    return {
+        "checks_per_s": {m: len(Q) / t for m, t in best.items()},
+        "culled_vs_broad": best["broad"] / best["culled"],
+        "free_rate": float(free["culled"].mean()),
+        "mismatch": int(np.sum(free["broad"] != free["culled"])),
+    }
