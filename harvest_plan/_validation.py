@@ -164,6 +164,8 @@ def as_array(
         raise error(f"{name} must hold numbers, got dtype {arr.dtype}")
     if np.issubdtype(arr.dtype, np.bool_):
         raise error(f"{name} must hold numbers, got booleans")
+    if np.issubdtype(arr.dtype, np.complexfloating):
+        raise error(f"{name} must hold real numbers, got dtype {arr.dtype}")
     arr = arr.astype(np.float64)
     if shape is not None:
         ok = arr.ndim == len(shape) and all(

@@ -68,7 +68,16 @@ def test_as_choice_lists_the_valid_names() -> None:
 
 
 @pytest.mark.parametrize(
-    "bad", ["abc", {"a": 1}, [[1.0, 2.0], [3.0]], [1.0, "x", 3.0], None, [True, False, True]]
+    "bad",
+    [
+        "abc",
+        {"a": 1},
+        [[1.0, 2.0], [3.0]],
+        [1.0, "x", 3.0],
+        None,
+        [True, False, True],
+        np.array([1.0, 2.0, 3.0]) + 0j,  # cast to real, numpy only warns
+    ],
 )
 def test_as_array_refuses_strings_dicts_ragged_and_non_numeric(bad) -> None:
     with pytest.raises(InvalidInputError, match="start"):

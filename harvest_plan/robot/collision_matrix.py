@@ -24,7 +24,7 @@ import pinocchio as pin
 
 from harvest_plan._io import write_text_atomic
 from harvest_plan._validation import as_float, as_int
-from harvest_plan.robot.robot import Robot, disable_cached_gjk_guess
+from harvest_plan.robot.robot import Robot, adjacent_link_pairs_of, disable_cached_gjk_guess
 
 __all__ = ["DisabledPair", "adjacent_link_pairs", "compute_disabled_pairs", "write_srdf"]
 
@@ -43,24 +43,11 @@ def _links_with_geometry(robot: Robot) -> set[str]:
 
 
 def adjacent_link_pairs(robot: Robot) -> set[tuple[str, str]]:
-    """Parent/child link pairs of every joint, walking fixed joints up to a link with geometry."""
-    root = ET.fromstring(robot.urdf_xml)
-    parent_of: dict[str, tuple[str, str]] = {}
-    for joint in root.iter("joint"):
-        p_elem, c_elem = joint.find("parent"), joint.find("child")
-        if p_elem is not None and c_elem is not None:
-            parent_of[c_elem.get("link", "")] = (p_elem.get("link", ""), joint.get("type", ""))
-    with_geom = _links_with_geometry(robot)
-    pairs = set()
-    for child, (parent, _) in parent_of.items():
-        if child not in with_geom:
-            continue
-        p = parent
-        while p not in with_geom and p in parent_of:
-            p = parent_of[p][0]
-        if p in with_geom and p != child:
-            pairs.add((min(p, child), max(p, child)))
-    return pairs
+    """Parent/child link pairs of every joint, walking fixed joints up to a link with geometry.
+
+    The pairs :class:`~harvest_plan.robot.robot.Robot` disables by default without an SRDF.
+    """
+    return adjacent_link_pairs_of(robot.urdf_xml, _links_with_geometry(robot))
 
 
 def compute_disabled_pairs(

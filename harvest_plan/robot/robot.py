@@ -1,9 +1,20 @@
 """A robot loaded from URDF: Pinocchio kinematics, Coal collision geometry, joint groups.
 
-Works for any URDF with revolute/prismatic joints. Collision pairs are all pairs of
-geometry objects on different links, minus the SRDF's ``disable_collisions`` entries
-(adjacent links, pairs that never or always collide — see
-:mod:`harvest_plan.robot.collision_matrix`), minus pairs rigidly attached to the same joint.
+Works for any URDF with revolute, prismatic and continuous joints (a continuous joint is
+modelled as revolute on [-2π, 2π] rad, without wrap-around: values are plain radians on that
+interval; see :mod:`harvest_plan.robot.joint_rewrite`); floating and planar joints are refused.
+
+Collision pairs are all pairs of geometry objects on different links, minus pairs rigidly
+attached to the same joint, minus the disabled link pairs:
+
+- with an SRDF, exactly its ``disable_collisions`` entries (as MoveIt: the SRDF is the whole
+  allowed-collision matrix; adjacent links, pairs that never or always collide — see
+  :mod:`harvest_plan.robot.collision_matrix`);
+- without one, the *adjacent* link pairs (parent and child of one joint, fixed joints walked
+  through to the nearest link with geometry), the rule MoveIt's Setup Assistant always applies:
+  meshes of neighbouring links touch at the joint, so checking them makes most or all
+  configurations invalid. ``disable_adjacent`` changes either default.
+
 Frames: configurations and poses are in the URDF root frame (``world`` for our robot).
 """
 
@@ -11,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import re
 import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping, Sequence
@@ -25,10 +37,17 @@ import pinocchio as pin
 from harvest_plan._validation import as_array
 from harvest_plan.exceptions import InvalidInputError, JointLimitError, RobotModelError
 from harvest_plan.paths import default_package_dirs
+from harvest_plan.robot.joint_rewrite import rewrite_joints
 from harvest_plan.robot.mimic import lock_mimic_joints
 from harvest_plan.robot.urdf_check import MAX_URDF_BYTES, check_urdf, decode_urdf
 
-__all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "read_srdf_disabled_pairs"]
+__all__ = [
+    "JointGroup",
+    "Robot",
+    "adjacent_link_pairs_of",
+    "disable_cached_gjk_guess",
+    "read_srdf_disabled_pairs",
+]
 
 log = logging.getLogger(__name__)
 
@@ -117,6 +136,15 @@ def disable_cached_gjk_guess(gdata: pin.GeometryData) -> None:
             req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
 
 
+#: Elements of an SRDF (MoveIt's srdfdom); a file with ``<link>``/``<joint>`` and none of these
+#: is a URDF passed as the SRDF.
+_SRDF_TAGS = frozenset({
+    "disable_collisions", "enable_collisions", "disable_default_collisions", "group",
+    "group_state", "end_effector", "virtual_joint", "passive_joint", "link_sphere_approximation",
+    "joint_property",
+})  # fmt: skip
+
+
 def read_srdf_disabled_pairs(srdf_path: str | Path) -> frozenset[tuple[str, str]]:
     """Read ``<disable_collisions link1= link2=/>`` entries of an SRDF.
 
@@ -124,13 +152,22 @@ def read_srdf_disabled_pairs(srdf_path: str | Path) -> frozenset[tuple[str, str]
         Sorted (link_a, link_b) name pairs.
 
     Raises:
-        RobotModelError: the file is missing or is not valid SRDF XML.
+        RobotModelError: the file is missing, is not valid SRDF XML (root ``<robot>``), or is a
+            URDF (``<link>``/``<joint>`` elements and no SRDF element).
     """
     path = Path(srdf_path)
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as e:
         raise RobotModelError(f"cannot read SRDF {path}: {e}") from e
+    if root.tag != "robot":
+        raise RobotModelError(f"SRDF {path}: the root element must be <robot>, got <{root.tag}>")
+    tags = {child.tag for child in root}
+    if tags & {"link", "joint"} and not tags & _SRDF_TAGS:
+        raise RobotModelError(
+            f"SRDF {path} is a URDF (it has <link>/<joint> elements and no SRDF element such "
+            "as <disable_collisions> or <group>); pass the robot's .srdf file, or no SRDF"
+        )
     pairs = set()
     for elem in root.iter("disable_collisions"):
         a, b = elem.get("link1"), elem.get("link2")
@@ -138,6 +175,74 @@ def read_srdf_disabled_pairs(srdf_path: str | Path) -> frozenset[tuple[str, str]
             raise RobotModelError(f"{path}: <disable_collisions> needs link1 and link2")
         pairs.add((min(a, b), max(a, b)))
     return frozenset(pairs)
+
+
+def adjacent_link_pairs_of(urdf_xml: str, links_with_geometry: set[str]) -> set[tuple[str, str]]:
+    """Sorted parent/child link-name pairs of every joint of ``urdf_xml``.
+
+    A link without collision geometry is walked through (up its fixed or moving joints) to the
+    nearest ancestor with geometry, as MoveIt's Setup Assistant does; links without geometry are
+    never part of a pair.
+    """
+    root = ET.fromstring(urdf_xml)
+    parent_of: dict[str, str] = {}
+    for joint in root.iter("joint"):
+        p_elem, c_elem = joint.find("parent"), joint.find("child")
+        if p_elem is not None and c_elem is not None:
+            parent_of[c_elem.get("link", "")] = p_elem.get("link", "")
+    pairs = set()
+    for child, parent in parent_of.items():
+        if child not in links_with_geometry:
+            continue
+        p = parent
+        while p not in links_with_geometry and p in parent_of:
+            p = parent_of[p]
+        if p in links_with_geometry and p != child:
+            pairs.add((min(p, child), max(p, child)))
+    return pairs
+
+
+_COAL_LOAD = re.compile(r"Could not load resource (?P<path>\S+)\s*\n(?P<why>[^\n]*)")
+_NOT_FOUND = re.compile(r"Mesh (?P<path>\S+) could not be found")
+
+
+def _mesh_error(
+    urdf_xml: str, err: Exception, where: str, dirs: Sequence[str], tag: str = "collision"
+) -> str | None:
+    """A plain message for a ``tag`` mesh that could not be found or read, or None."""
+    text = str(err)
+    if m := _NOT_FOUND.search(text):
+        uri, found = m["path"], None
+    elif m := _COAL_LOAD.search(text):
+        found, uri = m["path"], None
+    else:
+        return None
+    links = []
+    for link in ET.fromstring(urdf_xml).findall("link"):
+        for mesh in link.iterfind(f"{tag}/geometry/mesh"):
+            fn = (mesh.get("filename") or "").strip()
+            tail = fn.removeprefix("package://").removeprefix("file://").lstrip("/")
+            if fn == uri or (found is not None and tail and found.endswith(tail)):
+                links.append(link.get("name", ""))
+    named = f"link {links[0]!r}" if len(links) == 1 else f"links {links[:5]}"
+    if uri is not None:
+        return (
+            f"{where}: {named} <{tag}> mesh {uri!r} was not found "
+            f"(package:// and relative paths are searched in package_dirs {list(dirs)})"
+        )
+    assert found is not None
+    try:
+        size = Path(found).stat().st_size
+    except OSError:
+        size = -1
+    if size == 0:
+        why = "the file is empty (0 bytes)"
+    else:
+        detail = m["why"].strip()
+        why = "it is not a mesh file Assimp can read (corrupt or of an unsupported format)" + (
+            f"; Assimp says: {detail}" if detail else ""
+        )
+    return f"{where}: {named} <{tag}> mesh {found} could not be read: {why}"
 
 
 class Robot:
@@ -151,23 +256,39 @@ class Robot:
         collision_model: Coal collision geometry (exact meshes) with active pairs set.
         visual_model: Visual geometry, loaded on first use (only previews need it; the UR
             meshes take ~0.5 s, which a planning call would otherwise pay every time).
-        groups: Joint groups by name; always holds ``"all"`` (every 1-DoF joint).
+        groups: Joint groups by name; always holds ``"all"`` (every 1-DoF joint except
+            mimic drivers).
         disabled_link_pairs: Sorted link-name pairs never checked for collision.
+        adjacent_disabled: Whether the adjacent link pairs are among them (the default rule
+            without an SRDF; see the module docstring).
+        continuous_joints: Joints of the URDF that are continuous, modelled as revolute on
+            [-2π, 2π] rad.
     """
 
     def __init__(
         self,
         urdf_xml: str,
         package_dirs: Sequence[str] | None = None,
-        disabled_link_pairs: Iterable[tuple[str, str]] = (),
+        disabled_link_pairs: Iterable[tuple[str, str]] | None = None,
         groups: Mapping[str, Sequence[str]] | None = None,
         urdf_path: Path | None = None,
+        *,
+        disable_adjacent: bool | None = None,
     ) -> None:
         """Build the models from URDF text; prefer :meth:`from_urdf` for files.
 
         The text is checked first (:func:`harvest_plan.robot.urdf_check.check_urdf`: tree
         structure, size, finite and positive geometry and limits), so what Pinocchio cannot
         model is refused with a :class:`RobotModelError` instead of loading without it.
+
+        Args:
+            urdf_xml: The URDF text.
+            package_dirs: Folders resolving ``package://`` and relative mesh paths.
+            disabled_link_pairs: Link pairs never checked (e.g. an SRDF's). None: none given.
+            groups: Optional joint groups, name → joint names (non-empty, no repeats).
+            urdf_path: Where the text came from (for messages).
+            disable_adjacent: Also disable the adjacent link pairs (module docstring). None
+                (default): only when ``disabled_link_pairs`` is None.
         """
         if not isinstance(urdf_xml, str):
             raise RobotModelError(f"urdf_xml must be a str, got {type(urdf_xml).__name__}")
@@ -178,8 +299,11 @@ class Robot:
                 f"({str(package_dirs)!r}); pass [{str(package_dirs)!r}]"
             )
         self.urdf_path = urdf_path
+        urdf_xml, rewrites = rewrite_joints(urdf_xml)
+        self.continuous_joints: tuple[str, ...] = rewrites.continuous
         urdf_xml, followers = lock_mimic_joints(urdf_xml)
-        self.urdf_xml = urdf_xml  # mimic followers fixed: the text every model is built from
+        # continuous joints revolute, mimic followers fixed: the text every model is built from
+        self.urdf_xml = urdf_xml
         #: Mimic follower joint → its driver; drivers stay at their neutral value (not planned).
         self.mimic_followers: dict[str, str] = followers
         self.package_dirs = (
@@ -195,19 +319,44 @@ class Robot:
             )
         except (RuntimeError, ValueError) as e:
             where = urdf_path or "URDF string"
-            raise RobotModelError(f"cannot build a model from {where}: {e}") from e
+            mesh = _mesh_error(urdf_xml, e, f"cannot build a model from {where}", self.package_dirs)
+            raise RobotModelError(mesh or f"cannot build a model from {where}: {e}") from e
         for j in range(1, self.model.njoints):
             if self.model.joints[j].nq != 1 or self.model.joints[j].nv != 1:
                 raise RobotModelError(
-                    f"joint {self.model.names[j]!r} has nq={self.model.joints[j].nq}; only 1-DoF "
-                    "(revolute/prismatic) joints are supported (continuous joints: use revolute "
-                    "with limits)"
+                    f"joint {self.model.names[j]!r} ({self.model.joints[j].shortname()}) has "
+                    f"nq={self.model.joints[j].nq}; only 1-DoF joints are supported"
                 )
+        for jn in rewrites.no_effort:  # urdfdom needs an effort; Pinocchio's "none" is inf
+            self.model.effortLimit[self.model.idx_vs[self.model.getJointId(jn)]] = np.inf
         links = {f.name for f in self.model.frames if f.type == pin.FrameType.BODY}
-        pairs = {(min(a, b), max(a, b)) for a, b in disabled_link_pairs}
+        pairs = {(min(a, b), max(a, b)) for a, b in disabled_link_pairs or ()}
         unknown = sorted({n for p in pairs for n in p} - links)
         if unknown:
             log.warning("disabled collision pairs name unknown links (ignored): %s", unknown)
+        if disable_adjacent is None:
+            disable_adjacent = disabled_link_pairs is None
+        self.adjacent_disabled = bool(disable_adjacent)
+        if disable_adjacent:
+            with_geometry = {
+                str(self.model.frames[go.parentFrame].name)
+                for go in self.collision_model.geometryObjects
+            }
+            adjacent = adjacent_link_pairs_of(urdf_xml, with_geometry)
+            log.info(
+                "%s: %d adjacent link pairs (parent/child of one joint) not checked for "
+                "collision%s",
+                urdf_path or "URDF string",
+                len(adjacent - pairs),
+                "" if disabled_link_pairs is None else ", besides the given disabled pairs",
+            )
+            pairs |= adjacent
+        else:
+            log.info(
+                "%s: collision pairs: only the %d given disabled link pairs are skipped",
+                urdf_path or "URDF string",
+                len(pairs),
+            )
         self.disabled_link_pairs = frozenset(pairs)
         self._data = self.model.createData()
         self._set_collision_pairs()
@@ -215,11 +364,20 @@ class Robot:
         disable_cached_gjk_guess(self._geom_data)
         self.groups: dict[str, JointGroup] = {}
         drivers = set(followers.values())
+        for d in sorted(drivers):
+            held = sorted(f for f, dd in followers.items() if dd == d)
+            log.warning(
+                "joint %r is left out of group 'all' and cannot be planned: it drives mimic "
+                "joint(s) %s, which are locked as fixed where its neutral value puts them, so "
+                "it is held at its neutral value",
+                d,
+                held,
+            )
         all_joints = [
             self.model.names[j] for j in range(1, self.model.njoints)
             if self.model.names[j] not in drivers
         ]  # fmt: skip
-        self.groups["all"] = self._make_group("all", all_joints)
+        self.groups["all"] = self._make_group("all", all_joints, allow_empty=True)
         for name, joints in (groups or {}).items():
             self.groups[name] = self._make_group(name, joints)
 
@@ -234,8 +392,9 @@ class Robot:
                 package_dirs=list(self.package_dirs),
             )
         except (RuntimeError, ValueError) as e:
-            where = self.urdf_path or "URDF string"
-            raise RobotModelError(f"cannot build the visual model of {where}: {e}") from e
+            where = f"cannot build the visual model of {self.urdf_path or 'URDF string'}"
+            mesh = _mesh_error(self.urdf_xml, e, where, self.package_dirs, "visual")
+            raise RobotModelError(mesh or f"{where}: {e}") from e
 
     @classmethod
     def from_urdf(
@@ -244,6 +403,8 @@ class Robot:
         package_dirs: Sequence[str] | None = None,
         srdf_path: str | Path | None = None,
         groups: Mapping[str, Sequence[str]] | None = None,
+        *,
+        disable_adjacent: bool | None = None,
     ) -> Robot:
         """Load a robot from a URDF file, honouring an SRDF's ``disable_collisions``.
 
@@ -253,9 +414,13 @@ class Robot:
                 example-robot-data share folder. The URDF's own folder is searched after
                 them, so a mesh ``filename`` relative to the URDF file (as exporters such as
                 onshape-to-robot write them) resolves there, wherever the process runs.
-            srdf_path: Optional SRDF; its ``disable_collisions`` pairs are not checked.
-                Without it only pairs of geometries on the same joint are skipped.
-            groups: Optional joint groups, name → joint names.
+            srdf_path: Optional SRDF; exactly its ``disable_collisions`` pairs are not checked
+                (as in MoveIt). Without it the adjacent link pairs (parent/child of one joint)
+                are not checked, the rule MoveIt's Setup Assistant always applies.
+            groups: Optional joint groups, name → joint names (non-empty, no repeats).
+            disable_adjacent: True: disable the adjacent pairs also with an SRDF; False: not
+                even without one (every pair on different joints is checked). None (default):
+                only without an SRDF.
 
         Raises:
             RobotModelError: missing, malformed or unmodellable URDF (see
@@ -271,19 +436,35 @@ class Robot:
             xml = decode_urdf(path.read_bytes(), str(path))
         except OSError as e:
             raise RobotModelError(f"cannot read URDF {path}: {e}") from e
-        disabled = read_srdf_disabled_pairs(srdf_path) if srdf_path is not None else frozenset()
+        disabled = read_srdf_disabled_pairs(srdf_path) if srdf_path is not None else None
+        if disabled is not None and not disabled and disable_adjacent is None:
+            log.warning(
+                "SRDF %s has no <disable_collisions>: every link pair on different joints is "
+                "checked, adjacent links included (pass disable_adjacent=True to skip those)",
+                srdf_path,
+            )
         dirs = package_dirs
         if not isinstance(package_dirs, str | Path):  # (one folder is refused by __init__)
             dirs = [str(d) for d in package_dirs] if package_dirs else default_package_dirs()
             if (here := str(path.resolve().parent)) not in dirs:
                 dirs.append(here)
-        return cls(xml, dirs, disabled, groups, urdf_path=path)
+        return cls(xml, dirs, disabled, groups, urdf_path=path, disable_adjacent=disable_adjacent)
 
     # ------------------------------------------------------------------ groups
-    def _make_group(self, name: str, joint_names: Sequence[str]) -> JointGroup:
+    def _make_group(
+        self, name: str, joint_names: Sequence[str], allow_empty: bool = False
+    ) -> JointGroup:
         if isinstance(joint_names, str) or not all(isinstance(j, str) for j in joint_names):
             raise RobotModelError(
                 f"group {name!r} must be a list of joint names, got {joint_names!r:.200}"
+            )
+        if not joint_names and not allow_empty:
+            raise RobotModelError(f"group {name!r} is empty; give it at least one joint")
+        repeated = sorted({j for j in joint_names if list(joint_names).count(j) > 1})
+        if repeated:
+            raise RobotModelError(
+                f"group {name!r} names joint(s) {repeated} more than once; each joint can "
+                "appear once"
             )
         idx, lo, hi, vel = [], [], [], []
         for jn in joint_names:
@@ -316,8 +497,18 @@ class Robot:
         """A group by name, or an ad-hoc group from a list of joint names.
 
         Raises:
-            RobotModelError: unknown group or joint name.
+            InvalidInputError: ``joints`` is neither a name nor a sequence of names.
+            RobotModelError: unknown group or joint name, an empty list, a repeated joint.
         """
+        if isinstance(joints, bytes | Mapping) or not isinstance(
+            joints, str | Sequence | np.ndarray
+        ):
+            raise InvalidInputError(
+                f"joints must be a group name or a list of joint names, got "
+                f"{type(joints).__name__}; groups are {sorted(self.groups)}"
+            )
+        if not isinstance(joints, str) and not all(isinstance(j, str) for j in joints):
+            raise InvalidInputError(f"joint names must be strings, got {list(joints)!r:.200}")
         if isinstance(joints, str):
             try:
                 return self.groups[joints]
@@ -365,6 +556,50 @@ class Robot:
     def neutral(self) -> np.ndarray:
         """The neutral configuration (all zeros for revolute joints), (nq,)."""
         return np.asarray(pin.neutral(self.model)).copy()
+
+    def rest_configuration(self) -> np.ndarray:
+        """The neutral configuration clamped into the joint limits, (nq,), rad or m.
+
+        The default of the joints outside a query's group, and where a mimic driver is held.
+        """
+        m = self.model
+        return np.clip(self.neutral(), m.lowerPositionLimit, m.upperPositionLimit)
+
+    def check_full(self, q: npt.ArrayLike, what: str = "q_fixed") -> np.ndarray:
+        """A full configuration (nq,) checked: its length, NaN/inf, the joint limits.
+
+        A joint outside group ``"all"`` (a mimic driver) stays where the model holds it (see
+        :mod:`harvest_plan.robot.mimic`): another value given for it is replaced, with a
+        warning naming the joint, once per joint.
+
+        Raises:
+            InvalidInputError: wrong length or NaN/inf.
+            JointLimitError: a joint of ``"all"`` outside its limits.
+        """
+        arr = as_array(what, q, finite=False)
+        nq = self.model.nq
+        if arr.shape != (nq,):
+            names = ", ".join(self.model.names[1:])
+            raise InvalidInputError(
+                f"{what} must have nq = {nq} values, one per joint ({names}), got shape {arr.shape}"
+            )
+        grp = self.groups["all"]
+        out = self.rest_configuration()
+        out[grp.q_indices] = grp.check(arr[grp.q_indices], what)
+        held = np.setdiff1d(np.arange(nq), grp.q_indices)
+        warned = self.__dict__.setdefault("_held_warned", set())
+        for i in held:
+            name = self.model.names[int(i) + 1] if nq == self.model.njoints - 1 else f"q[{i}]"
+            if not np.isfinite(arr[i]):
+                raise InvalidInputError(f"{what} joint {name} is {arr[i]}, not a finite value")
+            if abs(arr[i] - out[i]) > 1e-9 and name not in warned:
+                warned.add(name)
+                log.warning(
+                    "%s gives joint %s = %g, but the model holds it at %g (it drives mimic "
+                    "joints locked there); planning uses %g",
+                    what, name, arr[i], out[i], out[i],
+                )  # fmt: skip
+        return out
 
     def full_configuration(
         self, group: JointGroup, q_group: npt.ArrayLike, q_fixed: npt.ArrayLike | None = None

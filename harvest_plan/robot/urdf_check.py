@@ -16,11 +16,12 @@ link or joint and the attribute for:
 - joints: a type URDF knows (``<mimic>`` followers are locked, see :mod:`harvest_plan.robot.mimic`);
   revolute/prismatic joints need a ``<limit>`` with ``velocity`` and ``effort``;
 - numbers: every ``origin`` ``xyz``/``rpy``, joint ``axis`` (finite, not zero), ``limit``
-  (finite; ``lower <= upper``; ``velocity > 0`` and ``effort >= 0`` on moving joints),
+  (finite; ``lower <= upper``; ``velocity >= 0`` and ``effort >= 0`` on moving joints, a
+  velocity of 0 meaning "none given", see :mod:`harvest_plan.robot.joint_rewrite`),
   inertial ``mass`` (finite, >= 0) and ``inertia`` (finite);
 - geometry of every ``<collision>`` and ``<visual>``: exactly one shape; box ``size`` (3 values
   > 0), sphere ``radius`` > 0, cylinder/capsule ``radius`` and ``length`` > 0, mesh ``filename``
-  given and ``scale`` (3 values > 0). All finite.
+  given and ``scale`` (3 values, not 0; a negative one mirrors the mesh). All finite.
 """
 
 from __future__ import annotations
@@ -137,8 +138,9 @@ def _check_geometry(elem: ET.Element, what: str) -> None:
     else:
         if not (s.get("filename") or "").strip():
             raise RobotModelError(f"{w} needs a filename")
-        if s.get("scale") is not None:
-            _positive(s, "scale", w, 3)
+        if s.get("scale") is not None:  # a negative factor mirrors the mesh (talos_reduced)
+            if 0.0 in _numbers(s.get("scale"), 3, f"{w} scale"):
+                raise RobotModelError(f"{w} scale must not be 0, got {short(s.get('scale'))}")
 
 
 def _check_link(link: ET.Element, name: str) -> None:
@@ -196,13 +198,10 @@ def _check_joint(joint: ET.Element, name: str, links: set[str]) -> tuple[str, st
         lo, hi = vals.get("lower", 0.0), vals.get("upper", 0.0)
         if jtype in _MOVING and lo > hi:
             raise RobotModelError(f"joint {name!r} <limit> lower ({lo}) must be <= upper ({hi})")
-        if jtype in _MOVING and "velocity" in vals:
+        if jtype in (*_MOVING, "continuous") and "velocity" in vals:
+            # 0 is read as "no velocity limit given" (harvest_plan.robot.joint_rewrite)
             as_float(
-                f"joint {name!r} <limit> velocity",
-                vals["velocity"],
-                low=0.0,
-                low_open=True,
-                error=RobotModelError,
+                f"joint {name!r} <limit> velocity", vals["velocity"], low=0.0, error=RobotModelError
             )
         if "effort" in vals:
             as_float(

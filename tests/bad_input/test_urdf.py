@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from harvest_plan.exceptions import HarvestPlanError, RobotModelError
+from harvest_plan.exceptions import HarvestPlanError, InvalidInputError, RobotModelError
 from harvest_plan.planning.planner import plan
 from harvest_plan.robot.robot import Robot
 from harvest_plan.robot.urdf_check import MAX_URDF_COLLISIONS, MAX_URDF_LINKS
@@ -32,7 +32,7 @@ BAD_GEOMETRY = [
     ('<cylinder radius="-0.1" length="0.2"/>', "radius"),
     ('<mesh filename="x.stl" scale="nan nan nan"/>', "scale"),
     ('<mesh filename="x.stl" scale="0 0 0"/>', "scale"),
-    ('<mesh filename="x.stl" scale="1 -1 1"/>', "scale"),
+    ('<mesh filename="x.stl" scale="1 0 1"/>', "scale"),  # (a negative one mirrors: valid)
     ('<mesh scale="1 1 1"/>', "filename"),
 ]
 
@@ -57,7 +57,6 @@ def test_empty_or_two_shape_geometry_is_refused() -> None:
         ('<limit lower="nan" upper="1" velocity="1" effort="1"/>', "lower"),
         ('<limit lower="-1" upper="inf" velocity="1" effort="1"/>', "upper"),
         ('<limit lower="1" upper="-1" velocity="1" effort="1"/>', "lower"),
-        ('<limit lower="-1" upper="1" velocity="0" effort="1"/>', "velocity"),
         ('<limit lower="-1" upper="1" velocity="-2" effort="1"/>', "velocity"),
         ('<limit lower="-1" upper="1" velocity="1" effort="-1"/>', "effort"),
         ('<limit lower="x" upper="1" velocity="1" effort="1"/>', "lower"),
@@ -239,3 +238,42 @@ def test_bad_package_dirs_and_groups_are_refused() -> None:
         Robot(chain(2), groups={"arm": "j0"})
     with pytest.raises(RobotModelError, match="no joint 'j9'"):
         Robot(chain(2), groups={"arm": ["j0", "j9"]})
+
+
+@pytest.mark.parametrize(
+    ("content", "why"),
+    [
+        (b"", "the file is empty (0 bytes)"),
+        (bytes(range(256)) * 2, "it is not a mesh file Assimp can read"),
+    ],
+)
+def test_an_unreadable_mesh_names_the_link_and_file_in_plain_words(
+    tmp_path: Path, content: bytes, why: str
+) -> None:
+    mesh = tmp_path / "part.stl"
+    mesh.write_bytes(content)
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(chain(2).replace('<box size="0.05 0.05 0.05"/>', '<mesh filename="part.stl"/>'))
+    with pytest.raises(RobotModelError) as e:
+        Robot.from_urdf(urdf)
+    msg = str(e.value)
+    assert f"links ['l0', 'l1', 'l2'] <collision> mesh {mesh} could not be read: {why}" in msg
+    assert "assimp.cpp" not in msg and "in function" not in msg
+    assert "assimp.cpp" in str(e.value.__cause__)  # Coal's own text is kept as the cause
+
+
+def test_a_missing_mesh_names_the_link_and_the_folders_searched() -> None:
+    xml = chain(1).replace('<box size="0.05 0.05 0.05"/>', '<mesh filename="package://no/a.stl"/>')
+    with pytest.raises(RobotModelError) as e:
+        Robot(xml, package_dirs=["/opt/none"])
+    assert "links ['l0', 'l1'] <collision> mesh 'package://no/a.stl' was not found" in str(e.value)
+    assert "['/opt/none']" in str(e.value)
+
+
+def test_a_joint_without_range_loads_but_is_refused_in_a_planned_group() -> None:
+    from harvest_plan.planning.planner import Planner
+
+    robot = Robot(chain(2, limit='<limit lower="0" upper="0" velocity="1" effort="1"/>'), [])
+    planner = Planner(robot, fast=False)
+    with pytest.raises(InvalidInputError, match=r"\['j0', 'j1'\] of group 'all' have no range"):
+        planner.plan("all", [0.0, 0.0], [0.0, 0.0], seed=0, collision="exact")

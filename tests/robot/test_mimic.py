@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -51,9 +53,12 @@ def test_a_follower_is_fixed_where_its_relation_puts_it(jtype: str) -> None:
     np.testing.assert_allclose(got, expected.homogeneous, atol=1e-12)
 
 
-def test_the_driver_is_held_out_of_planning() -> None:
-    robot = Robot(_gripper("revolute", '<mimic joint="j0"/>'))
+def test_the_driver_is_held_out_of_planning(caplog: pytest.LogCaptureFixture) -> None:
+    with caplog.at_level(logging.WARNING, logger="harvest_plan.robot"):
+        robot = Robot(_gripper("revolute", '<mimic joint="j0"/>'))
     assert "j0" not in robot.groups["all"].joint_names
+    (warning,) = [r.message for r in caplog.records if r.levelno == logging.WARNING]
+    assert "joint 'j0' is left out of group 'all'" in warning and "['j1']" in warning
     with pytest.raises(RobotModelError, match=r"'j0' drives mimic joint\(s\) \['j1'\]"):
         robot._make_group("arm", ["j0"])
 
@@ -66,3 +71,40 @@ def test_a_mimic_of_no_joint_is_refused() -> None:
 def test_a_urdf_without_mimic_is_returned_unchanged() -> None:
     text = _gripper("revolute", "")
     assert lock_mimic_joints(text) == (text, {})
+
+
+def _arm_with_gripper() -> Robot:
+    """Arm joint ``arm`` (planned), then driver j0 and its mimic j1: nq = 2, group all = [arm]."""
+    urdf = _gripper("revolute", '<mimic joint="j0" multiplier="1" offset="0"/>')
+    urdf = urdf.replace('<robot name="g">', '<robot name="g">' + _link("root"), 1).replace(
+        "</robot>",
+        '<joint name="arm" type="revolute"><parent link="root"/><child link="base"/>'
+        f'<origin xyz="0 0 0.1"/><axis xyz="1 0 0"/>{LIMIT}</joint></robot>',
+    )
+    return Robot(urdf, [])
+
+
+def test_a_full_configuration_holds_the_driver_where_the_model_does(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    from harvest_plan.exceptions import InvalidInputError
+    from harvest_plan.planning.planner import Planner
+
+    robot = _arm_with_gripper()
+    assert robot.model.nq == 2 and robot.groups["all"].joint_names == ("arm",)
+    with pytest.raises(InvalidInputError, match=r"nq = 2 values, one per joint \(arm, j0\)"):
+        robot.check_full([0.3])
+    caplog.clear()  # the load's own warning about the driver
+    with caplog.at_level(logging.WARNING, logger="harvest_plan.robot.robot"):
+        np.testing.assert_array_equal(robot.check_full([0.3, 0.0]), [0.3, 0.0])
+        assert not caplog.records
+        for _ in range(2):
+            np.testing.assert_array_equal(robot.check_full([0.3, 0.5]), [0.3, 0.0])
+    assert [r.getMessage() for r in caplog.records] == [
+        "q_fixed gives joint j0 = 0.5, but the model holds it at 0 (it drives mimic joints "
+        "locked there); planning uses 0"
+    ]
+    res = Planner(robot, fast=False).plan(
+        "all", [0.0], [0.5], q_fixed=[0.0, 0.5], collision="exact", seed=0
+    )
+    assert res.success and res.validated, res.message

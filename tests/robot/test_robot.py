@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +25,7 @@ def test_generic_urdf_loads_with_all_group() -> None:
 
 def test_srdf_disables_exactly_its_pairs(tmp_path: Path) -> None:
     urdf = ur_urdf_path("ur5")
-    full = Robot.from_urdf(urdf)
+    full = Robot.from_urdf(urdf, disable_adjacent=False)  # every pair on different joints
     pair = full.active_link_pairs()[0]
     srdf = tmp_path / "r.srdf"
     srdf.write_text(
@@ -129,3 +130,132 @@ def test_a_mesh_path_relative_to_the_urdf_resolves_from_any_working_folder(
     (tmp_path / "meshes" / "body.stl").unlink()
     with pytest.raises(RobotModelError, match="meshes/body.stl"):
         Robot.from_urdf(urdf)
+
+
+def _ur10() -> Path:
+    return ur_urdf_path("ur5").with_name("ur10_robot.urdf")
+
+
+def test_without_srdf_adjacent_links_are_not_checked(caplog: pytest.LogCaptureFixture) -> None:
+    """UR10 without an SRDF: shoulder and upper-arm meshes touch at the joint in every state,
+    so with adjacent pairs checked no configuration was collision-free."""
+    from harvest_plan.robot.collision_matrix import adjacent_link_pairs
+
+    with caplog.at_level(logging.INFO, logger="harvest_plan.robot"):
+        robot = Robot.from_urdf(_ur10())
+    assert robot.adjacent_disabled
+    assert ("shoulder_link", "upper_arm_link") in robot.disabled_link_pairs
+    assert robot.disabled_link_pairs == adjacent_link_pairs(robot)
+    assert any("adjacent link pairs" in r.message for r in caplog.records)
+    g = robot.groups["all"]
+    rng = np.random.default_rng(0)
+    free = [
+        not robot.in_collision(robot.full_configuration(g, rng.uniform(g.lower, g.upper)))
+        for _ in range(20)
+    ]
+    assert sum(free) >= 10, free
+    # the same rule for URDF text; explicit pairs (even none) are taken as the whole list
+    assert Robot(robot.urdf_xml).disabled_link_pairs == robot.disabled_link_pairs
+    assert Robot(robot.urdf_xml, disabled_link_pairs=()).disabled_link_pairs == frozenset()
+    checked_all = Robot.from_urdf(_ur10(), disable_adjacent=False)
+    assert ("shoulder_link", "upper_arm_link") in checked_all.active_link_pairs()
+
+
+def test_with_srdf_only_its_pairs_are_disabled_unless_asked(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    srdf = tmp_path / "r.srdf"
+    srdf.write_text(
+        '<robot name="ur10"><disable_collisions link1="base_link" link2="wrist_3_link" '
+        'reason="Never"/></robot>'
+    )
+    robot = Robot.from_urdf(_ur10(), srdf_path=srdf)
+    assert robot.disabled_link_pairs == {("base_link", "wrist_3_link")}
+    assert not robot.adjacent_disabled
+    both = Robot.from_urdf(_ur10(), srdf_path=srdf, disable_adjacent=True)
+    assert (
+        both.disabled_link_pairs
+        == robot.disabled_link_pairs | Robot.from_urdf(_ur10()).disabled_link_pairs
+    )
+    # an SRDF without any <disable_collisions> (kinova's) checks every pair: said, not silent
+    srdf.write_text(
+        '<robot name="ur10"><group name="arm"><joint name="elbow_joint"/></group></robot>'
+    )
+    with caplog.at_level(logging.WARNING, logger="harvest_plan.robot"):
+        empty = Robot.from_urdf(_ur10(), srdf_path=srdf)
+    assert empty.disabled_link_pairs == frozenset()
+    assert any("has no <disable_collisions>" in r.message for r in caplog.records)
+
+
+def test_a_urdf_passed_as_the_srdf_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(RobotModelError, match=r"SRDF .*ur10_robot\.urdf is a URDF"):
+        Robot.from_urdf(_ur10(), srdf_path=_ur10())
+    other = tmp_path / "x.srdf"
+    other.write_text("<sdf/>")
+    with pytest.raises(RobotModelError, match="root element must be <robot>"):
+        read_srdf_disabled_pairs(other)
+
+
+@pytest.mark.parametrize(
+    ("groups", "match"),
+    [
+        ({"arm": []}, r"group 'arm' is empty"),
+        ({"arm": ["shoulder_pan_joint", "elbow_joint", "shoulder_pan_joint"]},
+         r"group 'arm' names joint\(s\) \['shoulder_pan_joint'\] more than once"),
+    ],
+)  # fmt: skip
+def test_empty_groups_and_repeated_joints_are_refused(groups: dict, match: str) -> None:
+    with pytest.raises(RobotModelError, match=match):
+        Robot.from_urdf(ur_urdf_path("ur5"), groups=groups)
+    robot = Robot.from_urdf(ur_urdf_path("ur5"))
+    with pytest.raises(RobotModelError, match=match.replace("arm", "custom")):
+        robot.group(next(iter(groups.values())))
+
+
+@pytest.mark.parametrize("bad", [None, 5, {"arm": 1}, b"arm", [1, 2]])
+def test_joints_that_are_not_names_are_refused(bad) -> None:
+    robot = Robot.from_urdf(ur_urdf_path("ur5"))
+    with pytest.raises(InvalidInputError, match="joint names|group name"):
+        robot.group(bad)
+
+
+def test_a_robot_without_moving_joints_has_an_empty_all_group() -> None:
+    box = '<collision><geometry><box size="0.1 0.1 0.1"/></geometry></collision>'
+    xml = (
+        f'<robot name="r"><link name="a">{box}</link><link name="b">{box}</link>'
+        '<joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint></robot>'
+    )
+    assert Robot(xml).groups["all"].dof == 0
+
+
+def test_a_mirrored_mesh_collides_where_its_mirror_image_is(tmp_path: Path) -> None:
+    """talos_reduced scales meshes by -1; Coal's BVH and the core must use the mirrored mesh."""
+    import coal
+    import trimesh
+
+    from harvest_plan.planning.planner import Planner
+    from harvest_plan.scene.scene import Box, Scene
+
+    mesh = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    mesh.apply_translation((0.15, 0.0, 0.0))  # occupies x in [0.1, 0.2]
+    mesh.export(tmp_path / "off.stl")
+    xml = (
+        '<robot name="r"><link name="base"/><link name="arm"><collision><geometry>'
+        f'<mesh filename="{tmp_path / "off.stl"}" scale="-1 1 1"/></geometry></collision></link>'
+        '<joint name="j" type="prismatic"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+    )
+    robot = Robot(xml)
+    (go,) = robot.collision_model.geometryObjects
+    for planner in (Planner(robot, fast=False), Planner(robot)):
+        for x, hit in ((-0.2, True), (0.2, False)):  # a box across the mirrored face x = -0.2
+            T = np.eye(4)
+            T[0, 3] = x
+            res = coal.CollisionResult()
+            coal.collide(
+                go.geometry, coal.Transform3s(), coal.Box(0.06, 0.06, 0.06),
+                coal.Transform3s(np.eye(3), T[:3, 3]), coal.CollisionRequest(), res,
+            )  # fmt: skip
+            assert res.isCollision() == hit
+            scene = Scene((Box("b", (0.06, 0.06, 0.06), T),))
+            assert np.asarray(planner.is_free(np.zeros((1, 1)), scene=scene))[0] == (not hit)
