@@ -18,6 +18,13 @@ class InvalidInputError(HarvestPlanError, ValueError):
     """An argument has the wrong shape, dtype, or holds NaN/inf or out-of-range values."""
 
 
+class OutputPathError(InvalidInputError, OSError):
+    """An output file path that cannot be written: it is a folder, or its folder is missing.
+
+    Also the ``OSError`` a plain write would have raised.
+    """
+
+
 class JointLimitError(InvalidInputError):
     """A joint value lies outside its position limits (the message names joint and limits).
 

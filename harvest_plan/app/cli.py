@@ -16,6 +16,8 @@ planning-scene mapping, see :func:`harvest_plan.scene.moveit_io.scene_from_movei
 ``scene_file`` (a
 MoveIt planning-scene YAML, relative to the problem file), or ``orchard`` (keyword arguments of
 :func:`harvest_plan.scene.orchard.generate_orchard`, e.g. ``{seed: 1, n_fruits: 40}``).
+A problem *set* (the benchmark's JSON format, :mod:`harvest_plan.harvest.problems`) is refused
+with a pointer to ``harvest-plan bench --problems FILE``.
 """
 
 from __future__ import annotations
@@ -352,10 +354,25 @@ def _load_problem(path: Path) -> dict[str, Any]:
         data = load_yaml(path, what="problem file", error=InvalidInputError)
     if not isinstance(data, dict):
         raise InvalidInputError(f"{path}: a problem file is a mapping with group/start/goal/scene")
+    _refuse_problem_set(path, data)
     missing = [k for k in ("group", "start", "goal") if k not in data]
     if missing:
         raise InvalidInputError(f"{path}: missing keys {missing} (need group, start, goal)")
     return data
+
+
+def _refuse_problem_set(path: Path, data: dict[str, Any]) -> None:
+    """Refuse a file in the benchmark's problem-set format, saying which command reads it."""
+    from harvest_plan.harvest.problems import FORMAT
+
+    if data.get("format") != FORMAT and not isinstance(data.get("problems"), list):
+        return
+    problems = data.get("problems")
+    n = f", {len(problems)} problems" if isinstance(problems, list) else ""
+    raise InvalidInputError(
+        f"{path} is a problem set (format {FORMAT!r}{n}), not one problem: benchmark it with "
+        f"'harvest-plan bench --problems {path}', or give plan a file with group, start, goal"
+    )
 
 
 def _problem_scene(data: dict[str, Any], base: Path) -> Any:
@@ -458,7 +475,7 @@ def _plan_moveit(args: argparse.Namespace) -> int:
         raise InvalidInputError(f"plan: the MoveIt form needs {', '.join(missing)}")
     t0 = time.perf_counter()
     robot = Robot.from_urdf(args.urdf, srdf_path=args.srdf)
-    q = query_from_moveit(robot, args.scene, args.request)
+    q = query_from_moveit(robot, args.scene, args.request, srdf_path=args.srdf)
     limit = args.time_limit if args.time_limit is not None else (q.request.time_limit_s or 1.0)
     limit = as_time_limit("--time-limit", limit)
     res = plan(
@@ -546,7 +563,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         argv: Arguments (default: ``sys.argv[1:]``).
 
     Returns:
-        The exit status: 0 on success, 1 when ``plan`` finds no valid path, 2 on an error
+        The exit status: 0 on success, 1 when ``plan`` finds no valid path or every run of
+        ``bench`` raised (see ``harvest-plan bench --help``), 2 on an error
         (one ``harvest-plan: error: ...`` line on stderr, no traceback), 130 when interrupted.
     """
     argv = list(sys.argv[1:] if argv is None else argv)

@@ -396,8 +396,13 @@ def generate_problem_set(
         raise InvalidInputError(f"unknown scenarios {bad}; valid: {sorted(SCENARIOS)}")
     spec = ROBOTS[robot_name]
     out = Path(out_dir)
-    robot, _, _ = _load_robot(robot_name, out)
+    robot, _, srdf = _load_robot(robot_name, out)
     grp = robot.groups[spec.group] if spec.group else robot.groups["all"]
+    # group_name only where the set's SRDF declares it: a reader given these files (URDF +
+    # SRDF) refuses a group it cannot find (the joint goals name the planned joints anyway)
+    from harvest_plan.planning.moveit_query import srdf_group_names
+
+    group_name = spec.group if srdf and spec.group in srdf_group_names(srdf) else None
     if spec.group:
         q_home_full = robot.home()
         home = q_home_full[grp.q_indices].copy()
@@ -458,7 +463,7 @@ def generate_problem_set(
                 for j in robot.groups["all"].joint_names
             }
             text = yaml.safe_dump(
-                _request(grp.joint_names, q_all, goal, spec.group),
+                _request(grp.joint_names, q_all, goal, group_name),
                 sort_keys=False,
                 default_flow_style=None,
             )

@@ -73,7 +73,7 @@ def load_moveit_folder(
     problems: list[BenchProblem] = []
     for target, pairs in groups:
         for number, scene_path, request_path in pairs:
-            q = query_from_moveit(robot, scene_path, request_path)
+            q = query_from_moveit(robot, scene_path, request_path, srdf_path=srdf)
             goal = q.goal
             if goal is None:
                 from harvest_plan.planning.planner import Planner

@@ -47,9 +47,12 @@ PLANNER_STATUS_NAMES = (
     "Crash",
     "Abort",
     "Validation failed",
+    "Invalid input",
 )
 """``ompl::base::PlannerStatus::asString()`` for each ``StatusType`` value, in enum order, plus
-harvest_plan's own last value: a path the exact-mesh re-validation rejected."""
+harvest_plan's own last two values: a path the exact-mesh re-validation rejected, and a run
+whose query the planner refused as bad input (a joint value out of limits, a wrong joint
+count: :class:`~harvest_plan.exceptions.InvalidInputError` and kin)."""
 
 _STATUS_FALLBACK = {"solved": 6, "approximate": 5, "failed": 4, "error": 7}
 

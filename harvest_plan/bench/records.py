@@ -56,7 +56,9 @@ class RunRecord:
         seed: The run's seed.
         status: One of :data:`STATUSES`.
         planner_status: The planner's own status string (OMPL's ``PlannerStatus``), e.g.
-            ``"Exact solution"``, ``"Timeout"``, ``"Invalid start"``.
+            ``"Exact solution"``, ``"Timeout"``, ``"Invalid start"``; for status ``"error"``
+            what raised: ``"Invalid start"``/``"Invalid goal"``/``"Invalid input"`` (the query
+            was refused as bad input) or ``"Crash"`` (anything else).
         time_limit_s: Planning time limit of the run, s.
         planning_time_s: Wall-clock time of the planner's solve call, s (for planners that stop
             at the first solution this is the time to the first solution).

@@ -55,10 +55,11 @@ from harvest_plan.bench.problem import (
     DEFAULT_PLANNERS,
     BenchProblem,
 )
+from harvest_plan.bench.records import RunRecord
 from harvest_plan.bench.sweep import check_settings, run_sweep
 from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "error_summary", "main"]
 
 logger = logging.getLogger(__name__)
 
@@ -111,6 +112,10 @@ def build_parser() -> argparse.ArgumentParser:
         prog="harvest-plan bench",
         description="Benchmark planners on harvest problems: seeded runs with time limits, "
         "OMPL logs + Planner Arena database, the reference's Table 3, box plots.",
+        epilog="Exit status: 0 when the sweep ran (runs whose planner call raised are recorded "
+        "with status error and counted in a warning line on stderr); 1 when every run raised "
+        "(the line 'N of M runs failed with errors: ...' quotes the first); 2 for a bad option "
+        "or input, checked before any run.",
         formatter_class=HelpFormatter,
     )
     ap.add_argument(
@@ -230,10 +235,12 @@ def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
         peer_collision=ns.peer_collision,
     )
     if config.backend == DEFAULT_BACKEND:  # fail before planning, not with 1000 error rows
-        from harvest_plan.planning.options import check_planner
+        from harvest_plan.planning.options import check_planner, check_planner_params
 
         for p in config.planners:
             check_planner(p)
+            # the check plan() makes (names and ranges do not depend on the joint count)
+            check_planner_params(p, params.get(p, {}))
     if config.peer_planners:
         _check_peer_planners(config.peer_planners)
     unknown = sorted(set(params) - set(config.labels()))
@@ -286,8 +293,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmark command line; prints the table and where the files are.
 
     Returns:
-        0, or 2 after printing one ``harvest-plan bench: error: ...`` line for a bad option or
-        input (every option is checked before any work starts).
+        0 when at least one run did not raise (runs that raised are counted in a warning line
+        on stderr); 1 when every run raised (``N of M runs failed with errors: ...`` on
+        stderr); 2 after printing one ``harvest-plan bench: error: ...`` line for a bad option
+        or input (every option is checked before any work starts).
     """
     ns = build_parser().parse_args(argv)
     try:
@@ -323,7 +332,38 @@ def _run(ns: argparse.Namespace) -> int:
         f"\n{len(result.records)} runs ({result.n_new_runs} new in {result.wall_time_s:.1f} s, "
         f"{ns.workers} {ns.executor} workers); files in {ns.out}/"
     )
+    summary = error_summary(result.records)
+    if summary is None:
+        return 0
+    n_errors, line = summary
+    if n_errors == len(result.records):
+        print(f"harvest-plan bench: error: {line}", file=sys.stderr)
+        return 1
+    print(
+        f"harvest-plan bench: warning: {line} (their rows say status error; a resumed run "
+        "plans them again)",
+        file=sys.stderr,
+    )
     return 0
+
+
+def error_summary(records: Sequence[RunRecord]) -> tuple[int, str] | None:
+    """How many runs raised, and the one-line summary ``N of M runs failed with errors: ...``.
+
+    The line quotes the first such run (problem, planner, seed and its error text).
+
+    Returns:
+        ``(N, line)``, or None when no run raised.
+    """
+    errors = [r for r in records if r.status == "error"]
+    if not errors:
+        return None
+    first = errors[0]
+    text = " ".join((first.error or first.planner_status).split())
+    return len(errors), (
+        f"{len(errors)} of {len(records)} runs failed with errors: {first.problem} "
+        f"{first.planner} seed {first.seed}: {text}"
+    )
 
 
 if __name__ == "__main__":

@@ -24,8 +24,17 @@ from harvest_plan.bench.problem import (
     PlanOutcome,
 )
 from harvest_plan.bench.records import RunRecord
+from harvest_plan.exceptions import (
+    InvalidGoalError,
+    InvalidInputError,
+    InvalidStartError,
+    PlannerError,
+    RobotModelError,
+    SceneError,
+    UnreachablePoseError,
+)
 
-__all__ = ["record_run", "run_batch"]
+__all__ = ["error_planner_status", "record_run", "run_batch"]
 
 logger = logging.getLogger(__name__)
 
@@ -87,6 +96,25 @@ def _execution_time_s(
     return float(traj.duration_s), used
 
 
+_INPUT_ERRORS = (InvalidInputError, PlannerError, RobotModelError, SceneError, UnreachablePoseError)
+
+
+def error_planner_status(error: BaseException) -> str:
+    """The ``planner_status`` of a run whose planner call raised ``error``.
+
+    An endpoint the planner refused is OMPL's ``"Invalid start"``/``"Invalid goal"``, any other
+    input error (a joint value out of limits, a wrong joint count, a bad parameter) is
+    ``"Invalid input"``; anything else is a ``"Crash"``.
+    """
+    if isinstance(error, InvalidStartError):
+        return "Invalid start"
+    if isinstance(error, InvalidGoalError):
+        return "Invalid goal"
+    if isinstance(error, _INPUT_ERRORS):
+        return "Invalid input"
+    return "Crash"
+
+
 def record_run(
     problem: BenchProblem,
     label: str,
@@ -100,12 +128,18 @@ def record_run(
     extra_wall_s: float = 0.0,
     backend: Backend | None = None,
     timing: str = "spline",
+    error_status: str = "Crash",
 ) -> RunRecord:
-    """One run's record from a backend's outcome (``out=None``: the run raised ``error``)."""
+    """One run's record from a backend's outcome (``out=None``: the run raised ``error``).
+
+    ``error_status`` is the ``planner_status`` of a run that raised (see
+    :func:`error_planner_status`).
+    """
     if out is None:
         return RunRecord(
             problem=problem.name, target=problem.target, planner=label, backend=backend_name,
-            seed=int(seed), status="error", planner_status="Crash", time_limit_s=time_limit_s,
+            seed=int(seed), status="error", planner_status=error_status,
+            time_limit_s=time_limit_s,
             planning_time_s=math.nan, first_solution_time_s=math.nan, simplify_time_s=math.nan,
             path_plan_s=math.nan, execution_time_s=math.nan, sum_s=math.nan,
             path_length_rad=math.nan, cost=math.nan, n_waypoints=0, n_checks=-1,
@@ -161,8 +195,9 @@ def _elapsed(t_start: float | None) -> float:
 def run_batch(spec: WorkerSpec, batch: Batch) -> list[RunRecord]:
     """Plan one batch in this process and return its records (worker entry point).
 
-    A run whose planner call raises is recorded with status ``"error"`` and the exception
-    text; the other runs of the batch go on.
+    A run whose planner call raises is recorded with status ``"error"``, the exception text
+    and, as ``planner_status``, what kind of failure it was (:func:`error_planner_status`: an
+    input error is ``"Invalid input"``, not a ``"Crash"``); the other runs of the batch go on.
     """
     backend = _backend_for(spec)
     cfg = spec.config
@@ -185,7 +220,8 @@ def run_batch(spec: WorkerSpec, batch: Batch) -> list[RunRecord]:
                 logger.warning("%s %s seed %d raised %r", problem.name, planner, seed, e)
                 records.append(
                     record_run(problem, planner, backend.name, seed, tl, None, None,
-                            error=f"{type(e).__name__}: {e}", t_start=t0)
+                            error=f"{type(e).__name__}: {e}", t_start=t0,
+                            error_status=error_planner_status(e))
                 )  # fmt: skip
         return records
     if batch.kind != "peer":

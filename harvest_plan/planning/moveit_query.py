@@ -4,11 +4,15 @@
 and :func:`harvest_plan.scene.moveit_request.load_moveit_request`) and maps them onto the
 robot:
 
+* ``group_name``, when given, must be a group of the robot (:attr:`Robot.groups
+  <harvest_plan.robot.robot.Robot.groups>`) or a ``<group>`` of the SRDF passed as
+  ``srdf_path``; any other name is an error naming the known groups;
 * planned joints: the joint goal's joints, or for a pose goal the request's ``group_name``
   when the robot has that group, else every joint that moves the goal link (its kinematic
-  chain from the root);
+  chain from the root; an SRDF group's members are not read);
 * ``q_fixed``: the robot's neutral configuration clamped into the joint limits, overwritten
-  by every ``start_state`` joint the robot has (joints the robot lacks are logged and ignored);
+  by every ``start_state`` joint the robot has, each checked against its limits (joints the
+  robot lacks are logged and ignored);
 * the scene's ``frame_id`` may name robot links (fixed links always; moving links at the
   scene's ``robot_state``).
 """
@@ -16,18 +20,19 @@ robot:
 from __future__ import annotations
 
 import logging
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from harvest_plan.exceptions import RobotModelError
+from harvest_plan.exceptions import JointLimitError, RobotModelError
 from harvest_plan.robot.robot import Robot
 from harvest_plan.scene.moveit_io import load_moveit_scene
 from harvest_plan.scene.moveit_request import PlanRequest, load_moveit_request
 from harvest_plan.scene.scene import Scene
 
-__all__ = ["MoveItQuery", "chain_joints", "query_from_moveit"]
+__all__ = ["MoveItQuery", "chain_joints", "query_from_moveit", "srdf_group_names"]
 
 logger = logging.getLogger(__name__)
 
@@ -73,16 +78,63 @@ def chain_joints(robot: Robot, link: str) -> tuple[str, ...]:
     return names
 
 
+def srdf_group_names(srdf_path: str | Path) -> tuple[str, ...]:
+    """Names of the ``<group>`` elements of an SRDF, in file order.
+
+    Raises:
+        RobotModelError: the file is missing or is not XML.
+    """
+    try:
+        root = ET.parse(srdf_path).getroot()
+    except (OSError, ET.ParseError) as e:
+        raise RobotModelError(f"cannot read SRDF {srdf_path}: {e}") from e
+    return tuple(dict.fromkeys(str(g.get("name")) for g in root.findall("group") if g.get("name")))
+
+
+def _check_group(
+    robot: Robot, group: str, srdf_path: str | Path | None, request_path: str | Path
+) -> None:
+    known = list(
+        dict.fromkeys((*robot.groups, *(srdf_group_names(srdf_path) if srdf_path else ())))
+    )
+    if group in known:
+        return
+    hint = (
+        f" (from the robot and {srdf_path})"
+        if srdf_path
+        else " (no SRDF given, so the robot's own only; pass the SRDF that declares it)"
+    )
+    raise RobotModelError(
+        f"{request_path}: group_name {group!r} is not a group of the robot; known groups: "
+        f"{', '.join(known)}{hint}"
+    )
+
+
 def query_from_moveit(
-    robot: Robot, scene_path: str | Path, request_path: str | Path
+    robot: Robot,
+    scene_path: str | Path,
+    request_path: str | Path,
+    srdf_path: str | Path | None = None,
 ) -> MoveItQuery:
     """Read a scene and a request file into a query for ``robot`` (rules: module docstring).
 
+    Args:
+        robot: The robot.
+        scene_path: MoveIt planning-scene YAML.
+        request_path: MoveIt ``MotionPlanRequest`` YAML.
+        srdf_path: The robot's SRDF, whose ``<group>`` names a request's ``group_name`` may
+            use (default: None, only the robot's own groups).
+
     Raises:
         SceneError: malformed or unsupported files (the message names file and key path).
-        RobotModelError: the request names joints or links the robot lacks.
+        RobotModelError: the request names joints, links or a ``group_name`` the robot
+            lacks (the message lists the known groups).
+        JointLimitError: a ``start_state`` joint outside its limits (the message names the
+            file, ``start_state`` and the joint).
     """
     req = load_moveit_request(request_path)
+    if req.group is not None:
+        _check_group(robot, req.group, srdf_path, request_path)
     scene = load_moveit_scene(scene_path, robot=robot)
     all_grp = robot.groups["all"]
     q_fixed = np.clip(
@@ -94,7 +146,15 @@ def query_from_moveit(
         logger.info("%s: start_state joints not in the robot ignored: %s", request_path, ignored)
     for name, value in req.start_state.items():
         if name in known:
-            q_fixed[robot.group([name]).q_indices[0]] = value
+            one = robot.group([name])
+            try:
+                one.check([value], "start_state")
+            except JointLimitError as e:
+                raise JointLimitError(
+                    f"{request_path}: {e}", joint=name, value=e.value, lower=e.lower,
+                    upper=e.upper,
+                ) from e  # fmt: skip
+            q_fixed[one.q_indices[0]] = value
     if req.goal is not None:
         joints = req.joint_names
         grp = robot.group(list(joints))

@@ -625,6 +625,11 @@ def save_moveit_scene(scene: Scene, path: str | Path, *, dialect: str = "ros") -
         path: Output file.
         dialect: ``"ros"`` (message mappings) or ``"robowflex"`` (lists, as MotionBenchMaker
             writes its scene files); both read back with :func:`load_moveit_scene`.
+
+    Raises:
+        SceneError: an unknown dialect.
+        InvalidInputError: ``path`` is a folder or lies in a missing folder (the message names
+            it; :class:`harvest_plan._io.OutputPathError`).
     """
     data = scene_to_moveit_dict(scene)
     if dialect == "robowflex":

@@ -13,7 +13,7 @@ target fruit and the end-effector during insertion). The link name ``"*"`` means
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self, TypeAlias
 
@@ -316,7 +316,18 @@ class Scene:
     allowed: frozenset[tuple[str, str]] = frozenset()
 
     def __post_init__(self) -> None:
-        objects = tuple(self.objects)
+        given: Any = self.objects
+        if isinstance(given, Sphere | Box | Cylinder | Capsule):
+            raise SceneError(
+                f"Scene takes an iterable of objects, got a single {type(given).__name__} "
+                f"{given.name!r}; wrap it: Scene([obj])"
+            )
+        if isinstance(given, str | bytes | Mapping) or not isinstance(given, Iterable):
+            raise SceneError(
+                "Scene takes an iterable of objects (Sphere, Box, Cylinder, Capsule), got "
+                f"{type(given).__name__}"
+            )
+        objects = tuple(given)
         seen: set[str] = set()
         for obj in objects:
             if not isinstance(obj, Sphere | Box | Cylinder | Capsule):

@@ -134,6 +134,11 @@ def test_plan_out_folder_is_refused_up_front(
         (["--params", "{not json"], ("--params",)),
         (["--params", '{"TRRT": 3}'], ("--params",)),
         (["--params", '{"NOPE": {}}'], ("--params", "NOPE")),
+        (["--params", '{"TRRT": {"nope": 1}}'], ("unknown parameter 'nope'", "TRRT", "range")),
+        (
+            ["--planners", "RRTConnect", "--params", '{"RRTConnect": {"range": -1}}'],
+            ("RRTConnect parameter range",),
+        ),
         (["--out", "/proc/x"], ("--out",)),
         (["--peer-planners", "FOO"], ("--peer-planners",)),
     ],
@@ -218,6 +223,11 @@ def test_console_script_gives_no_traceback(tmp_path: Path) -> None:
             {"group": "upper", "start": [0] * 6, "goal": [0] * 6, "orchard": {}, "scene": {}},
             ("give one of",),
         ),
+        (  # the benchmark's problem-set format: say which command reads it
+            {"format": "harvest_plan/problems", "version": 1, "problems": [{}, {}]},
+            ("is a problem set", "2 problems", "harvest-plan bench --problems", "p.json"),
+        ),
+        ({"problems": []}, ("is a problem set", "harvest-plan bench --problems")),
     ],
 )
 def test_bad_problem_contents(
@@ -264,3 +274,43 @@ def test_ctrl_c_is_one_line_and_status_130(
     monkeypatch.setattr(cli, "_demo", interrupted)
     assert cli.main(["demo", "--out", str(tmp_path / "o")]) == 130
     assert capsys.readouterr().err == "harvest-plan: interrupted\n"
+
+
+_TWO_JOINTS = (
+    '<robot name="two"><link name="l0"/><link name="l1"/><link name="l2"/>'
+    '<joint name="j0" type="revolute"><parent link="l0"/><child link="l1"/><axis xyz="0 0 1"/>'
+    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    '<joint name="j1" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 1 0"/>'
+    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
+)
+
+
+@pytest.mark.parametrize(
+    ("start", "extra", "needles"),
+    [
+        (
+            "[0, 0]",
+            "group_name: nosuchgroup\n",
+            ("r.yaml: group_name 'nosuchgroup' is not a group", "known groups: all"),
+        ),
+        ("[9, 0]", "", ("r.yaml: start_state joint j0 = 9.0000 is outside its limits",)),
+    ],
+)
+def test_bad_moveit_request_is_one_error_line(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    start: str,
+    extra: str,
+    needles: tuple[str, ...],
+) -> None:
+    (tmp_path / "u.urdf").write_text(_TWO_JOINTS)
+    (tmp_path / "s.yaml").write_text("world: {collision_objects: []}\n")
+    (tmp_path / "r.yaml").write_text(
+        f"start_state:\n  joint_state:\n    name: [j0, j1]\n    position: {start}\n"
+        "goal_constraints:\n  - joint_constraints:\n"
+        "      - {joint_name: j0, position: 0.5}\n      - {joint_name: j1, position: 0.5}\n" + extra
+    )
+    files = {"--urdf": "u.urdf", "--scene": "s.yaml", "--request": "r.yaml"}
+    assert cli.main(["plan", *(x for k, f in files.items() for x in (k, str(tmp_path / f)))]) == 2
+    line = _one_error_line(capsys, "harvest-plan", *needles)
+    assert "q_fixed" not in line

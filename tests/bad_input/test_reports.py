@@ -85,3 +85,27 @@ def test_plan_result_is_written_whole(tmp_path: Path) -> None:
     assert cli.main(["plan", str(problem), "--out", str(out), "--planner", "RRTConnect"]) == 0
     assert json.loads(out.read_text())["success"] is True
     assert [p.name for p in out.parent.iterdir()] == ["result.json"]
+
+
+@pytest.mark.parametrize(
+    ("where", "needle"),
+    [
+        (".", "it is a folder"),
+        ("missing/s.yaml", "does not exist"),
+        ("f.txt/s.yaml", "not a folder"),
+    ],
+)
+def test_a_scene_written_to_a_bad_path_names_it(tmp_path: Path, where: str, needle: str) -> None:
+    from harvest_plan._io import OutputPathError
+    from harvest_plan.exceptions import InvalidInputError
+    from harvest_plan.scene.moveit_io import save_moveit_scene
+    from harvest_plan.scene.scene import Scene, Sphere
+
+    (tmp_path / "f.txt").write_text("a file")
+    scene = Scene([Sphere.at("ball", [0.0, 0.0, 0.0], 0.1)])
+    target = tmp_path / where
+    with pytest.raises(InvalidInputError, match=needle) as exc:
+        save_moveit_scene(scene, target)
+    assert str(target) in str(exc.value)
+    assert isinstance(exc.value, OutputPathError) and isinstance(exc.value, OSError)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.txt"]  # no temp file left

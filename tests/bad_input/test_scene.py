@@ -40,3 +40,23 @@ def test_valid_primitives_are_unchanged() -> None:
     b = Box("b", [1, 2, 3])
     assert b.size_m == (1.0, 2.0, 3.0) and not b.pose.flags.writeable
     assert Capsule("c", 0.1, 0.0).length_m == 0.0
+
+
+@pytest.mark.parametrize(
+    ("objects", "needle"),
+    [
+        (Sphere.at("ball", [0.0, 0.0, 0.0], 0.1), "got a single Sphere 'ball'"),
+        (Box("b", (0.1, 0.1, 0.1)), "got a single Box 'b'"),
+        (3, "got int"),
+        (None, "got NoneType"),
+        ("ball", "got str"),
+        ({"ball": 1}, "got dict"),
+    ],
+)
+def test_scene_takes_an_iterable_of_objects(objects: object, needle: str) -> None:
+    from harvest_plan.scene.scene import Scene
+
+    with pytest.raises(SceneError, match="Scene takes an iterable of objects") as exc:
+        Scene(objects)  # type: ignore[arg-type]
+    assert needle in str(exc.value)
+    assert len(Scene(iter([Sphere.at("ball", [0.0, 0.0, 0.0], 0.1)]))) == 1
