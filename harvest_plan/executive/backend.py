@@ -177,7 +177,9 @@ class PlannerBackend:
                 seed=int(seed) % (2**32),
                 collision=self.collision,
                 q_fixed=q_fixed,
-                options=PlanOptions.harvest(max_checks=max_checks),
+                # The executive re-validates every motion at its own sweep bound
+                # (CyclePlanner.validate), so the planner's second sweep pass is left out.
+                options=PlanOptions.harvest(max_checks=max_checks, max_sweep_m=None),
             )
         except HarvestPlanError as e:
             return BackendPlan(

@@ -32,11 +32,14 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from harvest_plan._validation import as_float, as_rigid_transform
-from harvest_plan.exceptions import InvalidStartError, RobotModelError
+from harvest_plan.exceptions import InvalidInputError, InvalidStartError, RobotModelError
 from harvest_plan.robot.robot import Robot
 from harvest_plan.scene.scene import Scene
 
-__all__ = ["CartesianResult", "CartesianStatus", "plan_cartesian"]
+__all__ = ["MAX_CARTESIAN_POSES", "CartesianResult", "CartesianStatus", "plan_cartesian"]
+
+MAX_CARTESIAN_POSES = 100_000
+"""Most poses one straight-line move solves (each an IK solve of ~0.1-1 ms)."""
 
 
 class CartesianStatus(Enum):
@@ -108,7 +111,8 @@ def plan_cartesian(
         step_m: Largest position step between solved poses, m.
         step_rad: Largest rotation step between solved poses, rad.
         max_joint_step_rad: Largest joint change between two solved poses, rad.
-        q_fixed: (nq,) values of the other joints (default: neutral), rad.
+        q_fixed: (nq,) values of the other joints (default: the neutral configuration clamped
+            into the limits), rad.
         validation_step_rad: Joint step of the exact re-validation, rad (≤ 0.01).
         planner: A :class:`~harvest_plan.planning.planner.Planner` of ``robot`` to check with
             (default: the shared exact context of :func:`harvest_plan.planning.planner.plan`).
@@ -139,7 +143,7 @@ def plan_cartesian(
     except Exception as e:
         raise InvalidStartError(str(e)) from e
     ctx = planner or shared_context(robot, False, lambda r, f: Planner(r, fast=f))
-    qf = robot.neutral() if q_fixed is None else robot.groups["all"].check(q_fixed, "q_fixed")
+    qf = robot.rest_configuration() if q_fixed is None else robot.check_full(q_fixed)
     scene = scene if scene is not None else Scene(())
     full = qf.copy()
     full[grp.q_indices] = q0
@@ -150,6 +154,12 @@ def plan_cartesian(
     dist = float(np.linalg.norm(T1[:3, 3] - T0[:3, 3]))
     angle = float(np.linalg.norm(pin.log3(T0[:3, :3].T @ T1[:3, :3])))
     n = max(1, math.ceil(max(dist / step_m, angle / step_rad)))
+    if n > MAX_CARTESIAN_POSES:
+        raise InvalidInputError(
+            f"the line of {dist:.4g} m and {angle:.4g} rad needs {n} poses at step_m = "
+            f"{step_m:g} and step_rad = {step_rad:g}; at most {MAX_CARTESIAN_POSES} are solved: "
+            "use larger steps"
+        )
     path = [q0]
     status, message = CartesianStatus.SOLVED, ""
     done = 0

@@ -38,6 +38,7 @@ __all__ = [
     "OBJECTIVES",
     "PLANNER_DEFAULTS",
     "REQUIRED_PLANNERS",
+    "UNREPEATABLE_PLANNERS",
     "PlanOptions",
     "PlannerParameter",
     "available_planners",
@@ -68,6 +69,13 @@ REQUIRED_PLANNERS = (
     "BITstar",
     "KPIECE1",
 )
+
+#: Planners whose seeded runs do not repeat, even under a checks budget: OMPL draws part of
+#: their randomness from RNGs that a query cannot seed (the informed samplers of BIT*, ABIT*,
+#: AIT* and Informed RRT*; the GNAT pivots that STRIDE's density estimate depends on). Every
+#: other planner repeats a seeded run that ends at its first solution, and one that ends at a
+#: checks budget where it checks what it adds (not the lazy planners' unchecked roadmaps).
+UNREPEATABLE_PLANNERS = frozenset({"ABITstar", "AITstar", "BITstar", "InformedRRTstar", "STRIDE"})
 
 #: Where harvest_plan's defaults differ from OMPL's, per planner (user parameters override).
 #: OMPL's derived ``range`` (20 % of the space extent, ≈ 6 rad) and goal bias 0.05 give
@@ -130,6 +138,12 @@ class PlanOptions:
             path, rad (≤ 0.01 as required). The core's self-check of a simplified path uses the
             same step with the planning model, so a fast path that passes it samples the same
             states and, the capsules containing the meshes, passes the validation too.
+        max_sweep_m: Also re-validate the returned path at samples that no point of the
+            robot's geometry moves more than this apart, m (``Σ r_i |Δq_i|``,
+            :mod:`harvest_plan.robot.sweep`); None: the joint step alone. A joint step lets a
+            UR5's tool move ~1-4 cm between samples, and a motion that grazes an obstacle
+            between two free samples passes; with this bound a graze hidden between samples
+            is at most ``max_sweep_m / 2`` deep.
         simplify_time_limit_s: Safety budget of path simplification, s. The simplifier runs a
             fixed sequence of OMPL PathSimplifier steps (reduce vertices, collapse close
             vertices, then ``simplify_rounds`` rounds of shortcut + reduce vertices — no
@@ -217,6 +231,7 @@ class PlanOptions:
     path_length_weight: float = _CORE.path_length_weight
     motion_step_rad: float = _CORE.motion_step_rad
     validation_step_rad: float = _CORE.validation_step_rad
+    max_sweep_m: float | None = 0.005
     simplify_time_limit_s: float = _CORE.simplify_time_limit_s
     simplify_rounds: int = _CORE.simplify_rounds
     shortcut_attempts: int = _CORE.shortcut_attempts
@@ -282,6 +297,8 @@ class PlanOptions:
                 "validation_step_rad", self.validation_step_rad, low=0.0, low_open=True, high=0.01
             ),
         )
+        if self.max_sweep_m is not None:
+            put("max_sweep_m", as_float("max_sweep_m", self.max_sweep_m, low=0.0, low_open=True))
         for name in ("clearance_weight", "path_length_weight"):
             put(name, as_float(name, getattr(self, name), low=0.0))
         put(

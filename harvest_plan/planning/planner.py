@@ -60,6 +60,7 @@ from harvest_plan.planning.options import (
     DEFAULT_PLANNER,
     DEFAULT_TIME_LIMIT_S,
     PLANNER_DEFAULTS,
+    UNREPEATABLE_PLANNERS,
     PlanOptions,
     check_planner,
     check_planner_params,
@@ -70,6 +71,9 @@ from harvest_plan.scene.scene import Scene
 __all__ = ["PlanResult", "PlanStatus", "Planner", "plan"]
 
 log = logging.getLogger(__name__)
+
+# Planners of UNREPEATABLE_PLANNERS already warned about in this process.
+_warned_unrepeatable: set[str] = set()
 
 #: ``fast``: conservative capsules (+ exact primitives, mesh-checked loose pairs);
 #: ``hybrid``: capsules first, exact meshes where the capsules report a collision (the exact
@@ -167,6 +171,19 @@ class CapsuleLike(Protocol):
         """Items with ``link_name``, ``T_link_capsule``, ``radius_m``, ``length_m``."""
 
 
+def _waypoint_of_sample(path: np.ndarray, dense: np.ndarray, k: int) -> int:
+    """Index of the waypoint of ``path`` that starts the segment holding ``dense[k]``."""
+    if k < 0:
+        return 0
+    is_waypoint = np.zeros(len(dense), dtype=bool)
+    j = 0
+    for i, q in enumerate(dense):
+        if j < len(path) and np.array_equal(q, path[j]):
+            is_waypoint[i] = True
+            j += 1
+    return int(min(np.cumsum(is_waypoint)[k] - 1, len(path) - 2))
+
+
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a, dtype=np.float64)
     a.setflags(write=False)
@@ -255,7 +272,8 @@ class Planner:
         if self.has_fast:
             self._choose_mesh_checked_pairs(pair_samples, pair_seed, mesh_pair_excess)
         self._link_names = [f.name for f in robot.model.frames if f.type == pin.FrameType.BODY]
-        self._q_fixed = robot.neutral()
+        self._q_fixed = robot.rest_configuration()
+        self._radii: dict[tuple[str, ...], np.ndarray] = {}  # joint sweep radii per joint set
         if q_fixed is not None:
             self.set_q_fixed(q_fixed)
         self._scene = Scene(()) if scene is None else scene
@@ -332,7 +350,7 @@ class Planner:
         Raises:
             InvalidInputError: wrong length, NaN, or outside the joint limits.
         """
-        self._q_fixed = self.robot.groups["all"].check(q, "q_fixed").copy()
+        self._q_fixed = self.robot.check_full(q)
 
     # ---------------------------------------------------------------- checks
     def _full(self, q: npt.ArrayLike) -> np.ndarray:
@@ -447,9 +465,7 @@ class Planner:
             raise InvalidInputError(f"path must be (n, {grp.dof}) with n >= 1, got {P.shape}")
         if not np.all(np.isfinite(P)):
             raise InvalidInputError("path contains NaN or inf")
-        qf = (
-            self._q_fixed if q_fixed is None else self.robot.groups["all"].check(q_fixed, "q_fixed")
-        )
+        qf = self._q_fixed if q_fixed is None else self.robot.check_full(q_fixed)
         out = self.world.validate_path(
             np.ascontiguousarray(P),
             np.ascontiguousarray(grp.q_indices, dtype=np.int64),
@@ -488,7 +504,9 @@ class Planner:
             time_limit_s: Planner time limit, s, in (0, 1e6] (simplification and validation
                 come on top).
             seed: Seed; the same seed gives the same path for planners that stop at their
-                first solution (TRRT, RRT, RRTConnect, …). None draws one (stored in the result).
+                first solution (TRRT, RRT, RRTConnect, …), except those of
+                ``options.UNREPEATABLE_PLANNERS`` (warned once). None draws one (stored in the
+                result).
             collision: ``"fast"`` (capsules; then exact re-validation), ``"hybrid"`` (capsules,
                 meshes where they collide) or ``"exact"`` (meshes). A ``fast`` query whose
                 start or goal touches the capsules but not the meshes runs as ``hybrid``.
@@ -519,16 +537,29 @@ class Planner:
         do_simplify = as_bool("simplify", simplify)
         seed_ = None if seed is None else as_int("seed", seed, low=0, high=2**32 - 1)
         grp = self.robot.group(joints)
+        still = [
+            n for n, lo, hi in zip(grp.joint_names, grp.lower, grp.upper, strict=True) if hi <= lo
+        ]
+        if still:
+            raise InvalidInputError(
+                f"joint(s) {still} of group {grp.name!r} have no range (lower == upper limit) "
+                "and cannot be planned; leave them out of the group (they stay at q_fixed)"
+            )
         params = check_planner_params(
             planner, {**PLANNER_DEFAULTS.get(planner, {}), **planner_params}, grp.dof
         )
-        qf = (
-            self._q_fixed if q_fixed is None else self.robot.groups["all"].check(q_fixed, "q_fixed")
-        )
+        qf = self._q_fixed if q_fixed is None else self.robot.check_full(q_fixed)
         handle = self._handle_for(scene)
         q_start, q_goal, model, notes = self._check_endpoints(grp, start, goal, qf, handle, model)
         if seed_ is None:
             seed_ = int.from_bytes(os.urandom(4), "little")
+        elif planner in UNREPEATABLE_PLANNERS and planner not in _warned_unrepeatable:
+            _warned_unrepeatable.add(planner)
+            log.warning(
+                "%s: a seeded run does not repeat (OMPL draws part of its randomness from RNGs "
+                "a query cannot seed); the seed is recorded but does not reproduce the path",
+                planner,
+            )
         lower, upper = _joint_window(grp, q_start, q_goal, opts.joint_window_rad)
         # grow_from="goal": the planner solves goal → start; the path is reversed back.
         reverse = opts.grow_from == "goal"
@@ -636,6 +667,12 @@ class Planner:
                 notes.append(f"{model} path failed exact validation: {msg}")
                 if opts.repair:
                     repaired, model = True, "exact"
+                    # Motion checks no further apart than the validation's samples: a joint
+                    # step, and with a sweep bound the step that moves no point further.
+                    step = opts.validation_step_rad
+                    if opts.max_sweep_m is not None:
+                        reach = float(np.sum(self._sweep_radii(query.grp)))
+                        step = min(step, opts.max_sweep_m / max(reach, 1e-9))
                     retry = opts.core_settings(
                         planner=s.planner,
                         params=s.params,
@@ -643,7 +680,7 @@ class Planner:
                         seed=int(s.seed or 0) ^ 0x5A5A5A5A,
                         simplify=s.simplify,
                         collision="exact",
-                        motion_step_rad=opts.validation_step_rad,
+                        motion_step_rad=step,
                     )
                     out, path = self._run_core(query, retry)
                     totals = [a + b for a, b in zip(totals, _costs(out), strict=True)]
@@ -680,16 +717,47 @@ class Planner:
         )
 
     def _validate(self, query: _Query, path: np.ndarray) -> tuple[bool, str, int, float]:
+        """Exact re-validation every ``validation_step_rad``, then every ``max_sweep_m``."""
         t0 = time.perf_counter()
+        step = query.options.validation_step_rad
+        ok, msg, n = self._validate_states(query, path, step)
+        sweep = query.options.max_sweep_m
+        if ok and sweep is not None and len(path) > 1:
+            from harvest_plan.robot.sweep import sweep_samples
+
+            dense = sweep_samples(path, self._sweep_radii(query.grp), sweep)
+            ok, msg, n2 = self._validate_states(query, dense, step)
+            n += n2
+            if not ok:
+                # The message names a segment of the dense samples: name the path's instead.
+                k = int(msg.split()[1]) if msg.startswith("segment ") else -1
+                where = _waypoint_of_sample(path, dense, k)
+                msg = (
+                    f"between waypoints {where} and {where + 1}, at samples {sweep:g} m of sweep "
+                    f"apart: {msg.split(': ', 1)[-1]}"
+                )
+        return ok, msg, n, time.perf_counter() - t0
+
+    def _validate_states(
+        self, query: _Query, path: np.ndarray, step: float
+    ) -> tuple[bool, str, int]:
         out = self.world.validate_path(
             np.ascontiguousarray(path),
             np.ascontiguousarray(query.grp.q_indices, dtype=np.int64),
             np.ascontiguousarray(query.q_fixed),
-            query.options.validation_step_rad,
+            step,
             "exact",
             query.handle,
         )
-        return bool(out.ok), str(out.message), int(out.n_checks), time.perf_counter() - t0
+        return bool(out.ok), str(out.message), int(out.n_checks)
+
+    def _sweep_radii(self, grp: JointGroup) -> np.ndarray:
+        """The group's joint sweep radii, m/rad (computed once per joint set)."""
+        from harvest_plan.robot.sweep import joint_sweep_radii
+
+        if grp.joint_names not in self._radii:
+            self._radii[grp.joint_names] = joint_sweep_radii(self.robot, grp)
+        return self._radii[grp.joint_names]
 
     def _goal_from_pose(
         self,

@@ -105,7 +105,7 @@ def goal_from_pose(
         q_start = grp.check(start, "start")
     except Exception as e:
         raise InvalidStartError(str(e)) from e
-    qf = planner.q_fixed if q_fixed is None else robot.groups["all"].check(q_fixed, "q_fixed")
+    qf = planner.q_fixed if q_fixed is None else robot.check_full(q_fixed)
     sols = _closed_form(robot, grp, link, T, q_start)
     method = "closed-form UR IK"
     if sols is None:

@@ -401,11 +401,25 @@ Setup make_space(const std::vector<double>& lo, const std::vector<double>& hi, S
     b.setHigh(i, hi[i]);
   }
   s.space->setBounds(b);
-  // Deterministic projection for KPIECE/SBL/STRIDE-type planners: the first (up to) 3 joints.
+  // The projection of KPIECE/SBL/STRIDE-type planners: the first (up to) 3 joints, cells of a
+  // 20th of each joint's range (OMPL's own default for this projection), set explicitly. Set cell
+  // sizes make it user-configured, so StateSpace::setup() keeps it; otherwise setup() replaces it
+  // with OMPL's default: for more than 2 joints a random linear projection drawn from an unseeded
+  // RNG (a seeded KPIECE1 run did not repeat), for 1-2 joints OMPL 1.5's identity projection,
+  // whose project() aborts the process (it copies a size in bytes as a size in values).
   std::vector<unsigned> comps;
-  for (unsigned i = 0; i < std::min(3u, dof); ++i) comps.push_back(i);
-  s.space->registerDefaultProjection(
-      std::make_shared<ob::RealVectorOrthogonalProjectionEvaluator>(s.space.get(), comps));
+  std::vector<double> cells;
+  for (unsigned i = 0; i < std::min(3u, dof); ++i) {
+    comps.push_back(i);
+    cells.push_back((hi[i] - lo[i]) / 20.0);
+  }
+  auto projection =
+      std::make_shared<ob::RealVectorOrthogonalProjectionEvaluator>(s.space.get(), comps);
+  projection->setCellSizes(cells);
+  s.space->registerDefaultProjection(projection);
+  // OMPL's random projection drew one sampler from the space to infer its cells: draw its seed
+  // still, so that a seed gives the paths it gave before this projection was kept.
+  if (seeds != nullptr && seeds->seeded && dof > 2) seeds->next();
   if (seeds != nullptr && seeds->seeded)
     s.space->setStateSamplerAllocator([seeds](const ob::StateSpace* sp) -> ob::StateSamplerPtr {
       return std::make_shared<SeededSampler>(sp, seeds->next());

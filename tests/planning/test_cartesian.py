@@ -74,3 +74,17 @@ def test_start_in_collision_raises(dual_arm):
     scene = Scene((Box("on_tip", (0.1, 0.1, 0.1), _offset(np.eye(4), tip[:3, 3])),))
     with pytest.raises(InvalidStartError, match="in collision"):
         plan_cartesian(dual_arm, "upper", scene, start, tip, info.tool_frame, q_fixed=home)
+
+
+def test_a_step_that_needs_too_many_poses_is_refused(dual_arm):
+    from harvest_plan.exceptions import InvalidInputError
+    from harvest_plan.planning.cartesian import MAX_CARTESIAN_POSES
+
+    info, home, start = _arm(dual_arm)
+    T1 = _offset(dual_arm.frame_pose(info.tool_frame, home), [0.0, 0.0, -0.08])
+    with pytest.raises(
+        InvalidInputError, match=f"needs 80000000 poses.*at most {MAX_CARTESIAN_POSES}"
+    ):
+        plan_cartesian(
+            dual_arm, "upper", Scene(()), start, T1, info.tool_frame, step_m=1e-9, q_fixed=home
+        )

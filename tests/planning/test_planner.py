@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 
@@ -15,17 +16,19 @@ from harvest_plan.exceptions import (
     InvalidStartError,
     PlannerError,
 )
-from harvest_plan.planning.options import REQUIRED_PLANNERS, PlanOptions
+from harvest_plan.planning.options import REQUIRED_PLANNERS, UNREPEATABLE_PLANNERS, PlanOptions
 from harvest_plan.planning.planner import Planner, PlanStatus, plan
 from harvest_plan.scene.scene import Scene
 
 
-def _assert_valid_path(planner: Planner, joints, res, start, goal, scene=None):
+def _assert_valid_path(planner: Planner, joints, res, start, goal, scene=None, step_rad=0.005):
+    """Solved, validated, from start to goal, and free at ``step_rad`` (default: half the
+    joint step of the validation)."""
     assert res.success, res.message
     assert res.validated
     np.testing.assert_allclose(res.path[0], start, atol=1e-9)
     np.testing.assert_allclose(res.path[-1], goal, atol=1e-6)
-    ok, msg, _ = planner.validate_path(joints, res.path, step_rad=0.005, scene=scene)
+    ok, msg, _ = planner.validate_path(joints, res.path, step_rad=step_rad, scene=scene)
     assert ok, msg
     assert not res.path.flags.writeable
 
@@ -90,6 +93,96 @@ def test_same_seed_same_path(ur5_planner, wall):
         assert a.seed == b.seed == 2
 
 
+# Planners that grow their trees on a grid over a projection of the state (STRIDE is one,
+# but unrepeatable for another reason).
+PROJECTION_PLANNERS = ["KPIECE1", "BKPIECE1", "LBKPIECE1", "SBL"]
+
+
+@pytest.mark.parametrize("name", PROJECTION_PLANNERS)
+def test_a_projection_planner_repeats_its_seeded_path(ur5_planner, wall, name):
+    """OMPL's own default projection (a random linear one for > 2 joints) comes from an
+    unseeded RNG: the core's projection must be the one the planner uses."""
+    if name in UNREPEATABLE_PLANNERS:
+        pytest.skip(f"{name} is documented as unrepeatable")
+    start, goal = at_pan(-1.0), at_pan(1.0)
+    a, b = (
+        ur5_planner.plan("arm", start, goal, planner=name, time_limit_s=2.0, seed=4, scene=wall)
+        for _ in range(2)
+    )
+    assert a.success and b.success, (name, a.message, b.message)
+    assert len(a.path) > 2  # planned round the wall, not a straight line
+    np.testing.assert_array_equal(a.path, b.path)
+
+
+@pytest.mark.parametrize(
+    "joints", [["shoulder_pan_joint"], ["shoulder_pan_joint", "wrist_1_joint"]]
+)
+def test_every_planner_plans_a_group_of_one_or_two_joints(ur5_planner, joints):
+    """OMPL 1.5's identity projection, its default below 3 joints, aborted the process."""
+    from harvest_plan.planning.options import available_planners
+
+    q = ur5_planner.robot.neutral()
+    idx = [ur5_planner.robot.model.getJointId(j) - 1 for j in joints]
+    start = q[idx]
+    goal = start + 0.4
+    for name in available_planners():
+        res = ur5_planner.plan(
+            joints, start, goal, planner=name, time_limit_s=0.2, seed=0, q_fixed=q,
+            scene=Scene(()),
+        )  # fmt: skip
+        assert res.success, (name, res.message)
+        _assert_valid_path(ur5_planner, joints, res, start, goal)
+
+
+def test_a_seeded_unrepeatable_planner_is_warned_about_once(ur5_planner, caplog):
+    import harvest_plan.planning.planner as planner_module
+
+    planner_module._warned_unrepeatable.discard("STRIDE")
+    start, goal = at_pan(-0.5), at_pan(0.5)
+    with caplog.at_level("WARNING", logger="harvest_plan.planning.planner"):
+        for _ in range(2):
+            ur5_planner.plan("arm", start, goal, planner="STRIDE", time_limit_s=0.3, seed=1,
+                             scene=Scene(()))  # fmt: skip
+    assert [r.getMessage() for r in caplog.records if "does not repeat" in r.getMessage()] == [
+        "STRIDE: a seeded run does not repeat (OMPL draws part of its randomness from RNGs a "
+        "query cannot seed); the seed is recorded but does not reproduce the path"
+    ]
+    assert "STRIDE" in UNREPEATABLE_PLANNERS and "TRRT" not in UNREPEATABLE_PLANNERS
+
+
+# The joint step of the exact re-validation of every returned path, rad.
+STEP = PlanOptions().validation_step_rad
+
+
+def test_the_sweep_bound_catches_a_graze_the_joint_step_misses(ur5_planner, wall):
+    """RRTConnect seed 4 round the wall: samples a joint step apart call its path free, but it
+    grazes the wall between two of them (so do 3 of 32 seeded RRT / RRTConnect plans of this
+    problem); samples a bounded sweep apart find it, and the exact replan avoids it."""
+    start, goal = at_pan(-1.0), at_pan(1.0)
+    runs = {
+        sweep: ur5_planner.plan(
+            "arm",
+            start,
+            goal,
+            planner="RRTConnect",
+            time_limit_s=2.0,
+            seed=4,
+            scene=wall,
+            options=PlanOptions(max_sweep_m=sweep),
+        )  # fmt: skip
+        for sweep in (None, 0.005)
+    }
+    joint_step_only = runs[None]
+    assert joint_step_only.validated and not joint_step_only.repaired
+    assert not ur5_planner.validate_path("arm", joint_step_only.path, step_rad=STEP / 10,
+                                         scene=wall)[0]  # fmt: skip
+    bounded = runs[0.005]
+    assert re.search(r"between waypoints \d+ and \d+, at samples 0.005 m of sweep apart: "
+                     r".* vs scene object 'wall'", bounded.message), bounded.message  # fmt: skip
+    assert bounded.repaired
+    _assert_valid_path(ur5_planner, "arm", bounded, start, goal, scene=wall, step_rad=STEP / 10)
+
+
 def _length(path: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
 
@@ -102,9 +195,16 @@ def test_more_shortcut_rounds_never_lengthen_a_seeded_path(ur5_planner, wall):
     for seed in range(6):
         for rounds, out in ((1, one), (4, more)):
             res = ur5_planner.plan(
-                "arm", start, goal, planner="RRT", time_limit_s=2.0, seed=seed, scene=wall,
-                options=PlanOptions(simplify_rounds=rounds),
-            )  # fmt: skip
+                "arm",
+                start,
+                goal,
+                planner="RRT",
+                time_limit_s=2.0,
+                seed=seed,
+                scene=wall,
+                # no sweep pass: a path it refuses is replanned, not simplified further
+                options=PlanOptions(simplify_rounds=rounds, max_sweep_m=None),
+            )
             _assert_valid_path(ur5_planner, "arm", res, start, goal, scene=wall)
             out.append(_length(res.path))
     assert all(m <= o + 1e-9 for m, o in zip(more, one, strict=True)), (one, more)
