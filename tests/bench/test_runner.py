@@ -16,36 +16,17 @@ from harvest_plan.exceptions import (
     JointLimitError,
     PlannerError,
 )
-
-_URDF = (
-    '<robot name="two"><link name="l0"/>'
-    '<link name="l1"><collision><geometry><box size="0.05 0.05 0.2"/></geometry></collision></link>'
-    '<link name="l2"><collision><geometry><box size="0.05 0.05 0.2"/></geometry></collision></link>'
-    '<joint name="j0" type="revolute"><parent link="l0"/><child link="l1"/><axis xyz="0 0 1"/>'
-    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
-    '<joint name="j1" type="revolute"><parent link="l1"/><child link="l2"/>'
-    '<origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>'
-    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
-)
-
-
-def _request(goal: tuple[float, float]) -> str:
-    return (
-        "start_state:\n  joint_state:\n    name: [j0, j1]\n    position: [0.0, 0.0]\n"
-        "goal_constraints:\n  - joint_constraints:\n"
-        f"      - {{joint_name: j0, position: {goal[0]}}}\n"
-        f"      - {{joint_name: j1, position: {goal[1]}}}\n"
-    )
+from tests.moveit_support import TWO_JOINT_URDF, two_joint_request
 
 
 def _moveit_folder(tmp_path: Path, goals: list[tuple[float, float]]) -> tuple[Path, Path]:
     urdf = tmp_path / "two.urdf"
-    urdf.write_text(_URDF)
+    urdf.write_text(TWO_JOINT_URDF)
     folder = tmp_path / "set"
     folder.mkdir()
     for i, goal in enumerate(goals, 1):
         (folder / f"scene{i:04d}.yaml").write_text("world: {collision_objects: []}\n")
-        (folder / f"request{i:04d}.yaml").write_text(_request(goal))
+        (folder / f"request{i:04d}.yaml").write_text(two_joint_request(goal=goal))
     return urdf, folder
 
 

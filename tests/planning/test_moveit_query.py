@@ -10,17 +10,8 @@ import pytest
 from harvest_plan.exceptions import JointLimitError, RobotModelError
 from harvest_plan.planning.moveit_query import query_from_moveit, srdf_group_names
 from harvest_plan.robot.robot import Robot
+from tests.moveit_support import TWO_JOINT_URDF, two_joint_request
 
-_URDF = (
-    '<robot name="two"><link name="l0"/>'
-    '<link name="l1"><collision><geometry><box size="0.05 0.05 0.2"/></geometry></collision></link>'
-    '<link name="l2"><collision><geometry><box size="0.05 0.05 0.2"/></geometry></collision></link>'
-    '<joint name="j0" type="revolute"><parent link="l0"/><child link="l1"/><axis xyz="0 0 1"/>'
-    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
-    '<joint name="j1" type="revolute"><parent link="l1"/><child link="l2"/>'
-    '<origin xyz="0 0 0.3"/><axis xyz="0 1 0"/>'
-    '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>'
-)
 _SRDF = (
     '<robot name="two"><group name="arm"><chain base_link="l0" tip_link="l2"/></group>'
     '<group name="wrist"><joint name="j1"/></group>'
@@ -29,14 +20,10 @@ _SRDF = (
 
 
 def _files(tmp_path: Path, start: tuple[float, float] = (0.0, 0.0), extra: str = "") -> Robot:
-    (tmp_path / "two.urdf").write_text(_URDF)
+    (tmp_path / "two.urdf").write_text(TWO_JOINT_URDF)
     (tmp_path / "two.srdf").write_text(_SRDF)
     (tmp_path / "scene.yaml").write_text("world: {collision_objects: []}\n")
-    (tmp_path / "request.yaml").write_text(
-        f"start_state:\n  joint_state:\n    name: [j0, j1]\n    position: {list(start)}\n"
-        "goal_constraints:\n  - joint_constraints:\n"
-        "      - {joint_name: j0, position: 0.5}\n      - {joint_name: j1, position: 0.5}\n" + extra
-    )
+    (tmp_path / "request.yaml").write_text(two_joint_request(start, extra=extra))
     return Robot.from_urdf(tmp_path / "two.urdf", srdf_path=tmp_path / "two.srdf")
 
 
