@@ -255,18 +255,27 @@ def _slab_pieces(piece: _Piece, k: int) -> list[_Piece]:
     s = (pts - centre) @ axis
     lo, hi = float(s.min()), float(s.max())
     base = float(axis @ centre)
+    # Cut positions by index: 0 is lo, 1..len(_SLAB_GRID) the grid, the last hi. A slab between
+    # two positions recurs in many combinations: each is clipped and fitted once.
+    cuts = [lo, *[lo + f * (hi - lo) for f in _SLAB_GRID], hi]
+    slab_of: dict[tuple[int, int], tuple[_Piece, float]] = {}
+
+    def slab(i: int, j: int) -> tuple[_Piece, float]:
+        if (i, j) not in slab_of:
+            upper = clip_polygons(*piece, axis, base + cuts[j])
+            p = clip_polygons(*upper, -axis, -(base + cuts[i]))
+            slab_of[i, j] = (p, _quick_volume(p) if len(p[0]) else np.inf)
+        return slab_of[i, j]
+
     best: tuple[float, list[_Piece]] | None = None
-    for fractions in itertools.combinations(_SLAB_GRID, k - 1):
-        bounds = [lo, *[lo + f * (hi - lo) for f in fractions], hi]
-        slabs = []
-        for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-            slab = clip_polygons(*piece, axis, base + b)
-            slabs.append(clip_polygons(*slab, -axis, -(base + a)))
-        if any(len(p[0]) == 0 for p in slabs):
+    for inner in itertools.combinations(range(1, len(cuts) - 1), k - 1):
+        ends = [0, *inner, len(cuts) - 1]
+        slabs = [slab(i, j) for i, j in zip(ends[:-1], ends[1:], strict=True)]
+        if any(len(p[0]) == 0 for p, _ in slabs):
             continue
-        vol = sum(_quick_volume(p) for p in slabs)
+        vol = sum(v for _, v in slabs)
         if best is None or vol < best[0]:
-            best = (vol, slabs)
+            best = (vol, [p for p, _ in slabs])
     return best[1] if best is not None else [piece]
 
 
