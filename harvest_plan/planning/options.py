@@ -35,6 +35,8 @@ __all__ = [
     "DEFAULT_TIME_LIMIT_S",
     "GROW_FROM",
     "HARVEST_PLAN_OPTIONS",
+    "MIN_STEP_RAD",
+    "MIN_SWEEP_M",
     "OBJECTIVES",
     "PLANNER_DEFAULTS",
     "REQUIRED_PLANNERS",
@@ -50,6 +52,11 @@ __all__ = [
 #: The core's settings with their defaults: the one place the defaults of a query are defined
 #: (C++ ``hp::PlanSettings``); :class:`PlanOptions` and :meth:`Planner.plan` read them here.
 _CORE = PlanSettings()
+
+#: Smallest joint step of a path check, rad (a smaller one would take hours on a long path).
+MIN_STEP_RAD = 1e-5
+#: Smallest sweep bound of the re-validation, m (0.1 mm).
+MIN_SWEEP_M = 1e-4
 
 #: Planner of a query when none is named.
 DEFAULT_PLANNER: str = _CORE.planner
@@ -135,7 +142,7 @@ class PlanOptions:
             arm links, so nothing thinner than a link can pass between two checks unseen; the
             final word is the exact re-validation at ``validation_step_rad``.
         validation_step_rad: Joint step of the dense exact-mesh re-validation of the returned
-            path, rad (≤ 0.01 as required). The core's self-check of a simplified path uses the
+            path, rad (in [MIN_STEP_RAD, 0.01]). The core's self-check of a simplified path uses the
             same step with the planning model, so a fast path that passes it samples the same
             states and, the capsules containing the meshes, passes the validation too.
         max_sweep_m: Also re-validate the returned path at samples that no point of the
@@ -143,7 +150,7 @@ class PlanOptions:
             :mod:`harvest_plan.robot.sweep`); None: the joint step alone. A joint step lets a
             UR5's tool move ~1-4 cm between samples, and a motion that grazes an obstacle
             between two free samples passes; with this bound a graze hidden between samples
-            is at most ``max_sweep_m / 2`` deep.
+            is at most ``max_sweep_m / 2`` deep. At least :data:`MIN_SWEEP_M`.
         simplify_time_limit_s: Safety budget of path simplification, s. The simplifier runs a
             fixed sequence of OMPL PathSimplifier steps (reduce vertices, collapse close
             vertices, then ``simplify_rounds`` rounds of shortcut + reduce vertices — no
@@ -293,12 +300,10 @@ class PlanOptions:
             put(name, as_float(name, getattr(self, name), low=0.0, low_open=True))
         put(
             "validation_step_rad",
-            as_float(
-                "validation_step_rad", self.validation_step_rad, low=0.0, low_open=True, high=0.01
-            ),
+            as_float("validation_step_rad", self.validation_step_rad, low=MIN_STEP_RAD, high=0.01),
         )
         if self.max_sweep_m is not None:
-            put("max_sweep_m", as_float("max_sweep_m", self.max_sweep_m, low=0.0, low_open=True))
+            put("max_sweep_m", as_float("max_sweep_m", self.max_sweep_m, low=MIN_SWEEP_M))
         for name in ("clearance_weight", "path_length_weight"):
             put(name, as_float(name, getattr(self, name), low=0.0))
         put(

@@ -45,7 +45,7 @@ from harvest_plan._core import (
     World,
     set_sphere_tree_cache_dir,
 )
-from harvest_plan._validation import as_array, as_bool, as_int, as_time_limit, short
+from harvest_plan._validation import as_array, as_bool, as_float, as_int, as_time_limit, short
 from harvest_plan.collision.robot_cache import sphere_tree_dir
 from harvest_plan.exceptions import (
     InvalidGoalError,
@@ -59,6 +59,7 @@ from harvest_plan.exceptions import (
 from harvest_plan.planning.options import (
     DEFAULT_PLANNER,
     DEFAULT_TIME_LIMIT_S,
+    MIN_STEP_RAD,
     PLANNER_DEFAULTS,
     UNREPEATABLE_PLANNERS,
     PlanOptions,
@@ -354,7 +355,7 @@ class Planner:
 
     # ---------------------------------------------------------------- checks
     def _full(self, q: npt.ArrayLike) -> np.ndarray:
-        arr = np.asarray(q, dtype=np.float64)
+        arr = as_array("q", q, finite=False)
         if arr.ndim == 1:
             arr = arr[None]
         if arr.ndim != 2 or arr.shape[1] != self.world.nq:
@@ -366,6 +367,8 @@ class Planner:
         return np.ascontiguousarray(arr)
 
     def _handle_for(self, scene: Scene | None) -> SceneHandle:
+        if scene is not None and not isinstance(scene, Scene):
+            raise InvalidInputError(f"scene must be a Scene or None, got {type(scene).__name__}")
         return self._handle if scene is None else self._make_handle(scene)
 
     def is_free(
@@ -403,8 +406,8 @@ class Planner:
             object), ``other`` and ``other_object`` (the other link and object, or the scene
             object's name twice) and ``kind`` (``"robot-robot"`` or ``"robot-scene"``).
         """
-        Q = self._full(q)
-        return self.world.first_collision(Q[0], self._model(collision), self._handle_for(scene))
+        Q = as_array("q", q, (self.world.nq,))
+        return self.world.first_collision(Q, self._model(collision), self._handle_for(scene))
 
     def clearance(
         self,
@@ -420,11 +423,10 @@ class Planner:
         ``joints`` (a group name or joint names), only the links those joints carry count.
         """
         Q = self._full(q)
+        cap = as_float("cap_m", cap_m, low=0.0, low_open=True)
         moving = [] if joints is None else [int(i) for i in self.robot.group(joints).q_indices]
         return np.asarray(
-            self.world.clearance(
-                Q, self._model(collision), float(cap_m), self._handle_for(scene), moving
-            )
+            self.world.clearance(Q, self._model(collision), cap, self._handle_for(scene), moving)
         )
 
     def _model(self, collision: str) -> str:
@@ -460,17 +462,18 @@ class Planner:
             ``(ok, message, n_checks)``; the message names the first colliding segment and pair.
         """
         grp = self.robot.group(joints)
-        P = np.asarray(path, dtype=np.float64)
-        if P.ndim != 2 or P.shape[1] != grp.dof or len(P) == 0:
+        P = as_array("path", path, (None, grp.dof))
+        if len(P) == 0:
             raise InvalidInputError(f"path must be (n, {grp.dof}) with n >= 1, got {P.shape}")
-        if not np.all(np.isfinite(P)):
-            raise InvalidInputError("path contains NaN or inf")
+        for k, q in enumerate(P):
+            grp.check(q, f"path waypoint {k}")
+        step_rad = as_float("step_rad", step_rad, low=MIN_STEP_RAD)
         qf = self._q_fixed if q_fixed is None else self.robot.check_full(q_fixed)
         out = self.world.validate_path(
             np.ascontiguousarray(P),
             np.ascontiguousarray(grp.q_indices, dtype=np.int64),
             np.ascontiguousarray(qf),
-            float(step_rad),
+            step_rad,
             "exact",
             self._handle_for(scene),
         )

@@ -611,16 +611,20 @@ class Robot:
         q[group.q_indices] = q_group
         return q
 
+    def _q(self, q: npt.ArrayLike) -> np.ndarray:
+        """``q`` as a finite (nq,) float array (no limit check: poses exist beyond limits)."""
+        return as_array("q", q, (self.model.nq,))
+
     def frame_pose(self, frame: str, q: npt.ArrayLike) -> np.ndarray:
         """Pose of a frame in the URDF root frame, (4, 4), at full configuration q."""
-        if not self.model.existFrame(frame):
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
             raise RobotModelError(f"no frame {frame!r} in the model")
-        pin.framesForwardKinematics(self.model, self._data, np.asarray(q, dtype=np.float64))
+        pin.framesForwardKinematics(self.model, self._data, self._q(q))
         return np.asarray(self._data.oMf[self.model.getFrameId(frame)].homogeneous).copy()
 
     def frame_positions(self, q: npt.ArrayLike) -> np.ndarray:
         """``(n_frames, 3)`` origins of every model frame in the URDF root frame, m, at ``q``."""
-        pin.framesForwardKinematics(self.model, self._data, np.asarray(q, dtype=np.float64))
+        pin.framesForwardKinematics(self.model, self._data, self._q(q))
         return np.array([M.translation for M in self._data.oMf])
 
     def in_collision(self, q: npt.ArrayLike, stop_at_first: bool = True) -> bool:

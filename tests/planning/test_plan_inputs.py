@@ -286,3 +286,37 @@ def test_plan_status_prints_its_name():
     assert str(PlanStatus.EXACT_SOLUTION) == "EXACT_SOLUTION"
     assert f"{PlanStatus.VALIDATION_FAILED}" == "VALIDATION_FAILED"
     assert PlanStatus.TIMEOUT == 4 and PlanStatus(6) is PlanStatus.EXACT_SOLUTION
+
+
+Q6 = np.zeros(6)
+
+
+@pytest.mark.parametrize(
+    ("call", "field"),
+    [
+        (lambda p: p.is_free("q"), "q"),
+        (lambda p: p.is_free(Q6 + 0j), "q"),
+        (lambda p: p.is_free(Q6, scene="foo"), "scene"),
+        (lambda p: p.first_collision(np.zeros((2, 6))), "q"),
+        (lambda p: p.first_collision(np.zeros((0, 6))), "q"),
+        (lambda p: p.clearance(Q6, cap_m=-1.0), "cap_m"),
+        (lambda p: p.clearance(Q6, cap_m=float("nan")), "cap_m"),
+        (lambda p: p.validate_path("arm", [Q6, Q6[:3]]), "path"),
+        (lambda p: p.validate_path("arm", "ab"), "path"),
+        (lambda p: p.validate_path("arm", [Q6, Q6 + 100.0]), "path waypoint 1"),
+        (lambda p: p.validate_path("arm", [Q6, Q6 + 0.1], step_rad=0.0), "step_rad"),
+        (lambda p: p.validate_path("arm", [Q6, Q6 + 0.1], step_rad=1e-12), "step_rad"),
+        (lambda p: p.validate_path("arm", [Q6, Q6 + 0.1], scene=42), "scene"),
+        (lambda p: p.robot.frame_pose("tool0", Q6[:3]), "q"),
+        (lambda p: p.robot.frame_pose("tool0", Q6 * np.nan), "q"),
+    ],
+)
+def test_checks_and_queries_refuse_bad_arguments_naming_them(ur5_planner, call, field):
+    with pytest.raises(InvalidInputError, match=field):
+        call(ur5_planner)
+
+
+@pytest.mark.parametrize("bad", [{"max_sweep_m": 1e-9}, {"validation_step_rad": 1e-12}])
+def test_steps_too_small_to_finish_are_refused(bad):
+    with pytest.raises(InvalidInputError, match=next(iter(bad))):
+        PlanOptions(**bad)
