@@ -39,6 +39,7 @@ from harvest_plan.exceptions import InvalidInputError, JointLimitError, RobotMod
 from harvest_plan.paths import default_package_dirs
 from harvest_plan.robot.joint_rewrite import rewrite_joints
 from harvest_plan.robot.mimic import lock_mimic_joints
+from harvest_plan.robot.srdf_groups import read_srdf_groups
 from harvest_plan.robot.urdf_check import MAX_URDF_BYTES, check_urdf, decode_urdf
 
 __all__ = [
@@ -415,8 +416,11 @@ class Robot:
                 them, so a mesh ``filename`` relative to the URDF file (as exporters such as
                 onshape-to-robot write them) resolves there, wherever the process runs.
             srdf_path: Optional SRDF; exactly its ``disable_collisions`` pairs are not checked
-                (as in MoveIt). Without it the adjacent link pairs (parent/child of one joint)
-                are not checked, the rule MoveIt's Setup Assistant always applies.
+                (as in MoveIt), and its ``<group>`` elements become joint groups (their
+                joints a planner can move; :mod:`harvest_plan.robot.srdf_groups`) unless
+                ``groups`` names the same group. Without it the adjacent link pairs
+                (parent/child of one joint) are not checked, the rule MoveIt's Setup
+                Assistant always applies.
             groups: Optional joint groups, name → joint names (non-empty, no repeats).
             disable_adjacent: True: disable the adjacent pairs also with an SRDF; False: not
                 even without one (every pair on different joints is checked). None (default):
@@ -448,7 +452,33 @@ class Robot:
             dirs = [str(d) for d in package_dirs] if package_dirs else default_package_dirs()
             if (here := str(path.resolve().parent)) not in dirs:
                 dirs.append(here)
-        return cls(xml, dirs, disabled, groups, urdf_path=path, disable_adjacent=disable_adjacent)
+        robot = cls(xml, dirs, disabled, groups, urdf_path=path, disable_adjacent=disable_adjacent)
+        if srdf_path is not None:
+            robot._add_srdf_groups(read_srdf_groups(srdf_path, xml), set(groups or ()))
+        return robot
+
+    def _add_srdf_groups(self, srdf: Mapping[str, Sequence[str]], given: set[str]) -> None:
+        """Add the SRDF's groups, each with the joints a planner can move (logged otherwise)."""
+        drivers = set(self.mimic_followers.values())
+        for name, joints in srdf.items():
+            if name in given or name == "all":
+                log.info(
+                    "SRDF group %r is not used: the robot has its own group of that name", name
+                )
+                continue
+            movable = [j for j in joints if self.model.existJointName(j) and j not in drivers]
+            # Fixed joints belong to chains and are skipped quietly, as MoveIt does.
+            mimic = [j for j in joints if j in drivers or j in self.mimic_followers]
+            if not movable:
+                log.info(
+                    "SRDF group %r has no joint a planner can move (%s); it is not a group here",
+                    name,
+                    f"mimic joints or their drivers {mimic}" if mimic else "fixed joints only",
+                )
+                continue
+            if mimic:
+                log.info("SRDF group %r: mimic joints and drivers %s are left out", name, mimic)
+            self.groups[name] = self._make_group(name, movable)
 
     # ------------------------------------------------------------------ groups
     def _make_group(

@@ -48,8 +48,10 @@ def test_unknown_group_name_is_an_error_naming_the_known_groups(tmp_path):
     msg = str(exc.value)
     assert "request.yaml: group_name 'nosuchgroup' is not a group" in msg
     assert "known groups: all, arm, wrist" in msg
+    plain = Robot.from_urdf(tmp_path / "two.urdf")  # the SRDF's groups are the robot's too
+    assert set(plain.groups) == {"all"} and {"arm", "wrist"} <= set(robot.groups)
     with pytest.raises(RobotModelError, match=r"known groups: all \(no SRDF given"):
-        _query(tmp_path, robot, srdf=False)
+        _query(tmp_path, plain, srdf=False)
 
 
 @pytest.mark.parametrize("group", ["arm", "all"])

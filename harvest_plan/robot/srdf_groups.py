@@ -1,0 +1,84 @@
+"""The joints of an SRDF's ``<group>`` elements (MoveIt's planning groups).
+
+A group lists ``<joint name=…/>``, ``<link name=…/>`` (the joint that carries the link),
+``<chain base_link=… tip_link=…/>`` (the joints from base to tip) and ``<group name=…/>``
+(another group's joints), in any mix, as srdfdom reads them. The joints come out in the URDF's
+order. Which of them a planner can move is the robot's business
+(:meth:`harvest_plan.robot.robot.Robot.from_urdf` keeps the moving ones).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from harvest_plan.exceptions import RobotModelError
+
+__all__ = ["read_srdf_groups"]
+
+
+def _tree(urdf_xml: str) -> tuple[list[str], dict[str, str], dict[str, tuple[str, str]]]:
+    """URDF joint names in file order, child link → joint, joint → (parent, child)."""
+    names: list[str] = []
+    joint_of_child: dict[str, str] = {}
+    ends: dict[str, tuple[str, str]] = {}
+    for joint in ET.fromstring(urdf_xml).iter("joint"):
+        name, parent, child = joint.get("name", ""), joint.find("parent"), joint.find("child")
+        if not name or parent is None or child is None:
+            continue
+        names.append(name)
+        ends[name] = (parent.get("link", ""), child.get("link", ""))
+        joint_of_child[ends[name][1]] = name
+    return names, joint_of_child, ends
+
+
+def read_srdf_groups(srdf_path: str | Path, urdf_xml: str) -> dict[str, list[str]]:
+    """Group name → the URDF joints of that SRDF group, in the URDF's order.
+
+    Raises:
+        RobotModelError: the SRDF cannot be read, or a group names a joint, link or group
+            that does not exist, or a chain whose tip is not below its base.
+    """
+    path = Path(srdf_path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as e:
+        raise RobotModelError(f"cannot read SRDF {path}: {e}") from e
+    order, joint_of_child, ends = _tree(urdf_xml)
+    elements = {g.get("name", ""): g for g in root.findall("group") if g.get("name")}
+
+    def joints_of(name: str, seen: tuple[str, ...]) -> set[str]:
+        if name in seen:
+            raise RobotModelError(f"SRDF {path}: group {name!r} contains itself")
+        if name not in elements:
+            raise RobotModelError(f"SRDF {path}: group {seen[-1]!r} names no group {name!r}")
+        out: set[str] = set()
+        for item in elements[name]:
+            what = f"SRDF {path}: group {name!r}"
+            if item.tag == "joint":
+                if item.get("name") not in ends:
+                    raise RobotModelError(f"{what} names no joint {item.get('name')!r}")
+                out.add(str(item.get("name")))
+            elif item.tag == "link":
+                link = item.get("name", "")
+                if link not in joint_of_child and link not in {p for p, _ in ends.values()}:
+                    raise RobotModelError(f"{what} names no link {link!r}")
+                if link in joint_of_child:
+                    out.add(joint_of_child[link])
+            elif item.tag == "chain":
+                base, link = item.get("base_link", ""), item.get("tip_link", "")
+                chain = []
+                while link != base:
+                    if link not in joint_of_child:
+                        raise RobotModelError(
+                            f"{what}: chain tip {item.get('tip_link')!r} is not below its base "
+                            f"{base!r}"
+                        )
+                    chain.append(joint_of_child[link])
+                    link = ends[chain[-1]][0]
+                out.update(chain)
+            elif item.tag == "group":
+                out |= joints_of(item.get("name", ""), (*seen, name))
+        return out
+
+    return {name: [j for j in order if j in joints_of(name, ())] for name in elements}
