@@ -259,11 +259,13 @@ def _slab_pieces(piece: _Piece, k: int) -> list[_Piece]:
     # two positions recurs in many combinations: each is clipped and fitted once.
     cuts = [lo, *[lo + f * (hi - lo) for f in _SLAB_GRID], hi]
     slab_of: dict[tuple[int, int], tuple[_Piece, float]] = {}
+    below: dict[int, _Piece] = {}  # the piece below cut j, shared by every slab ending there
 
     def slab(i: int, j: int) -> tuple[_Piece, float]:
         if (i, j) not in slab_of:
-            upper = clip_polygons(*piece, axis, base + cuts[j])
-            p = clip_polygons(*upper, -axis, -(base + cuts[i]))
+            if j not in below:
+                below[j] = clip_polygons(*piece, axis, base + cuts[j])
+            p = clip_polygons(*below[j], -axis, -(base + cuts[i]))
             slab_of[i, j] = (p, _quick_volume(p) if len(p[0]) else np.inf)
         return slab_of[i, j]
 
