@@ -24,7 +24,8 @@ import pinocchio as pin
 
 from harvest_plan._io import write_text_atomic
 from harvest_plan._validation import as_float, as_int
-from harvest_plan.robot.robot import Robot, adjacent_link_pairs_of, disable_cached_gjk_guess
+from harvest_plan.robot.adjacency import adjacent_link_pairs_of
+from harvest_plan.robot.robot import Robot, disable_cached_gjk_guess
 
 __all__ = ["DisabledPair", "adjacent_link_pairs", "compute_disabled_pairs", "write_srdf"]
 

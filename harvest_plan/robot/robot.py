@@ -22,9 +22,7 @@ from __future__ import annotations
 
 import functools
 import logging
-import re
 import warnings
-import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,18 +35,14 @@ import pinocchio as pin
 from harvest_plan._validation import as_array
 from harvest_plan.exceptions import InvalidInputError, JointLimitError, RobotModelError
 from harvest_plan.paths import default_package_dirs
+from harvest_plan.robot.adjacency import adjacent_link_pairs_of
 from harvest_plan.robot.joint_rewrite import rewrite_joints
+from harvest_plan.robot.mesh_errors import mesh_error
 from harvest_plan.robot.mimic import lock_mimic_joints
-from harvest_plan.robot.srdf_groups import read_srdf_groups
+from harvest_plan.robot.srdf import read_srdf_disabled_pairs, read_srdf_groups
 from harvest_plan.robot.urdf_check import MAX_URDF_BYTES, check_urdf, decode_urdf
 
-__all__ = [
-    "JointGroup",
-    "Robot",
-    "adjacent_link_pairs_of",
-    "disable_cached_gjk_guess",
-    "read_srdf_disabled_pairs",
-]
+__all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess"]
 
 log = logging.getLogger(__name__)
 
@@ -137,115 +131,6 @@ def disable_cached_gjk_guess(gdata: pin.GeometryData) -> None:
             req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
 
 
-#: Elements of an SRDF (MoveIt's srdfdom); a file with ``<link>``/``<joint>`` and none of these
-#: is a URDF passed as the SRDF.
-_SRDF_TAGS = frozenset({
-    "disable_collisions", "enable_collisions", "disable_default_collisions", "group",
-    "group_state", "end_effector", "virtual_joint", "passive_joint", "link_sphere_approximation",
-    "joint_property",
-})  # fmt: skip
-
-
-def read_srdf_disabled_pairs(srdf_path: str | Path) -> frozenset[tuple[str, str]]:
-    """Read ``<disable_collisions link1= link2=/>`` entries of an SRDF.
-
-    Returns:
-        Sorted (link_a, link_b) name pairs.
-
-    Raises:
-        RobotModelError: the file is missing, is not valid SRDF XML (root ``<robot>``), or is a
-            URDF (``<link>``/``<joint>`` elements and no SRDF element).
-    """
-    path = Path(srdf_path)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as e:
-        raise RobotModelError(f"cannot read SRDF {path}: {e}") from e
-    if root.tag != "robot":
-        raise RobotModelError(f"SRDF {path}: the root element must be <robot>, got <{root.tag}>")
-    tags = {child.tag for child in root}
-    if tags & {"link", "joint"} and not tags & _SRDF_TAGS:
-        raise RobotModelError(
-            f"SRDF {path} is a URDF (it has <link>/<joint> elements and no SRDF element such "
-            "as <disable_collisions> or <group>); pass the robot's .srdf file, or no SRDF"
-        )
-    pairs = set()
-    for elem in root.iter("disable_collisions"):
-        a, b = elem.get("link1"), elem.get("link2")
-        if not a or not b:
-            raise RobotModelError(f"{path}: <disable_collisions> needs link1 and link2")
-        pairs.add((min(a, b), max(a, b)))
-    return frozenset(pairs)
-
-
-def adjacent_link_pairs_of(urdf_xml: str, links_with_geometry: set[str]) -> set[tuple[str, str]]:
-    """Sorted parent/child link-name pairs of every joint of ``urdf_xml``.
-
-    A link without collision geometry is walked through (up its fixed or moving joints) to the
-    nearest ancestor with geometry, as MoveIt's Setup Assistant does; links without geometry are
-    never part of a pair.
-    """
-    root = ET.fromstring(urdf_xml)
-    parent_of: dict[str, str] = {}
-    for joint in root.iter("joint"):
-        p_elem, c_elem = joint.find("parent"), joint.find("child")
-        if p_elem is not None and c_elem is not None:
-            parent_of[c_elem.get("link", "")] = p_elem.get("link", "")
-    pairs = set()
-    for child, parent in parent_of.items():
-        if child not in links_with_geometry:
-            continue
-        p = parent
-        while p not in links_with_geometry and p in parent_of:
-            p = parent_of[p]
-        if p in links_with_geometry and p != child:
-            pairs.add((min(p, child), max(p, child)))
-    return pairs
-
-
-_COAL_LOAD = re.compile(r"Could not load resource (?P<path>\S+)\s*\n(?P<why>[^\n]*)")
-_NOT_FOUND = re.compile(r"Mesh (?P<path>\S+) could not be found")
-
-
-def _mesh_error(
-    urdf_xml: str, err: Exception, where: str, dirs: Sequence[str], tag: str = "collision"
-) -> str | None:
-    """A plain message for a ``tag`` mesh that could not be found or read, or None."""
-    text = str(err)
-    if m := _NOT_FOUND.search(text):
-        uri, found = m["path"], None
-    elif m := _COAL_LOAD.search(text):
-        found, uri = m["path"], None
-    else:
-        return None
-    links = []
-    for link in ET.fromstring(urdf_xml).findall("link"):
-        for mesh in link.iterfind(f"{tag}/geometry/mesh"):
-            fn = (mesh.get("filename") or "").strip()
-            tail = fn.removeprefix("package://").removeprefix("file://").lstrip("/")
-            if fn == uri or (found is not None and tail and found.endswith(tail)):
-                links.append(link.get("name", ""))
-    named = f"link {links[0]!r}" if len(links) == 1 else f"links {links[:5]}"
-    if uri is not None:
-        return (
-            f"{where}: {named} <{tag}> mesh {uri!r} was not found "
-            f"(package:// and relative paths are searched in package_dirs {list(dirs)})"
-        )
-    assert found is not None
-    try:
-        size = Path(found).stat().st_size
-    except OSError:
-        size = -1
-    if size == 0:
-        why = "the file is empty (0 bytes)"
-    else:
-        detail = m["why"].strip()
-        why = "it is not a mesh file Assimp can read (corrupt or of an unsupported format)" + (
-            f"; Assimp says: {detail}" if detail else ""
-        )
-    return f"{where}: {named} <{tag}> mesh {found} could not be read: {why}"
-
-
 class Robot:
     """Kinematic and collision model of a robot from URDF.
 
@@ -320,7 +205,7 @@ class Robot:
             )
         except (RuntimeError, ValueError) as e:
             where = urdf_path or "URDF string"
-            mesh = _mesh_error(urdf_xml, e, f"cannot build a model from {where}", self.package_dirs)
+            mesh = mesh_error(urdf_xml, e, f"cannot build a model from {where}", self.package_dirs)
             raise RobotModelError(mesh or f"cannot build a model from {where}: {e}") from e
         for j in range(1, self.model.njoints):
             if self.model.joints[j].nq != 1 or self.model.joints[j].nv != 1:
@@ -394,7 +279,7 @@ class Robot:
             )
         except (RuntimeError, ValueError) as e:
             where = f"cannot build the visual model of {self.urdf_path or 'URDF string'}"
-            mesh = _mesh_error(self.urdf_xml, e, where, self.package_dirs, "visual")
+            mesh = mesh_error(self.urdf_xml, e, where, self.package_dirs, "visual")
             raise RobotModelError(mesh or f"{where}: {e}") from e
 
     @classmethod
@@ -417,7 +302,7 @@ class Robot:
                 onshape-to-robot write them) resolves there, wherever the process runs.
             srdf_path: Optional SRDF; exactly its ``disable_collisions`` pairs are not checked
                 (as in MoveIt), and its ``<group>`` elements become joint groups (their
-                joints a planner can move; :mod:`harvest_plan.robot.srdf_groups`) unless
+                joints a planner can move; :mod:`harvest_plan.robot.srdf`) unless
                 ``groups`` names the same group. Without it the adjacent link pairs
                 (parent/child of one joint) are not checked, the rule MoveIt's Setup
                 Assistant always applies.

@@ -11,7 +11,8 @@ import pytest
 from harvest_plan.exceptions import InvalidInputError, RobotModelError
 from harvest_plan.robot.dual_arm import DualArmRobot
 from harvest_plan.robot.ik import ur_ik
-from harvest_plan.robot.robot import Robot, read_srdf_disabled_pairs
+from harvest_plan.robot.robot import Robot
+from harvest_plan.robot.srdf import read_srdf_disabled_pairs
 from harvest_plan.robot.urdf_builder import ur_urdf_path
 
 

@@ -1,9 +1,9 @@
-"""The joints of an SRDF's ``<group>`` elements (MoveIt's planning groups).
+"""What an SRDF says: the link pairs it disables and its planning groups (MoveIt's srdfdom).
 
-A group lists ``<joint name=…/>``, ``<link name=…/>`` (the joint that carries the link),
+A ``<group>`` lists ``<joint name=…/>``, ``<link name=…/>`` (the joint that carries the link),
 ``<chain base_link=… tip_link=…/>`` (the joints from base to tip) and ``<group name=…/>``
-(another group's joints), in any mix, as srdfdom reads them. The joints come out in the URDF's
-order. Which of them a planner can move is the robot's business
+(another group's joints), in any mix. A group's joints come out in the URDF's order; which of
+them a planner can move is the robot's business
 (:meth:`harvest_plan.robot.robot.Robot.from_urdf` keeps the moving ones).
 """
 
@@ -14,7 +14,51 @@ from pathlib import Path
 
 from harvest_plan.exceptions import RobotModelError
 
-__all__ = ["read_srdf_groups"]
+__all__ = ["read_srdf_disabled_pairs", "read_srdf_groups"]
+
+#: Elements of an SRDF (MoveIt's srdfdom); a file with ``<link>``/``<joint>`` and none of these
+#: is a URDF passed as the SRDF.
+_SRDF_TAGS = frozenset({
+    "disable_collisions", "enable_collisions", "disable_default_collisions", "group",
+    "group_state", "end_effector", "virtual_joint", "passive_joint", "link_sphere_approximation",
+    "joint_property",
+})  # fmt: skip
+
+
+def read_srdf_disabled_pairs(srdf_path: str | Path) -> frozenset[tuple[str, str]]:
+    """Read ``<disable_collisions link1= link2=/>`` entries of an SRDF.
+
+    Returns:
+        Sorted (link_a, link_b) name pairs.
+
+    Raises:
+        RobotModelError: the file is missing, is not valid SRDF XML (root ``<robot>``), or is a
+            URDF (``<link>``/``<joint>`` elements and no SRDF element).
+    """
+    path = Path(srdf_path)
+    root = _srdf_root(path)
+    if root.tag != "robot":
+        raise RobotModelError(f"SRDF {path}: the root element must be <robot>, got <{root.tag}>")
+    tags = {child.tag for child in root}
+    if tags & {"link", "joint"} and not tags & _SRDF_TAGS:
+        raise RobotModelError(
+            f"SRDF {path} is a URDF (it has <link>/<joint> elements and no SRDF element such "
+            "as <disable_collisions> or <group>); pass the robot's .srdf file, or no SRDF"
+        )
+    pairs = set()
+    for elem in root.iter("disable_collisions"):
+        a, b = elem.get("link1"), elem.get("link2")
+        if not a or not b:
+            raise RobotModelError(f"{path}: <disable_collisions> needs link1 and link2")
+        pairs.add((min(a, b), max(a, b)))
+    return frozenset(pairs)
+
+
+def _srdf_root(path: Path) -> ET.Element:
+    try:
+        return ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as e:
+        raise RobotModelError(f"cannot read SRDF {path}: {e}") from e
 
 
 def _tree(urdf_xml: str) -> tuple[list[str], dict[str, str], dict[str, tuple[str, str]]]:
@@ -40,10 +84,7 @@ def read_srdf_groups(srdf_path: str | Path, urdf_xml: str) -> dict[str, list[str
             that does not exist, or a chain whose tip is not below its base.
     """
     path = Path(srdf_path)
-    try:
-        root = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as e:
-        raise RobotModelError(f"cannot read SRDF {path}: {e}") from e
+    root = _srdf_root(path)
     order, joint_of_child, ends = _tree(urdf_xml)
     elements = {g.get("name", ""): g for g in root.findall("group") if g.get("name")}
 

@@ -1,4 +1,4 @@
-"""SRDF ``<group>`` elements as joint groups (harvest_plan/robot/srdf_groups.py)."""
+"""SRDF ``<group>`` elements as joint groups (harvest_plan/robot/srdf.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from harvest_plan.exceptions import RobotModelError
 from harvest_plan.robot.robot import Robot
-from harvest_plan.robot.srdf_groups import read_srdf_groups
+from harvest_plan.robot.srdf import read_srdf_groups
 
 LIMIT = '<limit lower="-1" upper="1" velocity="1" effort="1"/>'
 BOX = '<collision><geometry><box size="0.05 0.05 0.05"/></geometry></collision>'
