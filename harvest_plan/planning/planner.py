@@ -720,25 +720,29 @@ class Planner:
         )
 
     def _validate(self, query: _Query, path: np.ndarray) -> tuple[bool, str, int, float]:
-        """Exact re-validation every ``validation_step_rad``, then every ``max_sweep_m``."""
+        """Exact re-validation at samples a joint step and (``max_sweep_m``) a bounded sweep apart.
+
+        One pass over the path resampled to the sweep bound; the core samples each piece of it
+        at the joint step.
+        """
         t0 = time.perf_counter()
         step = query.options.validation_step_rad
-        ok, msg, n = self._validate_states(query, path, step)
         sweep = query.options.max_sweep_m
-        if ok and sweep is not None and len(path) > 1:
-            from harvest_plan.robot.sweep import sweep_samples
+        if sweep is None or len(path) < 2:
+            ok, msg, n = self._validate_states(query, path, step)
+            return ok, msg, n, time.perf_counter() - t0
+        from harvest_plan.robot.sweep import sweep_samples
 
-            dense = sweep_samples(path, self._sweep_radii(query.grp), sweep)
-            ok, msg, n2 = self._validate_states(query, dense, step)
-            n += n2
-            if not ok:
-                # The message names a segment of the dense samples: name the path's instead.
-                k = int(msg.split()[1]) if msg.startswith("segment ") else -1
-                where = _waypoint_of_sample(path, dense, k)
-                msg = (
-                    f"between waypoints {where} and {where + 1}, at samples {sweep:g} m of sweep "
-                    f"apart: {msg.split(': ', 1)[-1]}"
-                )
+        dense = sweep_samples(path, self._sweep_radii(query.grp), sweep)
+        ok, msg, n = self._validate_states(query, dense, step)
+        if not ok:
+            # The message names a segment of the dense samples: name the path's instead.
+            k = int(msg.split()[1]) if msg.startswith("segment ") else -1
+            where = _waypoint_of_sample(path, dense, k)
+            msg = (
+                f"between waypoints {where} and {where + 1} (samples {step:g} rad and {sweep:g} m "
+                f"of sweep apart): {msg.split(': ', 1)[-1]}"
+            )
         return ok, msg, n, time.perf_counter() - t0
 
     def _validate_states(

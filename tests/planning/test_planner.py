@@ -177,8 +177,8 @@ def test_the_sweep_bound_catches_a_graze_the_joint_step_misses(ur5_planner, wall
     assert not ur5_planner.validate_path("arm", joint_step_only.path, step_rad=STEP / 10,
                                          scene=wall)[0]  # fmt: skip
     bounded = runs[0.005]
-    assert re.search(r"between waypoints \d+ and \d+, at samples 0.005 m of sweep apart: "
-                     r".* vs scene object 'wall'", bounded.message), bounded.message  # fmt: skip
+    pattern = r"between waypoints \d+ and \d+ \(samples 0.01 rad and 0.005 m of sweep apart\): "
+    assert re.search(pattern + r".* vs scene object 'wall'", bounded.message), bounded.message
     assert bounded.repaired
     _assert_valid_path(ur5_planner, "arm", bounded, start, goal, scene=wall, step_rad=STEP / 10)
 
