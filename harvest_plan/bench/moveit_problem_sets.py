@@ -400,7 +400,7 @@ def generate_problem_set(
     grp = robot.groups[spec.group] if spec.group else robot.groups["all"]
     # group_name only where the set's SRDF declares it: a reader given these files (URDF +
     # SRDF) refuses a group it cannot find (the joint goals name the planned joints anyway)
-    from harvest_plan.planning.moveit_query import srdf_group_names
+    from harvest_plan.robot.srdf import srdf_group_names
 
     group_name = spec.group if srdf and spec.group in srdf_group_names(srdf) else None
     if spec.group:

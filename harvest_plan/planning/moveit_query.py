@@ -9,7 +9,7 @@ robot:
   ``srdf_path``; any other name is an error naming the known groups;
 * planned joints: the joint goal's joints, or for a pose goal the request's ``group_name``
   when the robot has that group, else every joint that moves the goal link (its kinematic
-  chain from the root; an SRDF group's members are not read);
+  chain from the root; a robot loaded with its SRDF has the SRDF's groups too);
 * ``q_fixed``: the robot's neutral configuration clamped into the joint limits, overwritten
   by every ``start_state`` joint the robot has, each checked against its limits (joints the
   robot lacks are logged and ignored);
@@ -20,7 +20,6 @@ robot:
 from __future__ import annotations
 
 import logging
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,11 +27,12 @@ import numpy as np
 
 from harvest_plan.exceptions import JointLimitError, RobotModelError
 from harvest_plan.robot.robot import Robot
+from harvest_plan.robot.srdf import srdf_group_names
 from harvest_plan.scene.moveit_io import load_moveit_scene
 from harvest_plan.scene.moveit_request import PlanRequest, load_moveit_request
 from harvest_plan.scene.scene import Scene
 
-__all__ = ["MoveItQuery", "chain_joints", "query_from_moveit", "srdf_group_names"]
+__all__ = ["MoveItQuery", "chain_joints", "query_from_moveit"]
 
 logger = logging.getLogger(__name__)
 
@@ -76,19 +76,6 @@ def chain_joints(robot: Robot, link: str) -> tuple[str, ...]:
     if not names:
         raise RobotModelError(f"frame {link!r} is fixed to the root; no joint moves it")
     return names
-
-
-def srdf_group_names(srdf_path: str | Path) -> tuple[str, ...]:
-    """Names of the ``<group>`` elements of an SRDF, in file order.
-
-    Raises:
-        RobotModelError: the file is missing or is not XML.
-    """
-    try:
-        root = ET.parse(srdf_path).getroot()
-    except (OSError, ET.ParseError) as e:
-        raise RobotModelError(f"cannot read SRDF {srdf_path}: {e}") from e
-    return tuple(dict.fromkeys(str(g.get("name")) for g in root.findall("group") if g.get("name")))
 
 
 def _check_group(

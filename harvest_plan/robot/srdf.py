@@ -14,7 +14,7 @@ from pathlib import Path
 
 from harvest_plan.exceptions import RobotModelError
 
-__all__ = ["read_srdf_disabled_pairs", "read_srdf_groups"]
+__all__ = ["read_srdf_disabled_pairs", "read_srdf_groups", "srdf_group_names"]
 
 #: Elements of an SRDF (MoveIt's srdfdom); a file with ``<link>``/``<joint>`` and none of these
 #: is a URDF passed as the SRDF.
@@ -59,6 +59,16 @@ def _srdf_root(path: Path) -> ET.Element:
         return ET.parse(path).getroot()
     except (OSError, ET.ParseError) as e:
         raise RobotModelError(f"cannot read SRDF {path}: {e}") from e
+
+
+def srdf_group_names(srdf_path: str | Path) -> tuple[str, ...]:
+    """Names of the ``<group>`` elements of an SRDF, in file order.
+
+    Raises:
+        RobotModelError: the file is missing or is not XML.
+    """
+    root = _srdf_root(Path(srdf_path))
+    return tuple(dict.fromkeys(str(g.get("name")) for g in root.findall("group") if g.get("name")))
 
 
 def _tree(urdf_xml: str) -> tuple[list[str], dict[str, str], dict[str, tuple[str, str]]]:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from harvest_plan.exceptions import JointLimitError, RobotModelError
-from harvest_plan.planning.moveit_query import query_from_moveit, srdf_group_names
+from harvest_plan.planning.moveit_query import query_from_moveit
 from harvest_plan.robot.robot import Robot
 from tests.moveit_support import TWO_JOINT_URDF, two_joint_request
 
@@ -32,13 +32,6 @@ def _query(tmp_path: Path, robot: Robot, srdf: bool = True):
         robot, tmp_path / "scene.yaml", tmp_path / "request.yaml",
         srdf_path=tmp_path / "two.srdf" if srdf else None,
     )  # fmt: skip
-
-
-def test_srdf_group_names_in_file_order(tmp_path):
-    _files(tmp_path)
-    assert srdf_group_names(tmp_path / "two.srdf") == ("arm", "wrist")
-    with pytest.raises(RobotModelError, match="cannot read SRDF"):
-        srdf_group_names(tmp_path / "missing.srdf")
 
 
 def test_unknown_group_name_is_an_error_naming_the_known_groups(tmp_path):

@@ -9,7 +9,7 @@ import pytest
 
 from harvest_plan.exceptions import RobotModelError
 from harvest_plan.robot.robot import Robot
-from harvest_plan.robot.srdf import read_srdf_groups
+from harvest_plan.robot.srdf import read_srdf_groups, srdf_group_names
 
 LIMIT = '<limit lower="-1" upper="1" velocity="1" effort="1"/>'
 BOX = '<collision><geometry><box size="0.05 0.05 0.05"/></geometry></collision>'
@@ -85,3 +85,10 @@ def test_a_group_naming_what_is_not_there_is_refused(tmp_path: Path, group, matc
     (tmp_path / "r.srdf").write_text(f'<robot name="r">{group}</robot>')
     with pytest.raises(RobotModelError, match=match):
         read_srdf_groups(tmp_path / "r.srdf", _urdf())
+
+
+def test_group_names_in_file_order(tmp_path: Path) -> None:
+    (tmp_path / "r.srdf").write_text(SRDF)
+    assert srdf_group_names(tmp_path / "r.srdf") == ("arm", "wrist", "hand", "arm_and_hand")
+    with pytest.raises(RobotModelError, match="cannot read SRDF"):
+        srdf_group_names(tmp_path / "missing.srdf")
