@@ -60,6 +60,7 @@ from harvest_plan.planning.options import (
     DEFAULT_PLANNER,
     DEFAULT_TIME_LIMIT_S,
     MIN_STEP_RAD,
+    MIN_SWEEP_M,
     PLANNER_DEFAULTS,
     UNREPEATABLE_PLANNERS,
     PlanOptions,
@@ -445,11 +446,14 @@ class Planner:
         q_fixed: npt.ArrayLike | None = None,
         step_rad: float = 0.01,
         scene: Scene | None = None,
+        max_sweep_m: float | None = None,
     ) -> tuple[bool, str, int]:
         """Dense exact-mesh check of a joint-space path.
 
         Every segment is interpolated so that no joint moves more than ``step_rad`` between
-        checked states; each state is checked against the exact meshes and the scene.
+        checked states, and with ``max_sweep_m`` no point of the group's geometry more than
+        that (m; the check of :meth:`plan`, ``PlanOptions.max_sweep_m``); each state is checked
+        against the exact meshes and the scene.
 
         Args:
             joints: Group name or joint names of the path columns.
@@ -457,6 +461,7 @@ class Planner:
             q_fixed: (nq,) configuration of the other joints (default: the Planner's).
             step_rad: Largest joint step between checked states, rad.
             scene: Scene to check against (default: the current one).
+            max_sweep_m: Largest sweep between checked states, m (None: the joint step only).
 
         Returns:
             ``(ok, message, n_checks)``; the message names the first colliding segment and pair.
@@ -468,16 +473,11 @@ class Planner:
         for k, q in enumerate(P):
             grp.check(q, f"path waypoint {k}")
         step_rad = as_float("step_rad", step_rad, low=MIN_STEP_RAD)
-        qf = self._q_fixed if q_fixed is None else self.robot.check_full(q_fixed)
-        out = self.world.validate_path(
-            np.ascontiguousarray(P),
-            np.ascontiguousarray(grp.q_indices, dtype=np.int64),
-            np.ascontiguousarray(qf),
-            step_rad,
-            "exact",
-            self._handle_for(scene),
+        sweep = (
+            None if max_sweep_m is None else as_float("max_sweep_m", max_sweep_m, low=MIN_SWEEP_M)
         )
-        return bool(out.ok), str(out.message), int(out.n_checks)
+        qf = self._q_fixed if q_fixed is None else self.robot.check_full(q_fixed)
+        return self._check_path(grp, P, qf, self._handle_for(scene), step_rad, sweep)
 
     # -------------------------------------------------------------- planning
     def plan(
@@ -720,21 +720,46 @@ class Planner:
         )
 
     def _validate(self, query: _Query, path: np.ndarray) -> tuple[bool, str, int, float]:
-        """Exact re-validation at samples a joint step and (``max_sweep_m``) a bounded sweep apart.
+        """The exact re-validation of a query's path; also its time, s."""
+        t0 = time.perf_counter()
+        o = query.options
+        ok, msg, n = self._check_path(
+            query.grp, path, query.q_fixed, query.handle, o.validation_step_rad, o.max_sweep_m
+        )
+        return ok, msg, n, time.perf_counter() - t0
+
+    def _check_path(
+        self,
+        grp: JointGroup,
+        path: np.ndarray,
+        q_fixed: np.ndarray,
+        handle: SceneHandle,
+        step: float,
+        sweep: float | None,
+    ) -> tuple[bool, str, int]:
+        """Exact check at samples a joint step and (``sweep``, m) a bounded sweep apart.
 
         One pass over the path resampled to the sweep bound; the core samples each piece of it
         at the joint step.
         """
-        t0 = time.perf_counter()
-        step = query.options.validation_step_rad
-        sweep = query.options.max_sweep_m
+
+        def check(states: np.ndarray) -> tuple[bool, str, int]:
+            out = self.world.validate_path(
+                np.ascontiguousarray(states),
+                np.ascontiguousarray(grp.q_indices, dtype=np.int64),
+                np.ascontiguousarray(q_fixed),
+                step,
+                "exact",
+                handle,
+            )
+            return bool(out.ok), str(out.message), int(out.n_checks)
+
         if sweep is None or len(path) < 2:
-            ok, msg, n = self._validate_states(query, path, step)
-            return ok, msg, n, time.perf_counter() - t0
+            return check(path)
         from harvest_plan.robot.sweep import sweep_samples
 
-        dense = sweep_samples(path, self._sweep_radii(query.grp), sweep)
-        ok, msg, n = self._validate_states(query, dense, step)
+        dense = sweep_samples(path, self._sweep_radii(grp), sweep)
+        ok, msg, n = check(dense)
         if not ok:
             # The message names a segment of the dense samples: name the path's instead.
             k = int(msg.split()[1]) if msg.startswith("segment ") else -1
@@ -743,20 +768,7 @@ class Planner:
                 f"between waypoints {where} and {where + 1} (samples {step:g} rad and {sweep:g} m "
                 f"of sweep apart): {msg.split(': ', 1)[-1]}"
             )
-        return ok, msg, n, time.perf_counter() - t0
-
-    def _validate_states(
-        self, query: _Query, path: np.ndarray, step: float
-    ) -> tuple[bool, str, int]:
-        out = self.world.validate_path(
-            np.ascontiguousarray(path),
-            np.ascontiguousarray(query.grp.q_indices, dtype=np.int64),
-            np.ascontiguousarray(query.q_fixed),
-            step,
-            "exact",
-            query.handle,
-        )
-        return bool(out.ok), str(out.message), int(out.n_checks)
+        return ok, msg, n
 
     def _sweep_radii(self, grp: JointGroup) -> np.ndarray:
         """The group's joint sweep radii, m/rad (computed once per joint set)."""

@@ -176,6 +176,9 @@ def test_the_sweep_bound_catches_a_graze_the_joint_step_misses(ur5_planner, wall
     assert joint_step_only.validated and not joint_step_only.repaired
     assert not ur5_planner.validate_path("arm", joint_step_only.path, step_rad=STEP / 10,
                                          scene=wall)[0]  # fmt: skip
+    ok, msg, _ = ur5_planner.validate_path("arm", joint_step_only.path, scene=wall,
+                                           max_sweep_m=0.005)  # fmt: skip
+    assert not ok and "between waypoints" in msg and "'wall'" in msg
     bounded = runs[0.005]
     pattern = r"between waypoints \d+ and \d+ \(samples 0.01 rad and 0.005 m of sweep apart\): "
     assert re.search(pattern + r".* vs scene object 'wall'", bounded.message), bounded.message
