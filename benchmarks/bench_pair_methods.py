@@ -18,14 +18,13 @@ methods must agree. Run::
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from benchmarks.check_paths import time_pair_methods
-from harvest_plan.bench.output import append_jsonl
+from harvest_plan.bench.output import emit_jsonl
 from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.robot import Robot
 from harvest_plan.scene.scene import Box, Scene, Sphere
@@ -95,9 +94,7 @@ def main(argv: list[str] | None = None) -> int:
             f"culled {cps['culled'] / 1e3:7.1f}k/s  culled/broad {rec['culled_vs_broad']:.2f}x  "
             f"free {100 * rec['free_rate']:5.1f}%  mismatches {rec['mismatch']}"
         )
-    for rec in records:
-        print(json.dumps(rec))
-    append_jsonl(args.out, records)
+    emit_jsonl(args.out, records)
     return 0
 
 

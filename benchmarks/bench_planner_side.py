@@ -21,7 +21,6 @@ the checker's share of the solve, whose timer costs a little). Run::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import tempfile
@@ -31,7 +30,7 @@ from benchmarks.check_paths import CheckPath, old_path
 from benchmarks.planner_side import describe, planner_record
 from harvest_plan.bench.moveit_problem_sets import ROBOTS, generate_problem_set
 from harvest_plan.bench.moveit_problems import load_moveit_folder
-from harvest_plan.bench.output import append_jsonl
+from harvest_plan.bench.output import emit_jsonl
 from harvest_plan.paths import urdf_dir
 from harvest_plan.planning.planner import Planner, PlanResult
 from harvest_plan.robot.robot import Robot
@@ -118,9 +117,7 @@ def main(argv: list[str] | None = None) -> int:
                 records.append(rec)
                 print(f"{group:45s} {name:10s} {path.key:5s} {describe(rec)}")
         print()
-    for rec in records:
-        print(json.dumps(rec))
-    append_jsonl(args.out, records)
+    emit_jsonl(args.out, records)
     return 0
 
 

@@ -17,13 +17,12 @@ with and without its trees (all must be 0) and the free-rate gap to exact (point
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 
 from benchmarks.check_paths import CheckPath, time_path
 from benchmarks.throughput_scenes import make_problems, ur5_gripper_robot
-from harvest_plan.bench.output import append_jsonl
+from harvest_plan.bench.output import emit_jsonl
 from harvest_plan.collision.capsules import fit_capsules
 from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.dual_arm import DualArmRobot
@@ -105,9 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         Q = np.ascontiguousarray(rng.uniform(lo, hi, size=(args.n // 2, robot.model.nq)))
         parts.append(verdicts(pd, Q, pd._make_handle(scene)))
     records.append(summary("dual_arm orchard", parts))
-    for r in records:
-        print(json.dumps(r))
-    append_jsonl(args.out, records)
+    emit_jsonl(args.out, records)
     return 0
 
 

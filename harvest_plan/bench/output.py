@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-__all__ = ["append_jsonl", "write_json"]
+__all__ = ["append_jsonl", "emit_jsonl", "write_json"]
 
 
 def append_jsonl(path: str | Path | None, records: Iterable[Mapping[str, Any]]) -> None:
@@ -17,6 +17,13 @@ def append_jsonl(path: str | Path | None, records: Iterable[Mapping[str, Any]]) 
     with open(path, "a") as f:
         for rec in records:
             f.write(json.dumps(rec) + "\n")
+
+
+def emit_jsonl(path: str | Path | None, records: Sequence[Mapping[str, Any]]) -> None:
+    """Print one JSON line per record on stdout, then append them to ``path`` (if given)."""
+    for rec in records:
+        print(json.dumps(rec), flush=True)
+    append_jsonl(path, records)
 
 
 def write_json(path: str | Path | None, records: Any, indent: int = 1) -> None:
