@@ -173,19 +173,6 @@ class CapsuleLike(Protocol):
         """Items with ``link_name``, ``T_link_capsule``, ``radius_m``, ``length_m``."""
 
 
-def _waypoint_of_sample(path: np.ndarray, dense: np.ndarray, k: int) -> int:
-    """Index of the waypoint of ``path`` that starts the segment holding ``dense[k]``."""
-    if k < 0:
-        return 0
-    is_waypoint = np.zeros(len(dense), dtype=bool)
-    j = 0
-    for i, q in enumerate(dense):
-        if j < len(path) and np.array_equal(q, path[j]):
-            is_waypoint[i] = True
-            j += 1
-    return int(min(np.cumsum(is_waypoint)[k] - 1, len(path) - 2))
-
-
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.ascontiguousarray(a, dtype=np.float64)
     a.setflags(write=False)
@@ -470,8 +457,9 @@ class Planner:
         P = as_array("path", path, (None, grp.dof))
         if len(P) == 0:
             raise InvalidInputError(f"path must be (n, {grp.dof}) with n >= 1, got {P.shape}")
-        for k, q in enumerate(P):
-            grp.check(q, f"path waypoint {k}")
+        outside = np.flatnonzero(np.any((P < grp.lower - 1e-9) | (P > grp.upper + 1e-9), axis=1))
+        if len(outside):  # the group's own check names the first such waypoint and joint
+            grp.check(P[outside[0]], f"path waypoint {outside[0]}")
         step_rad = as_float("step_rad", step_rad, low=MIN_STEP_RAD)
         sweep = (
             None if max_sweep_m is None else as_float("max_sweep_m", max_sweep_m, low=MIN_SWEEP_M)
@@ -756,14 +744,15 @@ class Planner:
 
         if sweep is None or len(path) < 2:
             return check(path)
-        from harvest_plan.robot.sweep import sweep_samples
+        from harvest_plan.robot.sweep import sweep_pieces, sweep_samples
 
         dense = sweep_samples(path, self._sweep_radii(grp), sweep)
         ok, msg, n = check(dense)
         if not ok:
             # The message names a segment of the dense samples: name the path's instead.
-            k = int(msg.split()[1]) if msg.startswith("segment ") else -1
-            where = _waypoint_of_sample(path, dense, k)
+            k = int(msg.split()[1]) if msg.startswith("segment ") else 0
+            ends = np.cumsum(sweep_pieces(path, self._sweep_radii(grp), sweep))
+            where = int(np.searchsorted(ends, k, side="right"))
             msg = (
                 f"between waypoints {where} and {where + 1} (samples {step:g} rad and {sweep:g} m "
                 f"of sweep apart): {msg.split(': ', 1)[-1]}"

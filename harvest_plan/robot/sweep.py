@@ -21,7 +21,7 @@ from harvest_plan._validation import as_array, as_float
 from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.robot.robot import JointGroup, Robot
 
-__all__ = ["certify_polyline", "joint_sweep_radii", "sweep_samples"]
+__all__ = ["certify_polyline", "joint_sweep_radii", "sweep_pieces", "sweep_samples"]
 
 
 def _geometry_extent_m(geometry_object: object) -> float:
@@ -77,6 +77,18 @@ def joint_sweep_radii(robot: Robot, group: JointGroup) -> np.ndarray:
     return out
 
 
+def sweep_pieces(path: npt.ArrayLike, radii: npt.ArrayLike, max_sweep_m: float) -> np.ndarray:
+    """How many equal pieces each segment of the polyline ``path`` is cut into, ``(n - 1,)``.
+
+    No point moves over ``max_sweep_m`` per piece (arguments as :func:`sweep_samples`).
+    """
+    q = as_array("path", path, (None, None))
+    r = as_array("radii", radii, (q.shape[1],))
+    step = as_float("max_sweep_m", max_sweep_m, low=0.0, low_open=True)
+    sweep = np.abs(np.diff(q, axis=0)) @ r
+    return np.maximum(1, np.ceil(sweep / step).astype(int))
+
+
 def sweep_samples(path: npt.ArrayLike, radii: npt.ArrayLike, max_sweep_m: float) -> np.ndarray:
     """The polyline ``path`` resampled so that no point moves over ``max_sweep_m`` per step.
 
@@ -86,15 +98,13 @@ def sweep_samples(path: npt.ArrayLike, radii: npt.ArrayLike, max_sweep_m: float)
         max_sweep_m: Largest sweep ``Σ_i r_i |Δq_i|`` between consecutive samples, m (> 0).
 
     Returns:
-        ``(m, dof)`` samples on the polyline, its waypoints included, in order.
+        ``(m, dof)`` samples on the polyline, its waypoints included, in order: segment ``j``
+        contributes ``sweep_pieces(...)[j]`` samples after its start.
     """
     q = as_array("path", path, (None, None))
-    r = as_array("radii", radii, (q.shape[1],))
-    step = as_float("max_sweep_m", max_sweep_m, low=0.0, low_open=True)
+    pieces = sweep_pieces(q, radii, max_sweep_m)
     if len(q) < 2:
         return q.copy()
-    sweep = np.abs(np.diff(q, axis=0)) @ r
-    pieces = np.maximum(1, np.ceil(sweep / step).astype(int))
     out = [q[:1]]
     for a, b, k in zip(q[:-1], q[1:], pieces, strict=True):
         s = np.arange(1, k + 1)[:, None] / k
