@@ -249,6 +249,7 @@ class Robot:
         self._geom_data = pin.GeometryData(self.collision_model)
         disable_cached_gjk_guess(self._geom_data)
         self.groups: dict[str, JointGroup] = {}
+        self._held_warned: set[str] = set()  # mimic drivers check_full has warned about
         drivers = set(followers.values())
         for d in sorted(drivers):
             held = sorted(f for f, dd in followers.items() if dd == d)
@@ -502,7 +503,7 @@ class Robot:
         out = self.rest_configuration()
         out[grp.q_indices] = grp.check(arr[grp.q_indices], what)
         held = np.setdiff1d(np.arange(nq), grp.q_indices)
-        warned = self.__dict__.setdefault("_held_warned", set())
+        warned = self._held_warned
         for i in held:
             name = self.model.names[int(i) + 1] if nq == self.model.njoints - 1 else f"q[{i}]"
             if not np.isfinite(arr[i]):
