@@ -80,5 +80,6 @@ from .scene.row import generate_row as generate_row
 from .scene.scene import Box as Box
 from .scene.scene import Capsule as Capsule
 from .scene.scene import Cylinder as Cylinder
+from .scene.scene import Mesh as Mesh
 from .scene.scene import Scene as Scene
 from .scene.scene import Sphere as Sphere

@@ -47,7 +47,7 @@ import pinocchio as pin
 from harvest_plan._io import write_text_atomic
 from harvest_plan._validation import as_array, as_float, as_rigid_transform
 from harvest_plan.exceptions import InvalidInputError
-from harvest_plan.scene.scene import Box, Capsule, Cylinder, Scene, Sphere
+from harvest_plan.scene.scene import Box, Capsule, Cylinder, Mesh, Scene, Sphere
 
 logger = logging.getLogger(__name__)
 
@@ -356,10 +356,12 @@ def _robot_data(
 
 def _scene_data(
     scene: Scene, fruit_colors: Mapping[str, int], hidden: Mapping[str, float]
-) -> tuple[list[dict[str, Any]], list[tuple[str, int]], dict[str, Any]]:
+) -> tuple[list[dict[str, Any]], list[tuple[str, int]], dict[str, Any], list[tuple[Mesh, int]]]:
+    """Instanced primitive batches, legend rows, fruit boxes, and the meshes with colours."""
     batches: dict[tuple[str, int], dict[str, Any]] = {}
     legend: dict[tuple[str, int], None] = {}
     fruit: dict[str, Any] = {"names": [], "boxes": []}
+    scene_meshes: list[tuple[Mesh, int]] = []
 
     def add(shape: str, colour: int, M: np.ndarray, name: str) -> None:
         b = batches.setdefault((shape, colour), {"shape": shape, "color": colour, "m": [], "h": []})
@@ -387,7 +389,13 @@ def _scene_data(
                     E[2, 3] = sign * length / 2.0
                     add("sphere", colour, T @ E @ np.diag([r, r, r, 1.0]), obj.name)
             half = 0.5 * length * np.abs(T[:3, 2]) + r
-        else:  # pragma: no cover - Scene only holds the four primitives
+        elif isinstance(obj, Mesh):
+            scene_meshes.append((obj, colour))
+            lo, hi = obj.vertices_m.min(axis=0), obj.vertices_m.max(axis=0)
+            T = T.copy()
+            T[:3, 3] = T[:3, :3] @ (0.5 * (lo + hi)) + T[:3, 3]  # the box about the vertices
+            half = 0.5 * np.abs(T[:3, :3]) @ (hi - lo)
+        else:  # pragma: no cover - Scene only holds the five object kinds
             raise InvalidInputError(f"cannot draw scene object {obj.name!r} of {type(obj)}")
         if _is_fruit(obj.name, fruit_colors, hidden):
             fruit["names"].append(obj.name)
@@ -404,7 +412,22 @@ def _scene_data(
                 "h": b["h"],
             }
         )
-    return out, list(legend), fruit
+    return out, list(legend), fruit, scene_meshes
+
+
+def _scene_mesh_data(
+    scene_meshes: list[tuple[Mesh, int]], meshes: list[dict[str, Any]], step_m: float
+) -> list[dict[str, Any]]:
+    """Scene meshes appended to the mesh table (``meshes``); each one's entry, placed."""
+    out = []
+    for obj, colour in scene_meshes:
+        table = _quantise([(obj.vertices_m, obj.triangles, colour)], step_m)
+        if table is None:
+            logger.warning("preview: scene mesh %r has no drawable triangle; skipped", obj.name)
+            continue
+        meshes.append(table)
+        out.append({"mesh": len(meshes) - 1, "matrix": _col_major(obj.pose), "name": obj.name})
+    return out
 
 
 def _scene_box(scene: Scene) -> np.ndarray | None:
@@ -583,7 +606,8 @@ def preview_html(
                 }
             )
 
-    batches, legend, fruit = _scene_data(scene, fruit_colors, hidden)
+    batches, legend, fruit, scene_meshes = _scene_data(scene, fruit_colors, hidden)
+    placed_meshes = _scene_mesh_data(scene_meshes, meshes, mesh_step_m)
     picked_by = dict(run.picked_by) if run is not None else {}
     for name in picked_by:
         if name not in names:
@@ -638,6 +662,7 @@ def preview_html(
         "robot": robot_data,
         "anim": anim,
         "scene": batches,
+        "scene_meshes": placed_meshes,
         "traces": traces,
         "overlay": overlay,
         "legend": legend_rows,
@@ -801,6 +826,14 @@ _APP_JS = r"""
     canopy.add(im);
     b.h.forEach(([i, t]) => hideable.push({ im: im, i: i, t: t,
       M: new THREE.Matrix4().fromArray(m, 16 * i), shown: true }));
+  });
+
+  D.scene_meshes.forEach((o) => {
+    const mesh = new THREE.Mesh(meshes[o.mesh].geometry, meshes[o.mesh].materials);
+    mesh.matrixAutoUpdate = false;
+    mesh.matrix.fromArray(o.matrix);
+    mesh.name = o.name;
+    canopy.add(mesh);
   });
 
   if (D.ground) {

@@ -72,7 +72,7 @@ DEFAULT_MOTION_STEP_RAD = 0.01
 _VALIDATE_STEP_RAD = 0.01
 """Largest per-joint step of the dense re-check of a returned path, rad."""
 
-_KIND_SPHERE, _KIND_BOX, _KIND_CYLINDER, _KIND_CAPSULE = 0, 1, 2, 3
+_KIND_SPHERE, _KIND_BOX, _KIND_CYLINDER, _KIND_CAPSULE, _KIND_MESH = 0, 1, 2, 3, 4
 
 
 @dataclass(frozen=True)
@@ -91,9 +91,10 @@ class PeerProblem:
         goal: (dof,) goal configuration, rad.
         robot_pairs: Robot–robot collision pairs to check, by geometry-object name (the robot's
             active pairs: SRDF-disabled and adjacent links already removed).
-        obstacles: Scene primitives: dicts with ``name``, ``kind`` (0 sphere, 1 box, 2 cylinder,
-            3 capsule), ``size`` (3 numbers as in ``Scene.to_arrays()``, m) and ``pose``
-            (4×4 ``T_world_object``).
+        obstacles: Scene objects: dicts with ``name``, ``kind`` (0 sphere, 1 box, 2 cylinder,
+            3 capsule, 4 mesh), ``size`` (3 numbers as in ``Scene.to_arrays()``, m), ``pose``
+            (4×4 ``T_world_object``) and, for a mesh, ``vertices`` ((n, 3) m, its frame) and
+            ``triangles`` ((t, 3) vertex indices).
         allowed: ``(object name, link name)`` pairs that may touch (``"*"`` = every link).
         motion_step_rad: Joint-space (Euclidean) step of OMPL's motion checks, rad.
     """
@@ -167,12 +168,18 @@ class PeerProblem:
         geoms = robot.collision_model.geometryObjects
         pairs = tuple((geoms[i].name, geoms[j].name) for i, j in robot.collision_pairs())
         arrays = scene.to_arrays()
+        mesh_of = {int(k): (V, T) for k, V, T in arrays["meshes"]}
         obstacles = tuple(
             {
                 "name": str(arrays["names"][k]),
                 "kind": int(arrays["kind"][k]),
                 "size": [float(x) for x in np.asarray(arrays["size"][k])],
                 "pose": np.asarray(arrays["pose"][k], dtype=float).tolist(),
+                **(
+                    {"vertices": mesh_of[k][0].tolist(), "triangles": mesh_of[k][1].tolist()}
+                    if k in mesh_of
+                    else {}
+                ),
             }
             for k in range(len(arrays["names"]))
         )
@@ -414,6 +421,14 @@ def _build_collision(prob: PeerProblem) -> tuple[Any, Any, Any, Any, np.ndarray,
             shape = coal.Cylinder(size[0], size[1])
         elif kind == _KIND_CAPSULE:
             shape = coal.Capsule(size[0], size[1])
+        elif kind == _KIND_MESH:
+            V = np.asarray(ob["vertices"], dtype=np.float64)
+            F = np.asarray(ob["triangles"], dtype=np.int32)
+            shape = coal.BVHModelOBBRSS()
+            shape.beginModel(len(F), len(V))
+            shape.addVertices(V)
+            shape.addTriangles(F)
+            shape.endModel()
         else:
             raise ValueError(f"obstacle {ob['name']!r}: unknown kind {kind}")
         T = np.asarray(ob["pose"], dtype=float)

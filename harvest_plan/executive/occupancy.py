@@ -3,7 +3,7 @@
 MoveIt keeps an octomap of the depth clouds so that whatever the cameras see and the world
 model does not explain stays an obstacle. The installed Coal (3.0.3) has ``coal.OcTree``
 (``coal.makeOctree(points, resolution)``), but this project's compiled planning core builds
-its scene from primitives only (sphere, box, cylinder, capsule: ``src/cpp/world.cpp``), so
+its scene from primitives and triangle meshes (``src/cpp/world.cpp``), not octrees, so
 the smallest honest equivalent is used: the cloud is binned into cubic voxels of
 ``voxel_m``, each voxel holding at least ``min_points`` points becomes one box obstacle (the
 voxel itself, a conservative cover of its points); the core culls them per check by their

@@ -19,7 +19,7 @@ from harvest_plan.executive.audit import contact_kind
 from harvest_plan.executive.backend import PlanningBackend
 from harvest_plan.executive.report import Contact
 from harvest_plan.robot.dual_arm import DualArmRobot
-from harvest_plan.scene.scene import Box, Primitive, Scene, Sphere
+from harvest_plan.scene.scene import Box, Mesh, Primitive, Scene, Sphere
 
 __all__ = ["audit_platform_move", "swept_scene"]
 
@@ -32,6 +32,8 @@ def _reach_m(obj: Primitive) -> float:
         return obj.radius_m
     if isinstance(obj, Box):
         return 0.5 * float(np.linalg.norm(obj.size_m))
+    if isinstance(obj, Mesh):
+        return obj.bounding_radius_m
     return 0.5 * obj.length_m + obj.radius_m
 
 

@@ -29,7 +29,8 @@ Problem file (JSON, :func:`load_problems` / :func:`save_problems`)::
         "stop_0": {"objects": [             # native scene: exact, lossless
             {"name": "fruit_0", "type": "sphere", "radius_m": 0.045, "pose": [[...4x4...]]},
             {"name": "post_0", "type": "cylinder", "radius_m": 0.03, "length_m": 2.0,
-             "pose": [[...]]},              # also "box" ("size_m": [x, y, z]) and "capsule"
+             "pose": [[...]]},              # also "box" ("size_m": [x, y, z]), "capsule" and
+            # "mesh" ("vertices_m": [[x, y, z], ...], "triangles": [[a, b, c], ...])
             ...], "allowed": [["fruit_0", "upper_ee"]]}
       },
       "problems": [
@@ -71,7 +72,7 @@ from harvest_plan.robot.robot import Robot
 from harvest_plan.scene.moveit_io import load_moveit_scene, scene_from_moveit_dict
 from harvest_plan.scene.orchard import GENERATOR_VERSION as ORCHARD_VERSION
 from harvest_plan.scene.orchard import generate_orchard
-from harvest_plan.scene.scene import Box, Capsule, Cylinder, Primitive, Scene, Sphere
+from harvest_plan.scene.scene import Box, Capsule, Cylinder, Mesh, Primitive, Scene, Sphere
 
 __all__ = [
     "DROP_TIP_WORLD",
@@ -180,7 +181,11 @@ def scene_to_json(scene: Scene) -> dict[str, Any]:
     objects: list[dict[str, Any]] = []
     for obj in scene.objects:
         entry: dict[str, Any] = {"name": obj.name}
-        if isinstance(obj, Sphere):
+        if isinstance(obj, Mesh):
+            entry.update(
+                type="mesh", vertices_m=obj.vertices_m.tolist(), triangles=obj.triangles.tolist()
+            )
+        elif isinstance(obj, Sphere):
             entry.update(type="sphere", radius_m=obj.radius_m)
         elif isinstance(obj, Box):
             entry.update(type="box", size_m=list(obj.size_m))
@@ -216,9 +221,12 @@ def scene_from_json(data: Mapping[str, Any]) -> Scene:
             elif kind in ("cylinder", "capsule"):
                 cls = Cylinder if kind == "cylinder" else Capsule
                 prims.append(cls(name, entry["radius_m"], entry["length_m"], pose))
+            elif kind == "mesh":
+                prims.append(Mesh(name, entry["vertices_m"], entry["triangles"], pose))
             else:
                 raise SceneError(
-                    f"scene object {i}: unknown type {kind!r}; use sphere, box, cylinder, capsule"
+                    f"scene object {i}: unknown type {kind!r}; use sphere, box, cylinder, "
+                    "capsule, mesh"
                 )
         except (KeyError, TypeError) as e:
             raise SceneError(f"scene object {i} is missing or has a malformed field: {e}") from e

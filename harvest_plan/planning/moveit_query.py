@@ -122,7 +122,7 @@ def query_from_moveit(
     req = load_moveit_request(request_path)
     if req.group is not None:
         _check_group(robot, req.group, srdf_path, request_path)
-    scene = load_moveit_scene(scene_path, robot=robot)
+    scene = load_moveit_scene(scene_path, robot=robot, package_dirs=robot.package_dirs)
     all_grp = robot.groups["all"]
     q_fixed = np.clip(
         robot.neutral(), robot.model.lowerPositionLimit, robot.model.upperPositionLimit

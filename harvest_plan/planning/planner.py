@@ -314,6 +314,10 @@ class Planner:
                 np.ascontiguousarray(arrays["pose"], dtype=np.float64).reshape(n, 4, 4),
                 list(arrays["names"]),
                 [(str(o), str(link)) for o, link in allowed],
+                [
+                    (i, np.ascontiguousarray(V, dtype=np.float64), np.ascontiguousarray(T))
+                    for i, V, T in arrays["meshes"]
+                ],
             )
         except ValueError as e:
             raise SceneError(str(e)) from e

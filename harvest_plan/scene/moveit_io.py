@@ -37,14 +37,18 @@ Rules:
   frame defined twice, raises. Robot links are frames only when a robot is given
   (:func:`robot_frames`).
 * Primitive types (integer or name, any case): BOX (1, ``[x, y, z]``), SPHERE (2, ``[r]``),
-  CYLINDER (3, ``[height, radius]``). CONE, PRISM, ``meshes``, ``planes``, octomaps and
-  attached objects raise :class:`SceneError` (a mesh has no exact primitive form here; give its
-  bounding box or a few boxes). A type or operation of 1.7 is refused, not truncated; so are
+  CYLINDER (3, ``[height, radius]``). CONE, PRISM, ``planes``, octomaps and attached objects
+  raise :class:`SceneError`. A type or operation of 1.7 is refused, not truncated; so are
   boolean or string dimensions.
+* ``meshes`` with ``mesh_poses`` become :class:`~harvest_plan.scene.scene.Mesh` objects (their
+  surfaces, as in MoveIt): inline ``vertices``/``triangles`` or a ``resource`` file, read by
+  :mod:`harvest_plan.scene.moveit_mesh` (relative paths from the scene file's folder,
+  ``package://`` through ``package_dirs``). The writer writes them inline.
 * Operations run in file order: ADD replaces an object of the same id, REMOVE deletes it (empty
-  id: every object), APPEND adds primitives to it (creating it if absent), MOVE sets its ``pose``.
-* An object with one primitive keeps its id as name; with k > 1 they are named ``id/0`` …
-  ``id/k-1`` (``Scene.without(["id"])`` removes them all).
+  id: every object), APPEND adds primitives and meshes to it (creating it if absent), MOVE sets
+  its ``pose``.
+* An object with one shape keeps its id as name; with k > 1 (primitives first, then meshes)
+  they are named ``id/0`` … ``id/k-1`` (``Scene.without(["id"])`` removes them all).
 * ACM values must be YAML booleans (``true``/``false``; a quoted ``'false'`` raises). Entries
   between an object and a name that is not an object become allowed ``(object, link)`` pairs;
   object–object entries are irrelevant (world objects are never checked against each other)
@@ -58,7 +62,7 @@ Rules:
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -82,7 +86,8 @@ from harvest_plan.scene.moveit_fields import (
     message_string,
     pose,
 )
-from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Primitive, Scene, Sphere
+from harvest_plan.scene.moveit_mesh import mesh_arrays
+from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Mesh, Primitive, Scene, Sphere
 from harvest_plan.scene.yaml_input import load_yaml
 
 __all__ = [
@@ -227,11 +232,45 @@ def _operation(where: str, raw: Any) -> int:
     return op
 
 
-_Obj = tuple[np.ndarray, list[tuple[int, list[float], np.ndarray]]]
+# One shape of an object: (kind, dimensions, T_object_shape); kind _MESH_KIND holds
+# (vertices, triangles) as its dimensions.
+_MESH_KIND = 0
+_Part = tuple[int, Any, np.ndarray]
+_Obj = tuple[np.ndarray, list[_Part]]
+
+
+def _shapes(
+    where: str, co: Mapping[str, Any], oid: str, base_dir: Path, package_dirs: Sequence[str | Path]
+) -> list[_Part]:
+    """The object's primitives, then its meshes, each with its pose in the object's frame."""
+    out: list[_Part] = []
+    for key, pose_key in (("primitives", "primitive_poses"), ("meshes", "mesh_poses")):
+        msgs = as_list(f"{where}.{key}", co.get(key))
+        poses_msg = as_list(f"{where}.{pose_key}", co.get(pose_key))
+        if poses_msg and len(poses_msg) != len(msgs):
+            raise SceneError(
+                f"{where}.{pose_key} ({short(oid)}): {len(msgs)} {key} but "
+                f"{len(poses_msg)} {pose_key}; give one pose per entry (or none)"
+            )
+        for k, msg in enumerate(msgs):
+            item = f"{where}.{key}[{k}]"
+            if key == "primitives":
+                kind, dims = _primitive(item, msg)
+                part: Any = dims
+            else:
+                kind = _MESH_KIND
+                part = mesh_arrays(item, msg, base_dir=base_dir, package_dirs=package_dirs)
+            T = pose(f"{where}.{pose_key}[{k}]", poses_msg[k]) if poses_msg else np.eye(4)
+            out.append((kind, part, T))
+    return out
 
 
 def _collision_objects(
-    base: str, items: list[Any], known: Mapping[str, np.ndarray]
+    base: str,
+    items: list[Any],
+    known: Mapping[str, np.ndarray],
+    base_dir: Path,
+    package_dirs: Sequence[str | Path],
 ) -> dict[str, _Obj]:
     objects: dict[str, _Obj] = {}
     for i, raw in enumerate(items):
@@ -243,13 +282,11 @@ def _collision_objects(
         if unknown:
             logger.warning("%s: unknown keys %s ignored", label, short(unknown))
         op = _operation(f"{where}.operation", co.get("operation"))
-        for unsupported in ("meshes", "planes"):
-            if as_list(f"{where}.{unsupported}", co.get(unsupported)):
-                raise SceneError(
-                    f"{where}.{unsupported} ({short(oid)}): {unsupported} are not supported; "
-                    "give the object as box/sphere/cylinder primitives (for a mesh, its "
-                    "bounding box or a set of boxes)"
-                )
+        if as_list(f"{where}.planes", co.get("planes")):
+            raise SceneError(
+                f"{where}.planes ({short(oid)}): planes are not supported (an infinite plane "
+                "has no bounded form here); give a thin box"
+            )
         if op == _OPS["REMOVE"]:
             if not oid:
                 objects.clear()
@@ -273,32 +310,21 @@ def _collision_objects(
                 raise SceneError(f"{label}: MOVE of {short(oid)}, which does not exist then")
             objects[oid] = (T_world_obj, objects[oid][1])
             continue
-        prims_msg = as_list(f"{where}.primitives", co.get("primitives"))
-        poses_msg = as_list(f"{where}.primitive_poses", co.get("primitive_poses"))
-        if poses_msg and len(poses_msg) != len(prims_msg):
-            raise SceneError(
-                f"{where}.primitive_poses ({short(oid)}): {len(prims_msg)} primitives but "
-                f"{len(poses_msg)} primitive_poses; give one pose per primitive (or none)"
-            )
-        prims = []
-        for k, pm in enumerate(prims_msg):
-            kind, dims = _primitive(f"{where}.primitives[{k}]", pm)
-            T_obj_prim = (
-                pose(f"{where}.primitive_poses[{k}]", poses_msg[k]) if poses_msg else np.eye(4)
-            )
-            prims.append((kind, dims, T_obj_prim))
+        prims = _shapes(where, co, oid, base_dir, package_dirs)
         if op == _OPS["APPEND"] and oid in objects:
             T_old, old = objects[oid]
             rel = np.linalg.inv(T_old) @ T_world_obj
             objects[oid] = (T_old, old + [(k, d, rel @ T) for k, d, T in prims])
             continue
         if not prims:
-            raise SceneError(f"{where}.primitives ({short(oid)}): ADD without primitives")
+            raise SceneError(f"{where}.primitives ({short(oid)}): ADD without primitives or meshes")
         objects[oid] = (T_world_obj, prims)
     return objects
 
 
-def _make(name: str, kind: int, dims: list[float], T: np.ndarray) -> Primitive:
+def _make(name: str, kind: int, dims: Any, T: np.ndarray) -> Primitive:
+    if kind == _MESH_KIND:
+        return Mesh(name, dims[0], dims[1], T)
     if kind == 1:
         return Box(name, (dims[0], dims[1], dims[2]), T)
     if kind == 2:
@@ -427,6 +453,8 @@ def scene_from_moveit_dict(
     frames: Mapping[str, Any] | None = None,
     *,
     robot: Robot | None = None,
+    base_dir: str | Path = ".",
+    package_dirs: Sequence[str | Path] = (),
 ) -> Scene:
     """Build a :class:`Scene` from a MoveIt ``PlanningScene`` mapping (layout: module docstring).
 
@@ -437,6 +465,9 @@ def scene_from_moveit_dict(
         robot: A robot whose links may be named as ``frame_id``: the links fixed to the root
             always, moving links at the scene's ``robot_state.joint_state`` when it gives every
             joint (see :func:`robot_frames`).
+        base_dir: Folder that relative mesh ``resource`` paths start from.
+        package_dirs: Folders holding ROS packages, for ``package://`` mesh resources
+            (:mod:`harvest_plan.scene.moveit_mesh`).
 
     Raises:
         SceneError: For anything malformed or unsupported; the message names the file's key path.
@@ -467,6 +498,8 @@ def scene_from_moveit_dict(
         f"{prefix}collision_objects",
         as_list(f"{prefix}collision_objects", world.get("collision_objects")),
         known,
+        Path(base_dir),
+        package_dirs,
     )
     prims: list[Primitive] = []
     groups: dict[str, list[str]] = {}
@@ -519,6 +552,19 @@ def _pose_msg(T: np.ndarray) -> dict[str, Any]:
 
 def _object_msg(obj: Primitive) -> dict[str, Any]:
     ident = _pose_msg(np.eye(4))
+    if isinstance(obj, Mesh):
+        mesh = {
+            "vertices": [dict(zip("xyz", v, strict=True)) for v in obj.vertices_m.tolist()],
+            "triangles": [{"vertex_indices": t} for t in obj.triangles.tolist()],
+        }
+        return {
+            "id": obj.name,
+            "header": {"frame_id": WORLD_FRAME},
+            "pose": _pose_msg(obj.pose),
+            "meshes": [mesh],
+            "mesh_poses": [ident],
+            "operation": 0,
+        }
     if isinstance(obj, Sphere):
         prims = [{"type": 2, "dimensions": [obj.radius_m]}]
         poses = [ident]
@@ -579,19 +625,27 @@ def load_moveit_scene(
     frames: Mapping[str, Any] | None = None,
     *,
     robot: Robot | None = None,
+    package_dirs: Sequence[str | Path] = (),
 ) -> Scene:
     """Read a MoveIt planning-scene YAML file (first document if there are several).
 
     The file is read with :func:`harvest_plan.scene.yaml_input.load_yaml` (bounded size,
-    depth and alias expansion, UTF-8, no duplicate keys). ``frames`` and ``robot`` as in
-    :func:`scene_from_moveit_dict`.
+    depth and alias expansion, UTF-8, no duplicate keys). ``frames``, ``robot`` and
+    ``package_dirs`` as in :func:`scene_from_moveit_dict`; relative mesh resources start
+    from the file's folder.
 
     Raises:
         SceneError: unreadable or malformed file; the message names the file and key path.
     """
     data = load_yaml(path, what="planning scene")
     try:
-        return scene_from_moveit_dict(data, frames=frames, robot=robot)
+        return scene_from_moveit_dict(
+            data,
+            frames=frames,
+            robot=robot,
+            base_dir=Path(path).parent,
+            package_dirs=package_dirs,
+        )
     except SceneError as e:
         raise SceneError(f"{path}: {e}") from e
 

@@ -7,6 +7,10 @@ primitive) is a cylinder of ``length_m`` along local z, centred, capped by two h
 ``radius_m``; its total length is ``length_m + 2 * radius_m``. Every pose is ``T_world_object``
 (4×4, metres). All values are validated once, at construction; objects are immutable.
 
+A :class:`Mesh` is a triangle surface given in its own frame (vertices in metres, triangles as
+vertex indices), as MoveIt's ``shape_msgs/Mesh``. As in MoveIt (FCL) and Coal, a mesh is its
+surface: a robot part wholly inside a closed mesh does not touch it.
+
 ``Scene.allowed`` holds ``(object name, robot link name)`` pairs that may touch (for example the
 target fruit and the end-effector during insertion). The link name ``"*"`` means every link.
 """
@@ -31,7 +35,10 @@ __all__ = [
     "KIND_BOX",
     "KIND_CAPSULE",
     "KIND_CYLINDER",
+    "KIND_MESH",
     "KIND_SPHERE",
+    "MAX_MESH_TRIANGLES",
+    "Mesh",
     "Primitive",
     "Scene",
     "Sphere",
@@ -44,6 +51,10 @@ KIND_SPHERE = 0
 KIND_BOX = 1
 KIND_CYLINDER = 2
 KIND_CAPSULE = 3
+KIND_MESH = 4
+
+MAX_MESH_TRIANGLES = 2_000_000
+"""Most triangles one :class:`Mesh` may hold (a larger one is refused, not truncated)."""
 
 
 def _check_pose(name: str, pose: npt.ArrayLike) -> np.ndarray:
@@ -270,7 +281,74 @@ class Capsule(_AxialPrimitive):
     _zero_length_ok: ClassVar[bool] = True
 
 
-Primitive: TypeAlias = Sphere | Box | Cylinder | Capsule
+@dataclass(frozen=True, eq=False)
+class Mesh(_PrimitiveMixin):
+    """Triangle mesh (its surface), given in its own frame and placed by its pose.
+
+    Attributes:
+        name: Unique object name in its scene.
+        vertices_m: (n, 3) vertex positions in the object's frame, m (read-only float64).
+        triangles: (m, 3) vertex indices of each triangle, 0 <= index < n (read-only int32);
+            1 <= m <= :data:`MAX_MESH_TRIANGLES`, and at least one triangle has an area.
+        pose: (4, 4) ``T_world_object``.
+    """
+
+    name: str
+    vertices_m: np.ndarray
+    triangles: np.ndarray
+    pose: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+    def __post_init__(self) -> None:
+        name = _check_name(self.name)
+        object.__setattr__(self, "name", name)
+        V = as_array(f"object {name!r}: vertices_m", self.vertices_m, (None, 3), error=SceneError)
+        raw = as_array(f"object {name!r}: triangles", self.triangles, (None, 3), error=SceneError)
+        if len(raw) == 0:
+            raise SceneError(f"object {name!r}: a mesh needs at least one triangle")
+        if len(raw) > MAX_MESH_TRIANGLES:
+            raise SceneError(
+                f"object {name!r}: {len(raw)} triangles, more than MAX_MESH_TRIANGLES = "
+                f"{MAX_MESH_TRIANGLES}; simplify the mesh"
+            )
+        if not np.array_equal(raw, np.round(raw)):
+            raise SceneError(f"object {name!r}: triangles must hold integer vertex indices")
+        if raw.min() < 0 or raw.max() >= len(V):
+            bad = int(raw.min()) if raw.min() < 0 else int(raw.max())
+            raise SceneError(
+                f"object {name!r}: triangle vertex index {bad} outside [0, {len(V)}) "
+                f"({len(V)} vertices)"
+            )
+        T = raw.astype(np.int32)
+        e1, e2 = V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]]
+        if not np.any(np.linalg.norm(np.cross(e1, e2), axis=1) > 0.0):
+            raise SceneError(f"object {name!r}: every triangle of the mesh has zero area")
+        V.flags.writeable = False
+        T.flags.writeable = False
+        object.__setattr__(self, "vertices_m", V)
+        object.__setattr__(self, "triangles", T)
+        object.__setattr__(self, "pose", _check_pose(name, self.pose))
+
+    @property
+    def bounding_radius_m(self) -> float:
+        """Radius of the ball about the object's origin that holds every vertex, m."""
+        return float(np.linalg.norm(self.vertices_m, axis=1).max())
+
+    def _dims(self) -> tuple[float, ...]:
+        return (float(len(self.vertices_m)), float(len(self.triangles)))
+
+    def __eq__(self, other: object) -> bool:
+        return (
+            isinstance(other, Mesh)
+            and super().__eq__(other)
+            and bool(np.array_equal(self.vertices_m, other.vertices_m))
+            and bool(np.array_equal(self.triangles, other.triangles))
+        )
+
+    __hash__ = None
+
+
+Primitive: TypeAlias = Sphere | Box | Cylinder | Capsule | Mesh
+_OBJECT_TYPES = (Sphere, Box, Cylinder, Capsule, Mesh)
 
 
 def coal_shape(obj: Primitive) -> Any:
@@ -283,6 +361,13 @@ def coal_shape(obj: Primitive) -> Any:
         return coal.Box(*obj.size_m)
     if isinstance(obj, Cylinder):
         return coal.Cylinder(obj.radius_m, obj.length_m)
+    if isinstance(obj, Mesh):
+        bvh = coal.BVHModelOBBRSS()
+        bvh.beginModel(len(obj.triangles), len(obj.vertices_m))
+        bvh.addVertices(np.ascontiguousarray(obj.vertices_m))
+        bvh.addTriangles(np.ascontiguousarray(obj.triangles))
+        bvh.endModel()
+        return bvh
     return coal.Capsule(obj.radius_m, obj.length_m)
 
 
@@ -317,22 +402,22 @@ class Scene:
 
     def __post_init__(self) -> None:
         given: Any = self.objects
-        if isinstance(given, Sphere | Box | Cylinder | Capsule):
+        if isinstance(given, _OBJECT_TYPES):
             raise SceneError(
                 f"Scene takes an iterable of objects, got a single {type(given).__name__} "
                 f"{given.name!r}; wrap it: Scene([obj])"
             )
         if isinstance(given, str | bytes | Mapping) or not isinstance(given, Iterable):
             raise SceneError(
-                "Scene takes an iterable of objects (Sphere, Box, Cylinder, Capsule), got "
+                "Scene takes an iterable of objects (Sphere, Box, Cylinder, Capsule, Mesh), got "
                 f"{type(given).__name__}"
             )
         objects = tuple(given)
         seen: set[str] = set()
         for obj in objects:
-            if not isinstance(obj, Sphere | Box | Cylinder | Capsule):
+            if not isinstance(obj, _OBJECT_TYPES):
                 raise SceneError(
-                    f"scene objects must be Sphere, Box, Cylinder or Capsule, got {type(obj)}"
+                    f"scene objects must be Sphere, Box, Cylinder, Capsule or Mesh, got {type(obj)}"
                 )
             if obj.name in seen:
                 raise SceneError(f"duplicate object name {obj.name!r}; names must be unique")
@@ -404,15 +489,22 @@ class Scene:
         """Plain arrays for the compiled core.
 
         Returns:
-            ``kind`` (n,) int32 (0 sphere, 1 box, 2 cylinder, 3 capsule); ``size`` (n, 3) float64
-            (sphere ``r, 0, 0``; box ``x, y, z``; cylinder/capsule ``r, length, 0``, m);
-            ``pose`` (n, 4, 4) float64 ``T_world_object``; ``names`` list[str].
+            ``kind`` (n,) int32 (0 sphere, 1 box, 2 cylinder, 3 capsule, 4 mesh); ``size``
+            (n, 3) float64 (sphere ``r, 0, 0``; box ``x, y, z``; cylinder/capsule
+            ``r, length, 0``; mesh zeros, m); ``pose`` (n, 4, 4) float64 ``T_world_object``;
+            ``names`` list[str]; ``meshes`` ``[(index, vertices (k, 3) float64 m,
+            triangles (t, 3) int32)]`` for the meshes, in scene order.
         """
         n = len(self.objects)
         kinds: list[int] = []
         sizes: list[tuple[float, float, float]] = []
-        for obj in self.objects:
-            if isinstance(obj, Sphere):
+        meshes: list[tuple[int, np.ndarray, np.ndarray]] = []
+        for i, obj in enumerate(self.objects):
+            if isinstance(obj, Mesh):
+                kinds.append(KIND_MESH)
+                sizes.append((0.0, 0.0, 0.0))
+                meshes.append((i, obj.vertices_m, obj.triangles))
+            elif isinstance(obj, Sphere):
                 kinds.append(KIND_SPHERE)
                 sizes.append((obj.radius_m, 0.0, 0.0))
             elif isinstance(obj, Box):
@@ -424,7 +516,7 @@ class Scene:
         kind = np.array(kinds, dtype=np.int32).reshape(n)
         size = np.array(sizes, dtype=np.float64).reshape(n, 3)
         pose = np.array([obj.pose for obj in self.objects], dtype=np.float64).reshape(n, 4, 4)
-        return {"kind": kind, "size": size, "pose": pose, "names": self.names}
+        return {"kind": kind, "size": size, "pose": pose, "names": self.names, "meshes": meshes}
 
     def to_geometry_objects(self) -> list[Any]:
         """Pinocchio ``GeometryObject`` per object (Coal shapes on the universe joint), in order.

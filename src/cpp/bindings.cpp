@@ -184,9 +184,11 @@ class PyWorld {
 
   hp::World& w() { return *w_; }
 
+  using IMat = nb::ndarray<const std::int32_t, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
   PyScene make_scene(
       nb::ndarray<const std::int32_t, nb::ndim<1>, nb::c_contig, nb::device::cpu> kind, Mat size,
-      Mat3 pose, const std::vector<std::string>& names, const std::vector<hp::NamePair>& allowed) {
+      Mat3 pose, const std::vector<std::string>& names, const std::vector<hp::NamePair>& allowed,
+      const std::vector<std::tuple<int, Mat, IMat>>& meshes) {
     const size_t n = kind.shape(0);
     if (size.shape(0) != n || size.shape(1) != 3 || pose.shape(0) != n || pose.shape(1) != 4 ||
         pose.shape(2) != 4 || names.size() != n)
@@ -197,7 +199,15 @@ class PyWorld {
       prims.push_back({static_cast<int>(kind(i)),
                        {size(i, 0), size(i, 1), size(i, 2)},
                        mat4(pose.data() + 16 * i),
-                       names[i]});
+                       names[i],
+                       {},
+                       {}});
+    for (const auto& [i, V, T] : meshes) {
+      if (i < 0 || static_cast<size_t>(i) >= n || V.shape(1) != 3 || T.shape(1) != 3)
+        throw std::invalid_argument("meshes must be (index < n, vertices (k,3), triangles (t,3))");
+      prims[i].vertices.assign(V.data(), V.data() + V.size());
+      prims[i].triangles.assign(T.data(), T.data() + T.size());
+    }
     return PyScene{w_->make_scene(prims, allowed)};
   }
 
@@ -508,7 +518,9 @@ NB_MODULE(_ext, m) {
           },
           "model"_a)
       .def("make_scene", &PyWorld::make_scene, "kind"_a, "size"_a, "pose"_a, "names"_a, "allowed"_a,
-           "Scene snapshot from Scene.to_arrays() data; allowed = (object, link) pairs.")
+           "meshes"_a = std::vector<std::tuple<int, Mat, PyWorld::IMat>>{},
+           "Scene snapshot from Scene.to_arrays() data; allowed = (object, link) pairs; meshes "
+           "= (object index, vertices (k,3) m, triangles (t,3) int32) of the kind-4 objects.")
       .def("set_scene", &PyWorld::set_scene, "scene"_a, "Default scene of checks without scene=.")
       .def(
           "set_link_pairs",

@@ -302,11 +302,12 @@ struct CheckerState {
   std::vector<char> group_moving;      // some segment of the group moves with the planned joints
   std::vector<double> gx, gy, gz, gr;  // group spheres of the current check (world)
   std::vector<double> grp_lo, grp_hi;  // group boxes of the current check (3 per group)
-  // Scene objects in the layer: segments (spheres, capsules, cylinders) and boxes, with their
-  // axis-aligned boxes, ordered in leaves of at most kLeaf objects (leaf_box: their union).
+  // Scene objects in the layer: segments (spheres, capsules, cylinders) and boxes (boxes, and the
+  // boxes of meshes' vertices), with their axis-aligned boxes, in leaves of at most kLeaf objects.
   static constexpr size_t kLeaf = 8;
   layer::Segs sc_segs;
   layer::Boxes sc_boxes;
+  std::vector<char> sc_box_bound;  // a scene box that only bounds its object (a mesh's)
   layer::Aabbs sc_seg_box, sc_box_box, leaf_box;
   std::vector<int> sc_seg_k, sc_box_k;  // layer index -> scene index
   std::vector<char> sc_seg_exact;       // scene segment is its object (sphere, capsule)
@@ -504,6 +505,22 @@ struct CheckerState {
     }
   }
 
+  /// A scene box at T: a box itself, or a mesh by the box of its vertices in its own frame
+  /// (which bounds it: it proves the mesh apart, never colliding). Its centre c in the world
+  /// and half extents h along T's axes; false for any other geometry.
+  static bool scene_box(const coal::CollisionGeometry* g, const coal::Transform3s& T,
+                        Eigen::Vector3d& c, Eigen::Vector3d& h) {
+    if (g->getNodeType() == coal::GEOM_BOX) {
+      c = T.getTranslation();
+      h = static_cast<const coal::Box*>(g)->halfSide;
+      return true;
+    }
+    if (dynamic_cast<const coal::BVHModelBase*>(g) == nullptr) return false;
+    c = T.transform(g->aabb_local.center());
+    h = 0.5 * (g->aabb_local.max_ - g->aabb_local.min_);
+    return true;
+  }
+
   /// The layer's static part: robot segments in joint frames, their groups, scene leaves.
   void build_layer() {
     layer_ok = false;
@@ -580,11 +597,10 @@ struct CheckerState {
     for (size_t k = 0; k < sc.size(); ++k) {
       const auto* g = scene->geoms[k].get();
       const auto& T = scene->tfs[k];
-      if (g->getNodeType() == coal::GEOM_BOX) {
-        const Eigen::Vector3d hs = static_cast<const coal::Box*>(g)->halfSide;
+      Eigen::Vector3d c, hs;
+      if (scene_box(g, T, c, hs)) {
         const Eigen::Vector3d ext = T.getRotation().cwiseAbs() * hs;
-        box_prims.push_back({static_cast<int>(k), T.getTranslation(), T.getTranslation() - ext,
-                             T.getTranslation() + ext});
+        box_prims.push_back({static_cast<int>(k), c, c - ext, c + ext});
         continue;
       }
       double r;
@@ -644,11 +660,15 @@ struct CheckerState {
       sc_segs.set(j, pa[k].data(), pb[k].data(), pr[k]);
       sc_li[k] = static_cast<int>(j);
     }
+    sc_box_bound.assign(sc_box_k.size(), 0);
     for (size_t j = 0; j < sc_box_k.size(); ++j) {
       const int k = sc_box_k[j];
-      const auto* bx = static_cast<const coal::Box*>(scene->geoms[k].get());
-      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = scene->tfs[k].getRotation();
-      const Eigen::Vector3d c = scene->tfs[k].getTranslation(), h = bx->halfSide;
+      const auto* g = scene->geoms[k].get();
+      const auto& T = scene->tfs[k];
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = T.getRotation();
+      sc_box_bound[j] = g->getNodeType() != coal::GEOM_BOX;
+      Eigen::Vector3d c, h;
+      scene_box(g, T, c, h);
       sc_boxes.push(c.data(), R.data(), h.data());
       sc_li[k] = -2 - static_cast<int>(j);
     }
@@ -838,7 +858,7 @@ struct CheckerState {
       if (sc_seg_exact[j]) return layer::overlap(sa, a, sc_segs, j);
       return sc_seg_inner[j] && layer::overlap(sa, a, sc_inner, j);
     }
-    return layer::overlap_box(sa, a, sc_boxes, -2 - j);
+    return !sc_box_bound[-2 - j] && layer::overlap_box(sa, a, sc_boxes, -2 - j);
   }
   /// True when the layer proves robot object i and scene object k apart.
   bool scene_apart(int i, int k) {

@@ -372,8 +372,31 @@ std::shared_ptr<const SceneData> World::make_scene(const std::vector<ScenePrim>&
         if (!(s[0] > 0 && s[1] >= 0)) bad("capsule radius must be > 0, length >= 0");
         g = std::make_shared<coal::Capsule>(s[0], s[1]);
         break;
-      default: bad("kind must be 0 (sphere), 1 (box), 2 (cylinder) or 3 (capsule)");
+      case 4: {
+        const size_t nv = p.vertices.size() / 3, nt = p.triangles.size() / 3;
+        if (p.vertices.size() % 3 || p.triangles.size() % 3 || nv == 0 || nt == 0)
+          bad("a mesh needs (n, 3) vertices and (m >= 1, 3) triangles");
+        for (double v : p.vertices)
+          if (!std::isfinite(v)) bad("mesh vertices must be finite");
+        for (int t : p.triangles)
+          if (t < 0 || static_cast<size_t>(t) >= nv) bad("mesh triangle index out of range");
+        auto m = std::make_shared<coal::BVHModel<coal::OBBRSS>>();
+        std::vector<coal::Vec3s> V(nv);
+        std::vector<coal::Triangle> T(nt);
+        for (size_t i = 0; i < nv; ++i)
+          V[i] = coal::Vec3s(p.vertices[3 * i], p.vertices[3 * i + 1], p.vertices[3 * i + 2]);
+        for (size_t i = 0; i < nt; ++i)
+          T[i].set(p.triangles[3 * i], p.triangles[3 * i + 1], p.triangles[3 * i + 2]);
+        m->beginModel(static_cast<unsigned>(nt), static_cast<unsigned>(nv));
+        m->addSubModel(V, T);
+        m->endModel();
+        g = m;
+        break;
+      }
+      default: bad("kind must be 0 (sphere), 1 (box), 2 (cylinder), 3 (capsule) or 4 (mesh)");
     }
+    if (p.kind != 4 && (!p.vertices.empty() || !p.triangles.empty()))
+      bad("only a mesh (kind 4) takes vertices and triangles");
     g->computeLocalAABB();
     by_name[p.name] = static_cast<int>(sd->geoms.size());
     sd->geoms.push_back(g);

@@ -41,10 +41,12 @@ struct CapsuleSpec {
 
 /// One scene primitive in the world (URDF root) frame.
 struct ScenePrim {
-  int kind;                    // 0 sphere, 1 box, 2 cylinder, 3 capsule
+  int kind;                    // 0 sphere, 1 box, 2 cylinder, 3 capsule, 4 mesh
   std::array<double, 3> size;  // sphere (r,0,0); box (x,y,z); cylinder/capsule (r,length,0)
   Mat4 pose;                   // T_world_object
   std::string name;
+  std::vector<double> vertices;  // mesh: 3 per vertex, m, in the object's frame
+  std::vector<int> triangles;    // mesh: 3 vertex indices per triangle
 };
 
 struct WorldSpec {

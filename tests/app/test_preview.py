@@ -251,3 +251,22 @@ def test_camera_follows_a_moving_platform(dual_arm, tmp_path: Path) -> None:
     assert end["target"][0] - start["target"][0] == pytest.approx(2.0, abs=1e-3)
     assert end["position"][0] - start["position"][0] == pytest.approx(2.0, abs=1e-3)
     assert end["target"][1:] == pytest.approx(start["target"][1:], abs=1e-6)
+
+
+def test_scene_meshes_join_the_mesh_table_placed_by_their_pose(dual_arm) -> None:
+    import trimesh
+
+    from harvest_plan.scene.scene import Mesh
+
+    tm = trimesh.creation.box(extents=(0.3, 0.2, 0.1))
+    T = np.eye(4)
+    T[:3, 3] = (1.0, -0.5, 0.4)
+    scene = Scene([*_scene().objects, Mesh("crate", tm.vertices, tm.faces, T)])
+    base = _data(preview_html(dual_arm, _scene(), _run(dual_arm)))
+    data = _data(preview_html(dual_arm, scene, _run(dual_arm)))
+    assert len(data["meshes"]) == len(base["meshes"]) + 1
+    (placed,) = data["scene_meshes"]
+    assert placed["name"] == "crate" and placed["mesh"] == len(data["meshes"]) - 1
+    np.testing.assert_allclose(np.reshape(placed["matrix"], (4, 4)).T, T)
+    assert data["meshes"][-1]["n_tris"] == len(tm.faces)
+    assert data["scene"] == base["scene"]  # the primitives are batched as before

@@ -19,7 +19,7 @@ from harvest_plan.harvest.problems import (
     standard_problems,
 )
 from harvest_plan.robot.dual_arm import DualArmRobot
-from harvest_plan.scene.scene import Box, Capsule, Cylinder, Scene, Sphere
+from harvest_plan.scene.scene import Box, Capsule, Cylinder, Mesh, Scene, Sphere
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 N = 6
@@ -121,6 +121,7 @@ def test_scene_json_is_lossless():
             Box("b", (0.1, 0.2, 0.3)),
             Cylinder.between("c", [0, 0, 0], [0.3, 0.1, 1.0], 0.02),
             Capsule.between("k", [0, 1, 0], [1, 1, 0.5], 0.01),
+            Mesh("m", [[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]], [[0, 1, 2]], T),
         ),
         frozenset({("s", "upper_ee")}),
     )

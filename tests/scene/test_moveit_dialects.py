@@ -110,7 +110,11 @@ def _set(path, value):
         ),
         (
             _set(["world", "collision_objects", 0, "meshes"], [{"vertices": [[0, 0, 0]]}]),
-            r"world\.collision_objects\[0\]\.meshes .*not supported",
+            r"world\.collision_objects\[0\]\.meshes\[0\]: a mesh needs at least one triangle",
+        ),
+        (
+            _set(["world", "collision_objects", 0, "planes"], [{"coef": [0, 0, 1, 0]}]),
+            r"world\.collision_objects\[0\]\.planes .*not supported",
         ),
         (
             _set(["fixed_frame_transforms", 1, "child_frame_id"], "world"),

@@ -17,10 +17,13 @@ from harvest_plan.scene.scene import (
     KIND_BOX,
     KIND_CAPSULE,
     KIND_CYLINDER,
+    KIND_MESH,
     KIND_SPHERE,
+    MAX_MESH_TRIANGLES,
     Box,
     Capsule,
     Cylinder,
+    Mesh,
     Scene,
     Sphere,
 )
@@ -338,3 +341,50 @@ def test_pure_translations_are_checked_as_any_pose():
         skewed[k] += 0.5  # not rigid (a scaled or sheared rotation, or a wrong last row)
         with pytest.raises(SceneError, match="rigid"):
             Sphere("s", 0.1, skewed)
+
+
+TRI_V = [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0]]
+
+
+def test_mesh_arrays_are_checked_read_only_and_exported_for_the_core():
+    T = _translate(0.5, 0.0, 0.2)
+    m = Mesh("plate", TRI_V, [[0, 1, 2]], T)
+    assert m.vertices_m.dtype == np.float64 and m.triangles.dtype == np.int32
+    assert not m.vertices_m.flags.writeable and not m.triangles.flags.writeable
+    assert m.bounding_radius_m == pytest.approx(0.1)
+    moved = m.translated([0.0, 1.0, 0.0], name="plate2")
+    assert moved.name == "plate2" and moved.vertices_m is m.vertices_m
+    np.testing.assert_allclose(moved.position, [0.5, 1.0, 0.2])
+    assert m == Mesh("plate", np.array(TRI_V), np.array([[0, 1, 2]]), T)
+    assert m != Mesh("plate", TRI_V, [[0, 2, 1]], T)
+    arrays = Scene([Sphere("s", 0.1), m]).to_arrays()
+    assert arrays["kind"].tolist() == [KIND_SPHERE, KIND_MESH]
+    ((index, V, F),) = arrays["meshes"]
+    assert index == 1 and V is m.vertices_m and F is m.triangles
+
+
+@pytest.mark.parametrize(
+    "vertices, triangles, match",
+    [
+        (TRI_V, [], r"shape \(n, 3\)|at least one triangle"),
+        (TRI_V, [[0, 1, 3]], r"index 3 outside \[0, 3\)"),
+        (TRI_V, [[0, 1, 1.5]], r"integer vertex indices"),
+        (TRI_V, [[0, 1, 1]], r"zero area"),
+        ([[0, 0, np.inf], *TRI_V[1:]], [[0, 1, 2]], r"NaN or inf"),
+        ([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]], r"vertices_m must have shape \(n, 3\)"),
+        (TRI_V, [[True, False, True]], r"booleans"),
+        ("abc", [[0, 1, 2]], r"array of numbers"),
+    ],
+)
+def test_bad_meshes_are_refused(vertices, triangles, match):
+    with pytest.raises(SceneError, match=match):
+        Mesh("m", vertices, triangles)
+
+
+def test_a_mesh_over_the_triangle_cap_is_refused_before_any_work(monkeypatch):
+    import harvest_plan.scene.scene as scene_module
+
+    monkeypatch.setattr(scene_module, "MAX_MESH_TRIANGLES", 1)
+    with pytest.raises(SceneError, match=r"2 triangles, more than MAX_MESH_TRIANGLES = 1"):
+        Mesh("m", TRI_V, [[0, 1, 2], [0, 2, 1]])
+    assert MAX_MESH_TRIANGLES >= 1_000_000  # real scans and CAD parts fit
