@@ -36,6 +36,16 @@ struct Segs {
   void resize(size_t n) {
     for (auto* v : {&px, &py, &pz, &dx, &dy, &dz, &r, &inv_dd}) v->assign(n, 0.0);
   }
+  /// Set segment i (radius kept) from its start, direction and 1 / |d|² (0 when d = 0).
+  void set_pd(size_t i, const double* p, const double* d, double inv) {
+    px[i] = p[0];
+    py[i] = p[1];
+    pz[i] = p[2];
+    dx[i] = d[0];
+    dy[i] = d[1];
+    dz[i] = d[2];
+    inv_dd[i] = inv;
+  }
   /// Set segment i from its two end points and radius.
   void set(size_t i, const double* a, const double* b, double radius) {
     px[i] = a[0];

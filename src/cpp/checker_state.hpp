@@ -268,6 +268,8 @@ struct CheckerState {
   std::vector<int> obj_li;  // robot object -> layer segment (-1: not in the layer)
   std::vector<int> li_obj;  // layer segment -> robot object
   std::vector<Eigen::Vector3d> la, lb;  // segment end points in the parent joint frame
+  std::vector<Eigen::Vector3d> ld;      // lb - la, and 1 / |lb - la|² (0 for a point): a
+  std::vector<double> l_inv;            // rotation keeps the length, so they are set once
   layer::Segs segs;                     // world segments of the current check
   // Which layer segments are their object exactly (capsules, spheres), not a bound: pairs of
   // exact segments (and exact segments against boxes) can also be proven colliding here.
@@ -555,6 +557,8 @@ struct CheckerState {
       }
       la.push_back(a);
       lb.push_back(b);
+      ld.push_back(b - a);
+      l_inv.push_back(ld.back().squaredNorm() > 0 ? 1.0 / ld.back().squaredNorm() : 0.0);
       segs.r.push_back(r);
       auto it = by_joint.find(o.joint);
       if (it == by_joint.end()) {
@@ -744,8 +748,9 @@ struct CheckerState {
     seg_gen[li] = gen;
     const auto& M = data.oMi[gs->objs[li_obj[li]].joint];
     const Eigen::Vector3d a = M.rotation() * la[li] + M.translation();
-    const Eigen::Vector3d b = M.rotation() * lb[li] + M.translation();
-    segs.set(li, a.data(), b.data(), segs.r[li]);
+    const Eigen::Vector3d d = M.rotation() * ld[li];
+    const Eigen::Vector3d b = a + d;
+    segs.set_pd(li, a.data(), d.data(), l_inv[li]);
     const Eigen::Vector3d rv = Eigen::Vector3d::Constant(segs.r[li]);
     Eigen::Map<Eigen::Vector3d> lo(&seg_lo[3 * li]), hi(&seg_hi[3 * li]);
     lo = a.cwiseMin(b) - rv;
