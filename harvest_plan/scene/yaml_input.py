@@ -9,6 +9,11 @@ PyYAML's ``SafeLoader`` (no Python objects) it enforces:
   offset, never a ``UnicodeDecodeError``.
 * **Depth**: at most :data:`MAX_DEPTH` nested mappings/sequences (deeper input is refused
   before Python's recursion limit is reached).
+* **Speed**: with PyYAML's libyaml binding (``yaml.__with_libyaml__``, as in its wheels) the
+  document is parsed and composed in C (libyaml stops at 1000 levels itself; the depth bound
+  is then checked on the composed nodes) and built by the same Python constructors: about 4x
+  faster on large files (an 82k-triangle inline mesh: 27 s to 6-7 s). Without the binding the
+  pure-Python loader makes the same checks.
 * **Aliases**: anchors and aliases are allowed, but the document *as expanded* may hold at most
   :data:`MAX_EXPANDED_NODES` nodes, so an alias bomb ("billion laughs") is refused in
   milliseconds instead of hanging a reader that walks it. A recursive alias is refused.
@@ -62,25 +67,8 @@ class _Refused(yaml.YAMLError):
     """Raised inside the loader for input it refuses (depth, duplicates)."""
 
 
-class _BoundedLoader(yaml.SafeLoader):
-    """SafeLoader with a nesting bound, duplicate-key refusal and YAML 1.2 exponent floats."""
-
-    def __init__(self, stream: str) -> None:
-        super().__init__(stream)
-        self._depth = 0
-
-    def compose_node(self, parent: Node | None, index: Any) -> Node | None:
-        self._depth += 1
-        try:
-            if self._depth > MAX_DEPTH:
-                mark = self.peek_event().start_mark
-                raise _Refused(
-                    f"nesting deeper than {MAX_DEPTH} levels (line {mark.line + 1}); "
-                    "planning files are never that deep"
-                )
-            return super().compose_node(parent, index)
-        finally:
-            self._depth -= 1
+class _NoDuplicateKeys(yaml.constructor.SafeConstructor):
+    """SafeConstructor that refuses a key repeated in one mapping."""
 
     def construct_mapping(self, node: MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: set[Any] = set()
@@ -100,13 +88,62 @@ class _BoundedLoader(yaml.SafeLoader):
         return super().construct_mapping(node, deep=deep)
 
 
+def _too_deep(line: int) -> _Refused:
+    return _Refused(
+        f"nesting deeper than {MAX_DEPTH} levels (line {line + 1}); planning files are never "
+        "that deep"
+    )
+
+
+class _BoundedLoader(yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser,
+                     yaml.composer.Composer, _NoDuplicateKeys, yaml.resolver.Resolver):  # fmt: skip
+    """Pure-Python SafeLoader with the nesting bound in the composer."""
+
+    def __init__(self, stream: str) -> None:
+        yaml.reader.Reader.__init__(self, stream)
+        yaml.scanner.Scanner.__init__(self)
+        yaml.parser.Parser.__init__(self)
+        yaml.composer.Composer.__init__(self)
+        _NoDuplicateKeys.__init__(self)
+        yaml.resolver.Resolver.__init__(self)
+        self._depth = 0
+
+    def compose_node(self, parent: Node | None, index: Any) -> Node | None:
+        self._depth += 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise _too_deep(self.peek_event().start_mark.line)
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
+
+
+_LOADERS: list[Any] = [_BoundedLoader]
+if getattr(yaml, "__with_libyaml__", False):
+
+    class _CBoundedLoader(yaml.cyaml.CParser, _NoDuplicateKeys, yaml.resolver.Resolver):
+        """libyaml's parser and composer with the Python constructors (depth: see above)."""
+
+        def __init__(self, stream: str) -> None:
+            yaml.cyaml.CParser.__init__(self, stream)
+            _NoDuplicateKeys.__init__(self)
+            yaml.resolver.Resolver.__init__(self)
+
+    _LOADERS.append(_CBoundedLoader)
+
 _EXP_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
-_BoundedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _EXP_FLOAT, list("-+0123456789"))
+for _loader in _LOADERS:
+    _loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXP_FLOAT, list("-+0123456789"))
 
 
 def _expanded_size(root: Node, where: str, error: type[Exception]) -> int:
-    """Node count of ``root`` with aliases expanded (memoised, iterative, cycle-checked)."""
+    """Node count of ``root`` with aliases expanded (memoised, iterative, cycle-checked).
+
+    Also refuses nesting deeper than MAX_DEPTH (libyaml's composer, which has no depth hook,
+    stops at 1000 levels itself).
+    """
     size: dict[int, int] = {}
+    depth: dict[int, int] = {}
     on_stack: set[int] = set()
     stack: list[tuple[Node, bool]] = [(root, False)]
     while stack:
@@ -120,10 +157,14 @@ def _expanded_size(root: Node, where: str, error: type[Exception]) -> int:
             elif isinstance(node, MappingNode):
                 children = [n for kv in node.value for n in kv]
             total = 1 + sum(size[id(c)] for c in children)
+            depth[nid] = 1 + max((depth[id(c)] for c in children), default=0)
+            if depth[nid] > MAX_DEPTH:
+                raise error(f"{where}: {_too_deep(node.start_mark.line)}")
             if total > MAX_EXPANDED_NODES:
                 raise error(
                     f"{where}: the document expands to more than {MAX_EXPANDED_NODES:,} nodes "
-                    f"(aliases of aliases, line {node.start_mark.line + 1}); refusing it"
+                    f"(line {node.start_mark.line + 1}: aliases of aliases, or large inline "
+                    "data such as a mesh's vertices, which belongs in a mesh file); refusing it"
                 )
             size[nid] = total
             continue
@@ -174,9 +215,10 @@ def parse_yaml_documents(
             ) from e
     elif len(text) > MAX_YAML_BYTES:
         raise error(f"{source}: {len(text):,} characters is over the {MAX_YAML_BYTES:,} limit")
-    loader = _BoundedLoader(text)
     docs: list[Any] = []
+    loader: Any = None
     try:
+        loader = _LOADERS[-1](text)
         while loader.check_node():
             node = loader.get_node()
             if node is None:
@@ -188,11 +230,15 @@ def parse_yaml_documents(
     except _Refused as e:
         raise error(f"{source}: {_clip(str(e))}") from e
     except yaml.YAMLError as e:
+        if "exceeded maximum nesting depth" in str(e):  # libyaml's own bound (1000 levels)
+            mark = getattr(e, "problem_mark", None)
+            raise error(f"{source}: {_too_deep(mark.line if mark is not None else 0)}") from e
         raise error(f"{source} is not valid YAML: {_clip(str(e))}") from e
     except RecursionError as e:  # pragma: no cover - the depth bound comes first
         raise error(f"{source}: nesting too deep") from e
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
     return docs
 
 

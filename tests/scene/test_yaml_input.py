@@ -7,12 +7,30 @@ import time
 import pytest
 
 from harvest_plan.exceptions import SceneError
+from harvest_plan.scene import yaml_input
 from harvest_plan.scene.moveit_io import load_moveit_scene
 from harvest_plan.scene.yaml_input import (
     MAX_DEPTH,
     load_yaml,
     parse_yaml_documents,
 )
+
+
+@pytest.fixture(autouse=True, params=["libyaml", "python"])
+def loader(request, monkeypatch):
+    """Every test with libyaml's parser (when PyYAML has it) and with the pure-Python one."""
+    if request.param == "python":
+        monkeypatch.setattr(yaml_input, "_LOADERS", yaml_input._LOADERS[:1])
+    elif len(yaml_input._LOADERS) < 2:
+        pytest.skip("PyYAML built without libyaml")
+    return request.param
+
+
+def test_a_mesh_as_large_as_the_node_limit_allows_is_refused_naming_inline_data(monkeypatch):
+    monkeypatch.setattr(yaml_input, "MAX_EXPANDED_NODES", 1000)
+    text = "vertices: [" + ", ".join(["[0, 0, 0]"] * 300) + "]\n"
+    with pytest.raises(SceneError, match=r"more than 1,000 nodes .*inline data"):
+        parse_yaml_documents(text)
 
 
 def _bomb(levels: int = 9, width: int = 10) -> str:
