@@ -136,6 +136,18 @@ def as_choice(
     return value
 
 
+def _holds_bool(value: list[Any] | tuple[Any, ...]) -> bool:
+    """True when a (nested) list or tuple holds a bool, which NumPy would read as 0 or 1."""
+    stack: list[Any] = [value]
+    while stack:
+        for x in stack.pop():
+            if isinstance(x, bool | np.bool_):
+                return True
+            if isinstance(x, list | tuple):
+                stack.append(x)
+    return False
+
+
 def as_array(
     name: str,
     value: Any,
@@ -154,6 +166,8 @@ def as_array(
     """
     if isinstance(value, str | bytes | dict) or value is None:
         raise error(f"{name} must be an array of numbers, got {type(value).__name__}")
+    if isinstance(value, list | tuple) and _holds_bool(value):
+        raise error(f"{name} must hold numbers, got a boolean among them")
     try:
         arr = np.asarray(value)
     except (ValueError, TypeError) as e:

@@ -148,3 +148,11 @@ def test_atomic_write_gives_the_umask_mode(tmp_path) -> None:
     finally:
         os.umask(old)
     assert path.stat().st_mode & 0o777 == 0o644
+
+
+@pytest.mark.parametrize("bad", [[1.0, True], [[0, 1], [2, False]], ((0.5,), (np.bool_(True),))])
+def test_as_array_refuses_a_boolean_among_numbers(bad) -> None:
+    # NumPy would read it as 1 or 0 without a word
+    with pytest.raises(InvalidInputError, match="x must hold numbers, got a boolean"):
+        as_array("x", bad)
+    assert as_array("x", [[0, 1], [2, 3]]).shape == (2, 2)

@@ -372,7 +372,8 @@ def test_mesh_arrays_are_checked_read_only_and_exported_for_the_core():
         (TRI_V, [[0, 1, 1]], r"zero area"),
         ([[0, 0, np.inf], *TRI_V[1:]], [[0, 1, 2]], r"NaN or inf"),
         ([[0, 0], [1, 0], [0, 1]], [[0, 1, 2]], r"vertices_m must have shape \(n, 3\)"),
-        (TRI_V, [[True, False, True]], r"booleans"),
+        (TRI_V, [[True, False, True]], r"got a boolean"),
+        (TRI_V, [[0, 1, True]], r"got a boolean"),
         ("abc", [[0, 1, 2]], r"array of numbers"),
     ],
 )
