@@ -386,7 +386,7 @@ def _problem_scene(data: dict[str, Any], base: Path) -> Any:
     if not kinds:
         return Scene(())
     if kinds[0] == "scene":
-        return scene_from_moveit_dict(data["scene"])
+        return scene_from_moveit_dict(data["scene"], base_dir=base)
     if kinds[0] == "scene_file":
         return load_moveit_scene(base / str(data["scene_file"]))
     orchard = data["orchard"]

@@ -416,9 +416,15 @@ def _scene_data(
 
 
 def _scene_mesh_data(
-    scene_meshes: list[tuple[Mesh, int]], meshes: list[dict[str, Any]], step_m: float
+    scene_meshes: list[tuple[Mesh, int]],
+    meshes: list[dict[str, Any]],
+    step_m: float,
+    hidden: Mapping[str, float],
 ) -> list[dict[str, Any]]:
-    """Scene meshes appended to the mesh table (``meshes``); each one's entry, placed."""
+    """Scene meshes appended to the mesh table (``meshes``), and each one's placed entry.
+
+    An entry's ``h`` is the time the mesh vanishes at, s (absent: never).
+    """
     out = []
     for obj, colour in scene_meshes:
         table = _quantise([(obj.vertices_m, obj.triangles, colour)], step_m)
@@ -426,14 +432,24 @@ def _scene_mesh_data(
             logger.warning("preview: scene mesh %r has no drawable triangle; skipped", obj.name)
             continue
         meshes.append(table)
-        out.append({"mesh": len(meshes) - 1, "matrix": _col_major(obj.pose), "name": obj.name})
+        entry = {"mesh": len(meshes) - 1, "matrix": _col_major(obj.pose), "name": obj.name}
+        if obj.name in hidden:
+            entry["h"] = float(hidden[obj.name])
+        out.append(entry)
     return out
 
 
 def _scene_box(scene: Scene) -> np.ndarray | None:
+    """(6,) box (lo, hi) of the objects' centres and every mesh's vertices, m, in ``world``."""
     if not scene.objects:
         return None
-    pts = np.array([obj.pose[:3, 3] for obj in scene.objects])
+    parts = [
+        obj.vertices_m @ obj.pose[:3, :3].T + obj.pose[:3, 3]
+        if isinstance(obj, Mesh)
+        else obj.pose[:3, 3][None]
+        for obj in scene.objects
+    ]
+    pts = np.concatenate(parts)
     return np.concatenate([pts.min(axis=0), pts.max(axis=0)])
 
 
@@ -607,7 +623,7 @@ def preview_html(
             )
 
     batches, legend, fruit, scene_meshes = _scene_data(scene, fruit_colors, hidden)
-    placed_meshes = _scene_mesh_data(scene_meshes, meshes, mesh_step_m)
+    placed_meshes = _scene_mesh_data(scene_meshes, meshes, mesh_step_m, hidden)
     picked_by = dict(run.picked_by) if run is not None else {}
     for name in picked_by:
         if name not in names:
@@ -828,12 +844,14 @@ _APP_JS = r"""
       M: new THREE.Matrix4().fromArray(m, 16 * i), shown: true }));
   });
 
+  const hiddenMeshes = [];
   D.scene_meshes.forEach((o) => {
     const mesh = new THREE.Mesh(meshes[o.mesh].geometry, meshes[o.mesh].materials);
     mesh.matrixAutoUpdate = false;
     mesh.matrix.fromArray(o.matrix);
     mesh.name = o.name;
     canopy.add(mesh);
+    if (o.h !== undefined) hiddenMeshes.push({ mesh: mesh, t: o.h });
   });
 
   if (D.ground) {
@@ -883,6 +901,7 @@ _APP_JS = r"""
     const u = k2 > k ? Math.min(1, Math.max(0, (t - times[k]) / (times[k2] - times[k]))) : 0;
     for (let j = 0; j < J; j++) blend(jointNode(A.joints[j]), tracks, 7 * J, k, 7 * j, u, k2);
     if (plat) blend(platform, plat, 7, k, 0, u, k2);
+    hiddenMeshes.forEach((h) => { h.mesh.visible = t < h.t; });
     hideable.forEach((h) => {
       const show = t < h.t;
       if (show !== h.shown) {

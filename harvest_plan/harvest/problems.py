@@ -200,8 +200,11 @@ def scene_to_json(scene: Scene) -> dict[str, Any]:
     return {"objects": objects, "allowed": sorted([list(p) for p in scene.allowed])}
 
 
-def scene_from_json(data: Mapping[str, Any]) -> Scene:
+def scene_from_json(data: Mapping[str, Any], base_dir: str | Path = ".") -> Scene:
     """Inverse of :func:`scene_to_json`; also accepts ``{"moveit": <PlanningScene>}``.
+
+    ``base_dir``: the folder relative mesh files of a MoveIt scene start from (the problem
+    file's).
 
     Raises:
         SceneError: For malformed entries.
@@ -209,7 +212,7 @@ def scene_from_json(data: Mapping[str, Any]) -> Scene:
     if not isinstance(data, Mapping):
         raise SceneError(f"a scene must be a mapping, got {type(data).__name__}")
     if "moveit" in data:
-        return scene_from_moveit_dict(data["moveit"])
+        return scene_from_moveit_dict(data["moveit"], base_dir=base_dir)
     prims: list[Primitive] = []
     for i, entry in enumerate(data.get("objects", [])):
         try:
@@ -308,7 +311,7 @@ def load_problems(path: str | Path, robot: Robot | None = None) -> list[HarvestP
             f"{p}: format {doc.get('format')!r} version {doc.get('version')} is not "
             f"{FORMAT!r} version <= {VERSION}"
         )
-    shared = {k: scene_from_json(v) for k, v in (doc.get("scenes") or {}).items()}
+    shared = {k: scene_from_json(v, p.parent) for k, v in (doc.get("scenes") or {}).items()}
     out: list[HarvestProblem] = []
     names: set[str] = set()
     for i, entry in enumerate(doc["problems"]):
@@ -334,7 +337,7 @@ def load_problems(path: str | Path, robot: Robot | None = None) -> list[HarvestP
                 )
             scene = load_moveit_scene(yaml_path)
         else:
-            scene = scene_from_json(ref)
+            scene = scene_from_json(ref, p.parent)
         joints = entry["joints"]
         joints = joints if isinstance(joints, str) else tuple(str(j) for j in joints)
         q_fixed = entry.get("q_fixed")

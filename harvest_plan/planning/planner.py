@@ -179,6 +179,9 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
+_RECENT_SCENES = 4  # scene= snapshots a Planner keeps (see Planner._handle_for)
+
+
 class Planner:
     """Reusable planning context: compiled collision world of one robot plus a scene.
 
@@ -267,6 +270,9 @@ class Planner:
             self.set_q_fixed(q_fixed)
         self._scene = Scene(()) if scene is None else scene
         self._handle = self._make_handle(self._scene)
+        # The last few scenes given as scene= and their core snapshots (a mesh's BVH takes
+        # seconds to build for millions of triangles); keyed by id, held weakly.
+        self._recent: list[tuple[weakref.ref[Scene], SceneHandle]] = []
 
     # ----------------------------------------------------------------- setup
     def _choose_mesh_checked_pairs(self, n: int, seed: int, excess: float) -> None:
@@ -361,7 +367,15 @@ class Planner:
     def _handle_for(self, scene: Scene | None) -> SceneHandle:
         if scene is not None and not isinstance(scene, Scene):
             raise InvalidInputError(f"scene must be a Scene or None, got {type(scene).__name__}")
-        return self._handle if scene is None else self._make_handle(scene)
+        if scene is None or scene is self._scene:
+            return self._handle
+        for ref, handle in self._recent:
+            if ref() is scene:
+                return handle
+        handle = self._make_handle(scene)
+        self._recent = [(r, h) for r, h in self._recent[-(_RECENT_SCENES - 1) :] if r() is not None]
+        self._recent.append((weakref.ref(scene), handle))
+        return handle
 
     def is_free(
         self, q: npt.ArrayLike, collision: str = "exact", scene: Scene | None = None

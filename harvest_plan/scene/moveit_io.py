@@ -88,7 +88,7 @@ from harvest_plan.scene.moveit_fields import (
 )
 from harvest_plan.scene.moveit_mesh import mesh_arrays
 from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Mesh, Primitive, Scene, Sphere
-from harvest_plan.scene.yaml_input import load_yaml
+from harvest_plan.scene.yaml_input import MAX_EXPANDED_NODES, load_yaml
 
 __all__ = [
     "load_moveit_scene",
@@ -553,10 +553,7 @@ def _pose_msg(T: np.ndarray) -> dict[str, Any]:
 def _object_msg(obj: Primitive) -> dict[str, Any]:
     ident = _pose_msg(np.eye(4))
     if isinstance(obj, Mesh):
-        mesh = {
-            "vertices": [dict(zip("xyz", v, strict=True)) for v in obj.vertices_m.tolist()],
-            "triangles": [{"vertex_indices": t} for t in obj.triangles.tolist()],
-        }
+        mesh = {"vertices": obj.vertices_m.tolist(), "triangles": obj.triangles.tolist()}
         return {
             "id": obj.name,
             "header": {"frame_id": WORLD_FRAME},
@@ -596,8 +593,26 @@ def scene_to_moveit_dict(scene: Scene) -> dict[str, Any]:
     """A MoveIt ``PlanningScene`` mapping of ``scene`` (every primitive its own object).
 
     Capsules become a cylinder plus two spheres (the same solid); read back they are named
-    ``name/0`` … ``name/2``.
+    ``name/0`` … ``name/2``. Meshes are written inline as ``[x, y, z]`` and ``[a, b, c]`` lists
+    (robowflex's form, which either dialect reads back).
+
+    Raises:
+        SceneError: The inline meshes would hold more YAML nodes than the reader accepts
+            (:data:`harvest_plan.scene.yaml_input.MAX_EXPANDED_NODES`); such a mesh belongs
+            in a mesh file, named by a ``resource``.
     """
+    mesh_nodes = {
+        o.name: 4 * (len(o.vertices_m) + len(o.triangles))
+        for o in scene.objects
+        if isinstance(o, Mesh)
+    }
+    if sum(mesh_nodes.values()) + 100 * len(scene.objects) > MAX_EXPANDED_NODES:
+        biggest = max(mesh_nodes, key=mesh_nodes.__getitem__)
+        raise SceneError(
+            f"the scene's inline meshes need about {sum(mesh_nodes.values()):,} YAML nodes, more "
+            f"than the {MAX_EXPANDED_NODES:,} a scene file may hold (largest: {biggest!r}); "
+            "write such a mesh to a mesh file and give it as a resource"
+        )
     explicit = sorted((o, link) for o, link in scene.allowed if link != ANY_LINK)
     defaults = sorted(o for o, link in scene.allowed if link == ANY_LINK)
     names = sorted({o for o, _ in explicit} | {link for _, link in explicit})

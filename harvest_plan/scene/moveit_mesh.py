@@ -39,6 +39,7 @@ __all__ = ["mesh_arrays"]
 
 _KEYS = {"resource", "dimensions", "vertices", "triangles"}
 _PREFIX = "object 'mesh': "  # how Mesh names the probe object of mesh_arrays in its errors
+_MAX_INDEX = 2**31  # vertex indices are int32 in the core
 
 
 def _is_number(x: Any) -> bool:
@@ -64,17 +65,27 @@ def _triangle(where: str, raw: Any) -> list[int]:
     idx = as_list(where, raw)
     if len(idx) != 3:
         raise SceneError(f"{where}: a triangle has 3 vertex indices, got {short(idx)}")
-    return [message_int(f"{where}[{k}]", v) for k, v in enumerate(idx)]
+    out = [message_int(f"{where}[{k}]", v) for k, v in enumerate(idx)]
+    for k, v in enumerate(out):
+        if not 0 <= v < _MAX_INDEX:
+            raise SceneError(f"{where}[{k}]: vertex index {short(v)} is negative or too large")
+    return out
 
 
 def _triangles(where: str, raw: Any) -> np.ndarray:
     items = as_list(where, raw)
-    if all(isinstance(t, list) and len(t) == 3 and all(type(v) is int for v in t) for t in items):
+    if all(
+        isinstance(t, list)
+        and len(t) == 3
+        and all(type(v) is int and 0 <= v < _MAX_INDEX for v in t)
+        for t in items
+    ):
         return np.array(items, dtype=np.int64).reshape(-1, 3)  # robowflex lists, fast path
     return np.array([_triangle(f"{where}[{i}]", t) for i, t in enumerate(items)]).reshape(-1, 3)
 
 
 def _candidates(uri: str, base_dir: Path, package_dirs: Sequence[str | Path]) -> list[Path]:
+    base_dir = base_dir.resolve()  # its parents, not the working folder's, are searched
     if uri.startswith("file://"):
         return [Path(uri[len("file://") :])]
     if uri.startswith("package://"):
@@ -96,6 +107,9 @@ def _resolve(where: str, uri: str, base_dir: Path, package_dirs: Sequence[str | 
     for p in tried:
         if p.is_file():
             return p
+    folders = [str(p) for p in tried if p.is_dir()]
+    if folders:
+        raise SceneError(f"{where}: mesh resource {short(uri)} is a folder ({short(folders[0])})")
     raise SceneError(
         f"{where}: mesh resource {short(uri)} not found; tried {short([str(p) for p in tried])} "
         "(give package_dirs= for package:// URIs)"
@@ -146,7 +160,9 @@ def mesh_arrays(
         if m.get("dimensions") is not None:
             scale = vector3(f"{where}.dimensions", m.get("dimensions"))
             if not np.all(scale > 0.0):
-                raise SceneError(f"{where}.dimensions: scales must be > 0, got {short(scale)}")
+                raise SceneError(
+                    f"{where}.dimensions: scales must be > 0, got {short(scale.tolist())}"
+                )
             V = V * scale
     else:
         if m.get("dimensions") is not None:

@@ -270,3 +270,8 @@ def test_scene_meshes_join_the_mesh_table_placed_by_their_pose(dual_arm) -> None
     np.testing.assert_allclose(np.reshape(placed["matrix"], (4, 4)).T, T)
     assert data["meshes"][-1]["n_tris"] == len(tm.faces)
     assert data["scene"] == base["scene"]  # the primitives are batched as before
+    assert "h" not in placed  # never picked: never hidden
+    fruit = Mesh("apple_9", tm.vertices, tm.faces, T)
+    run = _run(dual_arm, hidden="apple_9")
+    (picked,) = _data(preview_html(dual_arm, Scene([fruit]), run))["scene_meshes"]
+    assert picked["h"] == 1.0  # vanishes when picked, as a sphere fruit does

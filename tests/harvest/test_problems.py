@@ -171,3 +171,21 @@ def test_robot_checks_joint_limits(robot, tmp_path):
     load_problems(path)  # fine without a robot
     with pytest.raises(InvalidInputError, match="outside its limits"):
         load_problems(path, robot=robot)
+
+
+def test_inline_moveit_scenes_read_mesh_files_beside_the_problem_file(robot, tmp_path, monkeypatch):
+    import trimesh
+
+    from harvest_plan.scene.scene import Mesh
+
+    trimesh.creation.box(extents=(0.1, 0.1, 0.1)).export(tmp_path / "crate.stl")
+    doc = json.loads((DATA / "problems_user.json").read_text())
+    doc["problems"] = doc["problems"][2:]  # the inline native scene
+    doc["problems"][0]["scene"] = {
+        "moveit": {"collision_objects": [{"id": "crate", "meshes": [{"resource": "crate.stl"}]}]}
+    }
+    doc["problems"][0].pop("fruit", None)
+    (tmp_path / "p.json").write_text(json.dumps(doc))
+    monkeypatch.chdir("/")
+    (problem,) = load_problems(tmp_path / "p.json", robot=robot)
+    assert isinstance(problem.scene.get("crate"), Mesh)

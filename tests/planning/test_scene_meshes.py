@@ -57,3 +57,11 @@ def test_a_mesh_is_its_surface_as_in_moveit(ur5_planner):
     assert ur5_planner.is_free(q, "exact", scene=Scene([_box_mesh(shell)]))
     assert ur5_planner.is_free(q, "fast", scene=Scene([_box_mesh(shell)]))
     assert not ur5_planner.is_free(q, "exact", scene=Scene([shell]))
+
+
+def test_a_scene_given_again_reuses_its_core_snapshot(ur5_planner, wall):
+    (box,) = wall.objects
+    scene = Scene([_box_mesh(box)])
+    first = ur5_planner._handle_for(scene)
+    assert ur5_planner._handle_for(scene) is first  # the same object: no second BVH build
+    assert ur5_planner._handle_for(Scene([_box_mesh(box)])) is not first  # an equal copy: built

@@ -96,7 +96,12 @@ def test_resources_resolve_from_the_scene_folder_and_package_dirs_and_scale(tmp_
     [
         ({"vertices": TETRA_V}, r"needs at least one triangle"),
         ({"vertices": TETRA_V, "triangles": [[0, 1, 4]]}, r"index 4 outside \[0, 4\)"),
-        ({"vertices": TETRA_V, "triangles": [[0, 1, -1]]}, r"index -1 outside"),
+        ({"vertices": TETRA_V, "triangles": [[0, 1, -1]]}, r"\[0\]\[2\]: vertex index -1 is neg"),
+        ({"vertices": TETRA_V, "triangles": [[0, 1, 2**64]]}, r"\[0\]\[2\]: vertex index .* large"),
+        (
+            {"vertices": TETRA_V, "triangles": [{"vertex_indices": [0, 1, 2**63]}]},
+            r"triangles\[0\]\.vertex_indices\[2\]: vertex index .* too large",
+        ),
         ({"vertices": TETRA_V, "triangles": [[0, 1, 2.5]]}, r"triangles\[0\]\[2\]"),
         ({"vertices": TETRA_V, "triangles": [[0, 1, True]]}, r"triangles\[0\]\[2\]"),
         ({"vertices": TETRA_V, "triangles": [[0, 1]]}, r"triangles\[0\]: a triangle has 3"),
@@ -146,3 +151,32 @@ def test_meshes_round_trip_through_both_writers(tmp_path, dialect):
     np.testing.assert_array_equal(mesh.vertices_m, TETRA_V)
     np.testing.assert_array_equal(mesh.triangles, TETRA_T)
     np.testing.assert_allclose(mesh.pose, T, atol=1e-12)
+
+
+def test_package_resources_resolve_from_a_relative_scene_path(tmp_path, monkeypatch):
+    _write_stl(tmp_path / "my_pkg" / "meshes" / "crate.stl")
+    (tmp_path / "my_pkg" / "scenes").mkdir()
+    (tmp_path / "my_pkg" / "scenes" / "s.yaml").write_text(
+        "collision_objects:\n  - id: c\n    meshes: [{resource: package://my_pkg/meshes/crate.stl}]\n"
+    )
+    monkeypatch.chdir(tmp_path / "my_pkg")
+    (mesh,) = load_moveit_scene(Path("scenes/s.yaml")).objects
+    assert isinstance(mesh, Mesh) and len(mesh.triangles) == 12
+
+
+def test_a_folder_given_as_a_resource_is_named_as_one(tmp_path):
+    (tmp_path / "meshes").mkdir()
+    with pytest.raises(SceneError, match=r"m\.resource: mesh resource 'meshes' is a folder"):
+        mesh_arrays("m", {"resource": "meshes"}, base_dir=tmp_path)
+
+
+def test_a_scene_too_large_to_read_back_inline_is_refused_by_the_writer(tmp_path, monkeypatch):
+    import harvest_plan.scene.moveit_io as moveit_io
+
+    monkeypatch.setattr(moveit_io, "MAX_EXPANDED_NODES", 300)
+    scene = Scene([Mesh("tetra", TETRA_V, TETRA_T), Box("b", (0.1, 0.1, 0.1))])
+    save_moveit_scene(scene, tmp_path / "ok.yaml")  # 32 nodes of mesh data: fine
+    big = Scene([Mesh(f"t{k}", TETRA_V, TETRA_T) for k in range(4)])
+    with pytest.raises(SceneError, match=r"about 128 YAML nodes, more than the 300 .*resource"):
+        save_moveit_scene(big, tmp_path / "big.yaml")
+    assert not (tmp_path / "big.yaml").exists()
