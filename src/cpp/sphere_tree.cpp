@@ -172,7 +172,9 @@ size_t SphereTree::n_leaves() const {
 SphereTree build_sphere_tree(const std::vector<double>& V, const std::vector<int>& T,
                              double leaf_radius, SphereTreeProof* proof) {
   SphereTree t;
-  if (T.size() < 3 || !(leaf_radius > 0)) return t;
+  // Every triangle is at least one piece: a mesh of more than kMaxPieces triangles gets no
+  // tree (its pairs go to Coal's mesh tests), where the radius retries below would never end.
+  if (T.size() < 3 || !(leaf_radius > 0) || T.size() / 3 > kMaxPieces) return t;
   std::vector<double> P;
   std::vector<std::uint32_t> ptri;
   double rho = leaf_radius;

@@ -47,7 +47,7 @@ constexpr size_t kMaxPieces = 200000;
 
 /// The tree of the triangles T (3 vertex indices each) over the vertices V (3 coordinates
 /// each), leaves of radius <= leaf_radius where a piece allows it (fan-out <= 8). Empty when
-/// there is no triangle.
+/// there is no triangle, or more than kMaxPieces of them.
 SphereTree build_sphere_tree(const std::vector<double>& V, const std::vector<int>& T,
                              double leaf_radius, SphereTreeProof* proof = nullptr);
 

@@ -45,6 +45,17 @@ def test_the_piece_cap_widens_the_leaves():
     assert excess <= 0.0 and gap < 1e-9
 
 
+def test_a_mesh_of_more_triangles_than_pieces_gets_no_tree_instead_of_hanging():
+    """Every triangle is at least one piece, so the radius retries could never succeed."""
+    V = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.01, 0.0]])
+    F = np.zeros((200_001, 3), dtype=np.int32)
+    F[:, 1], F[:, 2] = 1, 2
+    nodes, leaves, *_ = _ext.sphere_tree_check(V, F, 0.004)
+    assert nodes == 0 and leaves == 0
+    nodes, *_ = _ext.sphere_tree_check(V, F[:200_000], 0.004)
+    assert nodes > 0  # at the limit: a tree
+
+
 def test_only_triangles_that_truly_cross_are_called_crossing():
     p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=np.float64)
     # An edge through the interior, either way round.
