@@ -1387,9 +1387,38 @@ struct CheckerState {
     return tree_solid_verdict(*o.tree, s);
   }
 
+  /// Robot object i against scene mesh k with its sphere tree: kFree, kHit or kDoubt. A
+  /// primitive by the exact solid (layer::tree_solid_test); a mesh with its own tree by the
+  /// two trees (apart, or two crossing triangles). Both prove what the mesh test decides.
+  int scene_tree_verdict(int i, int k) {
+    const auto& tree = scene->trees[k];
+    if (!tree) return kDoubt;
+    const auto& T = sc[k]->getTransform();
+    const pinocchio::SE3 Mk(T.getRotation(), T.getTranslation());
+    const auto& o = gs->objs[i];
+    const pinocchio::SE3 Mi = data.oMi[o.joint] * o.placement;
+    layer::Solid s{};
+    if (solid_shape(o.geom.get(), s)) {
+      set_solid_pose(s, Mi.actInv(Mk));  // mesh -> solid
+      return tree_solid_verdict(*tree, s);
+    }
+    if (!o.tree) return kDoubt;
+    const pinocchio::SE3 Mik = Mi.actInv(Mk);  // the scene mesh's frame in the robot mesh's
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mik.rotation();
+    const Eigen::Vector3d t = Mik.translation();
+    if (layer::trees_apart(*o.tree, *tree, R.data(), t.data(), tree_stack)) return kFree;
+    return layer::trees_cross(*o.tree, *tree, R.data(), t.data(), tree_stack, kCrossBudget)
+               ? kHit
+               : kDoubt;
+  }
+
   bool scene_collides(int i, int k) {
     if (shortcuts && aux_spheres && gs->objs[i].tree && !gs->objs[i].aux) {
       const int v = tree_scene_verdict(i, k);
+      if (v != kDoubt) return v == kHit;
+    }
+    if (shortcuts && aux_spheres && scene->trees[k]) {
+      const int v = scene_tree_verdict(i, k);
       if (v != kDoubt) return v == kHit;
     }
     auto& cc = scene_cc[static_cast<size_t>(i) * sc.size() + k];

@@ -398,6 +398,7 @@ std::shared_ptr<const SceneData> World::make_scene(const std::vector<ScenePrim>&
     if (p.kind != 4 && (!p.vertices.empty() || !p.triangles.empty()))
       bad("only a mesh (kind 4) takes vertices and triangles");
     g->computeLocalAABB();
+    sd->trees.push_back(p.kind == 4 ? tree_of(g.get()) : nullptr);
     by_name[p.name] = static_cast<int>(sd->geoms.size());
     sd->geoms.push_back(g);
     sd->tfs.push_back(tf_from_se3(se3_from_mat4(p.pose)));

@@ -95,6 +95,9 @@ struct WorldImpl {
 
 struct SceneData {
   std::vector<std::shared_ptr<coal::CollisionGeometry>> geoms;
+  // Per object: a mesh's sphere tree (its frame; null for primitives and for a mesh of more
+  // than layer::kMaxPieces triangles), for CheckerState::scene_tree_verdict.
+  std::vector<std::shared_ptr<const layer::SphereTree>> trees;
   std::vector<coal::Transform3s> tfs;
   std::vector<std::string> names;
   std::vector<char> allowed;  // n_obj * n_links
