@@ -87,7 +87,8 @@ def _triangles(where: str, raw: Any) -> np.ndarray:
 def _candidates(uri: str, base_dir: Path, package_dirs: Sequence[str | Path]) -> list[Path]:
     base_dir = base_dir.resolve()  # its parents, not the working folder's, are searched
     if uri.startswith("file://"):
-        return [Path(uri[len("file://") :])]
+        rest = uri[len("file://") :]
+        return [Path(rest[len("localhost") :] if rest.startswith("localhost/") else rest)]
     if uri.startswith("package://"):
         pkg, _, rel = uri[len("package://") :].partition("/")
         roots = [Path(d) for d in package_dirs]

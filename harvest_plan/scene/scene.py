@@ -451,8 +451,8 @@ class Scene:
     def without(self, names: Iterable[str]) -> Scene:
         """A new scene without the named objects (and their allowed entries).
 
-        A name ``"tree"`` also removes the primitives ``"tree/0"``, ``"tree/1"``, … that a
-        multi-primitive MoveIt object was split into.
+        A name ``"tree"`` also removes the shapes ``"tree/0"``, ``"tree/1"``, … that a
+        multi-shape MoveIt object was split into (an object named ``"tree/a"`` stays).
 
         Raises:
             SceneError: If a name matches no object (a typo would otherwise pass silently).
@@ -461,7 +461,8 @@ class Scene:
         keep: list[Primitive] = []
         matched: set[str] = set()
         for obj in self.objects:
-            base = obj.name.rsplit("/", 1)[0] if "/" in obj.name else None
+            stem, _, index = obj.name.rpartition("/")
+            base = stem if stem and index.isdigit() else None
             if obj.name in drop:
                 matched.add(obj.name)
             elif base is not None and base in drop:

@@ -71,6 +71,7 @@ def test_resources_resolve_from_the_scene_folder_and_package_dirs_and_scale(tmp_
     cases = {
         "relative": "../meshes/crate.stl",
         "file": f"file://{tmp_path}/pkgs/my_pkg/meshes/crate.stl",
+        "file://localhost": f"file://localhost{tmp_path}/pkgs/my_pkg/meshes/crate.stl",
         "package (a parent of the scene)": "package://my_pkg/meshes/crate.stl",
     }
     for label, uri in cases.items():

@@ -103,6 +103,11 @@ def test_without_and_with_objects():
         scene.with_objects([Sphere.at("body", [0, 0, 0], 0.1)])
 
 
+def test_without_an_id_removes_its_numbered_shapes_only():
+    parts = [Sphere.at(n, [0, 0, 0], 0.1) for n in ("tree/0", "tree/1", "tree/a", "treehouse")]
+    assert Scene(parts).without(["tree"]).names == ["tree/a", "treehouse"]
+
+
 def test_allowed_pairs_expand_wildcard():
     pairs = _scene().allowed_pairs(["upper_ee", "lower_ee"])
     assert pairs == sorted(
