@@ -186,6 +186,11 @@ class Camera:
         intrinsics: Pinhole intrinsics.
         T_arm_cam: (4, 4) transform from the camera optical frame to the arm frame.
         name: Camera identifier (e.g. ``"cam_below_1_optical"``), copied into observations.
+
+    Raises:
+        PerceptionInputError: ``intrinsics`` not a :class:`CameraIntrinsics` (build one from
+            a dict with :func:`perception.io.intrinsics_from_dict`), ``T_arm_cam`` not a
+            rigid 4×4 transform, or ``name`` not a str.
     """
 
     intrinsics: CameraIntrinsics = field(default_factory=CameraIntrinsics)
@@ -193,6 +198,15 @@ class Camera:
     name: str = "camera"
 
     def __post_init__(self) -> None:
+        if not isinstance(self.intrinsics, CameraIntrinsics):
+            raise PerceptionInputError(
+                f"intrinsics must be a CameraIntrinsics, got {type(self.intrinsics).__name__} "
+                f"{short(self.intrinsics)}; build one from a dict with intrinsics_from_dict()"
+            )
+        if not isinstance(self.name, str):
+            raise PerceptionInputError(
+                f"camera name must be a str, got {type(self.name).__name__} {short(self.name)}"
+            )
         object.__setattr__(self, "T_arm_cam", check_transform(self.T_arm_cam))
 
     def cam_to_arm(self, points_cam: npt.ArrayLike) -> np.ndarray:

@@ -14,7 +14,18 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from perception._validation import as_int, short
 from perception.detection import Detection, check_rgb
+from perception.errors import PerceptionInputError
+
+#: Largest hue of OpenCV's 8-bit HSV (degrees / 2).
+MAX_HUE = 179
+
+#: Largest saturation and value of 8-bit HSV.
+MAX_SV = 255
+
+#: Image area at which ``min_area_px`` applies, px² (640×480).
+REFERENCE_AREA_PX = 640 * 480
 
 
 @dataclass(frozen=True)
@@ -22,10 +33,15 @@ class ColorThresholds:
     """HSV ranges (OpenCV scale: H 0–179, S and V 0–255) of fruit pixels.
 
     Attributes:
-        hue_ranges: Inclusive hue intervals counted as fruit (red wraps around 0/179).
-        min_saturation: Minimum saturation.
-        min_value: Minimum brightness.
-        min_area_px: Smallest component area, px (at 640×480; scaled with image area).
+        hue_ranges: Inclusive hue intervals ``(lo, hi)``, integers with 0 ≤ lo ≤ hi ≤ 179,
+            counted as fruit; at least one (red wraps around 0/179: give two intervals).
+        min_saturation: Minimum saturation, integer 0–255.
+        min_value: Minimum brightness, integer 0–255.
+        min_area_px: Smallest component area, px (at 640×480; scaled with image area),
+            integer 0 to 640·480.
+
+    Raises:
+        PerceptionInputError: any field of the wrong type or out of range.
     """
 
     hue_ranges: tuple[tuple[int, int], ...] = ((0, 24), (165, 179))
@@ -33,11 +49,45 @@ class ColorThresholds:
     min_value: int = 35
     min_area_px: int = 120
 
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hue_ranges", _check_hue_ranges(self.hue_ranges))
+        for name, high in (
+            ("min_saturation", MAX_SV),
+            ("min_value", MAX_SV),
+            ("min_area_px", REFERENCE_AREA_PX),
+        ):
+            object.__setattr__(self, name, as_int(name, getattr(self, name), low=0, high=high))
+
+
+def _check_hue_ranges(ranges: object) -> tuple[tuple[int, int], ...]:
+    """``ranges`` as a non-empty tuple of ``(lo, hi)`` hue pairs, 0 ≤ lo ≤ hi ≤ 179."""
+    if isinstance(ranges, str | bytes | dict) or not isinstance(ranges, list | tuple):
+        raise PerceptionInputError(
+            f"hue_ranges must be a tuple of (lo, hi) hue pairs, got {short(ranges)}"
+        )
+    if not ranges:
+        raise PerceptionInputError("hue_ranges must hold at least one (lo, hi) pair")
+    out = []
+    for i, pair in enumerate(ranges):
+        if not isinstance(pair, list | tuple) or len(pair) != 2:
+            raise PerceptionInputError(
+                f"hue_ranges[{i}] must be a (lo, hi) pair, got {short(pair)}"
+            )
+        lo = as_int(f"hue_ranges[{i}][0]", pair[0], low=0, high=MAX_HUE)
+        hi = as_int(f"hue_ranges[{i}][1]", pair[1], low=lo, high=MAX_HUE)
+        out.append((lo, hi))
+    return tuple(out)
+
 
 class ColorDetector:
     """HSV colour-segmentation fruit detector implementing :class:`perception.Detector`."""
 
     def __init__(self, thresholds: ColorThresholds | None = None) -> None:
+        if thresholds is not None and not isinstance(thresholds, ColorThresholds):
+            raise PerceptionInputError(
+                f"thresholds must be a ColorThresholds or None, got {type(thresholds).__name__}"
+                f" {short(thresholds)}; build one with ColorThresholds(**fields)"
+            )
         self.thresholds = thresholds or ColorThresholds()
 
     def mask(self, rgb: np.ndarray) -> np.ndarray:

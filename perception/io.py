@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import json
+import os
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -21,16 +22,38 @@ from typing import Any
 import cv2
 import numpy as np
 
-from perception._validation import as_float
+from perception._validation import as_float, short
 from perception.camera import Camera, CameraIntrinsics, check_transform
 from perception.errors import PerceptionInputError
+from perception.localise import FLOAT_DEPTH_HINT, float_depth_f32, valid_depth_m
 
 #: Most pixels of an image file that is decoded (OpenCV's own limit, ``CV_IO_MAX_IMAGE_PIXELS``).
 MAX_IMAGE_PIXELS = 1 << 30
 
 
-def _exists(path: str | Path) -> Path:
+#: Metres per uint16 depth unit when ``depth_scale_m`` is not given (millimetres).
+DEFAULT_DEPTH_SCALE_M = 0.001
+
+
+class _DefaultScale:
+    """Marks ``depth_scale_m`` as not given (millimetres for uint16 depth)."""
+
+    def __repr__(self) -> str:
+        return f"{DEFAULT_DEPTH_SCALE_M} (uint16 only)"
+
+
+_DEFAULT_SCALE: Any = _DefaultScale()
+
+
+def _exists(path: object) -> Path:
+    """``path`` (str or path-like) as a Path to an existing regular file."""
+    if not isinstance(path, str | os.PathLike):
+        raise PerceptionInputError(
+            f"path must be a str or pathlib.Path, got {type(path).__name__} {short(path)}"
+        )
     p = Path(path)
+    if p.is_dir():
+        raise PerceptionInputError(f"{p} is a folder, not a file; name the file in it")
     if not p.is_file():
         raise PerceptionInputError(f"file not found: {p}")
     return p
@@ -60,66 +83,89 @@ def load_rgb(path: str | Path) -> np.ndarray:
     return np.ascontiguousarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
 
 
-def load_depth(path: str | Path, depth_scale_m: float = 0.001) -> np.ndarray:
+def load_depth(path: str | Path, depth_scale_m: float = _DEFAULT_SCALE) -> np.ndarray:
     """Read an aligned depth map and return it as (H, W) float32 metres (0 = no depth).
 
     Args:
         path: A 16-bit PNG or a uint16 ``.npy`` / ``.npz`` array (units of ``depth_scale_m``,
             default millimetres), or a float ``.npy`` / ``.npz`` array in metres (``.npz``:
             key ``depth`` or its only array).
-        depth_scale_m: Metres per uint16 unit (RealSense ``depth_scale``; 0.001 for mm),
-            finite and > 0.
+        depth_scale_m: Metres per uint16 unit (RealSense ``depth_scale``), finite and > 0;
+            not given: :data:`DEFAULT_DEPTH_SCALE_M` (millimetres). Integer depth only: float
+            depth is metres, and giving a scale for it is an error.
 
     Raises:
-        PerceptionInputError: Missing file, an 8-bit PNG (depth needs 16 bits), an array that
-            is neither uint16 nor float, not 2-D, or a bad ``depth_scale_m``.
+        PerceptionInputError: Missing file or a folder, an 8-bit PNG (depth needs 16 bits), an
+            array that is neither uint16 nor float, not 2-D or empty, a bad ``depth_scale_m``
+            or one given for float depth, or depth that
+            :func:`perception.localise.check_depth` refuses (no valid pixel, float values
+            beyond float32, a median over ``MAX_DEPTH_M``: float millimetres).
     """
-    scale = as_float("depth_scale_m", depth_scale_m, low=0.0, low_open=True)
+    given = depth_scale_m is not _DEFAULT_SCALE
+    scale = (
+        as_float("depth_scale_m", depth_scale_m, low=0.0, low_open=True)
+        if given
+        else DEFAULT_DEPTH_SCALE_M
+    )
     p = _exists(path)
-    suffix = p.suffix.lower()
-    if suffix in (".npy", ".npz"):
-        try:
-            data: Any = np.load(str(p), allow_pickle=False)
-            if suffix == ".npz" and hasattr(data, "keys"):
-                keys = list(data.keys())
-                if "depth" in keys:
-                    arr = data["depth"]
-                elif len(keys) == 1:
-                    arr = data[keys[0]]
-                else:
-                    raise PerceptionInputError(
-                        f"{p} holds arrays {keys}; name the depth array 'depth'"
-                    )
+    raw = _read_depth_array(p) if p.suffix.lower() in (".npy", ".npz") else _read_depth_png(p)
+    if raw.ndim != 2 or raw.size == 0:
+        raise PerceptionInputError(
+            f"depth in {p} must be a non-empty 2-D (H, W) array, got shape {raw.shape}"
+        )
+    try:
+        if raw.dtype == np.uint16:
+            units = f"uint16 depth is read in units of depth_scale_m = {scale} m; check it"
+            return valid_depth_m(raw.astype(np.float32) * np.float32(scale), units)
+        if given:
+            raise PerceptionInputError(
+                f"depth_scale_m applies to uint16 depth only; this file holds {raw.dtype} "
+                "depth, which must be metres (drop depth_scale_m)"
+            )
+        return valid_depth_m(float_depth_f32(raw), FLOAT_DEPTH_HINT)
+    except PerceptionInputError as e:
+        raise PerceptionInputError(f"{p}: {e}") from None
+
+
+def _read_depth_array(p: Path) -> np.ndarray:
+    """The uint16 or float array of a depth ``.npy`` / ``.npz`` file."""
+    try:
+        data: Any = np.load(str(p), allow_pickle=False)
+        if p.suffix.lower() == ".npz" and hasattr(data, "keys"):
+            keys = list(data.keys())
+            if "depth" in keys:
+                arr = data["depth"]
+            elif len(keys) == 1:
+                arr = data[keys[0]]
             else:
-                arr = data
-            arr = np.asarray(arr)
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
-            if isinstance(e, PerceptionInputError):
-                raise
-            raise PerceptionInputError(f"cannot read depth array {p}: {e}") from e
-        if arr.dtype == np.uint16:
-            depth = arr.astype(np.float32) * np.float32(scale)
-        elif np.issubdtype(arr.dtype, np.floating):
-            depth = arr.astype(np.float32)
+                raise PerceptionInputError(f"{p} holds arrays {keys}; name the depth array 'depth'")
         else:
-            raise PerceptionInputError(
-                f"depth array in {p} is {arr.dtype}; store float metres or uint16 units of "
-                "depth_scale_m (millimetres by default)"
-            )
-    else:
-        raw = _imread(p, cv2.IMREAD_UNCHANGED)
-        if raw is None:
-            raise PerceptionInputError(f"cannot decode {p} as a depth image")
-        if raw.dtype != np.uint16:
-            raise PerceptionInputError(
-                f"{p} is {raw.dtype}; a depth PNG must be single-channel 16-bit (millimetres)"
-            )
-        if raw.ndim != 2:
-            raise PerceptionInputError(f"{p} has {raw.shape[2]} channels; depth needs one")
-        depth = raw.astype(np.float32) * np.float32(scale)
-    if depth.ndim != 2:
-        raise PerceptionInputError(f"depth in {p} must be 2-D (H, W), got shape {depth.shape}")
-    return np.where(np.isfinite(depth) & (depth > 0), depth, 0.0).astype(np.float32)
+            arr = data
+        arr = np.asarray(arr)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        if isinstance(e, PerceptionInputError):
+            raise
+        raise PerceptionInputError(f"cannot read depth array {p}: {e}") from e
+    if arr.dtype != np.uint16 and not np.issubdtype(arr.dtype, np.floating):
+        raise PerceptionInputError(
+            f"depth array in {p} is {arr.dtype}; store float metres or uint16 units of "
+            "depth_scale_m (millimetres by default)"
+        )
+    return arr
+
+
+def _read_depth_png(p: Path) -> np.ndarray:
+    """The single-channel uint16 image of a depth image file."""
+    raw = _imread(p, cv2.IMREAD_UNCHANGED)
+    if raw is None:
+        raise PerceptionInputError(f"cannot decode {p} as a depth image")
+    if raw.dtype != np.uint16:
+        raise PerceptionInputError(
+            f"{p} is {raw.dtype}; a depth PNG must be single-channel 16-bit (millimetres)"
+        )
+    if raw.ndim != 2:
+        raise PerceptionInputError(f"{p} has {raw.shape[2]} channels; depth needs one")
+    return raw
 
 
 def save_depth_png(path: str | Path, depth_m: np.ndarray) -> None:
@@ -162,6 +208,8 @@ def load_intrinsics_json(path: str | Path) -> CameraIntrinsics:
         d = json.loads(p.read_text(encoding="utf-8"))
     except ValueError as e:  # UnicodeDecodeError included
         raise PerceptionInputError(f"{p} is not valid UTF-8 JSON: {e}") from e
+    except RecursionError:
+        raise PerceptionInputError(f"{p} nests JSON too deeply to be intrinsics") from None
     if isinstance(d, dict):
         for key in ("intrinsics", "color"):
             if key in d and isinstance(d[key], dict):
@@ -194,10 +242,11 @@ def load_extrinsics(path: str | Path) -> np.ndarray:
             M = json.loads(p.read_text(encoding="utf-8"))
         if isinstance(M, dict):
             M = M["T_arm_cam"]
-    except (OSError, ValueError, KeyError, TypeError) as e:
+    except (OSError, ValueError, KeyError, TypeError, EOFError, RecursionError) as e:
         raise PerceptionInputError(
-            f"cannot read T_arm_cam from {p}: {e!r}; store a 4x4 matrix or {{'T_arm_cam': ...}}"
-        ) from e
+            f"cannot read T_arm_cam from {p}: {short(e)}; store a 4x4 matrix or "
+            "{'T_arm_cam': ...}"
+        ) from None
     return check_transform(M, f"T_arm_cam in {p}")
 
 

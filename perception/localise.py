@@ -33,6 +33,7 @@ from perception.detection import Detection, check_rgb
 from perception.errors import PerceptionInputError
 from perception.observation import FruitObservation
 from perception.sphere_fit import (
+    MAX_RANSAC_ITERATIONS,
     SphereFit,
     fit_sphere_ransac,
     ray_sphere_terms,
@@ -40,6 +41,14 @@ from perception.sphere_fit import (
 )
 
 logger = logging.getLogger(__name__)
+
+#: Largest plausible median depth of a depth map, m. Float depth must be metres: a float map
+#: in millimetres (medians of hundreds to thousands) is refused rather than read as metres.
+MAX_DEPTH_M = 20.0
+
+#: Most RANSAC hypotheses per fruit in :class:`LocaliserConfig` (the depth-layer fallback
+#: runs five times as many).
+MAX_CONFIG_RANSAC_ITERATIONS = MAX_RANSAC_ITERATIONS // 5
 
 #: Smallest squared pixel distance used in Eq. 5, px² (a fruit exactly at the image centre
 #: gets the finite score 1/MIN_CENTRE_DIST2_PX2 instead of a division by zero).
@@ -54,7 +63,8 @@ class LocaliserConfig:
         radius_limits_m: Plausible fruit radii (min, max), m; fits outside are rejected.
         inlier_tolerance_m: RANSAC inlier distance at 1 m depth, m (grows with z² like
             stereo depth noise, never below 2 mm).
-        ransac_iterations: RANSAC hypotheses per fruit.
+        ransac_iterations: RANSAC hypotheses per fruit, 1 to
+            :data:`MAX_CONFIG_RANSAC_ITERATIONS`.
         circle_shrink: Fraction of the Hough radius whose disc supplies depth pixels.
         min_points: Fewest valid depth points for a fit.
         max_points: Depth points subsampled for RANSAC (speed).
@@ -86,7 +96,12 @@ class LocaliserConfig:
         hi = as_float("radius_limits_m[1]", lims[1], low=lo)
         object.__setattr__(self, "radius_limits_m", (lo, hi))
         as_float("inlier_tolerance_m", self.inlier_tolerance_m, low=0.0, low_open=True)
-        as_int("ransac_iterations", self.ransac_iterations, low=1)
+        as_int(
+            "ransac_iterations",
+            self.ransac_iterations,
+            low=1,
+            high=MAX_CONFIG_RANSAC_ITERATIONS,
+        )
         as_float("circle_shrink", self.circle_shrink, low=0.0, low_open=True, high=1.0)
         as_int("min_points", self.min_points, low=4)  # a sphere needs 4 points
         as_int("max_points", self.max_points, low=self.min_points)
@@ -101,7 +116,8 @@ def check_depth(depth: object, shape_hw: tuple[int, int] | None = None) -> np.nd
 
     Raises:
         PerceptionInputError: Not 2-D, empty, unsupported dtype, size different from the RGB
-            image, or no valid pixel at all (all zeros or NaN).
+            image, no valid pixel at all (all zeros or NaN), finite values beyond the float32
+            range, or a median valid depth over :data:`MAX_DEPTH_M` (e.g. float millimetres).
     """
     if not isinstance(depth, np.ndarray):
         raise PerceptionInputError(f"depth must be a numpy array, got {type(depth).__name__}")
@@ -109,8 +125,10 @@ def check_depth(depth: object, shape_hw: tuple[int, int] | None = None) -> np.nd
         raise PerceptionInputError(f"depth must be a non-empty (H, W) array, got {depth.shape}")
     if depth.dtype == np.uint16:
         d = depth.astype(np.float32) * np.float32(0.001)
+        hint = "uint16 depth is read as millimetres; convert finer units first"
     elif np.issubdtype(depth.dtype, np.floating):
-        d = depth.astype(np.float32)
+        d = float_depth_f32(depth)
+        hint = FLOAT_DEPTH_HINT
     else:
         raise PerceptionInputError(
             f"depth must be float metres or uint16 millimetres, got {depth.dtype}"
@@ -120,9 +138,51 @@ def check_depth(depth: object, shape_hw: tuple[int, int] | None = None) -> np.nd
             f"depth size {d.shape} differs from the RGB size {tuple(shape_hw)}; align depth to "
             "colour (rs.align) before localising"
         )
-    d = np.where(np.isfinite(d) & (d > 0), d, np.float32(0.0))
-    if not np.any(d > 0):
+    return valid_depth_m(d, hint)
+
+
+#: Quoted when a float depth map's median exceeds :data:`MAX_DEPTH_M`.
+FLOAT_DEPTH_HINT = (
+    "it looks like millimetres: float depth must be metres (divide by 1000, or pass uint16 "
+    "millimetres)"
+)
+
+
+def float_depth_f32(depth: np.ndarray) -> np.ndarray:
+    """A float depth array (m) as float32; finite values beyond the float32 range are refused.
+
+    Raises:
+        PerceptionInputError: a finite value over float32's maximum (it would become inf,
+            i.e. no depth).
+    """
+    if depth.dtype.itemsize > 4:
+        big = np.isfinite(depth) & (np.abs(depth) > np.finfo(np.float32).max)
+        if big.any():
+            raise PerceptionInputError(
+                f"depth holds {int(big.sum())} finite values beyond the float32 range (up to "
+                f"{float(np.abs(depth[big]).max()):.3g}); float depth must be metres"
+            )
+    return depth.astype(np.float32)
+
+
+def valid_depth_m(d: np.ndarray, hint: str) -> np.ndarray:
+    """(H, W) float32 metres with 0 where ``d`` is NaN/inf/≤ 0, checked for plausible units.
+
+    ``hint`` (how the input's units are read) is quoted when the median valid depth exceeds
+    :data:`MAX_DEPTH_M`.
+
+    Raises:
+        PerceptionInputError: no valid pixel, or a median valid depth over MAX_DEPTH_M.
+    """
+    d = np.where(np.isfinite(d) & (d > 0), d, np.float32(0.0)).astype(np.float32)
+    valid = d[d > 0]
+    if valid.size == 0:
         raise PerceptionInputError("depth has no valid pixel (all zeros or NaN)")
+    med = float(np.median(valid))
+    if med > MAX_DEPTH_M:
+        raise PerceptionInputError(
+            f"depth median {med:.4g} m exceeds MAX_DEPTH_M = {MAX_DEPTH_M} m; {hint}"
+        )
     return d
 
 
@@ -185,7 +245,8 @@ def localise(
         rgb: (H, W, 3) uint8 RGB image.
         depth: (H, W) depth aligned to ``rgb``: float metres or uint16 millimetres (0 or NaN
             = no depth).
-        detections: Boxes in ``rgb`` pixels.
+        detections: Boxes in ``rgb`` pixels (a list or other iterable; each detection's
+            result depends only on its own box).
         camera: The camera (intrinsics must match the image size; ``T_arm_cam`` maps its
             optical frame to the arm frame).
         config: Localisation parameters.
@@ -196,10 +257,16 @@ def localise(
         NaN.
 
     Raises:
-        PerceptionInputError: Invalid image or depth, size mismatch with each other or with
-            the camera intrinsics.
+        PerceptionInputError: Invalid image or depth (see :func:`check_depth`), size mismatch
+            with each other or with the camera intrinsics, ``detections`` not a list of
+            detections, ``camera`` not a :class:`Camera`, ``config`` not a LocaliserConfig.
     """
-    cfg = config or LocaliserConfig()
+    cfg = _check_config(config)
+    dets = _check_detections(detections)
+    if not isinstance(camera, Camera):
+        raise PerceptionInputError(
+            f"camera must be a perception.Camera, got {type(camera).__name__}"
+        )
     img = check_rgb(rgb)
     H, W = img.shape[:2]
     d = check_depth(depth, (H, W))
@@ -210,14 +277,48 @@ def localise(
             "CameraIntrinsics.scaled() or the stream's own intrinsics"
         )
     grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
-    rng = np.random.default_rng(0)
     out: list[FruitObservation] = []
-    for i, det in enumerate(detections):
-        _check_detection(i, det)
-        obs = _localise_one(grey, d, det, camera, cfg, rng)
+    for det in dets:
+        # A generator of its own per detection: a fruit's result depends only on its box,
+        # not on the other detections or their order.
+        obs = _localise_one(grey, d, det, camera, cfg, np.random.default_rng(_RNG_SEED))
         if obs is not None:
             out.append(obs)
     return out
+
+
+#: Seed of each detection's random generator (RANSAC subsampling and hypotheses).
+_RNG_SEED = 0
+
+
+def _check_config(config: object) -> LocaliserConfig:
+    """``config`` itself, or the default :class:`LocaliserConfig` for None."""
+    if config is None:
+        return LocaliserConfig()
+    if not isinstance(config, LocaliserConfig):
+        raise PerceptionInputError(
+            f"config must be a LocaliserConfig or None, got {type(config).__name__} "
+            f"{short(config)}; build one with LocaliserConfig(**fields)"
+        )
+    return config
+
+
+def _check_detections(detections: object) -> list[Detection]:
+    """``detections`` as a list, each with a valid box and score (see :func:`_check_detection`)."""
+    if detections is None or isinstance(detections, Detection | str | bytes | dict):
+        raise PerceptionInputError(
+            f"detections must be a list of Detection, got {type(detections).__name__} "
+            f"{short(detections)}; wrap a single detection in a list"
+        )
+    try:
+        dets = list(detections)  # type: ignore[call-overload]
+    except TypeError:
+        raise PerceptionInputError(
+            f"detections must be a list of Detection, got {type(detections).__name__}"
+        ) from None
+    for i, det in enumerate(dets):
+        _check_detection(i, det)
+    return dets
 
 
 def _check_detection(i: int, det: object) -> None:
@@ -275,8 +376,8 @@ def _localise_one(
         # A leaf or branch in front of the fruit can fill the Hough disc (then its depth is
         # the median) or be the circle Hough found: try every depth layer of the box's
         # inscribed ellipse and keep the sphere with the most inliers. Its own generator,
-        # so the other detections' subsampling does not change.
-        layered = _fit_best_layer(depth, box, camera, cfg, np.random.default_rng(0))
+        # so the draws of the Hough-disc fit above do not change it.
+        layered = _fit_best_layer(depth, box, camera, cfg, np.random.default_rng(_RNG_SEED))
         if layered is not None and (fit is None or layered.inliers.sum() > fit.inliers.sum()):
             fit = layered
     if fit is None:

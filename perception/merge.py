@@ -33,12 +33,17 @@ def merge_observations(
 
     Returns:
         The merged list (arm frame), in order of first sighting.
+
+    Raises:
+        PerceptionInputError: ``per_camera`` not an iterable of observation lists (e.g. None
+            or a flat list of observations), or a bad ``distance_m``.
     """
     distance_m = as_float("distance_m", distance_m, low=0.0, low_open=True)
+    cameras = _check_per_camera(per_camera)
     merged: list[FruitObservation] = []
     centres = np.empty((0, 3))
     thr2 = distance_m * distance_m
-    for obs_list in per_camera:
+    for obs_list in cameras:
         for obs in obs_list:
             c = obs.centre_m
             if centres.shape[0]:
@@ -55,6 +60,34 @@ def merge_observations(
                 merged.append(obs)
                 centres = np.vstack([centres, c])
     return merged
+
+
+def _check_per_camera(per_camera: object) -> list[list[FruitObservation]]:
+    """``per_camera`` as a list of lists of :class:`FruitObservation`."""
+    if isinstance(per_camera, FruitObservation | str | bytes | dict) or per_camera is None:
+        raise PerceptionInputError(
+            "per_camera must be an iterable with one list of FruitObservation per camera, got "
+            f"{type(per_camera).__name__} {short(per_camera)}"
+        )
+    try:
+        cameras = [list(obs) for obs in per_camera]  # type: ignore[attr-defined]
+    except TypeError:
+        raise PerceptionInputError(
+            "per_camera must be an iterable with one list of FruitObservation per camera (a flat "
+            f"list of observations: wrap it in a list), got {short(per_camera)}"
+        ) from None
+    for i, obs_list in enumerate(cameras):
+        _check_observations(f"per_camera[{i}]", obs_list)
+    return cameras
+
+
+def _check_observations(name: str, obs_list: Sequence[object]) -> None:
+    """Raise unless every element of ``obs_list`` is a FruitObservation."""
+    for j, obs in enumerate(obs_list):
+        if not isinstance(obs, FruitObservation):
+            raise PerceptionInputError(
+                f"{name}[{j}] must be a FruitObservation, got {type(obs).__name__} {short(obs)}"
+            )
 
 
 def order_for_harvest(
@@ -82,8 +115,23 @@ def order_for_harvest(
 
     Returns:
         A new list in harvest order.
+
+    Raises:
+        PerceptionInputError: ``fruits`` not an iterable of FruitObservation, or bad
+            ``x_threshold_m``, ``branch_ids`` or ``up_axis``.
     """
     x_threshold_m = as_float("x_threshold_m", x_threshold_m, low=0.0)
+    if fruits is None or isinstance(fruits, FruitObservation | str | bytes | dict):
+        raise PerceptionInputError(
+            f"fruits must be a list of FruitObservation, got {type(fruits).__name__}"
+        )
+    try:
+        fruits = list(fruits)
+    except TypeError:
+        raise PerceptionInputError(
+            f"fruits must be a list of FruitObservation, got {type(fruits).__name__}"
+        ) from None
+    _check_observations("fruits", fruits)
     n = len(fruits)
     if n == 0:
         return []

@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from perception._validation import as_float, short
+from perception.errors import PerceptionInputError
 
 
 @dataclass(frozen=True, eq=False)
@@ -20,6 +24,10 @@ class FruitObservation:
         circle_px: Hough circle ``(u, v, r)`` in that image, px.
         detection_score: Detector confidence in [0, 1].
         n_points: Depth points used by the sphere fit.
+
+    Raises:
+        PerceptionInputError: ``centre_m`` not 3 finite numbers, ``radius_m`` not finite
+            and > 0, ``score`` not finite and >= 0, or ``camera`` not a str.
     """
 
     centre_m: np.ndarray
@@ -32,6 +40,19 @@ class FruitObservation:
     n_points: int = 0
 
     def __post_init__(self) -> None:
-        c = np.array(self.centre_m, dtype=np.float64).reshape(3)
+        try:
+            c = np.array(self.centre_m, dtype=np.float64)
+        except (TypeError, ValueError):
+            c = np.empty(0)
+        if c.shape != (3,) or not all(math.isfinite(x) for x in c):
+            raise PerceptionInputError(
+                f"centre_m must be 3 finite numbers (x, y, z), m, got {short(self.centre_m)}"
+            )
         c.setflags(write=False)
         object.__setattr__(self, "centre_m", c)
+        object.__setattr__(
+            self, "radius_m", as_float("radius_m", self.radius_m, low=0.0, low_open=True)
+        )
+        object.__setattr__(self, "score", as_float("score", self.score, low=0.0))
+        if not isinstance(self.camera, str):
+            raise PerceptionInputError(f"camera must be a str name, got {short(self.camera)}")

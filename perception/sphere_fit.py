@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from perception._validation import as_float, as_int, short
 from perception.errors import PerceptionInputError
+
+#: Most RANSAC hypotheses one :func:`fit_sphere_ransac` call accepts.
+MAX_RANSAC_ITERATIONS = 500_000
+
+#: Hypothesis × point distances evaluated at once while counting inliers (bounds memory).
+_DIST_BLOCK = 1 << 20
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,25 +35,64 @@ class SphereFit:
     rms_m: float
 
 
+def check_points(points: object, name: str = "points") -> np.ndarray:
+    """``points`` as an (n, 3) float64 array of finite numbers with n ≥ 4.
+
+    Raises:
+        PerceptionInputError: not numeric, not (n, 3), fewer than 4 points or NaN/inf.
+    """
+    if isinstance(points, str | bytes) or points is None:
+        raise PerceptionInputError(f"{name} must be an (n, 3) array, got {short(points)}")
+    try:
+        a = np.asarray(points)
+    except (TypeError, ValueError):  # ragged nested lists
+        raise PerceptionInputError(
+            f"{name} must be an (n, 3) array of numbers, got {short(points)}"
+        ) from None
+    if a.dtype.kind not in "iuf":  # bool, complex, strings, objects, ragged lists
+        raise PerceptionInputError(
+            f"{name} must be an (n, 3) array of real numbers, got dtype {a.dtype}"
+        )
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise PerceptionInputError(f"{name} must have shape (n, 3), got {a.shape}")
+    if a.shape[0] < 4:
+        raise PerceptionInputError(f"a sphere fit needs at least 4 points, got {a.shape[0]}")
+    p = a.astype(np.float64)
+    if not np.all(np.isfinite(p)):
+        raise PerceptionInputError(f"{name} must be finite (no NaN/inf), m")
+    return p
+
+
 def fit_sphere_lsq(points: npt.ArrayLike) -> tuple[np.ndarray, float]:
-    """Algebraic least-squares sphere through ≥ 4 points.
+    """Algebraic least-squares sphere through ≥ 4 points (m).
 
     Solves ``|p|² = 2 c·p + (r² − |c|²)`` linearly (``numpy.linalg.lstsq``).
 
     Returns:
-        (centre (3,), radius); radius NaN if the system is degenerate.
+        (centre (3,), radius), m; centre and radius NaN if the system is degenerate
+        (identical, collinear or coplanar points: no unique sphere).
+
+    Raises:
+        PerceptionInputError: ``points`` not (n, 3) finite numbers with n ≥ 4.
     """
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    if p.shape[0] < 4:
-        raise PerceptionInputError(f"a sphere fit needs at least 4 points, got {p.shape[0]}")
-    mu = p.mean(0)
-    q = p - mu  # centring improves conditioning
-    A = np.column_stack([2.0 * q, np.ones(q.shape[0])])
-    b = (q * q).sum(1)
-    sol, *_ = np.linalg.lstsq(A, b, rcond=None)
+    p = check_points(points)
+    return _lsq(p)
+
+
+def _lsq(p: np.ndarray) -> tuple[np.ndarray, float]:
+    with np.errstate(all="ignore"):  # overflow of huge coordinates gives NaN below
+        mu = p.mean(0)
+        q = p - mu  # centring improves conditioning
+        A = np.column_stack([2.0 * q, np.ones(q.shape[0])])
+        b = (q * q).sum(1)
+        if not np.all(np.isfinite(b)):
+            return np.full(3, np.nan), float("nan")
+        sol, _, rank, _ = np.linalg.lstsq(A, b, rcond=None)
     c = sol[:3]
     r2 = sol[3] + c @ c
-    return c + mu, float(np.sqrt(r2)) if r2 > 0 else float("nan")
+    if rank < 4 or not np.all(np.isfinite(sol)) or not r2 > 0:
+        return np.full(3, np.nan), float("nan")
+    return c + mu, float(np.sqrt(r2))
 
 
 def _refine(p: np.ndarray, c: np.ndarray, r: float, iters: int = 4) -> tuple[np.ndarray, float]:
@@ -79,22 +126,34 @@ def fit_sphere_ransac(
     """Robust sphere fit: RANSAC over 4-point linear fits, then LSQ + geometric refinement.
 
     Args:
-        points: (n, 3) surface points, m.
-        tolerance_m: Inlier distance to the sphere surface, m.
-        radius_limits_m: Hypotheses with a radius outside (min, max) are rejected, m.
-        iterations: RANSAC hypotheses.
-        rng: Random generator (default: seeded with 0, so results are repeatable).
+        points: (n, 3) finite surface points, n ≥ 4, m.
+        tolerance_m: Inlier distance to the sphere surface, m (finite, > 0).
+        radius_limits_m: Hypotheses with a radius outside (min, max) are rejected, m
+            (0 < min ≤ max, finite).
+        iterations: RANSAC hypotheses, an integer in [1, :data:`MAX_RANSAC_ITERATIONS`].
+        rng: A ``numpy.random.Generator`` (default: seeded with 0, so results are
+            repeatable).
 
     Returns:
         The fit, or None when no hypothesis within the radius limits has ≥ 4 inliers or the
-        refined radius leaves the limits.
+        refined radius leaves the limits (degenerate input: identical, collinear or coplanar
+        points, gives None).
+
+    Raises:
+        PerceptionInputError: bad ``points`` (see :func:`fit_sphere_lsq`) or arguments.
     """
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    p = check_points(points)
     n = p.shape[0]
-    if n < 4:
-        return None
-    rng = rng if rng is not None else np.random.default_rng(0)
-    lo, hi = radius_limits_m
+    tolerance_m = as_float("tolerance_m", tolerance_m, low=0.0, low_open=True)
+    lo, hi = check_radius_limits(radius_limits_m)
+    iterations = as_int("iterations", iterations, low=1, high=MAX_RANSAC_ITERATIONS)
+    if rng is None:
+        rng = np.random.default_rng(0)
+    elif not isinstance(rng, np.random.Generator):
+        raise PerceptionInputError(
+            f"rng must be a numpy.random.Generator (np.random.default_rng(seed)) or None, got "
+            f"{type(rng).__name__}"
+        )
     samples = rng.integers(0, n, size=(iterations, 4))
     q = p[samples]  # (k, 4, 3)
     mu = q.mean(1, keepdims=True)
@@ -112,12 +171,34 @@ def fit_sphere_ransac(
     if not valid.any():
         return None
     cs, rs = cs[valid], rs[valid]
-    dist = np.linalg.norm(p[None, :, :] - cs[:, None, :], axis=2)
-    counts = (np.abs(dist - rs[:, None]) < tolerance_m).sum(1)
+    counts = _inlier_counts(p, cs, rs, tolerance_m)
     j = int(counts.argmax())
     if counts[j] < 4:
         return None
-    return refine_sphere(p, cs[j], float(rs[j]), tolerance_m, radius_limits_m)
+    return _refine_sphere(p, cs[j], float(rs[j]), tolerance_m, (lo, hi))
+
+
+def _inlier_counts(p: np.ndarray, cs: np.ndarray, rs: np.ndarray, tol: float) -> np.ndarray:
+    """Points of ``p`` within ``tol`` of each sphere ``(cs[k], rs[k])``, in blocks of spheres."""
+    step = max(1, _DIST_BLOCK // p.shape[0])
+    out = []
+    for k in range(0, cs.shape[0], step):
+        dist = np.linalg.norm(p[None, :, :] - cs[k : k + step, None, :], axis=2)
+        out.append((np.abs(dist - rs[k : k + step, None]) < tol).sum(1))
+    return np.concatenate(out)
+
+
+def check_radius_limits(limits: Any, name: str = "radius_limits_m") -> tuple[float, float]:
+    """``limits`` as ``(lo, hi)`` floats with 0 < lo ≤ hi, finite, m.
+
+    Raises:
+        PerceptionInputError: not a pair of numbers in that order.
+    """
+    if isinstance(limits, str | bytes) or not hasattr(limits, "__len__") or len(limits) != 2:
+        raise PerceptionInputError(f"{name} must be (min, max) in m, got {short(limits)}")
+    lo = as_float(f"{name}[0]", limits[0], low=0.0, low_open=True)
+    hi = as_float(f"{name}[1]", limits[1], low=lo)
+    return lo, hi
 
 
 def refine_sphere(
@@ -133,15 +214,33 @@ def refine_sphere(
     (Gauss-Newton) refinement with the inliers re-selected. All in metres, any frame.
 
     Returns:
-        The fit, or None with fewer than 4 inliers or a radius outside the limits.
+        The fit, or None with fewer than 4 inliers, degenerate inliers or a radius outside
+        the limits.
+
+    Raises:
+        PerceptionInputError: bad ``points`` (see :func:`fit_sphere_lsq`), centre, radius,
+            tolerance or limits.
     """
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    c, r = np.asarray(centre, dtype=np.float64), float(radius_m)
-    lo, hi = radius_limits_m
+    p = check_points(points)
+    try:
+        c = np.asarray(centre, dtype=np.float64)
+    except (TypeError, ValueError):
+        c = np.empty(0)
+    if c.shape != (3,) or not np.all(np.isfinite(c)):
+        raise PerceptionInputError(f"centre must be 3 finite numbers, m, got {short(centre)}")
+    r = as_float("radius_m", radius_m)
+    tol = as_float("tolerance_m", tolerance_m, low=0.0, low_open=True)
+    return _refine_sphere(p, c, r, tol, check_radius_limits(radius_limits_m))
+
+
+def _refine_sphere(
+    p: np.ndarray, c: np.ndarray, r: float, tolerance_m: float, limits: tuple[float, float]
+) -> SphereFit | None:
+    lo, hi = limits
     inl = np.abs(np.linalg.norm(p - c, axis=1) - r) < tolerance_m
     if inl.sum() < 4:
         return None
-    c, r = fit_sphere_lsq(p[inl])
+    c, r = _lsq(p[inl])
     if not np.isfinite(r):
         return None
     for _ in range(2):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,12 @@ logger = logging.getLogger(__name__)
 
 #: Committed weights trained on synthetic canopy images by ``python -m perception.train``.
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "ssd_fruit.pt"
+
+#: Feature strides of the detection heads of :class:`~perception.ssd.model.SSDNet`, px.
+_NET_STRIDES = (8, 16, 32)
+
+#: Largest network input side a checkpoint may declare, px.
+_MAX_INPUT_SIDE_PX = 4096
 
 
 def save_weights(
@@ -56,6 +63,8 @@ def load_net(path: str | Path) -> tuple[SSDNet, dict[str, Any]]:
             a state dict that does not fit the network).
     """
     p = Path(path)
+    if p.is_dir():
+        raise WeightsNotFoundError(f"detector weights {p} is a folder; pass the .pt file in it")
     if not p.is_file():
         raise WeightsNotFoundError(
             f"detector weights not found at {p}; train them with `python -m perception.train` "
@@ -79,8 +88,13 @@ def load_net(path: str | Path) -> tuple[SSDNet, dict[str, Any]]:
             sizes=tuple(tuple(float(x) for x in s) for s in a["sizes"]),
             aspect_ratios=tuple(float(r) for r in a["aspect_ratios"]),
         )
-        net = SSDNet(cfg, width_mult=float(ckpt.get("width_mult", 1.0)))
+        _check_anchor_config(cfg)
+        width_mult = float(ckpt.get("width_mult", 1.0))
+        if not (math.isfinite(width_mult) and width_mult > 0):
+            raise ValueError(f"width_mult must be finite and > 0, got {width_mult}")
+        net = SSDNet(cfg, width_mult=width_mult)
         net.load_state_dict(ckpt["state_dict"])
+        _check_finite_weights(net)
     except (KeyError, TypeError, ValueError, RuntimeError) as e:
         raise WeightsNotFoundError(
             f"{p} is a damaged perception SSD checkpoint ({type(e).__name__}: {str(e)[:200]}); "
@@ -89,6 +103,34 @@ def load_net(path: str | Path) -> tuple[SSDNet, dict[str, Any]]:
         ) from None
     net.eval()
     return net, ckpt
+
+
+def _check_anchor_config(cfg: AnchorConfig) -> None:
+    """Raise ValueError unless the anchor layout is usable (sizes px, positive, finite)."""
+    if not all(1 <= n <= _MAX_INPUT_SIDE_PX for n in (cfg.width, cfg.height)):
+        raise ValueError(
+            f"anchor input size must be 1 to {_MAX_INPUT_SIDE_PX} px, got {cfg.width}x{cfg.height}"
+        )
+    if cfg.strides != _NET_STRIDES:
+        raise ValueError(f"anchor strides must be the network's {_NET_STRIDES}, got {cfg.strides}")
+    if len(cfg.sizes) != len(_NET_STRIDES):
+        raise ValueError(f"anchors need {len(_NET_STRIDES)} levels of sizes, got {cfg.sizes}")
+    per_level = {len(s) for s in cfg.sizes}
+    if per_level == {0} or len(per_level) != 1:
+        raise ValueError(f"every anchor level needs the same number (>= 1) of sizes: {cfg.sizes}")
+    values = [x for s in cfg.sizes for x in s] + list(cfg.aspect_ratios)
+    if not cfg.aspect_ratios or not all(math.isfinite(x) and x > 0 for x in values):
+        raise ValueError(
+            f"anchor sizes and aspect_ratios must be finite and > 0, got {cfg.sizes}, "
+            f"{cfg.aspect_ratios}"
+        )
+
+
+def _check_finite_weights(net: SSDNet) -> None:
+    """Raise ValueError naming the first parameter or buffer holding NaN/inf."""
+    for name, t in net.state_dict().items():
+        if t.is_floating_point() and not bool(torch.isfinite(t).all()):
+            raise ValueError(f"weight {name!r} holds NaN or inf")
 
 
 class SSDDetector:
@@ -102,11 +144,13 @@ class SSDDetector:
         vote_iou: Each kept box is replaced by the score-weighted mean of the candidates
             overlapping it by at least this IoU (box voting); None keeps the NMS winner.
         max_detections: Maximum boxes returned per image.
-        num_threads: If given, ``torch.set_num_threads`` is called with it on construction.
+        num_threads: If given, ``torch.set_num_threads`` is called with it once the weights
+            have loaded (a failed construction leaves the thread count alone).
 
     Raises:
-        PerceptionInputError: ``score_threshold``, ``nms_iou`` or ``vote_iou`` not in [0, 1],
-            ``max_detections`` or ``num_threads`` not an integer >= 1.
+        PerceptionInputError: ``score_threshold`` or ``nms_iou`` not in [0, 1], ``vote_iou``
+            not in (0, 1] (0 would merge every box into one), ``max_detections`` or
+            ``num_threads`` not an integer >= 1.
         WeightsNotFoundError: the weights file is missing, corrupt or not a checkpoint of this
             format (missing keys, a state dict that does not fit).
     """
@@ -123,12 +167,12 @@ class SSDDetector:
     ) -> None:
         nms_iou = as_float("nms_iou", nms_iou, low=0.0, high=1.0)
         if vote_iou is not None:
-            vote_iou = as_float("vote_iou", vote_iou, low=0.0, high=1.0)
+            vote_iou = as_float("vote_iou", vote_iou, low=0.0, low_open=True, high=1.0)
         max_detections = as_int("max_detections", max_detections, low=1)
         if score_threshold is not None:
             score_threshold = as_float("score_threshold", score_threshold, low=0.0, high=1.0)
         if num_threads is not None:
-            torch.set_num_threads(as_int("num_threads", num_threads, low=1))
+            num_threads = as_int("num_threads", num_threads, low=1)
         self.weights_path = Path(weights) if weights is not None else DEFAULT_WEIGHTS
         self.net, ckpt = load_net(self.weights_path)
         self.score_threshold = as_float(
@@ -137,6 +181,8 @@ class SSDDetector:
             low=0.0,
             high=1.0,
         )
+        if num_threads is not None:
+            torch.set_num_threads(num_threads)
         self.nms_iou = nms_iou
         self.vote_iou = vote_iou
         self.max_detections = max_detections

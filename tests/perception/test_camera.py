@@ -68,3 +68,17 @@ def test_looking_straight_up_is_valid():
 def test_non_rigid_transform_raises(T):
     with pytest.raises(PerceptionInputError):
         Camera(T_arm_cam=T)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"intrinsics": None}, "intrinsics must be a CameraIntrinsics"),
+        ({"intrinsics": {"fx": 1}}, "intrinsics_from_dict"),
+        ({"name": None}, "name must be a str"),
+        ({"name": 5}, "name must be a str"),
+    ],
+)
+def test_bad_camera_fields_raise(kw, match):
+    with pytest.raises(PerceptionInputError, match=match):
+        Camera(**kw)

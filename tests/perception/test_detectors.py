@@ -1,11 +1,13 @@
 import cv2
 import numpy as np
 import pytest
+import torch
 
 from perception import (
     DEFAULT_WEIGHTS,
     Camera,
     ColorDetector,
+    ColorThresholds,
     Detection,
     Detector,
     PerceptionInputError,
@@ -110,3 +112,93 @@ def test_nms_keeps_a_fruit_behind_many_confident_duplicates(monkeypatch):
     assert min(d.score for d in out) == pytest.approx(0.6)
     det.max_detections = 10
     assert len(det.detect(np.zeros((480, 640, 3), np.uint8))) == 10
+
+
+def test_vote_iou_zero_is_refused():
+    # IoU >= 0 holds for every pair of boxes: each kept box became the mean of all of them
+    with pytest.raises(PerceptionInputError, match="vote_iou"):
+        SSDDetector(vote_iou=0.0)
+    assert SSDDetector(vote_iou=1.0).vote_iou == 1.0
+
+
+def _damaged(ckpt, what):
+    ck = dict(ckpt)
+    anchors = dict(ck["anchors"])
+    if what == "strides":
+        anchors["strides"] = []
+    elif what == "zero size":
+        anchors["sizes"] = [[0.0, 20.0]] + [list(s) for s in anchors["sizes"][1:]]
+    elif what == "negative size":
+        anchors["sizes"] = [[-12.0, 20.0]] + [list(s) for s in anchors["sizes"][1:]]
+    elif what == "width 0":
+        anchors["width"] = 0
+    elif what == "NaN weight":
+        sd = dict(ck["state_dict"])
+        k = next(k for k, v in sd.items() if k.endswith("weight") and v.is_floating_point())
+        sd[k] = sd[k] * float("nan")
+        ck["state_dict"] = sd
+    ck["anchors"] = anchors
+    return ck
+
+
+@pytest.mark.parametrize(
+    "what, match",
+    [
+        ("strides", "strides"),
+        ("zero size", "sizes"),
+        ("negative size", "sizes"),
+        ("width 0", "input size"),
+        ("NaN weight", "NaN"),
+    ],
+)
+def test_damaged_checkpoints_raise_weights_error(tmp_path, what, match):
+    ckpt = torch.load(str(DEFAULT_WEIGHTS), map_location="cpu", weights_only=True)
+    torch.save(_damaged(ckpt, what), tmp_path / "bad.pt")
+    with pytest.raises(WeightsNotFoundError, match=match):
+        SSDDetector(tmp_path / "bad.pt")
+
+
+def test_failed_construction_keeps_the_thread_count(tmp_path):
+    before = torch.get_num_threads()
+    try:
+        with pytest.raises(WeightsNotFoundError):
+            SSDDetector(tmp_path / "none.pt", num_threads=before + 1)
+        assert torch.get_num_threads() == before
+    finally:
+        torch.set_num_threads(before)
+
+
+def test_weights_folder_is_named_a_folder(tmp_path):
+    with pytest.raises(WeightsNotFoundError, match="folder"):
+        SSDDetector(tmp_path)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"hue_ranges": ((30, 10),)}, r"hue_ranges\[0\]\[1\]"),
+        ({"hue_ranges": ((0, 500),)}, r"hue_ranges\[0\]\[1\]"),
+        ({"hue_ranges": ((-1, 10),)}, r"hue_ranges\[0\]\[0\]"),
+        ({"hue_ranges": ((0, float("nan")),)}, r"hue_ranges\[0\]\[1\]"),
+        ({"hue_ranges": ((0, 24, 3),)}, r"hue_ranges\[0\]"),
+        ({"hue_ranges": ()}, "at least one"),
+        ({"hue_ranges": None}, "hue_ranges"),
+        ({"hue_ranges": "ab"}, "hue_ranges"),
+        ({"min_saturation": -5}, "min_saturation"),
+        ({"min_saturation": 300}, "min_saturation"),
+        ({"min_value": float("nan")}, "min_value"),
+        ({"min_value": "x"}, "min_value"),
+        ({"min_area_px": -1}, "min_area_px"),
+        ({"min_area_px": 10**9}, "min_area_px"),
+    ],
+)
+def test_bad_color_thresholds_raise(kw, match):
+    with pytest.raises(PerceptionInputError, match=match):
+        ColorThresholds(**kw)
+
+
+def test_color_detector_needs_thresholds_object():
+    with pytest.raises(PerceptionInputError, match="ColorThresholds"):
+        ColorDetector({"min_value": 3})
+    t = ColorThresholds(hue_ranges=[[0, 24]], min_saturation=np.uint8(70))
+    assert t.hue_ranges == ((0, 24),) and ColorDetector(t).detect(_synthetic_rgb())

@@ -96,3 +96,69 @@ def test_extrinsics_formats(tmp_path):
     (tmp_path / "bad.json").write_text(json.dumps({"T_arm_cam": (2 * np.eye(4)).tolist()}))
     with pytest.raises(PerceptionInputError):
         load_extrinsics(tmp_path / "bad.json")
+
+
+def test_float_millimetre_depth_file_is_refused(tmp_path):
+    mm = np.random.default_rng(0).integers(300, 1500, (48, 64))
+    np.save(tmp_path / "mm.npy", mm.astype(np.float32))  # float mm was read as 300-1499 m
+    with pytest.raises(PerceptionInputError, match=r"mm\.npy.*millimetres"):
+        load_depth(tmp_path / "mm.npy")
+    np.save(tmp_path / "u16.npy", mm.astype(np.uint16))
+    np.testing.assert_allclose(load_depth(tmp_path / "u16.npy"), mm / 1000.0, rtol=1e-6)
+
+
+def test_depth_scale_applies_to_integer_depth_only(tmp_path):
+    np.save(tmp_path / "m.npy", np.full((4, 4), 1.5, np.float32))
+    with pytest.raises(PerceptionInputError, match="depth_scale_m applies to uint16"):
+        load_depth(tmp_path / "m.npy", depth_scale_m=1.0)
+    with pytest.raises(PerceptionInputError, match="depth_scale_m"):
+        load_depth(tmp_path / "m.npy", depth_scale_m=0.001)  # given, even at the default
+    np.save(tmp_path / "u.npy", np.full((4, 4), 1500, np.uint16))
+    np.testing.assert_allclose(load_depth(tmp_path / "u.npy", depth_scale_m=0.001), 1.5)
+
+
+@pytest.mark.parametrize(
+    "name, arr, match",
+    [
+        ("empty.npy", np.zeros((0, 64), np.float32), "non-empty"),
+        ("zero.npy", np.zeros((8, 8), np.uint16), "no valid pixel"),
+        ("nan.npy", np.full((8, 8), np.nan, np.float32), "no valid pixel"),
+        ("big.npy", np.full((4, 4), 1e39), "float32"),
+    ],
+)
+def test_depth_files_check_depth_refuses_are_refused(tmp_path, name, arr, match):
+    np.save(tmp_path / name, arr)
+    with pytest.raises(PerceptionInputError, match=match) as e:
+        load_depth(tmp_path / name)
+    assert name in str(e.value)
+
+
+def test_all_zero_depth_png_is_refused(tmp_path):
+    cv2.imwrite(str(tmp_path / "z.png"), np.zeros((8, 8), np.uint16))
+    with pytest.raises(PerceptionInputError, match="z.png.*no valid pixel"):
+        load_depth(tmp_path / "z.png")
+
+
+@pytest.mark.parametrize("path", [None, 3, b"d.png", ["d.png"]])
+def test_paths_of_the_wrong_type_raise(path):
+    for fn in (load_rgb, load_depth, load_intrinsics_json, load_extrinsics):
+        with pytest.raises(PerceptionInputError, match="path must be a str"):
+            fn(path)
+
+
+def test_a_folder_is_reported_as_a_folder(tmp_path):
+    (tmp_path / "d.png").mkdir()
+    for fn in (load_rgb, load_depth, load_intrinsics_json, load_extrinsics):
+        with pytest.raises(PerceptionInputError, match="is a folder"):
+            fn(tmp_path / "d.png")
+
+
+def test_empty_npy_and_deeply_nested_json_calibration(tmp_path):
+    (tmp_path / "t.npy").write_bytes(b"")  # EOFError
+    with pytest.raises(PerceptionInputError, match="T_arm_cam"):
+        load_extrinsics(tmp_path / "t.npy")
+    (tmp_path / "deep.json").write_text("[" * 100000 + "]" * 100000)  # RecursionError
+    with pytest.raises(PerceptionInputError, match="deep.json"):
+        load_intrinsics_json(tmp_path / "deep.json")
+    with pytest.raises(PerceptionInputError, match="deep.json"):
+        load_extrinsics(tmp_path / "deep.json")

@@ -11,7 +11,8 @@ from perception import (
     localise,
     look_at,
 )
-from perception.synthetic import render_rgbd
+from perception.localise import MAX_DEPTH_M, check_depth
+from perception.synthetic import default_camera_poses, render_rgbd, sample_canopy
 
 
 def _gt_detection(frame, i=0):
@@ -129,3 +130,70 @@ def test_config_radius_limits_reject(make_canopy, up_camera):
     f = render_rgbd(make_canopy((0.0, 0.0, 0.8), 0.05), up_camera, seed=4)
     cfg = LocaliserConfig(radius_limits_m=(0.01, 0.03))
     assert localise(f.rgb, f.depth_m, [_gt_detection(f)], up_camera, cfg) == []
+
+
+def _same_observations(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.box_xyxy == y.box_xyxy
+        np.testing.assert_array_equal(x.centre_m, y.centre_m)
+        assert x.radius_m == y.radius_m and x.n_points == y.n_points
+
+
+def test_each_fruit_depends_only_on_its_own_box():
+    # One generator was shared by all detections of a call, so a fruit's RANSAC sample (and
+    # whether it was found at all) changed with the detections before it in the list.
+    cam = Camera(T_arm_cam=default_camera_poses()["cam_below_1_optical"], name="c")
+    f = render_rgbd(sample_canopy(0), cam, seed=0)
+    gt = f.gt
+    vis = np.flatnonzero(np.isfinite(gt.boxes_xyxy[:, 0]) & (gt.visible_fraction > 0.5))[:6]
+    dets = [Detection(tuple(float(v) for v in gt.boxes_xyxy[i]), 0.8) for i in vis]
+    assert len(dets) >= 4
+    alone = [o for d in dets for o in localise(f.rgb, f.depth_m, [d], cam)]
+    _same_observations(alone, localise(f.rgb, f.depth_m, dets, cam))
+    _same_observations(alone, localise(f.rgb, f.depth_m, dets[::-1], cam)[::-1])
+    _same_observations(alone[1:], localise(f.rgb, f.depth_m, dets[1:], cam))
+
+
+def test_float_millimetre_depth_is_refused(make_canopy, up_camera):
+    f = render_rgbd(make_canopy((0.0, 0.0, 0.8)), up_camera, seed=3)
+    with pytest.raises(PerceptionInputError, match="millimetres"):
+        localise(f.rgb, f.depth_m * 1000.0, [_gt_detection(f)], up_camera)
+    with pytest.raises(PerceptionInputError, match="MAX_DEPTH_M"):
+        check_depth(np.full((4, 4), 1.5 * MAX_DEPTH_M, np.float32))
+    np.testing.assert_allclose(check_depth(np.full((4, 4), 0.9 * MAX_DEPTH_M)), 0.9 * MAX_DEPTH_M)
+    big = np.full((4, 4), 1.0)
+    big[0, 0] = 1e39  # beyond float32: it became inf, i.e. silently no depth
+    with pytest.raises(PerceptionInputError, match="float32"):
+        check_depth(big)
+
+
+@pytest.mark.parametrize(
+    "detections, camera, config, match",
+    [
+        (None, "ok", None, "detections"),
+        (Detection((0.0, 0.0, 10.0, 10.0), 1.0), "ok", None, "list"),
+        (5, "ok", None, "detections"),
+        ([], None, None, "camera"),
+        ([], "ok", {"min_points": 4}, "LocaliserConfig"),
+    ],
+)
+def test_bad_localise_arguments_raise(up_camera, detections, camera, config, match):
+    rgb, depth = np.zeros((480, 640, 3), np.uint8), np.ones((480, 640), np.float32)
+    cam = up_camera if camera == "ok" else camera
+    with pytest.raises(PerceptionInputError, match=match):
+        localise(rgb, depth, detections, cam, config)
+
+
+def test_detections_may_be_any_iterable(up_camera):
+    rgb, depth = np.zeros((480, 640, 3), np.uint8), np.ones((480, 640), np.float32)
+    assert localise(rgb, depth, iter([]), up_camera) == []
+    assert localise(rgb, depth, (), up_camera) == []
+
+
+def test_ransac_iterations_are_bounded():
+    from perception.localise import MAX_CONFIG_RANSAC_ITERATIONS
+
+    assert LocaliserConfig(ransac_iterations=MAX_CONFIG_RANSAC_ITERATIONS)
+    with pytest.raises(PerceptionInputError, match="ransac_iterations"):
+        LocaliserConfig(ransac_iterations=MAX_CONFIG_RANSAC_ITERATIONS + 1)

@@ -59,3 +59,38 @@ def test_order_is_a_permutation():
     f = [ob(*rng.uniform(-1, 1, 3)) for _ in range(30)]
     out = order_for_harvest(f, x_threshold_m=0.2)
     assert sorted(id(o) for o in out) == sorted(id(o) for o in f)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"centre_m": (np.nan, 0.0, 0.0)}, "centre_m"),
+        ({"centre_m": (0.0, 0.0)}, "centre_m"),
+        ({"centre_m": None}, "centre_m"),
+        ({"radius_m": -1.0}, "radius_m"),
+        ({"radius_m": 0.0}, "radius_m"),
+        ({"radius_m": np.nan}, "radius_m"),
+        ({"score": np.inf}, "score"),
+        ({"score": np.nan}, "score"),
+        ({"score": "9"}, "score"),
+        ({"camera": None}, "camera"),
+    ],
+)
+def test_bad_observation_fields_raise(kw, match):
+    fields = {"centre_m": (0.0, 0.0, 1.0), "radius_m": 0.04, "score": 1.0} | kw
+    with pytest.raises(PerceptionInputError, match=match):
+        FruitObservation(**fields)
+
+
+@pytest.mark.parametrize("per_camera", [None, [ob(0.0), ob(1.0)], ob(0.0), [[ob(0.0), 3]]])
+def test_merge_needs_lists_of_observations(per_camera):
+    with pytest.raises(PerceptionInputError, match="per_camera"):
+        merge_observations(per_camera)
+
+
+def test_order_needs_observations():
+    with pytest.raises(PerceptionInputError, match="fruits"):
+        order_for_harvest([1, 2])
+    with pytest.raises(PerceptionInputError, match="fruits"):
+        order_for_harvest(None)
+    assert len(order_for_harvest(iter([ob(0.0), ob(1.0)]))) == 2

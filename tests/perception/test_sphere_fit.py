@@ -45,7 +45,83 @@ def test_ransac_radius_limits_and_degenerate():
         [rng.uniform(-0.05, 0.05, 100), rng.uniform(-0.05, 0.05, 100), np.ones(100)]
     )
     assert fit_sphere_ransac(plane) is None
-    assert fit_sphere_ransac(np.zeros((3, 3))) is None
+    with pytest.raises(PerceptionInputError, match="4 points"):
+        fit_sphere_ransac(np.zeros((3, 3)))
+
+
+def _degenerate_point_sets():
+    rng = np.random.default_rng(5)
+    line = np.column_stack([np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)])
+    plane = np.column_stack([rng.uniform(-0.04, 0.04, (100, 2)), np.ones(100)])
+    t = np.linspace(0, 6, 50)
+    circle = np.column_stack([0.04 * np.cos(t), 0.04 * np.sin(t), np.ones(50)])
+    same = np.tile([[0.1, 0.2, 1.0]], (4, 1))
+    return [line, plane, circle, same]
+
+
+@pytest.mark.parametrize("points", _degenerate_point_sets())
+def test_degenerate_points_give_no_sphere(points):
+    # collinear, coplanar and identical points have no unique sphere: the least-squares fit
+    # used to return a finite minimum-norm "sphere" for them (r = 0.29 m on a line)
+    c, r = fit_sphere_lsq(points)
+    assert np.isnan(r) and np.all(np.isnan(c))
+    assert fit_sphere_ransac(np.tile(points, (2, 1))) is None
+
+
+@pytest.mark.parametrize(
+    "points, match",
+    [
+        (np.arange(12.0).reshape(6, 2), "shape"),  # was reshaped to 4 points of 3
+        (np.arange(12.0), "shape"),
+        (np.ones((30, 4)), "shape"),
+        (np.zeros((0, 3)), "4 points"),
+        (np.array([[0.0, 0.0, np.nan]] + [[1.0, 2.0, 3.0]] * 5), "finite"),
+        (np.array([[0.0, 0.0, np.inf]] * 6), "finite"),
+        ([["1", "2", "3"]] * 4, "real numbers"),
+        (np.ones((5, 3), bool), "real numbers"),
+        ([[1, 2, 3], [1, 2]], "numbers"),
+        (None, "array"),
+    ],
+)
+def test_points_must_be_n_by_3_finite(points, match):
+    with pytest.raises(PerceptionInputError, match=match):
+        fit_sphere_lsq(points)
+    with pytest.raises(PerceptionInputError, match=match):
+        fit_sphere_ransac(points)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"rng": 3}, "rng"),
+        ({"rng": np.random.RandomState(0)}, "rng"),
+        ({"iterations": 0}, "iterations"),
+        ({"iterations": 2.5}, "iterations"),
+        ({"iterations": 10**9}, "iterations"),
+        ({"tolerance_m": -1.0}, "tolerance_m"),
+        ({"tolerance_m": float("nan")}, "tolerance_m"),
+        ({"radius_limits_m": (0.08, 0.02)}, r"radius_limits_m\[1\]"),
+        ({"radius_limits_m": (0.0, 0.02)}, r"radius_limits_m\[0\]"),
+        ({"radius_limits_m": (float("nan"), 0.08)}, r"radius_limits_m\[0\]"),
+        ({"radius_limits_m": 0.05}, "radius_limits_m"),
+    ],
+)
+def test_bad_ransac_arguments_raise(kw, match):
+    p = cap_points((0.0, 0.0, 1.0), 0.04, 50, np.random.default_rng(0))
+    with pytest.raises(PerceptionInputError, match=match):
+        fit_sphere_ransac(p, **kw)
+
+
+def test_ransac_many_iterations_same_result_in_blocks(monkeypatch):
+    # inlier counting runs in blocks of hypotheses (memory); the result must not depend on it
+    from perception import sphere_fit
+
+    p = cap_points((0.0, 0.0, 1.0), 0.04, 200, np.random.default_rng(3))
+    a = fit_sphere_ransac(p, iterations=500, rng=np.random.default_rng(1))
+    monkeypatch.setattr(sphere_fit, "_DIST_BLOCK", 7 * 200)
+    b = fit_sphere_ransac(p, iterations=500, rng=np.random.default_rng(1))
+    assert a is not None and b is not None
+    np.testing.assert_array_equal(a.centre, b.centre)
 
 
 def test_ray_fit_removes_the_far_cap_bias_of_the_orthogonal_fit():
