@@ -221,6 +221,17 @@ class Camera:
         return (p - t) @ R
 
 
+def _point3(name: str, value: npt.ArrayLike) -> np.ndarray:
+    """(3,) finite float64 of ``value`` for :func:`look_at`."""
+    try:
+        v = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise PerceptionInputError(f"look_at: {name} must be 3 numbers, got {short(value)}") from e
+    if v.shape != (3,) or not np.all(np.isfinite(v)):
+        raise PerceptionInputError(f"look_at: {name} must be 3 finite numbers, got {short(value)}")
+    return v
+
+
 def look_at(
     eye: npt.ArrayLike, target: npt.ArrayLike, up: npt.ArrayLike = (0.0, 0.0, 1.0)
 ) -> np.ndarray:
@@ -235,13 +246,12 @@ def look_at(
     Returns:
         (4, 4) transform from the optical frame to the parent frame.
     """
-    e = np.asarray(eye, dtype=np.float64)
-    z = np.asarray(target, dtype=np.float64) - e
+    e, t, u = (_point3(name, v) for name, v in (("eye", eye), ("target", target), ("up", up)))
+    z = t - e
     n = np.linalg.norm(z)
     if n < 1e-12:
         raise PerceptionInputError("look_at: eye and target coincide; move the target")
     z /= n
-    u = np.asarray(up, dtype=np.float64)
     for cand in (u, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])):
         x = np.cross(z, cand)
         if np.linalg.norm(x) > 1e-6:

@@ -142,6 +142,8 @@ def _read_depth_array(p: Path) -> np.ndarray:
         else:
             arr = data
         arr = np.asarray(arr)
+        if arr.dtype.byteorder == ">":  # a big-endian writer's uint16 or float: same values
+            arr = arr.astype(arr.dtype.newbyteorder("="))
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
         if isinstance(e, PerceptionInputError):
             raise

@@ -6,8 +6,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from perception._validation import short
 from perception.camera import Camera
 from perception.detection import Detector
+from perception.errors import PerceptionInputError
 from perception.localise import LocaliserConfig, localise
 from perception.merge import SAME_FRUIT_DISTANCE_M, merge_observations
 from perception.observation import FruitObservation
@@ -31,7 +33,16 @@ def observe(
 
     Returns:
         Observations of this camera (possibly empty).
+
+    Raises:
+        PerceptionInputError: A detector without a ``detect`` method, or what
+            :func:`perception.localise` refuses.
     """
+    if not callable(getattr(detector, "detect", None)):
+        raise PerceptionInputError(
+            f"detector must have a detect(rgb) method (SSDDetector, ColorDetector), got "
+            f"{type(detector).__name__}"
+        )
     return localise(rgb, depth, detector.detect(rgb), camera, config)
 
 
@@ -47,6 +58,19 @@ def perceive(
     Returns:
         The merged fruit list in the arm frame (order of first sighting; use
         :func:`perception.order_for_harvest` for the picking order).
+
+    Raises:
+        PerceptionInputError: ``frames`` not a sequence of ``(rgb, depth, camera)`` triples,
+            or what :func:`observe` refuses.
     """
+    if isinstance(frames, str | bytes) or not isinstance(frames, Sequence):
+        raise PerceptionInputError(
+            f"frames must be a sequence of (rgb, depth, camera), got {type(frames).__name__}"
+        )
+    for i, frame in enumerate(frames):
+        if not isinstance(frame, tuple | list) or len(frame) != 3:
+            raise PerceptionInputError(
+                f"frames[{i}] must be an (rgb, depth, camera) triple, got {short(frame)}"
+            )
     per_camera = [observe(rgb, depth, cam, detector, config) for rgb, depth, cam in frames]
     return merge_observations(per_camera, distance_m)

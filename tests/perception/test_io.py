@@ -162,3 +162,21 @@ def test_empty_npy_and_deeply_nested_json_calibration(tmp_path):
         load_intrinsics_json(tmp_path / "deep.json")
     with pytest.raises(PerceptionInputError, match="deep.json"):
         load_extrinsics(tmp_path / "deep.json")
+
+
+def test_big_endian_depth_arrays_read_as_their_values(tmp_path):
+    mm = np.full((4, 5), 1500, dtype=">u2")
+    np.save(tmp_path / "be.npy", mm)
+    np.testing.assert_allclose(load_depth(tmp_path / "be.npy"), 1.5)
+    np.save(tmp_path / "bef.npy", np.full((4, 5), 1.25, dtype=">f8"))
+    np.testing.assert_allclose(load_depth(tmp_path / "bef.npy"), 1.25)
+
+
+@pytest.mark.parametrize(
+    "eye, target, up",
+    [([0, 0], [1, 0, 0], [0, 0, 1]), ([0, 0, np.nan], [1, 0, 0], [0, 0, 1]),
+     ([0, 0, 0], "x", [0, 0, 1]), ([0, 0, 0], [1, 0, 0], [0, 1])],
+)  # fmt: skip
+def test_look_at_refuses_bad_vectors(eye, target, up):
+    with pytest.raises(PerceptionInputError, match=r"look_at: (eye|target|up) must be 3"):
+        look_at(eye, target, up)

@@ -197,3 +197,18 @@ def test_ransac_iterations_are_bounded():
     assert LocaliserConfig(ransac_iterations=MAX_CONFIG_RANSAC_ITERATIONS)
     with pytest.raises(PerceptionInputError, match="ransac_iterations"):
         LocaliserConfig(ransac_iterations=MAX_CONFIG_RANSAC_ITERATIONS + 1)
+
+
+def test_observe_and_perceive_refuse_a_missing_detector_and_malformed_frames():
+    from perception import observe, perceive
+
+    rgb = np.zeros((48, 64, 3), np.uint8)
+    depth = np.ones((48, 64), np.float32)
+    with pytest.raises(PerceptionInputError, match="detector must have a detect"):
+        observe(rgb, depth, None, None)
+    with pytest.raises(
+        PerceptionInputError, match=r"frames\[0\] must be an \(rgb, depth, camera\)"
+    ):
+        perceive([(rgb, depth)], None)
+    with pytest.raises(PerceptionInputError, match="frames must be a sequence"):
+        perceive(None, None)
