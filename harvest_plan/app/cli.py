@@ -358,7 +358,16 @@ def _load_problem(path: Path) -> dict[str, Any]:
     missing = [k for k in ("group", "start", "goal") if k not in data]
     if missing:
         raise InvalidInputError(f"{path}: missing keys {missing} (need group, start, goal)")
+    unknown = sorted(str(k) for k in data if k not in _PROBLEM_KEYS)
+    if unknown:
+        raise InvalidInputError(
+            f"{path}: unknown keys {unknown}; a problem file holds {sorted(_PROBLEM_KEYS)} "
+            "(the planner, seed and time limit are command-line options)"
+        )
     return data
+
+
+_PROBLEM_KEYS = frozenset({"group", "start", "goal", "scene", "scene_file", "orchard"})
 
 
 def _refuse_problem_set(path: Path, data: dict[str, Any]) -> None:

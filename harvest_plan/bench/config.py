@@ -73,6 +73,9 @@ class SweepConfig:
             )
         if len(set(self.seeds)) != len(self.seeds):
             raise InvalidInputError(f"seeds repeat: {self.seeds}")
+        for what, names in (("planners", self.planners), ("peer_planners", self.peer_planners)):
+            if len(set(names)) != len(names):
+                raise InvalidInputError(f"{what} repeat: {list(names)} (each runs once per seed)")
         for name, v in (
             ("time_limit_s", self.time_limit_s),
             ("optimizing_time_limit_s", self.optimizing_time_limit_s),

@@ -103,7 +103,13 @@ def _load_problem_sources(
 
 
 def _split(text: str) -> tuple[str, ...]:
-    return tuple(x.strip() for x in text.split(",") if x.strip())
+    """The names of a comma-separated list ("" is none); an empty name between commas raises."""
+    if not text.strip():
+        return ()
+    names = tuple(x.strip() for x in text.split(","))
+    if not all(names):
+        raise InvalidInputError(f"empty name in the list {text!r} (a stray comma?)")
+    return names
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -63,6 +63,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from harvest_plan._validation import short
 from harvest_plan.collision.capsules import CapsuleModel, default_cache_dir, fit_capsules
 from harvest_plan.collision.checker import CollisionChecker
 from harvest_plan.exceptions import InvalidInputError, SceneError, UnreachablePoseError
@@ -339,7 +340,13 @@ def load_problems(path: str | Path, robot: Robot | None = None) -> list[HarvestP
         else:
             scene = scene_from_json(ref, p.parent)
         joints = entry["joints"]
-        joints = joints if isinstance(joints, str) else tuple(str(j) for j in joints)
+        if not isinstance(joints, str) and not (
+            isinstance(joints, list) and joints and all(isinstance(j, str) for j in joints)
+        ):
+            raise InvalidInputError(
+                f"{where}.joints must be a group name or a list of joint names, got {short(joints)}"
+            )
+        joints = joints if isinstance(joints, str) else tuple(joints)
         q_fixed = entry.get("q_fixed")
         problem = HarvestProblem(
             name=name,

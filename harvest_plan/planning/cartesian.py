@@ -31,8 +31,14 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from harvest_plan._validation import as_float, as_rigid_transform
-from harvest_plan.exceptions import InvalidInputError, InvalidStartError, RobotModelError
+from harvest_plan._validation import as_float, as_rigid_transform, short
+from harvest_plan.exceptions import (
+    InvalidInputError,
+    InvalidStartError,
+    JointLimitError,
+    RobotModelError,
+    UnreachablePoseError,
+)
 from harvest_plan.robot.robot import Robot
 from harvest_plan.scene.scene import Scene
 
@@ -130,6 +136,18 @@ def plan_cartesian(
     from harvest_plan.planning.planner import Planner
     from harvest_plan.robot.numerical_ik import numerical_ik
 
+    if not isinstance(robot, Robot):
+        raise InvalidInputError(f"robot must be a harvest_plan Robot, got {type(robot).__name__}")
+    if planner is not None and not isinstance(planner, Planner):
+        raise InvalidInputError(
+            f"planner must be a Planner of this robot or None, got {type(planner).__name__}"
+        )
+    if planner is not None and planner.robot is not robot:
+        raise InvalidInputError("planner was built for another robot; give that robot's Planner")
+    if scene is not None and not isinstance(scene, Scene):
+        raise InvalidInputError(f"scene must be a Scene or None, got {type(scene).__name__}")
+    if not isinstance(link, str):
+        raise InvalidInputError(f"link must be a link or frame name, got {short(link)}")
     grp = robot.group(joints)
     if not robot.model.existFrame(link):
         raise RobotModelError(f"no frame {link!r} in the robot model")
@@ -140,7 +158,7 @@ def plan_cartesian(
     vstep = as_float("validation_step_rad", validation_step_rad, low=0.0, low_open=True, high=0.01)
     try:
         q0 = grp.check(start, "start")
-    except Exception as e:
+    except JointLimitError as e:  # shape and NaN errors stay InvalidInputError
         raise InvalidStartError(str(e)) from e
     ctx = planner or shared_context(robot, False, lambda r, f: Planner(r, fast=f))
     qf = robot.rest_configuration() if q_fixed is None else robot.check_full(q_fixed)
@@ -169,7 +187,7 @@ def plan_cartesian(
             sol = numerical_ik(
                 robot, grp, link, T, q_seed=path[-1], q_fixed=qf, n_restarts=0, max_iter=200
             )[0]
-        except Exception:  # UnreachablePoseError: the line leaves the reachable set here
+        except UnreachablePoseError:  # the line leaves the reachable set here
             status = CartesianStatus.UNREACHABLE
             message = f"pose {k}/{n} of the line ({k / n:.0%}) has no IK solution near the last"
             break

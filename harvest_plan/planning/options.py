@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from functools import cache
 from typing import Any
 
@@ -261,6 +261,11 @@ class PlanOptions:
         The harvest executive, the ``plan`` problem-file form and the harvest benchmark backend
         pass it explicitly; general problems use the class defaults.
         """
+        unknown = sorted(set(overrides) - {f.name for f in fields(cls)})
+        if unknown:
+            raise InvalidInputError(
+                f"PlanOptions has no field(s) {unknown}; fields: {[f.name for f in fields(cls)]}"
+            )
         return replace(HARVEST_PLAN_OPTIONS, **overrides)
 
     def __post_init__(self) -> None:

@@ -226,6 +226,22 @@ class Planner:
         pair_seed: int = 0,
         mesh_pair_excess: float = 0.05,
     ) -> None:
+        if not isinstance(robot, Robot):
+            raise InvalidInputError(
+                f"Planner needs a harvest_plan.Robot (Robot.from_urdf, DualArmRobot.default()), "
+                f"got {type(robot).__name__}"
+            )
+        fast = as_bool("fast", fast)
+        pair_samples = as_int("pair_samples", pair_samples, low=1, high=1_000_000)
+        pair_seed = as_int("pair_seed", pair_seed, low=0)
+        mesh_pair_excess = as_float("mesh_pair_excess", mesh_pair_excess, low=0.0, high=1.0)
+        if capsules is not None and not hasattr(capsules, "capsules"):
+            raise InvalidInputError(
+                "capsules must be a capsule model (harvest_plan.collision.capsules.fit_capsules), "
+                f"got {type(capsules).__name__}"
+            )
+        if scene is not None and not isinstance(scene, Scene):
+            raise InvalidInputError(f"scene must be a Scene or None, got {type(scene).__name__}")
         self.robot = robot
         self.exact_link_pairs: list[tuple[str, str]] = [
             (str(a), str(b)) for a, b in robot.active_link_pairs()
@@ -335,6 +351,10 @@ class Planner:
 
     def set_scene(self, scene: Scene) -> None:
         """Replace the default scene of later queries (objects in the URDF root frame)."""
+        if not isinstance(scene, Scene):
+            raise InvalidInputError(
+                f"set_scene takes a Scene (Scene(()) for none), got {type(scene).__name__}"
+            )
         handle = self._make_handle(scene)
         self._scene, self._handle = scene, handle
 
@@ -936,6 +956,9 @@ def plan(
     if goal_pose is not None or goal_link is not None:
         if goal is not None or goal_pose is None or not goal_link:
             raise InvalidInputError("give either goal, or goal_pose together with goal_link")
+        if not isinstance(goal_link, str):
+            raise InvalidInputError(f"goal_link must be a link name, got {short(goal_link)}")
+        pose_seed = 0 if seed is None else as_int("seed", seed, low=0, high=2**32 - 1)
         from harvest_plan.planning.pose_goal import goal_from_pose
 
         goal = goal_from_pose(
@@ -946,7 +969,7 @@ def plan(
             start,
             q_fixed=q_fixed,
             scene=scene if scene is not None else Scene(()),
-            seed=0 if seed is None else int(seed) % 2**32,
+            seed=pose_seed,
         )
     elif goal is None:
         raise InvalidInputError("give a goal (joint values) or goal_pose with goal_link")

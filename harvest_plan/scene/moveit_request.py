@@ -40,8 +40,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from harvest_plan._validation import short
-from harvest_plan.exceptions import SceneError
+from harvest_plan._validation import as_array, as_rigid_transform, short
+from harvest_plan.exceptions import InvalidInputError, SceneError
 from harvest_plan.scene.moveit_fields import (
     as_list,
     as_mapping,
@@ -110,6 +110,25 @@ class PlanRequest:
     start_state: Mapping[str, float] = field(default_factory=dict)
     planner_id: str | None = None
     time_limit_s: float | None = None
+
+    def __post_init__(self) -> None:
+        names = self.joint_names
+        if isinstance(names, str) or not isinstance(names, tuple | list):
+            raise InvalidInputError(f"joint_names must be a tuple of names, got {short(names)}")
+        if not all(isinstance(n, str) and n for n in names):
+            raise InvalidInputError(f"joint_names must be non-empty strings, got {short(names)}")
+        n = len(names)
+        object.__setattr__(self, "joint_names", tuple(names))
+        object.__setattr__(self, "start", _readonly(as_array("start", self.start, (n,))))
+        if self.goal is not None:
+            object.__setattr__(self, "goal", _readonly(as_array("goal", self.goal, (n,))))
+        if self.goal_pose is not None:
+            T = as_rigid_transform("goal_pose", self.goal_pose)
+            object.__setattr__(self, "goal_pose", _readonly(T))
+        if (self.goal_pose is None) != (self.goal_link is None):
+            raise InvalidInputError("a pose goal needs both goal_pose and goal_link")
+        if (self.goal is None) == (self.goal_pose is None):
+            raise InvalidInputError("give exactly one of goal (joint values) and goal_pose")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:

@@ -29,6 +29,7 @@ the input.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -251,7 +252,11 @@ def load_yaml_documents(
         SceneError: (or ``error``) unreadable file, or anything :func:`parse_yaml_documents`
             refuses; the message names the file.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise error(f"{what} path must be a str or pathlib.Path, got {type(path).__name__}")
     p = Path(path)
+    if p.is_dir():
+        raise error(f"{what} {p} is a folder, not a file")
     try:
         size = p.stat().st_size
         if size > MAX_YAML_BYTES:

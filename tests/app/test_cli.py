@@ -88,6 +88,14 @@ def test_plan_reports_bad_problem_file(tmp_path: Path, capsys) -> None:
     assert "missing keys" in capsys.readouterr().err
 
 
+def test_plan_refuses_unknown_problem_keys(tmp_path: Path, capsys) -> None:
+    path = tmp_path / "extra.yaml"
+    path.write_text(yaml.safe_dump({"group": "upper", "start": [0] * 6, "goal": [0] * 6,
+                                    "q_fixed": [1.0]}))  # fmt: skip
+    assert cli.main(["plan", str(path)]) == 2
+    assert "unknown keys ['q_fixed']" in capsys.readouterr().err
+
+
 def test_bench_is_forwarded(monkeypatch) -> None:
     seen: list[list[str]] = []
     import harvest_plan.bench.runner as bench

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -90,3 +91,13 @@ def test_error_summary_counts_and_quotes_the_first_error():
 )
 def test_a_raised_input_error_is_not_a_crash(error, status):
     assert error_planner_status(error) == status
+
+
+@pytest.mark.parametrize(
+    ("planners", "match"),
+    [("RRT,RRT", r"planners repeat: \['RRT', 'RRT'\]"), ("RRTConnect,,RRT", "empty name")],
+)
+def test_a_planner_list_with_repeats_or_empty_names_is_refused(tmp_path, capsys, planners, match):
+    args = ["--problems", "reference", "--planners", planners, "--out", str(tmp_path / "out")]
+    assert main(args) == 2
+    assert re.search(match, capsys.readouterr().err)

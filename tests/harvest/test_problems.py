@@ -150,6 +150,8 @@ def test_user_problem_file(robot, tmp_path):
         (lambda d: d["problems"].append(dict(d["problems"][0])), "duplicate"),
         (lambda d: d.update(format="other"), "format"),
         (lambda d: d["problems"][0].update(fruit="fruit_9"), "not in its scene"),
+        (lambda d: d["problems"][0].update(joints=5), "joints must be a group name or a list"),
+        (lambda d: d["problems"][0].update(joints=[]), "joints must be a group name or a list"),
     ],
 )
 def test_malformed_problem_files_raise(tmp_path, mutate, match):

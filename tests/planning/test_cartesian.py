@@ -88,3 +88,25 @@ def test_a_step_that_needs_too_many_poses_is_refused(dual_arm):
         plan_cartesian(
             dual_arm, "upper", Scene(()), start, T1, info.tool_frame, step_m=1e-9, q_fixed=home
         )
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"link": 5}, "link must be a link or frame name"),
+        ({"link": None}, "link must be a link or frame name"),
+        ({"planner": "x"}, "planner must be a Planner"),
+        ({"planner": object()}, "planner must be a Planner"),
+        ({"scene": "x"}, "scene must be a Scene"),
+        ({"robot": None}, "robot must be a harvest_plan Robot"),
+    ],
+)
+def test_bad_arguments_are_named_not_raw_errors(dual_arm, change, match):
+    from harvest_plan.exceptions import InvalidInputError
+
+    info, home, start = _arm(dual_arm)
+    T1 = _offset(dual_arm.frame_pose(info.tool_frame, home), [0.0, 0.0, -0.02])
+    kw = {"robot": dual_arm, "scene": Scene(()), "link": info.tool_frame, **change}
+    robot, scene, link = kw.pop("robot"), kw.pop("scene"), kw.pop("link")
+    with pytest.raises(InvalidInputError, match=match):
+        plan_cartesian(robot, "upper", scene, start, T1, link, q_fixed=home, **kw)

@@ -320,3 +320,50 @@ def test_checks_and_queries_refuse_bad_arguments_naming_them(ur5_planner, call, 
 def test_steps_too_small_to_finish_are_refused(bad):
     with pytest.raises(InvalidInputError, match=next(iter(bad))):
         PlanOptions(**bad)
+
+
+# ------------------------------------------------------------------ Planner construction
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"scene": "x"}, "scene must be a Scene"),
+        ({"capsules": object()}, "capsules must be a capsule model"),
+        ({"pair_samples": -5}, "pair_samples"),
+        ({"pair_samples": 2.5}, "pair_samples"),
+        ({"pair_samples": "abc"}, "pair_samples"),
+        ({"pair_seed": -1}, "pair_seed"),
+        ({"pair_seed": "x"}, "pair_seed"),
+        ({"mesh_pair_excess": float("nan")}, "mesh_pair_excess"),
+        ({"mesh_pair_excess": -3}, "mesh_pair_excess"),
+        ({"fast": "no"}, "fast"),
+    ],
+)
+def test_planner_construction_names_a_bad_argument(dual_arm, kwargs, match):
+    from harvest_plan.planning.planner import Planner
+
+    with pytest.raises(InvalidInputError, match=match):
+        Planner(dual_arm, **kwargs)
+
+
+def test_planner_needs_a_robot_and_set_scene_a_scene(ur5_planner):
+    from harvest_plan.planning.planner import Planner
+
+    with pytest.raises(InvalidInputError, match="Planner needs a harvest_plan.Robot"):
+        Planner(None)  # type: ignore[arg-type]
+    for bad in (None, "x", []):
+        with pytest.raises(InvalidInputError, match="set_scene takes a Scene"):
+            ur5_planner.set_scene(bad)
+
+
+@pytest.mark.parametrize(("seed", "link"), [("abc", "upper_ee_tip"), ([1], "upper_ee_tip"), (0, 5)])
+def test_a_pose_goal_checks_its_seed_and_link_first(dual_arm, seed, link):
+    from harvest_plan.scene.scene import Scene
+
+    q0 = dual_arm.home()[dual_arm.groups["upper"].q_indices]
+    with pytest.raises(InvalidInputError, match="seed|goal_link"):
+        plan(dual_arm, "upper", Scene(()), q0, None, goal_pose=np.eye(4), goal_link=link, seed=seed)
+
+
+def test_harvest_options_name_an_unknown_field():
+    with pytest.raises(InvalidInputError, match=r"PlanOptions has no field\(s\) \['foo'\]"):
+        PlanOptions.harvest(foo=1)

@@ -137,3 +137,28 @@ def test_file_errors_name_the_file(tmp_path):
     p.write_text("goal_constraints: []\n")
     with pytest.raises(SceneError, match=r"r\.yaml: goal_constraints: exactly one goal"):
         load_moveit_request(p)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"joint_names": 5, "start": [0.0], "goal": [0.0]}, "joint_names must be a tuple"),
+        ({"joint_names": ("a", ""), "start": [0, 0], "goal": [0, 0]}, "non-empty strings"),
+        ({"joint_names": ("a",), "start": "x", "goal": [0.0]}, "start must be an array"),
+        ({"joint_names": ("a",), "start": [0.0, 1.0], "goal": [0.0]}, r"start must have shape"),
+        ({"joint_names": ("a",), "start": [0.0]}, "exactly one of goal"),
+        ({"joint_names": ("a",), "start": [0.0], "goal_pose": np.eye(4)}, "both goal_pose and"),
+    ],
+)
+def test_a_plan_request_checks_its_fields(kwargs, match):
+    from harvest_plan.exceptions import InvalidInputError
+    from harvest_plan.scene.moveit_request import PlanRequest
+
+    with pytest.raises(InvalidInputError, match=match):
+        PlanRequest(**kwargs)
+
+
+@pytest.mark.parametrize("bad", [5, None])
+def test_a_request_path_must_be_a_path(bad):
+    with pytest.raises(SceneError, match="path must be a str or pathlib.Path"):
+        load_moveit_request(bad)
