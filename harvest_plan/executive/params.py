@@ -5,19 +5,58 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from harvest_plan.exceptions import InvalidInputError
+from harvest_plan._validation import (
+    as_array,
+    as_bool,
+    as_float,
+    as_int,
+    as_time_limit,
+    short,
+)
+from harvest_plan.exceptions import InvalidInputError, PlannerError
 from harvest_plan.harvest.motion import HarvestMotionParams
+from harvest_plan.planning.options import MIN_STEP_RAD, MIN_SWEEP_M, check_planner
 from harvest_plan.robot.robot import DEFAULT_ACCELERATION_RAD_S2
 
-__all__ = ["UR_MOVEIT_ACCELERATION_RAD_S2", "ExecutiveParams", "Target"]
+__all__ = [
+    "MAX_COUNT",
+    "MAX_PLAN_ATTEMPTS",
+    "MAX_SHORTCUT_ITERATIONS",
+    "MAX_STEP_RAD",
+    "MAX_TARGET_RADIUS_M",
+    "UR_MOVEIT_ACCELERATION_RAD_S2",
+    "ExecutiveParams",
+    "Target",
+]
 
 UR_MOVEIT_ACCELERATION_RAD_S2 = DEFAULT_ACCELERATION_RAD_S2
 """Joint acceleration limit of every UR joint, rad/s², from Universal Robots' MoveIt config
 (``UniversalRobots/Universal_Robots_ROS2_Driver``, ``ur_moveit_config/config/joint_limits.yaml``,
 ``max_acceleration: 5.0`` for all six joints); the URDF has no acceleration field."""
+
+MAX_TARGET_RADIUS_M = 1.0
+"""Largest accepted :attr:`Target.radius_m`, m (fruit are a few cm across)."""
+
+MAX_STEP_RAD = math.pi
+"""Largest accepted ``validation_step_rad`` and ``twist_audit_step_rad``, rad (the smallest
+is :data:`harvest_plan.planning.options.MIN_STEP_RAD`)."""
+
+MAX_PLAN_ATTEMPTS = 100
+"""Largest accepted ``ExecutiveParams.plan_attempts`` (planner calls per planner and motion;
+in a reproducible run they alone bound a motion's planning work)."""
+
+MAX_SHORTCUT_ITERATIONS = 10_000
+"""Largest accepted ``ExecutiveParams.shortcut_iterations`` (each one is exact-checked)."""
+
+MAX_COUNT = 1_000
+"""Largest accepted ``approach_goals``, ``max_lower_delays``, ``lower_defer_tries`` and
+``rebalance_moves`` of :class:`ExecutiveParams`."""
+
+_ARM_KEYS = frozenset({"upper", "lower"})
 
 
 @dataclass(frozen=True)
@@ -35,13 +74,19 @@ class Target:
     radius_m: float
 
     def __post_init__(self) -> None:
-        c = np.asarray(self.centre_world, dtype=float).reshape(-1)
-        if c.shape != (3,) or not np.all(np.isfinite(c)):
-            raise InvalidInputError(f"target {self.name!r}: centre must be 3 finite numbers")
-        if not (math.isfinite(self.radius_m) and self.radius_m > 0):
+        if not isinstance(self.name, str) or not self.name:
             raise InvalidInputError(
-                f"target {self.name!r}: radius must be > 0, got {self.radius_m}"
+                f"Target.name must be a non-empty string, got {type(self.name).__name__} "
+                f"{short(self.name)}"
             )
+        c = as_array(f"target {self.name!r}: Target.centre_world", self.centre_world, (3,))
+        as_float(
+            f"target {self.name!r}: Target.radius_m",
+            self.radius_m,
+            low=0.0,
+            low_open=True,
+            high=MAX_TARGET_RADIUS_M,
+        )
         c.setflags(write=False)
         object.__setattr__(self, "centre_world", c)
 
@@ -175,6 +220,78 @@ class ExecutiveParams:
     reproducible_max_checks: int = 100_000
     seed: int = 0
 
+    def __post_init__(self) -> None:
+        def name(field_name: str) -> str:
+            return f"ExecutiveParams.{field_name}"
+
+        if not isinstance(self.planner, str):
+            raise InvalidInputError(
+                f"{name('planner')} must be a planner name, got "
+                f"{type(self.planner).__name__} {short(self.planner)}"
+            )
+        _check_planner(name("planner"), self.planner)
+        if not isinstance(self.fallback_planners, tuple):
+            raise InvalidInputError(
+                f"{name('fallback_planners')} must be a tuple of planner names, got "
+                f"{type(self.fallback_planners).__name__} {short(self.fallback_planners)}"
+            )
+        for k, planner in enumerate(self.fallback_planners):
+            if not isinstance(planner, str):
+                raise InvalidInputError(
+                    f"{name('fallback_planners')}[{k}] must be a planner name, got "
+                    f"{type(planner).__name__} {short(planner)}"
+                )
+            _check_planner(f"{name('fallback_planners')}[{k}]", planner)
+        if len(set(self.fallback_planners)) != len(self.fallback_planners):
+            raise InvalidInputError(
+                f"{name('fallback_planners')} lists a planner twice: "
+                f"{short(self.fallback_planners)}"
+            )
+        as_int(name("approach_goals"), self.approach_goals, low=1, high=MAX_COUNT)
+        as_time_limit(name("plan_time_limit_s"), self.plan_time_limit_s)
+        as_int(name("plan_attempts"), self.plan_attempts, low=1, high=MAX_PLAN_ATTEMPTS)
+        as_time_limit(name("give_up_s"), self.give_up_s)
+        for flag in (
+            "dual_arm",
+            "certify_clearance",
+            "replan_around_upper",
+            "spline_timing",
+            "try_direct",
+            "audit",
+        ):
+            as_bool(name(flag), getattr(self, flag))
+        if not isinstance(self.motion, HarvestMotionParams):
+            raise InvalidInputError(
+                f"{name('motion')} must be a HarvestMotionParams, got "
+                f"{type(self.motion).__name__} {short(self.motion)}"
+            )
+        if self.acceleration_rad_s2 is not None:
+            as_float(name("acceleration_rad_s2"), self.acceleration_rad_s2, low=0.0, low_open=True)
+        for key, value in _per_arm(name("drop_tip_world"), self.drop_tip_world).items():
+            as_array(f"{name('drop_tip_world')}[{key!r}]", value, (3,))
+        for key, value in _per_arm(
+            name("cycle_overhead_estimate_s"), self.cycle_overhead_estimate_s
+        ).items():
+            as_float(f"{name('cycle_overhead_estimate_s')}[{key!r}]", value, low=0.0)
+        for step in ("validation_step_rad", "twist_audit_step_rad"):
+            as_float(name(step), getattr(self, step), low=MIN_STEP_RAD, high=MAX_STEP_RAD)
+        as_float(name("max_sweep_m"), self.max_sweep_m, low=MIN_SWEEP_M)
+        as_float(name("swept_margin_m"), self.swept_margin_m, low=0.0)
+        for count in ("max_lower_delays", "lower_defer_tries", "rebalance_moves"):
+            as_int(name(count), getattr(self, count), low=0, high=MAX_COUNT)
+        as_float(name("lower_defer_wait_s"), self.lower_defer_wait_s, low=0.0, allow_inf=True)
+        as_float(name("rebalance_min_gap_s"), self.rebalance_min_gap_s, low=0.0)
+        as_int(
+            name("shortcut_iterations"),
+            self.shortcut_iterations,
+            low=0,
+            high=MAX_SHORTCUT_ITERATIONS,
+        )
+        if self.planning_time_s is not None:
+            as_time_limit(name("planning_time_s"), self.planning_time_s)
+        as_int(name("reproducible_max_checks"), self.reproducible_max_checks, low=1, high=2**63 - 1)
+        as_int(name("seed"), self.seed, low=0)
+
     @property
     def call_time_limit_s(self) -> float:
         """Wall-clock limit of one planner call, s (a safety net in reproducible runs)."""
@@ -186,3 +303,27 @@ class ExecutiveParams:
     def call_max_checks(self) -> int | None:
         """Checks budget of one planner call (``None``: the clock only)."""
         return None if self.planning_time_s is None else self.reproducible_max_checks
+
+
+def _per_arm(field_name: str, value: Any) -> Mapping[str, Any]:
+    """``value`` as a mapping with exactly the keys ``"upper"`` and ``"lower"``."""
+    if not isinstance(value, Mapping):
+        raise InvalidInputError(
+            f"{field_name} must be a mapping with keys 'upper' and 'lower', got "
+            f"{type(value).__name__} {short(value)}"
+        )
+    keys = set(value)
+    if keys != _ARM_KEYS:
+        raise InvalidInputError(
+            f"{field_name} must have exactly the keys 'lower' and 'upper', got "
+            f"{short(sorted(map(str, keys)))}"
+        )
+    return value
+
+
+def _check_planner(field_name: str, planner: str) -> None:
+    """:func:`~harvest_plan.planning.options.check_planner` with ``field_name`` in the message."""
+    try:
+        check_planner(planner)
+    except PlannerError as e:
+        raise PlannerError(f"{field_name}: {e}") from e

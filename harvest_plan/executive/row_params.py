@@ -7,13 +7,31 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from harvest_plan._validation import as_bool, as_float, as_int
+from harvest_plan._validation import as_bool, as_float, as_int, short
+from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.executive.cycle_cost import CycleCostParams
 from harvest_plan.executive.fruit_map import Observation
 from harvest_plan.executive.occupancy import OccupancyParams
 from harvest_plan.scene.row import PlatformParams
 
-__all__ = ["Perceiver", "RowHarvestParams", "StopObservation"]
+__all__ = [
+    "MAX_ROW_STOPS",
+    "MAX_TRAVEL_POSE_TRIES",
+    "MIN_GRID_M",
+    "Perceiver",
+    "RowHarvestParams",
+    "StopObservation",
+]
+
+MIN_GRID_M = 0.01
+"""Smallest accepted ``RowHarvestParams.grid_m``, m: the candidate stops (one per ``grid_m``
+of row, each priced for every fruit and arm) stay at most 100 per metre."""
+
+MAX_ROW_STOPS = 10_000
+"""Largest accepted ``RowHarvestParams.max_stops``."""
+
+MAX_TRAVEL_POSE_TRIES = 1_000
+"""Largest accepted ``RowHarvestParams.travel_pose_tries``."""
 
 
 @dataclass(frozen=True)
@@ -41,6 +59,13 @@ Perceiver = Callable[[float, frozenset[int]], StopObservation]
 @dataclass(frozen=True)
 class RowHarvestParams:
     """Parameters of a row harvest (lengths m, times s).
+
+    Bounds (checked on construction, :class:`~harvest_plan.exceptions.InvalidInputError`
+    naming the field otherwise): ``grid_m`` >= :data:`MIN_GRID_M`; ``max_step_m``,
+    ``view_half_width_m``, ``same_fruit_m`` and ``match_m`` > 0; ``horizon_m``,
+    ``fruit_padding_m`` and ``stop_overhead_s`` >= 0; ``unseen_window_m`` >= ``grid_m / 2``;
+    ``max_stops`` in [1, :data:`MAX_ROW_STOPS`]; ``travel_pose_tries`` in
+    [1, :data:`MAX_TRAVEL_POSE_TRIES`]; every number finite.
 
     Attributes:
         platform: The platform's motion and capture times.
@@ -106,7 +131,20 @@ class RowHarvestParams:
     unseen_window_m: float | None = 0.4
 
     def __post_init__(self) -> None:
-        for name in ("grid_m", "max_step_m", "view_half_width_m", "same_fruit_m", "match_m"):
+        for name, cls, optional in (
+            ("platform", PlatformParams, False),
+            ("occupancy", OccupancyParams, True),
+            ("costs", CycleCostParams, False),
+        ):
+            value = getattr(self, name)
+            if not (isinstance(value, cls) or (optional and value is None)):
+                want = cls.__name__ + (" or None" if optional else "")
+                raise InvalidInputError(
+                    f"RowHarvestParams.{name} must be {want}, got "
+                    f"{type(value).__name__} {short(value)}"
+                )
+        as_float("RowHarvestParams.grid_m", self.grid_m, low=MIN_GRID_M)
+        for name in ("max_step_m", "view_half_width_m", "same_fruit_m", "match_m"):
             as_float(f"RowHarvestParams.{name}", getattr(self, name), low=0.0, low_open=True)
         for name in ("horizon_m", "fruit_padding_m", "stop_overhead_s"):
             as_float(f"RowHarvestParams.{name}", getattr(self, name), low=0.0)
@@ -116,7 +154,12 @@ class RowHarvestParams:
                 self.unseen_window_m,
                 low=self.grid_m / 2,
             )
-        as_int("RowHarvestParams.max_stops", self.max_stops, low=1)
-        as_int("RowHarvestParams.travel_pose_tries", self.travel_pose_tries, low=1)
+        as_int("RowHarvestParams.max_stops", self.max_stops, low=1, high=MAX_ROW_STOPS)
+        as_int(
+            "RowHarvestParams.travel_pose_tries",
+            self.travel_pose_tries,
+            low=1,
+            high=MAX_TRAVEL_POSE_TRIES,
+        )
         as_bool("RowHarvestParams.reperceive", self.reperceive)
         as_bool("RowHarvestParams.scene_checked_options", self.scene_checked_options)
