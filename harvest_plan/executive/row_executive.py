@@ -34,7 +34,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from harvest_plan.exceptions import HarvestPlanError
+from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 from harvest_plan.executive.arm_configuration import (
     ARMS,
     configurations_at,
@@ -85,7 +85,21 @@ class RowHarvester:
         params: ExecutiveParams | None = None,
         row_params: RowHarvestParams | None = None,
     ) -> None:
-        """Set up the harvest of ``row`` with one shared planning ``backend``."""
+        """Set up the harvest of ``row`` with one shared planning ``backend``.
+
+        Raises:
+            InvalidInputError: ``robot``, ``row``, ``params`` or ``row_params`` of the wrong type.
+        """
+        for name, value, kind, want in (
+            ("robot", robot, DualArmRobot, "a DualArmRobot"),
+            ("row", row, Row, "a Row (generate_row)"),
+            ("params", params, (ExecutiveParams, type(None)), "ExecutiveParams or None"),
+            ("row_params", row_params, (RowHarvestParams, type(None)), "RowHarvestParams or None"),
+        ):
+            if not isinstance(value, kind):
+                raise InvalidInputError(
+                    f"RowHarvester: {name} must be {want}, got {type(value).__name__}"
+                )
         self.robot = robot
         self.row = row
         self.backend = backend

@@ -163,3 +163,14 @@ def test_an_arm_that_would_sweep_through_a_map_fruit_travels_in_a_travel_pose(do
         sum(s.stow_s for s in run.stops) / rep.n_harvested
     )
     assert [c for c in rep.contacts if c.phase == "travel"] == []
+
+
+@pytest.mark.parametrize("which", ["robot", "row", "params", "row_params"])
+def test_the_row_harvester_names_an_argument_of_the_wrong_type(dual_arm, which) -> None:
+    from harvest_plan.exceptions import InvalidInputError
+
+    args = {"robot": dual_arm, "row": generate_row(seed=0), "params": None, "row_params": None}
+    args[which] = "x"
+    with pytest.raises(InvalidInputError, match=f"RowHarvester: {which} must be"):
+        RowHarvester(args["robot"], args["row"], PlannerBackend(dual_arm), args["params"],
+                     args["row_params"])  # fmt: skip
