@@ -947,18 +947,20 @@ def plan(
         )
     if not isinstance(collision, str):
         raise InvalidInputError(f"collision must be one of {COLLISION_MODELS}, got {collision!r}")
+    pose_goal = goal_pose is not None or goal_link is not None
+    if pose_goal:  # checked before any context is built for the robot
+        if goal is not None or goal_pose is None or not goal_link:
+            raise InvalidInputError("give either goal, or goal_pose together with goal_link")
+        if not isinstance(goal_link, str):
+            raise InvalidInputError(f"goal_link must be a link name, got {short(goal_link)}")
+    pose_seed = 0 if seed is None else as_int("seed", seed, low=0, high=2**32 - 1)
     ctx = _CONTEXTS.get(robot)
     if ctx is None or (collision != "exact" and not ctx.has_fast):
         from harvest_plan.planning.contexts import shared_context
 
         ctx = shared_context(robot, collision != "exact", lambda r, f: Planner(r, fast=f))
         _CONTEXTS[robot] = ctx
-    if goal_pose is not None or goal_link is not None:
-        if goal is not None or goal_pose is None or not goal_link:
-            raise InvalidInputError("give either goal, or goal_pose together with goal_link")
-        if not isinstance(goal_link, str):
-            raise InvalidInputError(f"goal_link must be a link name, got {short(goal_link)}")
-        pose_seed = 0 if seed is None else as_int("seed", seed, low=0, high=2**32 - 1)
+    if pose_goal:
         from harvest_plan.planning.pose_goal import goal_from_pose
 
         goal = goal_from_pose(
