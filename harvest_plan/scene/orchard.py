@@ -30,6 +30,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from harvest_plan._validation import as_array, as_choice, as_float, as_int, short
 from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.scene.scene import Capsule, Cylinder, Primitive, Scene, Sphere
 
@@ -44,6 +45,45 @@ BRANCH_KINDS = ("trunk", "scaffold", "lateral", "spur")
 
 GENERATOR_VERSION = 2
 """Bumped whenever the same parameters start to give different geometry (cache keys use it)."""
+
+MIN_FRUITS, MAX_FRUITS = 30, 120
+"""Accepted range of ``n_fruits``."""
+
+MAX_X_RANGE_M = 200.0
+"""Longest ``x_range_m`` span, m (a whole row of :mod:`harvest_plan.scene.row` at most)."""
+
+MAX_ABS_X_M = 1.0e4
+"""Largest ``|x|`` of ``x_range_m`` and ``post_x_m``, m."""
+
+MIN_BAND_Z_M, MAX_BAND_Z_M = 0.2, 5.0
+"""``band_z_m`` must start above the first and end at most at the second, m."""
+
+MAX_CANOPY_Y_M = 5.0
+"""Deepest canopy plane (``canopy_y_m``), m; both values must also be > 0."""
+
+MAX_LATERALS = 20
+"""Most laterals (``n_laterals``)."""
+
+MAX_TREE_SPACING_M = 10.0
+"""Largest ``tree_spacing_m``, m (it must also be > 0.2 m)."""
+
+MAX_POSTS = 1000
+"""Most posts (``post_x_m``)."""
+
+MAX_SPURS_PER_M = 30.0
+"""Most spurs per metre of lateral (``spurs_per_m``)."""
+
+MAX_SPURS = 5_000
+"""Most spurs in one stop (``spurs_per_m`` × x span × ``n_laterals``): bounds the work."""
+
+MAX_STEM_M = 0.2
+"""Longest stem (``stem_m``), m."""
+
+MAX_CLEARANCE_M = 0.2
+"""Largest ``clearance_m``, m."""
+
+MAX_LEAVES = 20_000
+"""Most leaf discs (``n_leaves``)."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +108,9 @@ class OrchardParams:
         stem_m: Stem length range (fruit top to branch surface), m.
         clearance_m: Minimum gap to fruits and segments a fruit does not touch by design, m.
         n_leaves: Number of leaf discs.
+
+    Every field is checked on construction (type, finiteness, range; the module's ``MAX_*``
+    constants bound the work); a bad one raises :class:`InvalidInputError` naming it.
     """
 
     seed: int = 0
@@ -96,23 +139,50 @@ class OrchardParams:
         return (-half, half)
 
     def __post_init__(self) -> None:
-        if not 30 <= self.n_fruits <= 120:
-            raise InvalidInputError(f"n_fruits must be in 30..120, got {self.n_fruits}")
-        if self.kind not in ("pear", "apple", "mixed"):
-            raise InvalidInputError(f"kind must be 'pear', 'apple' or 'mixed', got {self.kind!r}")
-        for name in ("x_extent_m", "band_z_m", "stem_m"):
-            lo, hi = getattr(self, name)
-            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
-                raise InvalidInputError(f"{name} must be (low, high) with low < high")
-        if self.band_z_m[0] <= 0.2 or self.n_laterals < 2:
-            raise InvalidInputError("band_z_m must start above 0.2 m and n_laterals be >= 2")
-        for name in ("cluster_fraction", "near_branch_fraction", "spur_fraction"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise InvalidInputError(f"{name} must be in [0, 1]")
-        if self.tree_spacing_m <= 0.2 or min(self.clearance_m, self.n_leaves, self.spurs_per_m) < 0:
+        as_int("seed", self.seed, low=0)
+        as_int("n_fruits", self.n_fruits, low=MIN_FRUITS, high=MAX_FRUITS)
+        as_choice("kind", self.kind, ("pear", "apple", "mixed"))
+        if self.x_range_m is not None:
+            _as_pair("x_range_m", self.x_range_m, -MAX_ABS_X_M, MAX_ABS_X_M, ordered=True)
+            lo, hi = self.x_extent_m
+            if hi - lo > MAX_X_RANGE_M:
+                raise InvalidInputError(
+                    f"x_range_m must span at most {MAX_X_RANGE_M} m, got {hi - lo} m"
+                )
+        z0, _ = _as_pair("band_z_m", self.band_z_m, 0.0, MAX_BAND_Z_M, ordered=True)
+        if z0 <= MIN_BAND_Z_M:
+            raise InvalidInputError(f"band_z_m must start above {MIN_BAND_Z_M} m, got {z0}")
+        if min(_as_pair("canopy_y_m", self.canopy_y_m, 0.0, MAX_CANOPY_Y_M)) == 0.0:
+            raise InvalidInputError("canopy_y_m must be > 0 (the canopy in front of the robot)")
+        as_int("n_laterals", self.n_laterals, low=2, high=MAX_LATERALS)
+        as_float(
+            "tree_spacing_m", self.tree_spacing_m, low=0.2, low_open=True, high=MAX_TREE_SPACING_M
+        )
+        posts = as_array("post_x_m", self.post_x_m, (None,))
+        if not 1 <= posts.size <= MAX_POSTS or np.any(np.abs(posts) > MAX_ABS_X_M):
             raise InvalidInputError(
-                "tree_spacing_m must be > 0.2; clearance_m, n_leaves, spurs_per_m >= 0"
+                f"post_x_m must hold 1..{MAX_POSTS} x positions within ±{MAX_ABS_X_M} m, "
+                f"got {short(self.post_x_m)}"
             )
+        for name in ("cluster_fraction", "near_branch_fraction", "spur_fraction"):
+            as_float(name, getattr(self, name), low=0.0, high=1.0)
+        as_float("spurs_per_m", self.spurs_per_m, low=0.0, high=MAX_SPURS_PER_M)
+        _as_pair("stem_m", self.stem_m, 0.0, MAX_STEM_M, ordered=True)
+        as_float("clearance_m", self.clearance_m, low=0.0, high=MAX_CLEARANCE_M)
+        as_int("n_leaves", self.n_leaves, low=0, high=MAX_LEAVES)
+
+
+def _as_pair(
+    name: str, value: Any, low: float, high: float, *, ordered: bool = False
+) -> tuple[float, float]:
+    """``value`` as two finite numbers in ``[low, high]`` (``ordered``: first < second)."""
+    lo, hi = (float(v) for v in as_array(name, value, (2,)))
+    for v in (lo, hi):
+        if not low <= v <= high:
+            raise InvalidInputError(f"{name} values must be in [{low}, {high}], got {short(value)}")
+    if ordered and not lo < hi:
+        raise InvalidInputError(f"{name} must be (low, high) with low < high, got {short(value)}")
+    return lo, hi
 
 
 @dataclass(frozen=True, eq=False)
@@ -439,6 +509,10 @@ def generate_orchard(params: OrchardParams | None = None, **overrides: Any) -> O
     Raises:
         InvalidInputError: For invalid parameters or a canopy too small for ``n_fruits``.
     """
+    if params is not None and not isinstance(params, OrchardParams):
+        raise InvalidInputError(
+            f"params must be an OrchardParams or None, got {type(params).__name__} {short(params)}"
+        )
     base = params or OrchardParams()
     if overrides:
         unknown = set(overrides) - set(OrchardParams.__dataclass_fields__)
@@ -448,6 +522,13 @@ def generate_orchard(params: OrchardParams | None = None, **overrides: Any) -> O
                 f"{sorted(OrchardParams.__dataclass_fields__)}"
             )
         base = OrchardParams(**{**base.__dict__, **overrides})
+    x0, x1 = base.x_extent_m
+    n_spurs = int(round(base.spurs_per_m * (x1 - x0) * base.n_laterals))
+    if n_spurs > MAX_SPURS:
+        raise InvalidInputError(
+            f"spurs_per_m × x_range_m span × n_laterals = {n_spurs} spurs; at most {MAX_SPURS} "
+            "(lower spurs_per_m or n_laterals, or narrow x_range_m)"
+        )
     builder = _Builder(base)
     structure = builder.structure()
     fruit = builder.fruits(structure)

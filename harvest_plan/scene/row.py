@@ -25,7 +25,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from harvest_plan._validation import as_float, as_int
+from harvest_plan._validation import as_array, as_choice, as_float, as_int, short
 from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.scene.orchard import (
     Orchard,
@@ -80,8 +80,15 @@ class PlatformParams:
         return 2.0 * math.sqrt(d / a)
 
     def position_at(self, x0_m: float, x1_m: float, t_s: np.ndarray) -> np.ndarray:
-        """Platform x at times ``t_s`` (from the start of the move) of a move x0 → x1, m."""
-        t = np.clip(np.asarray(t_s, dtype=float), 0.0, None)
+        """Platform x at times ``t_s`` (from the start of the move) of a move x0 → x1, m.
+
+        Raises:
+            InvalidInputError: ``x0_m``/``x1_m`` not finite numbers or ``t_s`` not finite
+                numbers (a scalar or an array).
+        """
+        as_float("x0_m", x0_m)
+        as_float("x1_m", x1_m)
+        t = np.clip(as_array("t_s", t_s), 0.0, None)
         d = abs(x1_m - x0_m)
         T = self.travel_time_s(d)
         if T == 0.0:
@@ -141,6 +148,12 @@ class RowParams:
         as_float("length_m", self.length_m, low=0.5, high=200.0)
         as_float("bay_length_m", self.bay_length_m, low=0.5, high=10.0)
         as_float("fruit_per_m", self.fruit_per_m, low=0.0, low_open=True)
+        as_choice("kind", self.kind, ("pear", "apple", "mixed"))
+        if not isinstance(self.orchard, dict) or not all(isinstance(k, str) for k in self.orchard):
+            raise InvalidInputError(
+                "orchard must be a dict of OrchardParams fields (str keys), got "
+                f"{type(self.orchard).__name__} {short(self.orchard)}"
+            )
         fixed = {"seed", "n_fruits", "kind", "x_range_m", "post_x_m"} & set(self.orchard)
         unknown = set(self.orchard) - set(OrchardParams.__dataclass_fields__)
         if fixed or unknown:
@@ -148,6 +161,10 @@ class RowParams:
                 f"orchard: {sorted(fixed)} are set per bay and {sorted(unknown)} are not "
                 "OrchardParams fields"
             )
+        try:  # every bay's remaining fields, checked once here rather than per bay later
+            OrchardParams(**self.orchard)
+        except InvalidInputError as e:
+            raise InvalidInputError(f"orchard: {e}") from e
 
     @property
     def n_bays(self) -> int:
@@ -187,7 +204,12 @@ class Row:
         return float(self.bay_x_m[-1] - self.bay_x_m[0])
 
     def fruit_name(self, i: int) -> str:
-        """Scene name of the row's fruit ``i`` (``fruit_<i>``, the same at every stop)."""
+        """Scene name of the row's fruit ``i`` (``fruit_<i>``, the same at every stop).
+
+        Raises:
+            InvalidInputError: ``i`` is not an integer in ``0 .. n_fruits - 1``.
+        """
+        as_int("i", i, low=0, high=self.n_fruits - 1)
         return f"fruit_{int(i)}"
 
     def view(self, x_platform_m: float, half_width_m: float = 1.6) -> tuple[Orchard, np.ndarray]:
@@ -202,7 +224,13 @@ class Row:
         Returns:
             ``(orchard in world, row indices of its fruit)``: the cropped geometry shifted by
             ``-x_platform_m`` along x (its fruit ``j`` is the row's fruit ``indices[j]``).
+
+        Raises:
+            InvalidInputError: ``x_platform_m`` not a finite number or ``half_width_m`` not a
+                number >= 0 (inf keeps everything).
         """
+        as_float("x_platform_m", x_platform_m)
+        as_float("half_width_m", half_width_m, low=0.0, allow_inf=True)
         g = self.geometry
         shift = np.array([float(x_platform_m), 0.0, 0.0])
         arrays: dict[str, Any] = {}
@@ -255,6 +283,8 @@ class Row:
         Returns:
             Posts/wires/branches named by their index in the view, fruit ``fruit_<row index>``.
         """
+        as_float("x_platform_m", x_platform_m)
+        as_float("half_width_m", half_width_m, low=0.0, allow_inf=True)
         parts = tuple(p for p in include if p != "fruits")
         key = (float(x_platform_m), parts, float(half_width_m), segment_shape)
         if key not in self._stop_parts:
@@ -338,6 +368,10 @@ def generate_row(params: RowParams | None = None, **overrides: Any) -> Row:
         InvalidInputError: For invalid parameters (a bay's fruit count outside 30–120 names
             the fields to change).
     """
+    if params is not None and not isinstance(params, RowParams):
+        raise InvalidInputError(
+            f"params must be a RowParams or None, got {type(params).__name__} {short(params)}"
+        )
     base = params or RowParams()
     if overrides:
         unknown = set(overrides) - set(RowParams.__dataclass_fields__)

@@ -168,3 +168,95 @@ def test_arrays_read_only():
     o = generate_orchard(seed=0)
     with pytest.raises(ValueError):
         o.fruit_centre[0, 0] = 1.0
+
+
+def test_default_params_validate_and_seeded_scene_is_unchanged():
+    """Values captured before the input checks were added: valid input gives the same scene."""
+    assert OrchardParams() == OrchardParams(seed=0)
+    o = generate_orchard(seed=0)
+    assert (o.n_fruits, len(o.branch_p0), len(o.leaf_centre)) == (60, 68, 300)
+    assert o.fruit_centre[0].tolist() == [
+        -0.8989956533306954,
+        0.650609304119526,
+        1.0591082101597147,
+    ]
+    assert o.fruit_centre[-1].tolist() == [
+        -0.04689475249389574,
+        0.8757692307692307,
+        0.6245437640158633,
+    ]
+    m = generate_orchard(seed=2, n_fruits=120, kind="apple")
+    assert (m.n_fruits, len(m.branch_p0)) == (120, 99)
+    assert m.fruit_centre[-1].tolist() == [
+        1.4046730170585995,
+        0.646025641025641,
+        1.4757288891164313,
+    ]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"seed": -1}, "seed"),
+        ({"seed": 1.5}, "seed"),
+        ({"seed": "a"}, "seed"),
+        ({"seed": True}, "seed"),
+        ({"n_fruits": "60"}, "n_fruits"),
+        ({"n_fruits": None}, "n_fruits"),
+        ({"n_fruits": 60.5}, "n_fruits"),
+        ({"n_fruits": np.float64(60.0)}, "n_fruits"),
+        ({"kind": None}, "kind"),
+        ({"n_laterals": "4"}, "n_laterals"),
+        ({"n_laterals": 2.5}, "n_laterals"),
+        ({"n_laterals": 10**6}, "n_laterals"),
+        ({"n_leaves": float("nan")}, "n_leaves"),
+        ({"n_leaves": 2.5}, "n_leaves"),
+        ({"n_leaves": 10**7}, "n_leaves"),
+        ({"cluster_fraction": "0.3"}, "cluster_fraction"),
+        ({"near_branch_fraction": float("nan")}, "near_branch_fraction"),
+        ({"x_range_m": "ab"}, "x_range_m"),
+        ({"x_range_m": (0.0, 1e9)}, "x_range_m"),
+        ({"x_range_m": (0.0, float("nan"))}, "x_range_m"),
+        ({"x_range_m": (5.0, 1.0)}, "x_range_m"),
+        ({"x_range_m": (0.0, 1.0, 2.0)}, "x_range_m"),
+        ({"canopy_y_m": "x"}, "canopy_y_m"),
+        ({"canopy_y_m": (-5.0, -5.0)}, "canopy_y_m"),
+        ({"canopy_y_m": (float("nan"), 0.5)}, "canopy_y_m"),
+        ({"band_z_m": (0.3, 100.0)}, "band_z_m"),
+        ({"band_z_m": (0.1, 1.0)}, "band_z_m"),
+        ({"tree_spacing_m": float("nan")}, "tree_spacing_m"),
+        ({"tree_spacing_m": float("inf")}, "tree_spacing_m"),
+        ({"spurs_per_m": float("nan")}, "spurs_per_m"),
+        ({"spurs_per_m": float("inf")}, "spurs_per_m"),
+        ({"post_x_m": 5}, "post_x_m"),
+        ({"post_x_m": (float("nan"),)}, "post_x_m"),
+        ({"post_x_m": ()}, "post_x_m"),
+        ({"post_x_m": "ab"}, "post_x_m"),
+        ({"stem_m": (-1.0, 0.01)}, "stem_m"),
+        ({"stem_m": (0.0, 10.0)}, "stem_m"),
+        ({"clearance_m": float("nan")}, "clearance_m"),
+        ({"clearance_m": -0.1}, "clearance_m"),
+    ],
+)
+def test_bad_fields_are_refused_by_name(kwargs, field):
+    with pytest.raises(InvalidInputError, match=field):
+        OrchardParams(**kwargs)
+    with pytest.raises(InvalidInputError, match=field):
+        generate_orchard(**kwargs)
+
+
+@pytest.mark.parametrize("params", ["x", {}, 3])
+def test_params_must_be_orchard_params(params):
+    with pytest.raises(InvalidInputError, match="params must be an OrchardParams"):
+        generate_orchard(params)
+
+
+def test_too_many_spurs_are_refused_before_any_work():
+    with pytest.raises(InvalidInputError, match="spurs"):
+        generate_orchard(x_range_m=(0.0, 200.0), n_laterals=20, spurs_per_m=30.0)
+
+
+def test_list_pairs_and_numpy_integers_are_accepted():
+    a = generate_orchard(seed=np.int64(3), n_fruits=np.int64(40), x_range_m=[-1.0, 1.0])
+    b = generate_orchard(seed=3, n_fruits=40, x_range_m=(-1.0, 1.0))
+    assert np.array_equal(a.fruit_centre, b.fruit_centre)

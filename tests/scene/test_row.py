@@ -104,3 +104,88 @@ def test_stop_scenes_kept_by_the_row_match_freshly_built_ones(row) -> None:
         seen.append(got)
     first = seen[: len(asks)]
     assert all(a != b for i, a in enumerate(first) for b in first[i + 1 :])  # each its own
+
+
+def test_default_params_validate_and_seeded_row_is_unchanged() -> None:
+    """Values captured before the input checks were added: valid input gives the same row."""
+    assert RowParams() == RowParams(seed=0)
+    r = generate_row()
+    assert (r.n_fruits, len(r.geometry.branch_p0)) == (89, 126)
+    assert r.geometry.fruit_centre[0].tolist() == [
+        1.6844889046682472,
+        0.5311538461538461,
+        1.8869261098994796,
+    ]
+    assert r.geometry.fruit_centre[-1].tolist() == [
+        3.3343693602488087,
+        0.8757692307692307,
+        0.6022222876264022,
+    ]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"orchard": None}, "orchard"),
+        ({"orchard": "x"}, "orchard"),
+        ({"orchard": {1: 2}}, "orchard"),
+        ({"orchard": {"clearance_m": float("nan")}}, "clearance_m"),
+        ({"orchard": {"n_leaves": 2.5}}, "n_leaves"),
+        ({"kind": "banana"}, "kind"),
+        ({"kind": 5}, "kind"),
+    ],
+)
+def test_bad_row_fields_are_refused_at_construction(kwargs, field) -> None:
+    with pytest.raises(InvalidInputError, match=field):
+        RowParams(**kwargs)
+    with pytest.raises(InvalidInputError, match=field):
+        generate_row(**kwargs)
+
+
+@pytest.mark.parametrize("params", ["x", {}, 3])
+def test_generate_row_params_must_be_row_params(params) -> None:
+    with pytest.raises(InvalidInputError, match="params must be a RowParams"):
+        generate_row(params)
+
+
+@pytest.mark.parametrize("i", ["a", -1, 10**6, 1.0, True, None])
+def test_fruit_name_refuses_what_is_not_a_fruit_index(row, i) -> None:
+    with pytest.raises(InvalidInputError, match="i must"):
+        row.fruit_name(i)
+
+
+def test_fruit_name_takes_numpy_indices(row) -> None:
+    assert row.fruit_name(np.int64(3)) == "fruit_3"
+    assert row.fruit_name(row.n_fruits - 1) == f"fruit_{row.n_fruits - 1}"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"x_platform_m": float("nan")}, "x_platform_m"),
+        ({"x_platform_m": "1"}, "x_platform_m"),
+        ({"half_width_m": -1.0}, "half_width_m"),
+        ({"half_width_m": float("nan")}, "half_width_m"),
+    ],
+)
+def test_view_and_stop_scene_refuse_bad_positions(row, kwargs, field) -> None:
+    args = {"x_platform_m": 1.0, **kwargs}
+    with pytest.raises(InvalidInputError, match=field):
+        row.view(**args)
+    with pytest.raises(InvalidInputError, match=field):
+        row.stop_scene(**args)
+
+
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [
+        ((0.0, 1.0, "a"), "t_s"),
+        ((0.0, 1.0, [0.0, float("nan")]), "t_s"),
+        ((0.0, 1.0, None), "t_s"),
+        (("0", 1.0, [0.0]), "x0_m"),
+        ((0.0, float("inf"), [0.0]), "x1_m"),
+    ],
+)
+def test_position_at_refuses_bad_arguments(args, field) -> None:
+    with pytest.raises(InvalidInputError, match=field):
+        PlatformParams().position_at(*args)
