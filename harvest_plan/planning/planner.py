@@ -960,7 +960,7 @@ def plan(
 
         ctx = shared_context(robot, collision != "exact", lambda r, f: Planner(r, fast=f))
         _CONTEXTS[robot] = ctx
-    if pose_goal:
+    if goal_pose is not None and isinstance(goal_link, str):  # a pose goal, checked above
         from harvest_plan.planning.pose_goal import goal_from_pose
 
         goal = goal_from_pose(
