@@ -402,6 +402,9 @@ class Planner:
     ) -> np.ndarray | bool:
         """Collision-free verdict of full configurations.
 
+        A verdict on collisions only: configurations outside the joint limits are checked as
+        given (``robot.group(...).check`` tests the limits).
+
         Args:
             q: (nq,) or (m, nq) full configurations, rad.
             collision: ``"exact"`` (meshes) or ``"fast"`` (capsules).
