@@ -66,6 +66,7 @@ from .robot.ik import ur_ik as ur_ik
 from .robot.numerical_ik import numerical_ik as numerical_ik
 from .robot.robot import JointGroup as JointGroup
 from .robot.robot import Robot as Robot
+from .scene.mesh_files import load_mesh as load_mesh
 from .scene.moveit_io import load_moveit_scene as load_moveit_scene
 from .scene.moveit_io import save_moveit_scene as save_moveit_scene
 from .scene.moveit_request import PlanRequest as PlanRequest

@@ -26,6 +26,7 @@ import numpy as np
 
 from harvest_plan._validation import short
 from harvest_plan.exceptions import SceneError
+from harvest_plan.scene.mesh_files import read_mesh_file
 from harvest_plan.scene.moveit_fields import (
     as_list,
     as_mapping,
@@ -117,19 +118,6 @@ def _resolve(where: str, uri: str, base_dir: Path, package_dirs: Sequence[str | 
     )
 
 
-def _read_file(where: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
-    import trimesh  # a yourdfpy dependency
-
-    try:
-        tm = trimesh.load(str(path), force="mesh", process=False)
-    except Exception as e:  # trimesh raises many kinds for unreadable or unsupported files
-        raise SceneError(f"{where}: cannot read mesh file {path}: {e}") from e
-    faces, vertices = getattr(tm, "faces", None), getattr(tm, "vertices", None)
-    if faces is None or vertices is None or len(faces) == 0:
-        raise SceneError(f"{where}: mesh file {path} holds no triangles")
-    return np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
-
-
 def mesh_arrays(
     where: str,
     msg: Any,
@@ -157,7 +145,9 @@ def mesh_arrays(
         if m.get("vertices") is not None or m.get("triangles") is not None:
             raise SceneError(f"{where}: give either resource or vertices and triangles, not both")
         uri = message_string(f"{where}.resource", m.get("resource"))
-        V, T = _read_file(where, _resolve(f"{where}.resource", uri, Path(base_dir), package_dirs))
+        V, T = read_mesh_file(
+            _resolve(f"{where}.resource", uri, Path(base_dir), package_dirs), where
+        )
         if m.get("dimensions") is not None:
             scale = vector3(f"{where}.dimensions", m.get("dimensions"))
             if not np.all(scale > 0.0):

@@ -181,3 +181,20 @@ def test_a_scene_too_large_to_read_back_inline_is_refused_by_the_writer(tmp_path
     with pytest.raises(SceneError, match=r"about 128 YAML nodes, more than the 300 .*resource"):
         save_moveit_scene(big, tmp_path / "big.yaml")
     assert not (tmp_path / "big.yaml").exists()
+
+
+def test_load_mesh_reads_a_file_scaled_and_placed(tmp_path):
+    from harvest_plan import load_mesh
+
+    tm = _write_stl(tmp_path / "crate.stl")
+    T = np.eye(4)
+    T[:3, 3] = (1.0, 2.0, 3.0)
+    mesh = load_mesh("crate", tmp_path / "crate.stl", T, scale=[1000.0, 1000.0, 1000.0])
+    np.testing.assert_allclose(np.ptp(mesh.vertices_m, axis=0), [200.0, 400.0, 600.0])
+    assert len(mesh.triangles) == len(tm.faces) and np.array_equal(mesh.pose, T)
+    with pytest.raises(SceneError, match=r"object 'c': .* is a folder"):
+        load_mesh("c", tmp_path)
+    with pytest.raises(SceneError, match=r"scale must be > 0 per axis"):
+        load_mesh("c", tmp_path / "crate.stl", scale=(1, 0, 1))
+    with pytest.raises(SceneError, match=r"a path must be a str"):
+        load_mesh("c", 5)  # type: ignore[arg-type]
