@@ -1379,12 +1379,8 @@ struct CheckerState {
   /// exact solid (layer::tree_solid_test), as a mesh-checked pair against a primitive.
   int tree_scene_verdict(int i, int k) {
     const auto& o = gs->objs[i];
-    layer::Solid s{};
-    if (!solid_shape(scene->geoms[k].get(), s)) return kDoubt;
-    const auto& T = sc[k]->getTransform();
-    const pinocchio::SE3 Ms(T.getRotation(), T.getTranslation());
-    set_solid_pose(s, Ms.actInv(data.oMi[o.joint] * o.placement));  // mesh -> solid
-    return tree_solid_verdict(*o.tree, s);
+    return tree_solid_at(*o.tree, data.oMi[o.joint] * o.placement, scene->geoms[k].get(),
+                         scene_pose(k));
   }
 
   /// Robot object i against scene mesh k with its sphere tree: kFree, kHit or kDoubt. A
@@ -1393,23 +1389,37 @@ struct CheckerState {
   int scene_tree_verdict(int i, int k) {
     const auto& tree = scene->trees[k];
     if (!tree) return kDoubt;
-    const auto& T = sc[k]->getTransform();
-    const pinocchio::SE3 Mk(T.getRotation(), T.getTranslation());
     const auto& o = gs->objs[i];
-    const pinocchio::SE3 Mi = data.oMi[o.joint] * o.placement;
+    const pinocchio::SE3 Mi = data.oMi[o.joint] * o.placement, Mk = scene_pose(k);
+    const int v = tree_solid_at(*tree, Mk, o.geom.get(), Mi);  // kDoubt for a mesh
+    return v != kDoubt || !o.tree ? v : trees_verdict(*o.tree, Mi, *tree, Mk);
+  }
+
+  /// Scene object k's placement in the world.
+  pinocchio::SE3 scene_pose(int k) const {
+    const auto& T = sc[k]->getTransform();
+    return pinocchio::SE3(T.getRotation(), T.getTranslation());
+  }
+
+  /// A mesh's tree placed at M_tree against geometry g placed at M_g (world frame): the
+  /// verdict of tree_solid_verdict, kDoubt when g is not a solid primitive.
+  int tree_solid_at(const layer::SphereTree& tree, const pinocchio::SE3& M_tree,
+                    const coal::CollisionGeometry* g, const pinocchio::SE3& M_g) {
     layer::Solid s{};
-    if (solid_shape(o.geom.get(), s)) {
-      set_solid_pose(s, Mi.actInv(Mk));  // mesh -> solid
-      return tree_solid_verdict(*tree, s);
-    }
-    if (!o.tree) return kDoubt;
-    const pinocchio::SE3 Mik = Mi.actInv(Mk);  // the scene mesh's frame in the robot mesh's
-    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mik.rotation();
-    const Eigen::Vector3d t = Mik.translation();
-    if (layer::trees_apart(*o.tree, *tree, R.data(), t.data(), tree_stack)) return kFree;
-    return layer::trees_cross(*o.tree, *tree, R.data(), t.data(), tree_stack, kCrossBudget)
-               ? kHit
-               : kDoubt;
+    if (!solid_shape(g, s)) return kDoubt;
+    set_solid_pose(s, M_g.actInv(M_tree));  // mesh -> solid
+    return tree_solid_verdict(tree, s);
+  }
+
+  /// Two meshes' trees placed at Ma and Mb (world frame): kFree when apart, kHit when two of
+  /// their triangles cross, else kDoubt.
+  int trees_verdict(const layer::SphereTree& a, const pinocchio::SE3& Ma,
+                    const layer::SphereTree& b, const pinocchio::SE3& Mb) {
+    const pinocchio::SE3 Mab = Ma.actInv(Mb);  // b's frame in a's
+    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mab.rotation();
+    const Eigen::Vector3d t = Mab.translation();
+    if (layer::trees_apart(a, b, R.data(), t.data(), tree_stack)) return kFree;
+    return layer::trees_cross(a, b, R.data(), t.data(), tree_stack, kCrossBudget) ? kHit : kDoubt;
   }
 
   bool scene_collides(int i, int k) {
