@@ -86,7 +86,7 @@ from harvest_plan.scene.moveit_fields import (
     message_string,
     pose,
 )
-from harvest_plan.scene.moveit_mesh import mesh_arrays
+from harvest_plan.scene.moveit_mesh import mesh_from_message
 from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Mesh, Primitive, Scene, Sphere
 from harvest_plan.scene.yaml_input import MAX_EXPANDED_NODES, load_yaml
 
@@ -232,8 +232,8 @@ def _operation(where: str, raw: Any) -> int:
     return op
 
 
-# One shape of an object: (kind, dimensions, T_object_shape); kind _MESH_KIND holds
-# (vertices, triangles) as its dimensions.
+# One shape of an object: (kind, dimensions, T_object_shape); kind _MESH_KIND holds the
+# checked Mesh (at the identity pose) as its dimensions.
 _MESH_KIND = 0
 _Part = tuple[int, Any, np.ndarray]
 _Obj = tuple[np.ndarray, list[_Part]]
@@ -259,7 +259,7 @@ def _shapes(
                 part: Any = dims
             else:
                 kind = _MESH_KIND
-                part = mesh_arrays(item, msg, base_dir=base_dir, package_dirs=package_dirs)
+                part = mesh_from_message(item, msg, base_dir=base_dir, package_dirs=package_dirs)
             T = pose(f"{where}.{pose_key}[{k}]", poses_msg[k]) if poses_msg else np.eye(4)
             out.append((kind, part, T))
     return out
@@ -324,7 +324,7 @@ def _collision_objects(
 
 def _make(name: str, kind: int, dims: Any, T: np.ndarray) -> Primitive:
     if kind == _MESH_KIND:
-        return Mesh(name, dims[0], dims[1], T)
+        return dims.placed(name, T)  # checked once, when read
     if kind == 1:
         return Box(name, (dims[0], dims[1], dims[2]), T)
     if kind == 2:
@@ -552,16 +552,11 @@ def _pose_msg(T: np.ndarray) -> dict[str, Any]:
 
 def _object_msg(obj: Primitive) -> dict[str, Any]:
     ident = _pose_msg(np.eye(4))
+    msg: dict[str, Any] = {"id": obj.name, "header": {"frame_id": WORLD_FRAME}}
+    msg["pose"] = _pose_msg(obj.pose)
     if isinstance(obj, Mesh):
         mesh = {"vertices": obj.vertices_m.tolist(), "triangles": obj.triangles.tolist()}
-        return {
-            "id": obj.name,
-            "header": {"frame_id": WORLD_FRAME},
-            "pose": _pose_msg(obj.pose),
-            "meshes": [mesh],
-            "mesh_poses": [ident],
-            "operation": 0,
-        }
+        return {**msg, "meshes": [mesh], "mesh_poses": [ident], "operation": 0}
     if isinstance(obj, Sphere):
         prims = [{"type": 2, "dimensions": [obj.radius_m]}]
         poses = [ident]
@@ -579,14 +574,7 @@ def _object_msg(obj: Primitive) -> dict[str, Any]:
             T[2, 3] = sign * 0.5 * obj.length_m
             prims.append({"type": 2, "dimensions": [obj.radius_m]})
             poses.append(_pose_msg(T))
-    return {
-        "id": obj.name,
-        "header": {"frame_id": WORLD_FRAME},
-        "pose": _pose_msg(obj.pose),
-        "primitives": prims,
-        "primitive_poses": poses,
-        "operation": 0,
-    }
+    return {**msg, "primitives": prims, "primitive_poses": poses, "operation": 0}
 
 
 def scene_to_moveit_dict(scene: Scene) -> dict[str, Any]:

@@ -36,10 +36,10 @@ from harvest_plan.scene.moveit_fields import (
 )
 from harvest_plan.scene.scene import Mesh
 
-__all__ = ["mesh_arrays"]
+__all__ = ["mesh_from_message"]
 
 _KEYS = {"resource", "dimensions", "vertices", "triangles"}
-_PREFIX = "object 'mesh': "  # how Mesh names the probe object of mesh_arrays in its errors
+_PREFIX = "object 'mesh': "  # how Mesh names mesh_from_message's object in its errors
 _MAX_INDEX = 2**31  # vertex indices are int32 in the core
 
 
@@ -118,14 +118,17 @@ def _resolve(where: str, uri: str, base_dir: Path, package_dirs: Sequence[str | 
     )
 
 
-def mesh_arrays(
+def mesh_from_message(
     where: str,
     msg: Any,
     *,
     base_dir: str | Path = ".",
     package_dirs: Sequence[str | Path] = (),
-) -> tuple[np.ndarray, np.ndarray]:
-    """(n, 3) vertices (m, the object's frame) and (t, 3) triangles of a ``shape_msgs/Mesh``.
+) -> Mesh:
+    """The checked mesh of a ``shape_msgs/Mesh``, named ``"mesh"`` at the identity pose.
+
+    Vertices are metres in the object's frame; :meth:`Mesh.placed` names and places it
+    without checking the triangles again.
 
     Args:
         where: The message's key path, for errors.
@@ -161,7 +164,6 @@ def mesh_arrays(
         V = _vertices(f"{where}.vertices", m.get("vertices"))
         T = _triangles(f"{where}.triangles", m.get("triangles"))
     try:
-        checked = Mesh("mesh", V, T)
+        return Mesh("mesh", V, T)
     except SceneError as e:
         raise SceneError(f"{where}: {str(e).removeprefix(_PREFIX)}") from e
-    return np.array(checked.vertices_m), np.array(checked.triangles)

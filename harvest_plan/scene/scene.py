@@ -123,6 +123,17 @@ class _PrimitiveMixin:
         T[:3, 3] += off
         return self._with_pose(T, self.name if name is None else _check_name(name))
 
+    def placed(self, name: str, pose: npt.ArrayLike) -> Self:
+        """This shape named ``name`` at ``pose`` ((4, 4) ``T_world_object``, m).
+
+        The name and pose are checked, the shape is not again (it was at construction): for
+        a mesh read once and placed.
+
+        Raises:
+            SceneError: An invalid name or a pose that is not a finite rigid transform.
+        """
+        return self._with_pose(_check_pose(name, pose), _check_name(name))
+
     def _with_pose(self, T: np.ndarray, name: str) -> Self:
         """A copy at rigid pose ``T`` (made read-only) named ``name``, as ``copy.copy`` would.
 

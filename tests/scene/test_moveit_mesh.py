@@ -14,7 +14,7 @@ from harvest_plan.scene.moveit_io import (
     save_moveit_scene,
     scene_from_moveit_dict,
 )
-from harvest_plan.scene.moveit_mesh import mesh_arrays
+from harvest_plan.scene.moveit_mesh import mesh_from_message
 from harvest_plan.scene.scene import Box, Mesh, Scene
 
 TETRA_V = [[0.0, 0.0, 0.0], [0.1, 0.0, 0.0], [0.0, 0.1, 0.0], [0.0, 0.0, 0.1]]
@@ -87,8 +87,8 @@ def test_resources_resolve_from_the_scene_folder_and_package_dirs_and_scale(tmp_
     elsewhere.mkdir()
     msg = {"resource": "package://my_pkg/meshes/crate.stl"}
     with pytest.raises(SceneError, match=r"m\.resource: mesh resource .* not found; tried"):
-        mesh_arrays("m", msg, base_dir=elsewhere)
-    V, _ = mesh_arrays("m", msg, base_dir=elsewhere, package_dirs=[tmp_path / "pkgs"])
+        mesh_from_message("m", msg, base_dir=elsewhere)
+    V = mesh_from_message("m", msg, base_dir=elsewhere, package_dirs=[tmp_path / "pkgs"]).vertices_m
     np.testing.assert_allclose(np.ptp(V, axis=0), [0.2, 0.4, 0.6])
 
 
@@ -126,9 +126,11 @@ def test_a_scale_must_be_positive_and_an_unreadable_file_is_named(tmp_path):
     _write_stl(tmp_path / "crate.stl")
     (tmp_path / "junk.stl").write_bytes(b"\x00\x01 not a mesh")
     with pytest.raises(SceneError, match=r"dimensions: scales must be > 0"):
-        mesh_arrays("m", {"resource": "crate.stl", "dimensions": [1, 0, 1]}, base_dir=tmp_path)
+        mesh_from_message(
+            "m", {"resource": "crate.stl", "dimensions": [1, 0, 1]}, base_dir=tmp_path
+        )
     with pytest.raises(SceneError, match=r"junk\.stl"):
-        mesh_arrays("m", {"resource": "junk.stl"}, base_dir=tmp_path)
+        mesh_from_message("m", {"resource": "junk.stl"}, base_dir=tmp_path)
 
 
 def test_mesh_poses_must_match_the_meshes():
@@ -168,7 +170,7 @@ def test_package_resources_resolve_from_a_relative_scene_path(tmp_path, monkeypa
 def test_a_folder_given_as_a_resource_is_named_as_one(tmp_path):
     (tmp_path / "meshes").mkdir()
     with pytest.raises(SceneError, match=r"m\.resource: mesh resource 'meshes' is a folder"):
-        mesh_arrays("m", {"resource": "meshes"}, base_dir=tmp_path)
+        mesh_from_message("m", {"resource": "meshes"}, base_dir=tmp_path)
 
 
 def test_a_scene_too_large_to_read_back_inline_is_refused_by_the_writer(tmp_path, monkeypatch):

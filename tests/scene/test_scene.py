@@ -394,3 +394,15 @@ def test_a_mesh_over_the_triangle_cap_is_refused_before_any_work(monkeypatch):
     with pytest.raises(SceneError, match=r"2 triangles, more than MAX_MESH_TRIANGLES = 1"):
         Mesh("m", TRI_V, [[0, 1, 2], [0, 2, 1]])
     assert MAX_MESH_TRIANGLES >= 1_000_000  # real scans and CAD parts fit
+
+
+def test_placed_names_and_places_a_shape_checking_name_and_pose_only():
+    m = Mesh("m", TRI_V, [[0, 1, 2]])
+    T = _translate(1.0, 0.0, 0.0)
+    p = m.placed("board/1", T)
+    assert p.name == "board/1" and np.array_equal(p.pose, T) and not p.pose.flags.writeable
+    assert p.vertices_m is m.vertices_m and p.triangles is m.triangles  # not copied or rechecked
+    with pytest.raises(SceneError, match="non-empty strings other than"):
+        m.placed("*", T)
+    with pytest.raises(SceneError, match="pose"):
+        m.placed("x", np.full((4, 4), np.nan))
