@@ -224,11 +224,6 @@ class ExecutiveParams:
         def name(field_name: str) -> str:
             return f"ExecutiveParams.{field_name}"
 
-        if not isinstance(self.planner, str):
-            raise InvalidInputError(
-                f"{name('planner')} must be a planner name, got "
-                f"{type(self.planner).__name__} {short(self.planner)}"
-            )
         _check_planner(name("planner"), self.planner)
         if not isinstance(self.fallback_planners, tuple):
             raise InvalidInputError(
@@ -236,11 +231,6 @@ class ExecutiveParams:
                 f"{type(self.fallback_planners).__name__} {short(self.fallback_planners)}"
             )
         for k, planner in enumerate(self.fallback_planners):
-            if not isinstance(planner, str):
-                raise InvalidInputError(
-                    f"{name('fallback_planners')}[{k}] must be a planner name, got "
-                    f"{type(planner).__name__} {short(planner)}"
-                )
             _check_planner(f"{name('fallback_planners')}[{k}]", planner)
         if len(set(self.fallback_planners)) != len(self.fallback_planners):
             raise InvalidInputError(
@@ -321,8 +311,16 @@ def _per_arm(field_name: str, value: Any) -> Mapping[str, Any]:
     return value
 
 
-def _check_planner(field_name: str, planner: str) -> None:
-    """:func:`~harvest_plan.planning.options.check_planner` with ``field_name`` in the message."""
+def _check_planner(field_name: str, planner: object) -> None:
+    """Check that ``planner`` is a known planner name; errors start with ``field_name``.
+
+    A non-string is an InvalidInputError, an unknown name the PlannerError of
+    :func:`~harvest_plan.planning.options.check_planner`.
+    """
+    if not isinstance(planner, str):
+        raise InvalidInputError(
+            f"{field_name} must be a planner name, got {type(planner).__name__} {short(planner)}"
+        )
     try:
         check_planner(planner)
     except PlannerError as e:
