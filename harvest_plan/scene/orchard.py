@@ -138,6 +138,12 @@ class OrchardParams:
         half = max(1.0, self.n_fruits / 75.0)
         return (-half, half)
 
+    @property
+    def n_spurs(self) -> int:
+        """Spurs the generator grows: ``spurs_per_m`` × the x span × ``n_laterals``, rounded."""
+        x0, x1 = self.x_extent_m
+        return int(round(self.spurs_per_m * (x1 - x0) * self.n_laterals))
+
     def __post_init__(self) -> None:
         as_int("seed", self.seed, low=0)
         as_int("n_fruits", self.n_fruits, low=MIN_FRUITS, high=MAX_FRUITS)
@@ -343,7 +349,7 @@ class _Builder:
             wires0.append([x0 - 0.3, wy, z])
             wires1.append([x1 + 0.3, wy, z])
         n_lat_seg = len(self.seg["r"])
-        for _ in range(int(round(p.spurs_per_m * (x1 - x0) * p.n_laterals))):
+        for _ in range(p.n_spurs):
             i = int(rng.choice([k for k in range(n_lat_seg) if self.seg["kind"][k] == "lateral"]))
             a, b = np.asarray(self.seg["p0"][i]), np.asarray(self.seg["p1"][i])
             start = a + rng.uniform(0.05, 0.95) * (b - a)
@@ -522,8 +528,7 @@ def generate_orchard(params: OrchardParams | None = None, **overrides: Any) -> O
                 f"{sorted(OrchardParams.__dataclass_fields__)}"
             )
         base = OrchardParams(**{**base.__dict__, **overrides})
-    x0, x1 = base.x_extent_m
-    n_spurs = int(round(base.spurs_per_m * (x1 - x0) * base.n_laterals))
+    n_spurs = base.n_spurs
     if n_spurs > MAX_SPURS:
         raise InvalidInputError(
             f"spurs_per_m × x_range_m span × n_laterals = {n_spurs} spurs; at most {MAX_SPURS} "
