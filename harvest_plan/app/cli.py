@@ -161,7 +161,9 @@ def _parser() -> argparse.ArgumentParser:
     pl.add_argument("problem", type=Path, nargs="?", help="problem file (see the module docs)")
     pl.add_argument("--urdf", type=Path, default=None, help="robot URDF (MoveIt form)")
     pl.add_argument("--srdf", type=Path, default=None, help="its SRDF (disabled pairs)")
-    pl.add_argument("--scene", type=Path, default=None, help="MoveIt planning-scene YAML")
+    pl.add_argument(
+        "--scene", type=Path, default=None, help="MoveIt planning scene (YAML, or .scene text)"
+    )
     pl.add_argument("--request", type=Path, default=None, help="MoveIt MotionPlanRequest YAML")
     pl.add_argument("--planner", default="TRRT", help="planner name")
     pl.add_argument(

@@ -1,10 +1,11 @@
 """Benchmark problems from folders of MoveIt files (``moveit:DIR`` sources), for any URDF.
 
 A folder holds ``sceneNNNN.yaml``/``requestNNNN.yaml`` pairs (MotionBenchMaker's layout, either
-YAML dialect); a folder without pairs whose sub-folders hold them is read as one scenario per
-sub-folder (the scenario name is the report group). Pose goals are turned into joint goals
-once, at load time (:func:`harvest_plan.planning.pose_goal.goal_from_pose`, the
-collision-free IK solution nearest the start), so every planner gets the same goal.
+YAML dialect; a scene may also be MoveIt's text geometry, ``sceneNNNN.scene``); a folder without
+pairs whose sub-folders hold them is read as one scenario per sub-folder (the scenario name is
+the report group). Pose goals are turned into joint goals once, at load time
+(:func:`harvest_plan.planning.pose_goal.goal_from_pose`, the collision-free IK solution nearest
+the start), so every planner gets the same goal.
 """
 
 from __future__ import annotations
@@ -20,20 +21,27 @@ from harvest_plan.exceptions import InvalidInputError
 
 __all__ = ["load_moveit_folder", "moveit_pairs"]
 
-_PAIR = re.compile(r"^scene(\d+)\.ya?ml$")
+_PAIR = re.compile(r"^scene(\d+)\.(?:ya?ml|scene)$")
 
 
 def moveit_pairs(folder: Path) -> list[tuple[str, Path, Path]]:
     """``(number, scene file, request file)`` of a folder, sorted by number.
 
     Raises:
-        InvalidInputError: a scene without its request file.
+        InvalidInputError: a scene without its request file, or two scene files of one number.
     """
     out = []
+    seen: dict[str, Path] = {}
     for p in sorted(folder.iterdir()):
         m = _PAIR.match(p.name)
         if not m:
             continue
+        if m.group(1) in seen:
+            raise InvalidInputError(
+                f"{folder}: two scene files for problem {m.group(1)} ({seen[m.group(1)].name} and "
+                f"{p.name}); keep one"
+            )
+        seen[m.group(1)] = p
         req = next(
             (q for q in (folder / f"request{m.group(1)}.yaml", folder / f"request{m.group(1)}.yml")
              if q.is_file()),

@@ -39,7 +39,8 @@ Problem file (JSON, :func:`load_problems` / :func:`save_problems`)::
          "start": [6 numbers, rad], "goal": [6 numbers, rad],
          "scene": "stop_0",                 # a key of "scenes", an inline native scene,
                                             # {"moveit": <PlanningScene mapping>}, or a path
-                                            # to a MoveIt YAML file (relative to this file)
+                                            # to a MoveIt scene file, YAML or .scene
+                                            # (relative to this file)
          "q_fixed": [12 numbers, rad] | null,   # the joints not planned (default: neutral)
          "arm": "upper", "fruit": "fruit_3", "fruit_index": 3, "kind": "pear",
          "start_kind": "home", "seed": 0}   # optional descriptive fields
@@ -334,7 +335,7 @@ def load_problems(path: str | Path, robot: Robot | None = None) -> list[HarvestP
             if not yaml_path.is_file():
                 raise InvalidInputError(
                     f"{where}: scene {ref!r} is neither a key of 'scenes' ({sorted(shared)}) nor "
-                    "a MoveIt YAML file"
+                    "a MoveIt scene file (YAML or .scene)"
                 )
             scene = load_moveit_scene(yaml_path)
         else:

@@ -1,5 +1,8 @@
 """Read and write MoveIt planning scenes (``moveit_msgs/PlanningScene`` as YAML) as a `Scene`.
 
+(:func:`load_moveit_scene` and :func:`save_moveit_scene` hand a path ending in ``.scene`` to
+:mod:`harvest_plan.scene.moveit_text`, MoveIt's plain-text scene geometry.)
+
 Two dialects are read, mixed freely in one file: the ROS message layout (``ros2 topic echo``,
 MoveIt's scene dumps) and robowflex's (the format of MotionBenchMaker's published problem
 sets), which writes vectors and quaternions as lists, omits ``header`` when the frame is
@@ -62,6 +65,7 @@ Rules:
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -87,6 +91,11 @@ from harvest_plan.scene.moveit_fields import (
     pose,
 )
 from harvest_plan.scene.moveit_mesh import mesh_from_message
+from harvest_plan.scene.moveit_text import (
+    SCENE_SUFFIX,
+    load_moveit_text_scene,
+    save_moveit_text_scene,
+)
 from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Mesh, Primitive, Scene, Sphere
 from harvest_plan.scene.yaml_input import MAX_EXPANDED_NODES, load_yaml
 
@@ -630,16 +639,21 @@ def load_moveit_scene(
     robot: Robot | None = None,
     package_dirs: Sequence[str | Path] = (),
 ) -> Scene:
-    """Read a MoveIt planning-scene YAML file (first document if there are several).
+    """Read a MoveIt planning-scene file: YAML, or MoveIt's text geometry if it ends in ``.scene``.
 
-    The file is read with :func:`harvest_plan.scene.yaml_input.load_yaml` (bounded size,
-    depth and alias expansion, UTF-8, no duplicate keys). ``frames``, ``robot`` and
-    ``package_dirs`` as in :func:`scene_from_moveit_dict`; relative mesh resources start
-    from the file's folder.
+    A YAML file (first document if there are several) is read with
+    :func:`harvest_plan.scene.yaml_input.load_yaml` (bounded size, depth and alias expansion,
+    UTF-8, no duplicate keys). ``frames``, ``robot`` and ``package_dirs`` as in
+    :func:`scene_from_moveit_dict`; relative mesh resources start from the file's folder. A
+    ``.scene`` file is read by :func:`harvest_plan.scene.moveit_text.load_moveit_text_scene`
+    (every pose in ``world``; ``frames``, ``robot`` and ``package_dirs`` are not used).
 
     Raises:
-        SceneError: unreadable or malformed file; the message names the file and key path.
+        SceneError: unreadable or malformed file; the message names the file and key path (or
+            line).
     """
+    if isinstance(path, str | os.PathLike) and Path(path).suffix.lower() == SCENE_SUFFIX:
+        return load_moveit_text_scene(path)
     data = load_yaml(path, what="planning scene")
     try:
         return scene_from_moveit_dict(
@@ -675,19 +689,30 @@ def _to_robowflex(node: Any, key: str = "") -> Any:
 
 
 def save_moveit_scene(scene: Scene, path: str | Path, *, dialect: str = "ros") -> None:
-    """Write ``scene`` to ``path`` as a MoveIt planning-scene YAML file (atomically).
+    """Write ``scene`` to ``path`` as a MoveIt planning-scene file (atomically).
 
     Args:
         scene: The scene.
-        path: Output file.
-        dialect: ``"ros"`` (message mappings) or ``"robowflex"`` (lists, as MotionBenchMaker
-            writes its scene files); both read back with :func:`load_moveit_scene`.
+        path: Output file. A ``.scene`` path gets MoveIt's text geometry
+            (:func:`harvest_plan.scene.moveit_text.scene_to_moveit_text`), any other YAML.
+        dialect: For YAML, ``"ros"`` (message mappings) or ``"robowflex"`` (lists, as
+            MotionBenchMaker writes its scene files); both read back with
+            :func:`load_moveit_scene`.
 
     Raises:
-        SceneError: an unknown dialect.
+        SceneError: an unknown dialect, a dialect other than ``"ros"`` for a ``.scene`` path,
+            or a scene the text format cannot hold (allowed contacts).
         InvalidInputError: ``path`` is a folder or lies in a missing folder (the message names
             it; :class:`harvest_plan._io.OutputPathError`).
     """
+    if isinstance(path, str | os.PathLike) and Path(path).suffix.lower() == SCENE_SUFFIX:
+        if dialect != "ros":
+            raise SceneError(
+                f"dialect {short(dialect)} is a YAML dialect; {path} is a .scene path, written in "
+                "MoveIt's text format"
+            )
+        save_moveit_text_scene(scene, path)
+        return
     data = scene_to_moveit_dict(scene)
     if dialect == "robowflex":
         data = _to_robowflex(data)

@@ -24,7 +24,8 @@ PyYAML's ``SafeLoader`` (no Python objects) it enforces:
   boolean is expected.
 
 Error messages quote at most :data:`harvest_plan._validation.MAX_MESSAGE_CHARS` characters of
-the input.
+the input. The size and UTF-8 checks (:func:`read_input_file`, :func:`bounded_text`) also serve
+the reader of MoveIt's plain-text ``.scene`` files (:mod:`harvest_plan.scene.moveit_text`).
 """
 
 from __future__ import annotations
@@ -43,9 +44,11 @@ __all__ = [
     "MAX_DEPTH",
     "MAX_EXPANDED_NODES",
     "MAX_YAML_BYTES",
+    "bounded_text",
     "load_yaml",
     "load_yaml_documents",
     "parse_yaml_documents",
+    "read_input_file",
 ]
 
 MAX_YAML_BYTES = 64 * 2**20
@@ -185,6 +188,54 @@ def _expanded_size(root: Node, where: str, error: type[Exception]) -> int:
     return size[id(root)]
 
 
+def bounded_text(
+    text: str | bytes, *, source: str = "input", error: type[Exception] = SceneError
+) -> str:
+    """``text`` as a string of at most :data:`MAX_YAML_BYTES` (bytes are decoded as UTF-8).
+
+    Raises:
+        SceneError: (or ``error``) too large, or bytes that are not UTF-8.
+    """
+    if isinstance(text, bytes | bytearray):
+        raw = bytes(text)
+        if len(raw) > MAX_YAML_BYTES:
+            raise error(f"{source}: {len(raw):,} bytes is over the {MAX_YAML_BYTES:,}-byte limit")
+        try:
+            return raw.decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            bad = raw[e.start : e.start + 4]
+            raise error(
+                f"{source} is not UTF-8 text: byte {e.start} ({bad!r}) cannot be decoded; "
+                "save the file as UTF-8"
+            ) from e
+    if len(text) > MAX_YAML_BYTES:
+        raise error(f"{source}: {len(text):,} characters is over the {MAX_YAML_BYTES:,} limit")
+    return text
+
+
+def read_input_file(
+    path: str | Path, *, what: str = "file", error: type[Exception] = SceneError
+) -> bytes:
+    """The bytes of the input file ``path``, at most :data:`MAX_YAML_BYTES`.
+
+    Raises:
+        SceneError: (or ``error``) a path that is not a str or Path, a folder, an unreadable
+            file or one over the limit; the message names the file.
+    """
+    if not isinstance(path, str | os.PathLike):
+        raise error(f"{what} path must be a str or pathlib.Path, got {type(path).__name__}")
+    p = Path(path)
+    if p.is_dir():
+        raise error(f"{what} {p} is a folder, not a file")
+    try:
+        size = p.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise error(f"{what} {p}: {size:,} bytes is over the {MAX_YAML_BYTES:,}-byte limit")
+        return p.read_bytes()
+    except OSError as e:
+        raise error(f"cannot read {what} {p}: {e}") from e
+
+
 def parse_yaml_documents(
     text: str | bytes, *, source: str = "YAML input", error: type[Exception] = SceneError
 ) -> list[Any]:
@@ -202,20 +253,7 @@ def parse_yaml_documents(
         SceneError: (or ``error``) too large, not UTF-8, not YAML, too deep, an alias bomb, a
             recursive alias or a duplicate key.
     """
-    if isinstance(text, bytes | bytearray):
-        raw = bytes(text)
-        if len(raw) > MAX_YAML_BYTES:
-            raise error(f"{source}: {len(raw):,} bytes is over the {MAX_YAML_BYTES:,}-byte limit")
-        try:
-            text = raw.decode("utf-8-sig")
-        except UnicodeDecodeError as e:
-            bad = raw[e.start : e.start + 4]
-            raise error(
-                f"{source} is not UTF-8 text: byte {e.start} ({bad!r}) cannot be decoded; "
-                "save the file as UTF-8"
-            ) from e
-    elif len(text) > MAX_YAML_BYTES:
-        raise error(f"{source}: {len(text):,} characters is over the {MAX_YAML_BYTES:,} limit")
+    text = bounded_text(text, source=source, error=error)
     docs: list[Any] = []
     loader: Any = None
     try:
@@ -252,19 +290,8 @@ def load_yaml_documents(
         SceneError: (or ``error``) unreadable file, or anything :func:`parse_yaml_documents`
             refuses; the message names the file.
     """
-    if not isinstance(path, str | os.PathLike):
-        raise error(f"{what} path must be a str or pathlib.Path, got {type(path).__name__}")
-    p = Path(path)
-    if p.is_dir():
-        raise error(f"{what} {p} is a folder, not a file")
-    try:
-        size = p.stat().st_size
-        if size > MAX_YAML_BYTES:
-            raise error(f"{what} {p}: {size:,} bytes is over the {MAX_YAML_BYTES:,}-byte limit")
-        data = p.read_bytes()
-    except OSError as e:
-        raise error(f"cannot read {what} {p}: {e}") from e
-    return parse_yaml_documents(data, source=str(p), error=error)
+    data = read_input_file(path, what=what, error=error)
+    return parse_yaml_documents(data, source=str(Path(path)), error=error)
 
 
 def load_yaml(

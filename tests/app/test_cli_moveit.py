@@ -9,6 +9,7 @@ import pytest
 from harvest_plan.app.cli import main
 from harvest_plan.bench.moveit_problem_sets import generate_problem_set
 from harvest_plan.paths import urdf_dir
+from harvest_plan.scene.moveit_io import load_moveit_scene, save_moveit_scene
 
 
 @pytest.fixture(scope="module")
@@ -18,11 +19,16 @@ def dual_set(tmp_path_factory):
     return out
 
 
-def test_plan_moveit_form_writes_the_result(dual_set, tmp_path, capsys):
+@pytest.mark.parametrize("scene_kind", ["yaml", "scene"])
+def test_plan_moveit_form_writes_the_result(dual_set, tmp_path, capsys, scene_kind):
+    scene = dual_set / "box" / "scene0001.yaml"
+    if scene_kind == "scene":  # the same scene as MoveIt's text geometry
+        scene = tmp_path / "scene0001.scene"
+        save_moveit_scene(load_moveit_scene(dual_set / "box" / "scene0001.yaml"), scene)
     out = tmp_path / "r" / "path.json"
     rc = main([
         "plan", "--urdf", str(urdf_dir() / "dual_arm.urdf"), "--srdf",
-        str(urdf_dir() / "dual_arm.srdf"), "--scene", str(dual_set / "box" / "scene0001.yaml"),
+        str(urdf_dir() / "dual_arm.srdf"), "--scene", str(scene),
         "--request", str(dual_set / "box" / "request0001.yaml"), "--planner", "RRTConnect",
         "--time-limit", "2", "--out", str(out),
     ])  # fmt: skip

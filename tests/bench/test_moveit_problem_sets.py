@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from harvest_plan.bench.moveit_problems import load_moveit_folder
 from harvest_plan.exceptions import InvalidInputError
 from harvest_plan.planning.planner import Planner
 from harvest_plan.robot.robot import Robot
+from harvest_plan.scene.moveit_io import load_moveit_scene, save_moveit_scene
 from harvest_plan.scene.moveit_request import load_moveit_request
 
 
@@ -81,3 +84,23 @@ def test_the_mesh_gripper_set_is_relocatable_and_its_gripper_is_meshes(tmp_path,
     full = p.q_fixed.copy()
     full[robot.group(list(p.joints)).q_indices] = p.goal
     assert Planner(robot, fast=False).is_free(full, "exact", scene=p.scene)
+
+
+def test_a_folder_of_text_scenes_gives_the_same_problems(tmp_path, ur5_set):
+    out, _ = ur5_set
+    src, dst = out / "cage", tmp_path / "cage"
+    dst.mkdir()
+    for yaml_scene in sorted(src.glob("scene*.yaml")):
+        number = yaml_scene.stem.removeprefix("scene")
+        save_moveit_scene(load_moveit_scene(yaml_scene), dst / f"scene{number}.scene")
+        shutil.copy(src / f"request{number}.yaml", dst)
+    urdf, srdf = out / "robot.urdf", out / "robot.srdf"
+    (want,) = load_moveit_folder(src, urdf=urdf, srdf=srdf)
+    (got,) = load_moveit_folder(dst, urdf=urdf, srdf=srdf)
+    assert got.name == want.name and got.scene.names == want.scene.names
+    np.testing.assert_array_equal(got.goal, want.goal)
+    for a, b in zip(got.scene.objects, want.scene.objects, strict=True):
+        np.testing.assert_allclose(a.pose, b.pose, atol=1e-12)
+    shutil.copy(src / "scene0001.yaml", dst)
+    with pytest.raises(InvalidInputError, match="two scene files for problem 0001"):
+        load_moveit_folder(dst, urdf=urdf, srdf=srdf)
