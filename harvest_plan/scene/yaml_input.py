@@ -17,11 +17,15 @@ PyYAML's ``SafeLoader`` (no Python objects) it enforces:
 * **Aliases**: anchors and aliases are allowed, but the document *as expanded* may hold at most
   :data:`MAX_EXPANDED_NODES` nodes, so an alias bomb ("billion laughs") is refused in
   milliseconds instead of hanging a reader that walks it. A recursive alias is refused.
-* **Duplicate keys** in one mapping are refused (PyYAML silently keeps the last).
-* **Numbers**: YAML 1.2 floats without a dot (``1e-05``, as C++ emitters such as yaml-cpp write
-  them) are floats, not strings. Booleans are YAML's own (``true``/``false``, and YAML 1.1's
-  ``yes``/``no``/``on``/``off``); a quoted ``'false'`` stays a string and is refused wherever a
-  boolean is expected.
+* **Duplicate keys** in one mapping are refused (PyYAML silently keeps the last). Merge keys
+  (``<<: *base``, ``<<: [*a, *b]``) work as in PyYAML: a key written in the mapping overrides a
+  merged one; ``<<`` itself may appear once per mapping.
+* **Numbers** follow the YAML 1.2 core schema, as ROS tools (yaml-cpp, rosidl) write and read
+  them: ints are decimal (``010`` is 10), ``0o17`` or ``0x1F``; floats are ``1.5``, ``-.5``,
+  ``1e-05`` (no dot needed), ``.inf``, ``-.inf``, ``.nan``. YAML 1.1's other forms (``1:30``,
+  ``1_000``, ``0b101``) stay strings, refused wherever a number is expected. Booleans are
+  YAML's own (``true``/``false``, and YAML 1.1's ``yes``/``no``/``on``/``off``); a quoted
+  ``'false'`` stays a string and is refused wherever a boolean is expected.
 
 Error messages quote at most :data:`harvest_plan._validation.MAX_MESSAGE_CHARS` characters of
 the input. The size and UTF-8 checks (:func:`read_input_file`, :func:`bounded_text`) also serve
@@ -71,25 +75,113 @@ class _Refused(yaml.YAMLError):
     """Raised inside the loader for input it refuses (depth, duplicates)."""
 
 
-class _NoDuplicateKeys(yaml.constructor.SafeConstructor):
-    """SafeConstructor that refuses a key repeated in one mapping."""
+_INT_TAG = "tag:yaml.org,2002:int"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+_VALUE_TAG = "tag:yaml.org,2002:value"
 
-    def construct_mapping(self, node: MappingNode, deep: bool = False) -> dict[Any, Any]:
+# The YAML 1.2 core schema's numbers (https://yaml.org/spec/1.2.2/#1032-tag-resolution).
+_DEC_INT = re.compile(r"[-+]?[0-9]+")
+_OCT_INT = re.compile(r"0o[0-7]+")
+_HEX_INT = re.compile(r"0x[0-9a-fA-F]+")
+_NUM_FLOAT = re.compile(r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?")
+_INF_FLOAT = re.compile(r"[-+]?\.(?:inf|Inf|INF)")
+_NAN_FLOAT = re.compile(r"\.(?:nan|NaN|NAN)")
+_INT_12 = re.compile(r"(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)\Z")
+_FLOAT_12 = re.compile(
+    r"(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
+    r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))\Z"
+)
+
+
+class _NoDuplicateKeys(yaml.constructor.SafeConstructor):
+    """SafeConstructor that refuses a key repeated in one mapping, with YAML 1.2 numbers."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._keys_checked: dict[int, Node] = {}  # mappings already checked, by id (kept alive)
+
+    def _check_keys(self, node: MappingNode) -> None:
+        """Refuse a key written twice in ``node``, before merge keys are expanded into it.
+
+        Runs once per mapping, before PyYAML's ``flatten_mapping`` first rewrites its pairs
+        (after that, merged keys and the keys overriding them sit side by side).
+        """
+        if id(node) in self._keys_checked:
+            return
+        self._keys_checked[id(node)] = node
         seen: set[Any] = set()
         for key_node, _ in node.value:
-            if isinstance(key_node, ScalarNode):
-                key = self.construct_object(key_node, deep=deep)
-                try:
-                    dup = key in seen
-                except TypeError:
-                    continue  # unhashable: PyYAML reports it below
-                if dup:
-                    raise _Refused(
-                        f"duplicate key {_clip(repr(key), 80)} in one mapping "
-                        f"(line {key_node.start_mark.line + 1}); each key may appear once"
-                    )
-                seen.add(key)
+            if not isinstance(key_node, ScalarNode):
+                continue
+            if key_node.tag == _MERGE_TAG:
+                key: Any = "<<"
+            elif key_node.tag == _VALUE_TAG:  # "=", made a string key by flatten_mapping
+                key = key_node.value
+            else:
+                key = self.construct_object(key_node)
+            try:
+                dup = key in seen
+            except TypeError:
+                continue  # unhashable: PyYAML reports it later
+            if dup:
+                hint = "; merge several mappings as <<: [*a, *b]" if key == "<<" else ""
+                raise _Refused(
+                    f"duplicate key {_clip(repr(key), 80)} in one mapping "
+                    f"(line {key_node.start_mark.line + 1}); each key may appear once{hint}"
+                )
+            seen.add(key)
+
+    def flatten_mapping(self, node: MappingNode) -> None:
+        self._check_keys(node)  # also for a mapping only ever merged into others
+        super().flatten_mapping(node)
+
+    def construct_mapping(self, node: MappingNode, deep: bool = False) -> dict[Any, Any]:
+        if isinstance(node, MappingNode):
+            self._check_keys(node)
         return super().construct_mapping(node, deep=deep)
+
+    def construct_document(self, node: Node) -> Any:
+        try:
+            return super().construct_document(node)
+        finally:
+            self._keys_checked.clear()
+
+    def construct_yaml_int(self, node: ScalarNode) -> int:
+        value = self.construct_scalar(node)
+        try:
+            if _DEC_INT.fullmatch(value):
+                return int(value, 10)
+            if _OCT_INT.fullmatch(value):
+                return int(value[2:], 8)
+            if _HEX_INT.fullmatch(value):
+                return int(value[2:], 16)
+        except ValueError as e:  # Python's bound on decimal digits
+            raise yaml.constructor.ConstructorError(
+                None, None, f"integer too long ({len(value):,} characters)", node.start_mark
+            ) from e
+        raise yaml.constructor.ConstructorError(
+            None,
+            None,
+            f"{_clip(repr(value), 80)} is not a YAML 1.2 integer (decimal, 0o octal, 0x hex)",
+            node.start_mark,
+        )
+
+    def construct_yaml_float(self, node: ScalarNode) -> float:
+        value = self.construct_scalar(node)
+        if _NUM_FLOAT.fullmatch(value):
+            return float(value)
+        if _INF_FLOAT.fullmatch(value):
+            return -float("inf") if value[0] == "-" else float("inf")
+        if _NAN_FLOAT.fullmatch(value):
+            return float("nan")
+        raise yaml.constructor.ConstructorError(
+            None, None, f"{_clip(repr(value), 80)} is not a YAML 1.2 float", node.start_mark
+        )
+
+
+_NoDuplicateKeys.add_constructor(_INT_TAG, _NoDuplicateKeys.construct_yaml_int)
+_NoDuplicateKeys.add_constructor(_FLOAT_TAG, _NoDuplicateKeys.construct_yaml_float)
 
 
 def _too_deep(line: int) -> _Refused:
@@ -135,9 +227,14 @@ if getattr(yaml, "__with_libyaml__", False):
 
     _LOADERS.append(_CBoundedLoader)
 
-_EXP_FLOAT = re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$")
 for _loader in _LOADERS:
-    _loader.add_implicit_resolver("tag:yaml.org,2002:float", _EXP_FLOAT, list("-+0123456789"))
+    # YAML 1.2 numbers instead of PyYAML's 1.1 ones (booleans, null, timestamps unchanged).
+    _loader.yaml_implicit_resolvers = {
+        first: [(tag, rx) for tag, rx in resolvers if tag not in (_INT_TAG, _FLOAT_TAG)]
+        for first, resolvers in _loader.yaml_implicit_resolvers.items()
+    }
+    _loader.add_implicit_resolver(_INT_TAG, _INT_12, list("-+0123456789"))
+    _loader.add_implicit_resolver(_FLOAT_TAG, _FLOAT_12, list("-+.0123456789"))
 
 
 def _expanded_size(root: Node, where: str, error: type[Exception]) -> int:
