@@ -487,8 +487,12 @@ def _plan_moveit(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     robot = Robot.from_urdf(args.urdf, srdf_path=args.srdf)
     q = query_from_moveit(robot, args.scene, args.request, srdf_path=args.srdf)
-    limit = args.time_limit if args.time_limit is not None else (q.request.time_limit_s or 1.0)
-    limit = as_time_limit("--time-limit", limit)
+    if args.time_limit is not None:
+        limit = as_time_limit("--time-limit", args.time_limit)
+    else:
+        limit = as_time_limit(
+            f"{args.request}: allowed_planning_time", q.request.time_limit_s or 1.0
+        )
     res = plan(
         robot,
         list(q.joints),

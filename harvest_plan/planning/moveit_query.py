@@ -1,8 +1,8 @@
 """A planning query from a MoveIt scene file and a motion-plan request file, for any robot.
 
-:func:`query_from_moveit` reads both files (:func:`harvest_plan.scene.moveit_io.load_moveit_scene`
-and :func:`harvest_plan.scene.moveit_request.load_moveit_request`) and maps them onto the
-robot:
+:func:`query_from_moveit` reads both files
+(:func:`harvest_plan.scene.moveit_io.load_moveit_scene_and_state` and
+:func:`harvest_plan.scene.moveit_request.load_moveit_request`) and maps them onto the robot:
 
 * ``group_name``, when given, must be a group of the robot (:attr:`Robot.groups
   <harvest_plan.robot.robot.Robot.groups>`) or a ``<group>`` of the SRDF passed as
@@ -11,10 +11,13 @@ robot:
   when the robot has that group, else every joint that moves the goal link (its kinematic
   chain from the root; a robot loaded with its SRDF has the SRDF's groups too);
 * ``q_fixed``: the robot's neutral configuration clamped into the joint limits, overwritten
-  by every ``start_state`` joint the robot has, each checked against its limits (joints the
-  robot lacks are logged and ignored);
+  by the scene's ``robot_state`` and then by the request's ``start_state`` (MoveIt applies
+  the request's start over the scene's current state), each value checked against its
+  limits (joints the robot lacks are logged and ignored; joints neither file gives are
+  logged and keep the clamped neutral value);
 * the scene's ``frame_id`` may name robot links (fixed links always; moving links at the
-  scene's ``robot_state``).
+  scene's ``robot_state``), and a pose goal's constraint headers the links fixed to the root;
+* errors about names the robot lacks (a goal joint, a goal link) name the request file.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ import numpy as np
 from harvest_plan.exceptions import JointLimitError, RobotModelError
 from harvest_plan.robot.robot import Robot
 from harvest_plan.robot.srdf import srdf_group_names
-from harvest_plan.scene.moveit_io import load_moveit_scene
+from harvest_plan.scene.moveit_io import load_moveit_scene_and_state, robot_frames
 from harvest_plan.scene.moveit_request import PlanRequest, load_moveit_request
 from harvest_plan.scene.scene import Scene
 
@@ -119,10 +122,12 @@ def query_from_moveit(
         JointLimitError: a ``start_state`` joint outside its limits (the message names the
             file, ``start_state`` and the joint).
     """
-    req = load_moveit_request(request_path)
+    scene, scene_state = load_moveit_scene_and_state(
+        scene_path, robot=robot, package_dirs=robot.package_dirs
+    )
+    req = load_moveit_request(request_path, scene_state=scene_state, frames=robot_frames(robot))
     if req.group is not None:
         _check_group(robot, req.group, srdf_path, request_path)
-    scene = load_moveit_scene(scene_path, robot=robot, package_dirs=robot.package_dirs)
     all_grp = robot.groups["all"]
     q_fixed = np.clip(
         robot.neutral(), robot.model.lowerPositionLimit, robot.model.upperPositionLimit
@@ -131,12 +136,38 @@ def query_from_moveit(
     ignored = sorted(n for n in req.start_state if n not in known)
     if ignored:
         logger.info("%s: start_state joints not in the robot ignored: %s", request_path, ignored)
+    unset = [n for n in all_grp.joint_names if n not in req.start_state]
+    if unset:
+        logger.info(
+            "%s: joints %s are in neither start_state nor the scene's robot_state; they keep "
+            "the robot's neutral value (clamped into their limits)",
+            request_path,
+            unset,
+        )
+    missing_goal = [n for n in req.joint_names if n not in known]
+    if req.goal is not None and missing_goal:
+        raise RobotModelError(
+            f"{request_path}: goal_constraints name joints the robot does not have: {missing_goal}"
+        )
+    if req.goal_link is not None and not robot.model.existFrame(req.goal_link):
+        raise RobotModelError(
+            f"{request_path}: the pose goal's link {req.goal_link!r} is not a link of the robot"
+        )
     for name, value in req.start_state.items():
         if name in known:
             one = robot.group([name])
             try:
                 one.check([value], "start_state")
             except JointLimitError as e:
+                if scene_state.get(name) == value:  # the scene's value, which MoveIt takes as is
+                    logger.warning(
+                        "%s: robot_state joint %s = %g is outside its limits; it keeps the "
+                        "neutral value",
+                        scene_path,
+                        name,
+                        value,
+                    )
+                    continue
                 raise JointLimitError(
                     f"{request_path}: {e}", joint=name, value=e.value, lower=e.lower,
                     upper=e.upper,

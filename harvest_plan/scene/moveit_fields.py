@@ -33,6 +33,7 @@ from harvest_plan._validation import as_bool, as_float, as_int, short
 from harvest_plan.exceptions import SceneError
 
 __all__ = [
+    "MAX_COORDINATE",
     "WORLD_ALIASES",
     "as_list",
     "as_mapping",
@@ -52,6 +53,9 @@ WORLD_ALIASES = ("", "world", "/world")
 """``frame_id`` values that mean the planning frame ``world``."""
 
 _QUAT_TOL = 1e-2
+
+MAX_COORDINATE = 1.0e6
+"""Largest magnitude of a position, translation or scale component read (m: 1000 km)."""
 
 
 def message_number(where: str, value: Any) -> float:
@@ -121,10 +125,16 @@ def _components(where: str, value: Any, keys: tuple[str, ...], default: float) -
 
 
 def vector3(where: str, value: Any) -> np.ndarray:
-    """(3,) ``geometry_msgs/Point`` or ``Vector3``, m."""
+    """(3,) ``geometry_msgs/Point`` or ``Vector3``, m; each component within ±1e6."""
     if value is None:
         return np.zeros(3)
-    return _components(where, value, ("x", "y", "z"), 0.0)
+    v = _components(where, value, ("x", "y", "z"), 0.0)
+    if np.abs(v).max() > MAX_COORDINATE:
+        raise SceneError(
+            f"{where}: {short(v.tolist())} is beyond ±{MAX_COORDINATE:g} (m); a planning scene "
+            "spans metres"
+        )
+    return v
 
 
 def quaternion(where: str, value: Any) -> np.ndarray:
@@ -167,7 +177,11 @@ def pose(where: str, value: Any, *, transform: bool = False) -> np.ndarray:
 
 
 def frame_id(where: str, header: Any) -> str:
-    """``header.frame_id`` (no header, or an empty or ``/world`` frame, is ``world``)."""
+    """``header.frame_id`` (no header, or an empty or ``/world`` frame, is ``world``).
+
+    One leading ``/`` is dropped, as MoveIt's frame lookup does (ROS 1 tf names).
+    """
     h = as_mapping(where, header)
     name = message_string(f"{where}.frame_id", h.get("frame_id"))
+    name = name[1:] if name.startswith("/") else name
     return "world" if name in WORLD_ALIASES else name

@@ -18,7 +18,7 @@ sets), which writes vectors and quaternions as lists, omits ``header`` when the 
     world:
       collision_objects:
         - id: crate
-          header: {frame_id: table}      # "", "world", a known frame, or a robot link
+          header: {frame_id: table}      # "", "world", a known frame, a robot link, an object
           pose: {position: [0, 0, 0], orientation: [0, 0, 0, 1]}
           primitives: [{type: box, dimensions: [0.4, 0.3, 0.2]}]   # or type: 1 / BOX
           primitive_poses: [{position: {x: 0, y: 0, z: 0.1}}]
@@ -34,7 +34,13 @@ Rules:
 * A primitive's pose in ``world`` is ``T_world_frame @ T_frame_object @ T_object_primitive``
   (object ``pose`` and ``primitive_poses`` both default to identity). Vectors and quaternions
   are read by :mod:`harvest_plan.scene.moveit_fields` (its quaternion rule: exact zeros are an
-  unset message = identity; otherwise the norm must be within 1e-2 of 1).
+  unset message = identity; otherwise the norm must be within 1e-2 of 1; coordinates within
+  ±1e6 m).
+* ``frame_id`` may name, in MoveIt's order: ``world``, a robot link or a frame of
+  ``fixed_frame_transforms``, then an object read before it or one of that object's
+  subframes (``id/subframe``, from ``subframe_names``/``subframe_poses``). One leading ``/``
+  is dropped (ROS 1 names). A moving link needs the scene's ``robot_state`` with every joint
+  within its limits, and the error says which is missing.
 * ``world`` cannot be redefined: a ``fixed_frame_transforms`` entry whose child is ``world``
   is accepted only as the identity from ``world`` (robowflex writes one); any other, or a
   frame defined twice, raises. Robot links are frames only when a robot is given
@@ -48,16 +54,22 @@ Rules:
   :mod:`harvest_plan.scene.moveit_mesh` (relative paths from the scene file's folder,
   ``package://`` through ``package_dirs``). The writer writes them inline.
 * Operations run in file order: ADD replaces an object of the same id, REMOVE deletes it (empty
-  id: every object), APPEND adds primitives and meshes to it (creating it if absent), MOVE sets
-  its ``pose``.
+  id: every object), APPEND adds primitives and meshes to it in its own frame (MoveIt's
+  ``World::addToObject``: the APPEND's header and pose are not used, with a warning when they
+  differ; an absent object is created as by ADD), MOVE sets its ``pose``. An operation may be
+  a number, a name, or a ROS ``byte`` as ``ros2 topic echo`` prints it (one
+  character such as NUL, or the text of a bytes literal).
 * An object with one shape keeps its id as name; with k > 1 (primitives first, then meshes)
   they are named ``id/0`` … ``id/k-1`` (``Scene.without(["id"])`` removes them all).
-* ACM values must be YAML booleans (``true``/``false``; a quoted ``'false'`` raises). Entries
-  between an object and a name that is not an object become allowed ``(object, link)`` pairs;
-  object–object entries are irrelevant (world objects are never checked against each other)
-  and link–link entries are ignored (robot self collision comes from the SRDF); both are
-  logged at INFO. ``default_entry_values: true`` for an object allows it against every link
-  (``"*"``). A default of true for an object that also has an explicit ``false`` entry raises.
+* ACM values must be YAML booleans (``true``/``false``; a quoted ``'false'`` raises). Each
+  object–link pair follows MoveIt's rule: an explicit entry decides; otherwise the defaults
+  (``default_entry_names``/``values``) do: neither given, the pair is checked; one given, it
+  decides; both given, the pair is allowed only when both are true. An object allowed against
+  every link is ``(object, "*")``; when its default true has exceptions, its allowed links are
+  listed, which needs the robot (without one that raises). Object–object entries are
+  irrelevant (world objects are never checked against each other) and link–link entries are
+  ignored (robot self collision comes from the SRDF); both are logged at INFO. With a robot,
+  names that are neither objects nor links are logged as a warning.
 * Errors name the key path in the file (``world.collision_objects[3].primitives[0].type``)
   and quote values through :func:`harvest_plan._validation.short`.
 """
@@ -101,9 +113,11 @@ from harvest_plan.scene.yaml_input import MAX_EXPANDED_NODES, load_yaml
 
 __all__ = [
     "load_moveit_scene",
+    "load_moveit_scene_and_state",
     "robot_frames",
     "save_moveit_scene",
     "scene_from_moveit_dict",
+    "scene_joint_state",
     "scene_to_moveit_dict",
 ]
 
@@ -114,6 +128,12 @@ _TYPES = {"BOX": 1, "SPHERE": 2, "CYLINDER": 3, "CONE": 4, "PRISM": 5}
 _TYPE_NAMES = {v: k for k, v in _TYPES.items()}
 _N_DIMS = {1: 3, 2: 1, 3: 2}
 _OPS = {"ADD": 0, "REMOVE": 1, "APPEND": 2, "MOVE": 3}
+# ``operation`` is a ROS ``byte``: ``ros2 topic echo`` prints it as one character ("\0") or as
+# a Python bytes literal (b'\x00').
+_BYTE_OPS = {
+    **{chr(v): v for v in _OPS.values()},
+    **{f"b'\\x{v:02x}'": v for v in _OPS.values()},
+}
 _TOP_KEYS = {
     "name",
     "robot_state",
@@ -168,6 +188,7 @@ def _known_frames(
         m = as_mapping(where, tf)
         parent = frame_id(f"{where}.header", m.get("header"))
         child = message_string(f"{where}.child_frame_id", m.get("child_frame_id"))
+        child = child[1:] if child.startswith("/") and child != "/" else child
         if not child:
             raise SceneError(f"{where}.child_frame_id is missing or empty")
         T = pose(f"{where}.transform", m.get("transform"), transform=True)
@@ -231,6 +252,8 @@ def _primitive(where: str, msg: Any) -> tuple[int, list[float]]:
 def _operation(where: str, raw: Any) -> int:
     if raw is None:
         return 0
+    if isinstance(raw, str) and raw in _BYTE_OPS:
+        return _BYTE_OPS[raw]
     if isinstance(raw, str):
         if raw.upper() not in _OPS:
             raise SceneError(f"{where}: unknown operation {short(raw)}; use one of {list(_OPS)}")
@@ -274,10 +297,59 @@ def _shapes(
     return out
 
 
+def _subframes(where: str, co: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """``{name: T_object_subframe}`` from ``subframe_names`` and ``subframe_poses``."""
+    names = [
+        message_string(f"{where}.subframe_names[{k}]", n)
+        for k, n in enumerate(as_list(f"{where}.subframe_names", co.get("subframe_names")))
+    ]
+    poses_msg = as_list(f"{where}.subframe_poses", co.get("subframe_poses"))
+    if len(poses_msg) != len(names):
+        raise SceneError(
+            f"{where}: {len(names)} subframe_names but {len(poses_msg)} subframe_poses"
+        )
+    return {
+        n: pose(f"{where}.subframe_poses[{k}]", m)
+        for k, (n, m) in enumerate(zip(names, poses_msg, strict=True))
+    }
+
+
+class _Frames:
+    """The frames a ``header.frame_id`` may name, in MoveIt's order.
+
+    Robot links and the frames of ``fixed_frame_transforms`` first, then the objects read so
+    far and their subframes (``id/name``).
+    """
+
+    def __init__(self, known: Mapping[str, np.ndarray], unplaced: Mapping[str, str]) -> None:
+        self.known = known
+        self.unplaced = unplaced  # moving robot links without a usable robot_state -> why
+        self.subframes: dict[str, dict[str, np.ndarray]] = {}
+
+    def get(self, where: str, frame: str, objects: Mapping[str, _Obj]) -> np.ndarray:
+        if frame in self.known:
+            return self.known[frame]
+        if frame in objects:
+            return objects[frame][0]
+        oid, _, sub = frame.rpartition("/")
+        if oid in objects and sub in self.subframes.get(oid, {}):
+            return objects[oid][0] @ self.subframes[oid][sub]
+        if frame in self.unplaced:
+            raise SceneError(
+                f"{where}: frame_id {short(frame)} is a moving link of the robot, placed by the "
+                f"scene's robot_state, which {self.unplaced[frame]}"
+            )
+        raise SceneError(
+            f"{where}: unknown frame_id {short(frame)}; use 'world', a robot link (with a robot "
+            "given), a frame of fixed_frame_transforms or an object read before (known: "
+            f"{short(sorted(self.known))})"
+        )
+
+
 def _collision_objects(
     base: str,
     items: list[Any],
-    known: Mapping[str, np.ndarray],
+    frames: _Frames,
     base_dir: Path,
     package_dirs: Sequence[str | Path],
 ) -> dict[str, _Obj]:
@@ -299,21 +371,19 @@ def _collision_objects(
         if op == _OPS["REMOVE"]:
             if not oid:
                 objects.clear()
+                frames.subframes.clear()
             elif objects.pop(oid, None) is None:
                 raise SceneError(
                     f"{label}: REMOVE of {short(oid)}, which does not exist at that point"
                 )
+            frames.subframes.pop(oid, None)
             continue
         if not oid:
             raise SceneError(f"{where}.id: collision object without an id")
         frame = frame_id(f"{where}.header", co.get("header"))
-        if frame not in known:
-            raise SceneError(
-                f"{where}.header.frame_id ({short(oid)}): unknown frame_id {short(frame)}; use "
-                "'world', a robot link (with a robot given) or a frame of "
-                f"fixed_frame_transforms (known: {short(sorted(known))})"
-            )
-        T_world_obj = known[frame] @ pose(f"{where}.pose", co.get("pose"))
+        T_frame = frames.get(f"{where}.header.frame_id ({short(oid)})", frame, objects)
+        T_world_obj = T_frame @ pose(f"{where}.pose", co.get("pose"))
+        subs = _subframes(where, co)
         if op == _OPS["MOVE"]:
             if oid not in objects:
                 raise SceneError(f"{label}: MOVE of {short(oid)}, which does not exist then")
@@ -321,13 +391,22 @@ def _collision_objects(
             continue
         prims = _shapes(where, co, oid, base_dir, package_dirs)
         if op == _OPS["APPEND"] and oid in objects:
+            # MoveIt (World::addToObject) keeps an existing object's pose: the shapes go in
+            # its frame, and the message's header and pose are not used.
             T_old, old = objects[oid]
-            rel = np.linalg.inv(T_old) @ T_world_obj
-            objects[oid] = (T_old, old + [(k, d, rel @ T) for k, d, T in prims])
+            if not np.allclose(T_world_obj, T_old, rtol=0.0, atol=1e-9):
+                logger.warning(
+                    "%s: APPEND to an existing object keeps its pose (as MoveIt does); the "
+                    "header and pose of this message are not used",
+                    label,
+                )
+            objects[oid] = (T_old, old + prims)
+            frames.subframes[oid] = {**frames.subframes.get(oid, {}), **subs}
             continue
         if not prims:
             raise SceneError(f"{where}.primitives ({short(oid)}): ADD without primitives or meshes")
         objects[oid] = (T_world_obj, prims)
+        frames.subframes[oid] = subs
     return objects
 
 
@@ -352,7 +431,15 @@ def _acm_row(where: str, row: Any) -> list[Any]:
     return as_list(f"{where}.enabled", m.get("enabled"))
 
 
-def _acm(data: Mapping[str, Any], groups: Mapping[str, list[str]]) -> frozenset[tuple[str, str]]:
+def _acm(
+    data: Mapping[str, Any], groups: Mapping[str, list[str]], links: set[str] | None = None
+) -> frozenset[tuple[str, str]]:
+    """The allowed ``(primitive, link)`` pairs, by MoveIt's rule for each object-link pair.
+
+    An explicit entry decides; without one the defaults do (neither: checked; one: it; both:
+    allowed only when both are true). ``links`` are the robot's link names, needed when an
+    object's default true has exceptions (then its allowed links are listed).
+    """
     base = "allowed_collision_matrix"
     acm = as_mapping(base, data.get(base))
     names = [
@@ -376,8 +463,7 @@ def _acm(data: Mapping[str, Any], groups: Mapping[str, list[str]]) -> frozenset[
     if not np.array_equal(matrix, matrix.T):
         logger.warning("%s is not symmetric; an entry set either way counts", base)
     matrix |= matrix.T
-    allowed: set[tuple[str, str]] = set()
-    denied: set[tuple[str, str]] = set()
+    explicit: dict[tuple[str, str], bool] = {}
     ignored = 0
     for i, a in enumerate(names):
         for j in range(i + 1, len(names)):
@@ -386,9 +472,52 @@ def _acm(data: Mapping[str, Any], groups: Mapping[str, list[str]]) -> frozenset[
                 ignored += int(matrix[i, j])
                 continue
             obj, link = (a, b) if a in groups else (b, a)
-            (allowed if matrix[i, j] else denied).add((obj, link))
+            explicit[(obj, link)] = bool(matrix[i, j])
     if ignored:
         logger.info("%s: %d object-object/link-link entries ignored", base, ignored)
+    defaults = _acm_defaults(acm, names)
+    if links is not None:
+        strays = sorted({n for n in (*names, *defaults) if n not in groups and n not in links})
+        if strays:
+            logger.warning(
+                "%s: %s name neither an object of the scene nor a robot link; their entries "
+                "allow nothing",
+                base,
+                short(strays),
+            )
+    link_defaults = {n: v for n, v in defaults.items() if n not in groups}
+    allowed: set[tuple[str, str]] = set()
+    for obj in groups:
+        d_obj = defaults.get(obj)
+        candidates = set(link_defaults) | {lk for (o, lk) in explicit if o == obj}
+        if d_obj:
+            exceptions = sorted(
+                lk for lk in candidates if not explicit.get((obj, lk), link_defaults.get(lk, True))
+            )
+            if not exceptions:
+                allowed.add((obj, ANY_LINK))
+                continue
+            if links is None:
+                raise SceneError(
+                    f"{base}: object {short(obj)} has default_entry true with exceptions "
+                    f"{short(exceptions)}; give the robot to list its allowed links, or list "
+                    "them explicitly"
+                )
+            candidates |= links
+        for lk in candidates:
+            entry = explicit.get((obj, lk))
+            if entry is None:
+                d_link = link_defaults.get(lk)
+                both = [d for d in (d_obj, d_link) if d is not None]
+                entry = bool(both) and all(both)
+            if entry:
+                allowed.add((obj, lk))
+    return frozenset((prim, link) for obj, link in allowed for prim in groups[obj])
+
+
+def _acm_defaults(acm: Mapping[str, Any], names: list[str]) -> dict[str, bool]:
+    """``{name: default}`` of ``default_entry_names`` / ``default_entry_values``."""
+    base = "allowed_collision_matrix"
     d_names = [
         message_string(f"{base}.default_entry_names[{i}]", n)
         for i, n in enumerate(
@@ -413,21 +542,11 @@ def _acm(data: Mapping[str, Any], groups: Mapping[str, list[str]]) -> frozenset[
                 len(d_names),
                 len(d_values),
             )
-            d_names, d_values = [], []
-        else:
-            raise SceneError(
-                f"{base}: {len(d_names)} default_entry_names but {len(d_values)} "
-                "default_entry_values"
-            )
-    for name, value in zip(d_names, d_values, strict=True):
-        if value and name in groups:
-            if any(obj == name for obj, _ in denied):
-                raise SceneError(
-                    f"{base}: object {short(name)} has default_entry true and explicit false "
-                    "entries; list the allowed links explicitly instead"
-                )
-            allowed.add((name, ANY_LINK))
-    return frozenset((prim, link) for obj, link in allowed for prim in groups[obj])
+            return {}
+        raise SceneError(
+            f"{base}: {len(d_names)} default_entry_names but {len(d_values)} default_entry_values"
+        )
+    return dict(zip(d_names, d_values, strict=True))
 
 
 def robot_frames(robot: Robot, q: npt.ArrayLike | None = None) -> dict[str, np.ndarray]:
@@ -492,8 +611,14 @@ def scene_from_moveit_dict(
             "as URDF links or drop them"
         )
     all_frames: dict[str, Any] = {}
+    unplaced: dict[str, str] = {}
+    links: set[str] | None = None
     if robot is not None:
-        all_frames.update(robot_frames(robot, _scene_state(robot, state)))
+        q_scene, why = _scene_state(robot, scene_joint_state(data))
+        all_frames.update(robot_frames(robot, q_scene))
+        everything = robot_frames(robot, robot.neutral())
+        links = set(everything)
+        unplaced = {link: why for link in everything if link not in all_frames}
     all_frames.update(frames or {})
     in_world = "world" in data
     world = as_mapping("world", data.get("world")) if in_world else data
@@ -506,7 +631,7 @@ def scene_from_moveit_dict(
     objects = _collision_objects(
         f"{prefix}collision_objects",
         as_list(f"{prefix}collision_objects", world.get("collision_objects")),
-        known,
+        _Frames(known, unplaced),
         Path(base_dir),
         package_dirs,
     )
@@ -517,37 +642,54 @@ def scene_from_moveit_dict(
         groups[oid] = names
         for name, (kind, dims, T_obj_prim) in zip(names, parts, strict=True):
             prims.append(_make(name, kind, dims, T_world_obj @ T_obj_prim))
-    return Scene(tuple(prims), _acm(data, groups))
+    return Scene(tuple(prims), _acm(data, groups, links))
 
 
-def _scene_state(robot: Robot, state: Mapping[str, Any]) -> np.ndarray | None:
-    """The scene's ``robot_state.joint_state`` as a full configuration, or ``None``.
+def scene_joint_state(data: Mapping[str, Any]) -> dict[str, float]:
+    """``{joint: position}`` of a planning scene's ``robot_state.joint_state`` (rad or m).
 
-    ``None`` unless it gives every joint of the robot within limits (then only the links
-    fixed to the root are frames).
+    Raises:
+        SceneError: names and positions of different lengths (MoveIt refuses such a state
+            too), a name given twice, a position that is not a finite number.
     """
+    state = as_mapping("robot_state", as_mapping("planning scene", data).get("robot_state"))
     js = as_mapping("robot_state.joint_state", state.get("joint_state"))
     names = [
         message_string(f"robot_state.joint_state.name[{i}]", n)
         for i, n in enumerate(as_list("robot_state.joint_state.name", js.get("name")))
     ]
     pos = as_list("robot_state.joint_state.position", js.get("position"))
-    if not names or len(pos) != len(names):
-        return None
-    values = {
-        n: message_number(f"robot_state.joint_state.position[{i}]", v)
-        for i, (n, v) in enumerate(zip(names, pos, strict=True))
-    }
+    if len(pos) != len(names):
+        raise SceneError(
+            f"robot_state.joint_state: {len(names)} names but {len(pos)} positions (one "
+            "position per name)"
+        )
+    out: dict[str, float] = {}
+    for i, (n, v) in enumerate(zip(names, pos, strict=True)):
+        if n in out:
+            raise SceneError(f"robot_state.joint_state.name[{i}]: joint {short(n)} given twice")
+        out[n] = message_number(f"robot_state.joint_state.position[{i}]", v)
+    return out
+
+
+def _scene_state(robot: Robot, values: Mapping[str, float]) -> tuple[np.ndarray | None, str]:
+    """The scene's joint state as a full configuration, or ``None`` and why it is unusable.
+
+    ``None`` unless it gives every joint of the robot within limits (then only the links
+    fixed to the root are frames).
+    """
     joints = robot.groups["all"].joint_names
-    if not all(j in values for j in joints):
-        return None
-    q = np.array([values[j] for j in joints])
+    if not values:
+        return None, "gives no joint_state"
+    missing = [j for j in joints if j not in values]
+    if missing:
+        return None, f"lacks joints {short(missing)} (give every joint)"
     full = robot.neutral()
-    full[robot.groups["all"].q_indices] = q
+    full[robot.groups["all"].q_indices] = [values[j] for j in joints]
     try:
-        return robot.groups["all"].check(full, "robot_state.joint_state")
-    except HarvestPlanError:
-        return None
+        return robot.groups["all"].check(full, "robot_state.joint_state"), ""
+    except HarvestPlanError as e:
+        return None, f"is not usable: {e}"
 
 
 def _pose_msg(T: np.ndarray) -> dict[str, Any]:
@@ -652,17 +794,35 @@ def load_moveit_scene(
         SceneError: unreadable or malformed file; the message names the file and key path (or
             line).
     """
+    return load_moveit_scene_and_state(path, frames, robot=robot, package_dirs=package_dirs)[0]
+
+
+def load_moveit_scene_and_state(
+    path: str | Path,
+    frames: Mapping[str, Any] | None = None,
+    *,
+    robot: Robot | None = None,
+    package_dirs: Sequence[str | Path] = (),
+) -> tuple[Scene, dict[str, float]]:
+    """:func:`load_moveit_scene`, with the scene's ``robot_state`` joints, from one read.
+
+    The joints are :func:`scene_joint_state`'s (empty for a ``.scene`` file).
+
+    Raises:
+        SceneError: as :func:`load_moveit_scene`.
+    """
     if isinstance(path, str | os.PathLike) and Path(path).suffix.lower() == SCENE_SUFFIX:
-        return load_moveit_text_scene(path)
+        return load_moveit_text_scene(path), {}
     data = load_yaml(path, what="planning scene")
     try:
-        return scene_from_moveit_dict(
+        scene = scene_from_moveit_dict(
             data,
             frames=frames,
             robot=robot,
             base_dir=Path(path).parent,
             package_dirs=package_dirs,
         )
+        return scene, scene_joint_state(data)
     except SceneError as e:
         raise SceneError(f"{path}: {e}") from e
 

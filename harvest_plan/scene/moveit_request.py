@@ -25,8 +25,11 @@ Read parts::
 
 Everything else that would change the problem is refused with a clear error: path,
 trajectory and visibility constraints, more than one goal, a position goal without an
-orientation (or the reverse), constraints of two links, and constraint frames other than
-``world``. Joint-constraint tolerances are not used: the goal is the constraint's position.
+orientation (or the reverse), constraints of two links, keys a constraint message does not
+have, and constraint frames other than ``world`` and the frames the caller gives (the robot
+links fixed to its root, for :func:`harvest_plan.planning.moveit_query.query_from_moveit`).
+Joint-constraint tolerances are not used: the goal is the constraint's position. As in MoveIt,
+``start_state`` is applied over the planning scene's ``robot_state`` when the caller gives it.
 """
 
 from __future__ import annotations
@@ -72,8 +75,38 @@ _REQUEST_KEYS = {
     "max_velocity_scaling_factor",
     "max_acceleration_scaling_factor",
     "cartesian_speed_end_effector_link",
+    "cartesian_speed_limited_link",
     "max_cartesian_speed",
 }
+# The fields of each constraint message; any other key is refused (a misspelt
+# target_point_offset would silently move the goal).
+_FIELDS = {
+    "joint": {"joint_name", "position", "tolerance_above", "tolerance_below", "weight"},
+    "position": {"header", "link_name", "target_point_offset", "constraint_region", "weight"},
+    "orientation": {
+        "header",
+        "orientation",
+        "link_name",
+        "absolute_x_axis_tolerance",
+        "absolute_y_axis_tolerance",
+        "absolute_z_axis_tolerance",
+        "parameterization",
+        "weight",
+    },
+    "region": {"primitives", "primitive_poses", "meshes", "mesh_poses"},
+}
+
+
+def _fields(where: str, msg: Mapping[str, Any], kind: str) -> Mapping[str, Any]:
+    unknown = sorted(str(k) for k in msg if k not in _FIELDS[kind])
+    if unknown:
+        raise SceneError(
+            f"{where}: unknown keys {short(unknown)} in {'an' if kind[0] in 'aeiou' else 'a'} "
+            f"{kind} constraint message; its fields are {sorted(_FIELDS[kind])}"
+        )
+    return msg
+
+
 _CONSTRAINT_KINDS = (
     "joint_constraints",
     "position_constraints",
@@ -170,7 +203,7 @@ def _joint_goal(where: str, items: list[Any]) -> tuple[tuple[str, ...], np.ndarr
     values: list[float] = []
     for i, raw in enumerate(items):
         w = f"{where}[{i}]"
-        jc = as_mapping(w, raw)
+        jc = _fields(w, as_mapping(w, raw), "joint")
         name = message_string(f"{w}.joint_name", jc.get("joint_name"))
         if not name:
             raise SceneError(f"{w}.joint_name is missing or empty")
@@ -183,7 +216,9 @@ def _joint_goal(where: str, items: list[Any]) -> tuple[tuple[str, ...], np.ndarr
     return tuple(names), np.array(values)
 
 
-def _pose_goal(where: str, goal: Mapping[str, Any]) -> tuple[str, np.ndarray]:
+def _pose_goal(
+    where: str, goal: Mapping[str, Any], frames: Mapping[str, np.ndarray]
+) -> tuple[str, np.ndarray]:
     pcs = as_list(f"{where}.position_constraints", goal.get("position_constraints"))
     ocs = as_list(f"{where}.orientation_constraints", goal.get("orientation_constraints"))
     if len(pcs) != 1 or len(ocs) != 1:
@@ -193,7 +228,8 @@ def _pose_goal(where: str, goal: Mapping[str, Any]) -> tuple[str, np.ndarray]:
             "orientation-only goals are not supported)"
         )
     pw, ow = f"{where}.position_constraints[0]", f"{where}.orientation_constraints[0]"
-    pc, oc = as_mapping(pw, pcs[0]), as_mapping(ow, ocs[0])
+    pc = _fields(pw, as_mapping(pw, pcs[0]), "position")
+    oc = _fields(ow, as_mapping(ow, ocs[0]), "orientation")
     link = message_string(f"{pw}.link_name", pc.get("link_name"))
     olink = message_string(f"{ow}.link_name", oc.get("link_name"))
     if not link or link != olink:
@@ -201,13 +237,20 @@ def _pose_goal(where: str, goal: Mapping[str, Any]) -> tuple[str, np.ndarray]:
             f"{where}: position and orientation constraints must name the same link, got "
             f"{short(link)} and {short(olink)}"
         )
+    T_frames = []
     for w, c in ((pw, pc), (ow, oc)):
         frame = frame_id(f"{w}.header", c.get("header"))
-        if frame != "world":
+        if frame != "world" and frame not in frames:
             raise SceneError(
-                f"{w}.header.frame_id: {short(frame)} is not supported; give the goal in world"
+                f"{w}.header.frame_id: unknown frame {short(frame)}; give the goal in world or "
+                f"in a frame fixed to it (known: {short(sorted(frames))})"
             )
-    region = as_mapping(f"{pw}.constraint_region", pc.get("constraint_region"))
+        T_frames.append(np.eye(4) if frame == "world" else frames[frame])
+    region = _fields(
+        f"{pw}.constraint_region",
+        as_mapping(f"{pw}.constraint_region", pc.get("constraint_region")),
+        "region",
+    )
     prim_poses = as_list(f"{pw}.constraint_region.primitive_poses", region.get("primitive_poses"))
     if not prim_poses:
         raise SceneError(
@@ -223,13 +266,29 @@ def _pose_goal(where: str, goal: Mapping[str, Any]) -> tuple[str, np.ndarray]:
     T = np.asarray(
         pin.XYZQUATToSE3(np.concatenate([np.zeros(3), quat])).homogeneous, dtype=np.float64
     )
+    T_pos, T_rot = T_frames
+    T[:3, :3] = T_rot[:3, :3] @ T[:3, :3]
     # The constrained point is link origin + R @ offset; place the link origin accordingly.
-    T[:3, 3] = centre - T[:3, :3] @ offset
+    T[:3, 3] = T_pos[:3, :3] @ centre + T_pos[:3, 3] - T[:3, :3] @ offset
     return link, T
 
 
-def request_from_moveit_dict(data: Mapping[str, Any]) -> PlanRequest:
+def request_from_moveit_dict(
+    data: Mapping[str, Any],
+    *,
+    scene_state: Mapping[str, float] | None = None,
+    frames: Mapping[str, np.ndarray] | None = None,
+) -> PlanRequest:
     """A :class:`PlanRequest` from a parsed ``MotionPlanRequest`` (layout: module docstring).
+
+    Args:
+        data: The parsed request.
+        scene_state: The planning scene's ``robot_state`` joints
+            (:func:`harvest_plan.scene.moveit_io.scene_joint_state`): as in MoveIt, the
+            request's ``start_state`` is applied over them, so a joint the request leaves out
+            starts where the scene has it.
+        frames: ``{name: T_world_frame}`` (4x4, m) that constraint headers may name besides
+            ``world``, e.g. the robot links fixed to its root.
 
     Raises:
         SceneError: malformed or unsupported content; the message names the key path.
@@ -245,7 +304,7 @@ def request_from_moveit_dict(data: Mapping[str, Any]) -> PlanRequest:
     tc = as_mapping("trajectory_constraints", data.get("trajectory_constraints"))
     if as_list("trajectory_constraints.constraints", tc.get("constraints")):
         raise SceneError("trajectory_constraints are not supported")
-    start_state = _start_state(data)
+    start_state = {**(scene_state or {}), **_start_state(data)}
     goals = as_list("goal_constraints", data.get("goal_constraints"))
     if len(goals) != 1:
         raise SceneError(
@@ -285,23 +344,31 @@ def request_from_moveit_dict(data: Mapping[str, Any]) -> PlanRequest:
         names, q_goal = _joint_goal(f"{where}.joint_constraints", joints)
         missing = [n for n in names if n not in start_state]
         if missing:
+            also = " nor the scene's robot_state" if scene_state is not None else ""
             raise SceneError(
-                f"start_state.joint_state gives no position for the goal's joints {short(missing)}"
+                f"start_state.joint_state{also} gives no position for the goal's joints "
+                f"{short(missing)}"
             )
         start = np.array([start_state[n] for n in names])
         return PlanRequest(names, _readonly(start), goal=_readonly(q_goal), **common)
     if not has_pose:
         raise SceneError(f"{where}: the goal has no constraints")
-    link, T = _pose_goal(where, goal)
+    link, T = _pose_goal(where, goal, frames or {})
     names = tuple(start_state)
     start = np.array([start_state[n] for n in names])
     return PlanRequest(names, _readonly(start), goal_pose=_readonly(T), goal_link=link, **common)
 
 
-def load_moveit_request(path: str | Path) -> PlanRequest:
+def load_moveit_request(
+    path: str | Path,
+    *,
+    scene_state: Mapping[str, float] | None = None,
+    frames: Mapping[str, np.ndarray] | None = None,
+) -> PlanRequest:
     """Read a ``MotionPlanRequest`` YAML file (first document; layout: module docstring).
 
-    The file is read with :func:`harvest_plan.scene.yaml_input.load_yaml` (bounded).
+    The file is read with :func:`harvest_plan.scene.yaml_input.load_yaml` (bounded);
+    ``scene_state`` and ``frames`` as in :func:`request_from_moveit_dict`.
 
     Raises:
         SceneError: unreadable, malformed or unsupported request; the message names the file
@@ -309,6 +376,6 @@ def load_moveit_request(path: str | Path) -> PlanRequest:
     """
     data = load_yaml(path, what="motion plan request")
     try:
-        return request_from_moveit_dict(data)
+        return request_from_moveit_dict(data, scene_state=scene_state, frames=frames)
     except SceneError as e:
         raise SceneError(f"{path}: {e}") from e

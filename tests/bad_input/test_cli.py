@@ -294,6 +294,11 @@ _TWO_JOINTS = (
             ("r.yaml: group_name 'nosuchgroup' is not a group", "known groups: all"),
         ),
         ("[9, 0]", "", ("r.yaml: start_state joint j0 = 9.0000 is outside its limits",)),
+        (
+            "[0, 0]",
+            "allowed_planning_time: 1.0e+308\n",
+            ("r.yaml: allowed_planning_time must be <=",),
+        ),
     ],
 )
 def test_bad_moveit_request_is_one_error_line(

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harvest_plan.exceptions import JointLimitError, RobotModelError
+from harvest_plan.exceptions import JointLimitError, RobotModelError, SceneError
 from harvest_plan.planning.moveit_query import query_from_moveit
 from harvest_plan.robot.robot import Robot
 from tests.moveit_support import TWO_JOINT_URDF, two_joint_request
@@ -69,3 +69,55 @@ def test_start_state_within_limits_is_the_start_and_q_fixed(tmp_path):
     q = _query(tmp_path, robot)
     np.testing.assert_array_equal(q.start, [0.25, -0.5])
     np.testing.assert_array_equal(q.q_fixed, [0.25, -0.5])
+
+
+def test_joints_the_request_leaves_out_start_where_the_scene_has_them(tmp_path):
+    robot = _files(tmp_path)
+    # The request gives j1 only; the scene's robot_state gives both (MoveIt applies the
+    # request's start_state over the scene's current state).
+    (tmp_path / "request.yaml").write_text(
+        "start_state: {joint_state: {name: [j1], position: [0.25]}}\n"
+        "goal_constraints:\n  - joint_constraints: [{joint_name: j0, position: 0.5}]\n"
+    )
+    (tmp_path / "scene.yaml").write_text(
+        "robot_state: {joint_state: {name: [j0, j1], position: [-0.5, 0.75]}}\n"
+        "world: {collision_objects: []}\n"
+    )
+    q = _query(tmp_path, robot)
+    assert q.joints == ("j0",) and q.start.tolist() == [-0.5]
+    assert q.q_fixed[robot.group(["j1"]).q_indices].tolist() == [0.25]
+    (tmp_path / "scene.yaml").write_text("world: {collision_objects: []}\n")
+    with pytest.raises(SceneError, match="nor the scene's robot_state gives no position .*'j0'"):
+        _query(tmp_path, robot)
+
+
+def test_names_the_robot_lacks_are_errors_naming_the_request(tmp_path):
+    robot = _files(tmp_path)
+    (tmp_path / "request.yaml").write_text(
+        "start_state: {joint_state: {name: [j0, finger], position: [0, 0]}}\n"
+        "goal_constraints:\n  - joint_constraints: [{joint_name: finger, position: 0.5}]\n"
+    )
+    with pytest.raises(
+        RobotModelError, match=r"request\.yaml: goal_constraints name joints .*finger"
+    ):
+        _query(tmp_path, robot)
+
+
+def test_a_pose_goal_may_be_given_in_a_link_fixed_to_the_root(tmp_path):
+    robot = _files(tmp_path)
+    region = "constraint_region: {primitive_poses: [{position: [0.1, 0.0, 0.3]}]}"
+    (tmp_path / "request.yaml").write_text(
+        "start_state: {joint_state: {name: [j0, j1], position: [0, 0]}}\n"
+        "goal_constraints:\n  - position_constraints:\n"
+        f"      - {{link_name: l2, header: {{frame_id: l0}}, {region}}}\n"
+        "    orientation_constraints:\n"
+        "      - {link_name: l2, header: {frame_id: /l0}, orientation: [0, 0, 0, 1]}\n"
+    )
+    q = _query(tmp_path, robot)
+    assert q.goal_link == "l2"
+    np.testing.assert_allclose(q.goal_pose[:3, 3], [0.1, 0.0, 0.3])
+    (tmp_path / "request.yaml").write_text(
+        (tmp_path / "request.yaml").read_text().replace("frame_id: l0", "frame_id: l2")
+    )
+    with pytest.raises(SceneError, match="unknown frame 'l2'; give the goal in world or in a"):
+        _query(tmp_path, robot)

@@ -10,7 +10,7 @@ import pytest
 
 from harvest_plan._validation import MAX_MESSAGE_CHARS
 from harvest_plan.exceptions import HarvestPlanError, SceneError
-from harvest_plan.scene.moveit_io import load_moveit_scene, scene_from_moveit_dict
+from harvest_plan.scene.moveit_io import load_moveit_scene, robot_frames, scene_from_moveit_dict
 from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder
 from harvest_plan.scene.yaml_input import parse_yaml_documents
 
@@ -187,7 +187,13 @@ def test_moving_link_frames_use_the_scene_robot_state(dual_arm):
         scene.get("Cube1").position, T[:3, :3] @ [0.8, 0, 0.52] + T[:3, 3], atol=1e-12
     )
     d["robot_state"] = {"joint_state": {"name": names[:3], "position": q[:3].tolist()}}
-    with pytest.raises(SceneError, match="unknown frame_id 'upper_tool0'"):
+    with pytest.raises(SceneError, match="'upper_tool0' is a moving link .* lacks joints"):
+        scene_from_moveit_dict(d, robot=dual_arm)
+    d["robot_state"] = {"joint_state": {"name": names, "position": [9.0] * len(names)}}
+    with pytest.raises(SceneError, match="'upper_tool0' is a moving link .* not usable"):
+        scene_from_moveit_dict(d, robot=dual_arm)
+    d["robot_state"] = {"joint_state": {"name": names, "position": [0.0]}}
+    with pytest.raises(SceneError, match="joint_state: 12 names but 1 positions"):
         scene_from_moveit_dict(d, robot=dual_arm)
 
 
@@ -201,4 +207,95 @@ def test_robowflex_default_entries_with_lost_names_are_ignored_conservatively(ca
     assert scene.allowed == frozenset({("Cube1", "shoulder_link")})
     acm["default_entry_names"] = ["x", "y"]
     with pytest.raises(SceneError, match="2 default_entry_names but 1 default_entry_values"):
+        scene_from_moveit_dict(d)
+
+
+def _acm_scene(entries: dict, defaults: dict) -> dict:
+    """Two boxes ``a`` and ``b`` with an ACM of ``entries`` {(x, y): bool} and ``defaults``."""
+    names = sorted({n for pair in entries for n in pair})
+    rows = [[entries.get((x, y), entries.get((y, x), False)) for y in names] for x in names]
+    box = {"primitives": [{"type": "box", "dimensions": [0.1, 0.1, 0.1]}]}
+    return {
+        "world": {"collision_objects": [{"id": "a", **box}, {"id": "b", **box}]},
+        "allowed_collision_matrix": {
+            "entry_names": names,
+            "entry_values": rows,
+            "default_entry_names": list(defaults),
+            "default_entry_values": list(defaults.values()),
+        },
+    }
+
+
+def test_acm_defaults_combine_as_in_moveit(dual_arm, caplog):
+    links = set(robot_frames(dual_arm, dual_arm.neutral()))
+    # An object's default true lets it touch every link, unless a link's default is false
+    # (MoveIt: false wins when both have defaults) or an explicit entry says false.
+    d = _acm_scene(
+        {("a", "upper_ee"): False}, {"a": True, "lower_ee": False, "upper_wrist_3_link": True}
+    )
+    allowed = scene_from_moveit_dict(d, robot=dual_arm).allowed
+    a_links = {link for obj, link in allowed if obj == "a"}
+    assert a_links == links - {"upper_ee", "lower_ee"}
+    # A link's default true lets every object whose default is not false touch it.
+    assert {link for obj, link in allowed if obj == "b"} == {"upper_wrist_3_link"}
+    # Without the robot the links cannot be listed: refused, never widened to every link.
+    with pytest.raises(SceneError, match="object 'a' has default_entry true with exceptions"):
+        scene_from_moveit_dict(d)
+    # No exceptions: one entry for every link.
+    d = _acm_scene({("a", "upper_ee"): True}, {"a": True})
+    assert scene_from_moveit_dict(d).allowed == {("a", ANY_LINK)}
+    # An object default false beats a link default true; an explicit true beats both.
+    d = _acm_scene({("b", "upper_ee"): True}, {"b": False, "upper_ee": True})
+    assert scene_from_moveit_dict(d, robot=dual_arm).allowed == {
+        ("a", "upper_ee"),
+        ("b", "upper_ee"),
+    }
+    d = _acm_scene({("a", "upper_eee"): True}, {})
+    with caplog.at_level("WARNING"):
+        assert scene_from_moveit_dict(d, robot=dual_arm).allowed == {("a", "upper_eee")}
+    assert "'upper_eee'] name neither an object of the scene nor a robot link" in caplog.text
+
+
+def test_objects_and_their_subframes_are_frames_and_a_leading_slash_is_dropped(dual_arm):
+    box = {"primitives": [{"type": "box", "dimensions": [0.1, 0.1, 0.1]}]}
+    turn = {"orientation": [0, 0, 0.7071067811865476, 0.7071067811865476]}
+    d = {
+        "world": {
+            "collision_objects": [
+                {
+                    "id": "table",
+                    "pose": {"position": [1, 0, 0.5], **turn},
+                    "subframe_names": ["corner"],
+                    "subframe_poses": [{"position": [0.2, 0.1, 0]}],
+                    **box,
+                },
+                {
+                    "id": "cup",
+                    "header": {"frame_id": "table"},
+                    "pose": {"position": [0.1, 0, 0]},
+                    **box,
+                },
+                {"id": "lid", "header": {"frame_id": "table/corner"}, **box},
+                {"id": "foot", "header": {"frame_id": "/upper_base_link"}, **box},
+                {"id": "bolt", "operation": "\0", "header": {"frame_id": "/world"}, **box},
+                {"id": "nut", "operation": "b'\\x00'", **box},
+            ]
+        }
+    }
+    scene = scene_from_moveit_dict(d, robot=dual_arm)
+    # in the table's frame, turned 90 degrees about z: x becomes y
+    np.testing.assert_allclose(scene.get("cup").position, [1.0, 0.1, 0.5], atol=1e-12)
+    np.testing.assert_allclose(scene.get("lid").position, [0.9, 0.2, 0.5], atol=1e-12)
+    T = dual_arm.frame_pose("upper_base_link", dual_arm.neutral())
+    np.testing.assert_allclose(scene.get("foot").position, T[:3, 3], atol=1e-12)
+    assert {"bolt", "nut"} <= set(scene.names)
+    d["world"]["collision_objects"][2]["header"] = {"frame_id": "table/edge"}
+    with pytest.raises(SceneError, match=r"collision_objects\[2\].*unknown frame_id 'table/edge'"):
+        scene_from_moveit_dict(d, robot=dual_arm)
+
+
+def test_a_position_beyond_a_thousand_kilometres_is_refused_naming_the_key():
+    d = _doc()
+    d["world"]["collision_objects"][0]["pose"]["position"] = [1e308, 0, 0]
+    with pytest.raises(SceneError, match=r"collision_objects\[0\]\.pose\.position: .*beyond"):
         scene_from_moveit_dict(d)

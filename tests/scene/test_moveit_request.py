@@ -100,7 +100,7 @@ def _without_orientation(d):
             lambda d: d["goal_constraints"][0]["position_constraints"][0].update(
                 header={"frame_id": "base_link"}
             ),
-            r"position_constraints\[0\]\.header\.frame_id: 'base_link' is not supported",
+            r"position_constraints\[0\]\.header\.frame_id: unknown frame 'base_link'",
         ),
         (
             lambda d: d["start_state"]["joint_state"].update(position=[0.0]),
@@ -162,3 +162,29 @@ def test_a_plan_request_checks_its_fields(kwargs, match):
 def test_a_request_path_must_be_a_path(bad):
     with pytest.raises(SceneError, match="path must be a str or pathlib.Path"):
         load_moveit_request(bad)
+
+
+def test_a_misspelt_constraint_field_is_refused_not_dropped():
+    d = _pose_goal(offset=(0.1, 0.0, 0.0))
+    pc = d["goal_constraints"][0]["position_constraints"][0]
+    pc["target_point_ofset"] = pc.pop("target_point_offset")
+    with pytest.raises(
+        SceneError, match=r"position_constraints\[0\]: unknown keys \['target_point_ofset'\]"
+    ):
+        request_from_moveit_dict(d)
+    d = _pose_goal()
+    d["goal_constraints"][0]["orientation_constraints"][0]["absolute_x_axis_tolerence"] = 0.1
+    with pytest.raises(SceneError, match="in an orientation constraint message"):
+        request_from_moveit_dict(d)
+
+
+def test_a_constraint_header_in_a_given_frame_moves_the_goal():
+    d = _pose_goal()
+    for c in ("position_constraints", "orientation_constraints"):
+        d["goal_constraints"][0][c][0]["header"] = {"frame_id": "base"}
+    T_base = np.eye(4)
+    T_base[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # 90 degrees about z
+    T_base[:3, 3] = [1.0, 2.0, 3.0]
+    req = request_from_moveit_dict(d, frames={"base": T_base})
+    world = request_from_moveit_dict(_pose_goal())
+    np.testing.assert_allclose(req.goal_pose, T_base @ world.goal_pose, atol=1e-12)

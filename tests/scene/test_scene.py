@@ -277,7 +277,10 @@ def test_zero_quaternion_is_identity_and_operations(caplog):
     assert "all-zero quaternion" in caplog.text
     assert scene.names == ["a/0", "a/1"]
     np.testing.assert_allclose(scene.get("a/0").position, [5.0, 0.0, 0.0])
-    np.testing.assert_allclose(scene.get("a/1").position, [6.0, 0.0, 0.0])
+    # APPEND to an existing object puts its shapes in that object's frame and does not use
+    # the message's pose (MoveIt's World::addToObject), with a warning; MOVE moves both.
+    assert "APPEND to an existing object keeps its pose" in caplog.text
+    np.testing.assert_allclose(scene.get("a/1").position, [5.0, 0.0, 0.0])
 
 
 def test_not_yaml_raises(tmp_path):
