@@ -65,7 +65,14 @@ case "$("$T/venv/bin/python" -c 'import harvest_plan; print(harvest_plan.__file_
 esac
 step "harvest-plan demo --no-preview --max-targets 2"
 "$HP" demo --no-preview --max-targets 2 --out "$T/demo" --no-progress
-test -s "$T/demo/report.json"
+"$T/venv/bin/python" - "$T/demo/report.json" <<'EOF'
+import json, sys
+r = json.load(open(sys.argv[1]))
+if r["n_targets"] != 2 or r["n_harvested"] < 1 or r["n_contacts"] != 0:
+    sys.exit(f"wheel_smoke: demo picked {r['n_harvested']} of {r['n_targets']} targets "
+             f"with {r['n_contacts']} contacts; expected 2 targets, at least 1 picked, none")
+print(f"wheel_smoke: demo picked {r['n_harvested']} of {r['n_targets']} targets, 0 contacts")
+EOF
 step "harvest-plan bench (standard, 2 problems, TRRT)"
 "$HP" bench --problems standard --n-problems 2 --runs 1 --planners TRRT --no-db --no-plots \
   --quiet --out "$T/bench"

@@ -81,11 +81,11 @@ class DemoConfig:
         n_fruits: Fruits in the stop (30–120).
         kind: ``"pear"``, ``"apple"`` or ``"mixed"``.
         x_range_m: Stop extent along the alley, m.
-        targets: ``"perception"`` (synthetic cameras + the perception package; falls back to
-            ground truth, said in the report, when the package is not importable) or
-            ``"ground-truth"``.
+        targets: ``"perception"`` (synthetic cameras + the perception package, which must be
+            importable) or ``"ground-truth"``.
         executive: Executive parameters.
-        max_targets: Harvest only the first targets (``None``: all).
+        max_targets: Harvest only the first this many targets, in harvest order, that some arm
+            can grasp collision-free in the planning scene (``None``: every target).
         fruit_padding_m: In perception mode, perceived fruit are planning obstacles with
             their radius grown by this much, m. The default is none: the localiser's error on
             the demo's own views is small (centre median 0.46 mm, p95 2.4 mm: ``python -m
@@ -131,7 +131,7 @@ class DemoResult:
     Attributes:
         run: The simulated run (report, timelines).
         orchard: The orchard stop.
-        targets_source: Where the targets came from, with the fallback reason if any.
+        targets_source: Where the targets came from (``"perception"`` or ``"ground-truth"``).
         report_path: Written JSON report (``None`` if not written).
         preview_path: Written HTML preview (``None`` if not written).
     """
@@ -155,14 +155,17 @@ def perception_available() -> bool:
 
 
 def _target_source(targets: str) -> str:
-    """Where a demo's targets really come from (the report states it).
+    """``targets``, checked: perception needs its package (no silent fall back to the truth).
 
-    ``"perception"`` without an importable perception package becomes ground truth, with a
-    warning in the log and the reason in the source name.
+    Raises:
+        InvalidInputError: ``"perception"`` without an importable perception package.
     """
     if targets == "perception" and not perception_available():
-        logger.warning("perception is not importable; using ground-truth targets")
-        return "ground-truth (perception package not importable)"
+        raise InvalidInputError(
+            "--targets perception needs the perception package and its torch/OpenCV "
+            "dependencies, which do not import here: install 'harvest_plan[perception]', or "
+            "run with --targets ground-truth"
+        )
     return targets
 
 
@@ -348,10 +351,11 @@ def run_demo(
         The run, the orchard and the paths written.
 
     Raises:
-        InvalidInputError: On an unknown targets mode.
+        InvalidInputError: On an unknown targets mode, or perception without its package.
     """
     cfg = config or DemoConfig()
     as_choice("targets", cfg.targets, TARGET_SOURCES)
+    source = _target_source(cfg.targets)
     robot = robot or DualArmRobot.default()
     orchard = generate_orchard(
         seed=cfg.seed,
@@ -360,7 +364,6 @@ def run_demo(
         x_range_m=cfg.x_range_m,
     )
     truth = orchard.to_scene()
-    source = _target_source(cfg.targets)
     if source == "perception":
         targets, uncertain = perceive_stop(orchard, robot, cfg.seed, cfg.uncertain_score_threshold)
         trellis = orchard.to_scene(include=("posts", "wires", "branches"))
@@ -373,11 +376,15 @@ def run_demo(
         targets = targets_from_ground_truth(orchard)
         scene = truth
         gt = {t.name: t.name for t in targets}
-    if cfg.max_targets is not None:
-        targets = targets[: cfg.max_targets]
     params = replace(cfg.executive, seed=cfg.seed)
     backend = PlannerBackend(robot)
     executive = HarvestExecutive(robot, scene, backend, params, ground_truth_scene=truth)
+    if cfg.max_targets is not None:
+        # the first targets in harvest order that some arm can grasp collision-free in the
+        # planning scene (the first along x are often beyond both arms)
+        targets = [
+            t for t in targets if executive.reachable_by(t.centre_world, t.radius_m, t.name, scene)
+        ][: cfg.max_targets]
     run = executive.run(
         targets, ground_truth_of=gt, targets_source=source, orchard_seed=cfg.seed, progress=progress
     )
@@ -553,13 +560,13 @@ def run_row_demo(
         The run, its report and the paths written.
 
     Raises:
-        InvalidInputError: On an unknown targets mode.
+        InvalidInputError: On an unknown targets mode, or perception without its package.
     """
     cfg = config or RowDemoConfig()
     as_choice("targets", cfg.targets, TARGET_SOURCES)
+    source = _target_source(cfg.targets)
     robot = robot or DualArmRobot.default()
     row = generate_row(seed=cfg.seed, length_m=cfg.row_length_m, kind=cfg.kind)
-    source = _target_source(cfg.targets)
     harvest = cfg.harvest
     if cfg.max_stops is not None:
         harvest = replace(harvest, max_stops=int(cfg.max_stops))

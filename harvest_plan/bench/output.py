@@ -7,6 +7,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from harvest_plan._io import write_text_atomic
+
 __all__ = ["append_jsonl", "emit_jsonl", "write_json"]
 
 
@@ -27,8 +29,10 @@ def emit_jsonl(path: str | Path | None, records: Sequence[Mapping[str, Any]]) ->
 
 
 def write_json(path: str | Path | None, records: Any, indent: int = 1) -> None:
-    """Write ``records`` to ``path`` as one JSON document (nothing when ``path`` is falsy)."""
+    """Write ``records`` to ``path`` as one JSON document, atomically (nothing if no ``path``).
+
+    A run's NaN fields (no solved path) are written as JSON's ``NaN``.
+    """
     if not path:
         return
-    with open(path, "w") as f:
-        json.dump(records, f, indent=indent)
+    write_text_atomic(path, json.dumps(records, indent=indent))

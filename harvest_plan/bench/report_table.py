@@ -2,9 +2,11 @@
 
 Yoshida et al. (2022), Table 3, gives one run per planner and target: PathPlan (planning time),
 Harvest (time to execute the harvest motion) and their Sum. Here every cell is ``median / p95``
-over all runs of that planner on that target's problems, a ``clearance`` row gives the smallest
-robot–obstacle distance along the path (``median / p5``, mm: how close the arm came to fruit and
-branches) and a ``solved`` row counts the runs that returned a validated path to the goal.
+over all runs of that planner on that target's problems, a ``clearance`` row gives a lower bound
+on the smallest robot–obstacle distance along the path (``median / p5``, mm: how close the arm
+came to fruit and branches, measured on the conservative capsules, so it reads 0 where they touch
+although the exact meshes are apart) and a ``solved`` row counts the runs that returned a
+validated path to the goal.
 
 - PathPlan is taken over every run (a failed run still spent its time).
 - Harvest and Sum are taken over the runs that returned a path; a planner that solved none shows
@@ -35,7 +37,9 @@ TABLE_FOOTER = textwrap.fill(
     "median / p5, the close calls). PathPlan = the planner's solve call + path simplification, "
     "over every run (a failed run still spent its time); Harvest = the path's execution time "
     "after time-parameterisation and Sum = PathPlan + Harvest, over the runs that returned a "
-    "path; clearance = the smallest robot-obstacle distance along the path. The Planner Arena "
+    "path; clearance = a lower bound on the smallest robot-obstacle distance along the path "
+    "(the conservative capsule model, so 0 where the capsules touch though the meshes are apart; "
+    "every solved path passed the exact check). The Planner Arena "
     "database (benchmark.db, ompl_logs/) uses OMPL's names: its `time` is the solve call only "
     "(planning, no simplification), `simplification time` the simplification and `path plan "
     "time` this table's PathPlan.",

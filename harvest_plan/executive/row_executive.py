@@ -51,7 +51,7 @@ from harvest_plan.executive.fruit_map import FruitMap, MapRecord
 from harvest_plan.executive.occupancy import occupancy_obstacles
 from harvest_plan.executive.params import ExecutiveParams, Target
 from harvest_plan.executive.platform_audit import audit_platform_move
-from harvest_plan.executive.row_params import Perceiver, RowHarvestParams
+from harvest_plan.executive.row_params import ARM_REACH_X_M, Perceiver, RowHarvestParams
 from harvest_plan.executive.row_report import (
     RowReport,
 )
@@ -137,7 +137,7 @@ class RowHarvester:
         for s, x in enumerate(cands):  # one scene at a time: the backend keeps it
             scene = known(float(x))
             for rec in records:
-                if abs(rec.centre_row[0] - x) > 0.9:
+                if abs(rec.centre_row[0] - x) > ARM_REACH_X_M:
                     continue
                 c = rec.centre_row - np.array([x, 0.0, 0.0])
                 for a in self._probe.ee_reachable_by(c, rec.radius_m, rec.name, scene):
@@ -265,7 +265,7 @@ class RowHarvester:
                 r
                 for r in fmap.live_records(certain_only=True)
                 if not any(s == k for s, _, _ in run.attempts.get(r.name, ()))
-                and r.centre_row[0] <= ahead[-1] + 0.9
+                and r.centre_row[0] <= ahead[-1] + ARM_REACH_X_M
             ]
             options = self._options(live, ahead, known)
             stop_cost = (
@@ -643,7 +643,7 @@ class RowHarvester:
                 c, r = g.fruit_centre[i], float(g.fruit_radius[i])
                 arms: set[str] = set()
                 for x in self.candidates:
-                    if abs(c[0] - x) > 0.9 or len(arms) == 2:
+                    if abs(c[0] - x) > ARM_REACH_X_M or len(arms) == 2:
                         continue
                     xf = float(x)
                     if xf not in scenes:

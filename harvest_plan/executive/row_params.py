@@ -15,6 +15,7 @@ from harvest_plan.executive.occupancy import OccupancyParams
 from harvest_plan.scene.row import PlatformParams
 
 __all__ = [
+    "ARM_REACH_X_M",
     "MAX_ROW_STOPS",
     "MAX_TRAVEL_POSE_TRIES",
     "MIN_GRID_M",
@@ -22,6 +23,10 @@ __all__ = [
     "RowHarvestParams",
     "StopObservation",
 ]
+
+ARM_REACH_X_M = 0.9
+"""How far along the row from the platform's x either arm can grasp a fruit, m: a bound on
+both arms' reach (the UR5's is ~0.85 m), used to skip fruit no stop at x could take."""
 
 MIN_GRID_M = 0.01
 """Smallest accepted ``RowHarvestParams.grid_m``, m: the candidate stops (one per ``grid_m``

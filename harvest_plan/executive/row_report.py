@@ -13,6 +13,9 @@ Outcomes (:data:`ROW_OUTCOMES`, each real fruit gets exactly one, first match wi
   below touches a neighbour), so ``n_harvested <= n_reachable`` record by record;
 * ``unreachable``: no arm has an IK grasp from below with a collision-free end-effector
   (the real scene, all fruit present) from any candidate stop of the row;
+* ``not_reached``: reachable from some candidate stop, but no stop of the run came within
+  :data:`~harvest_plan.executive.row_params.ARM_REACH_X_M` of it along the row (a run with
+  fewer stops than the row needs);
 * ``not_detected``: reachable, but no map fruit lies within 5 cm of it (every look missed it);
 * ``avoided_uncertain``: only low-scoring detections found it: it was an obstacle, not a target;
 * ``given_up``: a target of some stop, but no valid motion was found (the reason is the
@@ -47,6 +50,7 @@ __all__ = [
 ROW_OUTCOMES = (
     "harvested",
     "unreachable",
+    "not_reached",
     "not_detected",
     "avoided_uncertain",
     "given_up",

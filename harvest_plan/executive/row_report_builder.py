@@ -10,6 +10,7 @@ import numpy as np
 
 from harvest_plan.executive.arm_configuration import ARMS
 from harvest_plan.executive.fruit_map import MapRecord
+from harvest_plan.executive.row_params import ARM_REACH_X_M
 from harvest_plan.executive.row_report import (
     ROW_OUTCOMES,
     RowArmSummary,
@@ -126,6 +127,7 @@ def _fruit_records(
         for f in res.report.fruits
         for k in [st.index]
     }
+    visited = [st.x_m for st in run.stops]
     fruits: list[RowFruitRecord] = []
     for i in range(g.n_fruits):
         recs = assoc.get(i, [])
@@ -139,6 +141,9 @@ def _fruit_records(
         elif not reach[i]:
             outcome = "unreachable"
             why = "no arm has a free-end-effector IK grasp from any stop"
+        elif all(abs(g.fruit_centre[i, 0] - x) > ARM_REACH_X_M for x in visited):
+            outcome = "not_reached"
+            why = f"no stop of the run was within {ARM_REACH_X_M} m of it along the row"
         elif not recs:
             outcome, why = "not_detected", "never detected"
         elif all(r.uncertain for r in recs):

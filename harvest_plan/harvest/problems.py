@@ -64,6 +64,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from harvest_plan._io import OutputPathError, write_json_atomic
 from harvest_plan._validation import short
 from harvest_plan.collision.capsules import CapsuleModel, default_cache_dir, fit_capsules
 from harvest_plan.collision.checker import CollisionChecker
@@ -275,7 +276,7 @@ def save_problems(path: str | Path, problems: Sequence[HarvestProblem]) -> None:
             }
         )
     doc = {"format": FORMAT, "version": VERSION, "scenes": scenes, "problems": entries}
-    Path(path).write_text(json.dumps(doc))
+    write_json_atomic(path, doc)  # a cut-off write leaves the old file, never half a file
 
 
 def _vector(where: str, value: Any) -> np.ndarray:
@@ -529,8 +530,22 @@ def standard_problems(
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     path = cache / f"problems_{key}.json"
     if use_cache and path.is_file():
-        logger.debug("standard problems loaded from %s", path)
-        return load_problems(path)
+        try:
+            cached = load_problems(path)
+        except (InvalidInputError, SceneError) as e:  # damaged: regenerate and rewrite it
+            logger.warning(
+                "the cached standard problems %s are unreadable (%s); regenerating", path, e
+            )
+        else:
+            if len(cached) == n:
+                logger.debug("standard problems loaded from %s", path)
+                return cached
+            logger.warning(
+                "the cached standard problems %s hold %d, not %d; regenerating",
+                path,
+                len(cached),
+                n,
+            )
     starts = {
         "home": {
             a: arm_configuration_tool_up(robot, a, HOME_TIP_WORLD[a]) for a in ("upper", "lower")
@@ -568,6 +583,6 @@ def standard_problems(
     try:
         cache.mkdir(parents=True, exist_ok=True)
         save_problems(path, problems)
-    except OSError as e:
+    except (OSError, OutputPathError) as e:
         logger.warning("could not cache the standard problems in %s: %s", cache, e)
     return problems

@@ -602,6 +602,16 @@ def scene_from_moveit_dict(
     """
     data = as_mapping("planning scene", data)
     unknown = sorted(str(k) for k in data if k not in _TOP_KEYS)
+    if unknown and len(unknown) == len(data):
+        hint = (
+            " (it reads like a MotionPlanRequest)"
+            if {"goal_constraints", "start_state"} & set(unknown)
+            else ""
+        )
+        raise SceneError(
+            f"not a planning scene: none of its keys {short(unknown)} is a PlanningScene or "
+            f"PlanningSceneWorld field{hint}"
+        )
     if unknown:
         logger.warning("planning scene: unknown keys %s ignored", short(unknown))
     state = as_mapping("robot_state", data.get("robot_state"))

@@ -39,7 +39,8 @@ def test_demo_writes_report_and_preview(tmp_path: Path, capsys) -> None:
     assert report["n_fruits"] == 30
     assert report["n_harvested"] >= 1 and report["n_contacts"] == 0
     for f in report["fruits"]:
-        assert f["outcome"] in ("harvested", "skipped", "unreachable")
+        # --max-targets keeps the first targets some arm can grasp: none is unreachable
+        assert f["outcome"] in ("harvested", "skipped")
         if f["outcome"] == "harvested":
             assert f["arm"] in ("upper", "lower") and f["planner"] and f["validated"]
             assert len(f["q_grasp"]) == 6

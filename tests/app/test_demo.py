@@ -109,3 +109,12 @@ def test_fruit_coloured_occupancy_marks_fruit_not_foliage(stop) -> None:
     (n_all, frac_all), (n_col, frac_col) = on_fruit[False], on_fruit[True]
     assert frac_col >= 0.95 and frac_all < frac_col - 0.2  # leaves, background: not fruit
     assert 0 < n_col < n_all
+
+
+def test_perception_targets_without_the_package_are_refused_not_replaced(monkeypatch) -> None:
+    from harvest_plan.app import demo
+
+    monkeypatch.setattr(demo, "perception_available", lambda: False)
+    for run in (demo.run_demo, demo.run_row_demo):
+        with pytest.raises(InvalidInputError, match=r"install 'harvest_plan\[perception\]'"):
+            run(out_dir=None)

@@ -13,7 +13,7 @@ from harvest_plan.executive.executive import ExecutiveParams, PlannerBackend
 from harvest_plan.executive.fruit_map import Observation
 from harvest_plan.executive.platform_audit import audit_platform_move
 from harvest_plan.executive.row_executive import RowHarvester
-from harvest_plan.executive.row_params import RowHarvestParams, StopObservation
+from harvest_plan.executive.row_params import ARM_REACH_X_M, RowHarvestParams, StopObservation
 from harvest_plan.executive.row_report import ROW_OUTCOMES
 from harvest_plan.executive.stop_planner import cycle_lower_bound_s
 from harvest_plan.robot.dual_arm import DualArmRobot
@@ -174,3 +174,23 @@ def test_the_row_harvester_names_an_argument_of_the_wrong_type(dual_arm, which) 
     with pytest.raises(InvalidInputError, match=f"RowHarvester: {which} must be"):
         RowHarvester(args["robot"], args["row"], PlannerBackend(dual_arm), args["params"],
                      args["row_params"])  # fmt: skip
+
+
+def test_fruit_no_stop_came_near_are_not_reached_not_missed_by_the_cameras(done) -> None:
+    h, run, rep, _ = done
+    xs = [s.x_m for s in rep.stops]
+    far = {
+        f.ground_truth
+        for f in rep.fruits
+        if all(abs(f.centre_row[0] - x) > ARM_REACH_X_M for x in xs)
+    }
+    # The run stops after two stops of a 1.8 m row, so the far end is never visited.
+    assert far
+    for f in rep.fruits:
+        if f.outcome == "not_reached":
+            assert f.ground_truth in far and f.reachable and "no stop of the run" in f.reason
+        elif f.ground_truth in far:
+            assert f.outcome == "unreachable" or f.outcome == "harvested"
+    assert (
+        rep.n_by_outcome["not_reached"] == sum(f.outcome == "not_reached" for f in rep.fruits) > 0
+    )

@@ -89,6 +89,12 @@ def test_deterministic_and_cached(problems, robot, tmp_path):
     assert len(list(tmp_path.glob("problems_*.json"))) == 1
     cached = standard_problems(N, seed=0, robot=robot, cache_dir=tmp_path)
     assert [p.name for p in cached] == [p.name for p in problems]
+    # A cache file cut off mid-write (or otherwise damaged) is regenerated, not an error.
+    (path,) = tmp_path.glob("problems_*.json")
+    path.write_text(path.read_text()[:100])
+    healed = standard_problems(N, seed=0, robot=robot, cache_dir=tmp_path)
+    assert [p.name for p in healed] == [p.name for p in problems]
+    assert len(load_problems(path)) == N
 
 
 def test_save_load_round_trip(problems, tmp_path):

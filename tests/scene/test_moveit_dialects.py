@@ -299,3 +299,15 @@ def test_a_position_beyond_a_thousand_kilometres_is_refused_naming_the_key():
     d["world"]["collision_objects"][0]["pose"]["position"] = [1e308, 0, 0]
     with pytest.raises(SceneError, match=r"collision_objects\[0\]\.pose\.position: .*beyond"):
         scene_from_moveit_dict(d)
+
+
+def test_a_file_that_is_no_planning_scene_is_refused_not_read_as_an_empty_world(tmp_path):
+    path = tmp_path / "request0001.yaml"
+    path.write_text(
+        "start_state: {joint_state: {name: [a], position: [0]}}\ngoal_constraints: []\n"
+    )
+    with pytest.raises(
+        SceneError, match="request0001.yaml: not a planning scene.*MotionPlanRequest"
+    ):
+        load_moveit_scene(path)
+    assert len(scene_from_moveit_dict({})) == 0  # an empty mapping is an empty scene
