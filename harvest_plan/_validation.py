@@ -8,6 +8,7 @@ accepted as numbers, strings never as arrays, floats never as integers.
 
 from __future__ import annotations
 
+import argparse
 import math
 import numbers
 import os
@@ -30,6 +31,8 @@ __all__ = [
     "as_rigid_transform",
     "as_time_limit",
     "ensure_output_dir",
+    "path_argument",
+    "plural",
     "short",
 ]
 
@@ -44,6 +47,14 @@ def short(value: Any, limit: int = MAX_MESSAGE_CHARS) -> str:
     """``repr(value)`` cut to ``limit`` characters (an error message never quotes megabytes)."""
     text = reprlib_repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """``"1 stop"``, ``"2 stops"``: ``n`` and ``word``, plural unless ``n`` is 1.
+
+    The plural is ``words``, by default ``word + "s"``.
+    """
+    return f"{n} {word if n == 1 else (words or word + 's')}"
 
 
 def reprlib_repr(value: Any) -> str:
@@ -227,6 +238,22 @@ def as_time_limit(name: str, value: Any, *, error: type[Exception] = InvalidInpu
     return as_float(name, value, low=0.0, low_open=True, high=MAX_TIME_LIMIT_S, error=error)
 
 
+def path_argument(text: str) -> Path:
+    """An argparse ``type`` for file and folder options: the path, refusing an empty string.
+
+    ``Path("")`` is ``.``, so without this an empty ``--out ""`` (an unset shell variable)
+    would silently mean the current folder.
+
+    Raises:
+        argparse.ArgumentTypeError: ``text`` is empty or only blanks.
+    """
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            f"empty path {text!r}; give a file or folder name ('.' for the current folder)"
+        )
+    return Path(text)
+
+
 def ensure_output_dir(
     name: str, path: str | os.PathLike[str], *, error: type[Exception] = InvalidInputError
 ) -> Path:
@@ -236,9 +263,22 @@ def ensure_output_dir(
         The folder, which exists and is writable.
 
     Raises:
-        InvalidInputError: (or ``error``) it is a file, cannot be created or is not writable.
+        InvalidInputError: (or ``error``) it (or a parent) is a file, it is empty, cannot be
+            created or is not writable.
     """
+    if not os.fspath(path).strip():
+        raise error(f"{name}: empty path {os.fspath(path)!r}; give a folder name")
     out = Path(path)
+    for folder in (out, *out.parents):  # the nearest existing one must be a folder
+        try:
+            exists = folder.exists()
+        except OSError:  # unreadable: mkdir below says why
+            break
+        if exists:
+            if not folder.is_dir():
+                what = "" if folder == out else f": {str(folder)!r}"
+                raise error(f"{name} {str(out)!r}{what} is a file, not a folder")
+            break
     try:
         out.mkdir(parents=True, exist_ok=True)
     except (OSError, ValueError) as e:

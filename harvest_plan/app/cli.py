@@ -9,6 +9,8 @@ Examples::
     harvest-plan plan --urdf ur5.urdf --srdf ur5.srdf --scene scene0001.yaml \
         --request request0001.yaml --planner RRTConnect --out path.json
     harvest-plan bench --help                  # the planner benchmark (harvest_plan.bench)
+    harvest-plan -v bench ...                  # INFO logs (-v also after the command)
+    harvest-plan --version
 
 A ``plan`` problem file (YAML or JSON) holds ``group`` (``upper``/``lower``/``both`` or joint
 names), ``start`` and ``goal`` (joint values, rad) and the scene: either ``scene`` (a MoveIt
@@ -18,6 +20,12 @@ MoveIt planning-scene YAML, relative to the problem file), or ``orchard`` (keywo
 :func:`harvest_plan.scene.orchard.generate_orchard`, e.g. ``{seed: 1, n_fruits: 40}``).
 A problem *set* (the benchmark's JSON format, :mod:`harvest_plan.harvest.problems`) is refused
 with a pointer to ``harvest-plan bench --problems FILE``.
+
+``demo`` runs in row mode unless ``--single-stop`` (or an option of one stop: ``--n-fruits``,
+``--x-range``, ``--max-targets``) selects single-stop mode, where the row options
+(``--row-length``, ``--stops``, ``--occupancy``) are refused. An earlier run's
+``report.json`` and ``preview.html`` in ``--out`` become ``report.previous.json`` and
+``preview.previous.html``.
 """
 
 from __future__ import annotations
@@ -42,6 +50,8 @@ from harvest_plan._validation import (
     as_int,
     as_time_limit,
     ensure_output_dir,
+    path_argument,
+    plural,
 )
 from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 
@@ -57,7 +67,11 @@ def _parser() -> argparse.ArgumentParser:
         "bench (the planner benchmark).",
         formatter_class=HelpFormatter,
     )
-    p.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    p.add_argument(
+        "-v", "--verbose", action="store_true",
+        help="log at INFO level (also after the command: harvest-plan bench -v ...)",
+    )  # fmt: skip
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=OneLineErrorParser)
     fmt = HelpFormatter
 
@@ -66,12 +80,15 @@ def _parser() -> argparse.ArgumentParser:
         help="simulate the harvest of a short row (or of one orchard stop: --single-stop)",
         formatter_class=fmt,
     )
+    _verbose_option(d)
     d.add_argument("--seed", type=int, default=0, help="row/orchard seed (default 0)")
     d.add_argument(
         "--row-length",
         type=float,
-        default=2.7,
-        help="row mode: row length, m (bays of about 1.8 m, 25 fruit per metre; default 2.7)",
+        default=None,
+        help="row mode: row length, m, at most "
+        f"{MAX_ROW_LENGTH_M:g} (bays of about 1.8 m, 25 fruit per metre) (default: "
+        f"{DEFAULT_ROW_LENGTH_M})",
     )
     d.add_argument(
         "--stops",
@@ -83,15 +100,17 @@ def _parser() -> argparse.ArgumentParser:
         "--single-stop",
         action="store_true",
         help="harvest one orchard stop instead of a row (the previous demo); also selected "
-        "by --n-fruits, --x-range or --max-targets, which only apply to one stop",
+        "by --n-fruits, --x-range or --max-targets, which only apply to one stop (the row "
+        "options --row-length, --stops and --occupancy are then refused)",
     )
     d.add_argument(
         "--occupancy",
         choices=("fruit-coloured", "all", "off"),
-        default="fruit-coloured",
+        default=None,
         help="row mode: the occupancy layer from the depth images, voxel boxes of what the "
-        "map does not explain (default: fruit-coloured pixels only, so a fruit the detector "
-        "missed is an obstacle and foliage is not; all: every pixel, leaves too)",
+        "map does not explain (default: fruit-coloured, pixels of fruit colour only, so a "
+        "fruit the detector missed is an obstacle and foliage is not; all: every pixel, "
+        "leaves too)",
     )
     d.add_argument(
         "--n-fruits",
@@ -112,10 +131,14 @@ def _parser() -> argparse.ArgumentParser:
         "--targets",
         choices=("perception", "ground-truth"),
         default="perception",
-        help="where the targets come from (perception falls back to ground truth, "
-        "stated in the report, when the package is not importable)",
+        help="where the targets come from (perception needs the perception package: "
+        "harvest_plan[perception]; without it the run is refused)",
     )
-    d.add_argument("--out", type=Path, default=Path("out"), help="output folder")
+    d.add_argument(
+        "--out", type=path_argument, default=Path("out"),
+        help="output folder (an earlier run's report.json and preview.html there are renamed "
+        "report.previous.json and preview.previous.html)",
+    )  # fmt: skip
     d.add_argument("--planner", default="TRRT", help="planner for approach/drop")
     d.add_argument("--time-limit", type=float, default=1.0, help="planner time limit, s")
     d.add_argument("--give-up", type=float, default=10.0, help="per-fruit give-up time, s")
@@ -139,15 +162,15 @@ def _parser() -> argparse.ArgumentParser:
         "--uncertain-threshold",
         type=float,
         default=None,
-        help="perception mode: fruit found only by detections scoring at least this (below "
-        "the detector's threshold) are avoided, not picked (default: None, DemoConfig's 0.1; "
-        "1 turns it off)",
+        help="--targets perception only: fruit found only by detections scoring at least this "
+        "(below the detector's threshold) are avoided, not picked (default: None, "
+        "DemoConfig's 0.1; 1 turns it off)",
     )
     d.add_argument(
         "--max-targets",
         type=int,
         default=None,
-        help="single stop: harvest only the first N (default: all)",
+        help="single stop: harvest only the first N targets some arm can grasp (default: all)",
     )
     d.add_argument("--no-preview", action="store_true", help="skip the HTML preview")
     d.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -158,13 +181,19 @@ def _parser() -> argparse.ArgumentParser:
         help="solve one planning problem: a YAML/JSON problem file (dual-arm robot), or "
         "--urdf ROBOT --scene SCENE.yaml --request REQUEST.yaml (MoveIt files, any robot)",
     )
-    pl.add_argument("problem", type=Path, nargs="?", help="problem file (see the module docs)")
-    pl.add_argument("--urdf", type=Path, default=None, help="robot URDF (MoveIt form)")
-    pl.add_argument("--srdf", type=Path, default=None, help="its SRDF (disabled pairs)")
+    _verbose_option(pl)
     pl.add_argument(
-        "--scene", type=Path, default=None, help="MoveIt planning scene (YAML, or .scene text)"
+        "problem", type=path_argument, nargs="?", help="problem file (see the module docs)"
     )
-    pl.add_argument("--request", type=Path, default=None, help="MoveIt MotionPlanRequest YAML")
+    pl.add_argument("--urdf", type=path_argument, default=None, help="robot URDF (MoveIt form)")
+    pl.add_argument("--srdf", type=path_argument, default=None, help="its SRDF (disabled pairs)")
+    pl.add_argument(
+        "--scene", type=path_argument, default=None,
+        help="MoveIt planning scene (YAML, or .scene text)",
+    )  # fmt: skip
+    pl.add_argument(
+        "--request", type=path_argument, default=None, help="MoveIt MotionPlanRequest YAML"
+    )
     pl.add_argument("--planner", default="TRRT", help="planner name")
     pl.add_argument(
         "--time-limit", type=float, default=None,
@@ -175,8 +204,9 @@ def _parser() -> argparse.ArgumentParser:
         "--collision", choices=("fast", "exact"), default="fast", help="collision model"
     )
     pl.add_argument(
-        "--out", type=Path, default=None, help="write the result as JSON here (default: none)"
-    )
+        "--out", type=path_argument, default=None,
+        help="write the result as JSON here (default: none)",
+    )  # fmt: skip
 
     sub.add_parser(
         "bench",
@@ -184,6 +214,26 @@ def _parser() -> argparse.ArgumentParser:
         add_help=False,
     )
     return p
+
+
+def _verbose_option(parser: argparse.ArgumentParser) -> None:
+    """``-v`` after the command too; SUPPRESS keeps a ``-v`` given before it."""
+    parser.add_argument(
+        "-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+        help="log at INFO level, as before the command (default: off)",
+    )  # fmt: skip
+
+
+def _version() -> str:
+    """The installed distribution's version, else the package's ``__version__``."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("harvest_plan")
+    except PackageNotFoundError:
+        from harvest_plan import __version__
+
+        return __version__
 
 
 def _planner_choice(name: str, value: Any) -> str:
@@ -199,20 +249,60 @@ MAX_SEED = 2**32 - 1
 MAX_ROW_LENGTH_M = 100.0
 """Longest row ``demo --row-length`` takes, m (a simulated row; longer ones take hours)."""
 
+DEFAULT_ROW_LENGTH_M = 2.7
+"""``demo --row-length`` when it is not given, m."""
+
+DEFAULT_OCCUPANCY = "fruit-coloured"
+"""``demo --occupancy`` when it is not given."""
+
+_ROW_OPTIONS = (("--row-length", "row_length"), ("--stops", "stops"), ("--occupancy", "occupancy"))
+"""Options of row mode only (refused in single-stop mode), with their argparse names."""
+
+_SINGLE_STOP_OPTIONS = (
+    ("--n-fruits", "n_fruits"),
+    ("--x-range", "x_range"),
+    ("--max-targets", "max_targets"),
+)
+"""Options of one stop only; each selects single-stop mode."""
+
+
+def _single_stop_reason(args: argparse.Namespace) -> str | None:
+    """The option that selects single-stop mode (``--single-stop`` first), or None: row mode."""
+    if args.single_stop:
+        return "--single-stop"
+    return next(
+        (flag for flag, dest in _SINGLE_STOP_OPTIONS if getattr(args, dest) is not None), None
+    )
+
 
 def _check_demo_args(args: argparse.Namespace) -> None:
     """Check every ``demo`` option before any work starts; create (or refuse) ``--out``.
 
-    An older run's ``report.json`` in ``--out`` is renamed ``report.previous.json`` first, so
-    a run that dies leaves no report that looks like its own.
+    An older run's ``report.json`` and ``preview.html`` in ``--out`` are renamed
+    ``report.previous.json`` and ``preview.previous.html`` first (see :func:`_set_aside`), so
+    a run that dies, or writes no preview, leaves no file that looks like its own.
 
     Raises:
-        InvalidInputError: the first bad option, named as on the command line.
+        InvalidInputError: the first bad option, named as on the command line; a row-mode
+            option in single-stop mode; ``--uncertain-threshold`` with ground-truth targets.
     """
+    single = _single_stop_reason(args)
+    if single is not None:
+        given = [flag for flag, dest in _ROW_OPTIONS if getattr(args, dest) is not None]
+        if given:
+            raise InvalidInputError(
+                f"{given[0]} is a row-mode option, but {single} selects single-stop mode "
+                "(one orchard stop); drop one of them"
+            )
+    if args.uncertain_threshold is not None and args.targets != "perception":
+        raise InvalidInputError(
+            f"--uncertain-threshold applies to --targets perception only, not {args.targets}"
+        )
     as_int("--seed", args.seed, low=0, high=MAX_SEED)
     if args.n_fruits is not None:
         as_int("--n-fruits", args.n_fruits, low=30, high=120)
-    as_float("--row-length", args.row_length, low=0.0, low_open=True, high=MAX_ROW_LENGTH_M)
+    if args.row_length is not None:
+        as_float("--row-length", args.row_length, low=0.0, low_open=True, high=MAX_ROW_LENGTH_M)
     if args.stops is not None:
         as_int("--stops", args.stops, low=1)
     _planner_choice("--planner", args.planner)
@@ -231,11 +321,28 @@ def _check_demo_args(args: argparse.Namespace) -> None:
         as_float("--uncertain-threshold", args.uncertain_threshold, low=0.0, high=1.0)
     if args.max_targets is not None:
         as_int("--max-targets", args.max_targets, low=1)
-    out = ensure_output_dir("--out", args.out)
-    old = out / "report.json"
-    if old.is_file():
-        old.replace(out / "report.previous.json")
-        logger.info("moved the previous run's %s to report.previous.json", old)
+    _set_aside(ensure_output_dir("--out", args.out))
+
+
+def _set_aside(out: Path) -> None:
+    """Rename an earlier run's ``report.json`` and ``preview.html`` to ``*.previous.*``.
+
+    The two stay a pair: when a report is set aside without a preview, an older
+    ``preview.previous.html`` (of the report just replaced) is removed; a ``preview.html``
+    without a report is set aside too (it shows some earlier run, never the next one).
+    """
+    report, preview = out / "report.json", out / "preview.html"
+    old_preview = out / "preview.previous.html"
+    had_report = report.is_file()
+    if had_report:
+        report.replace(out / "report.previous.json")
+        logger.info("moved the previous run's %s to report.previous.json", report)
+    if preview.is_file():
+        preview.replace(old_preview)
+        logger.info("moved the previous run's %s to preview.previous.html", preview)
+    elif had_report and old_preview.is_file():
+        old_preview.unlink()
+        logger.info("removed %s: its report.previous.json was replaced", old_preview)
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -251,11 +358,8 @@ def _demo(args: argparse.Namespace) -> int:
         motion=HarvestMotionParams(twist_acceleration_rad_s2=args.twist_acceleration),
         planning_time_s=args.planning_time,
     )
-    single = args.single_stop or any(
-        v is not None for v in (args.n_fruits, args.x_range, args.max_targets)
-    )
     t0 = time.perf_counter()
-    if not single:
+    if _single_stop_reason(args) is None:
         return _demo_row(args, params, RowDemoConfig, run_row_demo, t0)
     cfg = DemoConfig(
         seed=args.seed,
@@ -298,18 +402,19 @@ def _demo_row(args: argparse.Namespace, params: Any, config_cls: Any, run: Any, 
     """The row demo: a progress bar per named stage, then one summary line."""
     cfg = config_cls(
         seed=args.seed,
-        row_length_m=args.row_length,
+        row_length_m=DEFAULT_ROW_LENGTH_M if args.row_length is None else args.row_length,
         kind=args.kind,
         targets=args.targets,
         executive=params,
         max_stops=args.stops,
     )
-    if args.occupancy == "off":
+    points = DEFAULT_OCCUPANCY if args.occupancy is None else args.occupancy
+    if points == "off":
         cfg = replace(cfg, harvest=replace(cfg.harvest, occupancy=None))
     else:
         from harvest_plan.executive.occupancy import OccupancyParams
 
-        occupancy = OccupancyParams(points=args.occupancy)
+        occupancy = OccupancyParams(points=points)
         cfg = replace(cfg, harvest=replace(cfg.harvest, occupancy=occupancy))
     if args.uncertain_threshold is not None:
         cfg = replace(cfg, uncertain_score_threshold=args.uncertain_threshold)
@@ -379,7 +484,7 @@ def _refuse_problem_set(path: Path, data: dict[str, Any]) -> None:
     if data.get("format") != FORMAT and not isinstance(data.get("problems"), list):
         return
     problems = data.get("problems")
-    n = f", {len(problems)} problems" if isinstance(problems, list) else ""
+    n = f", {plural(len(problems), 'problem')}" if isinstance(problems, list) else ""
     raise InvalidInputError(
         f"{path} is a problem set (format {FORMAT!r}{n}), not one problem: benchmark it with "
         f"'harvest-plan bench --problems {path}', or give plan a file with group, start, goal"
@@ -428,6 +533,8 @@ def _check_plan_args(args: argparse.Namespace) -> None:
     elif any(v is not None for v in moveit.values()):
         raise InvalidInputError("plan takes a problem file or --urdf/--scene/--request, not both")
     for name, path in (("problem file", args.problem), *((f"--{k}", v) for k, v in moveit.items())):
+        if path is not None and path.is_dir():
+            raise InvalidInputError(f"{name} {str(path)!r} is a folder, not a file")
         if path is not None and not path.is_file():
             raise InvalidInputError(f"{name} {str(path)!r} does not exist")
     _planner_choice("--planner", args.planner)
@@ -509,7 +616,7 @@ def _plan_moveit(args: argparse.Namespace) -> int:
     )
     wall = time.perf_counter() - t0
     print(
-        f"{res.status.name}: validated={res.validated}, {len(res.path)} waypoints, "
+        f"{res.status.name}: validated={res.validated}, {plural(len(res.path), 'waypoint')}, "
         f"planning {res.planning_time_s * 1e3:.1f} ms, simplification "
         f"{res.simplify_time_s * 1e3:.1f} ms, wall {wall:.2f} s"
     )
@@ -564,7 +671,7 @@ def _plan(args: argparse.Namespace) -> int:
         options=PlanOptions.harvest(),  # problem files are the dual-arm robot's harvest moves
     )
     print(
-        f"{res.status.name}: validated={res.validated}, {len(res.path)} waypoints, "
+        f"{res.status.name}: validated={res.validated}, {plural(len(res.path), 'waypoint')}, "
         f"planning {res.planning_time_s * 1e3:.1f} ms"
     )
     _write_result(args.out, _result_json(res, time.perf_counter() - t0))
@@ -583,11 +690,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         (one ``harvest-plan: error: ...`` line on stderr, no traceback), 130 when interrupted.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
+    n_verbose = next((i for i, a in enumerate(argv) if a not in ("-v", "--verbose")), len(argv))
     try:
-        if argv and argv[0] == "bench":
+        if argv[n_verbose : n_verbose + 1] == ["bench"]:  # its own parser: pass -v on
             from harvest_plan.bench.runner import main as bench_main
 
-            return int(bench_main(argv[1:]) or 0)
+            bench_argv = ["--verbose"] * bool(n_verbose) + argv[n_verbose + 1 :]
+            return int(bench_main(bench_argv) or 0)
         args = _parser().parse_args(argv)
         logging.basicConfig(
             level=logging.INFO if args.verbose else logging.WARNING,

@@ -34,9 +34,9 @@ Command line::
 
 from __future__ import annotations
 
-import argparse
 import logging
 import math
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,7 +45,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from harvest_plan._argparse import HelpFormatter, OneLineErrorParser
 from harvest_plan._io import write_text_atomic
+from harvest_plan._validation import as_float, as_int, ensure_output_dir
 from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 
 __all__ = [
@@ -474,26 +476,54 @@ def generate_problem_set(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line (see the module docstring)."""
-    ap = argparse.ArgumentParser(prog="python -m harvest_plan.bench.moveit_problem_sets")
-    ap.add_argument("--robot", choices=sorted(ROBOTS), default="ur5_gripper")
-    ap.add_argument("--n", type=int, default=10, help="problems per scenario")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--scenarios", default="", help="comma-separated (default: all)")
+    """Command line (see the module docstring).
+
+    Returns:
+        0 when the set was written; 2 after one ``<prog>: error: ...`` line for a bad option.
+    """
+    prog = "python -m harvest_plan.bench.moveit_problem_sets"
+    ap = OneLineErrorParser(
+        prog=prog,
+        description="Write seeded MotionBenchMaker-like problem sets (shelves, cage, box, "
+        "tables; every obstacle a box) as robowflex sceneNNNN.yaml/requestNNNN.yaml pairs, "
+        "one folder per scenario, for 'harvest-plan bench --problems moveit:OUT'.",
+        formatter_class=HelpFormatter,
+    )
+    ap.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    ap.add_argument("--robot", choices=sorted(ROBOTS), default="ur5_gripper", help="the arm")
+    ap.add_argument("--n", type=int, default=10, help="problems per scenario, 1 to 1000")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the whole set")
+    ap.add_argument(
+        "--scenarios", default="",
+        help=f"comma-separated, of {', '.join(SCENARIOS)} (default: all)",
+    )  # fmt: skip
     ap.add_argument(
         "--verify", type=float, default=0.0,
         help="keep only problems RRT-Connect solves within this many s (default 0: off)",
     )  # fmt: skip
-    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument(
+        "--out", type=Path, required=True, help="output folder; required (default: none)"
+    )
     ns = ap.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.INFO if ns.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
     scen = [s for s in ns.scenarios.split(",") if s] or None
-    counts = generate_problem_set(
-        ns.robot, ns.out, n_per_scenario=ns.n, seed=ns.seed, scenarios=scen,
-        verify_time_s=ns.verify,
-    )  # fmt: skip
+    try:
+        as_int("--n", ns.n, low=1, high=1000)
+        as_int("--seed", ns.seed, low=0, high=2**32 - 1)
+        as_float("--verify", ns.verify, low=0.0, high=1.0e6)
+        ensure_output_dir("--out", ns.out)
+        counts = generate_problem_set(
+            ns.robot, ns.out, n_per_scenario=ns.n, seed=ns.seed, scenarios=scen,
+            verify_time_s=ns.verify,
+        )  # fmt: skip
+    except HarvestPlanError as e:
+        print(f"{prog}: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return 2
     for k, v in counts.items():
-        print(f"{k}: {v} problems")
+        print(f"{k}: {v} problem{'' if v == 1 else 's'}")
     robot_args = (
         f"--urdf {ns.out / 'robot.urdf'} --srdf {ns.out / 'robot.srdf'}"
         if ns.robot != "dual_arm"

@@ -16,6 +16,8 @@ time``, ``path plan time``, ``sum time``, ``cost``, ``seed``).
 from __future__ import annotations
 
 import datetime as _dt
+import importlib.machinery
+import importlib.util
 import math
 import os
 import platform
@@ -32,7 +34,9 @@ from harvest_plan.bench.records import RunRecord
 
 __all__ = [
     "PLANNER_STATUS_NAMES",
+    "STATISTICS_INSTALL_HINT",
     "run_benchmark_statistics",
+    "statistics_command",
     "write_ompl_logs",
 ]
 
@@ -236,14 +240,48 @@ def write_ompl_logs(
     return paths
 
 
-def _statistics_command() -> list[str]:
+_STATISTICS_MODULE = "ompl.ompl_benchmark_statistics"
+
+#: What to install when :func:`statistics_command` finds nothing.
+STATISTICS_INSTALL_HINT = (
+    "ompl_benchmark_statistics (the PyPI 'ompl' wheel) is not installed: "
+    "pip install 'harvest_plan[bench]'"
+)
+
+
+def _statistics_module_found() -> bool:
+    """True when this interpreter has ``ompl.ompl_benchmark_statistics``, found without importing.
+
+    Only the ``ompl`` package's folder is searched (``ompl/__init__.py`` loads libompl, which
+    must not share a process with ``harvest_plan._core``).
+    """
+    try:
+        spec = importlib.util.find_spec("ompl")
+    except (ImportError, ValueError):
+        return False
+    if spec is None or not spec.submodule_search_locations:
+        return False
+    found = importlib.machinery.PathFinder.find_spec(
+        _STATISTICS_MODULE, list(spec.submodule_search_locations)
+    )
+    return found is not None
+
+
+def statistics_command() -> list[str] | None:
+    """The command that runs ``ompl_benchmark_statistics``, or None when it is not installed.
+
+    In order: the script beside this interpreter, ``python -m ompl.ompl_benchmark_statistics``
+    (both only when this interpreter has the ``ompl`` module they import), then a script on
+    ``PATH`` (another install, with its own interpreter). Nothing is imported or run.
+    """
+    here = _statistics_module_found()
     exe = Path(sys.executable).with_name("ompl_benchmark_statistics")
-    if exe.exists():
-        return [str(exe)]
+    if here:
+        return [str(exe)] if exe.exists() else [sys.executable, "-m", _STATISTICS_MODULE]
     found = shutil.which("ompl_benchmark_statistics")
-    if found:
+    if found and Path(found).resolve() != exe.resolve():
         return [found]
-    return [sys.executable, "-m", "ompl.ompl_benchmark_statistics"]
+    return None
 
 
 def run_benchmark_statistics(
@@ -270,14 +308,14 @@ def run_benchmark_statistics(
     if not log_paths:
         raise ValueError("no log files given; run a sweep first")
     db = Path(database)
-    cmd = [*_statistics_command(), "-d", str(db), *[str(p) for p in log_paths]]
+    command = statistics_command()
+    if command is None:
+        raise RuntimeError(STATISTICS_INSTALL_HINT)
+    cmd = [*command, "-d", str(db), *[str(p) for p in log_paths]]
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, check=False)
     except FileNotFoundError as e:
-        raise RuntimeError(
-            "ompl_benchmark_statistics not found: install the PyPI 'ompl' wheel "
-            "(pip install 'harvest_plan[bench]')"
-        ) from e
+        raise RuntimeError(f"{STATISTICS_INSTALL_HINT} ({e})") from e
     if proc.returncode != 0 or not db.exists():
         raise RuntimeError(
             f"ompl_benchmark_statistics failed (exit {proc.returncode}): "

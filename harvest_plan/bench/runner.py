@@ -37,6 +37,7 @@ then ``bench_ref/table.md`` (Table 3), ``bench_ref/plots/*.png``, ``bench_ref/ru
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import logging
 import os
@@ -48,7 +49,15 @@ from typing import Any
 
 from harvest_plan._argparse import HelpFormatter, OneLineErrorParser
 from harvest_plan._io import write_bytes_atomic
-from harvest_plan._validation import as_float, as_int, as_time_limit, ensure_output_dir, short
+from harvest_plan._validation import (
+    as_float,
+    as_int,
+    as_time_limit,
+    ensure_output_dir,
+    path_argument,
+    plural,
+    short,
+)
 from harvest_plan.bench.config import SweepConfig
 from harvest_plan.bench.problem import (
     DEFAULT_BACKEND,
@@ -59,9 +68,27 @@ from harvest_plan.bench.records import RunRecord
 from harvest_plan.bench.sweep import check_settings, run_sweep
 from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
 
-__all__ = ["build_parser", "error_summary", "main"]
+__all__ = [
+    "MAX_RUNS",
+    "MAX_STANDARD_PROBLEMS",
+    "MAX_WORKERS",
+    "build_parser",
+    "error_summary",
+    "main",
+]
 
 logger = logging.getLogger(__name__)
+
+MAX_STANDARD_PROBLEMS = 300
+"""Largest ``--n-problems``: the standard set draws at most 40 orchard stops, which hold 325 to
+386 valid problems for ``--problem-seed`` 0 to 3 (generating all 40 takes about 100 s); a larger
+set would fail after that long (or hang, generating, for a huge count)."""
+
+MAX_RUNS = 10_000
+"""Largest ``--runs`` (seeded runs per planner per problem)."""
+
+MAX_WORKERS = 1024
+"""Largest ``--workers`` (each a process, or a Ray task slot)."""
 
 
 def _load_problem_sources(
@@ -125,6 +152,10 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=HelpFormatter,
     )
     ap.add_argument(
+        "-v", "--verbose", action="store_true",
+        help="log at INFO level (also 'harvest-plan -v bench ...')",
+    )  # fmt: skip
+    ap.add_argument(
         "--problems", action="append", default=None, metavar="SOURCE",
         help="'reference' (the 4 reference-like targets), 'standard' (the standard set), "
         "'moveit:DIR' (sceneNNNN.yaml/requestNNNN.yaml pairs for --urdf) or a JSON problem "
@@ -132,7 +163,10 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     ap.add_argument("--urdf", default=None, help="robot of moveit: sources")
     ap.add_argument("--srdf", default=None, help="its SRDF (disabled collision pairs)")
-    ap.add_argument("--n-problems", type=int, default=50, help="size of the standard set")
+    ap.add_argument(
+        "--n-problems", type=int, default=50,
+        help=f"size of the standard set, 1 to {MAX_STANDARD_PROBLEMS}",
+    )  # fmt: skip
     ap.add_argument("--problem-seed", type=int, default=0, help="seed of the standard set")
     ap.add_argument(
         "--planners", default=",".join(DEFAULT_PLANNERS), help="comma-separated planner names"
@@ -142,7 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="PyPI-ompl planners for the peer column, comma-separated "
         "(e.g. RRT,RRTConnect,PRM,RRTstar); empty: no peer",
     )  # fmt: skip
-    ap.add_argument("--runs", type=int, default=20, help="seeded runs per planner per problem")
+    ap.add_argument(
+        "--runs", type=int, default=20,
+        help=f"seeded runs per planner per problem, 1 to {MAX_RUNS}",
+    )  # fmt: skip
     ap.add_argument("--seed", type=int, default=0, help="first run seed")
     ap.add_argument("--time-limit", type=float, default=1.0, help="time limit, s")
     ap.add_argument(
@@ -171,18 +208,27 @@ def build_parser() -> argparse.ArgumentParser:
         "--params", default="{}", help='JSON: {"TRRT": {"range": 0.5}, "py-RRT": {...}}'
     )
     ap.add_argument(
-        "--executor", default="process", choices=("process", "ray"), help="where runs execute"
-    )
-    ap.add_argument(
-        "--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1),
-        help="parallel workers (default: CPUs - 1)",
+        "--executor", default="process", choices=("process", "ray"),
+        help="where runs execute (ray needs the 'ray' extra: pip install 'harvest_plan[ray]')",
     )  # fmt: skip
     ap.add_argument(
-        "--ray-address", default=None, help="running Ray cluster (default: None, local)"
-    )
-    ap.add_argument("--out", type=Path, default=Path("bench_out"), help="output folder")
-    ap.add_argument("--no-db", action="store_true", help="skip ompl_benchmark_statistics")
-    ap.add_argument("--no-plots", action="store_true", help="skip the box plots")
+        "--workers", type=int, default=max(1, (os.cpu_count() or 2) - 1),
+        help=f"parallel workers, 1 to {MAX_WORKERS} (default: CPUs - 1)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--ray-address", default=None,
+        help="running Ray cluster, with --executor ray (default: None, local)",
+    )  # fmt: skip
+    ap.add_argument("--out", type=path_argument, default=Path("bench_out"), help="output folder")
+    ap.add_argument(
+        "--no-db", action="store_true",
+        help="skip ompl_benchmark_statistics (the Planner Arena database benchmark.db needs "
+        "the 'bench' extra)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--no-plots", action="store_true",
+        help="skip the box plots (they need matplotlib, in the 'bench' extra)",
+    )  # fmt: skip
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap
 
@@ -196,11 +242,15 @@ def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
         InvalidInputError: the first bad option, named as on the command line.
         PlannerError: an unknown planner name (the message lists the valid ones).
     """
-    as_int("--n-problems", ns.n_problems, low=1)
+    as_int("--n-problems", ns.n_problems, low=1, high=MAX_STANDARD_PROBLEMS)
     as_int("--problem-seed", ns.problem_seed, low=0, high=2**32 - 1)
-    as_int("--runs", ns.runs, low=1)
+    as_int("--runs", ns.runs, low=1, high=MAX_RUNS)
     as_int("--seed", ns.seed, low=0, high=2**32 - 1 - ns.runs)
-    as_int("--workers", ns.workers, low=1)
+    as_int("--workers", ns.workers, low=1, high=MAX_WORKERS)
+    _check_dependencies(ns)
+    for flag, value in (("--urdf", ns.urdf), ("--srdf", ns.srdf)):
+        if value is not None and not value.strip():
+            raise InvalidInputError(f"{flag}: empty path {value!r}; give a file name")
     as_time_limit("--time-limit", ns.time_limit)
     as_time_limit("--optimizing-time-limit", ns.optimizing_time_limit)
     if ns.peer_motion_step is not None:
@@ -214,6 +264,11 @@ def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
             if getattr(ns, "urdf", None) is None:
                 raise InvalidInputError(f"--problems {src!r} needs the robot: --urdf (and --srdf)")
             continue
+        if src not in ("reference", "standard") and Path(src).is_dir():
+            raise InvalidInputError(
+                f"--problems {src!r} is a folder, not a JSON file (a folder of MoveIt files is "
+                f"'moveit:{src}')"
+            )
         if src not in ("reference", "standard") and not Path(src).is_file():
             raise InvalidInputError(
                 f"--problems {src!r} is neither 'reference', 'standard', 'moveit:DIR' nor an "
@@ -257,6 +312,44 @@ def _check_bench_args(ns: argparse.Namespace) -> SweepConfig:
     ensure_output_dir("--out", ns.out)
     check_settings(ns.out, config)
     return config
+
+
+def _module_found(name: str) -> bool:
+    """True when the top-level module ``name`` is importable (found, not imported)."""
+    try:
+        return importlib.util.find_spec(name) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def _check_dependencies(ns: argparse.Namespace) -> None:
+    """Refuse, before any run, a sweep whose executor or output needs a package not installed.
+
+    Raises:
+        InvalidInputError: ``--executor ray`` without Ray, ``--ray-address`` without it, the
+            database (no ``--no-db``) without ``ompl_benchmark_statistics``, or the plots (no
+            ``--no-plots``) without matplotlib.
+    """
+    from harvest_plan.bench.ompl_log import STATISTICS_INSTALL_HINT, statistics_command
+
+    if ns.executor == "ray" and not _module_found("ray"):
+        raise InvalidInputError(
+            "--executor ray needs Ray, which is not installed: pip install 'harvest_plan[ray]' "
+            "(or use --executor process)"
+        )
+    if ns.ray_address is not None and ns.executor != "ray":
+        raise InvalidInputError(
+            f"--ray-address {ns.ray_address!r} needs --executor ray (the executor is {ns.executor})"
+        )
+    if not ns.no_db and statistics_command() is None:
+        raise InvalidInputError(
+            f"the Planner Arena database needs {STATISTICS_INSTALL_HINT}, or pass --no-db"
+        )
+    if not ns.no_plots and not _module_found("matplotlib"):
+        raise InvalidInputError(
+            "the box plots need matplotlib, which is not installed: pip install "
+            "'harvest_plan[bench]', or pass --no-plots"
+        )
 
 
 def _check_peer_planners(names: Sequence[str]) -> None:
@@ -305,6 +398,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         or input (every option is checked before any work starts).
     """
     ns = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if ns.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
     try:
         return _run(ns)
     except HarvestPlanError as e:
@@ -335,8 +432,9 @@ def _run(ns: argparse.Namespace) -> int:
     )
     print(result.table)
     print(
-        f"\n{len(result.records)} runs ({result.n_new_runs} new in {result.wall_time_s:.1f} s, "
-        f"{ns.workers} {ns.executor} workers); files in {ns.out}/"
+        f"\n{plural(len(result.records), 'run')} ({result.n_new_runs} new in "
+        f"{result.wall_time_s:.1f} s, {plural(ns.workers, f'{ns.executor} worker')}); "
+        f"files in {ns.out}/"
     )
     summary = error_summary(result.records)
     if summary is None:
@@ -367,7 +465,7 @@ def error_summary(records: Sequence[RunRecord]) -> tuple[int, str] | None:
     first = errors[0]
     text = " ".join((first.error or first.planner_status).split())
     return len(errors), (
-        f"{len(errors)} of {len(records)} runs failed with errors: {first.problem} "
+        f"{len(errors)} of {plural(len(records), 'run')} failed with errors: {first.problem} "
         f"{first.planner} seed {first.seed}: {text}"
     )
 

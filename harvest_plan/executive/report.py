@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from harvest_plan._io import write_json_atomic
+from harvest_plan._validation import plural
 
 __all__ = ["ArmSummary", "Contact", "FruitRecord", "HarvestReport"]
 
@@ -232,11 +233,13 @@ class HarvestReport:
             else f"{self.single_arm_time_per_fruit_s:.2f}"
         )
         return (
-            f"{self.mode}, targets from {self.targets_source}: {self.n_harvested} fruits "
-            f"harvested; {100 * self.harvest_rate_reachable:.1f}% of the {self.n_reachable} "
+            f"{self.mode}, targets from {self.targets_source}: "
+            f"{plural(self.n_harvested, 'fruit', 'fruits')} harvested; "
+            f"{100 * self.harvest_rate_reachable:.1f}% of the {self.n_reachable} "
             f"reachable (IK + free end-effector), {100 * self.harvest_rate_reachable_arm:.1f}% "
-            f"of the {self.n_reachable_arm} with a collision-free arm; {self.n_fruits} fruits "
-            f"in the stop, {self.n_targets} targets ({self.n_false_targets} with no fruit "
+            f"of the {self.n_reachable_arm} with a collision-free arm; "
+            f"{plural(self.n_fruits, 'fruit', 'fruits')} in the stop, "
+            f"{plural(self.n_targets, 'target')} ({self.n_false_targets} with no fruit "
             "within 5 cm)\n"
             f"makespan {self.makespan_s:.1f} s = {per} s per fruit "
             f"(one arm at a time: {self.single_arm_makespan_s:.1f} s = {per1} s per fruit)\n"

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from harvest_plan._io import write_json_atomic
+from harvest_plan._validation import plural
 from harvest_plan.exceptions import HarvestPlanError
 from harvest_plan.executive.report import Contact
 from harvest_plan.executive.report_builder import BREAKDOWN_FIELDS
@@ -284,9 +285,10 @@ class RowReport:
         where = f" ({travel} while the platform travelled)" if travel else ""
         return (
             f"{self.mode} row (seed {self.row_seed}, {self.row_length_m:.1f} m, "
-            f"{self.n_stops} stops, {self.targets_source}): {self.n_harvested} of "
+            f"{plural(self.n_stops, 'stop')}, {self.targets_source}): {self.n_harvested} of "
             f"{self.n_reachable} reachable fruit harvested ({pct:.1f}%), {self.n_fruits} in "
-            f"the row; {self.n_contacts} contacts{where}; makespan {self.makespan_s:.1f} s, "
+            f"the row; {plural(self.n_contacts, 'contact')}{where}; makespan "
+            f"{self.makespan_s:.1f} s, "
             f"bound {self.makespan_lower_bound_s:.1f} s (ratio {ratio}), {per} s per fruit; "
             f"wall {self.wall_time_s:.1f} s"
         )

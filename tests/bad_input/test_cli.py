@@ -77,7 +77,80 @@ def test_out_that_is_a_file_is_refused(tmp_path: Path, capsys: pytest.CaptureFix
     f = tmp_path / "file"
     f.write_text("x")
     assert cli.main(["demo", "--out", str(f)]) == 2
-    _one_error_line(capsys, "harvest-plan", "--out")
+    _one_error_line(capsys, "harvest-plan", f"--out {str(f)!r} is a file, not a folder")
+    assert cli.main(["demo", "--out", str(f / "sub")]) == 2
+    _one_error_line(capsys, "harvest-plan", f"{str(f)!r} is a file, not a folder")
+    assert f.read_text() == "x"
+
+
+@pytest.mark.parametrize(
+    ("argv", "flag"),
+    [
+        (["demo", "--out", ""], "--out"),
+        (["demo", "--out", "  "], "--out"),
+        (["plan", "p.yaml", "--out", ""], "--out"),
+        (["plan", ""], "problem"),
+        (["plan", "--urdf", "", "--scene", "s.yaml", "--request", "r.yaml"], "--urdf"),
+        (["plan", "--urdf", "u.urdf", "--scene", "", "--request", "r.yaml"], "--scene"),
+        (["bench", "--out", ""], "--out"),
+    ],
+)
+def test_an_empty_path_is_refused_not_read_as_the_current_folder(
+    argv: list[str],
+    flag: str,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "p.yaml").write_text("group: upper\nstart: [0]\ngoal: [0]\n")
+    with pytest.raises(SystemExit) as e:
+        cli.main(argv)
+    assert e.value.code == 2
+    prog = "harvest-plan " + argv[0]
+    _one_error_line(capsys, prog, f"argument {flag}: empty path", "give a file or folder name")
+    assert [p.name for p in tmp_path.iterdir()] == ["p.yaml"]  # nothing written here
+
+
+@pytest.mark.parametrize("flag", ["problem file", "--urdf", "--scene", "--request"])
+def test_plan_says_a_folder_is_not_a_file(
+    flag: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sets").mkdir()
+    for name in ("u.urdf", "s.yaml", "r.yaml"):
+        (tmp_path / name).write_text("x")
+    if flag == "problem file":
+        argv = ["plan", "sets"]
+    else:
+        files = {"--urdf": "u.urdf", "--scene": "s.yaml", "--request": "r.yaml", flag: "sets"}
+        argv = ["plan", *(x for kv in files.items() for x in kv)]
+    assert cli.main(argv) == 2
+    line = _one_error_line(capsys, "harvest-plan", f"{flag} 'sets' is a folder, not a file")
+    assert "does not exist" not in line
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (["--single-stop", "--stops", "2"], ("--stops is a row-mode option", "--single-stop")),
+        (["--n-fruits", "40", "--row-length", "3"], ("--row-length", "--n-fruits selects")),
+        (["--x-range", "-1", "1", "--occupancy", "off"], ("--occupancy", "--x-range selects")),
+        (["--max-targets", "2", "--row-length", "2.7"], ("--row-length", "--max-targets")),
+        (["--single-stop", "--occupancy", "all"], ("--occupancy", "single-stop mode")),
+        (
+            ["--targets", "ground-truth", "--uncertain-threshold", "0.2"],
+            ("--uncertain-threshold applies to --targets perception only", "ground-truth"),
+        ),
+    ],
+)
+def test_an_option_of_the_other_demo_mode_is_refused(
+    args: list[str], needles: tuple[str, ...], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "out"
+    assert cli.main(["demo", "--out", str(out), *args]) == 2
+    _one_error_line(capsys, "harvest-plan", *needles)
+    assert not out.exists()
 
 
 def test_plan_on_a_missing_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -127,6 +200,13 @@ def test_plan_out_folder_is_refused_up_front(
         (["--problems", "/no/such/problems.json"], ("--problems", "problems.json")),
         (["--runs", "0"], ("--runs",)),
         (["--n-problems", "0"], ("--n-problems",)),
+        (["--n-problems", "100000000"], ("--n-problems must be <= 300", "100000000")),
+        (["--runs", "100000"], ("--runs must be <= 10000",)),
+        (["--workers", "5000"], ("--workers must be <= 1024",)),
+        (["--ray-address", "auto"], ("--ray-address 'auto' needs --executor ray",)),
+        (["--urdf", ""], ("--urdf: empty path ''",)),
+        (["--srdf", " "], ("--srdf: empty path ' '",)),
+        (["--problems", "."], ("--problems '.' is a folder, not a JSON file", "'moveit:.'")),
         (["--workers", "0"], ("--workers",)),
         (["--time-limit", "inf"], ("--time-limit",)),
         (["--optimizing-time-limit", "-1"], ("--optimizing-time-limit",)),
@@ -227,7 +307,8 @@ def test_console_script_gives_no_traceback(tmp_path: Path) -> None:
             {"format": "harvest_plan/problems", "version": 1, "problems": [{}, {}]},
             ("is a problem set", "2 problems", "harvest-plan bench --problems", "p.json"),
         ),
-        ({"problems": []}, ("is a problem set", "harvest-plan bench --problems")),
+        ({"problems": []}, ("is a problem set", "0 problems", "harvest-plan bench --problems")),
+        ({"problems": [{}]}, ("is a problem set", "1 problem)", "harvest-plan bench --problems")),
     ],
 )
 def test_bad_problem_contents(
@@ -319,3 +400,15 @@ def test_bad_moveit_request_is_one_error_line(
     assert cli.main(["plan", *(x for k, f in files.items() for x in (k, str(tmp_path / f)))]) == 2
     line = _one_error_line(capsys, "harvest-plan", *needles)
     assert "q_fixed" not in line
+
+
+def test_ensure_output_dir_refuses_an_empty_path(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from harvest_plan._validation import ensure_output_dir
+    from harvest_plan.exceptions import InvalidInputError
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(InvalidInputError, match=r"^--out: empty path ''; give a folder name$"):
+        ensure_output_dir("--out", "")
+    assert ensure_output_dir("--out", "a/b") == Path("a/b") and (tmp_path / "a" / "b").is_dir()

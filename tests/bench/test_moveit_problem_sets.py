@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import logging
 import shutil
 
 import numpy as np
 import pytest
 
+from harvest_plan.bench import moveit_problem_sets
 from harvest_plan.bench.moveit_problem_sets import SCENARIOS, generate_problem_set
 from harvest_plan.bench.moveit_problems import load_moveit_folder
 from harvest_plan.exceptions import InvalidInputError
@@ -104,3 +106,47 @@ def test_a_folder_of_text_scenes_gives_the_same_problems(tmp_path, ur5_set):
     shutil.copy(src / "scene0001.yaml", dst)
     with pytest.raises(InvalidInputError, match="two scene files for problem 0001"):
         load_moveit_folder(dst, urdf=urdf, srdf=srdf)
+
+
+def test_command_line_help_has_a_description_and_every_default(capsys):
+    with pytest.raises(SystemExit) as e:
+        moveit_problem_sets.main(["--help"])
+    assert e.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "Write seeded MotionBenchMaker-like problem sets" in out
+    for text in (
+        "--n N problems per scenario, 1 to 1000 (default: 10)",
+        "--seed SEED seed of the whole set (default: 0)",
+        "the arm (default: ur5_gripper)",
+        "-v, --verbose log at INFO level (default: False)",
+    ):
+        assert text in out, text
+
+
+@pytest.mark.parametrize(("flag", "level"), [([], logging.WARNING), (["-v"], logging.INFO)])
+def test_command_line_logs_info_only_with_verbose(tmp_path, monkeypatch, capsys, flag, level):
+    levels: list[int] = []
+    monkeypatch.setattr(logging, "basicConfig", lambda **kw: levels.append(kw["level"]))
+    monkeypatch.setattr(
+        moveit_problem_sets, "generate_problem_set", lambda *a, **kw: {"cage": 1, "box": 2}
+    )
+    assert moveit_problem_sets.main([*flag, "--out", str(tmp_path / "set")]) == 0
+    assert levels == [level]
+    out = capsys.readouterr().out.splitlines()
+    assert out[:2] == ["cage: 1 problem", "box: 2 problems"]
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--n", "0"], "--n must be >= 1, got 0"),
+        (["--seed", "-1"], "--seed must be >= 0"),
+        (["--verify", "nan"], "--verify must be finite"),
+        (["--scenarios", "nope"], "unknown scenarios ['nope']"),
+    ],
+)
+def test_command_line_bad_options_are_one_error_line(tmp_path, capsys, args, needle):
+    assert moveit_problem_sets.main([*args, "--out", str(tmp_path / "set")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    prog = "python -m harvest_plan.bench.moveit_problem_sets"
+    assert len(err) == 1 and err[0].startswith(f"{prog}: error: ") and needle in err[0], err

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import json
 import re
+import sys
 from pathlib import Path
 
 import pytest
 from records_support import make_record
 
+from harvest_plan.bench import ompl_log, runner
 from harvest_plan.bench.runner import error_summary, main
 from harvest_plan.bench.worker import error_planner_status
 from harvest_plan.exceptions import (
@@ -101,3 +103,101 @@ def test_a_planner_list_with_repeats_or_empty_names_is_refused(tmp_path, capsys,
     args = ["--problems", "reference", "--planners", planners, "--out", str(tmp_path / "out")]
     assert main(args) == 2
     assert re.search(match, capsys.readouterr().err)
+
+
+def _reference_args(out: Path) -> list[str]:
+    return ["--problems", "reference", "--planners", "RRTConnect", "--runs", "1", "--out", str(out)]
+
+
+def _error_line(capsys) -> str:
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and "Traceback" not in err[0], err
+    assert err[0].startswith("harvest-plan bench: error: "), err
+    return err[0]
+
+
+def test_a_missing_ompl_benchmark_statistics_is_refused_before_any_run(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setattr(ompl_log, "statistics_command", lambda: None)
+    monkeypatch.setattr(runner, "_load_problem_sources", _no_work)
+    out = tmp_path / "out"
+    assert main(_reference_args(out)) == 2
+    line = _error_line(capsys)
+    assert "ompl_benchmark_statistics" in line and "is not installed" in line
+    assert "pip install 'harvest_plan[bench]'" in line and line.endswith("or pass --no-db")
+    assert not (out / "runs.jsonl").exists()
+    # --no-db needs no statistics script: the checks pass
+    ns = runner.build_parser().parse_args([*_reference_args(out), "--no-db"])
+    assert runner._check_bench_args(ns).planners == ("RRTConnect",)
+
+
+@pytest.mark.parametrize(
+    ("missing", "args", "needles"),
+    [
+        ("ray", ["--executor", "ray"], ("--executor ray needs Ray", "harvest_plan[ray]")),
+        ("matplotlib", ["--no-db"], ("box plots need matplotlib", "or pass --no-plots")),
+    ],
+)
+def test_a_missing_optional_package_is_refused_before_any_run(
+    tmp_path, capsys, monkeypatch, missing, args, needles
+):
+    found = runner._module_found
+    monkeypatch.setattr(runner, "_module_found", lambda name: name != missing and found(name))
+    monkeypatch.setattr(runner, "_load_problem_sources", _no_work)
+    assert main([*_reference_args(tmp_path / "out"), *args]) == 2
+    line = _error_line(capsys)
+    for n in needles:
+        assert n in line, (n, line)
+
+
+def _no_work(*args, **kwargs):
+    raise AssertionError("the sweep started")
+
+
+def test_module_found_does_not_import(monkeypatch):
+    assert runner._module_found("json") is True
+    assert runner._module_found("no_such_module_xyz") is False
+
+
+def test_statistics_command_needs_the_ompl_module_or_a_script_on_path(monkeypatch, tmp_path):
+    real_find_spec = ompl_log.importlib.util.find_spec
+    here = ompl_log.statistics_command()
+    assert here is not None  # the test environment has the bench extra
+    assert here[-1].endswith("ompl_benchmark_statistics") or here[-2:] == [
+        "-m",
+        "ompl.ompl_benchmark_statistics",
+    ]
+    monkeypatch.setattr(
+        ompl_log.importlib.util,
+        "find_spec",
+        lambda name, *a: None if name == "ompl" else real_find_spec(name, *a),
+    )
+    monkeypatch.setattr(ompl_log.shutil, "which", lambda name: None)
+    assert ompl_log.statistics_command() is None
+    # the script beside this interpreter imports the missing module: it does not count
+    beside = Path(sys.executable).with_name("ompl_benchmark_statistics")
+    monkeypatch.setattr(ompl_log.shutil, "which", lambda name: str(beside))
+    assert ompl_log.statistics_command() is None
+    with pytest.raises(RuntimeError, match="is not installed: pip install 'harvest_plan"):
+        ompl_log.run_benchmark_statistics([tmp_path / "x.log"], tmp_path / "x.db")
+    other = tmp_path / "ompl_benchmark_statistics"  # another install's script, on PATH
+    monkeypatch.setattr(ompl_log.shutil, "which", lambda name: str(other))
+    assert ompl_log.statistics_command() == [str(other)]
+
+
+def test_one_run_on_one_worker_is_said_in_the_singular(tmp_path, capsys):
+    urdf, folder = _moveit_folder(tmp_path, [(0.5, 0.5)])
+    rc = main([
+        "--problems", f"moveit:{folder}", "--urdf", str(urdf), "--planners", "RRTConnect",
+        "--runs", "1", "--workers", "1", "--time-limit", "0.5", "--out", str(tmp_path / "out"),
+        "--no-db", "--no-plots", "--quiet",
+    ])  # fmt: skip
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert re.search(r"\n1 run \(1 new in [0-9.]+ s, 1 process worker\); files in ", out), out
+
+
+def test_error_summary_of_one_run_is_singular():
+    bad = make_record(problem="p1", planner="B", seed=3, status="error", error="Boom")
+    assert error_summary([bad]) == (1, "1 of 1 run failed with errors: p1 B seed 3: Boom")
