@@ -47,6 +47,7 @@ import pinocchio as pin
 from harvest_plan._io import write_text_atomic
 from harvest_plan._validation import as_array, as_float, as_rigid_transform
 from harvest_plan.exceptions import InvalidInputError
+from harvest_plan.robot.robot import frame_index
 from harvest_plan.scene.scene import Box, Capsule, Cylinder, Mesh, Scene, Sphere
 
 logger = logging.getLogger(__name__)
@@ -492,7 +493,7 @@ def _frame_positions(
     for name in frames:
         if not model.existFrame(name):
             raise InvalidInputError(f"trace frame {name!r} is not a frame of the robot model")
-        ids.append(model.getFrameId(name))
+        ids.append(frame_index(model, name))
     out = np.empty((len(frames), q.shape[0], 3))
     for k, qk in enumerate(q):
         pin.framesForwardKinematics(model, data, qk)

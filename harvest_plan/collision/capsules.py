@@ -48,7 +48,7 @@ from harvest_plan.collision.capsule_fit import (
 )
 from harvest_plan.exceptions import InvalidInputError, RobotModelError
 from harvest_plan.paths import urdf_dir
-from harvest_plan.robot.robot import Robot
+from harvest_plan.robot.robot import Robot, frame_index
 from harvest_plan.scene.scene import (
     KIND_BOX,
     KIND_CAPSULE,
@@ -438,7 +438,7 @@ def fit_capsules(
     for link, (verts, tris) in tqdm(
         meshes.items(), desc="capsule fit", unit="link", disable=None, leave=False
     ):
-        frame_id = int(robot.model.getFrameId(link))
+        frame_id = frame_index(robot.model, link)
         for T, r, length in fit_link_capsules(verts, tris, int(per_link), margin_m):
             capsules.append(LinkCapsule(link, frame_id, _ro(T), r, length))
     model = CapsuleModel(tuple(capsules), tuple(_primitives(robot)), int(per_link), margin_m, key)

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from harvest_plan.exceptions import JointLimitError, RobotModelError
-from harvest_plan.robot.robot import Robot
+from harvest_plan.robot.robot import Robot, frame_index
 from harvest_plan.robot.srdf import srdf_group_names
 from harvest_plan.scene.moveit_io import load_moveit_scene_and_state, robot_frames
 from harvest_plan.scene.moveit_request import PlanRequest, load_moveit_request
@@ -74,7 +74,7 @@ def chain_joints(robot: Robot, link: str) -> tuple[str, ...]:
     model = robot.model
     if not model.existFrame(link):
         raise RobotModelError(f"no frame {link!r} in the robot model")
-    joint = model.frames[model.getFrameId(link)].parentJoint
+    joint = model.frames[frame_index(model, link)].parentJoint
     names = tuple(str(model.names[j]) for j in model.supports[joint] if j != 0)
     if not names:
         raise RobotModelError(f"frame {link!r} is fixed to the root; no joint moves it")

@@ -569,6 +569,12 @@ class Planner:
         do_simplify = as_bool("simplify", simplify)
         seed_ = None if seed is None else as_int("seed", seed, low=0, high=2**32 - 1)
         grp = self.robot.group(joints)
+        if grp.dof == 0:
+            raise InvalidInputError(
+                f"group {grp.name!r} has no joint to plan: the robot has no revolute, continuous "
+                "or prismatic joint outside the mimic drivers (a fixed-only URDF, or an "
+                "unexpanded xacro file)"
+            )
         still = [
             n for n, lo, hi in zip(grp.joint_names, grp.lower, grp.upper, strict=True) if hi <= lo
         ]

@@ -26,7 +26,7 @@ import pinocchio as pin
 
 from harvest_plan._validation import as_array, as_float, as_int, as_rigid_transform
 from harvest_plan.exceptions import RobotModelError, UnreachablePoseError
-from harvest_plan.robot.robot import JointGroup, Robot
+from harvest_plan.robot.robot import JointGroup, Robot, frame_index
 
 __all__ = ["numerical_ik"]
 
@@ -115,7 +115,7 @@ def numerical_ik(
     seed = as_int("seed", seed, low=0, high=2**32 - 1)
     model = robot.model
     data = model.createData()
-    fid = int(model.getFrameId(frame))
+    fid = frame_index(model, frame)
     idx = np.asarray(grp.q_indices, dtype=np.int64)
     lo = np.asarray(grp.lower, dtype=np.float64)
     hi = np.asarray(grp.upper, dtype=np.float64)

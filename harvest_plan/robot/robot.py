@@ -40,9 +40,14 @@ from harvest_plan.robot.joint_rewrite import rewrite_joints
 from harvest_plan.robot.mesh_errors import mesh_error
 from harvest_plan.robot.mimic import lock_mimic_joints
 from harvest_plan.robot.srdf import read_srdf_disabled_pairs, read_srdf_groups
-from harvest_plan.robot.urdf_check import MAX_URDF_BYTES, check_urdf, decode_urdf
+from harvest_plan.robot.urdf_check import (
+    MAX_URDF_BYTES,
+    check_built_collision_model,
+    check_urdf,
+    decode_urdf,
+)
 
-__all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess"]
+__all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "frame_index"]
 
 log = logging.getLogger(__name__)
 
@@ -114,6 +119,23 @@ class JointGroup:
                 upper=float(self.upper[i]),
             )
         return arr
+
+
+def frame_index(model: pin.Model, name: str) -> int:
+    """Index of frame ``name``: its link (BODY) frame when a joint frame has the same name.
+
+    A URDF may name a joint like its child link (example-robot-data's z1 does), and
+    Pinocchio's ``getFrameId(name)`` then raises "several frames match".
+
+    Raises:
+        RobotModelError: no frame of that name.
+    """
+    if not isinstance(name, str) or not model.existFrame(name):
+        raise RobotModelError(f"no frame {name!r} in the robot model")
+    if model.existFrame(name, pin.FrameType.BODY):
+        return int(model.getFrameId(name, pin.FrameType.BODY))
+    matches = [i for i, f in enumerate(model.frames) if f.name == name]
+    return int(matches[0])
 
 
 def disable_cached_gjk_guess(gdata: pin.GeometryData) -> None:
@@ -207,6 +229,9 @@ class Robot:
             where = urdf_path or "URDF string"
             mesh = mesh_error(urdf_xml, e, f"cannot build a model from {where}", self.package_dirs)
             raise RobotModelError(mesh or f"cannot build a model from {where}: {e}") from e
+        check_built_collision_model(
+            urdf_xml, self.model, self.collision_model, f"URDF {urdf_path or 'string'}"
+        )
         for j in range(1, self.model.njoints):
             if self.model.joints[j].nq != 1 or self.model.joints[j].nv != 1:
                 raise RobotModelError(
@@ -533,10 +558,9 @@ class Robot:
 
     def frame_pose(self, frame: str, q: npt.ArrayLike) -> np.ndarray:
         """Pose of a frame in the URDF root frame, (4, 4), at full configuration q."""
-        if not isinstance(frame, str) or not self.model.existFrame(frame):
-            raise RobotModelError(f"no frame {frame!r} in the model")
+        fid = frame_index(self.model, frame)
         pin.framesForwardKinematics(self.model, self._data, self._q(q))
-        return np.asarray(self._data.oMf[self.model.getFrameId(frame)].homogeneous).copy()
+        return np.asarray(self._data.oMf[fid].homogeneous).copy()
 
     def frame_positions(self, q: npt.ArrayLike) -> np.ndarray:
         """``(n_frames, 3)`` origins of every model frame in the URDF root frame, m, at ``q``."""

@@ -1,20 +1,24 @@
 """What an SRDF says: the link pairs it disables and its planning groups (MoveIt's srdfdom).
 
 A ``<group>`` lists ``<joint name=…/>``, ``<link name=…/>`` (the joint that carries the link),
-``<chain base_link=… tip_link=…/>`` (the joints from base to tip) and ``<group name=…/>``
-(another group's joints), in any mix. A group's joints come out in the URDF's order; which of
-them a planner can move is the robot's business
+``<chain base_link=… tip_link=…/>`` (the joints from base to tip; the tip must be below the
+base) and ``<group name=…/>`` (another group's joints), in any mix; a ``<joint>`` that is the
+SRDF's ``<virtual_joint>`` (world to root, not in the URDF) is skipped. A group's joints come
+out in the URDF's order; which of them a planner can move is the robot's business
 (:meth:`harvest_plan.robot.robot.Robot.from_urdf` keeps the moving ones).
 """
 
 from __future__ import annotations
 
+import logging
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from harvest_plan.exceptions import RobotModelError
 
 __all__ = ["read_srdf_disabled_pairs", "read_srdf_groups", "srdf_group_names"]
+
+log = logging.getLogger(__name__)
 
 #: Elements of an SRDF (MoveIt's srdfdom); a file with ``<link>``/``<joint>`` and none of these
 #: is a URDF passed as the SRDF.
@@ -91,12 +95,14 @@ def read_srdf_groups(srdf_path: str | Path, urdf_xml: str) -> dict[str, list[str
 
     Raises:
         RobotModelError: the SRDF cannot be read, or a group names a joint, link or group
-            that does not exist, or a chain whose tip is not below its base.
+            that does not exist (a chain: its base or tip link).
     """
     path = Path(srdf_path)
     root = _srdf_root(path)
     order, joint_of_child, ends = _tree(urdf_xml)
     elements = {g.get("name", ""): g for g in root.findall("group") if g.get("name")}
+    virtual = {v.get("name", ""): v.get("type", "") for v in root.findall("virtual_joint")}
+    links = set(joint_of_child) | {p for p, _ in ends.values()}
 
     def joints_of(name: str, seen: tuple[str, ...]) -> set[str]:
         if name in seen:
@@ -107,9 +113,21 @@ def read_srdf_groups(srdf_path: str | Path, urdf_xml: str) -> dict[str, list[str
         for item in elements[name]:
             what = f"SRDF {path}: group {name!r}"
             if item.tag == "joint":
-                if item.get("name") not in ends:
-                    raise RobotModelError(f"{what} names no joint {item.get('name')!r}")
-                out.add(str(item.get("name")))
+                jname = item.get("name", "")
+                if jname in virtual and jname not in ends:
+                    # the SRDF's joint from the world to the root: not part of the URDF
+                    if virtual[jname] != "fixed":
+                        log.warning(
+                            "%s names %s virtual joint %r, which is not planned (the base "
+                            "stays where the URDF puts it)",
+                            what,
+                            virtual[jname] or "a",
+                            jname,
+                        )
+                    continue
+                if jname not in ends:
+                    raise RobotModelError(f"{what} names no joint {jname!r}")
+                out.add(jname)
             elif item.tag == "link":
                 link = item.get("name", "")
                 if link not in joint_of_child and link not in {p for p, _ in ends.values()}:
@@ -118,6 +136,11 @@ def read_srdf_groups(srdf_path: str | Path, urdf_xml: str) -> dict[str, list[str
                     out.add(joint_of_child[link])
             elif item.tag == "chain":
                 base, link = item.get("base_link", ""), item.get("tip_link", "")
+                for end, attr in ((base, "base_link"), (link, "tip_link")):
+                    if end not in links:
+                        raise RobotModelError(
+                            f"{what}: chain {attr} {end!r} is not a link of the URDF"
+                        )
                 chain = []
                 while link != base:
                     if link not in joint_of_child:

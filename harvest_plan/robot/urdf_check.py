@@ -27,16 +27,22 @@ link or joint and the attribute for:
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
+from collections import Counter
+from typing import Any
 
 from harvest_plan._validation import as_float, short
 from harvest_plan.exceptions import RobotModelError
 
 __all__ = [
+    "MAX_JOINT_LIMIT",
     "MAX_URDF_BYTES",
     "MAX_URDF_COLLISIONS",
+    "MAX_URDF_DEPTH",
     "MAX_URDF_JOINTS",
     "MAX_URDF_LINKS",
+    "check_built_collision_model",
     "check_urdf",
     "decode_urdf",
 ]
@@ -60,6 +66,15 @@ two links holding 1000 boxes each (1M pairs) took 50 s and 5.8 GB."""
 MAX_URDF_BYTES = 16 * 1024 * 1024
 """Largest URDF text accepted, bytes (the dual-arm URDF is about 30 kB)."""
 
+MAX_URDF_DEPTH = 64
+"""Deepest element nesting of a URDF (a URDF nests about 5 levels)."""
+
+MAX_JOINT_LIMIT = 1.0e6
+"""Largest magnitude of a joint limit, rad or m (a sampler cannot draw from a wider range)."""
+
+_DECIMAL = re.compile(
+    r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[-+]?(?:nan|inf)", re.I
+)
 _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 _MOVING = ("revolute", "prismatic")
 _SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
@@ -84,16 +99,22 @@ def decode_urdf(data: bytes, where: str) -> str:
 
 
 def _numbers(text: str | None, n: int, what: str) -> list[float]:
-    """``n`` whitespace-separated finite numbers from an attribute's text."""
+    """``n`` whitespace-separated finite numbers from an attribute's text.
+
+    As urdfdom reads them: plain ASCII decimals (Python's ``float`` also takes ``1_0`` and
+    other scripts' digits, which urdfdom does not, dropping the element).
+    """
     parts = (text or "").split()
     if len(parts) != n:
         raise RobotModelError(f"{what} must hold {n} numbers, got {short(text)}")
     out = []
     for p in parts:
-        try:
-            x = float(p)
-        except ValueError:
-            raise RobotModelError(f"{what} must hold numbers, got {short(text)}") from None
+        if not _DECIMAL.fullmatch(p):
+            raise RobotModelError(
+                f"{what} must hold plain decimal numbers (ASCII digits, '.', 'e'), got "
+                f"{short(text)}"
+            )
+        x = float(p)
         if not math.isfinite(x):
             raise RobotModelError(f"{what} must be finite, got {short(text)}")
         out.append(x)
@@ -161,6 +182,12 @@ def _check_link(link: ET.Element, name: str) -> None:
             label = elem.get("name")
             what = f"link {name!r} <{tag}>" + (f" {label!r}" if label else f" #{k}")
             _check_geometry(elem, what)
+            if tag == "collision" and elem.find("geometry/capsule") is not None:
+                raise RobotModelError(
+                    f"{what}: urdfdom, the URDF reader Pinocchio uses, does not read <capsule> "
+                    "(the link would have no collision geometry); give a cylinder and two "
+                    "spheres, or a mesh"
+                )
 
 
 def _check_joint(joint: ET.Element, name: str, links: set[str]) -> tuple[str, str]:
@@ -184,8 +211,17 @@ def _check_joint(joint: ET.Element, name: str, links: set[str]) -> tuple[str, st
     axis = joint.find("axis")
     if axis is not None and axis.get("xyz") is not None:
         xyz = _numbers(axis.get("xyz"), 3, f"joint {name!r} <axis> xyz")
-        if jtype != "fixed" and not any(xyz):
-            raise RobotModelError(f"joint {name!r} <axis> xyz must not be zero")
+        norm = math.hypot(*xyz)
+        if jtype != "fixed" and not 1e-9 <= norm <= 1e9:
+            raise RobotModelError(
+                f"joint {name!r} <axis> xyz has length {norm:.3g}; give a direction of length "
+                "between 1e-9 and 1e9 (it is normalised), not zero"
+            )
+    mimic = joint.find("mimic")
+    if mimic is not None:
+        for attr in ("multiplier", "offset"):
+            if mimic.get(attr) is not None:
+                _numbers(mimic.get(attr), 1, f"joint {name!r} <mimic> {attr}")
     limit = joint.find("limit")
     if limit is not None:
         vals = {}
@@ -196,6 +232,12 @@ def _check_joint(joint: ET.Element, name: str, links: set[str]) -> tuple[str, st
             if jtype in _MOVING and attr not in vals:
                 raise RobotModelError(f"joint {name!r} <limit> needs {attr} (URDF requires it)")
         lo, hi = vals.get("lower", 0.0), vals.get("upper", 0.0)
+        for attr in ("lower", "upper"):
+            if abs(vals.get(attr, 0.0)) > MAX_JOINT_LIMIT:
+                raise RobotModelError(
+                    f"joint {name!r} <limit> {attr} = {vals[attr]:g} is beyond "
+                    f"±{MAX_JOINT_LIMIT:g} (harvest_plan.robot.urdf_check.MAX_JOINT_LIMIT)"
+                )
         if jtype in _MOVING and lo > hi:
             raise RobotModelError(f"joint {name!r} <limit> lower ({lo}) must be <= upper ({hi})")
         if jtype in (*_MOVING, "continuous") and "velocity" in vals:
@@ -226,10 +268,20 @@ def check_urdf(xml: str, where: str = "URDF string") -> ET.Element:
         raise RobotModelError(
             f"{where} has {len(xml)} characters; at most {MAX_URDF_BYTES} are accepted"
         )
+    if "<!ENTITY" in xml:
+        raise RobotModelError(
+            f"{where} declares XML entities (<!ENTITY ...>), which urdfdom, the URDF reader "
+            "Pinocchio uses, does not expand; write the values out"
+        )
     try:
         root = ET.fromstring(xml)
     except ET.ParseError as e:
         raise RobotModelError(f"{where} is not valid XML: {e}") from None
+    depth = _depth(root)
+    if depth > MAX_URDF_DEPTH:
+        raise RobotModelError(
+            f"{where} nests elements {depth} deep; at most {MAX_URDF_DEPTH} levels are accepted"
+        )
     if root.tag != "robot":
         raise RobotModelError(f"{where}: the root element must be <robot>, got <{root.tag}>")
     links = root.findall("link")
@@ -300,3 +352,52 @@ def _check_tree(root: ET.Element, links: list[ET.Element], joints: list[ET.Eleme
         loop = sorted(link_names - seen)
         raise RobotModelError(f"the joints form a loop through links {loop[:10]}")
     return root
+
+
+def _depth(root: ET.Element) -> int:
+    """Deepest nesting below ``root`` (1: no children), without recursion."""
+    deepest = 0
+    stack = [(root, 1)]
+    while stack:
+        elem, d = stack.pop()
+        deepest = max(deepest, d)
+        stack.extend((c, d + 1) for c in elem)
+    return deepest
+
+
+def check_built_collision_model(
+    urdf_xml: str, model: Any, collision_model: Any, where: str
+) -> None:
+    """Refuse a built model that lost a ``<collision>`` element or holds a non-finite mesh.
+
+    urdfdom drops a collision element it cannot parse with only a message on stderr, so a
+    URDF can pass :func:`check_urdf` and still build a link without geometry (planned paths
+    would go through it): each link must have one geometry object per ``<collision>``.
+
+    Raises:
+        RobotModelError: naming the link (and, for a mesh, the geometry object).
+    """
+    import numpy as np
+
+    root = ET.fromstring(urdf_xml)
+    want = Counter(
+        {str(link.get("name")): len(link.findall("collision")) for link in root.findall("link")}
+    )
+    got: Counter[str] = Counter()
+    for go in collision_model.geometryObjects:
+        frame = model.frames[go.parentFrame]
+        got[str(frame.name)] += 1
+        verts = getattr(go.geometry, "vertices", None)
+        if callable(verts) and not np.isfinite(np.asarray(verts())).all():
+            raise RobotModelError(
+                f"{where}: link {str(frame.name)!r}: the mesh of collision object "
+                f"{go.name!r} ({go.meshPath}) has vertices that are NaN or infinite"
+            )
+    lost = {link: (n, got[link]) for link, n in want.items() if got[link] < n}
+    if lost:
+        link, (n, m) = next(iter(lost.items()))
+        raise RobotModelError(
+            f"{where}: link {link!r} has {n} <collision> element(s) but the model built {m}: "
+            "urdfdom could not read the rest (a value it does not parse, e.g. a space after a "
+            "number); the link would have no collision geometry there"
+        )

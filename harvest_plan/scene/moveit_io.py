@@ -565,7 +565,7 @@ def robot_frames(robot: Robot, q: npt.ArrayLike | None = None) -> dict[str, np.n
     import pinocchio as pin
 
     model = robot.model
-    q_arr = robot.neutral() if q is None else robot.groups["all"].check(q, "q")
+    q_arr = robot.neutral() if q is None else robot.check_full(q, "q")
     out: dict[str, np.ndarray] = {}
     for f in model.frames:
         if f.type != pin.FrameType.BODY or f.name in WORLD_ALIASES:
@@ -626,7 +626,7 @@ def scene_from_moveit_dict(
     if robot is not None:
         q_scene, why = _scene_state(robot, scene_joint_state(data))
         all_frames.update(robot_frames(robot, q_scene))
-        everything = robot_frames(robot, robot.neutral())
+        everything = robot_frames(robot, robot.rest_configuration())
         links = set(everything)
         unplaced = {link: why for link in everything if link not in all_frames}
     all_frames.update(frames or {})
@@ -688,18 +688,20 @@ def _scene_state(robot: Robot, values: Mapping[str, float]) -> tuple[np.ndarray 
     ``None`` unless it gives every joint of the robot within limits (then only the links
     fixed to the root are frames).
     """
-    joints = robot.groups["all"].joint_names
+    grp = robot.groups["all"]
     if not values:
         return None, "gives no joint_state"
-    missing = [j for j in joints if j not in values]
+    missing = [j for j in grp.joint_names if j not in values]
     if missing:
         return None, f"lacks joints {short(missing)} (give every joint)"
-    full = robot.neutral()
-    full[robot.groups["all"].q_indices] = [values[j] for j in joints]
+    full = robot.rest_configuration()
     try:
-        return robot.groups["all"].check(full, "robot_state.joint_state"), ""
+        full[grp.q_indices] = grp.check(
+            [values[j] for j in grp.joint_names], "robot_state.joint_state"
+        )
     except HarvestPlanError as e:
         return None, f"is not usable: {e}"
+    return full, ""
 
 
 def _pose_msg(T: np.ndarray) -> dict[str, Any]:

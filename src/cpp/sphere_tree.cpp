@@ -175,6 +175,9 @@ SphereTree build_sphere_tree(const std::vector<double>& V, const std::vector<int
   // Every triangle is at least one piece: a mesh of more than kMaxPieces triangles gets no
   // tree (its pairs go to Coal's mesh tests), where the radius retries below would never end.
   if (T.size() < 3 || !(leaf_radius > 0) || T.size() / 3 > kMaxPieces) return t;
+  // A vertex that is NaN or infinite never cuts (the Python side refuses such meshes first).
+  for (double v : V)
+    if (!std::isfinite(v)) return t;
   std::vector<double> P;
   std::vector<std::uint32_t> ptri;
   double rho = leaf_radius;

@@ -17,7 +17,7 @@ from harvest_plan.robot.robot import Robot
 from harvest_plan.robot.urdf_check import MAX_URDF_COLLISIONS, MAX_URDF_LINKS
 from harvest_plan.scene.scene import Box, Scene
 
-from ._urdf import chain, joint, link
+from ._urdf import LIMIT, chain, joint, link
 
 BAD_GEOMETRY = [
     ('<box size="nan 0.1 0.1"/>', "size"),
@@ -76,7 +76,7 @@ def test_bad_origin_and_axis_are_refused() -> None:
     with pytest.raises(RobotModelError, match=r"joint 'j0' <origin> xyz"):
         Robot(bad_origin)
     zero_axis = chain(1).replace('<axis xyz="0 1 0"/>', '<axis xyz="0 0 0"/>')
-    with pytest.raises(RobotModelError, match=r"joint 'j0' <axis> xyz must not be zero"):
+    with pytest.raises(RobotModelError, match=r"joint 'j0' <axis> xyz has length 0; .*not zero"):
         Robot(zero_axis)
 
 
@@ -277,3 +277,72 @@ def test_a_joint_without_range_loads_but_is_refused_in_a_planned_group() -> None
     planner = Planner(robot, fast=False)
     with pytest.raises(InvalidInputError, match=r"\['j0', 'j1'\] of group 'all' have no range"):
         planner.plan("all", [0.0, 0.0], [0.0, 0.0], seed=0, collision="exact")
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        # an axis whose length under- or overflows would load as a joint that never moves
+        (('<axis xyz="0 1 0"/>', '<axis xyz="1e-200 0 0"/>'), r"<axis> xyz has length 1e-200"),
+        (
+            ('<axis xyz="0 1 0"/>', '<axis xyz="1e300 1e300 0"/>'),
+            r"<axis> xyz has length 1.41e\+300",
+        ),
+        ((LIMIT, LIMIT.replace('lower="-1"', 'lower="-1e308"')), r"lower = -1e\+308 is beyond"),
+        # numbers urdfdom does not read (it would drop the element)
+        (('size="0.05 0.05 0.05"', 'size="0_05 0.05 0.05"'), "plain decimal numbers"),
+        (('size="0.05 0.05 0.05"', 'size="０.05 0.05 0.05"'), "plain decimal numbers"),
+        (('<box size="0.05 0.05 0.05"/>', '<capsule radius="0.05" length="0.1"/>'), "<capsule>"),
+        (
+            ('<axis xyz="0 1 0"/>', '<axis xyz="0 1 0"/><mimic joint="j1" multiplier="two"/>'),
+            r"<mimic> multiplier must hold plain decimal",
+        ),
+    ],
+)
+def test_values_urdfdom_misreads_are_refused(edit: tuple[str, str], match: str) -> None:
+    text = chain(2)
+    assert edit[0] in text
+    with pytest.raises(RobotModelError, match=match):
+        Robot(text.replace(edit[0], edit[1], 1))
+
+
+def test_xml_entities_and_deep_nesting_are_refused() -> None:
+    text = chain(1).replace('size="0.05 0.05 0.05"', 'size="&s;"', 1)
+    doc = '<?xml version="1.0"?><!DOCTYPE robot [<!ENTITY s "0.05 0.05 0.05">]>' + text
+    with pytest.raises(RobotModelError, match="declares XML entities"):
+        Robot(doc)
+    deep = chain(1).replace("</robot>", "<x>" * 200 + "</x>" * 200 + "</robot>")
+    with pytest.raises(RobotModelError, match="nests elements 201 deep"):
+        Robot(deep)
+
+
+def test_a_collision_urdfdom_drops_is_refused_not_lost() -> None:
+    # a space after a scalar: Python's float reads it, urdfdom drops the <collision>
+    text = chain(1).replace('<box size="0.05 0.05 0.05"/>', '<sphere radius="0.05 "/>')
+    with pytest.raises(
+        RobotModelError, match=r"link 'l0' has 1 <collision> element\(s\) but the model built 0"
+    ):
+        Robot(text)
+
+
+def test_a_mesh_with_nan_vertices_is_refused_naming_link_and_file(tmp_path: Path) -> None:
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nv nan 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n")
+    text = chain(1).replace(
+        '<box size="0.05 0.05 0.05"/>', f'<mesh filename="{tmp_path / "bad.obj"}"/>'
+    )
+    with pytest.raises(RobotModelError, match=r"link 'l0'.*bad\.obj\) has vertices that are NaN"):
+        Robot(text)
+
+
+def test_a_joint_named_like_its_link_does_not_confuse_frame_lookups() -> None:
+    text = chain(1).replace('joint name="j0"', 'joint name="l1"')
+    robot = Robot(text)
+    T = robot.frame_pose("l1", robot.neutral())
+    np.testing.assert_allclose(T[:3, 3], [0.0, 0.0, 0.1])
+
+
+def test_a_robot_with_nothing_to_plan_is_a_clear_error() -> None:
+    fixed = chain(1).replace('type="revolute"', 'type="fixed"')
+    robot = Robot(fixed)
+    with pytest.raises(InvalidInputError, match="group 'all' has no joint to plan"):
+        plan(robot, "all", Scene(()), [], [], time_limit_s=0.1)

@@ -56,6 +56,16 @@ def test_a_mesh_of_more_triangles_than_pieces_gets_no_tree_instead_of_hanging():
     assert nodes > 0  # at the limit: a tree
 
 
+def test_a_mesh_with_a_nan_vertex_gets_no_tree_instead_of_hanging():
+    """A NaN vertex never fits any leaf radius: the retries would grow it forever."""
+    V = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, np.nan, 0.0]])
+    F = np.array([[0, 1, 2]], dtype=np.int32)
+    nodes, leaves, *_ = _ext.sphere_tree_check(V, F, 0.004)
+    assert nodes == 0 and leaves == 0
+    nodes, *_ = _ext.sphere_tree_check(np.nan_to_num(V), F, 0.004)
+    assert nodes > 0
+
+
 def test_only_triangles_that_truly_cross_are_called_crossing():
     p = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=np.float64)
     # An edge through the interior, either way round.

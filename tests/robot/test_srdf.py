@@ -79,6 +79,10 @@ def test_a_robot_plans_the_srdf_groups_moving_joints(tmp_path: Path, caplog) -> 
             '<group name="g"><chain base_link="l4" tip_link="l1"/></group>',
             "chain tip 'l1' is not below its base 'l4'",
         ),
+        (
+            '<group name="g"><chain base_link="bse" tip_link="l1"/></group>',
+            "chain base_link 'bse' is not a link of the URDF",
+        ),
     ],
 )
 def test_a_group_naming_what_is_not_there_is_refused(tmp_path: Path, group, match) -> None:
@@ -92,3 +96,13 @@ def test_group_names_in_file_order(tmp_path: Path) -> None:
     assert srdf_group_names(tmp_path / "r.srdf") == ("arm", "wrist", "hand", "arm_and_hand")
     with pytest.raises(RobotModelError, match="cannot read SRDF"):
         srdf_group_names(tmp_path / "missing.srdf")
+
+
+def test_a_group_naming_the_srdf_virtual_joint_skips_it(tmp_path: Path) -> None:
+    # MoveIt's usual form: the group lists the world-to-root joint the SRDF declares
+    (tmp_path / "r.srdf").write_text(
+        '<robot name="r"><virtual_joint name="world_joint" type="fixed" parent_frame="world" '
+        'child_link="base"/><group name="g"><joint name="world_joint"/><joint name="a"/>'
+        "</group></robot>"
+    )
+    assert read_srdf_groups(tmp_path / "r.srdf", _urdf()) == {"g": ["a"]}
