@@ -344,11 +344,12 @@ def request_from_moveit_dict(
         names, q_goal = _joint_goal(f"{where}.joint_constraints", joints)
         missing = [n for n in names if n not in start_state]
         if missing:
-            also = " nor the scene's robot_state" if scene_state is not None else ""
-            raise SceneError(
-                f"start_state.joint_state{also} gives no position for the goal's joints "
-                f"{short(missing)}"
+            where = (
+                "neither start_state.joint_state nor the scene's robot_state gives a"
+                if scene_state is not None
+                else "start_state.joint_state gives no"
             )
+            raise SceneError(f"{where} position for the goal's joints {short(missing)}")
         start = np.array([start_state[n] for n in names])
         return PlanRequest(names, _readonly(start), goal=_readonly(q_goal), **common)
     if not has_pose:

@@ -87,7 +87,10 @@ def test_joints_the_request_leaves_out_start_where_the_scene_has_them(tmp_path):
     assert q.joints == ("j0",) and q.start.tolist() == [-0.5]
     assert q.q_fixed[robot.group(["j1"]).q_indices].tolist() == [0.25]
     (tmp_path / "scene.yaml").write_text("world: {collision_objects: []}\n")
-    with pytest.raises(SceneError, match="nor the scene's robot_state gives no position .*'j0'"):
+    with pytest.raises(
+        SceneError,
+        match="neither start_state.joint_state nor the scene's robot_state gives a position .*'j0'",
+    ):
         _query(tmp_path, robot)
 
 
