@@ -12,6 +12,7 @@ import argparse
 import math
 import numbers
 import os
+import re
 from collections.abc import Collection, Sequence
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,7 @@ import numpy as np
 from harvest_plan.exceptions import InvalidInputError
 
 __all__ = [
+    "DECIMAL_NUMBER",
     "MAX_MESSAGE_CHARS",
     "MAX_TIME_LIMIT_S",
     "as_array",
@@ -35,6 +37,10 @@ __all__ = [
     "plural",
     "short",
 ]
+
+DECIMAL_NUMBER = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
+"""A plain decimal number as C++ streams, urdfdom and YAML 1.2 read one (``1``, ``-.5``,
+``1.``, ``2e-3``): ASCII digits only, no ``_``, no ``nan``/``inf`` (match with ``fullmatch``)."""
 
 MAX_MESSAGE_CHARS = 200
 """Longest excerpt of a user's value quoted in an error message, characters."""

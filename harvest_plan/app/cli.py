@@ -15,9 +15,9 @@ Examples::
 A ``plan`` problem file (YAML or JSON) holds ``group`` (``upper``/``lower``/``both`` or joint
 names), ``start`` and ``goal`` (joint values, rad) and the scene: either ``scene`` (a MoveIt
 planning-scene mapping, see :func:`harvest_plan.scene.moveit_io.scene_from_moveit_dict`), or
-``scene_file`` (a
-MoveIt planning-scene YAML, relative to the problem file), or ``orchard`` (keyword arguments of
-:func:`harvest_plan.scene.orchard.generate_orchard`, e.g. ``{seed: 1, n_fruits: 40}``).
+``scene_file`` (a MoveIt planning-scene file, YAML or ``.scene``, relative to the problem file),
+or ``orchard`` (keyword arguments of :func:`harvest_plan.scene.orchard.generate_orchard`, e.g.
+``{seed: 1, n_fruits: 40}``).
 A problem *set* (the benchmark's JSON format, :mod:`harvest_plan.harvest.problems`) is refused
 with a pointer to ``harvest-plan bench --problems FILE``.
 
@@ -284,7 +284,8 @@ def _check_demo_args(args: argparse.Namespace) -> None:
 
     Raises:
         InvalidInputError: the first bad option, named as on the command line; a row-mode
-            option in single-stop mode; ``--uncertain-threshold`` with ground-truth targets.
+            option in single-stop mode; ``--uncertain-threshold`` with ground-truth targets;
+            perception targets without the perception package.
     """
     single = _single_stop_reason(args)
     if single is not None:
@@ -321,6 +322,9 @@ def _check_demo_args(args: argparse.Namespace) -> None:
         as_float("--uncertain-threshold", args.uncertain_threshold, low=0.0, high=1.0)
     if args.max_targets is not None:
         as_int("--max-targets", args.max_targets, low=1)
+    from harvest_plan.app.demo import check_targets
+
+    check_targets(args.targets)  # before anything in --out is renamed
     _set_aside(ensure_output_dir("--out", args.out))
 
 

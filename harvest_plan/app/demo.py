@@ -51,6 +51,7 @@ TARGET_SOURCES = ("perception", "ground-truth")
 
 __all__ = [
     "DEFAULT_STOP_X_RANGE_M",
+    "check_targets",
     "DemoConfig",
     "DemoResult",
     "RowDemoConfig",
@@ -154,7 +155,7 @@ def perception_available() -> bool:
     return True
 
 
-def _target_source(targets: str) -> str:
+def check_targets(targets: str) -> str:
     """``targets``, checked: perception needs its package (no silent fall back to the truth).
 
     Raises:
@@ -355,7 +356,7 @@ def run_demo(
     """
     cfg = config or DemoConfig()
     as_choice("targets", cfg.targets, TARGET_SOURCES)
-    source = _target_source(cfg.targets)
+    source = check_targets(cfg.targets)
     robot = robot or DualArmRobot.default()
     orchard = generate_orchard(
         seed=cfg.seed,
@@ -564,7 +565,7 @@ def run_row_demo(
     """
     cfg = config or RowDemoConfig()
     as_choice("targets", cfg.targets, TARGET_SOURCES)
-    source = _target_source(cfg.targets)
+    source = check_targets(cfg.targets)
     robot = robot or DualArmRobot.default()
     row = generate_row(seed=cfg.seed, length_m=cfg.row_length_m, kind=cfg.kind)
     harvest = cfg.harvest

@@ -1037,8 +1037,9 @@ _APP_JS = r"""
     const clock = "simulated t = " + t.toFixed(1) + " s of " + T_END.toFixed(1) + " s (×" +
       A.speed + ")";
     const picked = count(O.fruit_hidden, t);
-    const fruit = "fruit on the canopy: " + (O.n_fruit - picked) + " of " + O.n_fruit +
-      " (" + picked + " picked)";
+    // a scene without fruit (any robot's plan) gets no fruit counter
+    const fruit = O.n_fruit > 0 ? "fruit on the canopy: " + (O.n_fruit - picked) + " of " +
+      O.n_fruit + " (" + picked + " picked)" : "";
     parts.push(clock, fruit);
     const cells = O.arms.map((a) => {
       const p = count(a.picked, t);

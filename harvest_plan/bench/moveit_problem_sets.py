@@ -43,12 +43,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from harvest_plan._argparse import HelpFormatter, OneLineErrorParser
 from harvest_plan._io import write_text_atomic
 from harvest_plan._validation import as_float, as_int, ensure_output_dir
 from harvest_plan.exceptions import HarvestPlanError, InvalidInputError
+from harvest_plan.scene.yaml_input import dump_yaml
 
 __all__ = [
     "ROBOTS",
@@ -464,7 +464,7 @@ def generate_problem_set(
                 j: float(full[robot.group([j]).q_indices[0]])
                 for j in robot.groups["all"].joint_names
             }
-            text = yaml.safe_dump(
+            text = dump_yaml(
                 _request(grp.joint_names, q_all, goal, group_name),
                 sort_keys=False,
                 default_flow_style=None,

@@ -129,9 +129,7 @@ def query_from_moveit(
     if req.group is not None:
         _check_group(robot, req.group, srdf_path, request_path)
     all_grp = robot.groups["all"]
-    q_fixed = np.clip(
-        robot.neutral(), robot.model.lowerPositionLimit, robot.model.upperPositionLimit
-    )
+    q_fixed = robot.rest_configuration()
     known = set(all_grp.joint_names)
     ignored = sorted(n for n in req.start_state if n not in known)
     if ignored:
@@ -159,14 +157,18 @@ def query_from_moveit(
             try:
                 one.check([value], "start_state")
             except JointLimitError as e:
-                if scene_state.get(name) == value:  # the scene's value, which MoveIt takes as is
+                if name in req.scene_joints:  # the scene's value: clamped, as MoveIt's
+                    # FixStartStateBounds adapter does for a start just outside its bounds
+                    clamped = float(np.clip(value, one.lower[0], one.upper[0]))
                     logger.warning(
-                        "%s: robot_state joint %s = %g is outside its limits; it keeps the "
-                        "neutral value",
+                        "%s: robot_state joint %s = %g is outside its limits; it starts at "
+                        "%g (the request gives no value for it)",
                         scene_path,
                         name,
                         value,
+                        clamped,
                     )
+                    q_fixed[one.q_indices[0]] = clamped
                     continue
                 raise JointLimitError(
                     f"{request_path}: {e}", joint=name, value=e.value, lower=e.lower,

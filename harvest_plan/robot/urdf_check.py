@@ -32,7 +32,7 @@ import xml.etree.ElementTree as ET
 from collections import Counter
 from typing import Any
 
-from harvest_plan._validation import as_float, short
+from harvest_plan._validation import DECIMAL_NUMBER, as_float, short
 from harvest_plan.exceptions import RobotModelError
 
 __all__ = [
@@ -72,9 +72,7 @@ MAX_URDF_DEPTH = 64
 MAX_JOINT_LIMIT = 1.0e6
 """Largest magnitude of a joint limit, rad or m (a sampler cannot draw from a wider range)."""
 
-_DECIMAL = re.compile(
-    r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[-+]?(?:nan|inf)", re.I
-)
+_NON_FINITE = re.compile(r"[-+]?(?:nan|inf)", re.I)  # read, then refused as not finite
 _JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 _MOVING = ("revolute", "prismatic")
 _SHAPES = ("box", "sphere", "cylinder", "capsule", "mesh")
@@ -109,7 +107,7 @@ def _numbers(text: str | None, n: int, what: str) -> list[float]:
         raise RobotModelError(f"{what} must hold {n} numbers, got {short(text)}")
     out = []
     for p in parts:
-        if not _DECIMAL.fullmatch(p):
+        if not (DECIMAL_NUMBER.fullmatch(p) or _NON_FINITE.fullmatch(p)):
             raise RobotModelError(
                 f"{what} must hold plain decimal numbers (ASCII digits, '.', 'e'), got "
                 f"{short(text)}"

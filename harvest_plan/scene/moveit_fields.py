@@ -38,6 +38,7 @@ __all__ = [
     "as_list",
     "as_mapping",
     "frame_id",
+    "frame_name",
     "message_bool",
     "message_int",
     "message_number",
@@ -55,7 +56,8 @@ WORLD_ALIASES = ("", "world", "/world")
 _QUAT_TOL = 1e-2
 
 MAX_COORDINATE = 1.0e6
-"""Largest magnitude of a position, translation or scale component read (m: 1000 km)."""
+"""Largest magnitude of a :func:`vector3` component (a position, translation, mesh vertex or
+scale) and of the text scene's numbers (:mod:`harvest_plan.scene.moveit_text`), m: 1000 km."""
 
 
 def message_number(where: str, value: Any) -> float:
@@ -176,12 +178,13 @@ def pose(where: str, value: Any, *, transform: bool = False) -> np.ndarray:
     return np.asarray(pin.XYZQUATToSE3(np.concatenate([xyz, quat])).homogeneous, dtype=np.float64)
 
 
-def frame_id(where: str, header: Any) -> str:
-    """``header.frame_id`` (no header, or an empty or ``/world`` frame, is ``world``).
-
-    One leading ``/`` is dropped, as MoveIt's frame lookup does (ROS 1 tf names).
-    """
-    h = as_mapping(where, header)
-    name = message_string(f"{where}.frame_id", h.get("frame_id"))
-    name = name[1:] if name.startswith("/") else name
+def frame_name(name: str) -> str:
+    """A frame name as MoveIt looks it up: without leading ``/`` (ROS 1 tf), ``""`` = world."""
+    name = name.lstrip("/")
     return "world" if name in WORLD_ALIASES else name
+
+
+def frame_id(where: str, header: Any) -> str:
+    """``header.frame_id`` through :func:`frame_name` (no header is ``world``)."""
+    h = as_mapping(where, header)
+    return frame_name(message_string(f"{where}.frame_id", h.get("frame_id")))

@@ -69,7 +69,8 @@ Rules:
   listed, which needs the robot (without one that raises). Object–object entries are
   irrelevant (world objects are never checked against each other) and link–link entries are
   ignored (robot self collision comes from the SRDF); both are logged at INFO. With a robot,
-  names that are neither objects nor links are logged as a warning.
+  names that are neither objects nor links are logged as a warning. As in MoveIt, only the
+  entries above the diagonal count (a matrix that is not symmetric is warned about).
 * Errors name the key path in the file (``world.collision_objects[3].primitives[0].type``)
   and quote values through :func:`harvest_plan._validation.short`.
 """
@@ -78,14 +79,13 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
-import yaml
 
 from harvest_plan._io import write_text_atomic
 from harvest_plan._validation import as_rigid_transform, short
@@ -96,6 +96,7 @@ from harvest_plan.scene.moveit_fields import (
     as_list,
     as_mapping,
     frame_id,
+    frame_name,
     message_bool,
     message_int,
     message_number,
@@ -109,7 +110,7 @@ from harvest_plan.scene.moveit_text import (
     save_moveit_text_scene,
 )
 from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Mesh, Primitive, Scene, Sphere
-from harvest_plan.scene.yaml_input import MAX_EXPANDED_NODES, load_yaml
+from harvest_plan.scene.yaml_input import MAX_EXPANDED_NODES, dump_yaml, load_yaml
 
 __all__ = [
     "load_moveit_scene",
@@ -188,9 +189,9 @@ def _known_frames(
         m = as_mapping(where, tf)
         parent = frame_id(f"{where}.header", m.get("header"))
         child = message_string(f"{where}.child_frame_id", m.get("child_frame_id"))
-        child = child[1:] if child.startswith("/") and child != "/" else child
-        if not child:
+        if not child.strip("/"):
             raise SceneError(f"{where}.child_frame_id is missing or empty")
+        child = frame_name(child)
         T = pose(f"{where}.transform", m.get("transform"), transform=True)
         if child in WORLD_ALIASES:
             if parent != WORLD_FRAME or not np.allclose(T, np.eye(4), atol=1e-9):
@@ -317,23 +318,32 @@ def _subframes(where: str, co: Mapping[str, Any]) -> dict[str, np.ndarray]:
 class _Frames:
     """The frames a ``header.frame_id`` may name, in MoveIt's order.
 
-    Robot links and the frames of ``fixed_frame_transforms`` first, then the objects read so
-    far and their subframes (``id/name``).
+    Robot links (and the caller's frames) first, then the objects read so far and their
+    subframes (``id/name``), then the frames of ``fixed_frame_transforms``
+    (``PlanningScene::getFrameTransform``: the robot state, the world, the fixed transforms).
     """
 
-    def __init__(self, known: Mapping[str, np.ndarray], unplaced: Mapping[str, str]) -> None:
-        self.known = known
+    def __init__(
+        self,
+        known: Mapping[str, np.ndarray],
+        robot_names: Collection[str],
+        unplaced: Mapping[str, str],
+    ) -> None:
+        self.robot = {k: v for k, v in known.items() if k in robot_names or k == WORLD_FRAME}
+        self.fixed = {k: v for k, v in known.items() if k not in self.robot}
         self.unplaced = unplaced  # moving robot links without a usable robot_state -> why
         self.subframes: dict[str, dict[str, np.ndarray]] = {}
 
     def get(self, where: str, frame: str, objects: Mapping[str, _Obj]) -> np.ndarray:
-        if frame in self.known:
-            return self.known[frame]
+        if frame in self.robot:
+            return self.robot[frame]
         if frame in objects:
             return objects[frame][0]
-        oid, _, sub = frame.rpartition("/")
+        oid, _, sub = frame.partition("/")  # MoveIt splits "object/subframe" at the first /
         if oid in objects and sub in self.subframes.get(oid, {}):
             return objects[oid][0] @ self.subframes[oid][sub]
+        if frame in self.fixed:
+            return self.fixed[frame]
         if frame in self.unplaced:
             raise SceneError(
                 f"{where}: frame_id {short(frame)} is a moving link of the robot, placed by the "
@@ -342,7 +352,7 @@ class _Frames:
         raise SceneError(
             f"{where}: unknown frame_id {short(frame)}; use 'world', a robot link (with a robot "
             "given), a frame of fixed_frame_transforms or an object read before (known: "
-            f"{short(sorted(self.known))})"
+            f"{short(sorted({**self.robot, **self.fixed}))})"
         )
 
 
@@ -401,7 +411,7 @@ def _collision_objects(
                     label,
                 )
             objects[oid] = (T_old, old + prims)
-            frames.subframes[oid] = {**frames.subframes.get(oid, {}), **subs}
+            frames.subframes[oid] = subs  # MoveIt's setSubframesOfObject replaces them
             continue
         if not prims:
             raise SceneError(f"{where}.primitives ({short(oid)}): ADD without primitives or meshes")
@@ -461,7 +471,10 @@ def _acm(
             )
         matrix[i] = [message_bool(f"{where}[{j}]", e) for j, e in enumerate(enabled)]
     if not np.array_equal(matrix, matrix.T):
-        logger.warning("%s is not symmetric; an entry set either way counts", base)
+        logger.warning(
+            "%s is not symmetric; only the entries above the diagonal count, as in MoveIt", base
+        )
+    matrix = np.triu(matrix, 1)  # MoveIt's AllowedCollisionMatrix(msg) reads these only
     matrix |= matrix.T
     explicit: dict[tuple[str, str], bool] = {}
     ignored = 0
@@ -624,7 +637,11 @@ def scene_from_moveit_dict(
     unplaced: dict[str, str] = {}
     links: set[str] | None = None
     if robot is not None:
-        q_scene, why = _scene_state(robot, scene_joint_state(data))
+        try:
+            q_scene, why = _scene_state(robot, scene_joint_state(data))
+        except SceneError as e:  # MoveIt logs a malformed state and loads the scene
+            logger.warning("the scene's robot_state is not used: %s", e)
+            q_scene, why = None, f"is malformed ({e})"
         all_frames.update(robot_frames(robot, q_scene))
         everything = robot_frames(robot, robot.rest_configuration())
         links = set(everything)
@@ -641,7 +658,7 @@ def scene_from_moveit_dict(
     objects = _collision_objects(
         f"{prefix}collision_objects",
         as_list(f"{prefix}collision_objects", world.get("collision_objects")),
-        _Frames(known, unplaced),
+        _Frames(known, set(all_frames), unplaced),
         Path(base_dir),
         package_dirs,
     )
@@ -806,7 +823,7 @@ def load_moveit_scene(
         SceneError: unreadable or malformed file; the message names the file and key path (or
             line).
     """
-    return load_moveit_scene_and_state(path, frames, robot=robot, package_dirs=package_dirs)[0]
+    return _load(path, frames, robot, package_dirs, with_state=False)[0]
 
 
 def load_moveit_scene_and_state(
@@ -818,11 +835,22 @@ def load_moveit_scene_and_state(
 ) -> tuple[Scene, dict[str, float]]:
     """:func:`load_moveit_scene`, with the scene's ``robot_state`` joints, from one read.
 
-    The joints are :func:`scene_joint_state`'s (empty for a ``.scene`` file).
+    The joints are :func:`scene_joint_state`'s (empty for a ``.scene`` file); a query starts
+    from them, so a malformed state is an error here (:func:`load_moveit_scene` ignores it).
 
     Raises:
-        SceneError: as :func:`load_moveit_scene`.
+        SceneError: as :func:`load_moveit_scene`, or a malformed ``robot_state``.
     """
+    return _load(path, frames, robot, package_dirs, with_state=True)
+
+
+def _load(
+    path: str | Path,
+    frames: Mapping[str, Any] | None,
+    robot: Robot | None,
+    package_dirs: Sequence[str | Path],
+    with_state: bool,
+) -> tuple[Scene, dict[str, float]]:
     if isinstance(path, str | os.PathLike) and Path(path).suffix.lower() == SCENE_SUFFIX:
         return load_moveit_text_scene(path), {}
     data = load_yaml(path, what="planning scene")
@@ -834,7 +862,7 @@ def load_moveit_scene_and_state(
             base_dir=Path(path).parent,
             package_dirs=package_dirs,
         )
-        return scene, scene_joint_state(data)
+        return scene, scene_joint_state(data) if with_state else {}
     except SceneError as e:
         raise SceneError(f"{path}: {e}") from e
 
@@ -891,5 +919,5 @@ def save_moveit_scene(scene: Scene, path: str | Path, *, dialect: str = "ros") -
         data.pop("is_diff", None)
     elif dialect != "ros":
         raise SceneError(f"dialect must be 'ros' or 'robowflex', got {short(dialect)}")
-    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+    text = dump_yaml(data, sort_keys=False, default_flow_style=None)
     write_text_atomic(path, text)

@@ -129,7 +129,9 @@ class PlanRequest:
         goal_pose: (4, 4) read-only ``T_world_link`` of ``goal_link``; None for a joint goal.
         goal_link: Link of the pose goal, or None.
         start_state: Every joint value of ``start_state`` by name, rad (for the joints
-            outside the planned group).
+            outside the planned group), over the scene's when the reader was given them.
+        scene_joints: The joints of ``start_state`` whose value came from the scene's
+            ``robot_state``, not from the request.
         planner_id: ``planner_id`` or None (a hint; the caller chooses the planner).
         time_limit_s: ``allowed_planning_time`` in s, or None when absent or 0.
     """
@@ -141,6 +143,7 @@ class PlanRequest:
     goal_pose: np.ndarray | None = None
     goal_link: str | None = None
     start_state: Mapping[str, float] = field(default_factory=dict)
+    scene_joints: tuple[str, ...] = ()
     planner_id: str | None = None
     time_limit_s: float | None = None
 
@@ -304,7 +307,8 @@ def request_from_moveit_dict(
     tc = as_mapping("trajectory_constraints", data.get("trajectory_constraints"))
     if as_list("trajectory_constraints.constraints", tc.get("constraints")):
         raise SceneError("trajectory_constraints are not supported")
-    start_state = {**(scene_state or {}), **_start_state(data)}
+    own = _start_state(data)
+    start_state = {**(scene_state or {}), **own}
     goals = as_list("goal_constraints", data.get("goal_constraints"))
     if len(goals) != 1:
         raise SceneError(
@@ -337,6 +341,7 @@ def request_from_moveit_dict(
     common: dict[str, Any] = {
         "group": group,
         "start_state": dict(start_state),
+        "scene_joints": tuple(n for n in start_state if n not in own),
         "planner_id": planner_id,
         "time_limit_s": time_limit or None,
     }

@@ -34,8 +34,9 @@ Rules:
   ... ``id/k-1``, as :mod:`harvest_plan.scene.moveit_io` names them. An id given again with
   shapes replaces the earlier object (MoveIt removes it first); given again with none, it
   moves the earlier object to the new pose.
-* **Numbers** are decimal (``1e-3`` and ``.5`` included, as C++ streams read them); NaN,
-  infinities, a count that is not a whole number and a file that ends before the ``.``
+* **Numbers** are decimal (``1e-3`` and ``.5`` included, as C++ streams read them) within
+  ±1e6 (:data:`~harvest_plan.scene.moveit_fields.MAX_COORDINATE`); NaN, infinities, a
+  count that is not a whole number and a file that ends before the ``.``
   marker are refused. Anything after the ``.`` marker is ignored, as MoveIt does, with a
   warning.
 * **Errors** are :class:`~harvest_plan.exceptions.SceneError` and name the line, the object
@@ -59,9 +60,9 @@ import numpy as np
 import pinocchio as pin
 
 from harvest_plan._io import write_text_atomic
-from harvest_plan._validation import short
+from harvest_plan._validation import DECIMAL_NUMBER, plural, short
 from harvest_plan.exceptions import SceneError
-from harvest_plan.scene.moveit_fields import quaternion
+from harvest_plan.scene.moveit_fields import MAX_COORDINATE, quaternion
 from harvest_plan.scene.scene import (
     MAX_MESH_TRIANGLES,
     Box,
@@ -87,7 +88,6 @@ logger = logging.getLogger(__name__)
 SCENE_SUFFIX = ".scene"
 """File suffix of MoveIt's text scene geometry."""
 
-_NUMBER = re.compile(r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?")
 _NOT_NUMERIC = re.compile(r"[^0-9eE+\-.\s]")
 _COUNT = re.compile(r"\+?[0-9]+")
 _SHAPES = ("box", "sphere", "cylinder", "mesh")
@@ -129,7 +129,7 @@ class _Tokens:
 
     def take(self, n: int, what: str) -> list[str]:
         if n > len(self.items) - self.pos:
-            raise self.error(f"{what} was expected ({n} values)", len(self.items))
+            raise self.error(f"{what} was expected ({plural(n, 'value')})", len(self.items))
         out = self.items[self.pos : self.pos + n]
         self.pos += n
         return out
@@ -162,10 +162,17 @@ class _Tokens:
             k = next(
                 k
                 for k, t in enumerate(toks)
-                if not _NUMBER.fullmatch(t) or not np.isfinite(float(t))
+                if not DECIMAL_NUMBER.fullmatch(t) or not np.isfinite(float(t))
             )
             raise self.error(
                 f"{what}: value {k + 1} of {n} is {short(toks[k])}, not a finite decimal number",
+                start + k,
+            )
+        if n and np.abs(values).max() > MAX_COORDINATE:
+            k = int(np.argmax(np.abs(values)))
+            raise self.error(
+                f"{what}: value {k + 1} of {n} is {short(toks[k])}, beyond "
+                f"±{MAX_COORDINATE:g} (m); a planning scene spans metres",
                 start + k,
             )
         return values

@@ -42,6 +42,7 @@ from typing import Any
 import yaml
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
+from harvest_plan._validation import DECIMAL_NUMBER
 from harvest_plan.exceptions import SceneError
 
 __all__ = [
@@ -49,6 +50,7 @@ __all__ = [
     "MAX_EXPANDED_NODES",
     "MAX_YAML_BYTES",
     "bounded_text",
+    "dump_yaml",
     "load_yaml",
     "load_yaml_documents",
     "parse_yaml_documents",
@@ -84,14 +86,11 @@ _VALUE_TAG = "tag:yaml.org,2002:value"
 _DEC_INT = re.compile(r"[-+]?[0-9]+")
 _OCT_INT = re.compile(r"0o[0-7]+")
 _HEX_INT = re.compile(r"0x[0-9a-fA-F]+")
-_NUM_FLOAT = re.compile(r"[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?")
+_NUM_FLOAT = DECIMAL_NUMBER  # the core schema's numeric float
 _INF_FLOAT = re.compile(r"[-+]?\.(?:inf|Inf|INF)")
 _NAN_FLOAT = re.compile(r"\.(?:nan|NaN|NAN)")
 _INT_12 = re.compile(r"(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)\Z")
-_FLOAT_12 = re.compile(
-    r"(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?"
-    r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))\Z"
-)
+_FLOAT_12 = re.compile(rf"(?:{DECIMAL_NUMBER.pattern}|{_INF_FLOAT.pattern}|{_NAN_FLOAT.pattern})\Z")
 
 
 class _NoDuplicateKeys(yaml.constructor.SafeConstructor):
@@ -235,6 +234,27 @@ for _loader in _LOADERS:
     }
     _loader.add_implicit_resolver(_INT_TAG, _INT_12, list("-+0123456789"))
     _loader.add_implicit_resolver(_FLOAT_TAG, _FLOAT_12, list("-+.0123456789"))
+
+
+class _Dumper(yaml.SafeDumper):
+    """SafeDumper that quotes a string any YAML 1.1 or 1.2 reader would take for a number."""
+
+
+_Dumper.yaml_implicit_resolvers = {
+    k: list(v) for k, v in yaml.SafeDumper.yaml_implicit_resolvers.items()
+}
+_Dumper.add_implicit_resolver(_INT_TAG, _INT_12, list("-+0123456789"))
+_Dumper.add_implicit_resolver(_FLOAT_TAG, _FLOAT_12, list("-+.0123456789"))
+
+
+def dump_yaml(data: Any, **kwargs: Any) -> str:
+    """``data`` as YAML text that reads back the same here and in YAML 1.1 readers.
+
+    PyYAML's ``safe_dump`` leaves ``-.5`` or ``0o17`` unquoted (YAML 1.1 strings), which the
+    1.2 reader of this module reads as numbers; this dumper quotes a string when either
+    version's rules would resolve it to something else. ``kwargs`` as for ``yaml.dump``.
+    """
+    return str(yaml.dump(data, Dumper=_Dumper, **kwargs))
 
 
 def _expanded_size(root: Node, where: str, error: type[Exception]) -> int:

@@ -186,3 +186,15 @@ def test_plural_is_singular_for_one_only() -> None:
     assert plural(1, "process worker") == "1 process worker"
     assert plural(3, "process worker") == "3 process workers"
     assert plural(2, "body", "bodies") == "2 bodies"
+
+
+def test_a_refused_perception_run_leaves_the_earlier_outputs_alone(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "report.json").write_text('{"run": "old"}')
+    (tmp_path / "preview.html").write_text("old")
+    monkeypatch.setattr(demo_mod, "perception_available", lambda: False)
+    assert cli.main(["demo", "--out", str(tmp_path), "--no-progress"]) == 2
+    assert "install 'harvest_plan[perception]'" in capsys.readouterr().err
+    assert (tmp_path / "report.json").read_text() == '{"run": "old"}'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["preview.html", "report.json"]

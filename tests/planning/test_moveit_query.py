@@ -107,20 +107,44 @@ def test_names_the_robot_lacks_are_errors_naming_the_request(tmp_path):
 
 
 def test_a_pose_goal_may_be_given_in_a_link_fixed_to_the_root(tmp_path):
-    robot = _files(tmp_path)
+    _files(tmp_path)
+    # a link fixed to the root, 0.5 m along x and turned 90 degrees about z
+    mount = (
+        '<link name="mount"/><joint name="m" type="fixed"><parent link="l0"/>'
+        '<child link="mount"/><origin xyz="0.5 0 0" rpy="0 0 1.5707963267948966"/></joint>'
+    )
+    (tmp_path / "two.urdf").write_text(TWO_JOINT_URDF.replace("</robot>", mount + "</robot>"))
+    robot = Robot.from_urdf(tmp_path / "two.urdf", srdf_path=tmp_path / "two.srdf")
     region = "constraint_region: {primitive_poses: [{position: [0.1, 0.0, 0.3]}]}"
     (tmp_path / "request.yaml").write_text(
         "start_state: {joint_state: {name: [j0, j1], position: [0, 0]}}\n"
         "goal_constraints:\n  - position_constraints:\n"
-        f"      - {{link_name: l2, header: {{frame_id: l0}}, {region}}}\n"
+        f"      - {{link_name: l2, header: {{frame_id: mount}}, {region}}}\n"
         "    orientation_constraints:\n"
-        "      - {link_name: l2, header: {frame_id: /l0}, orientation: [0, 0, 0, 1]}\n"
+        "      - {link_name: l2, header: {frame_id: /mount}, orientation: [0, 0, 0, 1]}\n"
     )
     q = _query(tmp_path, robot)
     assert q.goal_link == "l2"
-    np.testing.assert_allclose(q.goal_pose[:3, 3], [0.1, 0.0, 0.3])
+    # (0.1, 0, 0.3) in the mount frame is (0.5, 0.1, 0.3) in world; the mount's turn too
+    np.testing.assert_allclose(q.goal_pose[:3, 3], [0.5, 0.1, 0.3], atol=1e-12)
+    np.testing.assert_allclose(q.goal_pose[:2, :2], [[0, -1], [1, 0]], atol=1e-12)
     (tmp_path / "request.yaml").write_text(
-        (tmp_path / "request.yaml").read_text().replace("frame_id: l0", "frame_id: l2")
+        (tmp_path / "request.yaml").read_text().replace("frame_id: mount", "frame_id: l2")
     )
     with pytest.raises(SceneError, match="unknown frame 'l2'; give the goal in world or in a"):
         _query(tmp_path, robot)
+
+
+def test_a_scene_start_outside_limits_is_clamped_but_the_requests_own_is_refused(tmp_path):
+    robot = _files(tmp_path)
+    scene = "robot_state: {joint_state: {name: [j0, j1], position: [5.0, 0.25]}}\n"
+    (tmp_path / "scene.yaml").write_text(scene + "world: {collision_objects: []}\n")
+    (tmp_path / "request.yaml").write_text(
+        "goal_constraints:\n  - joint_constraints: [{joint_name: j1, position: 0.5}]\n"
+    )
+    q = _query(tmp_path, robot)  # j0 comes from the scene only: clamped to its upper limit
+    assert q.q_fixed[robot.group(["j0"]).q_indices].tolist() == [1.0]
+    assert q.start.tolist() == [0.25]
+    (tmp_path / "request.yaml").write_text(two_joint_request((5.0, 0.25)))
+    with pytest.raises(JointLimitError, match="start_state joint j0"):
+        _query(tmp_path, robot)  # the same value given by the request is an error

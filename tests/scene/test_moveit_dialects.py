@@ -11,7 +11,7 @@ import pytest
 from harvest_plan._validation import MAX_MESSAGE_CHARS
 from harvest_plan.exceptions import HarvestPlanError, SceneError
 from harvest_plan.scene.moveit_io import load_moveit_scene, robot_frames, scene_from_moveit_dict
-from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder
+from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Scene
 from harvest_plan.scene.yaml_input import parse_yaml_documents
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -311,3 +311,80 @@ def test_a_file_that_is_no_planning_scene_is_refused_not_read_as_an_empty_world(
     ):
         load_moveit_scene(path)
     assert len(scene_from_moveit_dict({})) == 0  # an empty mapping is an empty scene
+
+
+def _box_obj(oid: str, **extra) -> dict:
+    return {"id": oid, "primitives": [{"type": "box", "dimensions": [0.1, 0.1, 0.1]}], **extra}
+
+
+def test_frame_lookup_follows_moveit_robot_then_objects_then_fixed_frames():
+    d = {
+        "fixed_frame_transforms": [
+            {"child_frame_id": "f", "transform": {"translation": [5, 0, 0]}}
+        ],
+        "world": {
+            "collision_objects": [
+                _box_obj("f", pose={"position": [1, 0, 0]}),
+                _box_obj("x", header={"frame_id": "f"}),
+                _box_obj("y", header={"frame_id": "//f"}),
+            ]
+        },
+    }
+    scene = scene_from_moveit_dict(d)
+    # an object named like a fixed frame wins (PlanningScene::getFrameTransform's order)
+    np.testing.assert_allclose(scene.get("x").position, [1.0, 0.0, 0.0])
+    np.testing.assert_allclose(scene.get("y").position, [1.0, 0.0, 0.0])  # every / dropped
+
+
+def test_subframes_split_at_the_first_slash_and_append_replaces_them():
+    sub = {"subframe_names": ["b/c"], "subframe_poses": [{"position": [0, 0, 1]}]}
+    d = {
+        "world": {
+            "collision_objects": [
+                _box_obj("a", **sub),
+                _box_obj("p", header={"frame_id": "a/b/c"}),
+                _box_obj("a", operation="APPEND"),
+                _box_obj("q", header={"frame_id": "a/b/c"}),
+            ]
+        }
+    }
+    with pytest.raises(SceneError, match=r"collision_objects\[3\].*unknown frame_id 'a/b/c'"):
+        scene_from_moveit_dict(d)
+    del d["world"]["collision_objects"][3]
+    np.testing.assert_allclose(scene_from_moveit_dict(d).get("p").position, [0.0, 0.0, 1.0])
+
+
+def test_only_the_acm_entries_above_the_diagonal_count(caplog):
+    d = _acm_scene({}, {})
+    d["allowed_collision_matrix"] = {
+        "entry_names": ["a", "l1"],
+        "entry_values": [[False, False], [True, False]],  # true below the diagonal only
+    }
+    with caplog.at_level("WARNING"):
+        assert scene_from_moveit_dict(d).allowed == frozenset()
+    assert "only the entries above the diagonal count" in caplog.text
+    d["allowed_collision_matrix"]["entry_values"] = [[False, True], [False, False]]
+    assert scene_from_moveit_dict(d).allowed == {("a", "l1")}
+
+
+def test_a_malformed_robot_state_is_ignored_by_the_scene_reader_not_by_a_query(tmp_path):
+    from harvest_plan.scene.moveit_io import load_moveit_scene_and_state
+
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "robot_state: {joint_state: {name: [j1, j2], position: []}}\n"
+        "world: {collision_objects: [{id: a, primitives: [{type: box, dimensions: [1, 1, 1]}]}]}\n"
+    )
+    assert load_moveit_scene(path).names == ["a"]  # as MoveIt: the state is logged, not used
+    with pytest.raises(SceneError, match="2 names but 0 positions"):
+        load_moveit_scene_and_state(path)
+
+
+def test_the_yaml_writer_quotes_ids_a_yaml_reader_would_take_for_numbers(tmp_path):
+    from harvest_plan.scene.moveit_io import save_moveit_scene
+
+    names = ["-.5", "+.5", "1.5e5", "0o17", "1e5", "1:30", "010", "0x1F"]
+    scene = Scene(tuple(Box(n, (0.1, 0.1, 0.1)) for n in names))
+    for dialect in ("ros", "robowflex"):
+        save_moveit_scene(scene, tmp_path / f"{dialect}.yaml", dialect=dialect)
+        assert load_moveit_scene(tmp_path / f"{dialect}.yaml").names == names

@@ -185,6 +185,7 @@ def _swap(old: str, new: str, text: str = NEWER) -> str:
         (_swap("1.2 0.8 0.04", "1.2 nan 0.04"), "line 7: .*value 2 of 3 is 'nan'"),
         (_swap("1.2 0.8 0.04", "1.2 1e999 0.04"), "line 7: .*not a finite decimal"),
         (_swap("1.2 0.8 0.04", "1.2 0.8 0,04"), "line 7: .*'0,04'"),
+        (_swap("1.2 0.8 0.04", "1.2 0.8 1e300"), "line 7: .*'1e300', beyond"),
         (_swap("\n2\nbox", "\n-2\nbox"), "line 5: the shape count .* whole number"),
         (_swap("\n2\nbox", "\n2.0\nbox"), "line 5: the shape count .* whole number"),
         (_swap("\nbox\n", "\nBOX\n"), "line 6: .*unknown shape type 'BOX'"),
