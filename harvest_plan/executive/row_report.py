@@ -196,7 +196,8 @@ class RowReport:
         breakdown_mean_s: Mean per harvested fruit: planning, approach (motion), insertion,
             twist, retreat, drop, wait, platform (travel + settle + capture time over the
             row / harvested) and stow (both arms' motion to and from travel poses /
-            harvested), s.
+            harvested), s. The sum is one arm's cycle per fruit; with both arms working at
+            once, ``time_per_fruit_s`` is about half of it.
         harvest_rate_reachable: ``n_harvested / n_reachable``.
         stops: Per-stop figures.
         arms: Per-arm figures.
