@@ -39,10 +39,12 @@ __all__ = [
     "as_mapping",
     "frame_id",
     "frame_name",
+    "joint_positions",
     "message_bool",
     "message_int",
     "message_number",
     "message_string",
+    "message_strings",
     "pose",
     "quaternion",
     "vector3",
@@ -102,6 +104,35 @@ def as_list(where: str, value: Any) -> list[Any]:
     if not isinstance(value, list | tuple):
         raise SceneError(f"{where}: expected a list, got {type(value).__name__} {short(value)}")
     return list(value)
+
+
+def message_strings(where: str, value: Any) -> list[str]:
+    """A list of strings (``None`` gives an empty list); each named ``where[i]`` in errors."""
+    return [message_string(f"{where}[{i}]", n) for i, n in enumerate(as_list(where, value))]
+
+
+def joint_positions(where: str, joint_state: Any) -> dict[str, float]:
+    """``{joint: position}`` of a ``sensor_msgs/JointState`` (rad or m; ``where`` its key).
+
+    Raises:
+        SceneError: names and positions of different lengths (MoveIt refuses such a state
+            too), an empty name, a name given twice, a position that is not a finite number.
+    """
+    js = as_mapping(where, joint_state)
+    names = message_strings(f"{where}.name", js.get("name"))
+    pos = as_list(f"{where}.position", js.get("position"))
+    if len(pos) != len(names):
+        raise SceneError(
+            f"{where}: {len(names)} names but {len(pos)} positions (one position per name)"
+        )
+    out: dict[str, float] = {}
+    for i, (n, v) in enumerate(zip(names, pos, strict=True)):
+        if not n:
+            raise SceneError(f"{where}.name[{i}] is empty")
+        if n in out:
+            raise SceneError(f"{where}.name[{i}]: joint {short(n)} given twice")
+        out[n] = message_number(f"{where}.position[{i}]", v)
+    return out
 
 
 def _components(where: str, value: Any, keys: tuple[str, ...], default: float) -> np.ndarray:

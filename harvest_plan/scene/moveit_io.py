@@ -97,10 +97,12 @@ from harvest_plan.scene.moveit_fields import (
     as_mapping,
     frame_id,
     frame_name,
+    joint_positions,
     message_bool,
     message_int,
     message_number,
     message_string,
+    message_strings,
     pose,
 )
 from harvest_plan.scene.moveit_mesh import mesh_from_message
@@ -300,10 +302,7 @@ def _shapes(
 
 def _subframes(where: str, co: Mapping[str, Any]) -> dict[str, np.ndarray]:
     """``{name: T_object_subframe}`` from ``subframe_names`` and ``subframe_poses``."""
-    names = [
-        message_string(f"{where}.subframe_names[{k}]", n)
-        for k, n in enumerate(as_list(f"{where}.subframe_names", co.get("subframe_names")))
-    ]
+    names = message_strings(f"{where}.subframe_names", co.get("subframe_names"))
     poses_msg = as_list(f"{where}.subframe_poses", co.get("subframe_poses"))
     if len(poses_msg) != len(names):
         raise SceneError(
@@ -452,10 +451,7 @@ def _acm(
     """
     base = "allowed_collision_matrix"
     acm = as_mapping(base, data.get(base))
-    names = [
-        message_string(f"{base}.entry_names[{i}]", n)
-        for i, n in enumerate(as_list(f"{base}.entry_names", acm.get("entry_names")))
-    ]
+    names = message_strings(f"{base}.entry_names", acm.get("entry_names"))
     values = as_list(f"{base}.entry_values", acm.get("entry_values"))
     if len(values) != len(names):
         raise SceneError(
@@ -531,12 +527,7 @@ def _acm(
 def _acm_defaults(acm: Mapping[str, Any], names: list[str]) -> dict[str, bool]:
     """``{name: default}`` of ``default_entry_names`` / ``default_entry_values``."""
     base = "allowed_collision_matrix"
-    d_names = [
-        message_string(f"{base}.default_entry_names[{i}]", n)
-        for i, n in enumerate(
-            as_list(f"{base}.default_entry_names", acm.get("default_entry_names"))
-        )
-    ]
+    d_names = message_strings(f"{base}.default_entry_names", acm.get("default_entry_names"))
     d_values = [
         message_bool(f"{base}.default_entry_values[{i}]", v)
         for i, v in enumerate(
@@ -680,23 +671,7 @@ def scene_joint_state(data: Mapping[str, Any]) -> dict[str, float]:
             too), a name given twice, a position that is not a finite number.
     """
     state = as_mapping("robot_state", as_mapping("planning scene", data).get("robot_state"))
-    js = as_mapping("robot_state.joint_state", state.get("joint_state"))
-    names = [
-        message_string(f"robot_state.joint_state.name[{i}]", n)
-        for i, n in enumerate(as_list("robot_state.joint_state.name", js.get("name")))
-    ]
-    pos = as_list("robot_state.joint_state.position", js.get("position"))
-    if len(pos) != len(names):
-        raise SceneError(
-            f"robot_state.joint_state: {len(names)} names but {len(pos)} positions (one "
-            "position per name)"
-        )
-    out: dict[str, float] = {}
-    for i, (n, v) in enumerate(zip(names, pos, strict=True)):
-        if n in out:
-            raise SceneError(f"robot_state.joint_state.name[{i}]: joint {short(n)} given twice")
-        out[n] = message_number(f"robot_state.joint_state.position[{i}]", v)
-    return out
+    return joint_positions("robot_state.joint_state", state.get("joint_state"))
 
 
 def _scene_state(robot: Robot, values: Mapping[str, float]) -> tuple[np.ndarray | None, str]:

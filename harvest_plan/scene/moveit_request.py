@@ -49,6 +49,7 @@ from harvest_plan.scene.moveit_fields import (
     as_list,
     as_mapping,
     frame_id,
+    joint_positions,
     message_number,
     message_string,
     quaternion,
@@ -181,24 +182,7 @@ def _start_state(data: Mapping[str, Any]) -> dict[str, float]:
     mdof = as_mapping(f"{base}.multi_dof_joint_state", state.get("multi_dof_joint_state"))
     if as_list(f"{base}.multi_dof_joint_state.joint_names", mdof.get("joint_names")):
         raise SceneError(f"{base}.multi_dof_joint_state is not supported (1-DoF joints only)")
-    js = as_mapping(f"{base}.joint_state", state.get("joint_state"))
-    names = [
-        message_string(f"{base}.joint_state.name[{i}]", n)
-        for i, n in enumerate(as_list(f"{base}.joint_state.name", js.get("name")))
-    ]
-    pos = as_list(f"{base}.joint_state.position", js.get("position"))
-    if len(pos) != len(names):
-        raise SceneError(
-            f"{base}.joint_state: {len(names)} names but {len(pos)} positions (one per name)"
-        )
-    out: dict[str, float] = {}
-    for i, (n, v) in enumerate(zip(names, pos, strict=True)):
-        if not n:
-            raise SceneError(f"{base}.joint_state.name[{i}] is empty")
-        if n in out:
-            raise SceneError(f"{base}.joint_state.name[{i}]: joint {short(n)} given twice")
-        out[n] = message_number(f"{base}.joint_state.position[{i}]", v)
-    return out
+    return joint_positions(f"{base}.joint_state", state.get("joint_state"))
 
 
 def _joint_goal(where: str, items: list[Any]) -> tuple[tuple[str, ...], np.ndarray]:
