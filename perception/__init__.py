@@ -9,7 +9,12 @@ arm frame, centre score) → :func:`merge_observations` (paper Algorithm 1) →
 from perception.camera import Camera, CameraIntrinsics, look_at
 from perception.color_detector import ColorDetector, ColorThresholds
 from perception.detection import Detection, Detector
-from perception.errors import PerceptionError, PerceptionInputError, WeightsNotFoundError
+from perception.errors import (
+    NoValidDepthError,
+    PerceptionError,
+    PerceptionInputError,
+    WeightsNotFoundError,
+)
 from perception.io import (
     load_camera,
     load_depth,
@@ -37,6 +42,7 @@ __all__ = [
     "Detector",
     "FruitObservation",
     "LocaliserConfig",
+    "NoValidDepthError",
     "PerceptionError",
     "PerceptionInputError",
     "SAME_FRUIT_DISTANCE_M",

@@ -1,5 +1,8 @@
 """Pinhole camera model: intrinsics, back-projection (paper Eq. 3) and extrinsics (Eq. 4).
 
+Lens distortion (OpenCV's radial-tangential and fisheye models) is applied when the intrinsics
+give non-zero coefficients, so the pixels are those of the camera's own (distorted) image.
+
 Frames: the camera optical frame has z forward, x right, y down (metres). ``T_arm_cam``
 (4×4, float64) maps optical-frame points to the arm frame: ``p_arm = T_arm_cam @ p_cam``.
 Pixel coordinates ``(u, v)`` are column, row with ``(0, 0)`` at the centre of the top-left
@@ -28,6 +31,15 @@ D435_CY = 239.5
 #: Distortion coefficients of a camera model (pyrealsense2 always gives 5).
 N_DISTORTION_COEFFS = 5
 
+#: Distortion models applied when their coefficients are not all zero: OpenCV's radial-tangential
+#: model (coefficients k1 k2 p1 p2 k3, as pyrealsense2 gives ``brown_conrady``) and its fisheye
+#: model (k1 k2 k3 k4, the fifth 0: ``kannala_brandt4``).
+RADIAL_TANGENTIAL_MODELS = ("brown_conrady", "plumb_bob", "radtan", "opencv")
+FISHEYE_MODELS = ("kannala_brandt4", "equidistant", "fisheye")
+
+#: Metres per unit of uint16 depth by default (RealSense D400: 1 mm).
+DEFAULT_DEPTH_SCALE_M = 0.001
+
 #: Largest image side accepted, px (2^15: OpenCV's own image limit is 2^30 pixels).
 MAX_IMAGE_SIDE_PX = 32768
 
@@ -43,13 +55,19 @@ class CameraIntrinsics:
         fy: Focal length along v, px.
         cx: Principal point column, px.
         cy: Principal point row, px.
-        model: Distortion model name as pyrealsense2 spells it (informational; the
-            synthetic images and the localisation assume an undistorted, aligned image).
+        model: Distortion model name as pyrealsense2 spells it. With all ``coeffs`` zero the
+            image is undistorted and the name is not used; otherwise it must be one of
+            :data:`RADIAL_TANGENTIAL_MODELS` or :data:`FISHEYE_MODELS`, applied with OpenCV
+            in :meth:`back_project` and :meth:`project` (pixels are the distorted image's).
         coeffs: Distortion coefficients (5 values, pyrealsense2 order).
+        depth_scale_m: Metres per unit of a uint16 depth image of this camera (float depth
+            is metres), m.
 
     Raises:
         PerceptionInputError: width/height not integers in [1, 32768], fx/fy not finite and
-            > 0, cx/cy not finite, or coeffs not 5 finite numbers.
+            > 0, cx/cy not finite, coeffs not 5 finite numbers, non-zero coeffs of a model
+            that is not applied (undistort such images first), or depth_scale_m not in
+            (0, 1] m.
     """
 
     width: int = D435_WIDTH
@@ -60,6 +78,7 @@ class CameraIntrinsics:
     cy: float = D435_CY
     model: str = "none"
     coeffs: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    depth_scale_m: float = DEFAULT_DEPTH_SCALE_M
 
     def __post_init__(self) -> None:
         width = as_int("width", self.width, low=1, high=MAX_IMAGE_SIDE_PX)
@@ -82,11 +101,28 @@ class CameraIntrinsics:
                 f"order), got {len(self.coeffs)}"
             )
         coeffs = tuple(as_float(f"coeffs[{i}]", c) for i, c in enumerate(self.coeffs))
+        if any(coeffs) and self.model not in (*RADIAL_TANGENTIAL_MODELS, *FISHEYE_MODELS):
+            raise PerceptionInputError(
+                f"distortion model {short(self.model)} with coefficients {coeffs} is not applied "
+                f"here (applied: {', '.join(RADIAL_TANGENTIAL_MODELS + FISHEYE_MODELS)}); "
+                "undistort the images first (cv2.undistort) and give zero coefficients"
+            )
+        if self.model in FISHEYE_MODELS and coeffs[4] != 0.0:
+            raise PerceptionInputError(
+                f"the fisheye model has 4 coefficients (k1..k4); the fifth must be 0, got {coeffs}"
+            )
+        as_float("depth_scale_m", self.depth_scale_m, low=0.0, low_open=True, high=1.0)
         object.__setattr__(self, "width", width)
         object.__setattr__(self, "height", height)
         for name in ("fx", "fy", "cx", "cy"):
             object.__setattr__(self, name, float(getattr(self, name)))
         object.__setattr__(self, "coeffs", coeffs)
+        object.__setattr__(self, "depth_scale_m", float(self.depth_scale_m))
+
+    @property
+    def distorted(self) -> bool:
+        """Whether :meth:`back_project` and :meth:`project` apply lens distortion."""
+        return any(self.coeffs)
 
     @property
     def K(self) -> np.ndarray:  # noqa: N802 - standard name of the intrinsic matrix
@@ -107,6 +143,7 @@ class CameraIntrinsics:
             cy=(self.cy + 0.5) * sy - 0.5,
             model=self.model,
             coeffs=self.coeffs,
+            depth_scale_m=self.depth_scale_m,
         )
 
     def back_project(
@@ -125,9 +162,21 @@ class CameraIntrinsics:
         u_a = np.asarray(u, dtype=np.float64)
         v_a = np.asarray(v, dtype=np.float64)
         z = np.asarray(depth_m, dtype=np.float64)
-        x = (u_a - self.cx) * z / self.fx
-        y = (v_a - self.cy) * z / self.fy
-        return np.stack([x, y, z], axis=-1)
+        if not self.distorted:
+            x = (u_a - self.cx) * z / self.fx
+            y = (v_a - self.cy) * z / self.fy
+            return np.stack([x, y, z], axis=-1)
+        import cv2
+
+        uv = np.stack(np.broadcast_arrays(u_a, v_a), axis=-1).reshape(-1, 1, 2)
+        stop = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
+        if self.model in FISHEYE_MODELS:
+            D = np.array(self.coeffs[:4])
+            xy = cv2.fisheye.undistortPoints(uv, self.K, D, None, None, None, stop)
+        else:
+            xy = _undistort_radtan(uv.reshape(-1, 2), self)
+        xy = xy.reshape(*np.shape(u_a), 2) if np.ndim(u_a) else xy.reshape(2)
+        return np.stack([xy[..., 0] * z, xy[..., 1] * z, z], axis=-1)
 
     def project(self, points_cam: npt.ArrayLike) -> np.ndarray:
         """Project optical-frame points (m) to pixels; points at z ≤ 0 give NaN.
@@ -140,10 +189,53 @@ class CameraIntrinsics:
         """
         p = np.atleast_2d(np.asarray(points_cam, dtype=np.float64))
         z = p[:, 2]
+        if self.distorted:
+            import cv2
+
+            uv = np.full((len(p), 2), np.nan)
+            front = z > 0
+            if front.any():
+                q = p[front].reshape(-1, 1, 3)
+                zero = np.zeros(3)
+                if self.model in FISHEYE_MODELS:
+                    img, _ = cv2.fisheye.projectPoints(
+                        q, zero, zero, self.K, np.array(self.coeffs[:4])
+                    )
+                else:
+                    img, _ = cv2.projectPoints(q, zero, zero, self.K, np.array(self.coeffs))
+                uv[front] = img.reshape(-1, 2)
+            return uv
         with np.errstate(divide="ignore", invalid="ignore"):
             zs = np.where(z > 0, z, np.nan)
             uv = np.stack([self.fx * p[:, 0] / zs + self.cx, self.fy * p[:, 1] / zs + self.cy], 1)
         return uv
+
+
+def _undistort_radtan(uv: np.ndarray, k: CameraIntrinsics) -> np.ndarray:
+    """(n, 2) normalised undistorted coordinates of (n, 2) pixels, radial-tangential model.
+
+    OpenCV's ``undistortPoints`` (5 fixed-point steps) as the start, then fixed-point steps of
+    the same model until they move less than 1e-12 (at most 50): 5 steps leave up to 2 µm
+    at a metre near the corners of a strongly distorted lens.
+    """
+    import cv2
+
+    k1, k2, p1, p2, k3 = k.coeffs
+    xd = (uv[:, 0] - k.cx) / k.fx
+    yd = (uv[:, 1] - k.cy) / k.fy
+    xy = cv2.undistortPoints(uv.reshape(-1, 1, 2), k.K, np.array(k.coeffs)).reshape(-1, 2)
+    x, y = xy[:, 0].copy(), xy[:, 1].copy()
+    for _ in range(50):
+        r2 = x * x + y * y
+        radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2
+        dx = 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+        dy = p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+        xn, yn = (xd - dx) / radial, (yd - dy) / radial
+        step = max(float(np.abs(xn - x).max(initial=0.0)), float(np.abs(yn - y).max(initial=0.0)))
+        x, y = xn, yn
+        if step < 1e-12:
+            break
+    return np.stack([x, y], axis=-1)
 
 
 def _identity() -> np.ndarray:

@@ -19,5 +19,14 @@ class PerceptionInputError(PerceptionError, ValueError):
     """
 
 
+class NoValidDepthError(PerceptionInputError):
+    """A depth map holds no valid pixel (all zeros or NaN).
+
+    A camera that sees only sky, or one that delivers no depth. :func:`perception.perceive`
+    skips such a frame, with a warning; :func:`perception.localise` and
+    :func:`perception.observe` raise it.
+    """
+
+
 class WeightsNotFoundError(PerceptionError, FileNotFoundError):
     """The detector weights file does not exist or cannot be read."""

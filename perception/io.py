@@ -23,16 +23,12 @@ import cv2
 import numpy as np
 
 from perception._validation import as_float, short
-from perception.camera import Camera, CameraIntrinsics, check_transform
+from perception.camera import DEFAULT_DEPTH_SCALE_M, Camera, CameraIntrinsics, check_transform
 from perception.errors import PerceptionInputError
 from perception.localise import FLOAT_DEPTH_HINT, float_depth_f32, valid_depth_m
 
 #: Most pixels of an image file that is decoded (OpenCV's own limit, ``CV_IO_MAX_IMAGE_PIXELS``).
 MAX_IMAGE_PIXELS = 1 << 30
-
-
-#: Metres per uint16 depth unit when ``depth_scale_m`` is not given (millimetres).
-DEFAULT_DEPTH_SCALE_M = 0.001
 
 
 class _DefaultScale:
@@ -179,7 +175,12 @@ def save_depth_png(path: str | Path, depth_m: np.ndarray) -> None:
 
 
 def intrinsics_from_dict(d: dict[str, Any]) -> CameraIntrinsics:
-    """Build intrinsics from pyrealsense2 field names (``ppx``/``ppy``; ``cx``/``cy`` accepted)."""
+    """Build intrinsics from pyrealsense2 field names (``ppx``/``ppy``; ``cx``/``cy`` accepted).
+
+    Optional: ``model`` and ``coeffs`` (distortion), ``depth_scale`` (metres per uint16 depth
+    unit, as the depth sensor's ``get_depth_scale()`` gives it; default 0.001). A non-zero
+    ``skew`` is refused: the pinhole model here has none.
+    """
     try:
         fields = {
             "width": d["width"],
@@ -197,7 +198,14 @@ def intrinsics_from_dict(d: dict[str, Any]) -> CameraIntrinsics:
     coeffs = d.get("coeffs", (0.0,) * 5)
     if not isinstance(coeffs, list | tuple):
         raise PerceptionInputError(f"intrinsics coeffs must be a list of 5 numbers, got {coeffs!r}")
-    return CameraIntrinsics(**fields, model=model, coeffs=tuple(coeffs))
+    skew = d.get("skew", 0.0)
+    if not isinstance(skew, int | float) or isinstance(skew, bool) or skew != 0:
+        raise PerceptionInputError(
+            f"intrinsics skew {skew!r} is not modelled (the pinhole model here has none); give "
+            "0, or resample the images without skew"
+        )
+    scale = d.get("depth_scale", DEFAULT_DEPTH_SCALE_M)
+    return CameraIntrinsics(**fields, model=model, coeffs=tuple(coeffs), depth_scale_m=scale)
 
 
 def load_intrinsics_json(path: str | Path) -> CameraIntrinsics:

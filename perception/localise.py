@@ -30,7 +30,7 @@ import numpy as np
 from perception._validation import as_float, as_int, short
 from perception.camera import Camera
 from perception.detection import Detection, check_rgb
-from perception.errors import PerceptionInputError
+from perception.errors import NoValidDepthError, PerceptionInputError
 from perception.observation import FruitObservation
 from perception.sphere_fit import (
     MAX_RANSAC_ITERATIONS,
@@ -109,10 +109,14 @@ class LocaliserConfig:
         as_float("layered_min_score", self.layered_min_score, low=0.0, high=1.0)
 
 
-def check_depth(depth: object, shape_hw: tuple[int, int] | None = None) -> np.ndarray:
+def check_depth(
+    depth: object, shape_hw: tuple[int, int] | None = None, depth_scale_m: float = 0.001
+) -> np.ndarray:
     """Validate a depth map and return it as (H, W) float32 metres with 0 for no depth.
 
-    Accepts float metres (NaN/inf/≤ 0 mean no depth) or uint16 millimetres.
+    Accepts float metres (NaN/inf/≤ 0 mean no depth) or uint16 units of ``depth_scale_m``
+    metres (the camera's :attr:`~perception.camera.CameraIntrinsics.depth_scale_m`; 1 mm by
+    default).
 
     Raises:
         PerceptionInputError: Not 2-D, empty, unsupported dtype, size different from the RGB
@@ -124,8 +128,11 @@ def check_depth(depth: object, shape_hw: tuple[int, int] | None = None) -> np.nd
     if depth.size == 0 or depth.ndim != 2:
         raise PerceptionInputError(f"depth must be a non-empty (H, W) array, got {depth.shape}")
     if depth.dtype == np.uint16:
-        d = depth.astype(np.float32) * np.float32(0.001)
-        hint = "uint16 depth is read as millimetres; convert finer units first"
+        d = depth.astype(np.float32) * np.float32(depth_scale_m)
+        hint = (
+            f"uint16 depth is read as units of {depth_scale_m:g} m; give the camera's own "
+            "depth_scale_m"
+        )
     elif np.issubdtype(depth.dtype, np.floating):
         d = float_depth_f32(depth)
         hint = FLOAT_DEPTH_HINT
@@ -177,7 +184,7 @@ def valid_depth_m(d: np.ndarray, hint: str) -> np.ndarray:
     d = np.where(np.isfinite(d) & (d > 0), d, np.float32(0.0)).astype(np.float32)
     valid = d[d > 0]
     if valid.size == 0:
-        raise PerceptionInputError("depth has no valid pixel (all zeros or NaN)")
+        raise NoValidDepthError("depth has no valid pixel (all zeros or NaN)")
     med = float(np.median(valid))
     if med > MAX_DEPTH_M:
         raise PerceptionInputError(
@@ -187,9 +194,18 @@ def valid_depth_m(d: np.ndarray, hint: str) -> np.ndarray:
 
 
 def centre_score(u: float, v: float, width: int, height: int) -> float:
-    """Eq. 5: reciprocal squared pixel distance of ``(u, v)`` to the image centre, 1/px²."""
+    """Eq. 5, comparable across cameras: squared half-diagonal / squared distance to the centre.
+
+    The distance is from ``(u, v)`` to the image centre ``(w/2, h/2)``, px; the score is
+    dimensionless. Within one camera it orders detections as the paper's ``1 / ((w/2-u)² +
+    (h/2-v)²)`` does (it is that, times the constant ``(w/2)² + (h/2)²``); dividing by the image
+    size lets a merge compare a 160x120 camera with a 4K one by how far from the centre, as a
+    fraction of the image, each saw the fruit. The centre is the image's, not the principal
+    point.
+    """
     d2 = (width / 2.0 - u) ** 2 + (height / 2.0 - v) ** 2
-    return 1.0 / max(d2, MIN_CENTRE_DIST2_PX2)
+    half_diag2 = (width / 2.0) ** 2 + (height / 2.0) ** 2
+    return half_diag2 / max(d2, MIN_CENTRE_DIST2_PX2)
 
 
 def hough_circle(
@@ -269,8 +285,8 @@ def localise(
         )
     img = check_rgb(rgb)
     H, W = img.shape[:2]
-    d = check_depth(depth, (H, W))
     k = camera.intrinsics
+    d = check_depth(depth, (H, W), k.depth_scale_m)
     if (k.width, k.height) != (W, H):
         raise PerceptionInputError(
             f"camera intrinsics are {k.width}x{k.height} but the image is {W}x{H}; use "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 
 import numpy as np
@@ -9,10 +10,12 @@ import numpy as np
 from perception._validation import short
 from perception.camera import Camera
 from perception.detection import Detector
-from perception.errors import PerceptionInputError
+from perception.errors import NoValidDepthError, PerceptionInputError
 from perception.localise import LocaliserConfig, localise
 from perception.merge import SAME_FRUIT_DISTANCE_M, merge_observations
 from perception.observation import FruitObservation
+
+logger = logging.getLogger(__name__)
 
 
 def observe(
@@ -59,6 +62,9 @@ def perceive(
         The merged fruit list in the arm frame (order of first sighting; use
         :func:`perception.order_for_harvest` for the picking order).
 
+    A frame whose depth has no valid pixel (a camera that sees only sky) adds nothing, with
+    a warning; any other refused frame is an error naming ``frames[i]`` and its camera.
+
     Raises:
         PerceptionInputError: ``frames`` not a sequence of ``(rgb, depth, camera)`` triples,
             or what :func:`observe` refuses.
@@ -72,5 +78,14 @@ def perceive(
             raise PerceptionInputError(
                 f"frames[{i}] must be an (rgb, depth, camera) triple, got {short(frame)}"
             )
-    per_camera = [observe(rgb, depth, cam, detector, config) for rgb, depth, cam in frames]
+    per_camera = []
+    for i, (rgb, depth, cam) in enumerate(frames):
+        name = getattr(cam, "name", "?")
+        try:
+            per_camera.append(observe(rgb, depth, cam, detector, config))
+        except NoValidDepthError:  # e.g. a camera that sees only sky: the others still count
+            logger.warning("frames[%d] (camera %r): no valid depth pixel; frame skipped", i, name)
+            per_camera.append([])
+        except PerceptionInputError as e:
+            raise PerceptionInputError(f"frames[{i}] (camera {name!r}): {e}") from e
     return merge_observations(per_camera, distance_m)

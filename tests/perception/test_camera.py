@@ -82,3 +82,52 @@ def test_non_rigid_transform_raises(T):
 def test_bad_camera_fields_raise(kw, match):
     with pytest.raises(PerceptionInputError, match=match):
         Camera(**kw)
+
+
+def _brown(x: float, y: float, k1: float, k2: float, p1: float, p2: float, k3: float):
+    """Brown-Conrady distortion of normalised coordinates, written out (OpenCV's model)."""
+    r2 = x * x + y * y
+    radial = 1 + k1 * r2 + k2 * r2**2 + k3 * r2**3
+    return (
+        x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
+        y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y,
+    )
+
+
+@pytest.mark.parametrize("model", ["brown_conrady", "kannala_brandt4"])
+def test_distortion_is_applied_both_ways(model: str) -> None:
+    coeffs = (
+        (-0.15, 0.04, 0.001, -0.002, 0.0)
+        if model == "brown_conrady"
+        else (0.1, -0.02, 0.01, 0.0, 0.0)
+    )
+    k = CameraIntrinsics(model=model, coeffs=coeffs)
+    assert k.distorted
+    rng = np.random.default_rng(1)
+    X = np.column_stack(
+        [rng.uniform(-0.4, 0.4, 40), rng.uniform(-0.3, 0.3, 40), rng.uniform(0.4, 1.5, 40)]
+    )
+    uv = k.project(X)
+    back = k.back_project(uv[:, 0], uv[:, 1], X[:, 2])
+    np.testing.assert_allclose(back, X, atol=1e-6)
+    if model == "brown_conrady":  # against the model written out, not OpenCV
+        xd, yd = _brown(X[0, 0] / X[0, 2], X[0, 1] / X[0, 2], *coeffs)
+        np.testing.assert_allclose(uv[0], [k.fx * xd + k.cx, k.fy * yd + k.cy], atol=1e-9)
+    # an undistorted camera projects differently away from the centre
+    assert np.abs(CameraIntrinsics().project(X) - uv).max() > 1.0
+
+
+def test_distortion_that_is_not_applied_is_refused() -> None:
+    with pytest.raises(PerceptionInputError, match="'my_lens' .* is not applied here"):
+        CameraIntrinsics(model="my_lens", coeffs=(0.1, 0, 0, 0, 0))
+    with pytest.raises(PerceptionInputError, match="fisheye model has 4 coefficients"):
+        CameraIntrinsics(model="kannala_brandt4", coeffs=(0.1, 0, 0, 0, 0.2))
+    assert not CameraIntrinsics(model="my_lens").distorted  # zero coefficients: no lens model
+
+
+def test_depth_scale_is_checked_and_kept_when_scaled() -> None:
+    k = CameraIntrinsics(depth_scale_m=0.0001)
+    assert k.scaled(320, 240).depth_scale_m == 0.0001
+    for bad in (0.0, -1e-3, 2.0, float("nan")):
+        with pytest.raises(PerceptionInputError, match="depth_scale_m"):
+            CameraIntrinsics(depth_scale_m=bad)

@@ -180,3 +180,13 @@ def test_big_endian_depth_arrays_read_as_their_values(tmp_path):
 def test_look_at_refuses_bad_vectors(eye, target, up):
     with pytest.raises(PerceptionInputError, match=r"look_at: (eye|target|up) must be 3"):
         look_at(eye, target, up)
+
+
+def test_intrinsics_dict_reads_depth_scale_and_refuses_skew() -> None:
+    from perception.io import intrinsics_from_dict
+
+    base = {"width": 640, "height": 480, "fx": 615.0, "fy": 615.0, "ppx": 319.5, "ppy": 239.5}
+    assert intrinsics_from_dict({**base, "depth_scale": 0.0001}).depth_scale_m == 0.0001
+    assert intrinsics_from_dict(base).depth_scale_m == 0.001
+    with pytest.raises(PerceptionInputError, match="skew 15.0 is not modelled"):
+        intrinsics_from_dict({**base, "skew": 15.0})

@@ -62,9 +62,21 @@ def test_leaf_over_the_fruit_centre_does_not_hide_the_fruit(make_canopy, up_came
 
 
 def test_centre_score_eq5():
-    assert centre_score(320, 240, 640, 480) == pytest.approx(4.0)  # guarded at the centre
-    assert centre_score(323, 244, 640, 480) == pytest.approx(1 / 25)
+    half_diag2 = 320.0**2 + 240.0**2  # Eq. 5 times the squared half-diagonal
+    assert centre_score(320, 240, 640, 480) == pytest.approx(4.0 * half_diag2)  # guarded
+    assert centre_score(323, 244, 640, 480) == pytest.approx(half_diag2 / 25)
     assert centre_score(0, 0, 640, 480) < centre_score(100, 100, 640, 480)
+    assert centre_score(0, 0, 640, 480) == pytest.approx(1.0)  # a corner scores 1
+
+
+def test_centre_scores_compare_across_image_sizes():
+    # 89 % of the way to the corner of a 160x120 image against 8 % of a 4K one: the 4K
+    # camera saw the fruit nearer its centre and must win the merge.
+    low = centre_score(80 + 0.89 * 80, 60 + 0.89 * 60, 160, 120)
+    high = centre_score(1920 + 0.08 * 1920, 1080 + 0.08 * 1080, 3840, 2160)
+    assert high > low
+    # The same view at two resolutions scores the same.
+    assert centre_score(400, 300, 640, 480) == pytest.approx(centre_score(800, 600, 1280, 960))
 
 
 def test_no_detections_is_empty(make_canopy, up_camera):
@@ -212,3 +224,32 @@ def test_observe_and_perceive_refuse_a_missing_detector_and_malformed_frames():
         perceive([(rgb, depth)], None)
     with pytest.raises(PerceptionInputError, match="frames must be a sequence"):
         perceive(None, None)
+
+
+def test_uint16_depth_is_read_in_the_cameras_depth_units(make_canopy, up_camera):
+    from perception import Camera, CameraIntrinsics, ColorDetector, observe
+
+    f = render_rgbd(make_canopy(centre=(0.02, -0.01, 0.6), radius=0.035), up_camera, seed=1)
+    raw = np.round(f.depth_m / 0.0005).astype(np.uint16)  # a sensor set to 0.5 mm units
+    cam = Camera(CameraIntrinsics(depth_scale_m=0.0005), np.eye(4), "half_mm")
+    (obs,) = observe(f.rgb, raw, cam, ColorDetector())
+    np.testing.assert_allclose(obs.centre_m, [0.02, -0.01, 0.6], atol=3e-3)
+    assert obs.radius_m == pytest.approx(0.035, abs=3e-3)
+
+
+def test_perceive_skips_a_frame_without_depth_and_names_a_bad_one(make_canopy, up_camera, caplog):
+    import logging
+
+    from perception import Camera, ColorDetector, NoValidDepthError, observe, perceive
+
+    f = render_rgbd(make_canopy(centre=(0.0, 0.0, 0.8)), up_camera, seed=2)
+    sky = Camera(T_arm_cam=np.eye(4), name="sky")
+    no_depth = np.zeros_like(f.depth_m)
+    with pytest.raises(NoValidDepthError):
+        observe(f.rgb, no_depth, sky, ColorDetector())  # alone, it is an error
+    with caplog.at_level(logging.WARNING):
+        fruit = perceive([(f.rgb, f.depth_m, up_camera), (f.rgb, no_depth, sky)], ColorDetector())
+    assert len(fruit) == 1 and fruit[0].camera == "test_cam"
+    assert "frames[1] (camera 'sky'): no valid depth pixel; frame skipped" in caplog.text
+    with pytest.raises(PerceptionInputError, match=r"frames\[1\] \(camera 'sky'\): depth size"):
+        perceive([(f.rgb, f.depth_m, up_camera), (f.rgb, f.depth_m[:10], sky)], ColorDetector())
