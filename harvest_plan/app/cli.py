@@ -588,7 +588,7 @@ def _write_result(path: Path | None, out: dict[str, Any]) -> None:
 def _plan_moveit(args: argparse.Namespace) -> int:
     """``plan --urdf U [--srdf S] --scene X --request R``: any robot, MoveIt files."""
     from harvest_plan._validation import as_time_limit
-    from harvest_plan.planning.moveit_query import query_from_moveit
+    from harvest_plan.planning.moveit_query import moveit_driver_values, query_from_moveit
     from harvest_plan.planning.planner import plan
     from harvest_plan.robot.robot import Robot
 
@@ -596,7 +596,8 @@ def _plan_moveit(args: argparse.Namespace) -> int:
     if missing:
         raise InvalidInputError(f"plan: the MoveIt form needs {', '.join(missing)}")
     t0 = time.perf_counter()
-    robot = Robot.from_urdf(args.urdf, srdf_path=args.srdf)
+    held = moveit_driver_values(args.urdf, args.scene, args.request)
+    robot = Robot.from_urdf(args.urdf, srdf_path=args.srdf, mimic_driver_values=held or None)
     q = query_from_moveit(robot, args.scene, args.request, srdf_path=args.srdf)
     if args.time_limit is not None:
         limit = as_time_limit("--time-limit", args.time_limit)

@@ -78,21 +78,27 @@ class HarvestPlanBackend:
         self.robot: Any = DualArmRobot.default()
         self.planner: Any = Planner(self.robot)
         self._default = (self.robot, self.planner)
-        self._robots: dict[tuple[str, str], tuple[Any, Any]] = {}
+        self._robots: dict[tuple[str, str, str], tuple[Any, Any]] = {}
         self._scene_of: str | None = None
 
     def _use_robot(self, problem: BenchProblem) -> None:
-        """Switch to the problem's robot (``extra["urdf"]``/``["srdf"]``; default: dual arm)."""
+        """Switch to the problem's robot (``extra``: urdf, srdf, mimic_driver_values).
+
+        Without ``extra["urdf"]``: the dual arm.
+        """
         urdf = problem.extra.get("urdf")
         if urdf is None:
             pair = self._default
         else:
-            key = (str(urdf), str(problem.extra.get("srdf") or ""))
+            held = dict(problem.extra.get("mimic_driver_values") or {})
+            key = (str(urdf), str(problem.extra.get("srdf") or ""), repr(sorted(held.items())))
             if key not in self._robots:
                 from harvest_plan.planning.planner import Planner
                 from harvest_plan.robot.robot import Robot
 
-                robot = Robot.from_urdf(key[0], srdf_path=key[1] or None)
+                robot = Robot.from_urdf(
+                    key[0], srdf_path=key[1] or None, mimic_driver_values=held or None
+                )
                 self._robots[key] = (robot, Planner(robot))
             pair = self._robots[key]
         if pair[1] is not self.planner:

@@ -62,7 +62,7 @@ def load_moveit_folder(
         InvalidInputError: no robot given, no folder, or no pairs in it.
         SceneError: a file it cannot read (the message names file and key path).
     """
-    from harvest_plan.planning.moveit_query import query_from_moveit
+    from harvest_plan.planning.moveit_query import moveit_driver_values, query_from_moveit
     from harvest_plan.robot.robot import Robot
 
     root = Path(folder)
@@ -76,18 +76,25 @@ def load_moveit_folder(
         groups = [g for g in groups if g[1]]
     if not groups:
         raise InvalidInputError(f"moveit:{root}: no sceneNNNN.yaml/requestNNNN.yaml pairs")
-    robot = Robot.from_urdf(urdf, srdf_path=srdf)
-    ik_planner: Any = None
+    robots: dict[str, Any] = {}  # one robot per mimic-driver setting (a gripper's opening)
+    ik_planners: dict[str, Any] = {}
     problems: list[BenchProblem] = []
     for target, pairs in groups:
         for number, scene_path, request_path in pairs:
+            held = moveit_driver_values(urdf, scene_path, request_path)
+            key = repr(sorted(held.items()))
+            if key not in robots:
+                robots[key] = Robot.from_urdf(
+                    urdf, srdf_path=srdf, mimic_driver_values=held or None
+                )
+            robot = robots[key]
             q = query_from_moveit(robot, scene_path, request_path, srdf_path=srdf)
             goal = q.goal
             if goal is None:
                 from harvest_plan.planning.planner import Planner
                 from harvest_plan.planning.pose_goal import goal_from_pose
 
-                ik_planner = ik_planner or Planner(robot, fast=False)
+                ik_planner = ik_planners.setdefault(key, Planner(robot, fast=False))
                 goal = goal_from_pose(
                     ik_planner, list(q.joints), np.asarray(q.goal_pose), str(q.goal_link), q.start,
                     q_fixed=q.q_fixed, scene=q.scene,
@@ -104,6 +111,7 @@ def load_moveit_folder(
                     extra={
                         "urdf": str(Path(urdf).resolve()),
                         "srdf": str(Path(srdf).resolve()) if srdf else "",
+                        "mimic_driver_values": held,
                         "n_obstacles": len(q.scene),
                         "kind": target,
                     },

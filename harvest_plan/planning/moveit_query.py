@@ -17,7 +17,10 @@
   logged and keep the clamped neutral value);
 * the scene's ``frame_id`` may name robot links (fixed links always; moving links at the
   scene's ``robot_state``), and a pose goal's constraint headers the links fixed to the root;
-* errors about names the robot lacks (a goal joint, a goal link) name the request file.
+* errors about names the robot lacks (a goal joint, a goal link) name the request file;
+* a mimic driver (a gripper finger) must be held where the files put it: the robot is built
+  with :func:`moveit_driver_values` (the command line and the benchmark do), and a robot that
+  holds it elsewhere is refused, since its locked fingers would not be the files' fingers.
 """
 
 from __future__ import annotations
@@ -29,13 +32,21 @@ from pathlib import Path
 import numpy as np
 
 from harvest_plan.exceptions import JointLimitError, RobotModelError
+from harvest_plan.robot.mimic import driver_limits
 from harvest_plan.robot.robot import Robot, frame_index
 from harvest_plan.robot.srdf import srdf_group_names
-from harvest_plan.scene.moveit_io import load_moveit_scene_and_state, robot_frames
+from harvest_plan.robot.urdf_check import decode_urdf
+from harvest_plan.scene.moveit_io import (
+    load_moveit_scene_and_state,
+    robot_frames,
+    scene_joint_state,
+)
 from harvest_plan.scene.moveit_request import PlanRequest, load_moveit_request
+from harvest_plan.scene.moveit_text import SCENE_SUFFIX
 from harvest_plan.scene.scene import Scene
+from harvest_plan.scene.yaml_input import load_yaml
 
-__all__ = ["MoveItQuery", "chain_joints", "query_from_moveit"]
+__all__ = ["MoveItQuery", "chain_joints", "moveit_driver_values", "query_from_moveit"]
 
 logger = logging.getLogger(__name__)
 
@@ -100,6 +111,34 @@ def _check_group(
     )
 
 
+def moveit_driver_values(
+    urdf_path: str | Path, scene_path: str | Path, request_path: str | Path
+) -> dict[str, float]:
+    """The mimic drivers' values a scene and request put the robot at (a gripper's opening).
+
+    The request's ``start_state`` over the scene's ``robot_state``, as :func:`query_from_moveit`
+    reads them, for the URDF's mimic driver joints only: pass the result as
+    ``Robot.from_urdf(..., mimic_driver_values=...)`` so the locked mimic joints sit where
+    the files put them (:mod:`harvest_plan.robot.mimic`).
+
+    Raises:
+        RobotModelError: an unreadable URDF.
+        SceneError: unreadable files.
+    """
+    try:
+        text = decode_urdf(Path(urdf_path).read_bytes(), str(urdf_path))
+    except OSError as e:
+        raise RobotModelError(f"cannot read URDF {urdf_path}: {e}") from e
+    drivers = driver_limits(text)
+    if not drivers:
+        return {}
+    state: dict[str, float] = {}
+    if Path(scene_path).suffix.lower() != SCENE_SUFFIX:
+        state = scene_joint_state(load_yaml(scene_path, what="planning scene"))
+    req = load_moveit_request(request_path, scene_state=state)
+    return {d: float(v) for d, v in req.start_state.items() if d in drivers}
+
+
 def query_from_moveit(
     robot: Robot,
     scene_path: str | Path,
@@ -131,7 +170,19 @@ def query_from_moveit(
     all_grp = robot.groups["all"]
     q_fixed = robot.rest_configuration()
     known = set(all_grp.joint_names)
-    ignored = sorted(n for n in req.start_state if n not in known)
+    held = robot.rest_configuration()
+    for driver in sorted(set(robot.mimic_followers.values()) & set(req.start_state)):
+        q_held = float(held[robot.model.idx_qs[robot.model.getJointId(driver)]])
+        if abs(req.start_state[driver] - q_held) > 1e-9:
+            raise RobotModelError(
+                f"{request_path}: the start state puts mimic driver {driver!r} at "
+                f"{req.start_state[driver]:g}, but this robot holds it at {q_held:g} (its mimic "
+                "joints are locked there); build the robot with Robot.from_urdf(..., "
+                f"mimic_driver_values={{{driver!r}: {req.start_state[driver]:g}}}) "
+                "(moveit_driver_values reads them from the files)"
+            )
+    drivers = set(robot.mimic_followers.values())
+    ignored = sorted(n for n in req.start_state if n not in known and n not in drivers)
     if ignored:
         logger.info("%s: start_state joints not in the robot ignored: %s", request_path, ignored)
     unset = [n for n in all_grp.joint_names if n not in req.start_state]

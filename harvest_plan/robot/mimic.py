@@ -5,10 +5,12 @@ A URDF ``<mimic joint="x" multiplier="m" offset="o"/>`` makes a joint follow ``x
 every joint of a group independently, so a follower cannot be planned. Instead:
 
 - each follower becomes a ``fixed`` joint at the value its relation gives when its driver is
-  at the driver's neutral value (0 clamped into the driver's limits), so the model is exactly
-  the robot in that configuration;
-- a driver must then stay at its neutral value too: :class:`~harvest_plan.robot.robot.Robot`
-  leaves it out of the ``"all"`` group and refuses any group that names it.
+  at its held value: the driver's neutral value (0 clamped into the driver's limits), or the
+  value given in ``Robot(mimic_driver_values=...)`` (a gripper held open), so the model is
+  exactly the robot in that configuration;
+- a driver must then stay at that value too: :class:`~harvest_plan.robot.robot.Robot`
+  leaves it out of the ``"all"`` group, holds it there in every configuration it completes,
+  and refuses any group that names it.
 
 Units: radians (revolute) or metres (prismatic).
 """
@@ -16,14 +18,16 @@ Units: radians (revolute) or metres (prismatic).
 from __future__ import annotations
 
 import logging
+import math
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 
 import numpy as np
 import pinocchio as pin
 
 from harvest_plan.exceptions import RobotModelError
 
-__all__ = ["lock_mimic_joints"]
+__all__ = ["driver_limits", "lock_mimic_joints"]
 
 log = logging.getLogger(__name__)
 
@@ -43,16 +47,54 @@ def _neutral(joint: ET.Element) -> float:
     return float(np.clip(0.0, lo, hi))
 
 
-def lock_mimic_joints(urdf_xml: str) -> tuple[str, dict[str, str]]:
-    """Rewrite ``urdf_xml`` with every mimic joint fixed at its value for a neutral driver.
+def driver_limits(urdf_xml: str) -> dict[str, tuple[float, float]]:
+    """Mimic driver joint → its ``(lower, upper)`` limits (``(0, 0)`` without a ``<limit>``)."""
+    if "<mimic" not in urdf_xml:
+        return {}
+    joints = {j.get("name", ""): j for j in ET.fromstring(urdf_xml).findall("joint")}
+    out: dict[str, tuple[float, float]] = {}
+    for joint in joints.values():
+        mimic = joint.find("mimic")
+        driver = joints.get(mimic.get("joint", "")) if mimic is not None else None
+        if driver is not None:
+            limit = driver.find("limit")
+            lo = float(limit.get("lower", "0")) if limit is not None else 0.0
+            hi = float(limit.get("upper", "0")) if limit is not None else 0.0
+            out[str(driver.get("name"))] = (lo, hi)
+    return out
+
+
+def lock_mimic_joints(
+    urdf_xml: str, driver_values: Mapping[str, float] | None = None
+) -> tuple[str, dict[str, str]]:
+    """Rewrite ``urdf_xml`` with every mimic joint fixed where its driver's value puts it.
+
+    Args:
+        urdf_xml: The URDF text.
+        driver_values: Driver joint → the value it is held at (rad or m; e.g. a gripper held
+            open); a driver not named is held at its neutral value (0 clamped into its limits).
 
     Returns:
         ``(urdf_xml, followers)``: the rewritten text (unchanged when there is no mimic joint)
         and follower joint name → driver joint name.
 
     Raises:
-        RobotModelError: a mimic names no joint, or a follower drives another mimic.
+        RobotModelError: a mimic names no joint, a follower drives another mimic, or a
+            ``driver_values`` entry that is no mimic driver or lies outside its limits.
     """
+    values = dict(driver_values or {})
+    limits = driver_limits(urdf_xml)
+    for name, v in values.items():
+        if name not in limits:
+            raise RobotModelError(
+                f"mimic_driver_values names {name!r}, which drives no mimic joint (drivers: "
+                f"{sorted(limits)})"
+            )
+        lo, hi = limits[name]
+        if not (math.isfinite(v) and lo - 1e-9 <= v <= hi + 1e-9):
+            raise RobotModelError(
+                f"mimic driver {name!r} held at {v!r}, outside its limits [{lo:g}, {hi:g}]"
+            )
     if "<mimic" not in urdf_xml:
         return urdf_xml, {}
     root = ET.fromstring(urdf_xml)
@@ -67,9 +109,8 @@ def lock_mimic_joints(urdf_xml: str) -> tuple[str, dict[str, str]]:
             raise RobotModelError(f"joint {name!r} <mimic> names no joint of the URDF: {driver!r}")
         if joints[driver].find("mimic") is not None:
             raise RobotModelError(f"joint {name!r} mimics {driver!r}, which is itself a mimic")
-        value = float(mimic.get("multiplier", "1")) * _neutral(joints[driver]) + float(
-            mimic.get("offset", "0")
-        )
+        held = values[driver] if driver in values else _neutral(joints[driver])
+        value = float(mimic.get("multiplier", "1")) * held + float(mimic.get("offset", "0"))
         origin = joint.find("origin")
         if origin is None:
             origin = ET.SubElement(joint, "origin")

@@ -182,6 +182,7 @@ class Robot:
         urdf_path: Path | None = None,
         *,
         disable_adjacent: bool | None = None,
+        mimic_driver_values: Mapping[str, float] | None = None,
     ) -> None:
         """Build the models from URDF text; prefer :meth:`from_urdf` for files.
 
@@ -197,6 +198,9 @@ class Robot:
             urdf_path: Where the text came from (for messages).
             disable_adjacent: Also disable the adjacent link pairs (module docstring). None
                 (default): only when ``disabled_link_pairs`` is None.
+            mimic_driver_values: Mimic driver joint → the value it is held at, rad or m (e.g.
+                a gripper held open); the others are held at their neutral value
+                (:mod:`harvest_plan.robot.mimic`).
         """
         if not isinstance(urdf_xml, str):
             raise RobotModelError(f"urdf_xml must be a str, got {type(urdf_xml).__name__}")
@@ -209,11 +213,15 @@ class Robot:
         self.urdf_path = urdf_path
         urdf_xml, rewrites = rewrite_joints(urdf_xml)
         self.continuous_joints: tuple[str, ...] = rewrites.continuous
-        urdf_xml, followers = lock_mimic_joints(urdf_xml)
+        urdf_xml, followers = lock_mimic_joints(urdf_xml, mimic_driver_values)
         # continuous joints revolute, mimic followers fixed: the text every model is built from
         self.urdf_xml = urdf_xml
-        #: Mimic follower joint → its driver; drivers stay at their neutral value (not planned).
+        #: Mimic follower joint → its driver; drivers stay at their held value (not planned).
         self.mimic_followers: dict[str, str] = followers
+        #: Mimic driver → the value it is held at (given ones; the rest sit at neutral).
+        self.mimic_driver_values: dict[str, float] = {
+            k: float(v) for k, v in (mimic_driver_values or {}).items()
+        }
         self.package_dirs = (
             tuple(str(d) for d in package_dirs) if package_dirs else tuple(default_package_dirs())
         )
@@ -278,12 +286,17 @@ class Robot:
         drivers = set(followers.values())
         for d in sorted(drivers):
             held = sorted(f for f, dd in followers.items() if dd == d)
+            at = (
+                f"{self.mimic_driver_values[d]:g} (mimic_driver_values)"
+                if d in self.mimic_driver_values
+                else "its neutral value"
+            )
             log.warning(
                 "joint %r is left out of group 'all' and cannot be planned: it drives mimic "
-                "joint(s) %s, which are locked as fixed where its neutral value puts them, so "
-                "it is held at its neutral value",
+                "joint(s) %s, which are locked as fixed where it puts them, so it is held at %s",
                 d,
                 held,
+                at,
             )
         all_joints = [
             self.model.names[j] for j in range(1, self.model.njoints)
@@ -317,6 +330,7 @@ class Robot:
         groups: Mapping[str, Sequence[str]] | None = None,
         *,
         disable_adjacent: bool | None = None,
+        mimic_driver_values: Mapping[str, float] | None = None,
     ) -> Robot:
         """Load a robot from a URDF file, honouring an SRDF's ``disable_collisions``.
 
@@ -336,6 +350,7 @@ class Robot:
             disable_adjacent: True: disable the adjacent pairs also with an SRDF; False: not
                 even without one (every pair on different joints is checked). None (default):
                 only without an SRDF.
+            mimic_driver_values: As in :class:`Robot` (a gripper held open, say).
 
         Raises:
             RobotModelError: missing, malformed or unmodellable URDF (see
@@ -363,7 +378,15 @@ class Robot:
             dirs = [str(d) for d in package_dirs] if package_dirs else default_package_dirs()
             if (here := str(path.resolve().parent)) not in dirs:
                 dirs.append(here)
-        robot = cls(xml, dirs, disabled, groups, urdf_path=path, disable_adjacent=disable_adjacent)
+        robot = cls(
+            xml,
+            dirs,
+            disabled,
+            groups,
+            urdf_path=path,
+            disable_adjacent=disable_adjacent,
+            mimic_driver_values=mimic_driver_values,
+        )
         if srdf_path is not None:
             robot._add_srdf_groups(read_srdf_groups(srdf_path, xml), set(groups or ()))
         return robot
@@ -416,7 +439,7 @@ class Robot:
                 held = sorted(f for f, d in self.mimic_followers.items() if d == jn)
                 raise RobotModelError(
                     f"group {name!r}: joint {jn!r} drives mimic joint(s) {held}, which are "
-                    "locked at its neutral value; it cannot be planned"
+                    "locked where it is held; it cannot be planned"
                 )
             j = self.model.getJointId(jn)
             iq = self.model.idx_qs[j]
@@ -501,10 +524,14 @@ class Robot:
     def rest_configuration(self) -> np.ndarray:
         """The neutral configuration clamped into the joint limits, (nq,), rad or m.
 
-        The default of the joints outside a query's group, and where a mimic driver is held.
+        The default of the joints outside a query's group, and where a mimic driver is held
+        (its ``mimic_driver_values`` entry when it has one).
         """
         m = self.model
-        return np.clip(self.neutral(), m.lowerPositionLimit, m.upperPositionLimit)
+        q = np.clip(self.neutral(), m.lowerPositionLimit, m.upperPositionLimit)
+        for driver, value in self.mimic_driver_values.items():
+            q[m.idx_qs[m.getJointId(driver)]] = value
+        return q
 
     def check_full(self, q: npt.ArrayLike, what: str = "q_fixed") -> np.ndarray:
         """A full configuration (nq,) checked: its length, NaN/inf, the joint limits.

@@ -41,10 +41,11 @@ Rules:
   subframes (``id/subframe``, from ``subframe_names``/``subframe_poses``). One leading ``/``
   is dropped (ROS 1 names). A moving link needs the scene's ``robot_state`` with every joint
   within its limits, and the error says which is missing.
-* ``world`` cannot be redefined: a ``fixed_frame_transforms`` entry whose child is ``world``
-  is accepted only as the identity from ``world`` (robowflex writes one); any other, or a
-  frame defined twice, raises. Robot links are frames only when a robot is given
-  (:func:`robot_frames`).
+* ``fixed_frame_transforms`` entries come in MoveIt's own form (``child_frame_id`` the
+  planning frame, ``world`` or the robot's root link; ``header.frame_id`` the frame; the
+  transform its pose; the planning frame's identity entry is a no-op) or tf's (header the
+  parent of the child). A frame defined twice at different poses raises. Robot links are
+  frames only when a robot is given (:func:`robot_frames`).
 * Primitive types (integer or name, any case): BOX (1, ``[x, y, z]``), SPHERE (2, ``[r]``),
   CYLINDER (3, ``[height, radius]``). CONE, PRISM, ``planes``, octomaps and attached objects
   raise :class:`SceneError`. A type or operation of 1.7 is refused, not truncated; so are
@@ -173,10 +174,13 @@ def _known_frames(
 ) -> dict[str, np.ndarray]:
     """``{frame: T_world_frame}``: world, the caller's frames, then ``fixed_frame_transforms``.
 
-    An entry whose child is ``world`` is accepted only when it is the identity relative to
-    ``world`` (robowflex writes the planning frame so); any other redefinition of ``world`` or
-    of a frame defined already is refused, since it would silently move every object given in
-    that frame.
+    Two forms of entry are read. MoveIt's own (``Transforms::copyTransforms``) has the planning
+    frame as ``child_frame_id`` (``world``, or a frame at the world's pose such as the robot's
+    root link) and names the frame in ``header.frame_id``, with ``T_planning_frame`` as the
+    transform; its identity entry for the planning frame itself is a no-op. Any other entry is
+    read as tf does: ``header.frame_id`` is the parent of the new ``child_frame_id``. A frame
+    defined twice with different poses is refused, since it would silently move every object
+    given in it.
     """
     known: dict[str, np.ndarray] = {WORLD_FRAME: np.eye(4)}
     for name, T in (frames or {}).items():
@@ -185,6 +189,7 @@ def _known_frames(
         known[str(name)] = as_rigid_transform(f"frames[{short(name)}]", T, error=SceneError)
     where_list = "fixed_frame_transforms"
     pending = list(enumerate(as_list(where_list, data.get("fixed_frame_transforms"))))
+    planning = {n for n, T in known.items() if np.allclose(T, np.eye(4), rtol=0.0, atol=1e-9)}
     parsed: dict[int, tuple[str, str, np.ndarray]] = {}
     for i, tf in pending:
         where = f"{where_list}[{i}]"
@@ -195,13 +200,22 @@ def _known_frames(
             raise SceneError(f"{where}.child_frame_id is missing or empty")
         child = frame_name(child)
         T = pose(f"{where}.transform", m.get("transform"), transform=True)
-        if child in WORLD_ALIASES:
-            if parent != WORLD_FRAME or not np.allclose(T, np.eye(4), atol=1e-9):
-                raise SceneError(
-                    f"{where}: child_frame_id {child!r} would redefine the planning frame "
-                    "'world' and move every object given in it; only an identity transform "
-                    "from 'world' is accepted"
-                )
+        if child in planning:  # MoveIt's form: header.frame_id is the frame, T its pose
+            if parent in known:
+                if not np.allclose(known[parent], T, rtol=0.0, atol=1e-9) and parent in planning:
+                    raise SceneError(
+                        f"{where}: header {parent!r} and child_frame_id {child!r} are both the "
+                        "planning frame; a transform other than the identity would redefine the "
+                        "planning frame and move every object given in it"
+                    )
+                if not np.allclose(known[parent], T, rtol=0.0, atol=1e-9):
+                    raise SceneError(
+                        f"{where}: frame {parent!r} is defined twice, at different poses "
+                        f"(child_frame_id {child!r} is the planning frame, so this entry "
+                        "gives the pose of its header.frame_id)"
+                    )
+                continue
+            known[parent] = T
             continue
         if child in known or any(c == child for _, c, _ in parsed.values()):
             raise SceneError(f"{where}: frame {child!r} is defined twice")

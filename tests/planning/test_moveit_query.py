@@ -148,3 +148,32 @@ def test_a_scene_start_outside_limits_is_clamped_but_the_requests_own_is_refused
     (tmp_path / "request.yaml").write_text(two_joint_request((5.0, 0.25)))
     with pytest.raises(JointLimitError, match="start_state joint j0"):
         _query(tmp_path, robot)  # the same value given by the request is an error
+
+
+def test_a_gripper_opening_in_the_files_is_where_the_robot_holds_it(tmp_path):
+    from harvest_plan.planning.moveit_query import moveit_driver_values
+
+    _files(tmp_path)
+    fingers = (
+        '<link name="f1"><collision><geometry><box size="0.02 0.02 0.02"/></geometry>'
+        '</collision></link><link name="f2"/>'
+        '<joint name="f" type="prismatic"><parent link="l2"/><child link="f1"/>'
+        '<axis xyz="1 0 0"/><limit lower="0" upper="0.04" velocity="1" effort="1"/></joint>'
+        '<joint name="g" type="prismatic"><parent link="l2"/><child link="f2"/>'
+        '<axis xyz="-1 0 0"/><limit lower="0" upper="0.04" velocity="1" effort="1"/>'
+        '<mimic joint="f"/></joint>'
+    )
+    urdf = tmp_path / "two.urdf"
+    urdf.write_text(TWO_JOINT_URDF.replace("</robot>", fingers + "</robot>"))
+    (tmp_path / "request.yaml").write_text(
+        two_joint_request().replace("name: [j0, j1]", "name: [j0, j1, f]")
+        .replace("position: [0.0, 0.0]", "position: [0.0, 0.0, 0.04]")
+    )  # fmt: skip
+    closed = Robot.from_urdf(urdf, srdf_path=tmp_path / "two.srdf")
+    with pytest.raises(RobotModelError, match=r"puts mimic driver 'f' at 0.04, but this robot"):
+        _query(tmp_path, closed)  # its locked finger would not be the request's finger
+    held = moveit_driver_values(urdf, tmp_path / "scene.yaml", tmp_path / "request.yaml")
+    assert held == {"f": 0.04}
+    robot = Robot.from_urdf(urdf, srdf_path=tmp_path / "two.srdf", mimic_driver_values=held)
+    q = _query(tmp_path, robot)
+    assert q.q_fixed[robot.model.idx_qs[robot.model.getJointId("f")]] == 0.04

@@ -108,3 +108,24 @@ def test_a_full_configuration_holds_the_driver_where_the_model_does(
         "all", [0.0], [0.5], q_fixed=[0.0, 0.5], collision="exact", seed=0
     )
     assert res.success and res.validated, res.message
+
+
+def test_a_driver_may_be_held_at_a_given_value(caplog: pytest.LogCaptureFixture) -> None:
+    # a gripper held open, as a MoveIt start state gives it: the follower sits where the
+    # driver's given value puts it, and every completed configuration holds the driver there
+    urdf = _gripper("revolute", '<mimic joint="j0" multiplier="2" offset="0.3"/>')
+    with caplog.at_level(logging.WARNING, logger="harvest_plan.robot"):
+        robot = Robot(urdf, mimic_driver_values={"j0": 0.4})
+    assert "held at 0.4 (mimic_driver_values)" in caplog.text
+    q = robot.rest_configuration()
+    assert q[robot.model.idx_qs[robot.model.getJointId("j0")]] == 0.4
+    model = pin.buildModelFromXML(urdf.replace("<mimic", "<ignored"))
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, np.array([0.4, 2 * 0.4 + 0.3]))
+    np.testing.assert_allclose(
+        robot.frame_pose("b", q), data.oMf[model.getFrameId("b")].homogeneous, atol=1e-12
+    )
+    with pytest.raises(RobotModelError, match="outside its limits"):
+        Robot(urdf, mimic_driver_values={"j0": 5.0})
+    with pytest.raises(RobotModelError, match="'zz', which drives no mimic joint"):
+        Robot(urdf, mimic_driver_values={"zz": 0.1})

@@ -388,3 +388,28 @@ def test_the_yaml_writer_quotes_ids_a_yaml_reader_would_take_for_numbers(tmp_pat
     for dialect in ("ros", "robowflex"):
         save_moveit_scene(scene, tmp_path / f"{dialect}.yaml", dialect=dialect)
         assert load_moveit_scene(tmp_path / f"{dialect}.yaml").names == names
+
+
+def test_fixed_frames_in_moveits_own_form_are_read(dual_arm):
+    # Transforms::copyTransforms writes child_frame_id = the planning frame and names the
+    # frame in header.frame_id, with its pose as the transform
+    d = {
+        "fixed_frame_transforms": [
+            {"header": {"frame_id": "world"}, "child_frame_id": "world"},  # the no-op entry
+            {
+                "header": {"frame_id": "table"},
+                "child_frame_id": "world",
+                "transform": {"translation": [1.0, 2.0, 0.5]},
+            },
+        ],
+        "world": {"collision_objects": [_box_obj("cup", header={"frame_id": "table"})]},
+    }
+    np.testing.assert_allclose(scene_from_moveit_dict(d).get("cup").position, [1.0, 2.0, 0.5])
+    # a robot without a world joint: its root link is the planning frame (MoveIt writes its
+    # identity entry), which is no second definition of that link
+    root = str(dual_arm.model.frames[1].name)
+    d["fixed_frame_transforms"][0] = {"header": {"frame_id": root}, "child_frame_id": root}
+    assert scene_from_moveit_dict(d, robot=dual_arm).names == ["cup"]
+    d["fixed_frame_transforms"][1]["header"] = {"frame_id": "upper_base_link"}
+    with pytest.raises(SceneError, match="'upper_base_link' is defined twice, at different poses"):
+        scene_from_moveit_dict(d, robot=dual_arm)
