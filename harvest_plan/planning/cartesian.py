@@ -13,7 +13,8 @@ both at the same fraction) and returns the joint path that follows it:
 3. a step in which a joint moves more than ``max_joint_step_rad`` ends it with ``JOINT_JUMP``
    (a singularity or a branch change: the link would leave the line between the poses);
 4. the whole joint path is re-validated densely (every joint step ≤ ``validation_step_rad``)
-   against the exact meshes and the scene: ``COLLISION`` when it touches anything.
+   against the exact meshes and the scene: ``COLLISION`` when it touches anything, and then
+   the path returned is its longest collision-free prefix (``fraction`` says how far).
 
 Between two solved poses the joints move linearly, so the link leaves the line by a
 second-order amount; with the defaults (5 mm, ~0.57°) it stays within a fraction of a mm.
@@ -63,10 +64,12 @@ class CartesianResult:
 
     Attributes:
         status: :class:`CartesianStatus`; only ``SOLVED`` with ``validated`` is a solution.
-        path: (n, dof) read-only joint path, rad: up to the last solved pose when the move
-            stopped early (first row: the start).
+        path: (n, dof) read-only joint path, rad (first row: the start): up to the last
+            solved pose when the move stopped early, and only its collision-free part when it
+            collides (``COLLISION``), as MoveIt's ``computeCartesianPath`` returns it.
         fraction: Fraction of the line covered by ``path`` (1.0 when solved).
-        validated: The path passed the dense exact re-validation.
+        validated: The returned path passed the dense exact re-validation (always, since a
+            colliding tail is cut off).
         message: What stopped the move, if anything.
         joint_names: Columns of ``path``.
     """
@@ -202,12 +205,26 @@ def plan_cartesian(
         path.append(sol)
         done = k
     P = np.array(path)
-    validated = False
-    if len(P) > 1:
-        validated, msg, _ = ctx.validate_path(
-            list(grp.joint_names), P, q_fixed=qf, step_rad=vstep, scene=scene
+    validated = True  # the start alone was checked above
+
+    def free(m: int) -> tuple[bool, str]:
+        """Whether the first ``m`` + 1 poses' path passes the dense exact check."""
+        ok, msg, _ = ctx.validate_path(
+            list(grp.joint_names), P[: m + 1], q_fixed=qf, step_rad=vstep, scene=scene
         )
-        if not validated and status == CartesianStatus.SOLVED:
-            status, message = CartesianStatus.COLLISION, msg
+        return bool(ok), msg
+
+    if len(P) > 1:
+        ok, msg = free(len(P) - 1)
+        if not ok:  # keep the longest collision-free prefix, as MoveIt's fraction does
+            lo, hi = 0, len(P) - 1  # free(lo) holds, free(hi) does not
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                lo, hi = (mid, hi) if free(mid)[0] else (lo, mid)
+            P, done = P[: lo + 1], lo
+            if status == CartesianStatus.SOLVED:
+                status, message = CartesianStatus.COLLISION, msg
+            else:
+                message = f"{message}; before it the path collides: {msg}"
     P.setflags(write=False)
-    return CartesianResult(status, P, done / n, bool(validated), message, tuple(grp.joint_names))
+    return CartesianResult(status, P, done / n, validated, message, tuple(grp.joint_names))

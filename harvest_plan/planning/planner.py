@@ -199,7 +199,8 @@ class Planner:
             and non-mesh geometry keep their exact geometry in the fast model.
         fast: False builds the exact model only (``collision="fast"`` then raises).
         q_fixed: (nq,) full configuration for the joints outside a query's group (default:
-            the neutral configuration), rad.
+            :meth:`~harvest_plan.robot.robot.Robot.rest_configuration`, the neutral
+            configuration clamped into the joint limits), rad.
         pair_samples: Random configurations (uniform in the joint limits) used to find link
             pairs whose capsules are too loose: pairs that collide in >= 95 % of them (e.g. the
             UR5 shoulder housing sits 8–17 mm from the base mesh in every configuration) or in

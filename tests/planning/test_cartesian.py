@@ -8,6 +8,7 @@ import pytest
 
 from harvest_plan.exceptions import InvalidStartError
 from harvest_plan.planning.cartesian import CartesianStatus, plan_cartesian
+from harvest_plan.planning.planner import Planner
 from harvest_plan.scene.scene import Box, Scene
 
 
@@ -55,6 +56,17 @@ def test_an_obstacle_on_the_line_gives_collision(dual_arm):
     res = plan_cartesian(dual_arm, "upper", scene, start, T1, info.tool_frame, q_fixed=home)
     assert res.status == CartesianStatus.COLLISION and not res.success
     assert "block" in res.message
+    # what comes back is the collision-free part of the line, and fraction says how much:
+    # the tip reaches the block's face (5 of the 7.5 cm to it) before it touches it
+    assert res.validated and 0.0 < res.fraction < 1.0
+    assert len(res.path) == round(res.fraction * 30) + 1  # 15 cm at 5 mm steps
+    planner = Planner(dual_arm, fast=False)
+    ok, _, _ = planner.validate_path("upper", res.path, q_fixed=home, step_rad=0.002, scene=scene)
+    assert ok
+    full = home.copy()
+    full[dual_arm.group("upper").q_indices] = res.path[-1]
+    reached = dual_arm.frame_pose(info.tip_frame, full)[:3, 3] - tip[:3, 3]
+    assert 0.02 < float(reached @ T0[:3, 2]) < 0.10
 
 
 def test_out_of_reach_is_a_status(dual_arm):
