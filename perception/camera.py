@@ -37,6 +37,9 @@ N_DISTORTION_COEFFS = 5
 RADIAL_TANGENTIAL_MODELS = ("brown_conrady", "plumb_bob", "radtan", "opencv")
 FISHEYE_MODELS = ("kannala_brandt4", "equidistant", "fisheye")
 
+#: Largest reprojection error of an undistorted pixel, px; a larger one gives NaN.
+_MAX_REPROJECTION_PX = 1e-3
+
 #: Metres per unit of uint16 depth by default (RealSense D400: 1 mm).
 DEFAULT_DEPTH_SCALE_M = 0.001
 
@@ -151,6 +154,9 @@ class CameraIntrinsics:
     ) -> np.ndarray:
         """Invert Eq. 3, ``d·[u v 1]ᵀ = K·X``: pixels with depth to optical-frame points.
 
+        With a lens model the pixel is undistorted first; a pixel where the model cannot be
+        inverted gives NaN.
+
         Args:
             u: (n,) pixel columns, px.
             v: (n,) pixel rows, px.
@@ -175,6 +181,12 @@ class CameraIntrinsics:
             xy = cv2.fisheye.undistortPoints(uv, self.K, D, None, None, None, stop)
         else:
             xy = _undistort_radtan(uv.reshape(-1, 2), self)
+        xy = xy.reshape(-1, 2)
+        # where the model cannot be inverted (far corners of a strong lens, a fisheye beyond
+        # 90 degrees) the iteration ends elsewhere: such pixels give NaN, not a wrong ray
+        back = self.project(np.column_stack([xy, np.ones(len(xy))]))
+        bad = ~(np.abs(back - uv.reshape(-1, 2)) <= _MAX_REPROJECTION_PX).all(axis=1)
+        xy[bad] = np.nan
         xy = xy.reshape(*np.shape(u_a), 2) if np.ndim(u_a) else xy.reshape(2)
         return np.stack([xy[..., 0] * z, xy[..., 1] * z, z], axis=-1)
 

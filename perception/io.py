@@ -87,8 +87,10 @@ def load_depth(path: str | Path, depth_scale_m: float = _DEFAULT_SCALE) -> np.nd
             default millimetres), or a float ``.npy`` / ``.npz`` array in metres (``.npz``:
             key ``depth`` or its only array).
         depth_scale_m: Metres per uint16 unit (RealSense ``depth_scale``), finite and > 0;
-            not given: :data:`DEFAULT_DEPTH_SCALE_M` (millimetres). Integer depth only: float
-            depth is metres, and giving a scale for it is an error.
+            not given: :data:`DEFAULT_DEPTH_SCALE_M` (millimetres). Pass the camera's own
+            (``camera.intrinsics.depth_scale_m``, read from its intrinsics JSON): the map
+            returned is metres, so the camera's scale no longer applies to it. Integer depth
+            only: float depth is metres, and giving a scale for it is an error.
 
     Raises:
         PerceptionInputError: Missing file or a folder, an 8-bit PNG (depth needs 16 bits), an
@@ -120,7 +122,7 @@ def load_depth(path: str | Path, depth_scale_m: float = _DEFAULT_SCALE) -> np.nd
             )
         return valid_depth_m(float_depth_f32(raw), FLOAT_DEPTH_HINT)
     except PerceptionInputError as e:
-        raise PerceptionInputError(f"{p}: {e}") from None
+        raise type(e)(f"{p}: {e}") from None
 
 
 def _read_depth_array(p: Path) -> np.ndarray:

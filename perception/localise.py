@@ -51,7 +51,7 @@ MAX_DEPTH_M = 20.0
 MAX_CONFIG_RANSAC_ITERATIONS = MAX_RANSAC_ITERATIONS // 5
 
 #: Smallest squared pixel distance used in Eq. 5, px² (a fruit exactly at the image centre
-#: gets the finite score 1/MIN_CENTRE_DIST2_PX2 instead of a division by zero).
+#: gets the finite score half-diagonal² / MIN_CENTRE_DIST2_PX2 instead of a division by zero).
 MIN_CENTRE_DIST2_PX2 = 0.25
 
 
@@ -482,6 +482,10 @@ def _fit_layer(
     if int(keep.sum()) < cfg.min_points:
         return None
     pts = k.back_project(us[keep], vs[keep], zs[keep])
+    if k.distorted:  # pixels beyond the lens model's valid range come back NaN
+        pts = pts[np.isfinite(pts).all(axis=1)]
+        if len(pts) < cfg.min_points:
+            return None
     sample = pts
     if len(pts) > cfg.max_points:
         sample = pts[rng.choice(len(pts), cfg.max_points, replace=False)]
@@ -542,11 +546,23 @@ def _seen_through_fraction(fit: SphereFit, depth: np.ndarray, camera: Camera) ->
     rp = k.fx * r / max(float(c[2]), 1e-6)
     ua0, ua1 = int(max(0, np.floor(u0 - rp))), int(min(W, np.ceil(u0 + rp) + 1))
     va0, va1 = int(max(0, np.floor(v0 - rp))), int(min(H, np.ceil(v0 + rp) + 1))
+    if k.distorted:  # a lens bends the silhouette: the window of its extreme points, grown
+        uv = k.project(c + r * np.vstack([np.eye(3), -np.eye(3)]))
+        uv = uv[np.isfinite(uv).all(axis=1)]
+        if len(uv) == 0:
+            return 0.0
+        lo, hi = uv.min(axis=0), uv.max(axis=0)
+        grow = np.maximum(1.0, 0.25 * (hi - lo))
+        ua0, va0 = (int(max(0, np.floor(x))) for x in lo - grow)
+        ua1, va1 = (
+            int(min(W, np.ceil(hi[0] + grow[0]) + 1)),
+            int(min(H, np.ceil(hi[1] + grow[1]) + 1)),
+        )
     if ua1 <= ua0 or va1 <= va0:
         return 0.0
     vv, uu = np.mgrid[va0:va1, ua0:ua1]
-    dx, dy = (uu - k.cx) / k.fx, (vv - k.cy) / k.fy
-    a, b, disc = ray_sphere_terms(np.stack([dx, dy, np.ones_like(dx)], axis=-1), c, r)
+    rays = k.back_project(uu, vv, np.ones(uu.shape))  # (x, y, 1) per pixel, through the lens
+    a, b, disc = ray_sphere_terms(rays, c, r)
     zz = depth[va0:va1, ua0:ua1]
     m = (disc > 0) & (zz > 0)
     if not m.any():

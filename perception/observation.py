@@ -18,7 +18,8 @@ class FruitObservation:
     Attributes:
         centre_m: (3,) sphere centre in the arm frame, m (read-only array).
         radius_m: Sphere radius, m.
-        score: Centre score (Eq. 5), 1/px²: larger when the fruit is nearer the image centre.
+        score: Centre score (Eq. 5 over the image's half-diagonal, dimensionless): larger
+            when the fruit is nearer the image centre.
         camera: Name of the camera that measured it.
         box_xyxy: Detection box in that camera's image, px.
         circle_px: Hough circle ``(u, v, r)`` in that image, px.

@@ -547,7 +547,8 @@ def preview_html(
             ``visual_model``).
         scene: Obstacles to draw, in the row frame (``world`` when there is no platform).
         run: The animated run; ``None`` draws the robot at ``q_static`` only.
-        q_static: ``(nq,)`` configuration shown without a run (default: neutral), rad.
+        q_static: ``(nq,)`` configuration shown without a run (default: the robot's
+            ``rest_configuration``, else neutral), rad.
         fps: Animation samples per second of simulated time (the run is resampled).
         playback_speed: Simulated seconds per second of playback (> 0; 10 plays a 300 s
             run in 30 s).
@@ -576,7 +577,9 @@ def preview_html(
         raise InvalidInputError(
             f"run.q has {run.q.shape[1]} columns; the robot has nq = {model.nq}"
         )
-    q0 = pin.neutral(model) if q_static is None else as_array("q_static", q_static, (model.nq,))
+    rest = getattr(robot, "rest_configuration", None)  # a Robot holds its mimic drivers there
+    q_default = rest() if callable(rest) else pin.neutral(model)
+    q0 = q_default if q_static is None else as_array("q_static", q_static, (model.nq,))
     fruit_colors = dict(fruit_colors or {})
     hidden = dict(run.hidden_from_s) if run is not None else {}
     names = set(scene.names)

@@ -94,7 +94,9 @@ def load_moveit_folder(
                 from harvest_plan.planning.planner import Planner
                 from harvest_plan.planning.pose_goal import goal_from_pose
 
-                ik_planner = ik_planners.setdefault(key, Planner(robot, fast=False))
+                if key not in ik_planners:
+                    ik_planners[key] = Planner(robot, fast=False)
+                ik_planner = ik_planners[key]
                 goal = goal_from_pose(
                     ik_planner, list(q.joints), np.asarray(q.goal_pose), str(q.goal_link), q.start,
                     q_fixed=q.q_fixed, scene=q.scene,

@@ -164,7 +164,7 @@ class PeerProblem:
             idx = [model.joints[i].idx_q for i in ids]
             lower = np.asarray(model.lowerPositionLimit)[idx]
             upper = np.asarray(model.upperPositionLimit)[idx]
-        q_full = np.asarray(robot.neutral() if q_fixed is None else q_fixed, dtype=float)
+        q_full = np.asarray(robot.rest_configuration() if q_fixed is None else q_fixed, dtype=float)
         geoms = robot.collision_model.geometryObjects
         pairs = tuple((geoms[i].name, geoms[j].name) for i, j in robot.collision_pairs())
         arrays = scene.to_arrays()

@@ -68,8 +68,8 @@ class CartesianResult:
             solved pose when the move stopped early, and only its collision-free part when it
             collides (``COLLISION``), as MoveIt's ``computeCartesianPath`` returns it.
         fraction: Fraction of the line covered by ``path`` (1.0 when solved).
-        validated: The returned path passed the dense exact re-validation (always, since a
-            colliding tail is cut off).
+        validated: The returned path passed the dense exact re-validation; always True, since
+            a colliding tail is cut off (kept for callers that check it).
         message: What stopped the move, if anything.
         joint_names: Columns of ``path``.
     """

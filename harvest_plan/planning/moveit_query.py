@@ -36,6 +36,7 @@ from harvest_plan.robot.mimic import driver_limits
 from harvest_plan.robot.robot import Robot, frame_index
 from harvest_plan.robot.srdf import srdf_group_names
 from harvest_plan.robot.urdf_check import decode_urdf
+from harvest_plan.scene.moveit_fields import as_mapping, joint_positions
 from harvest_plan.scene.moveit_io import (
     load_moveit_scene_and_state,
     robot_frames,
@@ -135,8 +136,25 @@ def moveit_driver_values(
     state: dict[str, float] = {}
     if Path(scene_path).suffix.lower() != SCENE_SUFFIX:
         state = scene_joint_state(load_yaml(scene_path, what="planning scene"))
-    req = load_moveit_request(request_path, scene_state=state)
-    return {d: float(v) for d, v in req.start_state.items() if d in drivers}
+    # the request's start state only (its goal may name frames only a robot knows)
+    own = load_yaml(request_path, what="motion plan request")
+    start = as_mapping("start_state", as_mapping("request", own).get("start_state"))
+    state.update(joint_positions("start_state.joint_state", start.get("joint_state")))
+    out: dict[str, float] = {}
+    for d, v in state.items():
+        if d in drivers:
+            lo, hi = drivers[d]
+            out[d] = float(np.clip(v, lo, hi))
+            if out[d] != v:  # a reading just outside the limits, as MoveIt's FixStartStateBounds
+                logger.warning(
+                    "mimic driver %s = %g is outside its limits [%g, %g]; held at %g",
+                    d,
+                    v,
+                    lo,
+                    hi,
+                    out[d],
+                )
+    return out
 
 
 def query_from_moveit(
@@ -172,8 +190,10 @@ def query_from_moveit(
     known = set(all_grp.joint_names)
     held = robot.rest_configuration()
     for driver in sorted(set(robot.mimic_followers.values()) & set(req.start_state)):
-        q_held = float(held[robot.model.idx_qs[robot.model.getJointId(driver)]])
-        if abs(req.start_state[driver] - q_held) > 1e-9:
+        iq = robot.model.idx_qs[robot.model.getJointId(driver)]
+        q_held = float(held[iq])
+        lo, hi = robot.model.lowerPositionLimit[iq], robot.model.upperPositionLimit[iq]
+        if abs(float(np.clip(req.start_state[driver], lo, hi)) - q_held) > 1e-9:
             raise RobotModelError(
                 f"{request_path}: the start state puts mimic driver {driver!r} at "
                 f"{req.start_state[driver]:g}, but this robot holds it at {q_held:g} (its mimic "

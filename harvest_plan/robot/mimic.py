@@ -25,6 +25,7 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
+from harvest_plan._validation import as_float
 from harvest_plan.exceptions import RobotModelError
 
 __all__ = ["driver_limits", "lock_mimic_joints"]
@@ -82,7 +83,10 @@ def lock_mimic_joints(
         RobotModelError: a mimic names no joint, a follower drives another mimic, or a
             ``driver_values`` entry that is no mimic driver or lies outside its limits.
     """
-    values = dict(driver_values or {})
+    values = {
+        str(k): as_float(f"mimic_driver_values[{k!r}]", v, error=RobotModelError)
+        for k, v in dict(driver_values or {}).items()
+    }
     limits = driver_limits(urdf_xml)
     for name, v in values.items():
         if name not in limits:

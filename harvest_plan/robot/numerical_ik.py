@@ -120,7 +120,7 @@ def numerical_ik(
     lo = np.asarray(grp.lower, dtype=np.float64)
     hi = np.asarray(grp.upper, dtype=np.float64)
     base = (
-        robot.neutral()
+        robot.rest_configuration()
         if q_fixed is None
         else as_array("q_fixed", q_fixed, (model.nq,)).copy()  # group joints are overwritten
     )

@@ -572,8 +572,11 @@ class Robot:
     def full_configuration(
         self, group: JointGroup, q_group: npt.ArrayLike, q_fixed: npt.ArrayLike | None = None
     ) -> np.ndarray:
-        """Embed a group configuration into a full (nq,) one; other joints from ``q_fixed``."""
-        q = self.neutral() if q_fixed is None else np.array(q_fixed, dtype=np.float64)
+        """Embed a group configuration into a full (nq,) one; other joints from ``q_fixed``.
+
+        ``q_fixed`` defaults to :meth:`rest_configuration` (where the mimic drivers are held).
+        """
+        q = self.rest_configuration() if q_fixed is None else np.array(q_fixed, dtype=np.float64)
         if q.shape != (self.model.nq,):
             raise InvalidInputError(f"q_fixed must have shape ({self.model.nq},), got {q.shape}")
         q[group.q_indices] = q_group

@@ -170,17 +170,17 @@ _OBJECT_KEYS = {
 
 
 def _known_frames(
-    data: Mapping[str, Any], frames: Mapping[str, Any] | None
+    data: Mapping[str, Any], frames: Mapping[str, Any] | None, root_link: str | None = None
 ) -> dict[str, np.ndarray]:
     """``{frame: T_world_frame}``: world, the caller's frames, then ``fixed_frame_transforms``.
 
     Two forms of entry are read. MoveIt's own (``Transforms::copyTransforms``) has the planning
-    frame as ``child_frame_id`` (``world``, or a frame at the world's pose such as the robot's
-    root link) and names the frame in ``header.frame_id``, with ``T_planning_frame`` as the
-    transform; its identity entry for the planning frame itself is a no-op. Any other entry is
-    read as tf does: ``header.frame_id`` is the parent of the new ``child_frame_id``. A frame
-    defined twice with different poses is refused, since it would silently move every object
-    given in it.
+    frame as ``child_frame_id`` (``world``, or ``root_link``, the robot's root link) and names
+    the frame in ``header.frame_id``, with ``T_planning_frame`` as the transform; its identity
+    entry for the planning frame itself is a no-op. Any other entry is read as tf does:
+    ``header.frame_id`` is the parent of the new ``child_frame_id``. MoveIt's entries are read
+    first, so a frame defined twice is refused in either order, since it would silently move
+    every object given in it.
     """
     known: dict[str, np.ndarray] = {WORLD_FRAME: np.eye(4)}
     for name, T in (frames or {}).items():
@@ -189,9 +189,15 @@ def _known_frames(
         known[str(name)] = as_rigid_transform(f"frames[{short(name)}]", T, error=SceneError)
     where_list = "fixed_frame_transforms"
     pending = list(enumerate(as_list(where_list, data.get("fixed_frame_transforms"))))
-    planning = {n for n, T in known.items() if np.allclose(T, np.eye(4), rtol=0.0, atol=1e-9)}
+    planning = {WORLD_FRAME} | ({root_link} if root_link is not None else set())
     parsed: dict[int, tuple[str, str, np.ndarray]] = {}
+    entries = []
     for i, tf in pending:
+        where = f"{where_list}[{i}]"
+        m = as_mapping(where, tf)
+        child = frame_name(message_string(f"{where}.child_frame_id", m.get("child_frame_id")))
+        entries.append((child not in planning, i, tf))  # MoveIt's form first, then tf's
+    for _, i, tf in sorted(entries, key=lambda e: (e[0], e[1])):
         where = f"{where_list}[{i}]"
         m = as_mapping(where, tf)
         parent = frame_id(f"{where}.header", m.get("header"))
@@ -567,6 +573,14 @@ def _acm_defaults(acm: Mapping[str, Any], names: list[str]) -> dict[str, bool]:
     return dict(zip(d_names, d_values, strict=True))
 
 
+def _root_link(robot: Robot) -> str | None:
+    """The URDF's root link (its frame hangs from the universe frame)."""
+    for f in robot.model.frames:
+        if f.type == pin.FrameType.BODY and f.parentFrame == 0:
+            return str(f.name)
+    return None
+
+
 def robot_frames(robot: Robot, q: npt.ArrayLike | None = None) -> dict[str, np.ndarray]:
     """Robot link frames usable as a scene object's ``header.frame_id``.
 
@@ -659,7 +673,7 @@ def scene_from_moveit_dict(
     inner = as_mapping(f"{prefix}octomap.octomap", octomap.get("octomap"))
     if inner.get("data"):
         raise SceneError(f"{prefix}octomap is not supported; give obstacles as primitives")
-    known = _known_frames(data, all_frames)
+    known = _known_frames(data, all_frames, _root_link(robot) if robot is not None else None)
     objects = _collision_objects(
         f"{prefix}collision_objects",
         as_list(f"{prefix}collision_objects", world.get("collision_objects")),

@@ -188,9 +188,17 @@ def render_rgbd(
 
     Returns:
         The rendered frame.
+
+    Raises:
+        PerceptionInputError: an unknown lighting, or a camera with lens distortion.
     """
     if lighting not in LIGHTINGS:
         raise PerceptionInputError(f"lighting must be one of {LIGHTINGS}, got {lighting!r}")
+    if camera.intrinsics.distorted:
+        raise PerceptionInputError(
+            "render_rgbd draws pinhole images; give the camera zero distortion coefficients "
+            "(a lens model would be applied when localising, and the two would disagree)"
+        )
     can = Canopy.from_dict(canopy) if not isinstance(canopy, Canopy) else canopy
     rng = np.random.default_rng(seed)
     k = camera.intrinsics

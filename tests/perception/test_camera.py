@@ -131,3 +131,16 @@ def test_depth_scale_is_checked_and_kept_when_scaled() -> None:
     for bad in (0.0, -1e-3, 2.0, float("nan")):
         with pytest.raises(PerceptionInputError, match="depth_scale_m"):
             CameraIntrinsics(depth_scale_m=bad)
+
+
+def test_pixels_the_lens_model_cannot_invert_give_nan_not_a_wrong_ray() -> None:
+    k = CameraIntrinsics(
+        fx=300.0, fy=300.0, model="brown_conrady", coeffs=(-0.4, 0.15, 0, 0, -0.02)
+    )
+    uu, vv = np.meshgrid(np.arange(0, 640, 8.0), np.arange(0, 480, 8.0))
+    X = k.back_project(uu.ravel(), vv.ravel(), np.ones(uu.size))
+    good = np.isfinite(X).all(axis=1)
+    assert 0 < (~good).sum() < good.sum()  # the far corners only
+    np.testing.assert_allclose(
+        k.project(X[good]), np.column_stack([uu.ravel(), vv.ravel()])[good], atol=1e-3
+    )

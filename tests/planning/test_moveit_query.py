@@ -177,3 +177,36 @@ def test_a_gripper_opening_in_the_files_is_where_the_robot_holds_it(tmp_path):
     robot = Robot.from_urdf(urdf, srdf_path=tmp_path / "two.srdf", mimic_driver_values=held)
     q = _query(tmp_path, robot)
     assert q.q_fixed[robot.model.idx_qs[robot.model.getJointId("f")]] == 0.04
+
+
+def test_driver_values_are_read_from_the_start_states_alone_and_clamped(tmp_path, caplog):
+    from harvest_plan.planning.moveit_query import moveit_driver_values
+
+    _files(tmp_path)
+    fingers = (
+        '<link name="f1"/><link name="f2"/>'
+        '<joint name="f" type="prismatic"><parent link="l2"/><child link="f1"/>'
+        '<axis xyz="1 0 0"/><limit lower="0" upper="0.04" velocity="1" effort="1"/></joint>'
+        '<joint name="g" type="prismatic"><parent link="l2"/><child link="f2"/>'
+        '<axis xyz="-1 0 0"/><limit lower="0" upper="0.04" velocity="1" effort="1"/>'
+        '<mimic joint="f"/></joint>'
+    )
+    urdf = tmp_path / "two.urdf"
+    urdf.write_text(TWO_JOINT_URDF.replace("</robot>", fingers + "</robot>"))
+    (tmp_path / "scene.yaml").write_text(
+        "robot_state: {joint_state: {name: [f], position: [0.04001]}}\n"
+        "world: {collision_objects: []}\n"
+    )
+    # a pose goal in a robot link's frame: only a robot knows it, and it is not needed here
+    (tmp_path / "request.yaml").write_text(
+        "goal_constraints:\n  - position_constraints:\n"
+        "      - {link_name: l2, header: {frame_id: l0},"
+        " constraint_region: {primitive_poses: [{position: [0.1, 0, 0.3]}]}}\n"
+        "    orientation_constraints:\n"
+        "      - {link_name: l2, header: {frame_id: l0}, orientation: [0, 0, 0, 1]}\n"
+    )
+    with caplog.at_level("WARNING"):
+        held = moveit_driver_values(urdf, tmp_path / "scene.yaml", tmp_path / "request.yaml")
+    assert held == {"f": 0.04} and "outside its limits" in caplog.text
+    robot = Robot.from_urdf(urdf, srdf_path=tmp_path / "two.srdf", mimic_driver_values=held)
+    assert _query(tmp_path, robot).goal_link == "l2"  # the scene's 0.04001, clamped, is held

@@ -413,3 +413,22 @@ def test_fixed_frames_in_moveits_own_form_are_read(dual_arm):
     d["fixed_frame_transforms"][1]["header"] = {"frame_id": "upper_base_link"}
     with pytest.raises(SceneError, match="'upper_base_link' is defined twice, at different poses"):
         scene_from_moveit_dict(d, robot=dual_arm)
+
+
+def test_a_frame_defined_in_both_forms_is_refused_in_either_order_and_only_world_is_planning():
+    tf_form = {"header": {"frame_id": "world"}, "child_frame_id": "table",
+               "transform": {"translation": [1, 0, 0]}}  # fmt: skip
+    moveit_form = {"header": {"frame_id": "table"}, "child_frame_id": "world",
+                   "transform": {"translation": [0, 5, 0]}}  # fmt: skip
+    for order in ([tf_form, moveit_form], [moveit_form, tf_form]):
+        with pytest.raises(SceneError, match="'table' is defined twice"):
+            scene_from_moveit_dict({"fixed_frame_transforms": order})
+    # a frame at the world's pose that is not the planning frame is a tf parent, not MoveIt's
+    base = {"header": {"frame_id": "world"}, "child_frame_id": "base"}
+    on_base = {"header": {"frame_id": "base"}, "child_frame_id": "table",
+               "transform": {"translation": [0, 0, 2]}}  # fmt: skip
+    d = {
+        "fixed_frame_transforms": [base, on_base],
+        "world": {"collision_objects": [_box_obj("cup", header={"frame_id": "table"})]},
+    }
+    np.testing.assert_allclose(scene_from_moveit_dict(d).get("cup").position, [0.0, 0.0, 2.0])
