@@ -150,10 +150,8 @@ def test_a_scene_start_outside_limits_is_clamped_but_the_requests_own_is_refused
         _query(tmp_path, robot)  # the same value given by the request is an error
 
 
-def test_a_gripper_opening_in_the_files_is_where_the_robot_holds_it(tmp_path):
-    from harvest_plan.planning.moveit_query import moveit_driver_values
-
-    _files(tmp_path)
+def _gripper_urdf(tmp_path: Path) -> Path:
+    """The two-joint arm with a finger f (0 to 0.04 m) that g mimics, written to two.urdf."""
     fingers = (
         '<link name="f1"><collision><geometry><box size="0.02 0.02 0.02"/></geometry>'
         '</collision></link><link name="f2"/>'
@@ -165,6 +163,14 @@ def test_a_gripper_opening_in_the_files_is_where_the_robot_holds_it(tmp_path):
     )
     urdf = tmp_path / "two.urdf"
     urdf.write_text(TWO_JOINT_URDF.replace("</robot>", fingers + "</robot>"))
+    return urdf
+
+
+def test_a_gripper_opening_in_the_files_is_where_the_robot_holds_it(tmp_path):
+    from harvest_plan.planning.moveit_query import moveit_driver_values
+
+    _files(tmp_path)
+    urdf = _gripper_urdf(tmp_path)
     (tmp_path / "request.yaml").write_text(
         two_joint_request().replace("name: [j0, j1]", "name: [j0, j1, f]")
         .replace("position: [0.0, 0.0]", "position: [0.0, 0.0, 0.04]")
@@ -183,16 +189,7 @@ def test_driver_values_are_read_from_the_start_states_alone_and_clamped(tmp_path
     from harvest_plan.planning.moveit_query import moveit_driver_values
 
     _files(tmp_path)
-    fingers = (
-        '<link name="f1"/><link name="f2"/>'
-        '<joint name="f" type="prismatic"><parent link="l2"/><child link="f1"/>'
-        '<axis xyz="1 0 0"/><limit lower="0" upper="0.04" velocity="1" effort="1"/></joint>'
-        '<joint name="g" type="prismatic"><parent link="l2"/><child link="f2"/>'
-        '<axis xyz="-1 0 0"/><limit lower="0" upper="0.04" velocity="1" effort="1"/>'
-        '<mimic joint="f"/></joint>'
-    )
-    urdf = tmp_path / "two.urdf"
-    urdf.write_text(TWO_JOINT_URDF.replace("</robot>", fingers + "</robot>"))
+    urdf = _gripper_urdf(tmp_path)
     (tmp_path / "scene.yaml").write_text(
         "robot_state: {joint_state: {name: [f], position: [0.04001]}}\n"
         "world: {collision_objects: []}\n"
