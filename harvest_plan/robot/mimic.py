@@ -39,30 +39,30 @@ def _floats(text: str | None, n: int, default: float) -> np.ndarray:
     return np.array([float(x) for x in text.split()], dtype=np.float64)
 
 
-def _neutral(joint: ET.Element) -> float:
+def _limits(joint: ET.Element) -> tuple[float, float]:
+    """A joint's ``(lower, upper)`` limits (``(0, 0)`` without a ``<limit>``)."""
     limit = joint.find("limit")
     if limit is None:
-        return 0.0
-    lo = float(limit.get("lower", "0"))
-    hi = float(limit.get("upper", "0"))
-    return float(np.clip(0.0, lo, hi))
+        return 0.0, 0.0
+    return float(limit.get("lower", "0")), float(limit.get("upper", "0"))
+
+
+def _driver_limits(joints: Mapping[str, ET.Element]) -> dict[str, tuple[float, float]]:
+    """Mimic driver joint → its limits, from the URDF's joints by name."""
+    out: dict[str, tuple[float, float]] = {}
+    for joint in joints.values():
+        mimic = joint.find("mimic")
+        driver = joints.get(mimic.get("joint", "")) if mimic is not None else None
+        if driver is not None:
+            out[str(driver.get("name"))] = _limits(driver)
+    return out
 
 
 def driver_limits(urdf_xml: str) -> dict[str, tuple[float, float]]:
     """Mimic driver joint → its ``(lower, upper)`` limits (``(0, 0)`` without a ``<limit>``)."""
     if "<mimic" not in urdf_xml:
         return {}
-    joints = {j.get("name", ""): j for j in ET.fromstring(urdf_xml).findall("joint")}
-    out: dict[str, tuple[float, float]] = {}
-    for joint in joints.values():
-        mimic = joint.find("mimic")
-        driver = joints.get(mimic.get("joint", "")) if mimic is not None else None
-        if driver is not None:
-            limit = driver.find("limit")
-            lo = float(limit.get("lower", "0")) if limit is not None else 0.0
-            hi = float(limit.get("upper", "0")) if limit is not None else 0.0
-            out[str(driver.get("name"))] = (lo, hi)
-    return out
+    return _driver_limits({j.get("name", ""): j for j in ET.fromstring(urdf_xml).findall("joint")})
 
 
 def lock_mimic_joints(
@@ -87,7 +87,9 @@ def lock_mimic_joints(
         str(k): as_float(f"mimic_driver_values[{k!r}]", v, error=RobotModelError)
         for k, v in dict(driver_values or {}).items()
     }
-    limits = driver_limits(urdf_xml)
+    root = ET.fromstring(urdf_xml) if "<mimic" in urdf_xml else None
+    joints = {j.get("name", ""): j for j in root.findall("joint")} if root is not None else {}
+    limits = _driver_limits(joints)
     for name, v in values.items():
         if name not in limits:
             raise RobotModelError(
@@ -99,10 +101,8 @@ def lock_mimic_joints(
             raise RobotModelError(
                 f"mimic driver {name!r} held at {v!r}, outside its limits [{lo:g}, {hi:g}]"
             )
-    if "<mimic" not in urdf_xml:
+    if root is None:
         return urdf_xml, {}
-    root = ET.fromstring(urdf_xml)
-    joints = {j.get("name", ""): j for j in root.findall("joint")}
     followers: dict[str, str] = {}
     for name, joint in joints.items():
         mimic = joint.find("mimic")
@@ -113,7 +113,7 @@ def lock_mimic_joints(
             raise RobotModelError(f"joint {name!r} <mimic> names no joint of the URDF: {driver!r}")
         if joints[driver].find("mimic") is not None:
             raise RobotModelError(f"joint {name!r} mimics {driver!r}, which is itself a mimic")
-        held = values[driver] if driver in values else _neutral(joints[driver])
+        held = values[driver] if driver in values else float(np.clip(0.0, *_limits(joints[driver])))
         value = float(mimic.get("multiplier", "1")) * held + float(mimic.get("offset", "0"))
         origin = joint.find("origin")
         if origin is None:
