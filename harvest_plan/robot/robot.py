@@ -204,7 +204,9 @@ class Robot:
         """
         if not isinstance(urdf_xml, str):
             raise RobotModelError(f"urdf_xml must be a str, got {type(urdf_xml).__name__}")
-        check_urdf(urdf_xml, f"URDF {urdf_path}" if urdf_path is not None else "URDF string")
+        checked = check_urdf(
+            urdf_xml, f"URDF {urdf_path}" if urdf_path is not None else "URDF string"
+        )
         if isinstance(package_dirs, str | Path):
             raise RobotModelError(
                 f"package_dirs must be a list of folders, got one {type(package_dirs).__name__} "
@@ -238,7 +240,7 @@ class Robot:
             mesh = mesh_error(urdf_xml, e, f"cannot build a model from {where}", self.package_dirs)
             raise RobotModelError(mesh or f"cannot build a model from {where}: {e}") from e
         check_built_collision_model(
-            urdf_xml, self.model, self.collision_model, f"URDF {urdf_path or 'string'}"
+            checked, self.model, self.collision_model, f"URDF {urdf_path or 'string'}"
         )
         for j in range(1, self.model.njoints):
             if self.model.joints[j].nq != 1 or self.model.joints[j].nv != 1:

@@ -364,7 +364,7 @@ def _depth(root: ET.Element) -> int:
 
 
 def check_built_collision_model(
-    urdf_xml: str, model: Any, collision_model: Any, where: str
+    root: ET.Element, model: Any, collision_model: Any, where: str
 ) -> None:
     """Refuse a built model that lost a ``<collision>`` element or holds a non-finite mesh.
 
@@ -372,12 +372,18 @@ def check_built_collision_model(
     URDF can pass :func:`check_urdf` and still build a link without geometry (planned paths
     would go through it): each link must have one geometry object per ``<collision>``.
 
+    Args:
+        root: The URDF's root element as :func:`check_urdf` returns it (the rewrites of
+            continuous and mimic joints leave links and collisions as they are).
+        model: The built ``pinocchio.Model``.
+        collision_model: Its ``pinocchio.GeometryModel`` of collision geometry.
+        where: How messages name the URDF.
+
     Raises:
         RobotModelError: naming the link (and, for a mesh, the geometry object).
     """
     import numpy as np
 
-    root = ET.fromstring(urdf_xml)
     want = Counter(
         {str(link.get("name")): len(link.findall("collision")) for link in root.findall("link")}
     )
