@@ -594,18 +594,24 @@ def robot_frames(robot: Robot, q: npt.ArrayLike | None = None) -> dict[str, np.n
     Returns:
         ``{link name: T_world_link}`` (4×4, m).
     """
-    import pinocchio as pin
-
     model = robot.model
     q_arr = robot.neutral() if q is None else robot.check_full(q, "q")
-    out: dict[str, np.ndarray] = {}
-    for f in model.frames:
-        if f.type != pin.FrameType.BODY or f.name in WORLD_ALIASES:
-            continue
-        if q is None and f.parentJoint != 0:
-            continue
-        out[str(f.name)] = robot.frame_pose(str(f.name), q_arr)
-    return out
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q_arr)  # once, for every frame
+    return {
+        str(model.frames[i].name): np.asarray(data.oMf[i].homogeneous).copy()
+        for i in sorted(_link_frames(robot))
+        if q is not None or model.frames[i].parentJoint == 0
+    }
+
+
+def _link_frames(robot: Robot) -> set[int]:
+    """Indices of the robot's link frames a ``frame_id`` may name (world's aliases excluded)."""
+    return {
+        i
+        for i, f in enumerate(robot.model.frames)
+        if f.type == pin.FrameType.BODY and f.name not in WORLD_ALIASES
+    }
 
 
 def scene_from_moveit_dict(
@@ -662,9 +668,8 @@ def scene_from_moveit_dict(
             logger.warning("the scene's robot_state is not used: %s", e)
             q_scene, why = None, f"is malformed ({e})"
         all_frames.update(robot_frames(robot, q_scene))
-        everything = robot_frames(robot, robot.rest_configuration())
-        links = set(everything)
-        unplaced = {link: why for link in everything if link not in all_frames}
+        links = {str(robot.model.frames[i].name) for i in _link_frames(robot)}
+        unplaced = {link: why for link in links if link not in all_frames}
     all_frames.update(frames or {})
     in_world = "world" in data
     world = as_mapping("world", data.get("world")) if in_world else data
