@@ -133,13 +133,16 @@ def moveit_driver_values(
     drivers = driver_limits(text)
     if not drivers:
         return {}
-    state: dict[str, float] = {}
-    if Path(scene_path).suffix.lower() != SCENE_SUFFIX:
-        state = scene_joint_state(load_yaml(scene_path, what="planning scene"))
-    # the request's start state only (its goal may name frames only a robot knows)
+    # the request's start state only (its goal may name frames only a robot knows); the
+    # scene's robot_state, under it, is read only when the request leaves a driver out (a
+    # large scene is slow to parse, and the query parses it again)
     own = load_yaml(request_path, what="motion plan request")
     start = as_mapping("start_state", as_mapping("request", own).get("start_state"))
-    state.update(joint_positions("start_state.joint_state", start.get("joint_state")))
+    requested = joint_positions("start_state.joint_state", start.get("joint_state"))
+    state: dict[str, float] = {}
+    if set(drivers) - set(requested) and Path(scene_path).suffix.lower() != SCENE_SUFFIX:
+        state = scene_joint_state(load_yaml(scene_path, what="planning scene"))
+    state.update(requested)
     out: dict[str, float] = {}
     for d, v in state.items():
         if d in drivers:
