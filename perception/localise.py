@@ -28,7 +28,7 @@ import cv2
 import numpy as np
 
 from perception._validation import as_float, as_int, short
-from perception.camera import Camera
+from perception.camera import DEFAULT_DEPTH_SCALE_M, Camera
 from perception.detection import Detection, check_rgb
 from perception.errors import NoValidDepthError, PerceptionInputError
 from perception.observation import FruitObservation
@@ -110,7 +110,9 @@ class LocaliserConfig:
 
 
 def check_depth(
-    depth: object, shape_hw: tuple[int, int] | None = None, depth_scale_m: float = 0.001
+    depth: object,
+    shape_hw: tuple[int, int] | None = None,
+    depth_scale_m: float = DEFAULT_DEPTH_SCALE_M,
 ) -> np.ndarray:
     """Validate a depth map and return it as (H, W) float32 metres with 0 for no depth.
 

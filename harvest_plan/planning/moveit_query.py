@@ -84,9 +84,7 @@ def chain_joints(robot: Robot, link: str) -> tuple[str, ...]:
         RobotModelError: no such frame, or nothing moves it.
     """
     model = robot.model
-    if not model.existFrame(link):
-        raise RobotModelError(f"no frame {link!r} in the robot model")
-    joint = model.frames[frame_index(model, link)].parentJoint
+    joint = model.frames[frame_index(model, link)].parentJoint  # raises for no such frame
     names = tuple(str(model.names[j]) for j in model.supports[joint] if j != 0)
     if not names:
         raise RobotModelError(f"frame {link!r} is fixed to the root; no joint moves it")
