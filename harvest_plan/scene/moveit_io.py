@@ -110,6 +110,7 @@ from harvest_plan.scene.moveit_mesh import mesh_from_message
 from harvest_plan.scene.moveit_text import (
     SCENE_SUFFIX,
     load_moveit_text_scene,
+    moveit_shapes,
     save_moveit_text_scene,
 )
 from harvest_plan.scene.scene import ANY_LINK, Box, Cylinder, Mesh, Primitive, Scene, Sphere
@@ -745,23 +746,16 @@ def _object_msg(obj: Primitive) -> dict[str, Any]:
     if isinstance(obj, Mesh):
         mesh = {"vertices": obj.vertices_m.tolist(), "triangles": obj.triangles.tolist()}
         return {**msg, "meshes": [mesh], "mesh_poses": [ident], "operation": 0}
-    if isinstance(obj, Sphere):
-        prims = [{"type": 2, "dimensions": [obj.radius_m]}]
-        poses = [ident]
-    elif isinstance(obj, Box):
-        prims, poses = [{"type": 1, "dimensions": list(obj.size_m)}], [ident]
-    elif isinstance(obj, Cylinder):
-        prims, poses = [{"type": 3, "dimensions": [obj.length_m, obj.radius_m]}], [ident]
-    else:  # Capsule: MoveIt has none; write its exact union, a cylinder and two end spheres.
-        prims, poses = [], []
-        if obj.length_m > 0.0:
-            prims.append({"type": 3, "dimensions": [obj.length_m, obj.radius_m]})
-            poses.append(ident)
-        for sign in (-1.0, 1.0) if obj.length_m > 0.0 else (0.0,):
-            T = np.eye(4)
-            T[2, 3] = sign * 0.5 * obj.length_m
-            prims.append({"type": 2, "dimensions": [obj.radius_m]})
-            poses.append(_pose_msg(T))
+    prims, poses = [], []
+    for shape, T in moveit_shapes(obj):  # a capsule: a cylinder and two end spheres
+        if isinstance(shape, Sphere):
+            prims.append({"type": 2, "dimensions": [shape.radius_m]})
+        elif isinstance(shape, Box):
+            prims.append({"type": 1, "dimensions": list(shape.size_m)})
+        else:
+            assert isinstance(shape, Cylinder)
+            prims.append({"type": 3, "dimensions": [shape.length_m, shape.radius_m]})
+        poses.append(_pose_msg(T))
     return {**msg, "primitives": prims, "primitive_poses": poses, "operation": 0}
 
 

@@ -78,6 +78,7 @@ from harvest_plan.scene.yaml_input import bounded_text, read_input_file
 __all__ = [
     "SCENE_SUFFIX",
     "load_moveit_text_scene",
+    "moveit_shapes",
     "save_moveit_text_scene",
     "scene_from_moveit_text",
     "scene_to_moveit_text",
@@ -354,8 +355,12 @@ def _shape_lines(obj: Primitive, T_obj_shape: np.ndarray) -> list[str]:
     return [*head, *_pose_lines(T_obj_shape), "0 0 0 0"]
 
 
-def _object_shapes(obj: Primitive) -> list[tuple[Primitive, np.ndarray]]:
-    """``obj`` as MoveIt shapes in its own frame; a capsule as a cylinder and two spheres."""
+def moveit_shapes(obj: Primitive) -> list[tuple[Primitive, np.ndarray]]:
+    """``obj`` as MoveIt shapes, each with its pose in ``obj``'s frame (both writers use it).
+
+    Itself, or for a capsule (MoveIt has none) its exact union: a cylinder and two end
+    spheres, one sphere if it has no length.
+    """
     if not isinstance(obj, Capsule):
         return [(obj, np.eye(4))]
     out: list[tuple[Primitive, np.ndarray]] = []
@@ -393,7 +398,7 @@ def scene_to_moveit_text(scene: Scene, *, name: str = "harvest_plan") -> str:
                 f"object name {short(obj.name)} would not read back from a .scene file (a line "
                 "break, or white space at either end); rename it or save the scene as YAML"
             )
-        shapes = _object_shapes(obj)
+        shapes = moveit_shapes(obj)
         out += [f"* {obj.name}", *_pose_lines(obj.pose), str(len(shapes))]
         for shape, T in shapes:
             out += _shape_lines(shape, T)
