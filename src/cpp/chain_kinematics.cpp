@@ -42,6 +42,34 @@ ChainKinematics::ChainKinematics(const pinocchio::Model& model) {
     joints_[j - 1] = {static_cast<int>(model.parents[j]), model.joints[j].idx_q(),
                       name[prefix.size()] == 'R', name.back() - 'X', model.jointPlacements[j]};
   }
+  // Pinocchio numbers a parent before its children, so one pass assigns the branches.
+  branch_of_.assign(joints_.size(), 0);
+  for (int j = 1; j < nj; ++j) {
+    const int parent = joints_[j - 1].parent;
+    if (parent == 0) {
+      branch_of_[j - 1] = static_cast<int>(branches_.size());
+      branches_.emplace_back();
+    } else {
+      branch_of_[j - 1] = branch_of_[parent - 1];
+    }
+    branches_[branch_of_[j - 1]].push_back(j);
+  }
+}
+
+void ChainKinematics::place(int j, const double* q, pinocchio::Data& data) const {
+  const Joint& J = joints_[j - 1];
+  const pinocchio::SE3& P = J.placement;
+  const double qj = q[J.iq];
+  pinocchio::SE3 L;
+  if (J.revolute)
+    L = J.axis == 0 ? revolute<0>(P, qj) : J.axis == 1 ? revolute<1>(P, qj) : revolute<2>(P, qj);
+  else
+    L = J.axis == 0 ? prismatic<0>(P, qj) : J.axis == 1 ? prismatic<1>(P, qj) : prismatic<2>(P, qj);
+  // As pinocchio::forwardKinematics: oMi = oMi[parent] * liMi (liMi itself for the root).
+  if (J.parent > 0)
+    data.oMi[j] = data.oMi[J.parent] * L;
+  else
+    data.oMi[j] = L;
 }
 
 void ChainKinematics::compute(const double* q, pinocchio::Data& data,
@@ -49,21 +77,15 @@ void ChainKinematics::compute(const double* q, pinocchio::Data& data,
   const int nj = static_cast<int>(joints_.size()) + 1;
   for (int j = 1; j < nj; ++j) {
     if (keep_still && moving != nullptr && !(*moving)[j]) continue;
-    const Joint& J = joints_[j - 1];
-    const pinocchio::SE3& P = J.placement;
-    const double qj = q[J.iq];
-    pinocchio::SE3 L;
-    if (J.revolute)
-      L = J.axis == 0 ? revolute<0>(P, qj) : J.axis == 1 ? revolute<1>(P, qj) : revolute<2>(P, qj);
-    else
-      L = J.axis == 0   ? prismatic<0>(P, qj)
-          : J.axis == 1 ? prismatic<1>(P, qj)
-                        : prismatic<2>(P, qj);
-    // As pinocchio::forwardKinematics: oMi = oMi[parent] * liMi (liMi itself for the root).
-    if (J.parent > 0)
-      data.oMi[j] = data.oMi[J.parent] * L;
-    else
-      data.oMi[j] = L;
+    place(j, q, data);
+  }
+}
+
+void ChainKinematics::compute_branch(int b, const double* q, pinocchio::Data& data,
+                                     const std::vector<char>* moving, bool keep_still) const {
+  for (int j : branches_[b]) {
+    if (keep_still && moving != nullptr && !(*moving)[j]) continue;
+    place(j, q, data);
   }
 }
 

@@ -27,6 +27,15 @@ class ChainKinematics {
   void compute(const double* q, pinocchio::Data& data, const std::vector<char>* moving = nullptr,
                bool keep_still = false) const;
 
+  /// Branches: the subtrees of the root's children (a dual-arm robot on a fixed body has one
+  /// per arm). branch(j) of Pinocchio joint j >= 1; compute_branch places the joints of one
+  /// branch only, as compute does (a joint's parent is in its branch), so a caller that needs
+  /// the joints of one arm can leave the other's for later.
+  int n_branches() const { return static_cast<int>(branches_.size()); }
+  int branch(int j) const { return branch_of_[j - 1]; }
+  void compute_branch(int b, const double* q, pinocchio::Data& data,
+                      const std::vector<char>* moving = nullptr, bool keep_still = false) const;
+
  private:
   struct Joint {
     int parent;
@@ -37,6 +46,9 @@ class ChainKinematics {
   };
   // Index j - 1 for Pinocchio joint j (a copy: the table outlives no model it points into).
   std::vector<Joint, Eigen::aligned_allocator<Joint>> joints_;
+  std::vector<int> branch_of_;              // per joint j - 1: its branch
+  std::vector<std::vector<int>> branches_;  // per branch: its joints, parents first
+  void place(int j, const double* q, pinocchio::Data& data) const;
   bool ok_ = false;
 };
 

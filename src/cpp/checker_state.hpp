@@ -9,6 +9,7 @@
 #include <memory>
 #include <string>
 #include <utility>
+#include <numeric>
 #include <vector>
 
 #include "capsule_layer.hpp"
@@ -227,7 +228,7 @@ struct CheckerState {
     int a, b;  // robot object; robot object or kSceneTag + scene index
     std::uint32_t hits;
   };
-  static constexpr size_t kHot = 8;
+  static constexpr size_t kHot = 32;
   std::vector<HotPair> hot;
   // The learned pairs are tried first only while they pay: while at least one check in eight
   // (kHotOn) collides at one of them, in a moving average over ~1 / kHotStep checks. Trying
@@ -249,6 +250,14 @@ struct CheckerState {
   // Active pairs of two moving objects with a mesh among them: checked last, after the scene,
   // so that a state that collides anywhere else never pays for a mesh traversal.
   std::vector<std::pair<int, int>> mesh_pairs;
+  // With the online ordering, the fast model's mesh pairs (which are never learned: see
+  // learn) are tried in an order of their own: a pair that collides moves ahead of the pairs
+  // that collided less often (`mesh_order`: indices into mesh_pairs; `mesh_hits`: the counts,
+  // parallel to it). Every mesh pair is tested unless one collides, so the verdict is the
+  // same in any order; a state colliding at a mesh pair stops at the first one. Without the
+  // ordering the loop keeps mesh_pairs' fixed order.
+  std::vector<int> mesh_order;
+  std::vector<std::uint32_t> mesh_hits;
   // Active pairs of a still object (first) and a moving one (second), grouped by the still
   // object: when the box around all moving objects misses a still object's box, its whole
   // group is skipped. Empty unless the checker is restricted to a joint group.
@@ -342,6 +351,11 @@ struct CheckerState {
     int begin, end;  // group pair: its slots run_slots[begin, end)
   };
   std::vector<Run> runs;
+  // With the online ordering, a run whose slot collides moves ahead of the runs that
+  // collided less often (`run_order`, `run_hits`), as the mesh pairs do (mesh_order): every
+  // slot is tested unless one collides, so the verdict is the same in any order.
+  std::vector<int> run_order;
+  std::vector<std::uint32_t> run_hits;
   std::vector<int> run_slots;
   std::vector<int> run_la, run_lb;      // layer segments of run_slots' two objects
   std::vector<unsigned char> run_near;  // per check: the slots of a run whose boxes touch
@@ -453,6 +467,9 @@ struct CheckerState {
         by_still[a].push_back(b);
     }
     still_pairs.assign(by_still.begin(), by_still.end());
+    mesh_order.resize(mesh_pairs.size());
+    std::iota(mesh_order.begin(), mesh_order.end(), 0);
+    mesh_hits.assign(mesh_pairs.size(), 0);
     if (layer_ok) build_layer_pairs();
   }
 
@@ -729,6 +746,9 @@ struct CheckerState {
       run_la.push_back(obj_li[slots[s].first]);
       run_lb.push_back(obj_li[slots[s].second]);
     }
+    run_order.resize(runs.size());
+    std::iota(run_order.begin(), run_order.end(), 0);
+    run_hits.assign(runs.size(), 0);
     size_t longest = 0;
     for (const auto& r : runs) longest = std::max(longest, static_cast<size_t>(r.end - r.begin));
     run_near.assign(longest, 0);
@@ -870,6 +890,11 @@ struct CheckerState {
     const int a = obj_li[i], j = sc_li[k];
     if (a < 0 || j == -1) return false;
     seg(a);
+    // The two boxes first (the scene pass's first test: boxes apart by more than the margin
+    // prove the pair apart), then the closed form.
+    if (seg_box_apart(a, j >= 0 ? sc_seg_box : sc_box_box,
+                      static_cast<size_t>(j >= 0 ? j : -2 - j)))
+      return true;
     if (j >= 0) return layer::apart(segs, a, sc_segs, j);
     unsigned char nb;
     layer::boxes_near(segs, a, sc_boxes, -2 - j, -1 - j, &nb);
@@ -878,11 +903,13 @@ struct CheckerState {
 
   /// True when the box of layer segment li and the box of scene leaf l are apart by more than
   /// the margin: the test of layer::aabbs_near, so it holds for every object box of the leaf.
-  bool leaf_apart(int li, size_t l) const {
+  bool leaf_apart(int li, size_t l) const { return seg_box_apart(li, leaf_box, l); }
+  /// True when the box of layer segment li and box l of `b` are apart by more than the margin
+  /// (the test of layer::aabbs_near).
+  bool seg_box_apart(int li, const layer::Aabbs& b, size_t l) const {
     const double* lo = &seg_lo[3 * li];
     const double* hi = &seg_hi[3 * li];
     const double m = layer::kLayerMargin;
-    const layer::Aabbs& b = leaf_box;
     return (b.lx[l] > hi[0] + m) | (b.ly[l] > hi[1] + m) | (b.lz[l] > hi[2] + m) |
            (b.ux[l] < lo[0] - m) | (b.uy[l] < lo[1] - m) | (b.uz[l] < lo[2] - m);
   }
@@ -983,9 +1010,10 @@ struct CheckerState {
     {
       HP_PROF(kSlots);
       bool placed = false;
-      for (const auto& r : runs) {
+      for (size_t ri = 0; ri < runs.size(); ++ri) {
+        const Run& r = runs[ordering ? run_order[ri] : ri];
         if (r.gp < 0) {
-          if (slot_collides(r.begin)) return true;
+          if (slot_collides(r.begin)) return run_hit(ri);
           continue;
         }
         if (gpair_apart(r.gp)) continue;
@@ -998,7 +1026,7 @@ struct CheckerState {
         layer::box_pairs_near(seg_lo.data(), seg_hi.data(), &run_la[r.begin], &run_lb[r.begin],
                               static_cast<size_t>(r.end - r.begin), run_near.data());
         for (int k = r.begin; k < r.end; ++k)
-          if (run_near[k - r.begin] && slot_collides(run_slots[k])) return true;
+          if (run_near[k - r.begin] && slot_collides(run_slots[k])) return run_hit(ri);
       }
     }
     {
@@ -1021,7 +1049,8 @@ struct CheckerState {
       }
     }
     HP_PROF(kMesh);
-    for (const auto& [a, b] : mesh_pairs) {
+    for (size_t m = 0; m < mesh_pairs.size(); ++m) {
+      const auto [a, b] = mesh_pairs[ordering ? mesh_order[m] : m];
       if (tested_self[a * n + b] == gen) continue;
       ensure(a);
       ensure(b);
@@ -1029,19 +1058,50 @@ struct CheckerState {
       if (self_collides(a, b)) {
         hit_a = a;
         hit_b = b;
+        if (ordering) move_up(mesh_order, mesh_hits, m);
         return true;
       }
     }
     return false;
   }
 
+  /// Count a collision at position m of an order (counts in `hits`, parallel to it) and move
+  /// it ahead of the items that collided less often.
+  static void move_up(std::vector<int>& order, std::vector<std::uint32_t>& hits, size_t m) {
+    if (++hits[m] >= (1u << 20))
+      for (auto& h : hits) h /= 2;
+    for (; m > 0 && hits[m - 1] < hits[m]; --m) {
+      std::swap(hits[m - 1], hits[m]);
+      std::swap(order[m - 1], order[m]);
+    }
+  }
+  /// A slot of run ri collided: with the online ordering, move the run up; true.
+  bool run_hit(size_t ri) {
+    if (ordering) move_up(run_order, run_hits, ri);
+    return true;
+  }
+
   bool use_layer() const { return layer_ok && prefilter; }
 
+  // Lazy kinematics (the fast model's layer with the learned pairs tried first, the compiled
+  // kinematics, a robot of several branches: ChainKinematics::branch): the learned pairs
+  // place the branches of their objects on demand (need_joint), so that a state colliding at
+  // a learned pair of one arm never places the other arm; every later stage runs after
+  // all_branches(). The placements are compute()'s, joint by joint.
+  const double* lazy_q = nullptr;         // the configuration of the branches still to place
+  std::vector<std::uint32_t> branch_gen;  // per branch: placed in check `gen`
+
   /// Joint placements of q; robot objects are placed on demand (ensure) or all (place_all).
-  void kinematics(const double* q) {
+  /// With `lazy` (where allowed), the joints are placed by need_joint and all_branches.
+  void kinematics(const double* q, bool lazy = false) {
+    const bool compiled = compiled_kinematics && w->chain->ok();
+    // A first call with the shortcuts on places every joint: the still ones are kept from it.
+    lazy = lazy && compiled && (placed_still || !shortcuts) && w->chain->n_branches() > 1;
     {
       HP_PROF(kKin);
-      if (compiled_kinematics && w->chain->ok()) {
+      if (lazy) {
+        branch_gen.resize(static_cast<size_t>(w->chain->n_branches()), 0);
+      } else if (compiled) {
         w->chain->compute(q, data, &joint_moving, shortcuts && placed_still);
       } else {
         Eigen::Map<const Eigen::VectorXd> qm(q, w->model.nq);
@@ -1054,10 +1114,34 @@ struct CheckerState {
       std::fill(tested_scene.begin(), tested_scene.end(), 0);
       std::fill(seg_gen.begin(), seg_gen.end(), 0);
       std::fill(rbox_gen.begin(), rbox_gen.end(), 0);
+      std::fill(branch_gen.begin(), branch_gen.end(), 0);
       gen = 1;
     }
     if (!placed_still) std::fill(placed_once.begin(), placed_once.end(), 0);
     placed_still = true;
+    lazy_q = lazy ? q : nullptr;
+  }
+
+  /// With lazy kinematics: place the branch of Pinocchio joint j (0, the world: nothing).
+  void need_joint(int j) {
+    if (lazy_q == nullptr || j == 0) return;
+    const int b = w->chain->branch(j);
+    if (branch_gen[b] == gen) return;
+    branch_gen[b] = gen;
+    HP_PROF(kKin);
+    // lazy implies placed_still or no shortcuts: the keep flag of kinematics() is `shortcuts`
+    w->chain->compute_branch(b, lazy_q, data, &joint_moving, shortcuts);
+  }
+  /// With lazy kinematics: place every branch not placed yet, and stop being lazy.
+  void all_branches() {
+    if (lazy_q == nullptr) return;
+    for (int b = 0; b < w->chain->n_branches(); ++b)
+      if (branch_gen[b] != gen) {
+        branch_gen[b] = gen;
+        HP_PROF(kKin);
+        w->chain->compute_branch(b, lazy_q, data, &joint_moving, shortcuts);
+      }
+    lazy_q = nullptr;
   }
 
   /// Place robot object i for the current check (once per check).
@@ -1090,6 +1174,9 @@ struct CheckerState {
       ++prof::counters().cnt[prof::kHotTest];
 #endif
       const int a = hot[h].a, b = hot[h].b;
+      // Every placement a pair test reads is of its objects' joints (lazy kinematics).
+      need_joint(gs->objs[a].joint);
+      if (b < kSceneTag) need_joint(gs->objs[b].joint);
       if (!layer) ensure(a);
       bool c;
       if (b >= kSceneTag) {
@@ -1529,16 +1616,12 @@ struct CheckerState {
 
   bool in_collision(const double* q) {
     hit_a = hit_b = -1;
-    kinematics(q);
     const bool try_hot = ordering && hot_rate >= kHotOn;
+    kinematics(q, try_hot && use_layer());
     if (use_layer()) {
 #ifdef HP_PROFILE
       ++prof::counters().checks;
 #endif
-      {
-        HP_PROF(kSegs);
-        layer_segments();
-      }
       bool c;
       {
         HP_PROF(kHot);
@@ -1547,6 +1630,11 @@ struct CheckerState {
       if (c) {
         note_hot(true);
       } else {
+        all_branches();
+        {
+          HP_PROF(kSegs);
+          layer_segments();
+        }
         c = layered_collides();
         if (ordering) after_fixed_order(c);
       }
