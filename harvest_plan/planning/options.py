@@ -196,10 +196,14 @@ class PlanOptions:
             while a tree grown from the start must hit the pocket exactly. Bidirectional
             planners are indifferent. ``"start"`` plans as given. Default ``"goal"``.
         pair_ordering: The planning checker tests first the pairs (robot-robot or
-            robot-scene) that collided in its earlier checks, most frequent first, placing only
-            the objects they need; a state that collides where its neighbours along a motion
-            did then costs the kinematics and one pair test. The tests are the same, so are
-            the verdicts (and the seeded paths); False keeps the fixed order (for benchmarks).
+            robot-scene) that collided in its earlier checks (up to 32, most frequent first),
+            placing only the objects they need and, on a robot of several branches (two arms
+            on a fixed body), only the joints of the branches they touch; a state that
+            collides where its neighbours along a motion did then costs one arm's kinematics
+            and one pair test. With the ``fast`` model, its mesh-checked pairs and its groups
+            of self pairs are also tried in the order of how often each collided. The tests
+            are the same, so are the verdicts (and the seeded paths); False keeps the fixed
+            order (for benchmarks).
         capsule_prefilter: With the ``fast`` model, the checker first tests the link
             capsules against the closed-form scene objects (spheres, capsules, cylinders
             through their bounding capsules, boxes) and against each other (robot boxes as
