@@ -117,6 +117,11 @@ struct NarrowTest {
   // The geometries of pre and exact, for the confirming coal::collide (null: not needed).
   const coal::CollisionGeometry *pre_a = nullptr, *pre_b = nullptr;
   const coal::CollisionGeometry *ex_a = nullptr, *ex_b = nullptr;
+  // A mesh against a shape: Coal is asked for contacts. Without them, Coal 3.0.3 misses some
+  // contacts of a triangle and a shape: a panda link mesh 2.3 mm deep in a box was called
+  // free (found by comparing the exact model with and without its sphere trees on 20k
+  // random panda states).
+  bool mesh_shape = false;
 
   static std::shared_ptr<coal::CollisionGeometry> capsule_around(const coal::CollisionGeometry* g) {
     if (g->getNodeType() != coal::GEOM_CYLINDER) return nullptr;
@@ -146,6 +151,7 @@ struct NarrowTest {
       ex_a = a;
       ex_b = b;
     }
+    mesh_shape = is_bvh(a) != is_bvh(b);
     if (is_bvh(a) || is_bvh(b)) return;
     bound_a = capsule_around(a);
     bound_b = capsule_around(b);
@@ -186,6 +192,11 @@ struct NarrowTest {
                  const coal::CollisionRequest& req, bool use_pre = true) const {
 #endif
     if (pre && use_pre && !hit(*pre, pre_a, pre_b, ta, tb, req)) return false;
+    if (mesh_shape) {
+      coal::CollisionRequest with_contacts = req;
+      with_contacts.enable_contact = true;
+      return hit(*exact, ex_a, ex_b, ta, tb, with_contacts);
+    }
     return hit(*exact, ex_a, ex_b, ta, tb, req);
   }
 };
@@ -1252,8 +1263,10 @@ struct CheckerState {
   std::vector<int> near_buf;
 
   bool pair_collides(coal::CollisionObject* a, coal::CollisionObject* b) {
+    coal::CollisionRequest with_contacts = req;  // see NarrowTest::mesh_shape
+    with_contacts.enable_contact = true;
     coal::CollisionResult res;
-    return coal::collide(a, b, req, res) > 0;
+    return coal::collide(a, b, with_contacts, res) > 0;
   }
 
   /// True when the sphere trees prove the auxiliary objects i and j apart (see aux_spheres).

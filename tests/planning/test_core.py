@@ -337,6 +337,41 @@ def test_learned_pair_order_keeps_every_verdict(ur5_planner, dual_arm, robot_kin
             np.testing.assert_array_equal(v, exact, err_msg=str(key))
 
 
+@pytest.mark.parametrize(
+    ("q", "size", "centre"),
+    [
+        (
+            [2.719645708810976, 2.9367776375788672, -1.1425601959911071, -0.5398922705396991,
+             2.128100008053524, -0.5866735905335991],
+            [0.22275004598018866, 0.39005944470641085, 0.14991283007495249],
+            [-0.23701413472015997, 0.0076059003890591725, 0.025084232453065625],
+        ),
+        (
+            [0.8165015197293437, 4.618120504740627, -1.3153577279909434, 6.225742837502873,
+             1.667127817882129, -2.3944128516840384],
+            [0.27161453974594074, 0.38860258337278686, 0.28907268780836887],
+            [-0.13473841839042566, 0.3385945971490405, 0.6341770099051918],
+        ),
+    ],
+)  # fmt: skip
+def test_the_exact_model_catches_a_mesh_in_a_box_coal_misses_without_contacts(
+    ur5_planner, q, size, centre
+):
+    # Found on 100k random UR5 states among boxes: the upper-arm mesh crosses the box, and
+    # Coal 3.0.3 calls the pair free unless contacts are requested. The exact model (the
+    # re-validation of every path) called both states free with the sphere trees, and Coal
+    # alone did too.
+    T = np.eye(4)
+    T[:3, 3] = centre
+    handle = ur5_planner._make_handle(Scene((Box("box", tuple(size), T),)))
+    Q = np.ascontiguousarray([q])
+    for spheres in (True, False):
+        free, _ = ur5_planner.world.time_checks(Q, "exact", "broad", handle, spheres=spheres)
+        assert not free[0], spheres
+    free, _ = ur5_planner.world.time_checks(Q, "fast", "culled", handle)
+    assert not free[0]
+
+
 def test_fast_model_catches_a_contact_coal_misses_in_one_argument_order(dual_arm):
     # Found on 100k random orchard states (benchmarks/verify_verdicts.py): the upper tool's
     # cylinder sits 31 mm deep in the forearm mesh; Coal 3.0.3 reports the forearm's convex
