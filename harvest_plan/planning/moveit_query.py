@@ -255,8 +255,8 @@ def query_from_moveit(
             scene, req,
         )  # fmt: skip
     assert req.goal_link is not None and req.goal_pose is not None
-    if req.group is not None and req.group in robot.groups:
-        joints = tuple(robot.groups[req.group].joint_names)
+    if req.group is not None and (req.group in robot.groups or req.group in robot.srdf_unloaded):
+        joints = tuple(robot.group(req.group).joint_names)  # an unloaded group: its reason
     else:
         joints = chain_joints(robot, req.goal_link)
     grp = robot.group(list(joints))

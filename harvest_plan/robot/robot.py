@@ -166,6 +166,8 @@ class Robot:
             meshes take ~0.5 s, which a planning call would otherwise pay every time).
         groups: Joint groups by name; always holds ``"all"`` (every 1-DoF joint except
             mimic drivers).
+        srdf_unloaded: SRDF groups left out because they name a joint, link or group the
+            URDF lacks (group name → the reason); :meth:`group` refuses them with it.
         disabled_link_pairs: Sorted link-name pairs never checked for collision.
         adjacent_disabled: Whether the adjacent link pairs are among them (the default rule
             without an SRDF; see the module docstring).
@@ -284,6 +286,7 @@ class Robot:
         self._geom_data = pin.GeometryData(self.collision_model)
         disable_cached_gjk_guess(self._geom_data)
         self.groups: dict[str, JointGroup] = {}
+        self.srdf_unloaded: dict[str, str] = {}
         self._held_warned: set[str] = set()  # mimic drivers check_full has warned about
         drivers = set(followers.values())
         for d in sorted(drivers):
@@ -345,7 +348,10 @@ class Robot:
             srdf_path: Optional SRDF; exactly its ``disable_collisions`` pairs are not checked
                 (as in MoveIt), and its ``<group>`` elements become joint groups (their
                 joints a planner can move; :mod:`harvest_plan.robot.srdf`) unless
-                ``groups`` names the same group. Without it the adjacent link pairs
+                ``groups`` names the same group. A group that names a joint, link or group
+                the URDF lacks is not loaded (a warning says why, and :meth:`group` refuses
+                it with that reason): the robot's other groups stay usable, as in MoveIt,
+                which drops the missing member instead. Without it the adjacent link pairs
                 (parent/child of one joint) are not checked, the rule MoveIt's Setup
                 Assistant always applies.
             groups: Optional joint groups, name → joint names (non-empty, no repeats).
@@ -390,7 +396,13 @@ class Robot:
             mimic_driver_values=mimic_driver_values,
         )
         if srdf_path is not None:
-            robot._add_srdf_groups(read_srdf_groups(srdf_path, xml), set(groups or ()))
+            unloaded: dict[str, str] = {}
+            srdf_groups = read_srdf_groups(srdf_path, xml, unloaded)
+            for name, why in unloaded.items():
+                if name not in (groups or {}):
+                    log.warning("SRDF group %r is not loaded: %s", name, why)
+                    robot.srdf_unloaded[name] = why
+            robot._add_srdf_groups(srdf_groups, set(groups or ()))
         return robot
 
     def _add_srdf_groups(self, srdf: Mapping[str, Sequence[str]], given: set[str]) -> None:
@@ -479,6 +491,10 @@ class Robot:
             try:
                 return self.groups[joints]
             except KeyError:
+                if joints in self.srdf_unloaded:
+                    raise RobotModelError(
+                        f"SRDF group {joints!r} was not loaded: {self.srdf_unloaded[joints]}"
+                    ) from None
                 raise RobotModelError(
                     f"unknown joint group {joints!r}; groups are {sorted(self.groups)}"
                 ) from None

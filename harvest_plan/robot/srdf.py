@@ -90,12 +90,21 @@ def _tree(urdf_xml: str) -> tuple[list[str], dict[str, str], dict[str, tuple[str
     return names, joint_of_child, ends
 
 
-def read_srdf_groups(srdf_path: str | Path, urdf_xml: str) -> dict[str, list[str]]:
+def read_srdf_groups(
+    srdf_path: str | Path, urdf_xml: str, unloaded: dict[str, str] | None = None
+) -> dict[str, list[str]]:
     """Group name → the URDF joints of that SRDF group, in the URDF's order.
 
+    Args:
+        srdf_path: SRDF file.
+        urdf_xml: The URDF the SRDF describes.
+        unloaded: If given, a group that names a joint, link or group that does not exist
+            (or a chain that is not one) is left out and its reason stored here (group name →
+            message), instead of refusing the file; a group containing such a group too.
+
     Raises:
-        RobotModelError: the SRDF cannot be read, or a group names a joint, link or group
-            that does not exist (a chain: its base or tip link).
+        RobotModelError: the SRDF cannot be read, or (without ``unloaded``) a group names a
+            joint, link or group that does not exist (a chain: its base or tip link).
     """
     path = Path(srdf_path)
     root = _srdf_root(path)
@@ -155,4 +164,14 @@ def read_srdf_groups(srdf_path: str | Path, urdf_xml: str) -> dict[str, list[str
                 out |= joints_of(item.get("name", ""), (*seen, name))
         return out
 
-    return {name: [j for j in order if j in joints_of(name, ())] for name in elements}
+    groups: dict[str, list[str]] = {}
+    for name in elements:
+        try:
+            joints = joints_of(name, ())
+        except RobotModelError as e:
+            if unloaded is None:
+                raise
+            unloaded[name] = str(e)
+            continue
+        groups[name] = [j for j in order if j in joints]
+    return groups

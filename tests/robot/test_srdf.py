@@ -91,6 +91,30 @@ def test_a_group_naming_what_is_not_there_is_refused(tmp_path: Path, group, matc
         read_srdf_groups(tmp_path / "r.srdf", _urdf())
 
 
+def test_a_robot_leaves_a_group_naming_what_is_not_there_out_and_refuses_it_by_name(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    # example-robot-data's baxter SRDF: group 'whole_body' names 'baxter/head_pan', which its
+    # URDF lacks; the robot and its other groups must still load
+    (tmp_path / "r.urdf").write_text(_urdf())
+    (tmp_path / "r.srdf").write_text(
+        '<robot name="r"><group name="arm"><joint name="a"/><joint name="b"/></group>'
+        '<group name="body"><joint name="a"/><joint name="ghost/pan"/></group>'
+        '<group name="both"><group name="arm"/><group name="body"/></group></robot>'
+    )
+    with caplog.at_level(logging.WARNING, logger="harvest_plan.robot"):
+        robot = Robot.from_urdf(tmp_path / "r.urdf", srdf_path=tmp_path / "r.srdf")
+    assert robot.groups["arm"].joint_names == ("a", "b")
+    assert "body" not in robot.groups and "both" not in robot.groups
+    assert "SRDF group 'body' is not loaded" in caplog.text and "'ghost/pan'" in caplog.text
+    for name in ("body", "both"):  # 'both' contains the broken group
+        with pytest.raises(RobotModelError, match=f"SRDF group '{name}' was not loaded: .*"
+                           "names no joint 'ghost/pan'"):  # fmt: skip
+            robot.group(name)
+    with pytest.raises(RobotModelError, match="unknown joint group 'nope'"):
+        robot.group("nope")
+
+
 def test_group_names_in_file_order(tmp_path: Path) -> None:
     (tmp_path / "r.srdf").write_text(SRDF)
     assert srdf_group_names(tmp_path / "r.srdf") == ("arm", "wrist", "hand", "arm_and_hand")
