@@ -7,9 +7,9 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <numeric>
 #include <string>
 #include <utility>
-#include <numeric>
 #include <vector>
 
 #include "capsule_layer.hpp"
