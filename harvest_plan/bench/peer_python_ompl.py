@@ -155,7 +155,7 @@ class PeerProblem:
         """
         model = robot.model
         if isinstance(joints, str):
-            group = robot.groups[joints]
+            group = robot.group(joints)
             names = tuple(group.joint_names)
             lower, upper = np.asarray(group.lower), np.asarray(group.upper)
         else:

@@ -94,6 +94,11 @@ def chain_joints(robot: Robot, link: str) -> tuple[str, ...]:
 def _check_group(
     robot: Robot, group: str, srdf_path: str | Path | None, request_path: str | Path
 ) -> None:
+    if group in robot.srdf_unloaded and group not in robot.groups:
+        raise RobotModelError(
+            f"{request_path}: group_name {group!r} is an SRDF group that was not loaded: "
+            f"{robot.srdf_unloaded[group]}"
+        )
     known = list(
         dict.fromkeys((*robot.groups, *(srdf_group_names(srdf_path) if srdf_path else ())))
     )
@@ -255,8 +260,8 @@ def query_from_moveit(
             scene, req,
         )  # fmt: skip
     assert req.goal_link is not None and req.goal_pose is not None
-    if req.group is not None and (req.group in robot.groups or req.group in robot.srdf_unloaded):
-        joints = tuple(robot.group(req.group).joint_names)  # an unloaded group: its reason
+    if req.group is not None and req.group in robot.groups:
+        joints = tuple(robot.groups[req.group].joint_names)
     else:
         joints = chain_joints(robot, req.goal_link)
     grp = robot.group(list(joints))

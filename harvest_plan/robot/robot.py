@@ -399,7 +399,7 @@ class Robot:
             unloaded: dict[str, str] = {}
             srdf_groups = read_srdf_groups(srdf_path, xml, unloaded)
             for name, why in unloaded.items():
-                if name not in (groups or {}):
+                if name not in (groups or {}) and name != "all":  # the robot's own, as below
                     log.warning("SRDF group %r is not loaded: %s", name, why)
                     robot.srdf_unloaded[name] = why
             robot._add_srdf_groups(srdf_groups, set(groups or ()))

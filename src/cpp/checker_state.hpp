@@ -261,10 +261,10 @@ struct CheckerState {
   // Active pairs of two moving objects with a mesh among them: checked last, after the scene,
   // so that a state that collides anywhere else never pays for a mesh traversal.
   std::vector<std::pair<int, int>> mesh_pairs;
-  // With the online ordering, the fast model's mesh pairs (which are never learned: see
-  // learn) are tried in an order of their own: a pair that collides moves ahead of the pairs
-  // that collided less often (`mesh_order`: indices into mesh_pairs; `mesh_hits`: the counts,
-  // parallel to it). Every mesh pair is tested unless one collides, so the verdict is the
+  // With the online ordering, the fast model's mesh pairs (those with its exact meshes are
+  // never learned: see learn) are tried in an order of their own: a pair that collides moves ahead
+  // of the pairs that collided less often (`mesh_order`: indices into mesh_pairs; `mesh_hits`: the
+  // counts, parallel to it). Every mesh pair is tested unless one collides, so the verdict is the
   // same in any order; a state colliding at a mesh pair stops at the first one. Without the
   // ordering the loop keeps mesh_pairs' fixed order.
   std::vector<int> mesh_order;

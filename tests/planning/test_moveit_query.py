@@ -47,6 +47,19 @@ def test_unknown_group_name_is_an_error_naming_the_known_groups(tmp_path):
         _query(tmp_path, plain, srdf=False)
 
 
+@pytest.mark.parametrize("srdf", [True, False])
+def test_a_group_the_srdf_could_not_load_is_refused_with_its_reason(tmp_path, srdf):
+    robot = _files(tmp_path, extra="group_name: body\n")
+    (tmp_path / "two.srdf").write_text(
+        _SRDF.replace("</robot>", '<group name="body"><joint name="ghost"/></group></robot>')
+    )
+    robot = Robot.from_urdf(tmp_path / "two.urdf", srdf_path=tmp_path / "two.srdf")
+    assert "body" in robot.srdf_unloaded and "arm" in robot.groups
+    with pytest.raises(RobotModelError, match="group_name 'body' is an SRDF group that was not "
+                       "loaded: .*names no joint 'ghost'"):  # fmt: skip
+        _query(tmp_path, robot, srdf=srdf)
+
+
 @pytest.mark.parametrize("group", ["arm", "all"])
 def test_known_group_names_are_accepted(tmp_path, group):
     robot = _files(tmp_path, extra=f"group_name: {group}\n")
