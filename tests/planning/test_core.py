@@ -326,6 +326,11 @@ def test_learned_pair_order_keeps_every_verdict(ur5_planner, dual_arm, robot_kin
             for mv in ([], moving) if moving else ([],):
                 free, _ = w.time_checks(Q, model, method, handle, moving=mv, ordering=ordering)
                 verdict[model, ordering, bool(mv)] = np.asarray(free, dtype=bool)
+    # the fast model without the narrow-phase shortcuts (its lazy kinematics place every
+    # joint then), and its learned order with a restricted checker
+    for mv in ([], moving) if moving else ([],):
+        free, _ = w.time_checks(Q, "fast", "culled", handle, moving=mv, shortcuts=False)
+        verdict["fast", True, bool(mv), "no shortcuts"] = np.asarray(free, dtype=bool)
     exact = verdict["exact", False, False]
     assert 0.05 < exact.mean() < 0.95  # both verdicts present
     for key, v in verdict.items():
