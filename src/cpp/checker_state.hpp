@@ -165,6 +165,13 @@ struct NarrowTest {
     }
   }
 
+  /// `req` with contacts requested (see mesh_shape and hit).
+  static coal::CollisionRequest with_contacts(const coal::CollisionRequest& req) {
+    coal::CollisionRequest r = req;
+    r.enable_contact = true;
+    return r;
+  }
+
   static bool hit(const coal::ComputeCollision& f, const coal::CollisionGeometry* ga,
                   const coal::CollisionGeometry* gb, const coal::Transform3s& ta,
                   const coal::Transform3s& tb, const coal::CollisionRequest& req) {
@@ -172,10 +179,8 @@ struct NarrowTest {
     if (f(ta, tb, req, r) > 0) return true;
     if (ga == nullptr) return false;
     // With contacts requested: without them Coal's GJK stops early and can miss the contact.
-    coal::CollisionRequest confirm = req;
-    confirm.enable_contact = true;
     coal::CollisionResult r2;
-    return coal::collide(gb, tb, ga, ta, confirm, r2) > 0;
+    return coal::collide(gb, tb, ga, ta, with_contacts(req), r2) > 0;
   }
 
   bool collides(const coal::Transform3s& ta, const coal::Transform3s& tb,
@@ -192,12 +197,7 @@ struct NarrowTest {
                  const coal::CollisionRequest& req, bool use_pre = true) const {
 #endif
     if (pre && use_pre && !hit(*pre, pre_a, pre_b, ta, tb, req)) return false;
-    if (mesh_shape) {
-      coal::CollisionRequest with_contacts = req;
-      with_contacts.enable_contact = true;
-      return hit(*exact, ex_a, ex_b, ta, tb, with_contacts);
-    }
-    return hit(*exact, ex_a, ex_b, ta, tb, req);
+    return hit(*exact, ex_a, ex_b, ta, tb, mesh_shape ? with_contacts(req) : req);
   }
 };
 
@@ -1135,24 +1135,21 @@ struct CheckerState {
 
   /// With lazy kinematics: place the branch of Pinocchio joint j (0, the world: nothing).
   void need_joint(int j) {
-    if (lazy_q == nullptr || j == 0) return;
-    const int b = w->chain->branch(j);
+    if (lazy_q != nullptr && j != 0) place_branch(w->chain->branch(j));
+  }
+  /// With lazy kinematics: place every branch not placed yet, and stop being lazy.
+  void all_branches() {
+    if (lazy_q == nullptr) return;
+    for (int b = 0; b < w->chain->n_branches(); ++b) place_branch(b);
+    lazy_q = nullptr;
+  }
+  /// Branch b of lazy_q, once per check.
+  void place_branch(int b) {
     if (branch_gen[b] == gen) return;
     branch_gen[b] = gen;
     HP_PROF(kKin);
     // lazy implies placed_still or no shortcuts: the keep flag of kinematics() is `shortcuts`
     w->chain->compute_branch(b, lazy_q, data, &joint_moving, shortcuts);
-  }
-  /// With lazy kinematics: place every branch not placed yet, and stop being lazy.
-  void all_branches() {
-    if (lazy_q == nullptr) return;
-    for (int b = 0; b < w->chain->n_branches(); ++b)
-      if (branch_gen[b] != gen) {
-        branch_gen[b] = gen;
-        HP_PROF(kKin);
-        w->chain->compute_branch(b, lazy_q, data, &joint_moving, shortcuts);
-      }
-    lazy_q = nullptr;
   }
 
   /// Place robot object i for the current check (once per check).
@@ -1263,10 +1260,8 @@ struct CheckerState {
   std::vector<int> near_buf;
 
   bool pair_collides(coal::CollisionObject* a, coal::CollisionObject* b) {
-    coal::CollisionRequest with_contacts = req;  // see NarrowTest::mesh_shape
-    with_contacts.enable_contact = true;
-    coal::CollisionResult res;
-    return coal::collide(a, b, with_contacts, res) > 0;
+    coal::CollisionResult res;  // with contacts: see NarrowTest::mesh_shape
+    return coal::collide(a, b, NarrowTest::with_contacts(req), res) > 0;
   }
 
   /// True when the sphere trees prove the auxiliary objects i and j apart (see aux_spheres).
