@@ -673,13 +673,59 @@ NB_MODULE(_ext, m) {
             s.t[r] -= pose(c, r) * pose(c, 3);
           }
         }
-        std::vector<std::uint32_t> stack;
-        return hp::layer::tree_solid_test(t, s, stack, budget);
+        std::vector<std::uint32_t> stack, doubt;
+        const int verdict = hp::layer::tree_solid_doubt(t, s, stack, budget, doubt);
+        if (verdict != hp::layer::tree_solid_test(t, s, stack, budget))
+          throw std::logic_error("tree_solid_doubt and tree_solid_test disagree");
+        return std::make_tuple(verdict, doubt);
       },
       "V"_a, "F"_a, "leaf_radius"_a, "kind"_a, "dims"_a, "pose"_a, "budget"_a = 64,
       "The sphere tree of a mesh against a solid (kind 0 sphere (r), 1 capsule (r, half "
-      "length), 2 cylinder (r, half length), 3 box (half sides); pose T_mesh_solid): 0 proven "
-      "apart, 1 proven touching, 2 in doubt.");
+      "length), 2 cylinder (r, half length), 3 box (half sides); pose T_mesh_solid): (0 proven "
+      "apart, 1 proven touching, 2 in doubt; the triangles left in doubt, empty when the "
+      "budget ran out).");
+  m.def(
+      "triangles_apart",
+      [](Mat P, Mat Q, double margin) {
+        if (P.shape(0) != 3 || P.shape(1) != 3 || Q.shape(0) != 3 || Q.shape(1) != 3)
+          throw std::invalid_argument("P and Q must be (3, 3): a triangle's vertices (m)");
+        return hp::layer::triangles_apart(P.data(), Q.data(), margin);
+      },
+      "P"_a, "Q"_a, "margin"_a,
+      "True when a plane separates triangles P and Q (rows: vertices, m) with margin (m) to "
+      "spare.");
+  m.def(
+      "trees_doubt",
+      [](Mat Va, nb::ndarray<const int, nb::ndim<2>, nb::c_contig, nb::device::cpu> Fa, Mat Vb,
+         nb::ndarray<const int, nb::ndim<2>, nb::c_contig, nb::device::cpu> Fb, double leaf_radius,
+         Mat pose, int budget) {
+        if (Va.shape(1) != 3 || Fa.shape(1) != 3 || Vb.shape(1) != 3 || Fb.shape(1) != 3)
+          throw std::invalid_argument("V must be (n, 3) and F (m, 3)");
+        if (pose.shape(0) != 4 || pose.shape(1) != 4)
+          throw std::invalid_argument("pose must be 4x4");
+        const auto tree = [&](Mat V, const auto& F) {
+          std::vector<double> v(V.data(), V.data() + V.size());
+          std::vector<int> f(F.data(), F.data() + F.size());
+          for (int i : f)
+            if (i < 0 || static_cast<size_t>(i) >= V.shape(0))
+              throw std::invalid_argument("F indexes a vertex out of range");
+          return hp::layer::build_sphere_tree(v, f, leaf_radius);
+        };
+        const auto a = tree(Va, Fa), b = tree(Vb, Fb);
+        double R[9], t[3];  // x_a = R x_b + t for the pose T_a_b
+        for (int r = 0; r < 3; ++r) {
+          for (int c = 0; c < 3; ++c) R[3 * r + c] = pose(r, c);
+          t[r] = pose(r, 3);
+        }
+        std::vector<std::uint32_t> stack;
+        std::vector<std::pair<std::uint32_t, std::uint32_t>> doubt;
+        const int v = hp::layer::trees_doubt(a, b, R, t, stack, budget, doubt);
+        return std::make_tuple(v, doubt);
+      },
+      "Va"_a, "Fa"_a, "Vb"_a, "Fb"_a, "leaf_radius"_a, "pose"_a, "budget"_a = 256,
+      "Two meshes' sphere trees (mesh b placed in a's frame by pose T_a_b): (0 proven apart, 1 "
+      "proven touching, 2 in doubt; the pairs of triangles left in doubt, empty when the "
+      "budget ran out).");
   m.def(
       "sphere_tree_check",
       [](Mat V, nb::ndarray<const int, nb::ndim<2>, nb::c_contig, nb::device::cpu> F,

@@ -1294,36 +1294,6 @@ struct CheckerState {
     return d2 > rr * rr;
   }
 
-  /// Two meshes with sphere trees: true when the trees find two crossing triangles (the
-  /// meshes then touch, which Coal's mesh test finds too).
-  bool aux_cross(int i, int j) {
-    const auto& oi = gs->objs[i];
-    const auto& oj = gs->objs[j];
-    if (!oi.tree && oj.tree) return aux_cross(j, i);
-    if (oi.tree && !oj.tree) return aux_cap[j] && tree_solid_cross(i, j);
-    if (!oi.tree || !oj.tree) return false;
-    const pinocchio::SE3 Mij =
-        (data.oMi[oi.joint] * oi.placement).actInv(data.oMi[oj.joint] * oj.placement);
-    const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mij.rotation();
-    const Eigen::Vector3d t = Mij.translation();
-    return layer::trees_cross(*oi.tree, *oj.tree, R.data(), t.data(), tree_stack, kCrossBudget);
-  }
-  static constexpr int kCrossBudget = 16;  // leaf pairs whose triangles aux_cross tests
-
-  /// Mesh i (with a tree) entering auxiliary primitive j (see layer::tree_solid_cross).
-  bool tree_solid_cross(int i, int j) {
-    layer::Solid s{};
-    if (!solid_of(i, j, s)) return false;
-    const auto& oi = gs->objs[i];
-    const auto& oj = gs->objs[j];
-    const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
-    const auto& Jj = data.oMi[oj.joint];
-    const Eigen::Vector3d a = Mi.actInv(Jj.act(aux_a[j]));
-    const Eigen::Vector3d d = Mi.actInv(Jj.act(aux_b[j])) - a;
-    return layer::tree_solid_cross(*oi.tree, s, a.data(), d.data(), aux_r[j], tree_stack,
-                                   kCrossBudget);
-  }
-
   /// The kind and dimensions of a Coal sphere, capsule, cylinder or box as a layer::Solid
   /// (false for any other geometry); the caller sets its pose.
   static bool solid_shape(const coal::CollisionGeometry* g, layer::Solid& s) {
@@ -1355,16 +1325,6 @@ struct CheckerState {
     return true;
   }
 
-  /// Auxiliary primitive j as a solid placed in mesh i's frame; false for other geometry.
-  bool solid_of(int i, int j, layer::Solid& s) const {
-    const auto& oi = gs->objs[i];
-    const auto& oj = gs->objs[j];
-    if (!solid_shape(oj.geom.get(), s)) return false;
-    const pinocchio::SE3 Mi = data.oMi[oi.joint] * oi.placement;
-    set_solid_pose(s, (data.oMi[oj.joint] * oj.placement).actInv(Mi));  // mesh -> solid
-    return true;
-  }
-
   /// The solid's pose: the mesh frame in the solid's (mesh -> solid).
   static void set_solid_pose(layer::Solid& s, const pinocchio::SE3& M) {
     const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = M.rotation();
@@ -1372,29 +1332,29 @@ struct CheckerState {
     for (int c = 0; c < 3; ++c) s.t[c] = M.translation()[c];
   }
 
-  /// layer::tree_solid_test of a mesh's tree against a solid placed by set_solid_pose, as
-  /// kFree, kHit or kDoubt.
-  int tree_solid_verdict(const layer::SphereTree& tree, const layer::Solid& s) {
-    switch (layer::tree_solid_test(tree, s, tree_stack, kSolidBudget)) {
-      case layer::kSolidApart: return kFree;
-      case layer::kSolidHit: return kHit;
-      default: return kDoubt;
-    }
-  }
-
   /// Sphere-tree verdict of the auxiliary pair (i, j) (kFree, kHit or kDoubt): a mesh against
-  /// a primitive by the exact solid (layer::tree_solid_test), two meshes (or two primitives)
-  /// by aux_apart, then aux_cross.
+  /// a solid primitive by tree_solid_at, two meshes by trees_verdict (both end in Coal's own
+  /// tests of the triangles in doubt), a mesh against another primitive (or two primitives) by
+  /// aux_apart.
   int aux_verdict(int i, int j) {
     const auto& oi = gs->objs[i];
     const auto& oj = gs->objs[j];
     if (!oi.tree && oj.tree) return aux_verdict(j, i);
     layer::Solid s{};
-    if (oi.tree && !oj.tree && solid_of(i, j, s)) return tree_solid_verdict(*oi.tree, s);
-    if (aux_apart(i, j)) return kFree;
-    return aux_cross(i, j) ? kHit : kDoubt;
+    if (oi.tree && !oj.tree && solid_shape(oj.geom.get(), s))
+      return tree_solid_at(*oi.tree, pose_of(i), oj.geom.get(), pose_of(j));
+    if (oi.tree && oj.tree) {  // in the order of the pair's exact test (see exact_collides)
+      return i < j ? trees_verdict(*oi.tree, pose_of(i), *oj.tree, pose_of(j))
+                   : trees_verdict(*oj.tree, pose_of(j), *oi.tree, pose_of(i));
+    }
+    return aux_apart(i, j) ? kFree : kDoubt;
   }
-  static constexpr int kSolidBudget = 64;  // leaves whose triangles tree_solid_test tests
+
+  /// Robot object i's placement in the world (its Coal transform, once placed: see ensure).
+  pinocchio::SE3 pose_of(int i) const {
+    const auto& o = gs->objs[i];
+    return data.oMi[o.joint] * o.placement;
+  }
 
   /// Verdict of the shortcuts for the auxiliary pair (i, j): kFree when no guard pair touches
   /// or the sphere trees or the convex hulls are apart, kHit when the trees find crossing
@@ -1496,25 +1456,65 @@ struct CheckerState {
     return pinocchio::SE3(T.getRotation(), T.getTranslation());
   }
 
-  /// A mesh's tree placed at M_tree against geometry g placed at M_g (world frame): the
-  /// verdict of tree_solid_verdict, kDoubt when g is not a solid primitive.
+  /// A mesh's tree placed at M_tree against geometry g placed at M_g (world frame): kFree,
+  /// kHit or kDoubt by layer::tree_solid_doubt, then the triangles it leaves in doubt; kDoubt
+  /// when g is not a solid primitive or the doubt outgrows kDoubtBudget leaves.
   int tree_solid_at(const layer::SphereTree& tree, const pinocchio::SE3& M_tree,
                     const coal::CollisionGeometry* g, const pinocchio::SE3& M_g) {
     layer::Solid s{};
     if (!solid_shape(g, s)) return kDoubt;
     set_solid_pose(s, M_g.actInv(M_tree));  // mesh -> solid
-    return tree_solid_verdict(tree, s);
+    const int v = layer::tree_solid_doubt(tree, s, tree_stack, kDoubtBudget, doubt_tris);
+    if (v != layer::kSolidDoubt) return v == layer::kSolidHit ? kHit : kFree;
+    if (doubt_tris.empty()) return kDoubt;
+    // The triangles in doubt, each by Coal's own test of a triangle against a shape: what its
+    // mesh test runs on each triangle near the shape (triangle first, the mesh's transform;
+    // contacts requested, as NarrowTest::mesh_shape).
+    const coal::Transform3s tm = tf_from_se3(M_tree), tg = tf_from_se3(M_g);
+    const coal::CollisionRequest r = NarrowTest::with_contacts(req);
+    for (const auto f : doubt_tris) {
+      const auto tri = triangle_of(tree, f);
+      coal::CollisionResult res;
+      if (coal::collide(&tri, tm, g, tg, r, res) > 0) return kHit;
+    }
+    return kFree;
+  }
+  // Leaves (a mesh against a primitive) and pairs of leaves (two meshes) whose triangles the
+  // trees test before the doubt is left to Coal's test of the whole meshes.
+  static constexpr int kDoubtBudget = 256, kPairBudget = 256;
+  std::vector<std::uint32_t> doubt_tris;  // scratch: triangles (pairs) in doubt
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> doubt_pairs;
+
+  /// Triangle f of a tree's mesh (its frame), as Coal's mesh tests build it.
+  static coal::TriangleP triangle_of(const layer::SphereTree& tree, std::uint32_t f) {
+    const auto v = [&](int k) {
+      const double* x = &tree.V[3 * static_cast<size_t>(tree.T[3 * static_cast<size_t>(f) + k])];
+      return coal::Vec3s(x[0], x[1], x[2]);
+    };
+    return coal::TriangleP(v(0), v(1), v(2));
   }
 
-  /// Two meshes' trees placed at Ma and Mb (world frame): kFree when apart, kHit when two of
-  /// their triangles cross, else kDoubt.
+  /// Two meshes' trees placed at Ma and Mb (world frame; a is the first of the pair's exact
+  /// test): kFree when apart, kHit when two of their triangles cross, kDoubt when the trees
+  /// leave more in doubt than kDoubtBudget; else the pairs of triangles in doubt decide, each
+  /// by Coal's own triangle-triangle test (what its mesh test runs on each pair near contact).
   int trees_verdict(const layer::SphereTree& a, const pinocchio::SE3& Ma,
                     const layer::SphereTree& b, const pinocchio::SE3& Mb) {
     const pinocchio::SE3 Mab = Ma.actInv(Mb);  // b's frame in a's
     const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R = Mab.rotation();
     const Eigen::Vector3d t = Mab.translation();
     if (layer::trees_apart(a, b, R.data(), t.data(), tree_stack)) return kFree;
-    return layer::trees_cross(a, b, R.data(), t.data(), tree_stack, kCrossBudget) ? kHit : kDoubt;
+    const int v =
+        layer::trees_doubt(a, b, R.data(), t.data(), tree_stack, kPairBudget, doubt_pairs);
+    if (v != layer::kSolidDoubt) return v == layer::kSolidHit ? kHit : kFree;
+    if (doubt_pairs.empty()) return kDoubt;
+    const coal::Transform3s ta = tf_from_se3(Ma), tb = tf_from_se3(Mb);
+    for (const auto& [fa, fb] : doubt_pairs) {
+      const auto p = triangle_of(a, fa), q = triangle_of(b, fb);
+      coal::CollisionResult res;
+      if (coal::collide(&p, ta, &q, tb, req, res) > 0) return kHit;
+    }
+    return kFree;
   }
 
   bool scene_collides(int i, int k) {

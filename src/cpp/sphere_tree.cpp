@@ -436,45 +436,6 @@ void solid_axis(const Solid& s, double* c0, double* c1) {
 
 }  // namespace
 
-bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, const double* d,
-                      double rc, std::vector<std::uint32_t>& stack, int budget) {
-  if (a.size() == 0 || a.tri_off.empty()) return false;
-  // The solid's axis (its points inside it, up to the margin), in its own frame.
-  double c0[3], c1[3];
-  solid_axis(s, c0, c1);
-  const bool axis = s.kind != Solid::kSphere;
-  unsigned char near[16];
-  seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), 0, 1, near);
-  if (!near[0]) return false;
-  stack.clear();
-  stack.push_back(0);
-  while (!stack.empty() && budget > 0) {
-    const std::uint32_t i = stack.back();
-    stack.pop_back();
-    if (a.count[i] == 0) {
-      --budget;
-      for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
-        double q[9];
-        const size_t f = a.tris[u];
-        for (int v = 0; v < 3; ++v) {
-          const double* x = &a.V[3 * static_cast<size_t>(a.T[3 * f + v])];
-          for (int c = 0; c < 3; ++c)
-            q[3 * v + c] =
-                s.R[3 * c] * x[0] + s.R[3 * c + 1] * x[1] + s.R[3 * c + 2] * x[2] + s.t[c];
-          if (inside(s, q + 3 * v)) return true;
-        }
-        if (axis && segment_through(s, c0, c1, q)) return true;
-      }
-      continue;
-    }
-    const size_t f = a.first[i], n = a.count[i];
-    seg_spheres_near(p, d, rc, a.x.data(), a.y.data(), a.z.data(), a.r.data(), f, f + n, near);
-    for (size_t k = 0; k < n; ++k)
-      if (near[k]) stack.push_back(static_cast<std::uint32_t>(f + k));
-  }
-  return false;
-}
-
 namespace {
 
 /// Distance (>= 0) from x (solid frame) to the solid, and the depth (>= 0) of x inside it:
@@ -716,10 +677,10 @@ int triangle_solid(const Solid& s, const double* q, const double* c0, const doub
   return subdivided(s, q, leaf);
 }
 
-}  // namespace
-
-int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack,
-                    int budget) {
+/// tree_solid_test; with `doubt`, the triangles left in doubt are appended to it (cleared
+/// when the budget runs out).
+int solid_walk(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack, int budget,
+               std::vector<std::uint32_t>* doubt_tris) {
   if (a.size() == 0 || a.tri_off.empty()) return kSolidDoubt;
   double c0[3], c1[3];
   solid_axis(s, c0, c1);
@@ -749,7 +710,10 @@ int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32
       for (std::uint32_t k = a.first[i]; k < a.first[i] + a.count[i]; ++k) stack.push_back(k);
       continue;
     }
-    if (budget-- <= 0) return kSolidDoubt;
+    if (budget-- <= 0) {
+      if (doubt_tris) doubt_tris->clear();
+      return kSolidDoubt;
+    }
     for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
       double q[9];
       const size_t f = a.tris[u];
@@ -758,19 +722,133 @@ int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32
       const double leaf[4] = {y[0], y[1], y[2], a.r[i]};
       const int r = triangle_solid(s, q, c0, c1, leaf);
       if (r == kSolidHit) return kSolidHit;
-      if (r == kSolidDoubt) doubt = true;
+      if (r == kSolidDoubt) {
+        doubt = true;
+        if (doubt_tris) doubt_tris->push_back(static_cast<std::uint32_t>(f));
+      }
     }
   }
   return doubt ? kSolidDoubt : kSolidApart;
+}
+
+}  // namespace
+
+int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack,
+                    int budget) {
+  return solid_walk(a, s, stack, budget, nullptr);
+}
+
+int tree_solid_doubt(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack,
+                     int budget, std::vector<std::uint32_t>& doubt) {
+  doubt.clear();
+  const int v = solid_walk(a, s, stack, budget, &doubt);
+  if (v != kSolidDoubt) {
+    doubt.clear();
+    return v;
+  }
+  std::sort(doubt.begin(), doubt.end());
+  doubt.erase(std::unique(doubt.begin(), doubt.end()), doubt.end());
+  return v;
 }
 
 bool triangles_cross(const double* p, const double* q) {
   return edge_through(p, q) || edge_through(q, p);
 }
 
-bool trees_cross(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
-                 std::vector<std::uint32_t>& stack, int budget) {
-  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return false;
+namespace {
+
+/// A set of pairs of triangle indices, cleared in O(1) (generation stamps); open addressing.
+class PairSet {
+ public:
+  void clear() {
+    if (++gen_ == 0) {  // the stamps wrapped: start over
+      std::fill(stamp_.begin(), stamp_.end(), 0);
+      gen_ = 1;
+    }
+    n_ = 0;
+  }
+  /// True when (a, b) was not in the set (it is now).
+  bool insert(std::uint32_t a, std::uint32_t b) {
+    if (2 * (n_ + 1) > stamp_.size()) grow();
+    const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | b;
+    const size_t mask = stamp_.size() - 1;
+    for (size_t h = hash(key) & mask;; h = (h + 1) & mask) {
+      if (stamp_[h] != gen_) {
+        stamp_[h] = gen_;
+        key_[h] = key;
+        ++n_;
+        return true;
+      }
+      if (key_[h] == key) return false;
+    }
+  }
+
+ private:
+  static size_t hash(std::uint64_t k) {
+    k ^= k >> 33;
+    k *= 0xff51afd7ed558ccdULL;
+    k ^= k >> 33;
+    return static_cast<size_t>(k);
+  }
+  void grow() {
+    std::vector<std::uint64_t> keys;
+    for (size_t h = 0; h < stamp_.size(); ++h)
+      if (stamp_[h] == gen_) keys.push_back(key_[h]);
+    const size_t size = std::max<size_t>(1024, 2 * stamp_.size());
+    key_.assign(size, 0);
+    stamp_.assign(size, 0);
+    gen_ = 1;
+    n_ = 0;
+    for (const auto k : keys)
+      insert(static_cast<std::uint32_t>(k >> 32), static_cast<std::uint32_t>(k));
+  }
+  std::vector<std::uint64_t> key_;
+  std::vector<std::uint32_t> stamp_;
+  std::uint32_t gen_ = 1;
+  size_t n_ = 0;
+};
+
+}  // namespace
+
+bool triangles_apart(const double* p, const double* q, double margin) {
+  double ep[3][3], eq[3][3];
+  for (int e = 0; e < 3; ++e) {
+    sub(p + 3 * ((e + 1) % 3), p + 3 * e, ep[e]);
+    sub(q + 3 * ((e + 1) % 3), q + 3 * e, eq[e]);
+  }
+  // The projections of both triangles on w are apart by more than margin |w|.
+  const auto apart_along = [&](const double* w) {
+    const double ww = dot3(w, w);
+    if (!(ww > 0)) return false;
+    double p0 = dot3(w, p), p1 = p0, q0 = dot3(w, q), q1 = q0;
+    for (int v = 1; v < 3; ++v) {
+      const double a = dot3(w, p + 3 * v), b = dot3(w, q + 3 * v);
+      p0 = std::min(p0, a);
+      p1 = std::max(p1, a);
+      q0 = std::min(q0, b);
+      q1 = std::max(q1, b);
+    }
+    const double m = margin * std::sqrt(ww);
+    return p1 + m < q0 || q1 + m < p0;
+  };
+  double w[3];
+  cross3(ep[0], ep[1], w);
+  if (apart_along(w)) return true;
+  cross3(eq[0], eq[1], w);
+  if (apart_along(w)) return true;
+  for (const auto& a : ep)
+    for (const auto& b : eq) {
+      cross3(a, b, w);
+      if (apart_along(w)) return true;
+    }
+  return false;
+}
+
+int trees_doubt(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                std::vector<std::uint32_t>& stack, int budget,
+                std::vector<std::pair<std::uint32_t, std::uint32_t>>& doubt) {
+  doubt.clear();
+  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return kSolidDoubt;
   const auto in_a = [&](const double* x, double* c) {
     c[0] = R[0] * x[0] + R[1] * x[1] + R[2] * x[2] + t[0];
     c[1] = R[3] * x[0] + R[4] * x[1] + R[5] * x[2] + t[1];
@@ -789,26 +867,36 @@ bool trees_cross(const SphereTree& a, const SphereTree& b, const double* R, cons
       for (int c = 0; c < 3; ++c)
         out[3 * v + c] = m.V[3 * static_cast<size_t>(m.T[3 * static_cast<size_t>(f) + v]) + c];
   };
-  if (!near(0, 0)) return false;
+  if (!near(0, 0)) return kSolidApart;
+  static thread_local PairSet seen;
+  seen.clear();
   stack.clear();
   stack.push_back(0);
   stack.push_back(0);
-  while (!stack.empty() && budget > 0) {
+  while (!stack.empty()) {
     const std::uint32_t j = stack.back();
     stack.pop_back();
     const std::uint32_t i = stack.back();
     stack.pop_back();
     const bool leaf_i = a.count[i] == 0, leaf_j = b.count[j] == 0;
     if (leaf_i && leaf_j) {  // the triangles of both leaves
-      --budget;
+      if (budget-- <= 0) {
+        doubt.clear();
+        return kSolidDoubt;
+      }
       for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
         double p[9];
         tri(a, a.tris[u], p);
         for (std::uint32_t w = b.tri_off[j]; w < b.tri_off[j + 1]; ++w) {
+          if (!seen.insert(a.tris[u], b.tris[w])) continue;  // a pair cut into several leaves
           double qb[9], q[9];
           tri(b, b.tris[w], qb);
           for (int v = 0; v < 3; ++v) in_a(qb + 3 * v, q + 3 * v);
-          if (triangles_cross(p, q)) return true;
+          if (triangles_cross(p, q)) {
+            doubt.clear();
+            return kSolidHit;
+          }
+          if (!triangles_apart(p, q, kLayerMargin)) doubt.emplace_back(a.tris[u], b.tris[w]);
         }
       }
     } else if (!leaf_i && (leaf_j || a.r[i] >= b.r[j])) {
@@ -825,7 +913,10 @@ bool trees_cross(const SphereTree& a, const SphereTree& b, const double* R, cons
         }
     }
   }
-  return false;
+  if (doubt.empty()) return kSolidApart;
+  std::sort(doubt.begin(), doubt.end());
+  doubt.erase(std::unique(doubt.begin(), doubt.end()), doubt.end());
+  return kSolidDoubt;
 }
 
 HP_LAYER_CLONES bool tree_segment_apart(const SphereTree& a, const double* p, const double* d,

@@ -64,13 +64,6 @@ std::pair<double, double> sphere_tree_excess(const SphereTree& t, const SphereTr
 bool trees_apart(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
                  std::vector<std::uint32_t>& stack);
 
-/// Tree b placed in a's frame as for trees_apart: true when some triangle of a and some
-/// triangle of b provably cross (an edge of one passes through the other's interior, by more
-/// than kCrossMargin on every side), so that the meshes touch. Tests the triangles of at most
-/// `budget` pairs of overlapping leaves; false proves nothing.
-bool trees_cross(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
-                 std::vector<std::uint32_t>& stack, int budget);
-
 /// A solid primitive in its own frame (Coal's conventions: capsule and cylinder along z of
 /// half length h, box of half sides hx, hy, hz, sphere), placed so that x_solid = R x + t for
 /// a point x of a tree's frame (R row-major).
@@ -79,13 +72,6 @@ struct Solid {
   double r = 0, h = 0, hx = 0, hy = 0, hz = 0;
   double R[9], t[3];
 };
-
-/// Tree a against a solid whose bounding capsule is p + s d (a's frame), radius rc: true when
-/// some triangle of a provably enters the solid (a vertex, or the point where the solid's axis
-/// crosses the triangle, inside it by more than kCrossMargin), so that the mesh touches it.
-/// Tests the triangles of at most `budget` leaves near the capsule; false proves nothing.
-bool tree_solid_cross(const SphereTree& a, const Solid& s, const double* p, const double* d,
-                      double rc, std::vector<std::uint32_t>& stack, int budget);
 
 /// Verdicts of tree_solid_test.
 enum SolidVerdict { kSolidApart = 0, kSolidHit = 1, kSolidDoubt = 2 };
@@ -102,7 +88,29 @@ enum SolidVerdict { kSolidApart = 0, kSolidHit = 1, kSolidDoubt = 2 };
 int tree_solid_test(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack,
                     int budget);
 
-/// Margin (m) of trees_cross: rounding in its tests is ~1e-15 m.
+/// Tree a against the solid as tree_solid_test, listing what it leaves in doubt: a
+/// kSolidDoubt verdict reached within the budget puts in `doubt` the triangles (indices into
+/// a.T, each once, ascending) that no test decided; every other triangle is apart from the
+/// solid. After the budget runs out, or with another verdict, `doubt` is empty.
+int tree_solid_doubt(const SphereTree& a, const Solid& s, std::vector<std::uint32_t>& stack,
+                     int budget, std::vector<std::uint32_t>& doubt);
+
+/// True when a plane separates triangles p and q (9 coordinates each, one frame) with
+/// `margin` (m) to spare; the planes tried are normal to either triangle or to an edge of each.
+bool triangles_apart(const double* p, const double* q, double margin);
+
+/// Tree b placed in a's frame as for trees_apart, down to every pair of leaves in doubt (at
+/// most `budget` of them): kSolidApart when every pair of their triangles is apart
+/// (triangles_apart, kLayerMargin), kSolidHit when two provably cross (triangles_cross), else
+/// kSolidDoubt with the pairs of triangles (indices into a.T and b.T, each pair once) that no
+/// test decided in `doubt`: every other pair is apart. After the budget runs out, kSolidDoubt
+/// with `doubt` empty.
+int trees_doubt(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                std::vector<std::uint32_t>& stack, int budget,
+                std::vector<std::pair<std::uint32_t, std::uint32_t>>& doubt);
+
+/// Margin (m) of the crossing tests (triangles_cross, tree_solid_test's proofs of a hit):
+/// rounding in them is ~1e-15 m.
 constexpr double kCrossMargin = 1e-9;
 
 /// True when an edge of triangle p (9 coordinates) passes through triangle q's interior or an

@@ -7,6 +7,7 @@ unsound or empty fails here.
 
 from __future__ import annotations
 
+import coal
 import numpy as np
 
 from harvest_plan._core import _ext
@@ -167,7 +168,8 @@ def test_tree_against_solid_is_sound_and_not_vacuous():
             }[kind]
             T[:3, 3] = p + nrm * (sup + rng.uniform(-1.5e-3, 2.5e-3))
         sd = float(np.min(_solid_signed_distance((P - T[:3, 3]) @ T[:3, :3], kind, dims)))
-        verdict = _ext.tree_solid_test(V, F, 0.004, kind, dims, T, 100000)
+        verdict, doubt = _ext.tree_solid_test(V, F, 0.004, kind, dims, T, 100000)
+        assert (verdict == 2) == (len(doubt) > 0), (k, verdict, doubt)  # the budget is ample
         seen[verdict] += 1
         if verdict == 0:
             assert sd > 0.0, (k, sd)  # proven apart: no surface sample inside the solid
@@ -178,3 +180,124 @@ def test_tree_against_solid_is_sound_and_not_vacuous():
         if sd < -grid - 1e-3:
             assert verdict == 1, (k, sd, verdict)  # clearly entering: decided
     assert seen[0] > 30 and seen[1] > 30, seen
+
+
+def _coal_shape(kind: int, dims: np.ndarray) -> coal.ShapeBase:
+    if kind == 0:
+        return coal.Sphere(dims[0])
+    if kind == 1:
+        return coal.Capsule(dims[0], 2 * dims[1])
+    if kind == 2:
+        return coal.Cylinder(dims[0], 2 * dims[1])
+    return coal.Box(*(2 * dims))
+
+
+def _bvh(V: np.ndarray, F: np.ndarray) -> coal.BVHModelOBBRSS:
+    m = coal.BVHModelOBBRSS()
+    m.beginModel(len(F), len(V))
+    m.addVertices(V)
+    m.addTriangles(F.astype(np.int64))
+    m.endModel()
+    return m
+
+
+def _collides(g1, T1: np.ndarray, g2, T2: np.ndarray, contacts: bool) -> bool:
+    req = coal.CollisionRequest()
+    req.enable_contact = contacts
+    tf1 = coal.Transform3s(T1[:3, :3], T1[:3, 3])
+    tf2 = coal.Transform3s(T2[:3, :3], T2[:3, 3])
+    return coal.collide(g1, tf1, g2, tf2, req, coal.CollisionResult()) > 0
+
+
+def _distance(g1, T1: np.ndarray, g2, T2: np.ndarray) -> float:
+    tf1 = coal.Transform3s(T1[:3, :3], T1[:3, 3])
+    tf2 = coal.Transform3s(T2[:3, :3], T2[:3, 3])
+    return coal.distance(g1, tf1, g2, tf2, coal.DistanceRequest(), coal.DistanceResult())
+
+
+def _tri(V: np.ndarray, f: np.ndarray) -> coal.TriangleP:
+    return coal.TriangleP(V[f[0]], V[f[1]], V[f[2]])
+
+
+def test_the_triangles_a_solid_test_leaves_in_doubt_decide_as_coal_on_the_whole_mesh():
+    # What the checker does with a doubt (CheckerState::tree_solid_at): Coal's test of each
+    # triangle in doubt against the shape must give Coal's verdict on the whole mesh, so every
+    # triangle left out of the list is apart. Nearly tangent solids, as above.
+    V, F = _icosphere(1)
+    V = np.ascontiguousarray(V * np.array([0.06, 0.04, 0.05]))
+    mesh = _bvh(V, F)
+    rng = np.random.default_rng(17)
+    n_doubt = 0
+    for k in range(400):
+        kind = k % 4
+        dims = rng.uniform(0.004, 0.03, 3)
+        T = np.eye(4)
+        T[:3, :3] = _rotation(rng)
+        f = F[rng.integers(len(F))]
+        p = rng.dirichlet(np.full(3, 0.7)) @ V[f]
+        nrm = np.cross(V[f[1]] - V[f[0]], V[f[2]] - V[f[0]])
+        nrm *= np.sign(nrm @ p) / np.linalg.norm(nrm)
+        T[:3, 3] = p + nrm * (np.linalg.norm(T[:3, :3].T @ nrm * dims) + rng.uniform(-5e-5, 5e-5))
+        verdict, doubt = _ext.tree_solid_test(V, F, 0.004, kind, dims, T, 100000)
+        shape = _coal_shape(kind, dims)
+        whole = _collides(mesh, np.eye(4), shape, T, contacts=True)
+        if verdict == 2:
+            n_doubt += 1
+            listed = any(_collides(_tri(V, F[t]), np.eye(4), shape, T, True) for t in doubt)
+            assert listed == whole, (k, kind, doubt)
+        else:
+            assert (verdict == 1) == whole, (k, kind, verdict)
+    assert n_doubt >= 1, n_doubt  # the list was exercised (near-tangent doubts are rare)
+
+
+def test_triangles_apart_is_sound_and_not_vacuous():
+    rng = np.random.default_rng(19)
+    seen = {True: 0, False: 0}
+    margin = 1e-5
+    for _ in range(3000):
+        P = rng.normal(0.0, 0.02, (3, 3))
+        Q = rng.normal(0.0, 0.02, (3, 3)) + rng.normal(0.0, 0.01, 3)
+        apart = _ext.triangles_apart(P, Q, margin)
+        seen[apart] += 1
+        one = np.array([[0, 1, 2]])
+        d = _distance(_bvh(P, one), np.eye(4), _bvh(Q, one), np.eye(4))
+        if apart:
+            assert d > margin * (1 - 1e-6), d
+        elif d > 0.004:  # far apart: some plane of the eleven separates them
+            raise AssertionError(f"not proven apart at {d} m")
+    assert seen[True] > 300 and seen[False] > 300, seen
+
+
+def test_the_pairs_two_trees_leave_in_doubt_decide_as_coal_on_the_whole_meshes():
+    # What the checker does with a doubt of two meshes (CheckerState::trees_verdict): Coal's
+    # triangle-triangle test on the listed pairs must give Coal's verdict on the whole meshes.
+    V, F = _icosphere(1)
+    Va = np.ascontiguousarray(V * np.array([0.06, 0.04, 0.05]))
+    Vb = np.ascontiguousarray(V * np.array([0.03, 0.05, 0.02]))
+    A, B = _bvh(Va, F), _bvh(Vb, F)
+    rng = np.random.default_rng(23)
+    seen = {0: 0, 1: 0, 2: 0}
+    for k in range(300):
+        T = np.eye(4)
+        T[:3, :3] = _rotation(rng)
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        T[:3, 3] = 0.2 * u
+        if k % 3:  # moved in along u to contact, then to within 20 um of it
+            for _ in range(4):
+                T[:3, 3] -= u * _distance(A, np.eye(4), B, T)
+            T[:3, 3] += u * rng.uniform(-2e-5, 2e-5)
+        else:  # anywhere
+            T[:3, 3] = u * rng.uniform(0.02, 0.12)
+        verdict, doubt = _ext.trees_doubt(Va, F, Vb, F, 0.004, T, 100000)
+        whole = _collides(A, np.eye(4), B, T, contacts=False)
+        seen[verdict] += 1
+        if verdict == 2:
+            assert doubt, k  # the budget is ample
+            listed = any(
+                _collides(_tri(Va, F[i]), np.eye(4), _tri(Vb, F[j]), T, False) for i, j in doubt
+            )
+            assert listed == whole, (k, doubt)
+        else:
+            assert (verdict == 1) == whole, (k, verdict)
+    assert seen[0] > 30 and seen[1] > 30 and seen[2] > 3, seen
