@@ -185,6 +185,33 @@ def clip_polygons(
     idx = np.arange(V)
     valid = idx[None, :] < counts[:, None]
     s = np.where(valid, polys @ n - c, 0.0)
+    # Only the polygons the plane crosses need the clipping below: one wholly inside is kept as
+    # it is (the same corners in the same order), one wholly outside is dropped.
+    inside = np.all(~valid | (s <= 0.0), axis=1) & (counts > 0)
+    outside = np.all(~valid | (s > 0.0), axis=1)
+    crossed = ~(inside | outside)
+    if not crossed.all():
+        out = np.zeros((m, V + 1, 3))
+        cnt = np.zeros(m, dtype=counts.dtype)
+        out[inside, :V] = polys[inside]
+        cnt[inside] = counts[inside]
+        if crossed.any():
+            out[crossed], cnt[crossed] = _clip_crossed(polys[crossed], counts[crossed], s[crossed])
+        keep = cnt > 0
+        return out[keep], cnt[keep]
+    return _clip_crossed(polys, counts, s)
+
+
+def _clip_crossed(
+    polys: np.ndarray, counts: np.ndarray, s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The Sutherland–Hodgman step of clip_polygons, given the corners' offsets ``s``.
+
+    ``s`` is 0 on padding; every polygon is returned, an empty one with count 0.
+    """
+    m, V, _ = polys.shape
+    idx = np.arange(V)
+    valid = idx[None, :] < counts[:, None]
     nxt = (idx[None, :] + 1) % np.maximum(counts[:, None], 1)
     vn = np.take_along_axis(polys, nxt[..., None], axis=1)
     sn = np.take_along_axis(s, nxt, axis=1)
@@ -196,9 +223,7 @@ def clip_polygons(
     mask = np.stack([inside, cross], axis=2).reshape(m, 2 * V)
     order = np.argsort(~mask, axis=1, kind="stable")[:, : V + 1]
     out = np.take_along_axis(cand, order[..., None], axis=1)
-    cnt = np.minimum(mask.sum(axis=1), V + 1)
-    keep = cnt > 0
-    return out[keep], cnt[keep]
+    return out, np.minimum(mask.sum(axis=1), V + 1)
 
 
 def _piece_points(piece: _Piece) -> np.ndarray:

@@ -3,7 +3,12 @@ import json
 import numpy as np
 import pytest
 
-from harvest_plan.collision.capsule_fit import clip_polygons, fit_capsule, link_mesh_points
+from harvest_plan.collision.capsule_fit import (
+    _clip_crossed,
+    clip_polygons,
+    fit_capsule,
+    link_mesh_points,
+)
 from harvest_plan.collision.capsules import CapsuleModel, fit_capsules
 from harvest_plan.collision.checker import CollisionChecker
 from harvest_plan.exceptions import InvalidInputError
@@ -121,6 +126,27 @@ def test_clip_polygons_partitions_area():
         valid = np.arange(polys.shape[1])[None, :] < cnt[:, None]
         assert np.all(sign * (polys[valid] @ n - c) <= 1e-12)
     assert area(*left) + area(*right) == pytest.approx(area(tri, counts), rel=1e-9)
+
+
+def test_clip_polygons_passes_whole_polygons_through_as_the_clipping_step_does():
+    # Polygons wholly on one side skip the Sutherland-Hodgman step: the result must be that
+    # step's, corner for corner (so the capsule fits stay bit for bit), with pieces of both
+    # kinds, padded polygons (counts < V), corners on the plane and a plane missing them all.
+    rng = np.random.default_rng(5)
+    polys = rng.normal(size=(400, 3, 3))
+    counts = np.full(400, 3)
+    n = np.array([0.6, 0.0, 0.8])
+    polys[:20, 0] -= np.outer(polys[:20, 0] @ n - 0.6, n)  # a corner on the plane n.x = 0.6
+    once = clip_polygons(polys, counts, -n, -0.25)  # 4-corner pieces and padded triangles
+    for c in (0.25, 0.6, -9.0, 9.0):
+        got = clip_polygons(*once, n, c)
+        s = np.where(np.arange(4)[None, :] < once[1][:, None], once[0] @ n - c, 0.0)
+        ref, ref_cnt = _clip_crossed(*once, s)
+        ref, ref_cnt = ref[ref_cnt > 0], ref_cnt[ref_cnt > 0]
+        assert np.array_equal(got[1], ref_cnt)
+        for poly, want, k in zip(got[0], ref, ref_cnt, strict=True):
+            assert np.array_equal(poly[:k], want[:k])
+    assert 0 < len(clip_polygons(*once, n, 0.6)[1]) < len(once[1])
 
 
 def test_cache_round_trip(ur5, tmp_path):
