@@ -190,16 +190,17 @@ def clip_polygons(
     inside = np.all(~valid | (s <= 0.0), axis=1) & (counts > 0)
     outside = np.all(~valid | (s > 0.0), axis=1)
     crossed = ~(inside | outside)
-    if not crossed.all():
+    if crossed.all():
+        out, cnt = _clip_crossed(polys, counts, s)
+    else:
         out = np.zeros((m, V + 1, 3))
-        cnt = np.zeros(m, dtype=counts.dtype)
+        cnt = np.zeros(m, dtype=np.int64)
         out[inside, :V] = polys[inside]
         cnt[inside] = counts[inside]
         if crossed.any():
             out[crossed], cnt[crossed] = _clip_crossed(polys[crossed], counts[crossed], s[crossed])
-        keep = cnt > 0
-        return out[keep], cnt[keep]
-    return _clip_crossed(polys, counts, s)
+    keep = cnt > 0  # (a NaN offset counts as crossed and clips to nothing)
+    return out[keep], cnt[keep]
 
 
 def _clip_crossed(

@@ -46,6 +46,7 @@ from harvest_plan.robot.urdf_check import (
     check_urdf,
     decode_urdf,
 )
+from harvest_plan.robot.zero_area import drop_zero_area_triangles
 
 __all__ = ["JointGroup", "Robot", "disable_cached_gjk_guess", "frame_index"]
 
@@ -244,6 +245,7 @@ class Robot:
         check_built_collision_model(
             checked, self.model, self.collision_model, f"URDF {urdf_path or 'string'}"
         )
+        drop_zero_area_triangles(self.model, self.collision_model, f"URDF {urdf_path or 'string'}")
         for j in range(1, self.model.njoints):
             if self.model.joints[j].nq != 1 or self.model.joints[j].nv != 1:
                 raise RobotModelError(

@@ -17,6 +17,7 @@ target fruit and the end-effector during insertion). The link name ``"*"`` means
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self, TypeAlias
@@ -26,6 +27,9 @@ import numpy.typing as npt
 
 from harvest_plan._validation import as_array, as_float, as_rigid_transform
 from harvest_plan.exceptions import SceneError
+from harvest_plan.robot.zero_area import zero_area
+
+logger = logging.getLogger(__name__)
 
 __all__ = [
     "ANY_LINK",
@@ -300,7 +304,8 @@ class Mesh(_PrimitiveMixin):
         name: Unique object name in its scene.
         vertices_m: (n, 3) vertex positions in the object's frame, m (read-only float64).
         triangles: (m, 3) vertex indices of each triangle, 0 <= index < n (read-only int32);
-            1 <= m <= :data:`MAX_MESH_TRIANGLES`, and at least one triangle has an area.
+            1 <= m <= :data:`MAX_MESH_TRIANGLES`, and at least one triangle has an area;
+            triangles of zero area are dropped (logged).
         pose: (4, 4) ``T_world_object``.
     """
 
@@ -330,9 +335,17 @@ class Mesh(_PrimitiveMixin):
                 f"({len(V)} vertices)"
             )
         T = raw.astype(np.int32)
-        e1, e2 = V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]]
-        if not np.any(np.linalg.norm(np.cross(e1, e2), axis=1) > 0.0):
+        zero = zero_area(V, T)
+        if zero.all():
             raise SceneError(f"object {name!r}: every triangle of the mesh has zero area")
+        if zero.any():  # see harvest_plan.robot.zero_area: Coal would call them colliding
+            logger.warning(
+                "object %r: dropped %d zero-area triangle(s) of %d from the mesh",
+                name,
+                int(zero.sum()),
+                len(T),
+            )
+            T = np.ascontiguousarray(T[~zero])
         V.flags.writeable = False
         T.flags.writeable = False
         object.__setattr__(self, "vertices_m", V)

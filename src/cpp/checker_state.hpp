@@ -1357,8 +1357,8 @@ struct CheckerState {
   }
 
   /// Verdict of the shortcuts for the auxiliary pair (i, j): kFree when no guard pair touches
-  /// or the sphere trees or the convex hulls are apart, kHit when the trees find crossing
-  /// triangles, else kDoubt (also without a guard and without shortcuts).
+  /// or the sphere trees (aux_verdict) or the convex hulls are apart, kHit when aux_verdict
+  /// proves a contact, else kDoubt (also without a guard and without shortcuts).
   enum { kFree = 0, kHit = 1, kDoubt = 2 };
   int guard_hit(int i, int j) {
     const int g = gs->guard_of[i * robot.size() + j];

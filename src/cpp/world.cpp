@@ -90,6 +90,28 @@ std::vector<std::pair<std::uint64_t, std::shared_ptr<const layer::SphereTree>>>&
   return c;
 }
 
+/// Mesh g without its triangles of exactly zero area (g itself when it has none, or when every
+/// triangle has zero area: the Python Robot refuses such a mesh). Coal 3.0.3's sphere-triangle
+/// test calls a zero-area triangle colliding at any distance; the sphere trees test the
+/// geometry, so without this the two models disagreed. The Python Robot drops the same
+/// triangles (harvest_plan/robot/zero_area.py).
+std::shared_ptr<coal::CollisionGeometry> without_zero_area(
+    const std::shared_ptr<coal::CollisionGeometry>& g) {
+  const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g.get());
+  if (!bvh || !bvh->vertices || !bvh->tri_indices || bvh->num_tris == 0) return g;
+  const auto& V = *bvh->vertices;
+  std::vector<coal::Triangle> keep;
+  keep.reserve(bvh->num_tris);
+  for (const auto& t : *bvh->tri_indices)
+    if ((V[t[1]] - V[t[0]]).cross(V[t[2]] - V[t[0]]).norm() > 0) keep.push_back(t);
+  if (keep.size() == bvh->tri_indices->size() || keep.empty()) return g;
+  auto m = std::make_shared<coal::BVHModel<coal::OBBRSS>>();
+  m->beginModel(static_cast<unsigned>(keep.size()), static_cast<unsigned>(V.size()));
+  m->addSubModel(V, keep);
+  m->endModel();
+  return m;
+}
+
 /// The sphere tree of a mesh (null for other geometry or a mesh without triangles).
 std::shared_ptr<const layer::SphereTree> tree_of(const coal::CollisionGeometry* g) {
   const auto* bvh = dynamic_cast<const coal::BVHModelBase*>(g);
@@ -240,6 +262,7 @@ World::World(const WorldSpec& spec)
       throw std::invalid_argument(std::string("cannot load collision geometry: ") + e.what());
     }
   }
+  for (auto& go : gm.geometryObjects) go.geometry = without_zero_area(go.geometry);
   for (const auto& go : gm.geometryObjects) {
     const std::string& link = w.model.frames[go.parentFrame].name;
     auto it = w.link_id.find(link);

@@ -176,11 +176,13 @@ class Checker {
   /// for benchmarks.
   void set_prefilter(bool on);
   /// The sphere trees of the fast model's mesh-checked pairs (default on): a pair whose guard
-  /// capsules touch is proven free when the sphere trees around its two meshes are apart
-  /// (colliding when two triangles cross), a mesh against a primitive by the exact solid
-  /// (layer::tree_solid_test), before the convex-hull and mesh tests. The exact model decides
-  /// its mesh pairs the same way (two robot meshes on their trees; a robot mesh against a
-  /// scene primitive by the exact solid) before Coal's mesh test. Same verdicts either way;
+  /// capsules touch is decided on the sphere trees around its two meshes (apart, two triangles
+  /// crossing, or every pair of nearby triangles apart by a separating plane:
+  /// layer::trees_doubt), a mesh against a primitive on the exact solid
+  /// (layer::tree_solid_doubt); what they leave in doubt goes to Coal's own triangle tests on
+  /// those triangles only, or past a budget to the convex-hull and mesh tests. The exact model
+  /// decides its mesh pairs the same way (two robot meshes on their trees; a robot mesh against
+  /// a scene primitive on the exact solid) before Coal's mesh test. Same verdicts either way;
   /// off is for benchmarks.
   void set_sphere_trees(bool on);
   /// Forward kinematics compiled per robot (chain_kinematics.hpp; default on) instead of

@@ -222,32 +222,35 @@ def _tri(V: np.ndarray, f: np.ndarray) -> coal.TriangleP:
 def test_the_triangles_a_solid_test_leaves_in_doubt_decide_as_coal_on_the_whole_mesh():
     # What the checker does with a doubt (CheckerState::tree_solid_at): Coal's test of each
     # triangle in doubt against the shape must give Coal's verdict on the whole mesh, so every
-    # triangle left out of the list is apart. Nearly tangent solids, as above.
-    V, F = _icosphere(1)
+    # triangle left out of the list is apart. Solids moved to contact (Coal's distance), then
+    # 1 um-0.1 mm in or out: the cases the trees leave to the triangle tests.
+    V, F = _icosphere(2)
     V = np.ascontiguousarray(V * np.array([0.06, 0.04, 0.05]))
     mesh = _bvh(V, F)
     rng = np.random.default_rng(17)
-    n_doubt = 0
-    for k in range(400):
+    n_list = 0
+    for k in range(240):
         kind = k % 4
-        dims = rng.uniform(0.004, 0.03, 3)
+        dims = rng.uniform(0.004, 0.04, 3)
+        shape = _coal_shape(kind, dims)
         T = np.eye(4)
         T[:3, :3] = _rotation(rng)
-        f = F[rng.integers(len(F))]
-        p = rng.dirichlet(np.full(3, 0.7)) @ V[f]
-        nrm = np.cross(V[f[1]] - V[f[0]], V[f[2]] - V[f[0]])
-        nrm *= np.sign(nrm @ p) / np.linalg.norm(nrm)
-        T[:3, 3] = p + nrm * (np.linalg.norm(T[:3, :3].T @ nrm * dims) + rng.uniform(-5e-5, 5e-5))
+        u = rng.normal(size=3)
+        u /= np.linalg.norm(u)
+        T[:3, 3] = 0.3 * u
+        for _ in range(6):
+            T[:3, 3] -= u * _distance(mesh, np.eye(4), shape, T)
+        T[:3, 3] += u * rng.choice([1e-4, 2e-5, 5e-6, 1e-6]) * rng.uniform(-1, 1)
         verdict, doubt = _ext.tree_solid_test(V, F, 0.004, kind, dims, T, 100000)
-        shape = _coal_shape(kind, dims)
         whole = _collides(mesh, np.eye(4), shape, T, contacts=True)
         if verdict == 2:
-            n_doubt += 1
+            assert doubt, k  # the budget is ample
+            n_list += 1
             listed = any(_collides(_tri(V, F[t]), np.eye(4), shape, T, True) for t in doubt)
             assert listed == whole, (k, kind, doubt)
         else:
             assert (verdict == 1) == whole, (k, kind, verdict)
-    assert n_doubt >= 1, n_doubt  # the list was exercised (near-tangent doubts are rare)
+    assert n_list > 20, n_list  # the lists were exercised
 
 
 def test_triangles_apart_is_sound_and_not_vacuous():
@@ -266,6 +269,13 @@ def test_triangles_apart_is_sound_and_not_vacuous():
         elif d > 0.004:  # far apart: some plane of the eleven separates them
             raise AssertionError(f"not proven apart at {d} m")
     assert seen[True] > 300 and seen[False] > 300, seen
+    # The margin: parallel copies 20 um apart are proven apart, 5 um apart are not.
+    for _ in range(200):
+        P = rng.normal(0.0, 0.02, (3, 3))
+        n = np.cross(P[1] - P[0], P[2] - P[0])
+        n /= np.linalg.norm(n)
+        assert _ext.triangles_apart(P, P + 2e-5 * n, margin)
+        assert not _ext.triangles_apart(P, P + 5e-6 * n, margin)
 
 
 def test_the_pairs_two_trees_leave_in_doubt_decide_as_coal_on_the_whole_meshes():
