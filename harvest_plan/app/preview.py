@@ -47,6 +47,7 @@ import pinocchio as pin
 from harvest_plan._io import write_text_atomic
 from harvest_plan._validation import as_array, as_float, as_rigid_transform
 from harvest_plan.exceptions import InvalidInputError
+from harvest_plan.robot.mesh_arrays import bvh_arrays
 from harvest_plan.robot.robot import frame_index
 from harvest_plan.scene.scene import Box, Capsule, Cylinder, Mesh, Scene, Sphere
 
@@ -213,11 +214,7 @@ def _mesh_parts_trimesh(path: str, scale: np.ndarray) -> list[tuple[np.ndarray, 
 
 
 def _mesh_parts_coal(geometry: Any, colour: int) -> list[tuple[np.ndarray, np.ndarray, int]]:
-    verts = np.asarray(geometry.vertices(), dtype=float)
-    faces = np.array(
-        [[t[0], t[1], t[2]] for t in (geometry.tri_indices(i) for i in range(geometry.num_tris))],
-        dtype=np.int64,
-    ).reshape(-1, 3)
+    verts, faces = bvh_arrays(geometry)
     return [(verts, faces, colour)]
 
 

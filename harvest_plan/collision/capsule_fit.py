@@ -27,6 +27,7 @@ import coal
 import numpy as np
 
 from harvest_plan.exceptions import RobotModelError
+from harvest_plan.robot.mesh_arrays import bvh_arrays
 from harvest_plan.robot.robot import Robot
 
 __all__ = ["fit_link_capsules", "link_mesh_points", "mesh_vertex_bytes"]
@@ -57,11 +58,7 @@ def link_mesh_points(robot: Robot) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         g = go.geometry
         if not isinstance(g, coal.BVHModelBase):
             continue
-        v = np.asarray(g.vertices(), dtype=np.float64).reshape(-1, 3)
-        tris = np.array(
-            [[t[0], t[1], t[2]] for t in (g.tri_indices(k) for k in range(g.num_tris))],
-            dtype=np.int64,
-        ).reshape(-1, 3)
+        v, tris = bvh_arrays(g)
         T = T_link_geometry(robot, i)
         link = robot.link_of_geometry(i)
         verts, faces, n = out.get(link, ([], [], 0))

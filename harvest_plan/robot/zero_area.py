@@ -16,6 +16,7 @@ import coal
 import numpy as np
 
 from harvest_plan.exceptions import RobotModelError
+from harvest_plan.robot.mesh_arrays import bvh_arrays
 
 __all__ = ["drop_zero_area_triangles", "zero_area"]
 
@@ -45,8 +46,7 @@ def drop_zero_area_triangles(model: Any, collision_model: Any, where: str) -> No
         g = go.geometry
         if not isinstance(g, coal.BVHModelBase) or g.num_tris == 0:
             continue
-        V = np.asarray(g.vertices(), dtype=np.float64).reshape(-1, 3)
-        F = np.array([[t[0], t[1], t[2]] for t in map(g.tri_indices, range(g.num_tris))])
+        V, F = bvh_arrays(g)
         zero = zero_area(V, F)
         if not zero.any():
             continue
@@ -59,7 +59,7 @@ def drop_zero_area_triangles(model: Any, collision_model: Any, where: str) -> No
         mesh = coal.BVHModelOBBRSS()
         mesh.beginModel(int((~zero).sum()), len(V))
         mesh.addVertices(V)
-        mesh.addTriangles(F[~zero].astype(np.int64))
+        mesh.addTriangles(F[~zero])
         mesh.endModel()
         go.geometry = mesh
         log.warning(

@@ -1343,7 +1343,7 @@ struct CheckerState {
     layer::Solid s{};
     if (oi.tree && !oj.tree && solid_shape(oj.geom.get(), s))
       return tree_solid_at(*oi.tree, pose_of(i), oj.geom.get(), pose_of(j));
-    if (oi.tree && oj.tree) {  // in the order of the pair's exact test (see exact_collides)
+    if (oi.tree && oj.tree) {  // in the order of the pair's exact test (see self_collides)
       return i < j ? trees_verdict(*oi.tree, pose_of(i), *oj.tree, pose_of(j))
                    : trees_verdict(*oj.tree, pose_of(j), *oi.tree, pose_of(i));
     }
@@ -1496,8 +1496,9 @@ struct CheckerState {
 
   /// Two meshes' trees placed at Ma and Mb (world frame; a is the first of the pair's exact
   /// test): kFree when apart, kHit when two of their triangles cross, kDoubt when the trees
-  /// leave more in doubt than kDoubtBudget; else the pairs of triangles in doubt decide, each
-  /// by Coal's own triangle-triangle test (what its mesh test runs on each pair near contact).
+  /// leave more in doubt than kPairBudget pairs of leaves; else the pairs of triangles in doubt
+  /// decide, each by Coal's own triangle-triangle test (what its mesh test runs on each pair near
+  /// contact).
   int trees_verdict(const layer::SphereTree& a, const pinocchio::SE3& Ma,
                     const layer::SphereTree& b, const pinocchio::SE3& Mb) {
     const pinocchio::SE3 Mab = Ma.actInv(Mb);  // b's frame in a's
