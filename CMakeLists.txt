@@ -46,7 +46,8 @@ find_package(nanobind CONFIG REQUIRED)
 # Collision world and its checkers (Pinocchio + Coal only).
 add_library(hp_world OBJECT src/cpp/world.cpp src/cpp/checker_state.cpp src/cpp/capsule_layer.cpp
                             src/cpp/sphere_tree.cpp src/cpp/tree_cache.cpp
-                            src/cpp/chain_kinematics.cpp)
+                            src/cpp/chain_kinematics.cpp src/cpp/joint_table.cpp
+                            src/cpp/pair_tables.cpp)
 target_compile_features(hp_world PRIVATE cxx_std_17)
 target_link_libraries(hp_world PUBLIC pinocchio::pinocchio coal::coal Threads::Threads)
 # The capsule layer's loops vectorise only when the compiler may evaluate both sides of a

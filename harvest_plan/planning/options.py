@@ -219,8 +219,12 @@ class PlanOptions:
             The ``exact`` model (and ``hybrid``'s exact part, and the exact re-validation of
             every returned path) decides its mesh pairs the same way first: two robot meshes
             on their trees, a robot mesh against a scene sphere, capsule, cylinder or box by
-            the exact solid; Coal's mesh test decides the pairs left in doubt. Same verdicts
-            (and seeded paths); False keeps Coal's tests alone (for benchmarks).
+            the exact solid; Coal's mesh test decides the pairs left in doubt. A
+            mesh-checked pair whose relative pose depends on one or two revolute joints (a
+            forearm and its wrist) is first looked up in its joint table, built once from the
+            same trees: a cell of those joints' grid is set where the pair is apart everywhere
+            in it. Same verdicts (and seeded paths); False keeps Coal's tests alone (for
+            benchmarks).
         compiled_kinematics: The checkers place the links with forward kinematics compiled
             per robot (a table of each joint's parent, placement and axis, each joint run
             with Pinocchio's own arithmetic) instead of Pinocchio's ``forwardKinematics``:

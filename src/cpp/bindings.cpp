@@ -494,6 +494,32 @@ NB_MODULE(_ext, m) {
       .def_prop_ro("n_exact_objects", [](PyWorld& s) { return s.w().n_exact_objects(); })
       .def_prop_ro("n_fast_objects", [](PyWorld& s) { return s.w().n_fast_objects(); })
       .def_prop_ro("has_fast", [](PyWorld& s) { return s.w().has_fast(); })
+      .def_prop_ro(
+          "joint_tables",
+          [](PyWorld& s) {
+            std::vector<
+                std::tuple<std::string, std::string, std::vector<std::string>, size_t, size_t>>
+                out;
+            for (const auto& t : s.w().joint_tables())
+              out.emplace_back(t.object_a, t.object_b, t.joints, t.cells, t.set);
+            return out;
+          },
+          "The fast model's joint tables: (object a, object b, joints nearer the root first, "
+          "cells, cells proven apart) per mesh-checked pair whose relative pose depends on one "
+          "or two revolute joints.")
+      .def(
+          "joint_table_apart",
+          [](PyWorld& s, const std::string& a, const std::string& b, Vec q) -> std::optional<bool> {
+            if (q.shape(0) != static_cast<size_t>(s.w().nq()))
+              throw std::invalid_argument("q must have nq = " + std::to_string(s.w().nq()) +
+                                          " values");
+            const int v = s.w().joint_table_apart(a, b, q.data());
+            if (v < 0) return std::nullopt;
+            return v == 1;
+          },
+          "object_a"_a, "object_b"_a, "q"_a,
+          "True when the joint table of the two fast-model objects proves them apart at q (rad), "
+          "False when it does not, None when they have no table.")
       .def_prop_ro("n_scene_objects", [](PyWorld& s) { return s.w().n_scene_objects(); })
       .def_prop_ro(
           "compiled_kinematics", [](PyWorld& s) { return s.w().compiled_kinematics(); },

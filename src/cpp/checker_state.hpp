@@ -1063,6 +1063,7 @@ struct CheckerState {
     for (size_t m = 0; m < mesh_pairs.size(); ++m) {
       const auto [a, b] = mesh_pairs[ordering ? mesh_order[m] : m];
       if (tested_self[a * n + b] == gen) continue;
+      if (table_apart(a, b)) continue;
       ensure(a);
       ensure(b);
       if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
@@ -1131,6 +1132,16 @@ struct CheckerState {
     if (!placed_still) std::fill(placed_once.begin(), placed_once.end(), 0);
     placed_still = true;
     lazy_q = lazy ? q : nullptr;
+    cur_q = q;
+  }
+  const double* cur_q = nullptr;  // the configuration of the check in progress (kinematics)
+
+  /// True when pair (i, j)'s joint table (GeomSet::table_of) proves it apart at cur_q: the
+  /// meshes are apart everywhere in q's cell. Off with the shortcuts or the sphere trees.
+  bool table_apart(int i, int j) const {
+    if (!shortcuts || !aux_spheres || cur_q == nullptr || gs->table_of.empty()) return false;
+    const auto& t = gs->table_of[static_cast<size_t>(i) * robot.size() + j];
+    return t && t->apart(cur_q);
   }
 
   /// With lazy kinematics: place the branch of Pinocchio joint j (0, the world: nothing).
@@ -1400,6 +1411,7 @@ struct CheckerState {
   }
 
   bool self_collides(int i, int j) {
+    if (table_apart(i, j)) return false;
     const int v = guard_hit(i, j);
     if (v != kDoubt) return v == kHit;
     HP_PROF(kExact);

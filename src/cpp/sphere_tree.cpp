@@ -919,6 +919,78 @@ int trees_doubt(const SphereTree& a, const SphereTree& b, const double* R, const
   return kSolidDoubt;
 }
 
+bool trees_clear(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                 double clearance, std::vector<std::uint32_t>& stack) {
+  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return false;
+  const double gap = clearance + kLayerMargin;
+  const auto in_a = [&](const double* x, double* c) {
+    c[0] = R[0] * x[0] + R[1] * x[1] + R[2] * x[2] + t[0];
+    c[1] = R[3] * x[0] + R[4] * x[1] + R[5] * x[2] + t[1];
+    c[2] = R[6] * x[0] + R[7] * x[1] + R[8] * x[2] + t[2];
+  };
+  const auto near = [&](std::uint32_t i, std::uint32_t j) {
+    const double cb[3] = {b.x[j], b.y[j], b.z[j]};
+    double c[3];
+    in_a(cb, c);
+    const double ex = a.x[i] - c[0], ey = a.y[i] - c[1], ez = a.z[i] - c[2];
+    const double s = a.r[i] + b.r[j] + gap;
+    return ex * ex + ey * ey + ez * ez <= s * s;
+  };
+  const auto tri = [](const SphereTree& m, std::uint32_t f, double* out) {
+    for (int v = 0; v < 3; ++v)
+      for (int c = 0; c < 3; ++c)
+        out[3 * v + c] = m.V[3 * static_cast<size_t>(m.T[3 * static_cast<size_t>(f) + v]) + c];
+  };
+  if (!near(0, 0)) return true;
+  stack.clear();
+  stack.push_back(0);
+  stack.push_back(0);
+  while (!stack.empty()) {
+    const std::uint32_t j = stack.back();
+    stack.pop_back();
+    const std::uint32_t i = stack.back();
+    stack.pop_back();
+    const bool leaf_i = a.count[i] == 0, leaf_j = b.count[j] == 0;
+    if (leaf_i && leaf_j) {
+      for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
+        double p[9];
+        tri(a, a.tris[u], p);
+        for (std::uint32_t w = b.tri_off[j]; w < b.tri_off[j + 1]; ++w) {
+          double qb[9], q[9];
+          tri(b, b.tris[w], qb);
+          for (int v = 0; v < 3; ++v) in_a(qb + 3 * v, q + 3 * v);
+          if (!triangles_apart(p, q, gap)) return false;
+        }
+      }
+    } else if (!leaf_i && (leaf_j || a.r[i] >= b.r[j])) {
+      for (std::uint32_t k = a.first[i]; k < a.first[i] + a.count[i]; ++k)
+        if (near(k, j)) {
+          stack.push_back(k);
+          stack.push_back(j);
+        }
+    } else {
+      for (std::uint32_t k = b.first[j]; k < b.first[j] + b.count[j]; ++k)
+        if (near(i, k)) {
+          stack.push_back(i);
+          stack.push_back(k);
+        }
+    }
+  }
+  return true;
+}
+
+Solid grown(const Solid& s, double clearance) {
+  Solid g = s;
+  if (s.kind != Solid::kBox) g.r += clearance;
+  if (s.kind == Solid::kCylinder) g.h += clearance;
+  if (s.kind == Solid::kBox) {
+    g.hx += clearance;
+    g.hy += clearance;
+    g.hz += clearance;
+  }
+  return g;
+}
+
 HP_LAYER_CLONES bool tree_segment_apart(const SphereTree& a, const double* p, const double* d,
                                         double rc, std::vector<std::uint32_t>& stack) {
   if (a.size() == 0) return false;

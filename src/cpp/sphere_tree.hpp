@@ -109,6 +109,16 @@ int trees_doubt(const SphereTree& a, const SphereTree& b, const double* R, const
                 std::vector<std::uint32_t>& stack, int budget,
                 std::vector<std::pair<std::uint32_t, std::uint32_t>>& doubt);
 
+/// Tree b placed in a's frame as for trees_apart: true when every pair of their triangles is
+/// farther apart than `clearance` + kLayerMargin (m), by the leaf spheres and then a plane
+/// between each pair of triangles in doubt (triangles_apart). Not vectorised: for builds.
+bool trees_clear(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                 double clearance, std::vector<std::uint32_t>& stack);
+
+/// The solid grown by `clearance` (m) on every side (a larger radius, half length or half
+/// side), which holds every point within `clearance` of s.
+Solid grown(const Solid& s, double clearance);
+
 /// Margin (m) of the crossing tests (triangles_cross, tree_solid_test's proofs of a hit):
 /// rounding in them is ~1e-15 m.
 constexpr double kCrossMargin = 1e-9;

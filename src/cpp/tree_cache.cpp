@@ -19,6 +19,8 @@ namespace {
 
 constexpr char kMagic[8] = {'H', 'P', 'S', 'T', 'R', 'E', 'E', '1'};
 constexpr std::uint64_t kVersion = 1;
+constexpr char kTableMagic[8] = {'H', 'P', 'J', 'T', 'A', 'B', 'L', '1'};
+constexpr std::uint64_t kTableVersion = 1;
 
 std::mutex& dir_mutex() {
   static std::mutex m;
@@ -103,6 +105,9 @@ bool well_formed(const SphereTree& t, size_t n_tris) {
   return true;
 }
 
+void write_atomically(const std::string& dir, const std::filesystem::path& path,
+                      const std::string& out);
+
 }  // namespace
 
 void set_tree_cache_dir(const std::string& dir) {
@@ -176,9 +181,17 @@ void save_tree(std::uint64_t hash, const SphereTree& t, double leaf_radius) {
   w.put_vec(t.tri_off);
   w.put_vec(t.tris);
   w.put(fnv(reinterpret_cast<const unsigned char*>(w.out.data()), w.out.size()));
+  write_atomically(dir, file_of(dir, hash, leaf_radius), w.out);
+}
+
+namespace {
+
+/// Write `out` to `path` (in folder `dir`, created if need be) through a temporary file and a
+/// rename, so that readers never see half a file; errors ignored.
+void write_atomically(const std::string& dir, const std::filesystem::path& path,
+                      const std::string& out) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  const auto path = file_of(dir, hash, leaf_radius);
   std::ostringstream tmp_name;
   static std::atomic<unsigned> serial{0};
   tmp_name << path.string() << ".tmp" << ::getpid() << "_" << std::this_thread::get_id() << "_"
@@ -186,7 +199,7 @@ void save_tree(std::uint64_t hash, const SphereTree& t, double leaf_radius) {
   {
     std::ofstream f(tmp_name.str(), std::ios::binary | std::ios::trunc);
     if (!f) return;
-    f.write(w.out.data(), static_cast<std::streamsize>(w.out.size()));
+    f.write(out.data(), static_cast<std::streamsize>(out.size()));
     if (!f) {
       f.close();
       std::filesystem::remove(tmp_name.str(), ec);
@@ -195,6 +208,87 @@ void save_tree(std::uint64_t hash, const SphereTree& t, double leaf_radius) {
   }
   std::filesystem::rename(tmp_name.str(), path, ec);
   if (ec) std::filesystem::remove(tmp_name.str(), ec);
+}
+
+std::filesystem::path table_file_of(const std::string& dir, const std::string& key) {
+  char name[64];
+  std::snprintf(name, sizeof name, "joint_table_v%llu_%016llx.bin",
+                static_cast<unsigned long long>(kTableVersion),
+                static_cast<unsigned long long>(
+                    fnv(reinterpret_cast<const unsigned char*>(key.data()), key.size())));
+  return std::filesystem::path(dir) / name;
+}
+
+}  // namespace
+
+std::shared_ptr<const JointTable> load_table(const std::string& key) {
+  const std::string dir = tree_cache_dir();
+  if (dir.empty()) return nullptr;
+  std::ifstream f(table_file_of(dir, key), std::ios::binary);
+  if (!f) return nullptr;
+  const std::string in((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (in.size() < sizeof kTableMagic + 2 * sizeof(std::uint64_t)) return nullptr;
+  const size_t body = in.size() - sizeof(std::uint64_t);
+  std::uint64_t sum;
+  std::memcpy(&sum, in.data() + body, sizeof sum);
+  if (std::memcmp(in.data(), kTableMagic, sizeof kTableMagic) != 0 ||
+      fnv(reinterpret_cast<const unsigned char*>(in.data()), body) != sum)
+    return nullptr;
+  Reader r{in, sizeof kTableMagic};
+  const auto version = r.get<std::uint64_t>();
+  const auto n_key = r.get<std::uint64_t>();
+  if (!r.ok || version != kTableVersion || n_key != key.size()) return nullptr;
+  const auto k = r.get_vec<char>(n_key);
+  if (!r.ok || std::string(k.begin(), k.end()) != key) return nullptr;  // another table
+  auto t = std::make_shared<JointTable>();
+  t->dims = r.get<int>();
+  for (int d = 0; d < 2; ++d) {
+    t->iq[d] = r.get<int>();
+    t->lo[d] = r.get<double>();
+    t->w[d] = r.get<double>();
+    t->n[d] = r.get<std::int64_t>();
+    t->periodic[d] = r.get<std::uint8_t>() != 0;
+  }
+  t->n_set = r.get<std::uint64_t>();
+  const auto n_words = r.get<std::uint64_t>();
+  if (!r.ok || t->dims < 1 || t->dims > 2) return nullptr;
+  std::size_t cells = 1;
+  for (int d = 0; d < 2; ++d) {
+    if (t->n[d] < 1 || t->n[d] > (std::int64_t{1} << 30) || !(t->w[d] > 0) ||
+        !std::isfinite(t->w[d]) || !std::isfinite(t->lo[d]) || (d < t->dims && t->iq[d] < 0))
+      return nullptr;
+    cells *= static_cast<std::size_t>(t->n[d]);
+  }
+  if (n_words != (cells + 63) / 64) return nullptr;
+  t->bits = r.get_vec<std::uint64_t>(n_words);
+  if (!r.ok || r.pos != body) return nullptr;
+  std::size_t set = 0;
+  for (const auto b : t->bits) set += static_cast<std::size_t>(__builtin_popcountll(b));
+  if (set != t->n_set) return nullptr;
+  return t;
+}
+
+void save_table(const std::string& key, const JointTable& t) {
+  const std::string dir = tree_cache_dir();
+  if (dir.empty()) return;
+  Writer w;
+  w.out.append(kTableMagic, sizeof kTableMagic);
+  w.put(kTableVersion);
+  w.put(static_cast<std::uint64_t>(key.size()));
+  w.out.append(key);
+  w.put(t.dims);
+  for (int d = 0; d < 2; ++d) {
+    w.put(t.iq[d]);
+    w.put(t.lo[d]);
+    w.put(t.w[d]);
+    w.put(t.n[d]);
+    w.put(static_cast<std::uint8_t>(t.periodic[d]));
+  }
+  w.put(static_cast<std::uint64_t>(t.n_set));
+  w.put(static_cast<std::uint64_t>(t.bits.size()));
+  w.put_vec(t.bits);
+  w.put(fnv(reinterpret_cast<const unsigned char*>(w.out.data()), w.out.size()));
+  write_atomically(dir, table_file_of(dir, key), w.out);
 }
 
 }  // namespace hp::layer

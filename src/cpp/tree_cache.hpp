@@ -1,5 +1,6 @@
-// On-disk cache of the meshes' sphere trees (sphere_tree.hpp), so that a new process does not
-// build them again (~0.1 s per 1000 triangles; the dual arm's meshes take most of a second).
+// On-disk cache of the meshes' sphere trees (sphere_tree.hpp) and the joint tables
+// (joint_table.hpp), so that a new process does not build them again (a tree ~0.1 s per 1000
+// triangles, the dual arm's meshes most of a second; a joint table 1-3 s).
 // Plain C++ (no Coal, Pinocchio or Eigen).
 //
 // One file per tree, named by the mesh content's 64-bit hash and the build's leaf radius. A
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "joint_table.hpp"
 #include "sphere_tree.hpp"
 
 namespace hp::layer {
@@ -31,5 +33,12 @@ std::shared_ptr<const SphereTree> load_tree(std::uint64_t hash, const std::vecto
 
 /// Save tree t of a mesh (its V and T), built to `leaf_radius`, under `hash` (errors ignored).
 void save_tree(std::uint64_t hash, const SphereTree& t, double leaf_radius);
+
+/// The joint table (joint_table.hpp) saved under `key` (the bytes of everything it depends on,
+/// compared in full), from the same folder; null when there is no valid file for it.
+std::shared_ptr<const JointTable> load_table(const std::string& key);
+
+/// Save table t under `key` (errors ignored).
+void save_table(const std::string& key, const JointTable& t);
 
 }  // namespace hp::layer

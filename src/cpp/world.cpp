@@ -219,6 +219,7 @@ void rebuild_fast(WorldImpl& w) {
       objs.push_back(a);
     }
   build_pairs(w.fast, w.fast_link_pairs, w, "fast", w.fast_mesh_pairs);
+  build_joint_tables(w, w.fast);
 }
 
 }  // namespace
@@ -310,6 +311,43 @@ const std::vector<JointInfo>& World::joints() const { return impl_->joints; }
 bool World::has_fast() const { return impl_->has_fast; }
 int World::n_exact_objects() const { return static_cast<int>(impl_->exact.objs.size()); }
 int World::n_fast_objects() const { return static_cast<int>(impl_->fast.objs.size()); }
+
+std::vector<JointTableInfo> World::joint_tables() const {
+  const GeomSet& gs = impl_->fast;
+  const int n = static_cast<int>(gs.objs.size());
+  std::vector<JointTableInfo> out;
+  if (gs.table_of.empty()) return out;
+  for (const auto& [i, j] : gs.pairs) {
+    const auto& t = gs.table_of[i * n + j];
+    if (!t) continue;
+    JointTableInfo info;
+    const bool i_first = gs.objs[i].joint < gs.objs[j].joint;
+    info.object_a = gs.objs[i_first ? i : j].name;
+    info.object_b = gs.objs[i_first ? j : i].name;
+    for (int d = 0; d < t->dims; ++d)
+      for (pinocchio::JointIndex k = 1; k < impl_->model.joints.size(); ++k)
+        if (impl_->model.joints[k].idx_q() == t->iq[d])
+          info.joints.push_back(impl_->model.names[k]);
+    info.cells = t->cells();
+    info.set = t->n_set;
+    out.push_back(std::move(info));
+  }
+  return out;
+}
+
+int World::joint_table_apart(const std::string& a, const std::string& b, const double* q) const {
+  const GeomSet& gs = impl_->fast;
+  const int n = static_cast<int>(gs.objs.size());
+  if (gs.table_of.empty()) return -1;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) {
+      if (!gs.objs[i].aux || !gs.objs[j].aux || gs.objs[i].name != a || gs.objs[j].name != b)
+        continue;
+      const auto& t = gs.table_of[i * n + j];
+      if (t) return t->apart(q) ? 1 : 0;
+    }
+  return -1;
+}
 int World::n_self_pairs(GeomModel m) const { return static_cast<int>(impl_->set(m).pairs.size()); }
 bool World::compiled_kinematics() const { return impl_->chain->ok(); }
 

@@ -63,6 +63,15 @@ struct JointInfo {
   double lower, upper, velocity;
 };
 
+/// A joint table of the fast model (joint_table.hpp): a mesh-checked pair of objects whose
+/// relative pose depends on one or two revolute joints, and the cells of those joints' grid
+/// where the pair is proven apart.
+struct JointTableInfo {
+  std::string object_a, object_b;   // a: on the joint nearer the root
+  std::vector<std::string> joints;  // the table's joints, nearer the root first
+  std::size_t cells = 0, set = 0;
+};
+
 /// The first colliding pair a check found: a robot collision object and either another robot
 /// object (kind "robot-robot") or a scene object (kind "robot-scene").
 struct Contact {
@@ -99,6 +108,11 @@ class World {
   int n_exact_objects() const;
   int n_fast_objects() const;
   bool has_fast() const;
+  /// The fast model's joint tables.
+  std::vector<JointTableInfo> joint_tables() const;
+  /// 1 when the joint table of objects a and b (fast model, either order) proves them apart at
+  /// q (nq values, rad), 0 when it does not, -1 when the two have no table.
+  int joint_table_apart(const std::string& a, const std::string& b, const double* q) const;
   /// Number of active robot-robot object pairs of one model.
   int n_self_pairs(GeomModel m) const;
   /// True when the robot's forward kinematics is compiled (chain_kinematics.hpp: every joint
@@ -182,8 +196,9 @@ class Checker {
   /// (layer::tree_solid_doubt); what they leave in doubt goes to Coal's own triangle tests on
   /// those triangles only, or past a budget to the convex-hull and mesh tests. The exact model
   /// decides its mesh pairs the same way (two robot meshes on their trees; a robot mesh against
-  /// a scene primitive on the exact solid) before Coal's mesh test. Same verdicts either way;
-  /// off is for benchmarks.
+  /// a scene primitive on the exact solid) before Coal's mesh test. A mesh-checked pair with a
+  /// joint table (joint_tables) is looked up there first. Same verdicts either way; off is for
+  /// benchmarks.
   void set_sphere_trees(bool on);
   /// Forward kinematics compiled per robot (chain_kinematics.hpp; default on) instead of
   /// pinocchio::forwardKinematics: the same placements bit for bit, without Pinocchio's

@@ -26,6 +26,7 @@
 #include <coal/shape/geometric_shapes.h>
 
 #include "chain_kinematics.hpp"
+#include "joint_table.hpp"
 #include "sphere_tree.hpp"
 #include "world.hpp"
 
@@ -77,7 +78,20 @@ struct GeomSet {
   std::vector<int> guard_of;
   std::vector<std::vector<std::pair<int, int>>> guards;
   std::vector<std::pair<int, int>> guarded;  // the auxiliary pair (i < j) of each guard
+  // Fast model: the joint table of an auxiliary pair (n*n, symmetric; null: none), see
+  // build_joint_tables.
+  std::vector<std::shared_ptr<const layer::JointTable>> table_of;
 };
+
+/// Finest cell travel (m), most cells and most tests of a joint table's build (joint_table.hpp).
+constexpr double kTableTravel = 0.002;
+constexpr std::size_t kTableCells = std::size_t{1} << 22, kTableTests = 500000;
+
+struct WorldImpl;
+/// The joint tables of the fast model's auxiliary (mesh-checked) pairs whose relative pose
+/// depends on one or two revolute joints (pair_tables.cpp); built in parallel, kept in this
+/// process by what they depend on.
+void build_joint_tables(const WorldImpl& w, GeomSet& gs);
 
 struct WorldImpl {
   pinocchio::Model model;
