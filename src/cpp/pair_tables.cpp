@@ -1,13 +1,10 @@
 // The fast model's joint tables (joint_table.hpp): which mesh-checked pairs get one, the reach
 // of their joints, the clearance test on the sphere trees, and a process-wide memory of them.
-#include <atomic>
 #include <cmath>
 #include <cstring>
-#include <exception>
 #include <algorithm>
 #include <mutex>
 #include <string>
-#include <thread>
 
 #include "checker_state.hpp"
 #include "joint_table.hpp"
@@ -264,27 +261,13 @@ void build_joint_tables(const WorldImpl& w, GeomSet& gs) {
       if (!jobs[k].table) todo.push_back(k);
     }
   }
-  std::vector<std::exception_ptr> failed(todo.size());
-  std::atomic<size_t> next{0};
-  const auto work = [&] {
-    for (size_t k; (k = next++) < todo.size();) try {
-        auto& job = jobs[todo[k]];
-        job.table = layer::load_table(job.key);  // the disk cache (tree_cache.hpp)
-        if (job.table) continue;
-        job.table = build(w, gs, job);
-        layer::save_table(job.key, *job.table);
-      } catch (...) {
-        failed[k] = std::current_exception();
-      }
-  };
-  const size_t n_threads =
-      std::min<size_t>(todo.size(), std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool;
-  for (size_t t = 1; t < n_threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& th : pool) th.join();
-  for (const auto& e : failed)
-    if (e) std::rethrow_exception(e);
+  parallel_for(todo.size(), [&](size_t k) {
+    auto& job = jobs[todo[k]];
+    job.table = layer::load_table(job.key);  // the disk cache (tree_cache.hpp)
+    if (job.table) return;
+    job.table = build(w, gs, job);
+    layer::save_table(job.key, *job.table);
+  });
   std::lock_guard<std::mutex> lock(table_memory_mutex());
   auto& memory = table_memory();
   for (const size_t k : todo) {

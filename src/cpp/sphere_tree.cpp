@@ -844,104 +844,39 @@ bool triangles_apart(const double* p, const double* q, double margin) {
   return false;
 }
 
-int trees_doubt(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
-                std::vector<std::uint32_t>& stack, int budget,
-                std::vector<std::pair<std::uint32_t, std::uint32_t>>& doubt) {
-  doubt.clear();
-  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return kSolidDoubt;
-  const auto in_a = [&](const double* x, double* c) {
-    c[0] = R[0] * x[0] + R[1] * x[1] + R[2] * x[2] + t[0];
-    c[1] = R[3] * x[0] + R[4] * x[1] + R[5] * x[2] + t[1];
-    c[2] = R[6] * x[0] + R[7] * x[1] + R[8] * x[2] + t[2];
-  };
-  const auto near = [&](std::uint32_t i, std::uint32_t j) {
-    const double cb[3] = {b.x[j], b.y[j], b.z[j]};
-    double c[3];
-    in_a(cb, c);
-    const double ex = a.x[i] - c[0], ey = a.y[i] - c[1], ez = a.z[i] - c[2];
-    const double s = a.r[i] + b.r[j] + kLayerMargin;
-    return ex * ex + ey * ey + ez * ez <= s * s;
-  };
-  const auto tri = [](const SphereTree& m, std::uint32_t f, double* out) {
-    for (int v = 0; v < 3; ++v)
-      for (int c = 0; c < 3; ++c)
-        out[3 * v + c] = m.V[3 * static_cast<size_t>(m.T[3 * static_cast<size_t>(f) + v]) + c];
-  };
-  if (!near(0, 0)) return kSolidApart;
-  static thread_local PairSet seen;
-  seen.clear();
-  stack.clear();
-  stack.push_back(0);
-  stack.push_back(0);
-  while (!stack.empty()) {
-    const std::uint32_t j = stack.back();
-    stack.pop_back();
-    const std::uint32_t i = stack.back();
-    stack.pop_back();
-    const bool leaf_i = a.count[i] == 0, leaf_j = b.count[j] == 0;
-    if (leaf_i && leaf_j) {  // the triangles of both leaves
-      if (budget-- <= 0) {
-        doubt.clear();
-        return kSolidDoubt;
-      }
-      for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
-        double p[9];
-        tri(a, a.tris[u], p);
-        for (std::uint32_t w = b.tri_off[j]; w < b.tri_off[j + 1]; ++w) {
-          if (!seen.insert(a.tris[u], b.tris[w])) continue;  // a pair cut into several leaves
-          double qb[9], q[9];
-          tri(b, b.tris[w], qb);
-          for (int v = 0; v < 3; ++v) in_a(qb + 3 * v, q + 3 * v);
-          if (triangles_cross(p, q)) {
-            doubt.clear();
-            return kSolidHit;
-          }
-          if (!triangles_apart(p, q, kLayerMargin)) doubt.emplace_back(a.tris[u], b.tris[w]);
-        }
-      }
-    } else if (!leaf_i && (leaf_j || a.r[i] >= b.r[j])) {
-      for (std::uint32_t k = a.first[i]; k < a.first[i] + a.count[i]; ++k)
-        if (near(k, j)) {
-          stack.push_back(k);
-          stack.push_back(j);
-        }
-    } else {
-      for (std::uint32_t k = b.first[j]; k < b.first[j] + b.count[j]; ++k)
-        if (near(i, k)) {
-          stack.push_back(i);
-          stack.push_back(k);
-        }
-    }
-  }
-  if (doubt.empty()) return kSolidApart;
-  std::sort(doubt.begin(), doubt.end());
-  doubt.erase(std::unique(doubt.begin(), doubt.end()), doubt.end());
-  return kSolidDoubt;
+namespace {
+
+/// x_a = R x_b + t (R row-major).
+inline void place_in_a(const double* R, const double* t, const double* x, double* c) {
+  c[0] = R[0] * x[0] + R[1] * x[1] + R[2] * x[2] + t[0];
+  c[1] = R[3] * x[0] + R[4] * x[1] + R[5] * x[2] + t[1];
+  c[2] = R[6] * x[0] + R[7] * x[1] + R[8] * x[2] + t[2];
 }
 
-bool trees_clear(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
-                 double clearance, std::vector<std::uint32_t>& stack) {
-  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return false;
-  const double gap = clearance + kLayerMargin;
-  const auto in_a = [&](const double* x, double* c) {
-    c[0] = R[0] * x[0] + R[1] * x[1] + R[2] * x[2] + t[0];
-    c[1] = R[3] * x[0] + R[4] * x[1] + R[5] * x[2] + t[1];
-    c[2] = R[6] * x[0] + R[7] * x[1] + R[8] * x[2] + t[2];
-  };
+/// Triangle f of tree m's mesh (9 coordinates, m's frame).
+inline void triangle_coords(const SphereTree& m, std::uint32_t f, double* out) {
+  for (int v = 0; v < 3; ++v)
+    for (int c = 0; c < 3; ++c)
+      out[3 * v + c] = m.V[3 * static_cast<size_t>(m.T[3 * static_cast<size_t>(f) + v]) + c];
+}
+
+constexpr int kWalkDone = -1;
+
+/// Depth first over the pairs of leaves of a and b (b placed in a's frame by R, t) whose
+/// spheres lie within `gap` (m) of each other: on_leaves(i, j) for each, which returns
+/// kWalkDone to go on or a verdict to stop with. kWalkDone when the walk ends.
+template <class OnLeaves>
+int walk_near_leaves(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                     double gap, std::vector<std::uint32_t>& stack, OnLeaves&& on_leaves) {
   const auto near = [&](std::uint32_t i, std::uint32_t j) {
     const double cb[3] = {b.x[j], b.y[j], b.z[j]};
     double c[3];
-    in_a(cb, c);
+    place_in_a(R, t, cb, c);
     const double ex = a.x[i] - c[0], ey = a.y[i] - c[1], ez = a.z[i] - c[2];
     const double s = a.r[i] + b.r[j] + gap;
     return ex * ex + ey * ey + ez * ez <= s * s;
   };
-  const auto tri = [](const SphereTree& m, std::uint32_t f, double* out) {
-    for (int v = 0; v < 3; ++v)
-      for (int c = 0; c < 3; ++c)
-        out[3 * v + c] = m.V[3 * static_cast<size_t>(m.T[3 * static_cast<size_t>(f) + v]) + c];
-  };
-  if (!near(0, 0)) return true;
+  if (!near(0, 0)) return kWalkDone;
   stack.clear();
   stack.push_back(0);
   stack.push_back(0);
@@ -952,16 +887,8 @@ bool trees_clear(const SphereTree& a, const SphereTree& b, const double* R, cons
     stack.pop_back();
     const bool leaf_i = a.count[i] == 0, leaf_j = b.count[j] == 0;
     if (leaf_i && leaf_j) {
-      for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
-        double p[9];
-        tri(a, a.tris[u], p);
-        for (std::uint32_t w = b.tri_off[j]; w < b.tri_off[j + 1]; ++w) {
-          double qb[9], q[9];
-          tri(b, b.tris[w], qb);
-          for (int v = 0; v < 3; ++v) in_a(qb + 3 * v, q + 3 * v);
-          if (!triangles_apart(p, q, gap)) return false;
-        }
-      }
+      const int v = on_leaves(i, j);
+      if (v != kWalkDone) return v;
     } else if (!leaf_i && (leaf_j || a.r[i] >= b.r[j])) {
       for (std::uint32_t k = a.first[i]; k < a.first[i] + a.count[i]; ++k)
         if (near(k, j)) {
@@ -976,7 +903,65 @@ bool trees_clear(const SphereTree& a, const SphereTree& b, const double* R, cons
         }
     }
   }
-  return true;
+  return kWalkDone;
+}
+
+}  // namespace
+
+int trees_doubt(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                std::vector<std::uint32_t>& stack, int budget,
+                std::vector<std::pair<std::uint32_t, std::uint32_t>>& doubt) {
+  doubt.clear();
+  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return kSolidDoubt;
+  static thread_local PairSet seen;
+  seen.clear();
+  const int v =
+      walk_near_leaves(a, b, R, t, kLayerMargin, stack, [&](std::uint32_t i, std::uint32_t j) {
+        if (budget-- <= 0) {
+          doubt.clear();
+          return static_cast<int>(kSolidDoubt);
+        }
+        for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
+          double p[9];
+          triangle_coords(a, a.tris[u], p);
+          for (std::uint32_t w = b.tri_off[j]; w < b.tri_off[j + 1]; ++w) {
+            if (!seen.insert(a.tris[u], b.tris[w])) continue;  // a pair cut into several leaves
+            double qb[9], q[9];
+            triangle_coords(b, b.tris[w], qb);
+            for (int k = 0; k < 3; ++k) place_in_a(R, t, qb + 3 * k, q + 3 * k);
+            if (triangles_cross(p, q)) {
+              doubt.clear();
+              return static_cast<int>(kSolidHit);
+            }
+            if (!triangles_apart(p, q, kLayerMargin)) doubt.emplace_back(a.tris[u], b.tris[w]);
+          }
+        }
+        return kWalkDone;
+      });
+  if (v != kWalkDone) return v;
+  if (doubt.empty()) return kSolidApart;
+  std::sort(doubt.begin(), doubt.end());
+  doubt.erase(std::unique(doubt.begin(), doubt.end()), doubt.end());
+  return kSolidDoubt;
+}
+
+bool trees_clear(const SphereTree& a, const SphereTree& b, const double* R, const double* t,
+                 double clearance, std::vector<std::uint32_t>& stack) {
+  if (a.size() == 0 || b.size() == 0 || a.tri_off.empty() || b.tri_off.empty()) return false;
+  const double gap = clearance + kLayerMargin;
+  return walk_near_leaves(a, b, R, t, gap, stack, [&](std::uint32_t i, std::uint32_t j) {
+           for (std::uint32_t u = a.tri_off[i]; u < a.tri_off[i + 1]; ++u) {
+             double p[9];
+             triangle_coords(a, a.tris[u], p);
+             for (std::uint32_t w = b.tri_off[j]; w < b.tri_off[j + 1]; ++w) {
+               double qb[9], q[9];
+               triangle_coords(b, b.tris[w], qb);
+               for (int k = 0; k < 3; ++k) place_in_a(R, t, qb + 3 * k, q + 3 * k);
+               if (!triangles_apart(p, q, gap)) return 0;
+             }
+           }
+           return kWalkDone;
+         }) == kWalkDone;
 }
 
 Solid grown(const Solid& s, double clearance) {

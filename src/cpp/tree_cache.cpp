@@ -108,6 +108,22 @@ bool well_formed(const SphereTree& t, size_t n_tris) {
 void write_atomically(const std::string& dir, const std::filesystem::path& path,
                       const std::string& out);
 
+/// The whole content of the file at `path` when it starts with `magic` (8 bytes) and ends with
+/// the checksum of everything before it; "" otherwise (absent, truncated or corrupt).
+std::string read_checked(const std::filesystem::path& path, const char* magic) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return {};
+  std::string in((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  if (in.size() < 8 + 2 * sizeof(std::uint64_t)) return {};
+  const size_t body = in.size() - sizeof(std::uint64_t);
+  std::uint64_t sum;
+  std::memcpy(&sum, in.data() + body, sizeof sum);
+  if (std::memcmp(in.data(), magic, 8) != 0 ||
+      fnv(reinterpret_cast<const unsigned char*>(in.data()), body) != sum)
+    return {};
+  return in;
+}
+
 }  // namespace
 
 void set_tree_cache_dir(const std::string& dir) {
@@ -124,16 +140,9 @@ std::shared_ptr<const SphereTree> load_tree(std::uint64_t hash, const std::vecto
                                             const std::vector<int>& T, double leaf_radius) {
   const std::string dir = tree_cache_dir();
   if (dir.empty()) return nullptr;
-  std::ifstream f(file_of(dir, hash, leaf_radius), std::ios::binary);
-  if (!f) return nullptr;
-  const std::string in((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (in.size() < sizeof kMagic + 2 * sizeof(std::uint64_t)) return nullptr;
+  const std::string in = read_checked(file_of(dir, hash, leaf_radius), kMagic);
+  if (in.empty()) return nullptr;
   const size_t body = in.size() - sizeof(std::uint64_t);
-  std::uint64_t sum;
-  std::memcpy(&sum, in.data() + body, sizeof sum);
-  if (std::memcmp(in.data(), kMagic, sizeof kMagic) != 0 ||
-      fnv(reinterpret_cast<const unsigned char*>(in.data()), body) != sum)
-    return nullptr;
   Reader r{in, sizeof kMagic};
   const auto version = r.get<std::uint64_t>();
   const auto built_to = r.get<double>();
@@ -224,16 +233,9 @@ std::filesystem::path table_file_of(const std::string& dir, const std::string& k
 std::shared_ptr<const JointTable> load_table(const std::string& key) {
   const std::string dir = tree_cache_dir();
   if (dir.empty()) return nullptr;
-  std::ifstream f(table_file_of(dir, key), std::ios::binary);
-  if (!f) return nullptr;
-  const std::string in((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (in.size() < sizeof kTableMagic + 2 * sizeof(std::uint64_t)) return nullptr;
+  const std::string in = read_checked(table_file_of(dir, key), kTableMagic);
+  if (in.empty()) return nullptr;
   const size_t body = in.size() - sizeof(std::uint64_t);
-  std::uint64_t sum;
-  std::memcpy(&sum, in.data() + body, sizeof sum);
-  if (std::memcmp(in.data(), kTableMagic, sizeof kTableMagic) != 0 ||
-      fnv(reinterpret_cast<const unsigned char*>(in.data()), body) != sum)
-    return nullptr;
   Reader r{in, sizeof kTableMagic};
   const auto version = r.get<std::uint64_t>();
   const auto n_key = r.get<std::uint64_t>();

@@ -180,23 +180,7 @@ void rebuild_fast(WorldImpl& w) {
         std::find(todo.begin(), todo.end(), o.geom.get()) == todo.end())
       todo.push_back(o.geom.get());
   std::vector<std::shared_ptr<const layer::SphereTree>> built(todo.size());
-  std::vector<std::exception_ptr> failed(todo.size());
-  std::atomic<size_t> next{0};
-  const auto work = [&] {
-    for (size_t k; (k = next++) < todo.size();) try {
-        built[k] = tree_of(todo[k]);
-      } catch (...) {
-        failed[k] = std::current_exception();
-      }
-  };
-  const size_t n_threads =
-      std::min<size_t>(todo.size(), std::max(1u, std::thread::hardware_concurrency()));
-  std::vector<std::thread> pool;
-  for (size_t i = 1; i < n_threads; ++i) pool.emplace_back(work);
-  work();
-  for (auto& th : pool) th.join();
-  for (const auto& e : failed)
-    if (e) std::rethrow_exception(e);
+  parallel_for(todo.size(), [&](size_t k) { built[k] = tree_of(todo[k]); });
   for (size_t k = 0; k < todo.size(); ++k) trees[todo[k]] = built[k];
   for (auto& o : w.exact.objs)
     if (o.geom->getObjectType() == coal::OT_BVH) o.tree = trees[o.geom.get()];

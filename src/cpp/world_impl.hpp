@@ -3,10 +3,14 @@
 // (world.cpp, checker_state.cpp); never include it from OMPL code or the bindings.
 #pragma once
 
+#include <algorithm>
+#include <atomic>
 #include <cstdint>
+#include <exception>
 #include <map>
 #include <memory>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -44,6 +48,28 @@ inline pinocchio::SE3 se3_from_mat4(const Mat4& m) {
 
 inline coal::Transform3s tf_from_se3(const pinocchio::SE3& M) {
   return coal::Transform3s(M.rotation(), M.translation());
+}
+
+/// job(k) for every k in [0, n), on up to one thread per core (independent jobs); the first
+/// exception of a job is thrown again once all are done.
+template <class Job>
+void parallel_for(size_t n, const Job& job) {
+  std::vector<std::exception_ptr> failed(n);
+  std::atomic<size_t> next{0};
+  const auto work = [&] {
+    for (size_t k; (k = next++) < n;) try {
+        job(k);
+      } catch (...) {
+        failed[k] = std::current_exception();
+      }
+  };
+  const size_t n_threads = std::min<size_t>(n, std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (size_t t = 1; t < n_threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& th : pool) th.join();
+  for (const auto& e : failed)
+    if (e) std::rethrow_exception(e);
 }
 
 /// User-data tag of scene objects in the broad phase (robot objects carry their index).
