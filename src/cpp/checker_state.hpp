@@ -1137,11 +1137,16 @@ struct CheckerState {
   const double* cur_q = nullptr;  // the configuration of the check in progress (kinematics)
 
   /// True when pair (i, j)'s joint table (GeomSet::table_of) proves it apart at cur_q: the
-  /// meshes are apart everywhere in q's cell. Off with the shortcuts or the sphere trees.
+  /// meshes are apart everywhere in q's cell. Off with the shortcuts or the sphere trees, and
+  /// in a restricted checker for a table over a joint that does not move (its objects keep the
+  /// placement of the first check, whatever q says).
   bool table_apart(int i, int j) const {
     if (!shortcuts || !aux_spheres || cur_q == nullptr || gs->table_of.empty()) return false;
     const auto& t = gs->table_of[static_cast<size_t>(i) * robot.size() + j];
-    return t && t->apart(cur_q);
+    if (!t) return false;
+    for (int d = 0; d < t->dims; ++d)
+      if (!joint_moving[static_cast<size_t>(t->joint[d])]) return false;
+    return t->apart(cur_q);
   }
 
   /// With lazy kinematics: place the branch of Pinocchio joint j (0, the world: nothing).

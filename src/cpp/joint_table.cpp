@@ -87,7 +87,9 @@ JointTable build_joint_table(const std::vector<TableAxis>& axes, double cell_tra
       if (!(a.hi > a.lo) || !(a.reach >= 0))
         throw std::invalid_argument("a joint table axis needs hi > lo and a reach >= 0");
       t.iq[d] = a.iq;
+      t.joint[d] = a.joint;
       t.lo[d] = a.lo;
+      t.span[d] = a.hi - a.lo;
       t.periodic[d] = a.hi - a.lo >= JointTable::kTwoPi;
       const double span = t.periodic[d] ? JointTable::kTwoPi : a.hi - a.lo;
       // Each axis takes an equal share of the travel: reach * w / 2 = cell_travel / dims.

@@ -20,9 +20,10 @@
 
 namespace hp::layer {
 
-/// One joint of a table: its configuration index, range (rad) and reach (m per rad).
+/// One joint of a table: its configuration index, its own index (the caller's numbering),
+/// range (rad) and reach (m per rad).
 struct TableAxis {
-  int iq = -1;
+  int iq = -1, joint = -1;
   double lo = 0, hi = 0;
   double reach = 0;
 };
@@ -31,18 +32,21 @@ struct TableAxis {
 struct JointTable {
   int dims = 0;
   int iq[2] = {-1, -1};
+  int joint[2] = {-1, -1};               // the joints' own indices (the caller's numbering)
   double lo[2] = {0, 0}, w[2] = {1, 1};  // grid origin and cell width (rad)
+  double span[2] = {0, 0};               // the joint's range: hi - lo (rad)
   std::int64_t n[2] = {1, 1};            // cells per axis
   bool periodic[2] = {false, false};     // a full turn (2 pi) of a joint covers its range
   std::vector<std::uint64_t> bits;       // 1: the pair is apart everywhere in the cell
   std::size_t n_set = 0;                 // cells set
 
   /// True when the cell holding configuration q (the model's q vector) is set; false outside
-  /// the grid (and for NaN).
+  /// the joints' ranges (and for NaN).
   bool apart(const double* q) const {
     std::int64_t idx = 0;
     for (int d = 0; d < dims; ++d) {
       double x = q[iq[d]] - lo[d];
+      if (!(x >= 0.0 && x <= span[d])) return false;
       if (periodic[d]) x -= kTwoPi * std::floor(x / kTwoPi);
       const double c = x / w[d];
       if (!(c >= 0.0 && c < static_cast<double>(n[d]))) return false;

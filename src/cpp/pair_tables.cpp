@@ -16,12 +16,16 @@ namespace {
 
 constexpr double kAxisTol = 1e-9;
 
-/// The unit axis (joint frame) of joint k when it is a one-dof rotation about an axis through
-/// its frame's origin (Pinocchio's revolute joints, aligned or not); false for any other joint.
+/// The unit axis (joint frame) of joint k when it is one of Pinocchio's bounded revolute joints
+/// (about a frame axis or not), a rotation about an axis through its frame's origin; false for
+/// any other joint.
 bool revolute_axis(const pinocchio::Model& model, const pinocchio::Data& data,
                    pinocchio::JointIndex k, Eigen::Vector3d& axis) {
   const auto& jm = model.joints[k];
-  if (jm.nq() != 1 || jm.nv() != 1) return false;
+  const std::string kind = jm.shortname();
+  if (kind != "JointModelRX" && kind != "JointModelRY" && kind != "JointModelRZ" &&
+      kind != "JointModelRevoluteUnaligned")
+    return false;  // no composite or custom joint: their inner placements are not in the bound
   const Eigen::Matrix<double, 6, Eigen::Dynamic> S = data.joints[k].S().matrix();
   const Eigen::Vector3d lin = S.col(0).head<3>(), ang = S.col(0).tail<3>();
   if (lin.norm() > kAxisTol || std::abs(ang.norm() - 1.0) > kAxisTol) return false;
@@ -110,7 +114,8 @@ void put_geom(std::string& s, const RobotObj& o) {
       const auto* b = static_cast<const unsigned char*>(p);
       for (size_t i = 0; i < n; ++i) {
         h1 = (h1 ^ b[i]) * 1099511628211ull;
-        h2 = (h2 ^ b[i]) * 0x100000001b3ull + 0x9e3779b97f4a7c15ull;
+        h2 = (h2 + b[i] + 1) * 0x9e3779b97f4a7c15ull;  // another multiplier, another hash
+        h2 ^= h2 >> 29;
       }
     };
     mix(o.tree->V.data(), o.tree->V.size() * sizeof(double));
@@ -191,6 +196,7 @@ bool job_of(const WorldImpl& w, const GeomSet& gs, const pinocchio::Data& data, 
     const int iq = model.joints[job.joints[k]].idx_q();
     layer::TableAxis ax;
     ax.iq = iq;
+    ax.joint = static_cast<int>(job.joints[k]);
     ax.lo = model.lowerPositionLimit[iq];
     ax.hi = model.upperPositionLimit[iq];
     ax.reach = reach[k];
@@ -201,9 +207,22 @@ bool job_of(const WorldImpl& w, const GeomSet& gs, const pinocchio::Data& data, 
     put(job.key, ax.reach);
     job.axes.push_back(ax);
   }
+  put(job.key, kTableAlgorithm);
+  put(job.key, layer::kLayerMargin);
   put(job.key, kTableTravel);
   put(job.key, kTableCells);
   put(job.key, kTableTests);
+  return true;
+}
+
+/// True when a loaded table is laid out over the job's joints and ranges.
+bool fits(const layer::JointTable& t, const TableJob& job) {
+  if (t.dims != static_cast<int>(job.axes.size())) return false;
+  for (int d = 0; d < t.dims; ++d) {
+    const auto& a = job.axes[static_cast<size_t>(d)];
+    if (t.iq[d] != a.iq || t.joint[d] != a.joint || t.lo[d] != a.lo || t.span[d] != a.hi - a.lo)
+      return false;
+  }
   return true;
 }
 
@@ -264,7 +283,7 @@ void build_joint_tables(const WorldImpl& w, GeomSet& gs) {
   parallel_for(todo.size(), [&](size_t k) {
     auto& job = jobs[todo[k]];
     job.table = layer::load_table(job.key);  // the disk cache (tree_cache.hpp)
-    if (job.table) return;
+    if (job.table && fits(*job.table, job)) return;
     job.table = build(w, gs, job);
     layer::save_table(job.key, *job.table);
   });

@@ -20,7 +20,7 @@ namespace {
 constexpr char kMagic[8] = {'H', 'P', 'S', 'T', 'R', 'E', 'E', '1'};
 constexpr std::uint64_t kVersion = 1;
 constexpr char kTableMagic[8] = {'H', 'P', 'J', 'T', 'A', 'B', 'L', '1'};
-constexpr std::uint64_t kTableVersion = 1;
+constexpr std::uint64_t kTableVersion = 2;
 
 std::mutex& dir_mutex() {
   static std::mutex m;
@@ -246,7 +246,9 @@ std::shared_ptr<const JointTable> load_table(const std::string& key) {
   t->dims = r.get<int>();
   for (int d = 0; d < 2; ++d) {
     t->iq[d] = r.get<int>();
+    t->joint[d] = r.get<int>();
     t->lo[d] = r.get<double>();
+    t->span[d] = r.get<double>();
     t->w[d] = r.get<double>();
     t->n[d] = r.get<std::int64_t>();
     t->periodic[d] = r.get<std::uint8_t>() != 0;
@@ -257,7 +259,8 @@ std::shared_ptr<const JointTable> load_table(const std::string& key) {
   std::size_t cells = 1;
   for (int d = 0; d < 2; ++d) {
     if (t->n[d] < 1 || t->n[d] > (std::int64_t{1} << 30) || !(t->w[d] > 0) ||
-        !std::isfinite(t->w[d]) || !std::isfinite(t->lo[d]) || (d < t->dims && t->iq[d] < 0))
+        !std::isfinite(t->w[d]) || !std::isfinite(t->lo[d]) || !(t->span[d] >= 0) ||
+        (d < t->dims && (t->iq[d] < 0 || t->joint[d] < 0)))
       return nullptr;
     cells *= static_cast<std::size_t>(t->n[d]);
   }
@@ -281,7 +284,9 @@ void save_table(const std::string& key, const JointTable& t) {
   w.put(t.dims);
   for (int d = 0; d < 2; ++d) {
     w.put(t.iq[d]);
+    w.put(t.joint[d]);
     w.put(t.lo[d]);
+    w.put(t.span[d]);
     w.put(t.w[d]);
     w.put(t.n[d]);
     w.put(static_cast<std::uint8_t>(t.periodic[d]));

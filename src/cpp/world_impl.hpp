@@ -112,6 +112,9 @@ struct GeomSet {
 /// Finest cell travel (m), most cells and most tests of a joint table's build (joint_table.hpp).
 constexpr double kTableTravel = 0.002;
 constexpr std::size_t kTableCells = std::size_t{1} << 22, kTableTests = 500000;
+/// Version of the tables' build (part of their key): bumped whenever what a set cell proves,
+/// or how, changes.
+constexpr int kTableAlgorithm = 1;
 
 struct WorldImpl;
 /// The joint tables of the fast model's auxiliary (mesh-checked) pairs whose relative pose

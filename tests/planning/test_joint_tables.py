@@ -70,6 +70,12 @@ def test_the_dual_arm_tables_cover_its_forearm_and_wrist_pairs(dual_arm):
         planner.world.joint_table_apart("upper_forearm_link_0", "upper_wrist_2_link_0", q) is False
     )
     assert planner.world.joint_table_apart("upper_forearm_link_0", "lower_ee_0", q) is None
+    # Outside the joint's range a full-turn grid is not wrapped either (1e12 rad would wrap
+    # with an error larger than the cells' margin).
+    q[dual_arm.model.joints[dual_arm.model.getJointId("upper_wrist_1_joint")].idx_q] = 1e12
+    assert (
+        planner.world.joint_table_apart("upper_forearm_link_0", "upper_wrist_2_link_0", q) is False
+    )
 
 
 @pytest.mark.parametrize("robot_name", ["dual_arm", "ur5_gripper"])
@@ -140,7 +146,7 @@ def _tables_in_a_child(cache: Path) -> str:
 
 def test_tables_are_saved_and_a_corrupt_file_is_built_again(tmp_path):
     first = _tables_in_a_child(tmp_path)
-    files = sorted((tmp_path / "sphere_trees").glob("joint_table_v1_*.bin"))
+    files = sorted((tmp_path / "sphere_trees").glob("joint_table_v*.bin"))
     assert files and "wrist" in first
     saved = {f: f.read_bytes() for f in files}
     assert _tables_in_a_child(tmp_path) == first  # loaded
