@@ -1067,7 +1067,7 @@ struct CheckerState {
       ensure(a);
       ensure(b);
       if (!robot[a]->getAABB().overlap(robot[b]->getAABB())) continue;
-      if (self_collides(a, b)) {
+      if (untabled_collides(a, b)) {  // its table was looked up above
         hit_a = a;
         hit_b = b;
         if (ordering) move_up(mesh_order, mesh_hits, m);
@@ -1415,8 +1415,10 @@ struct CheckerState {
                                                                                       : kFree;
   }
 
-  bool self_collides(int i, int j) {
-    if (table_apart(i, j)) return false;
+  bool self_collides(int i, int j) { return !table_apart(i, j) && untabled_collides(i, j); }
+  /// Pair (i, j) by its guard, sphere trees, hull and exact test (self_collides without the
+  /// joint table).
+  bool untabled_collides(int i, int j) {
     const int v = guard_hit(i, j);
     if (v != kDoubt) return v == kHit;
     HP_PROF(kExact);

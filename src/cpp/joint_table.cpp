@@ -73,8 +73,7 @@ struct Builder {
 }  // namespace
 
 JointTable build_joint_table(const std::vector<TableAxis>& axes, double cell_travel,
-                             std::size_t max_cells, std::size_t max_tests, const ClearTest& clear,
-                             JointTableStats* stats) {
+                             std::size_t max_cells, std::size_t max_tests, const ClearTest& clear) {
   if (axes.empty() || axes.size() > 2) throw std::invalid_argument("a joint table has 1 or 2 axes");
   if (!(cell_travel > 0) || max_cells == 0)
     throw std::invalid_argument("a joint table needs a positive cell travel and cells");
@@ -104,7 +103,6 @@ JointTable build_joint_table(const std::vector<TableAxis>& axes, double cell_tra
   Builder b{axes, clear, t};
   for (int d = 0; d < t.dims; ++d) b.cell_travel += axes[d].reach * 0.5 * t.w[d];
   b.run(max_tests);
-  if (stats) stats->tests = b.tests;
   return t;
 }
 

@@ -62,11 +62,6 @@ struct JointTable {
 /// every other joint anywhere, are apart by more than `clearance` (m).
 using ClearTest = std::function<bool(const double* centre, double clearance)>;
 
-/// Build statistics (for the benchmarks and tests).
-struct JointTableStats {
-  std::size_t tests = 0;  // ClearTest calls
-};
-
 /// The table over `axes` (1 or 2, the one nearer the root first) whose finest cells move the
 /// body by at most `cell_travel` (m) from their centre; at most `max_cells` cells (coarser
 /// cells where the range needs more). Blocks of cells are tried from the whole grid down,
@@ -74,8 +69,7 @@ struct JointTableStats {
 /// test proves clear by its own travel is set; one of at most `kContactBlock` cells a side
 /// whose centre is not even clear by a finest cell's travel is not split further.
 JointTable build_joint_table(const std::vector<TableAxis>& axes, double cell_travel,
-                             std::size_t max_cells, std::size_t max_tests, const ClearTest& clear,
-                             JointTableStats* stats = nullptr);
+                             std::size_t max_cells, std::size_t max_tests, const ClearTest& clear);
 
 /// Blocks near contact are split no smaller than this many cells a side.
 constexpr std::int64_t kContactBlock = 4;

@@ -72,8 +72,7 @@ bool bounding_sphere(const RobotObj& o, Eigen::Vector3d& c, double& r) {
 
 struct TableJob {
   int i = -1, j = -1;  // objects: i on the joint nearer the root (a), j on the moving one (b)
-  std::vector<pinocchio::JointIndex> joints;  // the table's joints, nearer the root first
-  std::vector<layer::TableAxis> axes;
+  std::vector<layer::TableAxis> axes;  // the table's joints, nearer the root first
   std::string key;
   std::shared_ptr<const layer::JointTable> table;
 };
@@ -174,12 +173,12 @@ bool job_of(const WorldImpl& w, const GeomSet& gs, const pinocchio::Data& data, 
     reach[k] = acc;
     acc += model.jointPlacements[path[k]].translation().norm();
   }
-  job.joints = path;
-  if (job.joints.back() == b.joint && turns_into_itself(b.geom.get(), b.placement, axes.back())) {
-    job.joints.pop_back();
+  std::vector<pinocchio::JointIndex> joints = path;
+  if (joints.back() == b.joint && turns_into_itself(b.geom.get(), b.placement, axes.back())) {
+    joints.pop_back();
     reach.pop_back();
   }
-  if (job.joints.empty() || job.joints.size() > 2) return false;
+  if (joints.empty() || joints.size() > 2) return false;
   job.i = i;
   job.j = j;
   job.axes.clear();
@@ -192,11 +191,11 @@ bool job_of(const WorldImpl& w, const GeomSet& gs, const pinocchio::Data& data, 
     put_se3(job.key, model.jointPlacements[path[k]]);
     for (int d = 0; d < 3; ++d) put(job.key, axes[k](d));
   }
-  for (size_t k = 0; k < job.joints.size(); ++k) {
-    const int iq = model.joints[job.joints[k]].idx_q();
+  for (size_t k = 0; k < joints.size(); ++k) {
+    const int iq = model.joints[joints[k]].idx_q();
     layer::TableAxis ax;
     ax.iq = iq;
-    ax.joint = static_cast<int>(job.joints[k]);
+    ax.joint = static_cast<int>(joints[k]);
     ax.lo = model.lowerPositionLimit[iq];
     ax.hi = model.upperPositionLimit[iq];
     ax.reach = reach[k];

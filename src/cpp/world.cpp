@@ -309,9 +309,7 @@ std::vector<JointTableInfo> World::joint_tables() const {
     info.object_a = gs.objs[i_first ? i : j].name;
     info.object_b = gs.objs[i_first ? j : i].name;
     for (int d = 0; d < t->dims; ++d)
-      for (pinocchio::JointIndex k = 1; k < impl_->model.joints.size(); ++k)
-        if (impl_->model.joints[k].idx_q() == t->iq[d])
-          info.joints.push_back(impl_->model.names[k]);
+      info.joints.push_back(impl_->model.names[static_cast<size_t>(t->joint[d])]);
     info.cells = t->cells();
     info.set = t->n_set;
     out.push_back(std::move(info));
